@@ -1,0 +1,142 @@
+"""The ``quadftc`` command: scenarios, trials on either engine, reports, benchmarks.
+
+    quadftc scenarios                     list the named scenarios
+    quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
+    quadftc reproduce [--out docs/reproduction.md]
+    quadftc benchmark [--what core|ros|all]
+"""
+
+import argparse
+import json
+import math
+import sys
+
+from .core.errors import QuadFTCError
+from .core.scenario import list_scenarios, load_scenario
+
+
+def clean_json(obj):
+    """Replace non-finite floats by None so the output is strict JSON."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: clean_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [clean_json(v) for v in obj]
+    return obj
+
+
+def dumps(obj, **kw):
+    return json.dumps(clean_json(obj), allow_nan=False, **kw)
+
+
+def _overrides(args):
+    return {"duration": args.duration, "control_rate": args.control_rate}
+
+
+def cmd_scenarios(args):
+    for name, path in list_scenarios().items():
+        try:
+            desc = load_scenario(path).description
+        except QuadFTCError as exc:
+            desc = f"(invalid: {exc})"
+        print(f"{name:40s} {desc}")
+    return 0
+
+
+def summary_line(result):
+    fe = result["final_error"]
+    ok = result["meets_5pct"]
+
+    def fmt(ch, unit):
+        v = fe[ch]
+        return f"{ch}={'nan' if v is None else f'{v:+.4g}'}{unit}{'' if ok[ch] else '(!)'}"
+
+    status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
+    return (f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
+            f"{fmt('z', ' m')} {fmt('roll', ' deg')} {fmt('pitch', ' deg')} {fmt('yaw', ' deg')} "
+            f"[(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s")
+
+
+def run_trial(args):
+    scenario = load_scenario(args.scenario, _overrides(args))
+    if args.engine == "offline":
+        from .core.engine import run_offline
+        result, trace = run_offline(scenario)
+        run_dir = None
+        if args.out:
+            from .analysis.rundir import write_offline_run
+            run_dir = write_offline_run(scenario, result, trace, args.out)
+    else:
+        from .graph import run_ros_trial
+        result, run_dir = run_ros_trial(scenario, composed=args.composed, out=args.out,
+                                        record=not args.no_bag, timeout=args.timeout)
+    if run_dir is not None:
+        result["run_dir"] = str(run_dir)
+    return result
+
+
+def cmd_trial(args):
+    result = run_trial(args)
+    if args.json:
+        print(dumps(result))
+    else:
+        print(summary_line(result))
+        if result.get("run_dir"):
+            print(f"run folder: {result['run_dir']}")
+    return 0
+
+
+def cmd_reproduce(args):
+    from .analysis.reproduction import write_report
+    path = write_report(args.out, engine=args.engine, jobs=args.jobs, figures=not args.no_figures)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_benchmark(args):
+    from .analysis.benchmark import main as bench
+    return bench(args.what, args.jobs)
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="quadftc", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("scenarios", help="list the named scenarios").set_defaults(func=cmd_scenarios)
+    t = sub.add_parser("trial", help="run one scenario")
+    t.add_argument("scenario", help="scenario name (see 'quadftc scenarios') or a YAML file")
+    t.add_argument("--engine", choices=("offline", "ros"), default="offline")
+    t.add_argument("--composed", action="store_true", help="ros engine: all nodes in one process")
+    t.add_argument("--json", action="store_true", help="print one JSON object")
+    t.add_argument("--out", help="write a run folder under this directory")
+    t.add_argument("--no-bag", action="store_true", help="ros engine: do not record a bag")
+    t.add_argument("--duration", type=float, help="override the scenario duration, s")
+    t.add_argument("--control-rate", type=float, help="override the control rate, Hz")
+    t.add_argument("--timeout", type=float, default=600.0, help="ros engine: wall-clock limit, s")
+    t.set_defaults(func=cmd_trial)
+    r = sub.add_parser("reproduce", help="regenerate the thesis reproduction report")
+    r.add_argument("--out", default="docs/reproduction.md")
+    r.add_argument("--engine", choices=("offline", "ros"), default="offline")
+    r.add_argument("--jobs", type=int, default=2)
+    r.add_argument("--no-figures", action="store_true")
+    r.set_defaults(func=cmd_reproduce)
+    b = sub.add_parser("benchmark", help="print speed figures")
+    b.add_argument("--what", choices=("core", "ros", "all"), default="all")
+    b.add_argument("--jobs", type=int, default=1)
+    b.set_defaults(func=cmd_benchmark)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except QuadFTCError as exc:
+        print(f"quadftc: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,5 @@
+"""ROS-free core: vehicle model, actuator mixing, faults, controllers, metrics, scenarios.
+
+Nothing in this package imports rclpy, so the offline engine and the ROS nodes run the
+same code.
+"""

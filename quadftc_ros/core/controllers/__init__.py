@@ -1,0 +1,23 @@
+"""Controllers behind one contract: ``update(t, state, reference) -> ControlOutput``.
+
+Time, state and reference are passed in; the controller keeps only its own internal state
+(the adaptive estimates), so it can run against any state source.
+"""
+
+from .base import ControlOutput, Controller
+from .lyapunov import LyapunovController, LyapunovGains
+from .adaptive import AdaptiveController, AdaptiveGains
+
+CONTROLLER_TYPES = ("lyapunov", "adaptive")
+
+__all__ = ["ControlOutput", "Controller", "LyapunovController", "LyapunovGains",
+           "AdaptiveController", "AdaptiveGains", "CONTROLLER_TYPES", "make_controller"]
+
+
+def make_controller(kind, params, gains):
+    """Build a controller of ``kind`` for nominal vehicle ``params`` with validated ``gains``."""
+    if kind == "lyapunov":
+        return LyapunovController(params, gains)
+    if kind == "adaptive":
+        return AdaptiveController(params, gains)
+    raise ValueError(f"controller type must be one of {', '.join(CONTROLLER_TYPES)}, got {kind!r}")

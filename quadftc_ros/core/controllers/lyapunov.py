@@ -1,0 +1,77 @@
+"""The Lyapunov (backstepping) controller of Eq. 3-13.
+
+For each channel x in (z, roll, pitch, yaw) with reference r:
+    z1 = r - x,  z2 = r_dot + ka z1 - x_dot                         (Eq. 3-4, 3-8)
+    v  = r_ddot + (1 - ka^2) z1 + (ka + kb) z2                       (Eq. 3-12)
+    u1 = m / (cos(theta) cos(phi)) (v_z + g)
+    u2 = (Jz - Jy) theta_dot psi_dot / l + Jx v_phi / l   (likewise u3, u4; u4 uses the yaw
+                                                           moment arm, which the thesis sets to l)
+The Lyapunov function reported is V2 = sum over channels of (z1^2 + z2^2) / 2, whose derivative
+along the nominal closed loop is -sum(ka z1^2 + kb z2^2).
+"""
+
+import math
+from dataclasses import dataclass
+
+from ..errors import ParameterError
+from ..params import check_finite
+from .base import CHANNELS, ControlOutput, Controller
+
+GAIN_MAX = 1e6
+
+
+def positive_gain(name, value):
+    v = check_finite(name, value, 0.0, GAIN_MAX, low_open=True)
+    return v
+
+
+def _per_channel(name, value):
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = (value,) * 4
+    value = tuple(value)
+    if len(value) != 4:
+        raise ParameterError(f"{name}: expected one value or 4 (z, roll, pitch, yaw), got {len(value)}")
+    return tuple(positive_gain(f"{name}[{c}]", v) for c, v in zip(CHANNELS, value))
+
+
+@dataclass(frozen=True)
+class LyapunovGains:
+    """ka, kb per channel (z, roll, pitch, yaw), each > 0 (thesis: 1 & 3, 5 & 30, 1.8 & 0.9)."""
+
+    ka: tuple = (5.0, 5.0, 5.0, 5.0)
+    kb: tuple = (30.0, 30.0, 30.0, 30.0)
+
+    def __post_init__(self):
+        object.__setattr__(self, "ka", _per_channel("ka", self.ka))
+        object.__setattr__(self, "kb", _per_channel("kb", self.kb))
+
+
+class LyapunovController(Controller):
+    kind = "lyapunov"
+
+    def __init__(self, params, gains: LyapunovGains):
+        if not isinstance(gains, LyapunovGains):
+            raise TypeError("gains must be LyapunovGains")
+        self.params = params
+        self.gains = gains
+
+    def update(self, t, state, reference):
+        p = self.params
+        jx, jy, jz = p.inertia
+        x = (state.position[2], *state.euler)
+        dx = (state.velocity[2], *state.euler_rates)
+        v = [0.0] * 4
+        lyap = 0.0
+        for i in range(4):
+            ka, kb = self.gains.ka[i], self.gains.kb[i]
+            z1 = reference.value[i] - x[i]
+            z2 = reference.rate[i] + ka * z1 - dx[i]
+            v[i] = reference.accel[i] + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+            lyap += 0.5 * (z1 * z1 + z2 * z2)
+        roll, pitch = state.euler[0], state.euler[1]
+        droll, dpitch, dyaw = state.euler_rates
+        u1 = p.mass / (math.cos(pitch) * math.cos(roll)) * (v[0] + p.gravity)
+        u2 = ((jz - jy) * dpitch * dyaw + jx * v[1]) / p.arm_length
+        u3 = ((jx - jz) * droll * dyaw + jy * v[2]) / p.arm_length
+        u4 = ((jy - jx) * dpitch * droll + jz * v[3]) / p.yaw_moment_arm
+        return ControlOutput((u1, u2, u3, u4), lyap)

@@ -1,0 +1,23 @@
+"""Domain exceptions. They subclass ValueError so callers can catch either."""
+
+
+class QuadFTCError(ValueError):
+    """Base class of every validation error raised by the core."""
+
+
+class FaultError(QuadFTCError):
+    """A fault or uncertainty event (or command) is malformed or out of range."""
+
+
+class ScenarioError(QuadFTCError):
+    """A scenario file is malformed. The message names the file, the key and the reason."""
+
+    def __init__(self, source, key, reason):
+        self.source = str(source)
+        self.key = str(key)
+        self.reason = str(reason)
+        super().__init__(f"{self.source}: {self.key}: {self.reason}")
+
+
+class ParameterError(QuadFTCError):
+    """A gain, limit or vehicle parameter is out of its valid range."""

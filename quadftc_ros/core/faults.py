@@ -1,0 +1,313 @@
+"""Actuator faults and parameter uncertainty as time-stamped events.
+
+Two fault models, both from the thesis, both applied in the plant only:
+
+* rotor effectiveness b_i in (0, 1] (Ch. 4): rotor i delivers b_i times the thrust it is
+  commanded, F_i = b_i * F_cmd_i, so U_A = P_A(b) P_A^-1 U.
+* channel effectiveness b*_j in (0, 1] (Ch. 5, Eq. 5-1): the virtual control actually applied
+  is U_c = B* U. In the plant this is realised on the rotor commands as
+  F = P_A^-1 B* P_A F_cmd, before rotor effectiveness.
+
+Parameter uncertainty scales the plant's mass and inertias (Ch. 3 and 5); the controller keeps
+its nominal values. Time is held in integer nanoseconds so that the offline engine and the ROS
+graph switch faults on exactly the same control step.
+"""
+
+import json
+import math
+from dataclasses import dataclass, replace
+
+import yaml
+
+from .errors import FaultError
+from .mixing import mix, unmix
+
+NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
+EVENT_TYPES = ("rotor_loss", "channel_loss", "uncertainty", "clear")
+SCALE_MAX = 10.0  # largest accepted mass or inertia scale factor
+
+
+def seconds_to_ns(t):
+    return int(round(float(t) * 1e9))
+
+
+@dataclass(frozen=True)
+class FaultState:
+    """The true actuator and parameter condition of the plant at one instant.
+
+    rotor_effectiveness    (b1..b4), dimensionless, each in (0, 1]
+    channel_effectiveness  (b*1..b*4) on (u1..u4), dimensionless, each in (0, 1]
+    mass_scale             plant mass / nominal mass, in (0, 10]
+    inertia_scale          plant inertias / nominal inertias, in (0, 10]
+    """
+
+    rotor_effectiveness: tuple = NOMINAL4
+    channel_effectiveness: tuple = NOMINAL4
+    mass_scale: float = 1.0
+    inertia_scale: float = 1.0
+
+    @property
+    def nominal(self):
+        return self == FaultState()
+
+    def applied_thrust(self, commanded):
+        """Rotor forces (N) the plant really produces for commanded forces ``commanded``."""
+        f = commanded
+        if self.channel_effectiveness != NOMINAL4:
+            u = unmix(f)
+            f = mix(tuple(c * x for c, x in zip(self.channel_effectiveness, u)))
+        b = self.rotor_effectiveness
+        return (b[0] * f[0], b[1] * f[1], b[2] * f[2], b[3] * f[3])
+
+    def to_row(self):
+        return [*self.rotor_effectiveness, *self.channel_effectiveness,
+                self.mass_scale, self.inertia_scale]
+
+    @classmethod
+    def from_row(cls, row):
+        row = [float(x) for x in row]
+        if len(row) != 10:
+            raise FaultError(f"fault state row: expected 10 values, got {len(row)}")
+        return cls(tuple(row[0:4]), tuple(row[4:8]), row[8], row[9])
+
+
+def _effectiveness(value, where):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FaultError(f"{where}: effectiveness must be a number in (0, 1], got {value!r}") from None
+    if not math.isfinite(v) or not 0.0 < v <= 1.0:
+        raise FaultError(f"{where}: effectiveness must be in (0, 1], got {value!r}")
+    return v
+
+
+def _indices(value, key, where):
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = [value]
+    if not isinstance(value, (list, tuple)) or not value:
+        raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..4, got {value!r}")
+    out = []
+    for v in value:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != int(v) or not 1 <= int(v) <= 4:
+            raise FaultError(f"{where}: '{key}' entries must be integers 1..4, got {v!r}")
+        if int(v) in out:
+            raise FaultError(f"{where}: '{key}' lists {int(v)} twice")
+        out.append(int(v))
+    return tuple(out)
+
+
+def _scale(value, key, where):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise FaultError(f"{where}: '{key}' must be a number in (0, {SCALE_MAX}], got {value!r}") from None
+    if not math.isfinite(v) or not 0.0 < v <= SCALE_MAX:
+        raise FaultError(f"{where}: '{key}' must be in (0, {SCALE_MAX}], got {value!r}")
+    return v
+
+
+_ALLOWED = {
+    "rotor_loss": {"type", "time", "rotors", "effectiveness"},
+    "channel_loss": {"type", "time", "channels", "effectiveness"},
+    "uncertainty": {"type", "time", "mass_scale", "inertia_scale"},
+    "clear": {"type", "time"},
+}
+
+
+@dataclass(frozen=True)
+class FaultEvent:
+    """One change of the fault state at time ``time_ns`` (integer nanoseconds of sim time).
+
+    kind: rotor_loss (``targets`` are rotors 1..4), channel_loss (``targets`` are channels
+    1..4 = thrust, roll, pitch, yaw), uncertainty (``mass_scale``/``inertia_scale``) or clear.
+    ``values`` holds one effectiveness per target. An event sets values; it does not multiply.
+    """
+
+    time_ns: int
+    kind: str
+    targets: tuple = ()
+    values: tuple = ()
+    mass_scale: float = None
+    inertia_scale: float = None
+
+    @property
+    def time(self):
+        return self.time_ns * 1e-9
+
+    def apply(self, state):
+        if self.kind == "clear":
+            return FaultState()
+        if self.kind == "uncertainty":
+            return replace(
+                state,
+                mass_scale=state.mass_scale if self.mass_scale is None else self.mass_scale,
+                inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale)
+        field_name = "rotor_effectiveness" if self.kind == "rotor_loss" else "channel_effectiveness"
+        eff = list(getattr(state, field_name))
+        for i, v in zip(self.targets, self.values):
+            eff[i - 1] = v
+        return replace(state, **{field_name: tuple(eff)})
+
+    def to_dict(self):
+        d = {"type": self.kind, "time": self.time}
+        if self.kind in ("rotor_loss", "channel_loss"):
+            d["rotors" if self.kind == "rotor_loss" else "channels"] = list(self.targets)
+            d["effectiveness"] = list(self.values) if len(set(self.values)) > 1 else self.values[0]
+        elif self.kind == "uncertainty":
+            if self.mass_scale is not None:
+                d["mass_scale"] = self.mass_scale
+            if self.inertia_scale is not None:
+                d["inertia_scale"] = self.inertia_scale
+        return d
+
+    @classmethod
+    def from_dict(cls, d, where="event", default_time=None):
+        """Validate a mapping (from a scenario file or a fault command) into an event."""
+        if not isinstance(d, dict):
+            raise FaultError(f"{where}: expected a mapping with a 'type', got {type(d).__name__}")
+        kind = d.get("type")
+        if kind not in EVENT_TYPES:
+            raise FaultError(f"{where}: 'type' must be one of {', '.join(EVENT_TYPES)}, got {kind!r}")
+        unknown = sorted(set(map(str, d)) - _ALLOWED[kind])
+        if unknown:
+            raise FaultError(f"{where}: unknown key(s) for {kind}: {', '.join(unknown)} "
+                             f"(allowed: {', '.join(sorted(_ALLOWED[kind]))})")
+        if "time" in d and d["time"] is not None:
+            t = d["time"]
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
+                raise FaultError(f"{where}: 'time' must be a finite number of seconds >= 0, got {t!r}")
+            time_ns = seconds_to_ns(t)
+        elif default_time is not None:
+            time_ns = int(default_time)
+        else:
+            raise FaultError(f"{where}: 'time' (s) is required")
+        if kind in ("rotor_loss", "channel_loss"):
+            key = "rotors" if kind == "rotor_loss" else "channels"
+            if key not in d:
+                raise FaultError(f"{where}: '{key}' is required for {kind}")
+            if "effectiveness" not in d:
+                raise FaultError(f"{where}: 'effectiveness' is required for {kind}")
+            targets = _indices(d[key], key, where)
+            eff = d["effectiveness"]
+            if isinstance(eff, (list, tuple)):
+                if len(eff) != len(targets):
+                    raise FaultError(f"{where}: 'effectiveness' has {len(eff)} values for "
+                                     f"{len(targets)} {key}")
+                values = tuple(_effectiveness(v, where) for v in eff)
+            else:
+                values = (_effectiveness(eff, where),) * len(targets)
+            return cls(time_ns, kind, targets, values)
+        if kind == "uncertainty":
+            if "mass_scale" not in d and "inertia_scale" not in d:
+                raise FaultError(f"{where}: uncertainty needs 'mass_scale' and/or 'inertia_scale'")
+            ms = _scale(d["mass_scale"], "mass_scale", where) if "mass_scale" in d else None
+            js = _scale(d["inertia_scale"], "inertia_scale", where) if "inertia_scale" in d else None
+            return cls(time_ns, kind, mass_scale=ms, inertia_scale=js)
+        return cls(time_ns, kind)
+
+
+def parse_fault_command(text, now_ns):
+    """Parse a run-time fault command (JSON or YAML text) into a FaultEvent.
+
+    Without 'time' the event applies at ``now_ns``. A start time in the past is refused.
+    """
+    if not isinstance(text, str) or not text.strip():
+        raise FaultError("fault command: empty message")
+    if len(text) > 4096:
+        raise FaultError(f"fault command: longer than 4096 characters ({len(text)})")
+    try:
+        data = json.loads(text)
+    except ValueError:
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise FaultError(f"fault command: neither JSON nor YAML ({str(exc).splitlines()[0]})") from None
+    event = FaultEvent.from_dict(data, where="fault command", default_time=now_ns)
+    if event.time_ns < now_ns:
+        raise FaultError(f"fault command: start time {event.time:.6f} s is before the current "
+                         f"sim time {now_ns * 1e-9:.6f} s")
+    return event
+
+
+class FaultSchedule:
+    """An ordered list of fault events and the piecewise-constant fault state they define."""
+
+    def __init__(self, events=(), require_order=True):
+        self._events = []
+        last = -1
+        for i, e in enumerate(events):
+            if require_order and e.time_ns < last:
+                raise FaultError(f"events[{i}]: time {e.time} s is earlier than the event before it "
+                                 f"({last * 1e-9} s); events must be in time order")
+            last = e.time_ns
+            self._events.append(e)
+        self._rebuild()
+
+    @classmethod
+    def from_dicts(cls, dicts, where="events"):
+        if dicts is None:
+            dicts = []
+        if not isinstance(dicts, (list, tuple)):
+            raise FaultError(f"{where}: expected a list of events")
+        return cls([FaultEvent.from_dict(d, where=f"{where}[{i}]") for i, d in enumerate(dicts)])
+
+    def _rebuild(self):
+        self._events.sort(key=lambda e: e.time_ns)  # stable: ties keep their order
+        timeline = [(0, FaultState())]
+        for e in self._events:
+            state = e.apply(timeline[-1][1])
+            if e.time_ns == timeline[-1][0]:
+                timeline[-1] = (e.time_ns, state)
+            else:
+                timeline.append((e.time_ns, state))
+        self._timeline = timeline
+
+    def add(self, event):
+        self._events.append(event)
+        self._rebuild()
+
+    @property
+    def events(self):
+        return tuple(self._events)
+
+    @property
+    def timeline(self):
+        """((time_ns, FaultState), ...), starting at t = 0."""
+        return tuple(self._timeline)
+
+    @property
+    def first_fault_ns(self):
+        return self._events[0].time_ns if self._events else None
+
+    def state_at(self, t_ns):
+        state = self._timeline[0][1]
+        for t, s in self._timeline:
+            if t <= t_ns:
+                state = s
+            else:
+                break
+        return state
+
+
+class TimelineCursor:
+    """Walks a timeline forward in time at O(1) per step (the plant's hot path)."""
+
+    def __init__(self, timeline):
+        self.reset(timeline)
+
+    def reset(self, timeline, t_ns=None):
+        self._timeline = list(timeline)
+        self._i = 0
+        self.state = self._timeline[0][1] if self._timeline else FaultState()
+        if t_ns is not None:
+            self.advance(t_ns)
+
+    def advance(self, t_ns):
+        """Return the state in force at ``t_ns``; True in ``changed`` if it switched."""
+        self.changed = False
+        tl = self._timeline
+        while self._i + 1 < len(tl) and tl[self._i + 1][0] <= t_ns:
+            self._i += 1
+            self.state = tl[self._i][1]
+            self.changed = True
+        return self.state

@@ -1,0 +1,65 @@
+"""Trial metrics: the thesis' (reference minus actual at the end, 5% criterion) and the usual
+ones (overshoot, settling time, RMS error, peak error after a fault, divergence).
+
+Errors are reference minus actual; altitude in m, angles in degrees.
+"""
+
+import math
+
+CHANNELS = ("z", "roll", "pitch", "yaw")
+_COLS = {"z": ("z", "z_ref"), "roll": ("roll", "roll_ref"), "pitch": ("pitch", "pitch_ref"),
+         "yaw": ("yaw", "yaw_ref")}
+
+
+def _scale(ch):
+    return 1.0 if ch == "z" else 180.0 / math.pi
+
+
+def _clean(x):
+    return None if x is None or not math.isfinite(x) else x
+
+
+def channel_errors(trace, ch):
+    a, r = _COLS[ch]
+    k = _scale(ch)
+    return [k * (rv - av) for av, rv in zip(trace[a], trace[r])]
+
+
+def compute_metrics(trace, *, criterion_altitude, criterion_angle_deg, fraction=0.05,
+                    fault_time=None, diverged=False, divergence_reason=None):
+    """Metrics of a trace (a Trace or any mapping of column name -> sequence)."""
+    t = list(trace["t"])
+    out = {"final_error": {}, "meets_5pct": {}, "overshoot": {}, "settling_time": {},
+           "rms_error": {}, "peak_error_after_fault": {}}
+    bands = {"z": fraction * criterion_altitude}
+    for ch in CHANNELS[1:]:
+        bands[ch] = fraction * criterion_angle_deg
+    for ch in CHANNELS:
+        e = channel_errors(trace, ch)
+        final = e[-1] if e else float("nan")
+        out["final_error"][ch] = _clean(final)
+        out["meets_5pct"][ch] = bool(not diverged and math.isfinite(final) and abs(final) < bands[ch])
+        # Overshoot: how far the output went past the reference in the direction it was moving.
+        direction = 1.0 if (e and e[0] >= 0) else -1.0
+        overs = max((-direction * x for x in e), default=0.0)
+        out["overshoot"][ch] = _clean(max(0.0, overs)) if not diverged else None
+        settle = None
+        if not diverged and e and abs(final) < bands[ch]:
+            settle = 0.0
+            for ti, x in zip(reversed(t), reversed(e)):
+                if not abs(x) < bands[ch]:
+                    settle = ti
+                    break
+        out["settling_time"][ch] = settle
+        finite = [x for x in e if math.isfinite(x)]
+        out["rms_error"][ch] = (_clean(math.sqrt(sum(x * x for x in finite) / len(finite)))
+                                if finite and not diverged else None)
+        if fault_time is not None:
+            after = [abs(x) for ti, x in zip(t, e) if ti >= fault_time - 1e-12 and math.isfinite(x)]
+            out["peak_error_after_fault"][ch] = max(after) if after else None
+        else:
+            out["peak_error_after_fault"][ch] = None
+    out["settling_band"] = bands
+    out["diverged"] = bool(diverged)
+    out["divergence_reason"] = divergence_reason
+    return out

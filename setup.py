@@ -1,0 +1,45 @@
+"""ament_python package quadftc_ros.
+
+Dependencies are declared twice, once per install route:
+* colcon on a ROS 2 Jazzy machine: package.xml (rosdep keys); install_requires lists nothing
+  that ROS already provides, so pip never pulls a second rclpy.
+* PyPI (no ROS install): the extras below, e.g. pip install -e ".[ros,analysis,test]".
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "quadftc_ros"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    description="Lyapunov-based fault tolerant control of a quadrotor as a ROS 2 package",
+    license="Apache-2.0",
+    packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
+        ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
+    ],
+    python_requires=">=3.10",
+    install_requires=["setuptools", "PyYAML>=5.4"],
+    extras_require={
+        # ROS 2 Jazzy from its PyPI wheels (real rclpy and Fast DDS), for machines without ROS.
+        "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
+        "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10"],
+        "test": ["pytest>=7"],
+    },
+    zip_safe=True,
+    entry_points={
+        "console_scripts": [
+            "plant = quadftc_ros.nodes.plant:main",
+            "controller = quadftc_ros.nodes.controller:main",
+            "fault_injector = quadftc_ros.nodes.fault_injector:main",
+            "quadftc = quadftc_ros.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,95 @@
+import math
+
+import pytest
+
+from quadftc_ros.core.model import Dynamics, initial_state, rk4_step
+from quadftc_ros.core.params import VehicleParams
+from quadftc_ros.core.plant import Plant
+
+P = VehicleParams()
+
+
+def integrate(model, h, t_end, f):
+    dyn = Dynamics(P, model)
+    s = initial_state(attitude=(0.3, -0.2, 0.4), rates=(0.5, -0.3, 0.8))
+    for _ in range(int(round(t_end / h))):
+        s = rk4_step(dyn, s, f, h)
+    return s
+
+
+@pytest.mark.parametrize("model", ["simplified", "rigid_body"])
+def test_rk4_is_fourth_order(model):
+    f = (1.6, 1.5, 1.45, 1.55)
+    ref = integrate(model, 1e-4, 1.0, f)
+    errs = []
+    for h in (0.02, 0.01, 0.005):
+        s = integrate(model, h, 1.0, f)
+        errs.append(max(abs(a - b) for a, b in zip(s, ref)))
+    for coarse, fine in zip(errs, errs[1:]):
+        assert 2 ** 3.7 < coarse / fine < 2 ** 4.3
+
+
+def test_hover_is_an_equilibrium():
+    plant = Plant(P)
+    hover = P.mass * P.gravity / 4
+    for _ in range(1000):
+        plant.step((hover,) * 4, 1e-3)
+    assert max(abs(v) for v in plant.state) < 1e-12
+
+
+def test_free_fall_matches_gravity():
+    plant = Plant(P, state=initial_state(position=(0, 0, 10)))
+    for _ in range(1000):
+        plant.step((0.0,) * 4, 1e-3)
+    assert plant.state[2] == pytest.approx(10 - 0.5 * P.gravity * 1.0, abs=1e-9)
+    assert plant.state[5] == pytest.approx(-P.gravity, abs=1e-9)
+
+
+def test_pure_roll_moment_gives_analytic_rotation():
+    # F2 - F4 = d gives a roll acceleration d*l/Jx when the other rates are zero.
+    d = 0.01
+    plant = Plant(P)
+    hover = P.mass * P.gravity / 4
+    for _ in range(100):
+        plant.step((hover, hover + d / 2, hover, hover - d / 2), 1e-3)
+    acc = d * P.arm_length / P.inertia[0]
+    assert plant.state[9] == pytest.approx(acc * 0.1, rel=1e-9)
+    assert plant.state[6] == pytest.approx(0.5 * acc * 0.01, rel=1e-9)
+
+
+def test_drag_only_in_full_model():
+    params = VehicleParams(drag=(0.5, 0.5, 0.5, 0.01, 0.01, 0.01))
+    s = initial_state(velocity=(1.0, 0.0, 0.0), rates=(0.2, 0, 0))
+    f = (params.mass * params.gravity / 4,) * 4
+    d_simple = Dynamics(params, "simplified")(s, f)
+    d_full = Dynamics(params, "full")(s, f)
+    assert d_simple[3] == 0.0
+    assert d_full[3] == pytest.approx(-0.5 / params.mass)
+    assert d_full[9] == pytest.approx(-0.01 * 0.2 / params.inertia[0])
+
+
+def test_uncertainty_readings_differ_in_altitude():
+    s = initial_state()
+    f = (2.0,) * 4
+    phys = Dynamics(P, "simplified", mass_scale=0.5, inertia_scale=0.5, uncertainty_reading="physical")(s, f)
+    printed = Dynamics(P, "simplified", mass_scale=0.5, inertia_scale=0.5, uncertainty_reading="printed")(s, f)
+    assert phys[5] == pytest.approx(8.0 / (0.5 * P.mass) - P.gravity)
+    assert printed[5] == pytest.approx(8.0 / P.mass - P.gravity)
+
+
+def test_rigid_body_agrees_with_simplified_at_small_angles():
+    f = (1.5,) * 4
+    s0 = initial_state(attitude=(1e-4, 1e-4, 0.0))
+    a = Dynamics(P, "simplified")(s0, f)
+    b = Dynamics(P, "rigid_body")(s0, f)
+    assert a == pytest.approx(b, abs=1e-7)
+
+
+def test_bad_vehicle_parameters_are_refused():
+    from quadftc_ros.core.errors import ParameterError
+    with pytest.raises(ParameterError, match="mass: must be > 0"):
+        VehicleParams(mass=0.0)
+    with pytest.raises(ParameterError, match=r"inertia\[1\]: must be finite"):
+        VehicleParams(inertia=(0.01, math.nan, 0.02))
+    with pytest.raises(ParameterError, match="drag: expected 6 values"):
+        VehicleParams(drag=(0.0,))

@@ -1,0 +1,78 @@
+import pytest
+import yaml
+
+from quadftc_ros.core.errors import ScenarioError
+from quadftc_ros.core.scenario import list_scenarios, load_scenario
+
+EXPECTED = (
+    [f"ch3_gains_{g}_{c}" for g in ("1_3", "5_30") for c in ("nominal", "uncertainty50", "uncertainty80")]
+    + ["ch4_fault_free"]
+    + [f"ch4_rotor_{i}_loss{p}" for i in range(1, 5) for p in (50, 80)]
+    + [f"ch4_rotors_{r}_loss{p}" for r in ("14", "23", "34", "234", "1234") for p in (50, 80)]
+    + ["ch5_adaptive_nominal", "ch5_adaptive_uncertainty50", "ch5_adaptive_uncertainty80",
+       "ch5_adaptive_loss50", "ch5_adaptive_loss80", "ch5_adaptive_loss80_uncertainty50",
+       "ch5_adaptive_loss80_uncertainty80", "ch5_fixed_loss80"]
+)
+
+
+def test_every_thesis_scenario_is_shipped_and_valid():
+    names = list_scenarios()
+    for name in EXPECTED:
+        assert name in names
+        sc = load_scenario(name)
+        assert sc.name == name and sc.duration == 30.0
+        assert sc.initial_attitude == pytest.approx([0.5235987755982988] * 3)
+
+
+def test_ch4_scenarios_fault_at_10s_and_ch5_at_5s():
+    sc = load_scenario("ch4_rotors_234_loss80")
+    (ev,) = sc.schedule.events
+    assert ev.time == 10.0 and ev.targets == (2, 3, 4) and ev.values == (0.2,) * 3
+    sc = load_scenario("ch5_adaptive_loss80_uncertainty80")
+    assert {e.kind for e in sc.schedule.events} == {"channel_loss", "uncertainty"}
+    assert all(e.time == 5.0 for e in sc.schedule.events)
+    assert sc.control_rate == 5000.0
+
+
+def write(tmp_path, data):
+    p = tmp_path / "mine.yaml"
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+@pytest.mark.parametrize("data, key, reason", [
+    ({"durration": 3}, "durration", "unknown key"),
+    ({"vehicle": {"mas": 1}}, "vehicle.mas", "unknown key"),
+    ({"duration": -1}, "duration", "expected a number"),
+    ({"control_rate": 0}, "control_rate", "expected a number"),
+    ({"control_rate": 3000}, "control_rate", "whole number of nanoseconds"),
+    ({"physics_substeps": 1.5}, "physics_substeps", "integer"),
+    ({"model": "magic"}, "model", "expected one of"),
+    ({"vehicle": {"mass": -0.6}}, "vehicle", "mass: must be > 0"),
+    ({"controller": {"type": "lyapunov", "ka": 0}}, "controller", "ka"),
+    ({"controller": {"type": "lyapunov", "ka": float("nan")}}, "controller", "finite"),
+    ({"controller": {"type": "adaptive", "ka": 1}}, "controller.ka", "unknown key"),
+    ({"controller": {"type": "pid"}}, "controller.type", "expected one of"),
+    ({"events": [{"time": 1, "type": "rotor_loss", "rotors": [7], "effectiveness": 0.5}]}, "events", "1..4"),
+    ({"initial": {"attitude_deg": [95, 0, 0]}}, "initial.attitude_deg", "inside"),
+    ({"actuators": {"thrust_min": 5, "thrust_max": 1}}, "actuators", "below"),
+])
+def test_bad_scenarios_name_file_key_and_reason(tmp_path, data, key, reason):
+    path = write(tmp_path, data)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(path))
+    assert info.value.source == str(path)
+    assert info.value.key == key
+    assert reason in info.value.reason
+
+
+def test_user_scenario_file(tmp_path):
+    p = write(tmp_path, {"duration": 2.0, "controller": {"type": "lyapunov", "ka": [5, 4, 4, 3], "kb": 30},
+                         "events": [{"time": 1.0, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.7}]})
+    sc = load_scenario(str(p))
+    assert sc.name == "mine" and sc.gains.ka == (5.0, 4.0, 4.0, 3.0) and sc.steps == 2000
+
+
+def test_unknown_name_lists_known():
+    with pytest.raises(ScenarioError, match="unknown scenario"):
+        load_scenario("ch9_nothing")
