@@ -7,27 +7,11 @@
 """
 
 import argparse
-import json
-import math
 import sys
 
 from .core.errors import QuadFTCError
 from .core.scenario import list_scenarios, load_scenario
-
-
-def clean_json(obj):
-    """Replace non-finite floats by None so the output is strict JSON."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: clean_json(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [clean_json(v) for v in obj]
-    return obj
-
-
-def dumps(obj, **kw):
-    return json.dumps(clean_json(obj), allow_nan=False, **kw)
+from .jsonutil import dumps
 
 
 def _overrides(args):

@@ -87,8 +87,7 @@ def run_offline(scenario, trace=None):
         s = plant.state
         meas = VehicleState.from_vector(t, s, model)
         ref = reference(t)
-        if k < n:
-            out = controller.update(t, meas, ref)
+        out = controller.update(t, meas, ref)  # also at the last step, as the ROS controller does
         sp.cursor.advance(sp.t_ns)
         trace.append(t, s[:9], meas.euler_rates, ref.value, out.u, plant.last_thrust,
                      sp.cursor.state.rotor_effectiveness, out.lyapunov, out.estimates)

@@ -1,0 +1,1 @@
+"""Trials as data: trace assembly from messages, bags, run folders, figures, reports."""

@@ -1,0 +1,111 @@
+"""Build a Trace from the trial's messages, in arrival order.
+
+Only attribute access is used, so the same code reads rclpy messages (live, in the recorder)
+and rosbags messages (from a bag file): metrics from a bag equal those of the live trial.
+Rows are keyed by the control step's stamp; the headerless controller topics (Lyapunov value,
+adaptive estimates) belong to the last /quadftc/control message before them (the controller
+publishes them together, in that order, over a reliable connection).
+"""
+
+import json
+import math
+
+from ..core.faults import FaultState
+from ..core.frames import body_to_world, euler_rates_from_body_rates, quaternion_to_euler
+from ..core.trace import Trace
+from ..nodes import topics as T
+
+NAN4 = (math.nan,) * 4
+
+
+def _ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _timeline(msg):
+    data = list(msg.data)
+    n = 11
+    rows = [data[i:i + n] for i in range(0, len(data), n)]
+    return [(int(round(r[0] * 1e9)), FaultState.from_row(r[1:])) for r in rows if len(r) == n]
+
+
+class TraceAssembler:
+    """Feed (topic, message) pairs; ``trace()`` returns the rows complete so far, in time order."""
+
+    def __init__(self, need_estimates=False, arm_length=0.305, yaw_moment_arm=0.305):
+        self.need_estimates = need_estimates
+        self.l, self.ly = arm_length, yaw_moment_arm
+        self.rows = {}
+        self.timeline = [(0, FaultState())]
+        self.status = None
+        self.counts = {}
+        self._last_control_ns = None
+
+    def _row(self, t_ns):
+        r = self.rows.get(t_ns)
+        if r is None:
+            r = self.rows[t_ns] = {}
+        return r
+
+    def feed(self, topic, msg):
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if topic == T.ODOM:
+            p = msg.pose.pose
+            o = p.orientation
+            roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
+            tw = msg.twist.twist
+            v = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
+            rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
+            self._row(_ns(msg.header.stamp))["state"] = (
+                (p.position.x, p.position.y, p.position.z, *v, roll, pitch, yaw), rates)
+        elif topic == T.CONTROL:
+            t = _ns(msg.header.stamp)
+            w = msg.wrench
+            self._row(t)["u"] = (w.force.z, w.torque.x / self.l, w.torque.y / self.l, w.torque.z / self.ly)
+            self._last_control_ns = t
+        elif topic == T.REFERENCE_ACTIVE:
+            o = msg.pose.orientation
+            self._row(_ns(msg.header.stamp))["ref"] = (msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
+        elif topic == T.ROTOR_THRUST:
+            self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)
+        elif topic == T.LYAPUNOV and self._last_control_ns is not None:
+            self._row(self._last_control_ns)["v"] = msg.data
+        elif topic == T.ESTIMATES and self._last_control_ns is not None:
+            self._row(self._last_control_ns)["est"] = tuple(msg.data)
+        elif topic == T.FAULT_SCHEDULE:
+            tl = _timeline(msg)
+            if tl:
+                self.timeline = tl
+        elif topic == T.TRIAL_STATUS:
+            try:
+                self.status = json.loads(msg.data)
+            except ValueError:
+                pass
+
+    def _complete(self, r):
+        return ("state" in r and "u" in r and "ref" in r and "f" in r and "v" in r
+                and (not self.need_estimates or "est" in r))
+
+    def complete_until(self, t_ns):
+        r = self.rows.get(t_ns)
+        return r is not None and self._complete(r)
+
+    def fault_at(self, t_ns):
+        state = self.timeline[0][1]
+        for t, s in self.timeline:
+            if t <= t_ns:
+                state = s
+        return state
+
+    def trace(self, until_ns=None):
+        tr = Trace()
+        for t_ns in sorted(self.rows):
+            if until_ns is not None and t_ns > until_ns:
+                break
+            r = self.rows[t_ns]
+            if not self._complete(r):
+                continue
+            state, rates = r["state"]
+            tr.append(t_ns * 1e-9, state, rates, r["ref"], r["u"], r["f"],
+                      self.fault_at(t_ns).rotor_effectiveness, r["v"], r.get("est"))
+        return tr

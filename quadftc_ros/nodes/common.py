@@ -1,0 +1,155 @@
+"""Helpers shared by the nodes: parameter declaration from specs, QoS, executors, main()."""
+
+import sys
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# The recorder must not lose a message even when it falls behind a fast lockstep loop.
+RECORDING = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+
+LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR,
+          "stale": DiagnosticStatus.STALE}
+
+
+def ns_to_stamp(t_ns, msg_time):
+    msg_time.sec, msg_time.nanosec = divmod(int(t_ns), 1_000_000_000)
+    return msg_time
+
+
+def stamp_to_ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def descriptor(spec):
+    d = ParameterDescriptor(description=f"{spec.description}" + (f" [{spec.units}]" if spec.units else ""),
+                            read_only=spec.read_only)
+    if spec.choices:
+        d.additional_constraints = "one of: " + ", ".join(spec.choices)
+    if spec.low is not None and spec.high is not None:
+        if spec.kind == "int":
+            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
+        elif spec.kind == "double":
+            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
+                                                         step=0.0)]
+        else:
+            d.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
+    return d
+
+
+class ParameterTable:
+    """Declares a node's parameters from specs and refuses invalid sets with a reason.
+
+    rclpy enforces the ranges of scalar parameters itself; this adds finiteness, array
+    lengths and ranges, choices, and a node-specific cross-check (``extra_check``).
+    Accepted changes reach ``on_change`` after they are applied (post-set callback).
+    """
+
+    def __init__(self, node, specs, on_change=None, extra_check=None):
+        self.node = node
+        self.specs = {s.name: s for s in specs}
+        self.extra_check = extra_check
+        for s in specs:
+            node.declare_parameter(s.name, s.default, descriptor(s))
+        # Validate what the overrides put in at start-up too: refuse to start on bad values.
+        for s in specs:
+            reason = s.validate(self.get(s.name))
+            if reason:
+                raise ValueError(f"parameter {reason}")
+        node.add_on_set_parameters_callback(self._on_set)
+        if on_change is not None:
+            node.add_post_set_parameters_callback(lambda params: on_change({p.name: p.value for p in params}))
+
+    def get(self, name):
+        v = self.node.get_parameter(name).value
+        return list(v) if self.specs[name].kind == "double[]" else v
+
+    def values(self):
+        return {n: self.get(n) for n in self.specs}
+
+    def _on_set(self, params):
+        proposed = {}
+        for p in params:
+            spec = self.specs.get(p.name)
+            if spec is None:
+                continue  # use_sim_time and friends
+            value = list(p.value) if spec.kind == "double[]" and p.value is not None else p.value
+            reason = spec.validate(value)
+            if reason:
+                self.node.get_logger().warning(f"refused parameter change: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+            proposed[p.name] = value
+        if self.extra_check is not None and proposed:
+            reason = self.extra_check({**self.values(), **proposed})
+            if reason:
+                self.node.get_logger().warning(f"refused parameter change: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+
+class Diagnostics:
+    """Publishes diagnostic_msgs/DiagnosticArray for one node."""
+
+    def __init__(self, node, name):
+        self.node = node
+        self.name = name
+        self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+
+    def publish(self, level, message, values=None, stamp_ns=None):
+        arr = DiagnosticArray()
+        if stamp_ns is not None:
+            ns_to_stamp(stamp_ns, arr.header.stamp)
+        else:
+            arr.header.stamp = self.node.get_clock().now().to_msg()
+        st = DiagnosticStatus(level=LEVELS[level], name=f"quadftc: {self.name}", message=message,
+                              hardware_id="quadftc_sim")
+        st.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
+        arr.status = [st]
+        self.pub.publish(arr)
+
+
+def make_executor(context=None):
+    """rclpy.experimental.EventsExecutor when available (several times faster), else the default."""
+    try:
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    except Exception:  # noqa: BLE001 - older rclpy or a build without it
+        return SingleThreadedExecutor(context=context)
+
+
+def spin_nodes(node_factories, args=None):
+    """Init rclpy, build nodes, spin until shutdown or a node asks to stop; clean up either way."""
+    rclpy.init(args=args)
+    nodes = []
+    executor = make_executor()
+    code = 0
+    try:
+        for factory in node_factories:
+            node = factory()
+            nodes.append(node)
+            executor.add_node(node)
+        while rclpy.ok() and not any(getattr(n, "done", False) for n in nodes):
+            executor.spin_once(timeout_sec=0.2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ValueError as exc:  # a refused start-up parameter
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        for n in nodes:
+            closer = getattr(n, "close", None)
+            if closer:
+                closer()
+            executor.remove_node(n)
+            n.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return code

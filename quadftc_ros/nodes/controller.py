@@ -1,0 +1,157 @@
+"""controller: the Lyapunov (Eq. 3-13) or adaptive (Ch. 5) law on any nav_msgs/Odometry source.
+
+Each state message yields one rotor command stamped with the state's time, so the plant's
+lockstep loop and an external state source (motion capture, another simulator) work alike.
+Gains are parameters that can be changed while it runs; invalid values are refused.
+"""
+
+import math
+import time
+
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from ..core.controllers import AdaptiveController, AdaptiveGains, LyapunovController, LyapunovGains
+from ..core.controllers.base import CHANNELS
+from ..core.mixing import mix
+from ..core.params import VehicleParams
+from ..core.references import ThesisReference
+from . import topics as T
+from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .conversions import (labelled_array, pose_from_reference, reference_from_pose, rotor_message,
+                          state_from_odometry, wrench_message)
+from .specs import CONTROLLER
+
+
+def _gains(kind, p):
+    if kind == "lyapunov":
+        return LyapunovGains(ka=[p[f"lyapunov.ka_{c}"] for c in CHANNELS],
+                             kb=[p[f"lyapunov.kb_{c}"] for c in CHANNELS])
+    proj = p["adaptive.projection"]
+    return AdaptiveGains(c1=[p[f"adaptive.c1_{c}"] for c in CHANNELS],
+                         c2=[p[f"adaptive.c2_{c}"] for c in CHANNELS],
+                         gamma=[p[f"adaptive.gamma_{c}"] for c in CHANNELS],
+                         alpha_initial=[p[f"adaptive.alpha_initial_{c}"] for c in CHANNELS],
+                         alpha_min=p["adaptive.alpha_min"] if proj else None,
+                         alpha_max=p["adaptive.alpha_max"] if proj else None)
+
+
+def _check(p):
+    if p["adaptive.projection"] and p["adaptive.alpha_min"] >= p["adaptive.alpha_max"]:
+        return "adaptive.alpha_min must be below adaptive.alpha_max"
+    return None
+
+
+class ControllerNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("controller", **kwargs)
+        self.table = ParameterTable(self, CONTROLLER, on_change=self._on_change, extra_check=_check)
+        p = self.table.values()
+        reason = _check(p)
+        if reason:
+            raise ValueError(f"parameter {reason}")
+        self.kind = p["controller_type"]
+        self.vehicle = VehicleParams(mass=p["vehicle.mass"], arm_length=p["vehicle.arm_length"],
+                                     inertia=tuple(p["vehicle.inertia"]), gravity=p["vehicle.gravity"],
+                                     yaw_moment_arm=p["vehicle.yaw_moment_arm"])
+        gains = _gains(self.kind, p)
+        self.law = (LyapunovController(self.vehicle, gains) if self.kind == "lyapunov"
+                    else AdaptiveController(self.vehicle, gains))
+        self._build_reference(p)
+        self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
+        self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
+        self.pub_v = self.create_publisher(Float64, T.LYAPUNOV, RELIABLE)
+        self.pub_ref = self.create_publisher(PoseStamped, T.REFERENCE_ACTIVE, RELIABLE)
+        self.pub_est = (self.create_publisher(Float64MultiArray, T.ESTIMATES, RELIABLE)
+                        if self.kind == "adaptive" else None)
+        self.diag = Diagnostics(self, "controller")
+        self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
+        self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
+        self._topic_reference = None
+        self._t_origin = None
+        self._last_t_ns = None
+        self._last_out = None
+        self._last_state_wall = None
+        self._stale = False
+        self._bad_inputs = 0
+        self.create_timer(0.2, self._watch)
+
+    def _build_reference(self, p):
+        self.reference = ThesisReference(p["reference.altitude_initial"], p["reference.altitude_rate"],
+                                         p["reference.attitude_deg"])
+        self.reference_mode = p["reference_mode"]
+
+    def _on_change(self, changed):
+        p = self.table.values()
+        if any(k.startswith(("lyapunov.", "adaptive.")) for k in changed):
+            self.law.gains = _gains(self.kind, p)
+            self.get_logger().info(f"gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
+        if any(k.startswith("reference") for k in changed):
+            self._build_reference(p)
+
+    def _on_reference(self, msg):
+        try:
+            self._topic_reference = reference_from_pose(msg)
+        except ValueError as exc:
+            self.get_logger().warning(f"ignored reference: {exc}")
+            self.diag.publish("warn", f"ignored reference: {exc}")
+
+    def _on_state(self, msg):
+        t_ns = stamp_to_ns(msg.header.stamp)
+        self._last_state_wall = time.monotonic()
+        if t_ns == self._last_t_ns and self._last_out is not None:
+            self._publish(*self._last_out)  # the plant asked again: same answer, no second update
+            return
+        if self._t_origin is None:
+            self._t_origin = t_ns  # the thesis references start at the first state received
+        try:
+            state = state_from_odometry(msg, self._t_origin)
+        except ValueError as exc:
+            self._bad_inputs += 1
+            self.get_logger().warning(f"ignored state: {exc}")
+            self.diag.publish("warn", f"ignored state: {exc}")
+            return
+        if self.reference_mode == "topic":
+            if self._topic_reference is None:
+                return  # nothing to track yet
+            ref = self._topic_reference
+        else:
+            ref = self.reference(state.t)
+        out = self.law.update(state.t, state, ref)
+        self._last_t_ns = t_ns
+        self._last_out = (t_ns, out, ref)
+        self._publish(t_ns, out, ref)
+
+    def _publish(self, t_ns, out, ref):
+        self.pub_cmd.publish(rotor_message(t_ns, mix(out.u)))
+        self.pub_u.publish(wrench_message(t_ns, out.u, self.vehicle))
+        self.pub_ref.publish(pose_from_reference(t_ns, ref))
+        self.pub_v.publish(Float64(data=out.lyapunov))
+        if self.pub_est is not None:
+            self.pub_est.publish(labelled_array(out.estimates, "alpha_hat z,roll,pitch,yaw"))
+        if not all(math.isfinite(u) for u in out.u):
+            self.diag.publish("error", "control is not finite", stamp_ns=t_ns)
+
+    def _watch(self):
+        if self._last_state_wall is None:
+            return
+        stale = time.monotonic() - self._last_state_wall > self.get_parameter("state_timeout").value
+        if stale != self._stale:
+            self._stale = stale
+            if stale:
+                msg = f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
+                self.get_logger().warning(msg)
+                self.diag.publish("stale", msg)
+            else:
+                self.diag.publish("ok", "state resumed")
+
+
+def main(args=None):
+    return spin_nodes([ControllerNode], args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

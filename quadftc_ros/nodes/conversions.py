@@ -1,0 +1,154 @@
+"""Core values <-> ROS messages. Message classes are imported, rclpy.init is not needed."""
+
+import math
+
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ..core.faults import FaultState
+from ..core.frames import (body_to_world, euler_rates_from_body_rates, euler_to_quaternion,
+                           quaternion_to_euler, world_to_body)
+from ..core.model import body_rates
+from ..core.references import Reference
+from ..core.state import VehicleState
+from .common import ns_to_stamp, stamp_to_ns
+from .topics import ROTOR_NAMES
+
+
+def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_link"):
+    """Odometry per REP-105: pose in ``frame_id``, twist in the body frame ``child_frame_id``."""
+    msg = Odometry()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    p = msg.pose.pose
+    p.position.x, p.position.y, p.position.z = s[0], s[1], s[2]
+    q = euler_to_quaternion(s[6], s[7], s[8])
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
+    v = world_to_body((s[3], s[4], s[5]), s[6], s[7], s[8])
+    tw = msg.twist.twist
+    tw.linear.x, tw.linear.y, tw.linear.z = v
+    tw.angular.x, tw.angular.y, tw.angular.z = body_rates(s, model)
+    return msg
+
+
+def state_from_odometry(msg, t_origin_ns=0):
+    """VehicleState from any nav_msgs/Odometry (twist in the body frame, as REP-105 says).
+
+    Raises ValueError on non-finite values or a degenerate quaternion.
+    """
+    p = msg.pose.pose
+    o = p.orientation
+    values = (p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w,
+              msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z,
+              msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError("odometry holds a non-finite value")
+    roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
+    tw = msg.twist.twist
+    vel = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
+    rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
+    t = (stamp_to_ns(msg.header.stamp) - t_origin_ns) * 1e-9
+    return VehicleState(t, (p.position.x, p.position.y, p.position.z), vel, (roll, pitch, yaw), rates)
+
+
+def euler_message(t_ns, s, frame_id="world"):
+    msg = Vector3Stamped()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.vector.x, msg.vector.y, msg.vector.z = s[6], s[7], s[8]
+    return msg
+
+
+def rotor_message(t_ns, thrust):
+    msg = JointState()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.name = list(ROTOR_NAMES)
+    msg.effort = [float(f) for f in thrust]
+    return msg
+
+
+def rotor_values(msg):
+    """Thrust values (N) of a rotor JointState; ValueError when malformed."""
+    if len(msg.effort) != 4:
+        raise ValueError(f"rotor command needs 4 effort values, got {len(msg.effort)}")
+    if msg.name and list(msg.name) != list(ROTOR_NAMES):
+        raise ValueError(f"rotor command names must be {list(ROTOR_NAMES)}, got {list(msg.name)}")
+    values = tuple(float(v) for v in msg.effort)
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError("rotor command holds a non-finite value")
+    return values
+
+
+def wrench_message(t_ns, u, params, frame_id="base_link"):
+    msg = WrenchStamped()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.z = u[0]
+    msg.wrench.torque.x = params.arm_length * u[1]
+    msg.wrench.torque.y = params.arm_length * u[2]
+    msg.wrench.torque.z = params.yaw_moment_arm * u[3]
+    return msg
+
+
+def u_from_wrench(msg, params):
+    w = msg.wrench
+    return (w.force.z, w.torque.x / params.arm_length, w.torque.y / params.arm_length,
+            w.torque.z / params.yaw_moment_arm)
+
+
+def pose_from_reference(t_ns, ref, frame_id="world"):
+    msg = PoseStamped()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.pose.position.z = ref.value[0]
+    q = euler_to_quaternion(*ref.value[1:])
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = q
+    return msg
+
+
+def reference_from_pose(msg):
+    o = msg.pose.orientation
+    vals = (msg.pose.position.z, o.x, o.y, o.z, o.w)
+    if not all(math.isfinite(v) for v in vals):
+        raise ValueError("reference pose holds a non-finite value")
+    return Reference((msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w)))
+
+
+def labelled_array(values, label):
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=len(values))]
+    msg.data = [float(v) for v in values]
+    return msg
+
+
+SCHEDULE_COLUMNS = 11  # t, b1..b4, b*1..b*4, mass_scale, inertia_scale
+
+
+def schedule_message(timeline):
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * SCHEDULE_COLUMNS),
+        MultiArrayDimension(label="t,b1,b2,b3,b4,c1,c2,c3,c4,mass_scale,inertia_scale",
+                            size=SCHEDULE_COLUMNS, stride=SCHEDULE_COLUMNS),
+    ]
+    data = []
+    for t_ns, state in timeline:
+        data.append(t_ns * 1e-9)
+        data.extend(state.to_row())
+    msg.data = data
+    return msg
+
+
+def timeline_from_message(msg):
+    data = list(msg.data)
+    if not data or len(data) % SCHEDULE_COLUMNS:
+        raise ValueError(f"fault schedule must hold rows of {SCHEDULE_COLUMNS} values, got {len(data)} values")
+    rows = [data[i:i + SCHEDULE_COLUMNS] for i in range(0, len(data), SCHEDULE_COLUMNS)]
+    timeline = [(int(round(r[0] * 1e9)), FaultState.from_row(r[1:])) for r in rows]
+    if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
+        raise ValueError("fault schedule times must start at 0 and increase")
+    return timeline

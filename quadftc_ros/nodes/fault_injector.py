@@ -1,0 +1,116 @@
+"""fault_injector: applies a scenario's fault and uncertainty events on sim time and accepts
+faults at run time on /quadftc/fault_command (a JSON or YAML string, see README).
+
+The whole schedule goes to the plant on a latched topic, with each entry's activation time,
+so the plant switches faults on exactly the right control step even in lockstep. The true
+rotor effectiveness in force now is published (latched) when it changes.
+"""
+
+import json
+
+import yaml
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, String
+
+from ..core.errors import FaultError, QuadFTCError
+from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
+from ..core.scenario import load_scenario
+from . import topics as T
+from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .conversions import labelled_array, schedule_message
+from .specs import FAULT_INJECTOR
+
+
+class FaultInjectorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("fault_injector", **kwargs)
+        self.table = ParameterTable(self, FAULT_INJECTOR)
+        p = self.table.values()
+        events = []
+        try:
+            if p["scenario"]:
+                events.extend(load_scenario(p["scenario"]).schedule.events)
+            if p["events"]:
+                extra = yaml.safe_load(p["events"])
+                events.extend(FaultSchedule.from_dicts(extra, where="parameter 'events'").events)
+        except (QuadFTCError, yaml.YAMLError) as exc:
+            raise ValueError(f"parameter scenario/events: {exc}") from None
+        self.schedule = FaultSchedule(sorted(events, key=lambda e: e.time_ns), require_order=False)
+        self.now_ns = 0
+        self.cursor = TimelineCursor(self.schedule.timeline)
+        self.accepted = 0
+        self.refused = 0
+        self.last_refusal = ""
+        self.pub_schedule = self.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
+        self.pub_eff = self.create_publisher(Float64MultiArray, T.EFFECTIVENESS, LATCHED)
+        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, RELIABLE)
+        self.diag = Diagnostics(self, "fault_injector")
+        self.create_subscription(Clock, T.CLOCK, self._on_clock, RELIABLE)
+        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, RELIABLE)
+        self.pub_schedule.publish(schedule_message(self.schedule.timeline))
+        self._publish_effectiveness()
+        self.create_timer(p["diagnostics_period"], self._diagnostics_tick)
+        self.get_logger().info(f"{len(self.schedule.events)} scheduled event(s)")
+
+    def _publish_effectiveness(self):
+        self.pub_eff.publish(labelled_array(self.cursor.state.rotor_effectiveness, "b1,b2,b3,b4"))
+
+    def _on_clock(self, msg):
+        self.now_ns = stamp_to_ns(msg.clock)
+        self.cursor.advance(self.now_ns)
+        if self.cursor.changed:
+            self._publish_effectiveness()
+            self.diag.publish("warn" if not self.cursor.state.nominal else "ok",
+                              "fault state changed", self._state_values(), stamp_ns=self.now_ns)
+
+    def _state_values(self):
+        s = self.cursor.state
+        return {"rotor_effectiveness": list(s.rotor_effectiveness),
+                "channel_effectiveness": list(s.channel_effectiveness),
+                "mass_scale": s.mass_scale, "inertia_scale": s.inertia_scale}
+
+    def _on_command(self, msg):
+        text = msg.data
+        try:
+            event = parse_fault_command(text, self.now_ns)
+        except FaultError as exc:
+            self._refuse(text, str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001 - nothing a user sends may stop the node
+            self._refuse(text, f"fault command: {type(exc).__name__}: {exc}")
+            return
+        self.schedule.add(event)
+        self.cursor.reset(self.schedule.timeline, self.now_ns)
+        self.pub_schedule.publish(schedule_message(self.schedule.timeline))
+        self._publish_effectiveness()
+        self.accepted += 1
+        info = {"accepted": True, "reason": "", "command": event.to_dict(), "time": event.time}
+        self.pub_result.publish(String(data=json.dumps(info)))
+        self.get_logger().info(f"fault command accepted: {event.to_dict()}")
+        self.diag.publish("ok", "fault command accepted", {"command": json.dumps(event.to_dict())},
+                          stamp_ns=self.now_ns)
+
+    def _refuse(self, text, reason):
+        self.refused += 1
+        self.last_refusal = reason
+        self.get_logger().warning(f"refused fault command: {reason}")
+        self.pub_result.publish(String(data=json.dumps(
+            {"accepted": False, "reason": reason, "command": text[:200], "time": self.now_ns * 1e-9})))
+        self.diag.publish("warn", f"refused fault command: {reason}", stamp_ns=self.now_ns)
+
+    def _diagnostics_tick(self):
+        values = self._state_values()
+        values.update({"accepted": self.accepted, "refused": self.refused, "last_refusal": self.last_refusal,
+                       "scheduled_events": len(self.schedule.events)})
+        self.diag.publish("ok" if self.cursor.state.nominal else "warn",
+                          "nominal" if self.cursor.state.nominal else "fault active", values,
+                          stamp_ns=self.now_ns)
+
+
+def main(args=None):
+    return spin_nodes([FaultInjectorNode], args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,209 @@
+"""plant: the simulated quadrotor and the one /clock source.
+
+lockstep: publishes the state at t_k, waits for the rotor command stamped t_k, advances one
+control period, repeats; a trial is then deterministic whatever the machine load.
+realtime: a wall-clock timer at the control rate steps with the newest command; if commands
+go stale the configured failsafe applies and /diagnostics says so.
+"""
+
+import json
+import math
+import time
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from geometry_msgs.msg import Vector3Stamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+
+from ..core.model import body_rates, initial_state
+from ..core.params import VehicleParams
+from ..core.plant import Plant, SteppedPlant
+from . import topics as T
+from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
+from .conversions import euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
+from .specs import PLANT
+
+
+def _check(values):
+    if values["actuators.thrust_limited"] and values["actuators.thrust_min"] >= values["actuators.thrust_max"]:
+        return "actuators.thrust_min must be below actuators.thrust_max"
+    return None
+
+
+class PlantNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("plant", **kwargs)
+        self.table = ParameterTable(self, PLANT, extra_check=_check)
+        reason = _check(self.table.values())
+        if reason:
+            raise ValueError(f"parameter {reason}")
+        p = self.table.values()
+        self.model = p["model"]
+        vehicle = VehicleParams(mass=p["vehicle.mass"], arm_length=p["vehicle.arm_length"],
+                                inertia=tuple(p["vehicle.inertia"]), gravity=p["vehicle.gravity"],
+                                drag=tuple(p["vehicle.drag"]), yaw_moment_arm=p["vehicle.yaw_moment_arm"])
+        self.vehicle = vehicle
+        att = [math.radians(a) for a in p["initial.attitude_deg"]]
+        rates = [math.radians(a) for a in p["initial.rates_deg"]]
+        s = initial_state(p["initial.position"], p["initial.velocity"], att, rates)
+        limited = p["actuators.thrust_limited"]
+        plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"],
+                      p["actuators.thrust_min"] if limited else None,
+                      p["actuators.thrust_max"] if limited else None, state=s)
+        if self.model == "rigid_body":
+            plant.state[9:12] = list(body_rates(plant.state, "simplified"))
+        dt_ns = int(round(1e9 / p["control_rate"]))
+        self.sim = SteppedPlant(plant, dt_ns)
+        self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
+        self.mode = p["mode"]
+        self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
+        self.have_schedule = not p["wait_for_fault_schedule"]
+
+        self.pub_clock = self.create_publisher(Clock, T.CLOCK, RELIABLE)
+        self.pub_odom = self.create_publisher(Odometry, T.ODOM, RELIABLE)
+        self.pub_euler = self.create_publisher(Vector3Stamped, T.EULER, RELIABLE)
+        self.pub_thrust = self.create_publisher(JointState, T.ROTOR_THRUST, RELIABLE)
+        self.pub_status = self.create_publisher(String, T.TRIAL_STATUS, LATCHED)
+        self.diag = Diagnostics(self, "plant")
+        self.create_subscription(JointState, T.ROTOR_CMD, self._on_command, RELIABLE)
+        self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
+
+        self.phase = "waiting"
+        self.done = False
+        self._last_progress = time.monotonic()
+        self._started_wall = time.monotonic()
+        self._latest_cmd = None
+        self._latest_cmd_wall = None
+        self._failsafe_active = False
+        self._clock_msg = Clock()
+        self._status("waiting")
+        if self.mode == "lockstep":
+            self.create_timer(0.05, self._lockstep_watch)
+        else:
+            self.create_timer(dt_ns * 1e-9, self._realtime_tick)
+        self.create_timer(1.0, self._diagnostics_tick)
+
+    # -- publishing -------------------------------------------------------------------------
+    def _status(self, phase, reason=None):
+        self.phase = phase
+        info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns * 1e-9,
+                "t_ns": self.sim.t_ns}
+        if reason:
+            info["reason"] = reason
+        self.pub_status.publish(String(data=json.dumps(info)))
+
+    def _publish_state(self):
+        t_ns = self.sim.t_ns
+        s = self.sim.plant.state
+        ns_to_stamp(t_ns, self._clock_msg.clock)
+        self.pub_clock.publish(self._clock_msg)
+        self.pub_odom.publish(odometry_from_state(t_ns, s, self.model, self.frame_id, self.child_frame_id))
+        self.pub_euler.publish(euler_message(t_ns, s, self.frame_id))
+        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust))
+
+    # -- inputs -----------------------------------------------------------------------------
+    def _on_schedule(self, msg):
+        try:
+            timeline = timeline_from_message(msg)
+        except ValueError as exc:
+            self.get_logger().error(f"ignored fault schedule: {exc}")
+            self.diag.publish("error", f"ignored fault schedule: {exc}", stamp_ns=self.sim.t_ns)
+            return
+        self.sim.set_timeline(timeline)
+        self.have_schedule = True
+
+    def _on_command(self, msg):
+        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        try:
+            values = rotor_values(msg)
+        except ValueError as exc:
+            if self.mode == "lockstep" and self.phase == "running" and t_ns == self.sim.t_ns \
+                    and "non-finite" in str(exc):
+                self._finish("diverged", "non-finite control")
+                return
+            self.get_logger().warning(f"ignored rotor command: {exc}")
+            self.diag.publish("warn", f"ignored rotor command: {exc}", stamp_ns=self.sim.t_ns)
+            return
+        if self.mode == "realtime":
+            self._latest_cmd, self._latest_cmd_wall = values, time.monotonic()
+            return
+        if self.phase != "running" or t_ns != self.sim.t_ns:
+            return  # a late duplicate of an earlier step
+        self._advance(values)
+        self._last_progress = time.monotonic()
+
+    def _advance(self, values):
+        self.sim.advance(values)
+        reason = self.sim.plant.divergence()
+        self._publish_state()
+        if reason:
+            self._finish("diverged", reason)
+        elif self.steps is not None and self.sim.step_index >= self.steps:
+            self._finish("finished")
+
+    def _finish(self, phase, reason=None):
+        self._status(phase, reason)
+        level = "ok" if phase == "finished" else "error"
+        self.diag.publish(level, f"trial {phase}" + (f": {reason}" if reason else ""), stamp_ns=self.sim.t_ns)
+        self.get_logger().info(f"trial {phase} at t={self.sim.t_ns * 1e-9:.3f} s" + (f" ({reason})" if reason else ""))
+
+    # -- timers -----------------------------------------------------------------------------
+    def _lockstep_watch(self):
+        now = time.monotonic()
+        if self.phase == "waiting":
+            ready = self.pub_odom.get_subscription_count() > 0 and self.have_schedule
+            if ready:
+                self._status("running")
+                self._publish_state()
+                self._last_progress = now
+            elif now - self._started_wall > self.get_parameter("start_timeout").value:
+                what = "no state subscriber" if self.pub_odom.get_subscription_count() == 0 else "no fault schedule"
+                self._finish("failed", f"start timeout: {what}")
+        elif self.phase == "running" and now - self._last_progress > self.get_parameter("resend_period").value:
+            self._publish_state()  # a command went missing (or the controller restarted): ask again
+            self._last_progress = now
+
+    def _realtime_tick(self):
+        if self.phase == "waiting":
+            self._status("running")
+        if self.phase != "running":
+            return
+        timeout = self.get_parameter("command_timeout").value
+        fresh = self._latest_cmd is not None and time.monotonic() - self._latest_cmd_wall <= timeout
+        if fresh:
+            cmd = self._latest_cmd
+            if self._failsafe_active:
+                self._failsafe_active = False
+                self.diag.publish("ok", "commands resumed", stamp_ns=self.sim.t_ns)
+        else:
+            mode = self.get_parameter("failsafe").value
+            if mode == "hold_last" and self._latest_cmd is not None:
+                cmd = self._latest_cmd
+            elif mode == "zero":
+                cmd = (0.0,) * 4
+            else:
+                cmd = (self.vehicle.hover_thrust / 4,) * 4
+            if not self._failsafe_active:
+                self._failsafe_active = True
+                msg = f"rotor commands stale (> {timeout} s): failsafe '{mode}' applied"
+                self.get_logger().warning(msg)
+                self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
+        self._advance(cmd)
+
+    def _diagnostics_tick(self):
+        level = "warn" if self._failsafe_active else "ok"
+        self.diag.publish(level, f"{self.phase}, mode {self.mode}",
+                          {"step": self.sim.step_index, "sim_time": self.sim.t_ns * 1e-9,
+                           "saturated": self.sim.plant.saturated,
+                           "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness)},
+                          stamp_ns=self.sim.t_ns)
+
+
+def main(args=None):
+    return spin_nodes([PlantNode], args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,163 @@
+"""recorder: writes the trial's topics into a rosbag2 bag (MCAP by default, via rosbags) and
+assembles the in-memory trace the metrics come from.
+
+Messages are received serialized and written as they came, so the bag holds exactly what was
+on the wire. The bag is closed cleanly on trial end, SIGINT or shutdown; what arrived until
+then is kept. When the plant reports the trial finished it writes the metrics and stops.
+"""
+
+import json
+import time
+from pathlib import Path
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import BatteryState, JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+from ..analysis.assemble import TraceAssembler
+from ..core.engine import trial_result
+from ..core.scenario import load_scenario
+from ..jsonutil import dumps
+from . import topics as T
+from .common import LATCHED, RECORDING, ParameterTable, spin_nodes
+from .specs import RECORDER
+
+RECORDED = {
+    T.ODOM: Odometry, T.EULER: Vector3Stamped, T.ROTOR_CMD: JointState, T.ROTOR_THRUST: JointState,
+    T.CONTROL: WrenchStamped, T.REFERENCE_ACTIVE: PoseStamped, T.LYAPUNOV: Float64,
+    T.ESTIMATES: Float64MultiArray, T.FAULT_COMMAND: String, T.FAULT_RESULT: String,
+    T.FAULT_SCHEDULE: Float64MultiArray, T.EFFECTIVENESS: Float64MultiArray, T.TRIAL_STATUS: String,
+    T.DIAGNOSTICS: DiagnosticArray, T.BATTERY: BatteryState, T.ROTOR_PWM: JointState,
+    T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
+}
+LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
+# Only these are decoded live (for the trace); the rest go to the bag untouched.
+DECODED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES,
+           T.FAULT_SCHEDULE, T.TRIAL_STATUS}
+
+
+def ros_type_name(cls):
+    module = cls.__module__.split(".")[0]
+    return f"{module}/msg/{cls.__name__}"
+
+
+class BagWriter:
+    """A rosbag2 bag opened with rosbags; connections are added as topics first appear."""
+
+    def __init__(self, path, storage="mcap"):
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+        self.path = Path(path)
+        if self.path.exists():
+            raise ValueError(f"bag folder {self.path} exists already")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(self.path, version=9, storage_plugin=plugin)
+        self.writer.open()
+        self.connections = {}
+        self.count = 0
+
+    def write(self, topic, typename, t_ns, data):
+        conn = self.connections.get(topic)
+        if conn is None:
+            conn = self.connections[topic] = self.writer.add_connection(topic, typename, typestore=self.typestore)
+        self.writer.write(conn, int(t_ns), bytes(data))
+        self.count += 1
+
+    def close(self):
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+
+
+class RecorderNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        self.table = ParameterTable(self, RECORDER)
+        p = self.table.values()
+        self.scenario = load_scenario(p["scenario"]) if p["scenario"] else None
+        self.metrics_file = p["metrics_file"]
+        v = self.scenario.vehicle if self.scenario else None
+        self.assembler = TraceAssembler(
+            need_estimates=bool(self.scenario and self.scenario.controller_type == "adaptive"),
+            arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305)
+        self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
+        self.done = False
+        self.result = None
+        self._last_sim_ns = 0
+        self._final = None
+        self._final_wall = None
+        self._t0 = time.perf_counter()
+        for topic, cls in RECORDED.items():
+            qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
+            self.create_subscription(cls, topic, self._callback(topic, cls), qos, raw=True)
+        self.create_timer(0.05, self._check_done)
+
+    def _callback(self, topic, cls):
+        typename = ros_type_name(cls)
+        decode = topic in DECODED
+
+        def on_message(data):
+            msg = None
+            if decode or hasattr(cls, "header"):
+                msg = deserialize_message(data, cls)
+                if hasattr(msg, "header"):
+                    self._last_sim_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if self.bag is not None:
+                self.bag.write(topic, typename, self._last_sim_ns, data)
+            if decode:
+                self.assembler.feed(topic, msg)
+                if topic == T.TRIAL_STATUS:
+                    self._on_status()
+        return on_message
+
+    def _on_status(self):
+        st = self.assembler.status or {}
+        if st.get("state") in ("finished", "diverged", "failed") and self._final is None:
+            self._final = st
+            self._final_wall = time.monotonic()
+
+    def _check_done(self):
+        if self._final is None or self.done:
+            return
+        t_end = self._final.get("t_ns")
+        complete = t_end is not None and self.assembler.complete_until(t_end)
+        if complete or time.monotonic() - self._final_wall > 5.0:
+            self.finish()
+
+    def finish(self):
+        """Compute the metrics (when a scenario is known), write them, close the bag."""
+        if self.done:
+            return
+        st = self._final or {}
+        if self.scenario is not None and st.get("state") != "failed":
+            trace = self.assembler.trace(st.get("t_ns"))
+            diverged = st.get("state") == "diverged"
+            if len(trace):
+                self.result = trial_result(self.scenario, trace, "ros", diverged, st.get("reason"),
+                                           time.perf_counter() - self._t0)
+        elif st.get("state") == "failed":
+            self.result = {"error": st.get("reason", "trial failed")}
+        if self.metrics_file and self.result is not None:
+            Path(self.metrics_file).write_text(dumps(self.result))
+        self.close()
+        self.done = True
+
+    def close(self):
+        if self.bag is not None:
+            self.bag.close()
+            self.get_logger().info(f"bag closed: {self.bag.path} ({self.bag.count} messages)")
+            self.bag = None
+
+
+def main(args=None):
+    return spin_nodes([RecorderNode], args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,63 @@
+"""Topic names, message types, QoS and units: the package's ROS interface in one place.
+
+(name, message type, QoS, publisher, rate, units). QoS 'reliable' = reliable, volatile, keep
+last 100; 'latched' = reliable, transient local, keep last 1 (late joiners get the last value).
+"""
+
+CLOCK = "/clock"
+ODOM = "/quadftc/odom"
+EULER = "/quadftc/euler"
+ROTOR_CMD = "/quadftc/rotor_cmd"
+ROTOR_THRUST = "/quadftc/rotor_thrust"
+CONTROL = "/quadftc/control"
+REFERENCE = "/quadftc/reference"
+REFERENCE_ACTIVE = "/quadftc/reference_active"
+LYAPUNOV = "/quadftc/lyapunov"
+ESTIMATES = "/quadftc/adaptive_estimates"
+FAULT_COMMAND = "/quadftc/fault_command"
+FAULT_RESULT = "/quadftc/fault_command_result"
+FAULT_SCHEDULE = "/quadftc/fault_schedule"
+EFFECTIVENESS = "/quadftc/actuator_effectiveness"
+TRIAL_STATUS = "/quadftc/trial_status"
+DIAGNOSTICS = "/diagnostics"
+BATTERY = "/quadftc/battery"
+ROTOR_PWM = "/quadftc/rotor_pwm"
+EQUIVALENT_EFFECTIVENESS = "/quadftc/equivalent_effectiveness"
+
+ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
+
+TOPICS = [
+    # name, type, qos, publisher, rate, units / content
+    (CLOCK, "rosgraph_msgs/msg/Clock", "reliable", "plant", "every control step",
+     "sim time; the one clock source"),
+    (ODOM, "nav_msgs/msg/Odometry", "reliable", "plant", "every control step",
+     "pose in 'world' (ENU, m, quaternion x-y-z-w), twist in 'base_link' (m/s, body rates rad/s)"),
+    (EULER, "geometry_msgs/msg/Vector3Stamped", "reliable", "plant", "every control step",
+     "roll, pitch, yaw (ZYX) in rad, for plotting"),
+    (ROTOR_THRUST, "sensor_msgs/msg/JointState", "reliable", "plant", "every control step",
+     "effort = thrust each rotor actually produced over the last step, N"),
+    (ROTOR_CMD, "sensor_msgs/msg/JointState", "reliable", "controller", "per state message",
+     "effort = thrust commanded per rotor (b_i w_i^2 with nominal b_i), N; names rotor_1..rotor_4"),
+    (CONTROL, "geometry_msgs/msg/WrenchStamped", "reliable", "controller", "per state message",
+     "virtual control: force.z = u1 (N); torque = (l u2, l u3, l_yaw u4) (N m)"),
+    (REFERENCE, "geometry_msgs/msg/PoseStamped", "reliable", "user", "any",
+     "reference_mode=topic: position.z (m) and orientation (ZYX Euler from the quaternion); derivatives taken as zero"),
+    (REFERENCE_ACTIVE, "geometry_msgs/msg/PoseStamped", "reliable", "controller", "per state message",
+     "the reference the controller used: position.z (m) and orientation"),
+    (LYAPUNOV, "std_msgs/msg/Float64", "reliable", "controller", "per state message",
+     "value of the controller's Lyapunov function (tracking part for the adaptive law)"),
+    (ESTIMATES, "std_msgs/msg/Float64MultiArray", "reliable", "controller (adaptive)", "per state message",
+     "alpha_hat for z, roll, pitch, yaw (estimates of 1/b*), dimensionless"),
+    (FAULT_COMMAND, "std_msgs/msg/String", "reliable", "user", "any",
+     "a JSON or YAML fault command (see README 'Fault commands')"),
+    (FAULT_RESULT, "std_msgs/msg/String", "reliable", "fault_injector", "per command",
+     "JSON {accepted, reason, command, time}"),
+    (FAULT_SCHEDULE, "std_msgs/msg/Float64MultiArray", "latched", "fault_injector", "on change",
+     "rows [t (s), b1..b4, b*1..b*4, mass_scale, inertia_scale]: the fault state from time t on"),
+    (EFFECTIVENESS, "std_msgs/msg/Float64MultiArray", "latched", "fault_injector", "on change",
+     "true rotor effectiveness b1..b4 now, dimensionless"),
+    (TRIAL_STATUS, "std_msgs/msg/String", "latched", "plant", "on change",
+     "JSON {state: waiting|running|finished|diverged, step, t}"),
+    (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "all nodes", "1 Hz and on events",
+     "node health: stale state, failsafe, refused commands, saturation"),
+]
