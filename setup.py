@@ -32,6 +32,9 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10"],
         "test": ["pytest>=7"],
+        # colcon from PyPI, to build this package as a ROS workspace would (tested).
+        "colcon": ["colcon-core", "colcon-ros", "colcon-python-setup-py", "colcon-package-information",
+                   "colcon-library-path", "colcon-bash", "ros-jazzy-ament-package"],
     },
     zip_safe=True,
     entry_points={
@@ -39,6 +42,7 @@ setup(
             "plant = quadftc_ros.nodes.plant:main",
             "controller = quadftc_ros.nodes.controller:main",
             "fault_injector = quadftc_ros.nodes.fault_injector:main",
+            "recorder = quadftc_ros.nodes.recorder:main",
             "quadftc = quadftc_ros.cli:main",
         ],
     },

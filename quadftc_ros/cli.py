@@ -71,6 +71,16 @@ def cmd_trial(args):
     return 0
 
 
+def cmd_params(args):
+    from .graph import params_file_text
+    scenario = load_scenario(args.scenario, _overrides(args))
+    from .nodes.specs import scenario_parameters
+    params = scenario_parameters(scenario)
+    params["fault_injector"]["scenario"] = args.scenario
+    print(params_file_text(params), end="")
+    return 0
+
+
 def cmd_reproduce(args):
     from .analysis.reproduction import write_report
     path = write_report(args.out, engine=args.engine, jobs=args.jobs, figures=not args.no_figures)
@@ -98,6 +108,11 @@ def build_parser():
     t.add_argument("--control-rate", type=float, help="override the control rate, Hz")
     t.add_argument("--timeout", type=float, default=600.0, help="ros engine: wall-clock limit, s")
     t.set_defaults(func=cmd_trial)
+    pa = sub.add_parser("params", help="print a --params-file for the nodes that runs a scenario")
+    pa.add_argument("scenario")
+    pa.add_argument("--duration", type=float)
+    pa.add_argument("--control-rate", type=float)
+    pa.set_defaults(func=cmd_params)
     r = sub.add_parser("reproduce", help="regenerate the thesis reproduction report")
     r.add_argument("--out", default="docs/reproduction.md")
     r.add_argument("--engine", choices=("offline", "ros"), default="offline")

@@ -44,6 +44,8 @@ class _NoAliasDumper(yaml.SafeDumper):
 
 def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", storage="mcap"):
     params = scenario_parameters(scenario)
+    params["plant"]["min_recorders"] = 1
+    params["controller"]["min_recorders"] = 1
     params["fault_injector"]["scenario"] = str(scenario_file)
     params["recorder"] = {"output": str(bag_path), "metrics_file": str(metrics_file),
                           "scenario": str(scenario_file), "storage": storage}
@@ -56,9 +58,14 @@ def write_resolved_scenario(scenario, path):
     return path
 
 
-def write_params_file(params, path):
+def params_file_text(params):
+    """A ROS 2 parameter file, keyed by node name, for ``--ros-args --params-file``."""
     doc = {f"/{node}": {"ros__parameters": _nested(values)} for node, values in params.items()}
-    Path(path).write_text(yaml.dump(doc, Dumper=_NoAliasDumper, sort_keys=False))
+    return yaml.dump(doc, Dumper=_NoAliasDumper, sort_keys=False)
+
+
+def write_params_file(params, path):
+    Path(path).write_text(params_file_text(params))
     return path
 
 
@@ -150,6 +157,7 @@ def stop_processes(procs, grace=5.0):
 
 def _run_composed(params_file, timeout):
     import rclpy
+    from rclpy.task import Future
     from .nodes.common import make_executor
     from .nodes.controller import ControllerNode
     from .nodes.fault_injector import FaultInjectorNode
@@ -166,11 +174,11 @@ def _run_composed(params_file, timeout):
             nodes.append(node)
             executor.add_node(node)
         recorder = nodes[0]
-        deadline = time.monotonic() + timeout
-        while not recorder.done:
-            executor.spin_once(timeout_sec=0.1)
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"trial did not finish within {timeout} s")
+        finished = Future()
+        recorder.on_done = lambda: finished.set_result(True)
+        executor.spin_until_future_complete(finished, timeout_sec=timeout)
+        if not recorder.done:
+            raise TimeoutError(f"trial did not finish within {timeout} s")
         return recorder.result
     finally:
         for n in nodes:

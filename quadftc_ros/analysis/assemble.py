@@ -90,6 +90,11 @@ class TraceAssembler:
         r = self.rows.get(t_ns)
         return r is not None and self._complete(r)
 
+    @property
+    def first_fault_ns(self):
+        """Time of the first change of the fault state the plant was sent, or None."""
+        return self.timeline[1][0] if len(self.timeline) > 1 else None
+
     def fault_at(self, t_ns):
         state = self.timeline[0][1]
         for t, s in self.timeline:

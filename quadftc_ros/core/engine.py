@@ -52,8 +52,9 @@ def settings_of(scenario, engine):
     }
 
 
-def trial_result(scenario, trace, engine, diverged, reason, wall_time):
-    fault = scenario.schedule.first_fault_ns
+def trial_result(scenario, trace, engine, diverged, reason, wall_time, fault_ns=None):
+    """The trial JSON. ``fault_ns``: first fault actually applied (default: the scenario's)."""
+    fault = scenario.schedule.first_fault_ns if fault_ns is None else fault_ns
     m = compute_metrics(trace, criterion_altitude=scenario.criterion_altitude,
                         criterion_angle_deg=scenario.criterion_angle_deg,
                         fraction=scenario.criterion_fraction,

@@ -6,12 +6,18 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+# Reliable keep-last on the publisher side drops samples a slow subscriber has not acknowledged
+# once the history is full; 10,000 is 10 s of a 1 kHz loop, so the recorder never loses any.
+RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# Commands arrive in bursts (scripts, fuzzers); keep enough that none is dropped unanswered.
+COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 # The recorder must not lose a message even when it falls behind a fast lockstep loop.
 RECORDING = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -131,13 +137,16 @@ def spin_nodes(node_factories, args=None):
     nodes = []
     executor = make_executor()
     code = 0
+    stop = Future()  # completed by a node that has finished its job (the recorder)
     try:
         for factory in node_factories:
             node = factory()
             nodes.append(node)
             executor.add_node(node)
-        while rclpy.ok() and not any(getattr(n, "done", False) for n in nodes):
-            executor.spin_once(timeout_sec=0.2)
+            if hasattr(node, "on_done"):
+                node.on_done = lambda: stop.set_result(True)
+        while rclpy.ok() and not stop.done():
+            executor.spin_until_future_complete(stop, timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as exc:  # a refused start-up parameter

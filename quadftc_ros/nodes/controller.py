@@ -77,6 +77,8 @@ class ControllerNode(Node):
         self._last_state_wall = None
         self._stale = False
         self._bad_inputs = 0
+        self._min_recorders = p["min_recorders"]
+        self._outputs_ready = self._min_recorders == 0
         self.create_timer(0.2, self._watch)
 
     def _build_reference(self, p):
@@ -99,9 +101,20 @@ class ControllerNode(Node):
             self.get_logger().warning(f"ignored reference: {exc}")
             self.diag.publish("warn", f"ignored reference: {exc}")
 
+    def _ready(self):
+        """True once every output has its recorders (checked until it first holds)."""
+        if not self._outputs_ready:
+            n = self._min_recorders
+            pubs = [self.pub_u, self.pub_v, self.pub_ref] + ([self.pub_est] if self.pub_est else [])
+            self._outputs_ready = (self.pub_cmd.get_subscription_count() >= 1 + n
+                                   and all(p.get_subscription_count() >= n for p in pubs))
+        return self._outputs_ready
+
     def _on_state(self, msg):
         t_ns = stamp_to_ns(msg.header.stamp)
         self._last_state_wall = time.monotonic()
+        if not self._ready():
+            return  # the plant re-sends the state; answer once the recorder listens
         if t_ns == self._last_t_ns and self._last_out is not None:
             self._publish(*self._last_out)  # the plant asked again: same answer, no second update
             return

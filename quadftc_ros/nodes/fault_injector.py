@@ -17,7 +17,7 @@ from ..core.errors import FaultError, QuadFTCError
 from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
 from ..core.scenario import load_scenario
 from . import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .common import COMMANDS, LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR
 
@@ -44,10 +44,10 @@ class FaultInjectorNode(Node):
         self.last_refusal = ""
         self.pub_schedule = self.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
         self.pub_eff = self.create_publisher(Float64MultiArray, T.EFFECTIVENESS, LATCHED)
-        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, RELIABLE)
+        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, COMMANDS)
         self.diag = Diagnostics(self, "fault_injector")
         self.create_subscription(Clock, T.CLOCK, self._on_clock, RELIABLE)
-        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, RELIABLE)
+        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, COMMANDS)
         self.pub_schedule.publish(schedule_message(self.schedule.timeline))
         self._publish_effectiveness()
         self.create_timer(p["diagnostics_period"], self._diagnostics_tick)

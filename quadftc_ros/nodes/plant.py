@@ -153,7 +153,11 @@ class PlantNode(Node):
     def _lockstep_watch(self):
         now = time.monotonic()
         if self.phase == "waiting":
-            ready = self.pub_odom.get_subscription_count() > 0 and self.have_schedule
+            rec = self.get_parameter("min_recorders").value
+            ready = (self.have_schedule and self.pub_odom.get_subscription_count() >= 1 + rec
+                     and self.pub_thrust.get_subscription_count() >= rec
+                     and self.pub_euler.get_subscription_count() >= rec
+                     and self.pub_status.get_subscription_count() >= rec)
             if ready:
                 self._status("running")
                 self._publish_state()

@@ -88,6 +88,7 @@ class RecorderNode(Node):
             arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305)
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
         self.done = False
+        self.on_done = None  # called once the trial's metrics are written
         self.result = None
         self._last_sim_ns = 0
         self._final = None
@@ -104,9 +105,9 @@ class RecorderNode(Node):
 
         def on_message(data):
             msg = None
-            if decode or hasattr(cls, "header"):
+            if decode:
                 msg = deserialize_message(data, cls)
-                if hasattr(msg, "header"):
+                if hasattr(msg, "header"):  # bag time = sim time of the newest decoded stamp
                     self._last_sim_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
@@ -140,13 +141,15 @@ class RecorderNode(Node):
             diverged = st.get("state") == "diverged"
             if len(trace):
                 self.result = trial_result(self.scenario, trace, "ros", diverged, st.get("reason"),
-                                           time.perf_counter() - self._t0)
+                                           time.perf_counter() - self._t0, self.assembler.first_fault_ns)
         elif st.get("state") == "failed":
             self.result = {"error": st.get("reason", "trial failed")}
         if self.metrics_file and self.result is not None:
             Path(self.metrics_file).write_text(dumps(self.result))
         self.close()
         self.done = True
+        if self.on_done is not None:
+            self.on_done()
 
     def close(self):
         if self.bag is not None:

@@ -117,6 +117,8 @@ PLANT = [
     Param("start_timeout", 30.0, "lockstep: wall time to wait for the controller and fault schedule", "s", 0.1, 600.0),
     Param("resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent",
           "s", 0.01, 60.0),
+    Param("min_recorders", 0, "lockstep: wait until this many recorders subscribe to every output "
+          "(so none misses the first steps)", "", 0, 100, read_only=True),
     Param("wait_for_fault_schedule", True, "lockstep: do not start before the fault schedule arrives",
           read_only=True),
     Param("frame_id", "world", "odometry frame (ENU)", read_only=True),
@@ -146,6 +148,8 @@ CONTROLLER = [
     Param("reference.altitude_initial", 1.0, "z_r at t = 0", "m", -1e4, 1e4),
     Param("reference.altitude_rate", 0.1, "dz_r/dt", "m/s", -100.0, 100.0),
     Param("reference.attitude_deg", [10.0, 10.0, 10.0], "reference roll, pitch, yaw", "deg", -89.0, 89.0, length=3),
+    Param("min_recorders", 0, "answer states only once every output has this many subscribers besides "
+          "the plant (a recorder that must not miss the first steps)", "", 0, 100, read_only=True),
     Param("state_timeout", 1.0, "wall time without a state message after which the state is reported stale",
           "s", 1e-3, 600.0),
 ]

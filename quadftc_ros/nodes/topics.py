@@ -1,7 +1,7 @@
 """Topic names, message types, QoS and units: the package's ROS interface in one place.
 
 (name, message type, QoS, publisher, rate, units). QoS 'reliable' = reliable, volatile, keep
-last 100; 'latched' = reliable, transient local, keep last 1 (late joiners get the last value).
+last 10000; 'latched' = reliable, transient local, keep last 1 (late joiners get the last value).
 """
 
 CLOCK = "/clock"

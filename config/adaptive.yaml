@@ -1,0 +1,87 @@
+# Ch. 5 adaptive controller with the thesis constants; it needs the 5 kHz control step.
+# Generated: quadftc params ch5_adaptive_loss80. Use with --ros-args --params-file.
+/plant:
+  ros__parameters:
+    model: simplified
+    uncertainty_reading: physical
+    mode: lockstep
+    control_rate: 5000.0
+    physics_substeps: 1
+    duration: 30.0
+    vehicle:
+      mass: 0.612
+      arm_length: 0.305
+      inertia:
+      - 0.0154
+      - 0.0154
+      - 0.0309
+      gravity: 9.81
+      yaw_moment_arm: 0.305
+      drag:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+    actuators:
+      thrust_limited: false
+      thrust_min: -10000.0
+      thrust_max: 10000.0
+    initial:
+      position:
+      - 0.0
+      - 0.0
+      - 0.0
+      velocity:
+      - 0.0
+      - 0.0
+      - 0.0
+      attitude_deg:
+      - 29.999999999999996
+      - 29.999999999999996
+      - 29.999999999999996
+      rates_deg:
+      - 0.0
+      - 0.0
+      - 0.0
+/controller:
+  ros__parameters:
+    controller_type: adaptive
+    vehicle:
+      mass: 0.612
+      arm_length: 0.305
+      inertia:
+      - 0.0154
+      - 0.0154
+      - 0.0309
+      gravity: 9.81
+      yaw_moment_arm: 0.305
+    reference_mode: scenario
+    reference:
+      altitude_initial: 1.0
+      altitude_rate: 0.1
+      attitude_deg:
+      - 10.0
+      - 10.0
+      - 10.0
+    adaptive:
+      c1_z: 302.0
+      c2_z: 18.0
+      gamma_z: 0.01
+      alpha_initial_z: 1.0
+      c1_roll: 416.0
+      c2_roll: 14.0
+      gamma_roll: 0.015
+      alpha_initial_roll: 1.0
+      c1_pitch: 408.0
+      c2_pitch: 15.0
+      gamma_pitch: 0.0146
+      alpha_initial_pitch: 1.0
+      c1_yaw: 390.0
+      c2_yaw: 12.8
+      gamma_yaw: 0.013
+      alpha_initial_yaw: 1.0
+/fault_injector:
+  ros__parameters:
+    scenario: ch5_adaptive_loss80

@@ -1,0 +1,79 @@
+# Thesis defaults (Ch. 4: ka = 5, kb = 30, Table 3-1 vehicle, 1 kHz lockstep, 30 s).
+# Generated: quadftc params ch4_fault_free. Use with --ros-args --params-file.
+/plant:
+  ros__parameters:
+    model: simplified
+    uncertainty_reading: physical
+    mode: lockstep
+    control_rate: 1000.0
+    physics_substeps: 1
+    duration: 30.0
+    vehicle:
+      mass: 0.612
+      arm_length: 0.305
+      inertia:
+      - 0.0154
+      - 0.0154
+      - 0.0309
+      gravity: 9.81
+      yaw_moment_arm: 0.305
+      drag:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
+    actuators:
+      thrust_limited: false
+      thrust_min: -10000.0
+      thrust_max: 10000.0
+    initial:
+      position:
+      - 0.0
+      - 0.0
+      - 0.0
+      velocity:
+      - 0.0
+      - 0.0
+      - 0.0
+      attitude_deg:
+      - 29.999999999999996
+      - 29.999999999999996
+      - 29.999999999999996
+      rates_deg:
+      - 0.0
+      - 0.0
+      - 0.0
+/controller:
+  ros__parameters:
+    controller_type: lyapunov
+    vehicle:
+      mass: 0.612
+      arm_length: 0.305
+      inertia:
+      - 0.0154
+      - 0.0154
+      - 0.0309
+      gravity: 9.81
+      yaw_moment_arm: 0.305
+    reference_mode: scenario
+    reference:
+      altitude_initial: 1.0
+      altitude_rate: 0.1
+      attitude_deg:
+      - 10.0
+      - 10.0
+      - 10.0
+    lyapunov:
+      ka_z: 5.0
+      kb_z: 30.0
+      ka_roll: 5.0
+      kb_roll: 30.0
+      ka_pitch: 5.0
+      kb_pitch: 30.0
+      ka_yaw: 5.0
+      kb_yaw: 30.0
+/fault_injector:
+  ros__parameters:
+    scenario: ""

@@ -1,0 +1,119 @@
+"""Figures in the thesis' style (matplotlib, PNG): altitude and altitude error, Euler angle
+errors, control effort per rotor, adaptive estimates; fault onset marked."""
+
+import math
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+DEG = 180.0 / math.pi
+STYLES = [dict(lw=2.2, ls="-"), dict(lw=1.4, ls="-."), dict(lw=0.9, ls="-"), dict(lw=1.2, ls=":")]
+
+
+def _fault_lines(ax, fault_times):
+    for i, t in enumerate(fault_times or []):
+        ax.axvline(t, color="tab:red", lw=0.8, ls="--", label="fault onset" if i == 0 else None)
+
+
+def _decimate(col, n):
+    step = max(1, len(col) // n)
+    return list(col[::step])
+
+
+def series(trace, points=3000):
+    """The plotted data: a dict of decimated columns (tests check these, not pixels)."""
+    t = _decimate(trace["t"], points)
+    out = {"t": t}
+    for name in ("z", "z_ref", "f1", "f2", "f3", "f4", "alpha1", "alpha2", "alpha3", "alpha4"):
+        out[name] = _decimate(trace[name], points)
+    out["z_error"] = [r - z for r, z in zip(out["z_ref"], out["z"])]
+    for ch in ("roll", "pitch", "yaw"):
+        a, r = _decimate(trace[ch], points), _decimate(trace[ch + "_ref"], points)
+        out[ch + "_error_deg"] = [DEG * (rv - av) for av, rv in zip(a, r)]
+    return out
+
+
+def altitude_figure(runs, path, fault_times=None, title=None):
+    """runs: [(label, series)]. Altitude with reference, and altitude error."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for i, (label, s) in enumerate(runs):
+        st = STYLES[i % len(STYLES)]
+        a1.plot(s["t"], s["z"], label=label, **st)
+        a2.plot(s["t"], s["z_error"], label=label, **st)
+    a1.plot(runs[0][1]["t"], runs[0][1]["z_ref"], color="k", lw=0.8, ls="--", label="reference $z_r$")
+    for ax in (a1, a2):
+        _fault_lines(ax, fault_times)
+        ax.grid(alpha=0.3)
+    a1.set_ylabel("altitude z [m]")
+    a2.set_ylabel("altitude error $z_r - z$ [m]")
+    a2.set_xlabel("time [s]")
+    a1.legend(loc="best", fontsize=8)
+    a1.set_title(title or "Altitude and altitude error")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def attitude_figure(runs, path, fault_times=None, title=None):
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    for ax, ch in zip(axes, ("roll", "pitch", "yaw")):
+        for i, (label, s) in enumerate(runs):
+            ax.plot(s["t"], s[ch + "_error_deg"], label=label, **STYLES[i % len(STYLES)])
+        _fault_lines(ax, fault_times)
+        ax.set_ylabel(f"{ch} error [deg]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[0].set_title(title or "Euler angle errors (reference - actual)")
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def effort_figure(s, path, fault_times=None, title=None):
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i in range(1, 5):
+        ax.plot(s["t"], s[f"f{i}"], label=f"rotor {i}", lw=1.0)
+    _fault_lines(ax, fault_times)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("rotor thrust produced [N]")
+    ax.set_title(title or "Control effort per rotor")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def estimates_figure(s, path, fault_times=None, title=None):
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, ch in enumerate(("z", "roll", "pitch", "yaw"), start=1):
+        ax.plot(s["t"], s[f"alpha{i}"], label=f"$\\hat\\alpha$ {ch}", lw=1.0)
+    _fault_lines(ax, fault_times)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("estimate of 1/b* [-]")
+    ax.set_title(title or "Adaptive estimates")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False):
+    """The standard figures of one trial; returns {name: path}."""
+    s = series(trace)
+    figs = {
+        "altitude": altitude_figure([(label, s)], out_dir / "altitude.png", fault_times),
+        "attitude_errors": attitude_figure([(label, s)], out_dir / "attitude_errors.png", fault_times),
+        "rotor_thrust": effort_figure(s, out_dir / "rotor_thrust.png", fault_times),
+    }
+    if adaptive:
+        figs["estimates"] = estimates_figure(s, out_dir / "estimates.png", fault_times)
+    return figs

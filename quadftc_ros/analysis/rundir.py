@@ -1,0 +1,71 @@
+"""Run folders: one per trial, holding the bag, metrics.json, the exact scenario and parameters,
+provenance (package version, source revision) and the figures."""
+
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..jsonutil import dumps
+
+
+def source_revision():
+    here = Path(__file__).resolve().parents[2]
+    try:
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=5)
+        if rev.returncode != 0:
+            return "unknown"
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+        return rev.stdout.strip() + ("+modified" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance():
+    info = {"package": "quadftc_ros", "version": __version__, "source_revision": source_revision(),
+            "python": platform.python_version(), "command": sys.argv, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    try:
+        from importlib.metadata import version
+        info["rclpy"] = version("ros-jazzy-rclpy")
+    except Exception:  # noqa: BLE001 - a colcon/apt install has no wheel metadata
+        pass
+    return info
+
+
+def _fault_times(scenario):
+    return sorted({e.time for e in scenario.schedule.events})
+
+
+def write_common(run_dir, scenario, result, trace):
+    from .figures import trial_figures
+    run_dir = Path(run_dir)
+    (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2))
+    figs = trial_figures(trace, run_dir, _fault_times(scenario), label=scenario.name,
+                         adaptive=scenario.controller_type == "adaptive")
+    result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
+    (run_dir / "metrics.json").write_text(dumps(result, indent=2))
+
+
+def write_offline_run(scenario, result, trace, out):
+    from ..graph import new_run_dir, write_resolved_scenario
+    run_dir = new_run_dir(out, scenario.name)
+    write_resolved_scenario(scenario, run_dir / "scenario.yaml")
+    write_common(run_dir, scenario, result, trace)
+    return run_dir
+
+
+def finish_run_dir(run_dir, scenario, result):
+    """After a ROS trial: figures from the bag (what was recorded is what is shown)."""
+    from .bagio import read_trace
+    bag = Path(run_dir) / "bag"
+    if not bag.exists():  # --no-bag: nothing recorded to draw from
+        (Path(run_dir) / "provenance.json").write_text(json.dumps(provenance(), indent=2))
+        (Path(run_dir) / "metrics.json").write_text(dumps(result, indent=2))
+        return
+    trace, _ = read_trace(bag, scenario.vehicle.arm_length, scenario.vehicle.yaw_moment_arm)
+    write_common(run_dir, scenario, result, trace)

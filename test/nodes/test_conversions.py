@@ -1,0 +1,68 @@
+"""Message conversions, without rclpy.init."""
+
+import math
+
+import pytest
+
+from quadftc_ros.core.faults import FaultSchedule
+from quadftc_ros.core.model import initial_state
+from quadftc_ros.nodes.conversions import (odometry_from_state, reference_from_pose, pose_from_reference,
+                                           rotor_message, rotor_values, schedule_message,
+                                           state_from_odometry, timeline_from_message)
+from quadftc_ros.core.references import Reference
+
+
+@pytest.mark.parametrize("model", ["simplified", "rigid_body"])
+def test_odometry_round_trip(model):
+    s = initial_state((1.0, -2.0, 3.0), (0.3, -0.1, 0.2), (0.4, -0.3, 1.1), (0.2, -0.5, 0.7))
+    msg = odometry_from_state(12_345_000_000, s, model)
+    assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 345_000_000
+    assert msg.header.frame_id == "world" and msg.child_frame_id == "base_link"
+    st = state_from_odometry(msg)
+    assert st.t == pytest.approx(12.345)
+    assert st.position == pytest.approx(s[0:3], abs=1e-12)
+    assert st.velocity == pytest.approx(s[3:6], abs=1e-12)
+    assert st.euler == pytest.approx(s[6:9], abs=1e-12)
+    if model == "simplified":  # the state holds Euler rates; they come back through body rates
+        assert st.euler_rates == pytest.approx(s[9:12], abs=1e-12)
+
+
+def test_level_body_twist_equals_world_velocity():
+    s = initial_state(velocity=(1.0, 2.0, 3.0))
+    msg = odometry_from_state(0, s, "simplified")
+    t = msg.twist.twist.linear
+    assert (t.x, t.y, t.z) == pytest.approx((1.0, 2.0, 3.0))
+    q = msg.pose.pose.orientation
+    assert (q.x, q.y, q.z, q.w) == pytest.approx((0, 0, 0, 1))
+
+
+def test_non_finite_odometry_is_refused():
+    msg = odometry_from_state(0, initial_state(), "simplified")
+    msg.pose.pose.position.z = math.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        state_from_odometry(msg)
+
+
+def test_rotor_message_validation():
+    msg = rotor_message(0, (1.0, 2.0, 3.0, 4.0))
+    assert rotor_values(msg) == (1.0, 2.0, 3.0, 4.0)
+    msg.effort = [1.0, 2.0]
+    with pytest.raises(ValueError, match="4 effort values"):
+        rotor_values(msg)
+    msg.effort = [1.0, 2.0, math.inf, 4.0]
+    with pytest.raises(ValueError, match="non-finite"):
+        rotor_values(msg)
+
+
+def test_schedule_message_round_trip():
+    sched = FaultSchedule.from_dicts([
+        {"time": 10.0, "type": "rotor_loss", "rotors": [2, 3], "effectiveness": 0.2},
+        {"time": 12.5, "type": "uncertainty", "mass_scale": 0.5}])
+    tl = timeline_from_message(schedule_message(sched.timeline))
+    assert tl == list(sched.timeline)
+
+
+def test_reference_pose_round_trip():
+    ref = Reference((2.0, 0.1, -0.2, 0.3))
+    back = reference_from_pose(pose_from_reference(0, ref))
+    assert back.value == pytest.approx(ref.value, abs=1e-12)

@@ -1,0 +1,139 @@
+"""Nodes in a private rclpy context: parameters refused by rclpy, fault commands fuzzed."""
+
+import json
+import math
+import random
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from rclpy.parameter import Parameter  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from quadftc_ros.nodes import topics as T  # noqa: E402
+from quadftc_ros.nodes.common import COMMANDS, LATCHED, make_executor  # noqa: E402
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def spin_until(executor, cond, timeout=10.0):
+    end = time.monotonic() + timeout
+    while not cond() and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.01)
+    return cond()
+
+
+def test_controller_gains_validated_and_changed_live(context):
+    from quadftc_ros.nodes.controller import ControllerNode
+    node = ControllerNode(context=context)
+    try:
+        bad = [("lyapunov.ka_z", -1.0), ("lyapunov.kb_roll", 0.0), ("lyapunov.ka_yaw", math.nan),
+               ("lyapunov.kb_z", math.inf), ("adaptive.gamma_z", 5e6)]
+        for name, value in bad:
+            (res,) = node.set_parameters([Parameter(name, value=value)])
+            assert not res.successful, name
+            assert res.reason, name
+        assert node.law.gains.ka[0] == 5.0
+        (res,) = node.set_parameters([Parameter("lyapunov.ka_z", value=7.5)])
+        assert res.successful
+        assert node.law.gains.ka[0] == 7.5
+        (res,) = node.set_parameters([Parameter("reference_mode", value="joystick")])
+        assert not res.successful and "reference_mode: must be one of" in res.reason
+        (res,) = node.set_parameters([Parameter("controller_type", value="adaptive")])
+        assert not res.successful  # read-only while running
+    finally:
+        node.destroy_node()
+
+
+def test_out_of_range_range_reason_comes_from_rclpy(context):
+    from quadftc_ros.nodes.controller import ControllerNode
+    node = ControllerNode(context=context)
+    try:
+        (res,) = node.set_parameters([Parameter("lyapunov.ka_z", value=-3.0)])
+        assert not res.successful
+        assert "range" in res.reason.lower() or "lyapunov.ka_z" in res.reason
+    finally:
+        node.destroy_node()
+
+
+def test_bad_startup_parameters_refuse_to_start(context):
+    from quadftc_ros.nodes.plant import PlantNode
+    with pytest.raises(Exception, match="initial.attitude_deg|range"):
+        PlantNode(context=context, parameter_overrides=[
+            Parameter("initial.attitude_deg", value=[95.0, 0.0, 0.0])])
+    with pytest.raises(ValueError, match="thrust_min must be below"):
+        PlantNode(context=context, parameter_overrides=[
+            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_min", value=5.0),
+            Parameter("actuators.thrust_max", value=1.0)])
+
+
+def random_command(rng):
+    """Malformed or out-of-range fault commands of many shapes."""
+    kind = rng.randrange(9)
+    if kind == 0:
+        return "".join(chr(rng.randrange(1, 0x250)) for _ in range(rng.randrange(0, 60)))
+    if kind == 1:
+        return json.dumps({"type": "rotor_loss", "rotors": [rng.choice([0, 5, -1, 2.5, "x", None])],
+                           "effectiveness": 0.5})
+    if kind == 2:
+        return json.dumps({"type": "rotor_loss", "rotors": [1],
+                           "effectiveness": rng.choice([0.0, -0.1, 1.01, 7, "half", None])})
+    if kind == 3:
+        return json.dumps({"type": rng.choice(["explode", "", None, 3]), "rotors": [1]})
+    if kind == 4:
+        return '{"type": "channel_loss", "channels": [1], "effectiveness": NaN}'
+    if kind == 5:
+        return json.dumps({"type": "uncertainty", "mass_scale": rng.choice([0, -1, 11, "big"])})
+    if kind == 6:
+        return json.dumps({"type": "clear", "time": rng.choice([-5, "soon", [1]])})
+    if kind == 7:
+        return json.dumps([rng.random() for _ in range(rng.randrange(5))])
+    return "{" * rng.randrange(1, 50)
+
+
+def test_fault_injector_survives_1000_bad_commands(context):
+    from quadftc_ros.nodes.fault_injector import FaultInjectorNode
+    inj = FaultInjectorNode(context=context, parameter_overrides=[
+        Parameter("events", value='[{time: 100.0, type: rotor_loss, rotors: [2], effectiveness: 0.7}]')])
+    probe = rclpy.create_node("probe", context=context)
+    executor = make_executor(context)
+    executor.add_node(inj)
+    executor.add_node(probe)
+    results, schedules = [], []
+    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
+    probe.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, lambda m: schedules.append(list(m.data)), LATCHED)
+    pub = probe.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
+    try:
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and schedules)
+        before = (inj.schedule.timeline, inj.cursor.state)
+        rng = random.Random(7)
+        n = 1000
+        for i in range(n):
+            pub.publish(String(data=random_command(rng)))
+            if i % 20 == 0:
+                spin_until(executor, lambda: len(results) >= i - 100, timeout=5)
+        assert spin_until(executor, lambda: len(results) >= n, timeout=60)
+        assert len(results) == n
+        assert all(r["accepted"] is False and r["reason"] for r in results)
+        assert inj.refused == n and inj.accepted == 0
+        assert (inj.schedule.timeline, inj.cursor.state) == before
+        assert len(schedules) == 1  # the schedule was never republished
+        # Still alive and listening: a valid command is accepted afterwards.
+        pub.publish(String(data='{"type": "rotor_loss", "rotors": [3], "effectiveness": 0.4, "time": 50}'))
+        assert spin_until(executor, lambda: len(results) > n)
+        assert results[-1]["accepted"] is True
+        assert inj.schedule.state_at(50_000_000_000).rotor_effectiveness == (1.0, 1.0, 0.4, 1.0)
+    finally:
+        executor.shutdown()
+        inj.destroy_node()
+        probe.destroy_node()

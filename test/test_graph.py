@@ -1,0 +1,145 @@
+"""Whole-graph tests: real nodes in separate processes over real DDS."""
+
+import json
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.core.scenario import load_scenario  # noqa: E402
+from quadftc_ros.graph import run_ros_trial, stop_processes, write_params_file  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+CHANNELS = ("z", "roll", "pitch", "yaw")
+
+
+def assert_agree(a, b, tol=1e-9):
+    for ch in CHANNELS:
+        assert a["final_error"][ch] == pytest.approx(b["final_error"][ch], abs=tol), ch
+    assert a["meets_5pct"] == b["meets_5pct"]
+    assert a["steps"] == b["steps"]
+    assert a["diverged"] == b["diverged"]
+
+
+def test_lockstep_processes_agree_with_offline_fixed_gain(tmp_path):
+    # The rotor fault at 10 s falls inside the 11 s run.
+    sc = load_scenario("ch4_rotor_2_loss50", {"duration": 11.0})
+    offline, _ = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, composed=False, out=tmp_path, record=True)
+    assert_agree(ros, offline)
+    assert ros["peak_error_after_fault"]["roll"] == pytest.approx(offline["peak_error_after_fault"]["roll"], abs=1e-9)
+    assert ros["settings"]["engine"] == "ros"
+    assert (run_dir / "bag" / "metadata.yaml").is_file()
+
+
+def test_lockstep_composed_agrees_with_offline_adaptive():
+    # 80% loss of every channel at 5 s; the adaptive law at its 5 kHz step.
+    sc = load_scenario("ch5_adaptive_loss80", {"duration": 5.5})
+    offline, _ = run_offline(sc)
+    ros, _ = run_ros_trial(sc, composed=True)
+    assert_agree(ros, offline)
+    assert ros["final_estimates"] == pytest.approx(offline["final_estimates"], abs=1e-9)
+    assert ros["settings"]["engine"] == "ros-composed"
+
+
+def _start(node, params_file, log):
+    cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
+    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def test_fault_command_topic_changes_effectiveness_and_response(tmp_path):
+    """No scenario faults: a rotor fault published on the command topic must reach the plant."""
+    from std_msgs.msg import Float64MultiArray, String
+    from quadftc_ros.nodes import topics as T
+    from quadftc_ros.nodes.common import COMMANDS, LATCHED, make_executor
+
+    sc = load_scenario("ch4_fault_free", {"duration": 5.0})
+    resolved = tmp_path / "scenario.yaml"
+    from quadftc_ros.graph import node_parameters, write_resolved_scenario
+    write_resolved_scenario(sc, resolved)
+    params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
+    params_file = write_params_file(params, tmp_path / "params.yaml")
+    logs = [open(tmp_path / f"{n}.log", "w") for n in ("recorder", "fault_injector", "controller", "plant")]
+    procs = {}
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    probe = rclpy.create_node("fault_probe", context=ctx)
+    ex = make_executor(ctx)
+    ex.add_node(probe)
+    results, eff = [], []
+    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
+    probe.create_subscription(Float64MultiArray, T.EFFECTIVENESS, lambda m: eff.append(list(m.data)), LATCHED)
+    pub = probe.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
+
+    def spin_until(cond, timeout):
+        end = time.monotonic() + timeout
+        while not cond() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        return cond()
+
+    try:
+        for node, log in zip(("recorder", "fault_injector", "controller"), logs):
+            procs[node] = _start(node, params_file, log)
+        assert spin_until(lambda: pub.get_subscription_count() > 0 and eff, 30)
+        assert eff[-1] == [1.0, 1.0, 1.0, 1.0]
+        pub.publish(String(data="{type: rotor_loss, rotors: [1, 2, 3, 4], effectiveness: 0.5, time: 2.0}"))
+        pub.publish(String(data='{"type": "rotor_loss", "rotors": [9], "effectiveness": 0.5}'))
+        assert spin_until(lambda: len(results) >= 2, 10)
+        assert results[0]["accepted"] is True
+        assert results[1]["accepted"] is False and "1..4" in results[1]["reason"]
+        procs["plant"] = _start("plant", params_file, logs[3])
+        recorder = procs["recorder"]
+        end = time.monotonic() + 120
+        while recorder.poll() is None and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        assert recorder.returncode == 0
+        spin_until(lambda: eff[-1] == [0.5] * 4, 5)
+        assert eff[-1] == [0.5, 0.5, 0.5, 0.5]
+    finally:
+        stop_processes(procs.values())
+        for log in logs:
+            log.close()
+        ex.shutdown()
+        probe.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["diverged"] is False and metrics["steps"] == 5000
+    # All four rotors at 50% from 2 s: e_ss = g (1/b - 1) / (1 + ka kb) with ka=5, kb=30.
+    assert metrics["final_error"]["z"] == pytest.approx(9.81 / 151, rel=0.01)
+    assert metrics["peak_error_after_fault"]["z"] is not None
+
+
+@pytest.mark.skipif(not any(os.access(os.path.join(p, "colcon"), os.X_OK)
+                            for p in [os.path.dirname(sys.executable), *os.environ.get("PATH", "").split(os.pathsep)]),
+                    reason="colcon not installed")
+def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    ws = tmp_path / "ws"
+    (ws / "src").mkdir(parents=True)
+    os.symlink(repo, ws / "src" / "quadftc_ros")
+    colcon = os.path.join(os.path.dirname(sys.executable), "colcon")
+    if not os.access(colcon, os.X_OK):
+        colcon = "colcon"
+    env = dict(os.environ, COLCON_HOME=str(tmp_path / "colcon_home"))
+    r = subprocess.run([colcon, "build", "--base-paths", "src", "--build-base", "build",
+                        "--install-base", "install"], cwd=ws, env=env, capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    lib = ws / "install" / "quadftc_ros" / "lib" / "quadftc_ros"
+    for exe in ("plant", "controller", "fault_injector", "recorder", "quadftc"):
+        assert os.access(lib / exe, os.X_OK), exe
+    share = ws / "install" / "quadftc_ros" / "share"
+    assert (share / "ament_index" / "resource_index" / "packages" / "quadftc_ros").is_file()
+    assert (share / "quadftc_ros" / "package.xml").is_file()
+    assert (share / "quadftc_ros" / "config" / "scenarios" / "ch4_fault_free.yaml").is_file()
+    assert (share / "quadftc_ros" / "launch" / "trial.launch.py").is_file()
+    # The installed entry point runs and refuses a bad parameter with its reason.
+    r = subprocess.run([str(lib / "controller"), "--ros-args", "-p", "state_timeout:=-1.0"],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode != 0
+    assert "state_timeout" in (r.stdout + r.stderr)
