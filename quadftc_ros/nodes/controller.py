@@ -77,6 +77,7 @@ class ControllerNode(Node):
         self._last_state_wall = None
         self._stale = False
         self._bad_inputs = 0
+        self._msgs = {"u": WrenchStamped(), "ref": PoseStamped(), "v": Float64()}  # reused every step
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
         self.create_timer(0.2, self._watch)
@@ -139,10 +140,13 @@ class ControllerNode(Node):
         self._publish(t_ns, out, ref)
 
     def _publish(self, t_ns, out, ref):
-        self.pub_cmd.publish(rotor_message(t_ns, mix(out.u)))
-        self.pub_u.publish(wrench_message(t_ns, out.u, self.vehicle))
-        self.pub_ref.publish(pose_from_reference(t_ns, ref))
-        self.pub_v.publish(Float64(data=out.lyapunov))
+        m = self._msgs
+        m["cmd"] = rotor_message(t_ns, mix(out.u), m.get("cmd"))
+        self.pub_cmd.publish(m["cmd"])
+        self.pub_u.publish(wrench_message(t_ns, out.u, self.vehicle, msg=m["u"]))
+        self.pub_ref.publish(pose_from_reference(t_ns, ref, msg=m["ref"]))
+        m["v"].data = out.lyapunov
+        self.pub_v.publish(m["v"])
         if self.pub_est is not None:
             self.pub_est.publish(labelled_array(out.estimates, "alpha_hat z,roll,pitch,yaw"))
         if not all(math.isfinite(u) for u in out.u):

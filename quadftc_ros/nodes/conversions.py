@@ -17,9 +17,12 @@ from .common import ns_to_stamp, stamp_to_ns
 from .topics import ROTOR_NAMES
 
 
-def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_link"):
-    """Odometry per REP-105: pose in ``frame_id``, twist in the body frame ``child_frame_id``."""
-    msg = Odometry()
+def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_link", msg=None):
+    """Odometry per REP-105: pose in ``frame_id``, twist in the body frame ``child_frame_id``.
+
+    ``msg``: a message to fill in place (building a new Odometry costs more than the physics).
+    """
+    msg = msg or Odometry()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
@@ -54,18 +57,19 @@ def state_from_odometry(msg, t_origin_ns=0):
     return VehicleState(t, (p.position.x, p.position.y, p.position.z), vel, (roll, pitch, yaw), rates)
 
 
-def euler_message(t_ns, s, frame_id="world"):
-    msg = Vector3Stamped()
+def euler_message(t_ns, s, frame_id="world", msg=None):
+    msg = msg or Vector3Stamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.vector.x, msg.vector.y, msg.vector.z = s[6], s[7], s[8]
     return msg
 
 
-def rotor_message(t_ns, thrust):
-    msg = JointState()
+def rotor_message(t_ns, thrust, msg=None):
+    if msg is None:
+        msg = JointState()
+        msg.name = list(ROTOR_NAMES)
     ns_to_stamp(t_ns, msg.header.stamp)
-    msg.name = list(ROTOR_NAMES)
     msg.effort = [float(f) for f in thrust]
     return msg
 
@@ -82,8 +86,8 @@ def rotor_values(msg):
     return values
 
 
-def wrench_message(t_ns, u, params, frame_id="base_link"):
-    msg = WrenchStamped()
+def wrench_message(t_ns, u, params, frame_id="base_link", msg=None):
+    msg = msg or WrenchStamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.wrench.force.z = u[0]
@@ -99,8 +103,8 @@ def u_from_wrench(msg, params):
             w.torque.z / params.yaw_moment_arm)
 
 
-def pose_from_reference(t_ns, ref, frame_id="world"):
-    msg = PoseStamped()
+def pose_from_reference(t_ns, ref, frame_id="world", msg=None):
+    msg = msg or PoseStamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.pose.position.z = ref.value[0]

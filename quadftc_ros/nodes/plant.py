@@ -78,6 +78,7 @@ class PlantNode(Node):
         self._latest_cmd_wall = None
         self._failsafe_active = False
         self._clock_msg = Clock()
+        self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * 4))  # reused every step
         self._status("waiting")
         if self.mode == "lockstep":
             self.create_timer(0.05, self._lockstep_watch)
@@ -99,9 +100,10 @@ class PlantNode(Node):
         s = self.sim.plant.state
         ns_to_stamp(t_ns, self._clock_msg.clock)
         self.pub_clock.publish(self._clock_msg)
-        self.pub_odom.publish(odometry_from_state(t_ns, s, self.model, self.frame_id, self.child_frame_id))
-        self.pub_euler.publish(euler_message(t_ns, s, self.frame_id))
-        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust))
+        odom, euler, thrust = self._msgs
+        self.pub_odom.publish(odometry_from_state(t_ns, s, self.model, self.frame_id, self.child_frame_id, odom))
+        self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, euler))
+        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust, thrust))
 
     # -- inputs -----------------------------------------------------------------------------
     def _on_schedule(self, msg):

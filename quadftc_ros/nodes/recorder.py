@@ -35,9 +35,11 @@ RECORDED = {
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
 LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
-# Only these are decoded live (for the trace); the rest go to the bag untouched.
-DECODED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES,
-           T.FAULT_SCHEDULE, T.TRIAL_STATUS}
+# The trace is built from these. Status and schedule are decoded as they come; the per-step
+# topics are kept serialized and decoded after the trial, off the lockstep loop's critical path.
+LIVE = {T.FAULT_SCHEDULE, T.TRIAL_STATUS}
+DEFERRED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES}
+QUIET_PERIOD = 0.3  # s without messages after the final status before the trace is closed
 
 
 def ros_type_name(cls):
@@ -91,6 +93,8 @@ class RecorderNode(Node):
         self.on_done = None  # called once the trial's metrics are written
         self.result = None
         self._last_sim_ns = 0
+        self._deferred = []  # (topic, message class, serialized bytes), in arrival order
+        self._last_message_wall = time.monotonic()
         self._final = None
         self._final_wall = None
         self._t0 = time.perf_counter()
@@ -101,21 +105,27 @@ class RecorderNode(Node):
 
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
-        decode = topic in DECODED
+        live, deferred = topic in LIVE, topic in DEFERRED
+        stamped = cls is Odometry  # bag time: sim time of the newest state (cheap to peek at)
 
         def on_message(data):
-            msg = None
-            if decode:
-                msg = deserialize_message(data, cls)
-                if hasattr(msg, "header"):  # bag time = sim time of the newest decoded stamp
-                    self._last_sim_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            self._last_message_wall = time.monotonic()
+            if stamped:
+                self._last_sim_ns = _peek_stamp(data)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
-            if decode:
-                self.assembler.feed(topic, msg)
+            if deferred:
+                self._deferred.append((topic, cls, bytes(data)))
+            elif live:
+                self.assembler.feed(topic, deserialize_message(data, cls))
                 if topic == T.TRIAL_STATUS:
                     self._on_status()
         return on_message
+
+    def _decode_deferred(self):
+        for topic, cls, data in self._deferred:
+            self.assembler.feed(topic, deserialize_message(data, cls))
+        self._deferred.clear()
 
     def _on_status(self):
         st = self.assembler.status or {}
@@ -126,15 +136,15 @@ class RecorderNode(Node):
     def _check_done(self):
         if self._final is None or self.done:
             return
-        t_end = self._final.get("t_ns")
-        complete = t_end is not None and self.assembler.complete_until(t_end)
-        if complete or time.monotonic() - self._final_wall > 5.0:
+        now = time.monotonic()
+        if now - self._last_message_wall > QUIET_PERIOD or now - self._final_wall > 5.0:
             self.finish()
 
     def finish(self):
         """Compute the metrics (when a scenario is known), write them, close the bag."""
         if self.done:
             return
+        self._decode_deferred()
         st = self._final or {}
         if self.scenario is not None and st.get("state") != "failed":
             trace = self.assembler.trace(st.get("t_ns"))
@@ -156,6 +166,15 @@ class RecorderNode(Node):
             self.bag.close()
             self.get_logger().info(f"bag closed: {self.bag.path} ({self.bag.count} messages)")
             self.bag = None
+
+
+def _peek_stamp(data):
+    """header.stamp of a serialized stamped message without decoding all of it: after the
+    4-byte CDR encapsulation header come header.stamp.sec (int32) and .nanosec (uint32)."""
+    order = "little" if data[1] & 1 else "big"  # encapsulation kind: 0x0001 = CDR_LE
+    sec = int.from_bytes(data[4:8], order, signed=True)
+    nanosec = int.from_bytes(data[8:12], order)
+    return sec * 1_000_000_000 + nanosec
 
 
 def main(args=None):

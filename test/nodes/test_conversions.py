@@ -66,3 +66,11 @@ def test_reference_pose_round_trip():
     ref = Reference((2.0, 0.1, -0.2, 0.3))
     back = reference_from_pose(pose_from_reference(0, ref))
     assert back.value == pytest.approx(ref.value, abs=1e-12)
+
+
+def test_recorder_stamp_peek_matches_deserialization():
+    from rclpy.serialization import serialize_message
+    from quadftc_ros.nodes.recorder import _peek_stamp
+    for t_ns in (0, 1_000_000, 12_345_678_901, 2**31 * 1_000_000_000 - 1):
+        msg = odometry_from_state(t_ns, initial_state(), "simplified")
+        assert _peek_stamp(serialize_message(msg)) == t_ns

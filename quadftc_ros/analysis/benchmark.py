@@ -1,0 +1,122 @@
+"""Benchmarks that print figures (no pass/fail): the offline engine and the ROS graph.
+
+    quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
+    quadftc benchmark --what ros    30 s lockstep trial at 1 kHz in processes and composed, beside
+                                    a bare three-hop message loop measured in the same run
+"""
+
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from ..core.engine import run_offline
+from ..core.scenario import list_scenarios, load_scenario
+
+
+def _timed(name):
+    t0 = time.perf_counter()
+    r, _ = run_offline(load_scenario(name))
+    return name, time.perf_counter() - t0, r["steps"]
+
+
+def bench_core(jobs=1):
+    times = [_timed("ch4_rotor_1_loss50")[1] for _ in range(3)]
+    print(f"offline 30 s fixed-gain trial at 1 kHz (ch4_rotor_1_loss50): best {min(times):.3f} s, "
+          f"median {sorted(times)[1]:.3f} s of 3 (goal < 1 s); {30000 / min(times):,.0f} steps/s")
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
+    t0 = time.perf_counter()
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as pool:
+            rows = list(pool.map(_timed, names))
+    else:
+        rows = [_timed(n) for n in names]
+    total = time.perf_counter() - t0
+    steps = sum(r[2] for r in rows)
+    print(f"offline Ch. 3-5 catalogue: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall "
+          f"with {jobs} job(s) (goal < 60 s); slowest {max(rows, key=lambda r: r[1])[0]} "
+          f"{max(r[1] for r in rows):.2f} s")
+
+
+# -- the bare three-hop loop: a -> b -> c -> a, tiny stamped messages ---------------------------
+
+def loop_node(role, n_steps):
+    import rclpy
+    from std_msgs.msg import Header
+    from ..nodes.common import RELIABLE, make_executor
+    rclpy.init()
+    node = rclpy.create_node(f"loop_{role}")
+    src, dst = {"a": ("/bench/c2a", "/bench/a2b"), "b": ("/bench/a2b", "/bench/b2c"),
+                "c": ("/bench/b2c", "/bench/c2a")}[role]
+    pub = node.create_publisher(Header, dst, RELIABLE)
+    state = {"k": 0, "t0": None, "done": False}
+
+    def relay(msg):
+        if role == "a":
+            state["k"] += 1
+            if state["k"] == 100:
+                state["t0"] = time.perf_counter()
+            if state["k"] >= n_steps:
+                dt = time.perf_counter() - state["t0"]
+                print(f"{(n_steps - 100) / dt:.1f}", flush=True)
+                state["done"] = True
+                return
+        pub.publish(msg)
+
+    node.create_subscription(Header, src, relay, RELIABLE)
+    ex = make_executor()
+    ex.add_node(node)
+    start = time.monotonic()
+    while not state["done"] and time.monotonic() - start < 120:
+        if role == "a" and state["k"] == 0 and pub.get_subscription_count() > 0:
+            sub_ok = node.count_publishers(src) > 0
+            if sub_ok:
+                state["k"] = 1
+                pub.publish(Header())
+        ex.spin_once(timeout_sec=0.01 if role == "a" and state["k"] == 0 else 0.1)
+        if role != "a" and node.count_subscribers(dst) == 0 and time.monotonic() - start > 5:
+            break
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def bare_loop_processes(n_steps=20000):
+    procs = [subprocess.Popen([sys.executable, "-m", "quadftc_ros.analysis.benchmark", "loop", r, str(n_steps)],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+             for r in ("b", "c", "a")]
+    out, _ = procs[2].communicate(timeout=180)
+    for p in procs[:2]:
+        p.terminate()
+        p.wait(10)
+    return float(out.strip().splitlines()[-1])
+
+
+def bench_ros():
+    from ..graph import run_ros_trial
+    sc = load_scenario("ch4_rotor_1_loss50")
+    ceiling = bare_loop_processes()
+    print(f"bare three-hop rclpy loop, 3 processes: {ceiling:,.0f} round trips/s")
+    for composed in (False, True):
+        r, _ = run_ros_trial(sc, composed=composed)
+        # wall_time includes process start and discovery; steps/s is over the trial itself
+        rate = r["steps"] / r["wall_time"]
+        label = "composed (1 process)" if composed else "separate processes (4)"
+        print(f"lockstep 30 s trial at 1 kHz, {label}: {r['wall_time']:.1f} s wall incl. start-up, "
+              f"{rate:,.0f} steps/s, real-time factor {30.0 / r['wall_time']:.2f}, "
+              f"{100 * rate / ceiling:.0f}% of the bare loop")
+
+
+def main(what="all", jobs=1):
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if what in ("core", "all"):
+        bench_core(jobs)
+    if what in ("ros", "all"):
+        bench_ros()
+    return 0
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "loop":
+        loop_node(sys.argv[2], int(sys.argv[3]))
