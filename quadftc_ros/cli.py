@@ -88,6 +88,31 @@ def cmd_reproduce(args):
     return 0
 
 
+def cmd_report(args):
+    from .analysis.report import report
+    metrics, figs = report(args.paths, args.out)
+    if args.json:
+        print(dumps(metrics))
+        return 0
+    for m in metrics:
+        fe = m["final_error"]
+        print(f"{m['label']} ({m['source']}): {m['steps']} steps to t={m['final_time']:.3f} s; final error "
+              + " ".join(f"{c}={'nan' if fe[c] is None else format(fe[c], '+.4g')}{'' if m['meets_5pct'][c] else '(!)'}"
+                         for c in ("z", "roll", "pitch", "yaw"))
+              + (" DIVERGED" if m["diverged"] else ""))
+    print(f"figures: {', '.join(str(p) for p in figs.values())}")
+    return 0
+
+
+def cmd_campaign(args):
+    from .analysis.campaign import run_campaign
+    results, figures = run_campaign(args.group, engine=args.engine, out=args.out, jobs=args.jobs)
+    bad = [n for n, r in results.items() if r["diverged"]]
+    print(f"{len(results)} scenario(s); summary: {args.out}/summary.md, {args.out}/summary.csv; "
+          f"{len(figures)} figure(s) in {args.out}/figures" + (f"; diverged: {', '.join(bad)}" if bad else ""))
+    return 0
+
+
 def cmd_benchmark(args):
     from .analysis.benchmark import main as bench
     return bench(args.what, args.jobs)
@@ -119,6 +144,17 @@ def build_parser():
     r.add_argument("--jobs", type=int, default=2)
     r.add_argument("--no-figures", action="store_true")
     r.set_defaults(func=cmd_reproduce)
+    rp = sub.add_parser("report", help="metrics and overlay figures from bags or run folders")
+    rp.add_argument("paths", nargs="+", help="bag folders or run folders")
+    rp.add_argument("--out", default="report", help="folder for the overlay figures")
+    rp.add_argument("--json", action="store_true", help="print the metrics as one JSON list")
+    rp.set_defaults(func=cmd_report)
+    c = sub.add_parser("campaign", help="run a group of scenarios with a summary table and figures")
+    c.add_argument("group", choices=("ch3", "ch4", "ch5", "ch6", "all"))
+    c.add_argument("--engine", choices=("offline", "ros"), default="offline")
+    c.add_argument("--out", default="runs/campaign")
+    c.add_argument("--jobs", type=int, default=2, help="offline engine: parallel processes")
+    c.set_defaults(func=cmd_campaign)
     b = sub.add_parser("benchmark", help="print speed figures")
     b.add_argument("--what", choices=("core", "ros", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)

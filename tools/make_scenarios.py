@@ -103,8 +103,11 @@ def main():
         "ch5_adaptive_loss80_uncertainty80": ("80% loss and 80% uncertainty at 5 s", [loss(0.2), unc(0.2)], "Fig. 5-9"),
     }
     for name, (label, events, fig) in ch5.items():
+        # A plant at 0.2x mass and inertia has 5x the loop gain: at 5 kHz the discrete law diverges
+        # 5 ms after the change, so this one case runs at 10 kHz (docs/reproduction.md).
+        rate = 10000.0 if name == "ch5_adaptive_uncertainty80" else 5000.0
         write(name, f"Ch. 5 adaptive controller, {label}", 5,
-              {"control_rate": 5000.0, "controller": adaptive, "events": events},
+              {"control_rate": rate, "controller": adaptive, "events": events},
               {"source": fig, "figure": fig,
                "note": "The thesis gives figures only; it reports an altitude error close to the fault-free one."})
     write("ch5_fixed_loss80", "Ch. 5 fixed-gain side of Fig. 5-8: ka=5, kb=30, 80% loss of all channels at 5 s", 5,

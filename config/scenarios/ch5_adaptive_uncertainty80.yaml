@@ -3,7 +3,7 @@
 name: ch5_adaptive_uncertainty80
 description: Ch. 5 adaptive controller, 80% uncertainty at 5 s
 chapter: 5
-control_rate: 5000.0
+control_rate: 10000.0
 controller:
   type: adaptive
   c1: [302.0, 416.0, 408.0, 390.0]

@@ -1,0 +1,55 @@
+"""quadftc report: metrics and overlay figures from bags or run folders, without re-running.
+
+A run folder's scenario.yaml supplies the criterion and labels; a bare bag (e.g. from
+`ros2 bag record`) is judged against its own final reference.
+"""
+
+import math
+from pathlib import Path
+
+from ..core.metrics import compute_metrics
+from ..core.scenario import load_scenario
+from .bagio import find_bag, read_trace
+from .figures import altitude_figure, attitude_figure, series
+
+
+def analyse(path):
+    """(label, metrics dict, series) for one bag or run folder."""
+    p = Path(path)
+    bag = find_bag(p)
+    scenario_file = bag.parent / "scenario.yaml"
+    scenario = load_scenario(str(scenario_file)) if scenario_file.is_file() else None
+    v = scenario.vehicle if scenario else None
+    trace, asm = read_trace(bag, v.arm_length if v else 0.305, v.yaw_moment_arm if v else 0.305)
+    if scenario:
+        crit_alt, crit_ang, frac = scenario.criterion_altitude, scenario.criterion_angle_deg, scenario.criterion_fraction
+        label = scenario.name
+    else:
+        crit_alt = abs(trace["z_ref"][-1]) or 1.0
+        crit_ang = max(abs(math.degrees(trace[c][-1])) for c in ("roll_ref", "pitch_ref", "yaw_ref")) or 1.0
+        frac = 0.05
+        label = bag.name if bag.name != "bag" else bag.parent.name
+    status = asm.status or {}
+    fault = asm.first_fault_ns
+    m = compute_metrics(trace, criterion_altitude=crit_alt, criterion_angle_deg=crit_ang, fraction=frac,
+                        fault_time=None if fault is None else fault * 1e-9,
+                        diverged=status.get("state") == "diverged", divergence_reason=status.get("reason"))
+    m.update({"source": str(p), "label": label, "steps": max(0, len(trace) - 1), "final_time": trace["t"][-1],
+              "topics": dict(sorted(asm.counts.items())), "fault_time": None if fault is None else fault * 1e-9})
+    return label, m, series(trace)
+
+
+def report(paths, out="report"):
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs, metrics, faults = [], [], set()
+    for p in paths:
+        label, m, s = analyse(p)
+        runs.append((label, s))
+        metrics.append(m)
+        if m["fault_time"] is not None:
+            faults.add(m["fault_time"])
+    title = " vs ".join(label for label, _ in runs)
+    figs = {"altitude": altitude_figure(runs, out / "altitude.png", sorted(faults), title),
+            "attitude_errors": attitude_figure(runs, out / "attitude_errors.png", sorted(faults), title)}
+    return metrics, figs
