@@ -71,7 +71,8 @@ def read_trace(path, arm_length=0.305, yaw_moment_arm=0.305):
     finally:
         reader.close()
     status = asm.status or {}
-    trace = asm.trace(status.get("t_ns"))
+    final = status.get("state") in ("finished", "diverged")  # an interrupted trial has no final status
+    trace = asm.trace(status.get("t_ns") if final else None)
     if not len(trace):
         raise BagError(f"{bag}: no complete control step in the bag")
     return trace, asm

@@ -1,0 +1,248 @@
+"""Trials as data: bags, run folders, metrics from bags, report, SIGINT, foreign bags."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("rclpy")
+pytest.importorskip("rosbags")
+
+from quadftc_ros.analysis.bagio import BagError, read_trace, topic_counts  # noqa: E402
+from quadftc_ros.analysis.figures import series  # noqa: E402
+from quadftc_ros.analysis.report import analyse, report  # noqa: E402
+from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.core.metrics import compute_metrics  # noqa: E402
+from quadftc_ros.core.scenario import load_scenario  # noqa: E402
+from quadftc_ros.graph import run_ros_trial  # noqa: E402
+from quadftc_ros.nodes import topics as T  # noqa: E402
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+CH = ("z", "roll", "pitch", "yaw")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """One recorded ROS trial (processes), shared by the tests below."""
+    sc = load_scenario("ch4_rotor_3_loss50", {"duration": 12.0})
+    result, run_dir = run_ros_trial(sc, out=tmp_path_factory.mktemp("runs"))
+    return sc, result, run_dir
+
+
+def test_run_folder_contents(run):
+    sc, result, run_dir = run
+    for name in ("metrics.json", "scenario.yaml", "params.yaml", "provenance.json", "altitude.png",
+                 "attitude_errors.png", "rotor_thrust.png", "bag/metadata.yaml"):
+        assert (run_dir / name).is_file(), name
+    prov = json.loads((run_dir / "provenance.json").read_text())
+    assert prov["version"] and prov["source_revision"]
+    assert load_scenario(str(run_dir / "scenario.yaml")).duration == 12.0  # the exact scenario run
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["final_error"] == pytest.approx(result["final_error"])
+
+
+def test_bag_has_every_topic_with_expected_counts(run):
+    sc, _, run_dir = run
+    counts, types = topic_counts(run_dir)
+    steps = sc.steps + 1  # states at t_0 .. t_N
+    for topic in (T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV):
+        assert abs(counts[topic] - steps) <= 0.01 * steps, topic
+    for topic in (T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.DIAGNOSTICS):
+        assert counts.get(topic, 0) >= 1, topic
+    assert types[T.ODOM] == "nav_msgs/msg/Odometry"
+    # The effectiveness topic switched at the fault: nominal first, rotor 3 at 0.5 after.
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(run_dir / "bag") as r:
+        conns = [c for c in r.connections if c.topic == T.EFFECTIVENESS]
+        effs = [list(ts.deserialize_cdr(raw, c.msgtype).data) for c, _, raw in r.messages(connections=conns)]
+    assert effs[0] == [1.0, 1.0, 1.0, 1.0] and effs[-1] == [1.0, 1.0, 0.5, 1.0]
+
+
+def test_bag_messages_deserialize_with_rclpy(run):
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader
+    _, _, run_dir = run
+    with Reader(run_dir / "bag") as r:
+        conns = [c for c in r.connections if c.topic == T.ODOM]
+        stamps = []
+        for i, (_, _, raw) in enumerate(r.messages(connections=conns)):
+            msg = deserialize_message(raw, Odometry)
+            stamps.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
+            if i > 50:
+                break
+    assert stamps[:3] == [0, 1_000_000, 2_000_000]
+
+
+def test_metrics_from_bag_equal_live_metrics(run):
+    sc, result, run_dir = run
+    trace, asm = read_trace(run_dir, sc.vehicle.arm_length, sc.vehicle.yaw_moment_arm)
+    m = compute_metrics(trace, criterion_altitude=sc.criterion_altitude, criterion_angle_deg=sc.criterion_angle_deg,
+                        fraction=sc.criterion_fraction, fault_time=asm.first_fault_ns * 1e-9)
+    for key in ("final_error", "overshoot", "rms_error", "peak_error_after_fault"):
+        for ch in CH:
+            assert m[key][ch] == pytest.approx(result[key][ch], abs=1e-9), (key, ch)
+    assert m["settling_time"] == result["settling_time"]
+    # ... and both equal the offline engine's.
+    offline, _ = run_offline(sc)
+    for ch in CH:
+        assert m["final_error"][ch] == pytest.approx(offline["final_error"][ch], abs=1e-9)
+
+
+def test_figures_plot_the_trial_data(run):
+    sc, result, run_dir = run
+    trace, _ = read_trace(run_dir)
+    s = series(trace)
+    assert len(s["t"]) > 1000 and s["t"][0] == 0.0 and s["t"][-1] == pytest.approx(12.0, abs=0.01)
+    assert s["z"][0] == 0.0 and s["z_ref"][0] == pytest.approx(1.0)
+    assert s["z_error"][-1] == pytest.approx(result["final_error"]["z"], abs=1e-3)
+    assert min(s["pitch_error_deg"]) == pytest.approx(-20.0, abs=0.1)  # 10 - 30 deg at the start
+    assert min(s["f3"][-10:]) > 0
+    assert os.path.getsize(run_dir / "altitude.png") > 20_000
+
+
+def test_report_overlays_bags_and_run_folders(run, tmp_path):
+    _, result, run_dir = run
+    metrics, figs = report([run_dir, run_dir / "bag"], tmp_path / "rep")
+    assert len(metrics) == 2
+    assert metrics[0]["final_error"]["z"] == pytest.approx(result["final_error"]["z"], abs=1e-9)
+    assert all(Path(p).stat().st_size > 20_000 for p in figs.values())
+    cli = subprocess.run([sys.executable, "-m", "quadftc_ros.cli", "report", str(run_dir), "--json",
+                          "--out", str(tmp_path / "cli")], capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 0, cli.stderr
+    assert json.loads(cli.stdout)[0]["steps"] == 12000
+
+
+def _to_rosbags(msg, ts):
+    """An rclpy message as the typestore's message object (what a generic rosbag2 writer serializes)."""
+    import numpy as np
+    mod, _, name = type(msg).__module__.partition(".msg")
+    cls = ts.types[f"{mod}/msg/{type(msg).__name__}"]
+    kwargs = {}
+    for field, typ in msg.get_fields_and_field_types().items():
+        v = getattr(msg, field)
+        if hasattr(v, "get_fields_and_field_types"):
+            kwargs[field] = _to_rosbags(v, ts)
+        elif "double" in typ and ("[" in typ or "sequence" in typ):
+            kwargs[field] = np.array(v, dtype=np.float64)
+        elif "string" in typ and ("[" in typ or "sequence" in typ):
+            kwargs[field] = list(v)
+        else:
+            kwargs[field] = v
+    return cls(**kwargs)
+
+
+def _write_foreign_bag(path, drop=None, storage="mcap"):
+    """A bag made the way `ros2 bag record` makes one: plain rosbag2, documented topics, no
+    trial status or schedule, wall-clock receive times."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    from std_msgs.msg import Float64
+    from quadftc_ros.core.mixing import mix
+    from quadftc_ros.core.engine import build_controller, build_plant
+    from quadftc_ros.core.state import VehicleState
+    from quadftc_ros.nodes.conversions import (odometry_from_state, pose_from_reference, rotor_message,
+                                               wrench_message)
+    sc = load_scenario("ch4_fault_free", {"duration": 2.0})
+    sp, ctl = build_plant(sc), build_controller(sc)
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    topics = {T.ODOM: "nav_msgs/msg/Odometry", T.CONTROL: "geometry_msgs/msg/WrenchStamped",
+              T.REFERENCE_ACTIVE: "geometry_msgs/msg/PoseStamped", T.ROTOR_THRUST: "sensor_msgs/msg/JointState",
+              T.LYAPUNOV: "std_msgs/msg/Float64"}
+    with Writer(path, version=9, storage_plugin=plugin) as w:
+        conns = {t: w.add_connection(t, ty, typestore=ts) for t, ty in topics.items() if t != drop}
+        wall = time.time_ns()
+        for k in range(sc.steps + 1):
+            t_ns = sp.t_ns
+            s = sp.plant.state
+            ref = sc.reference(t_ns * 1e-9)
+            out = ctl.update(t_ns * 1e-9, VehicleState.from_vector(t_ns * 1e-9, s, sc.model), ref)
+            msgs = {T.ODOM: odometry_from_state(t_ns, s, sc.model),
+                    T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust),
+                    T.CONTROL: wrench_message(t_ns, out.u, sc.vehicle),
+                    T.REFERENCE_ACTIVE: pose_from_reference(t_ns, ref), T.LYAPUNOV: Float64(data=out.lyapunov)}
+            for topic in topics:
+                if topic in conns:
+                    w.write(conns[topic], wall + t_ns, ts.serialize_cdr(_to_rosbags(msgs[topic], ts), topics[topic]))
+            if k < sc.steps:
+                sp.advance(mix(out.u))
+    return sc
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_report_accepts_a_plain_rosbag2_bag(tmp_path, storage):
+    sc = _write_foreign_bag(tmp_path / "rec", storage=storage)
+    label, m, _ = analyse(tmp_path / "rec")
+    offline, _ = run_offline(sc)
+    assert m["steps"] == 2000
+    for ch in CH:
+        assert m["final_error"][ch] == pytest.approx(offline["final_error"][ch], abs=1e-9)
+
+
+def test_bag_missing_a_topic_is_named(tmp_path):
+    _write_foreign_bag(tmp_path / "rec", drop=T.CONTROL)
+    with pytest.raises(BagError, match="missing topic.*/quadftc/control"):
+        analyse(tmp_path / "rec")
+    cli = subprocess.run([sys.executable, "-m", "quadftc_ros.cli", "report", str(tmp_path / "rec")],
+                         capture_output=True, text=True, timeout=60)
+    assert cli.returncode == 2
+    assert "missing topic(s) needed for metrics: /quadftc/control" in cli.stderr
+    assert "Traceback" not in cli.stderr
+
+
+def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
+    """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half (less
+    what the recorder had not yet received when the signal came)."""
+    from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario, stop_processes
+    sc = load_scenario("ch4_fault_free", {"duration": 20.0})
+    resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
+    params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
+    pf = write_params_file(params, tmp_path / "params.yaml")
+    procs = []
+    status = tmp_path / "plant.log"
+    try:
+        for node in ("recorder", "fault_injector", "controller", "plant"):
+            log = open(tmp_path / f"{node}.log", "w")
+            procs.append(subprocess.Popen([sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args",
+                                           "--params-file", str(pf)], stdout=log, stderr=subprocess.STDOUT,
+                                          start_new_session=True))
+        # Watch the trial's progress on the bag side: wait until the plant is past 8 s of sim time.
+        import rclpy
+        from std_msgs.msg import String
+        from quadftc_ros.nodes.common import make_executor, RELIABLE
+        from nav_msgs.msg import Odometry
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx)
+        node = rclpy.create_node("sigint_probe", context=ctx)
+        seen = [0]
+        node.create_subscription(Odometry, T.ODOM, lambda m: seen.__setitem__(0, m.header.stamp.sec), RELIABLE)
+        ex = make_executor(ctx)
+        ex.add_node(node)
+        end = time.monotonic() + 90
+        while seen[0] < 10 and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        assert seen[0] >= 10
+        recorder = procs[0]
+        os.killpg(recorder.pid, signal.SIGINT)
+        recorder.wait(30)
+    finally:
+        stop_processes(procs)
+    assert (tmp_path / "bag" / "metadata.yaml").is_file()
+    counts, _ = topic_counts(tmp_path / "bag")
+    n = counts[T.ODOM]
+    assert 9000 <= n < 20001  # the first half, not the whole trial
+    trace, _ = read_trace(tmp_path / "bag")
+    assert trace["t"][0] == 0.0
+    assert trace["t"][-1] >= 8.9
+    assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
