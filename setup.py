@@ -43,6 +43,7 @@ setup(
             "controller = quadftc_ros.nodes.controller:main",
             "fault_injector = quadftc_ros.nodes.fault_injector:main",
             "recorder = quadftc_ros.nodes.recorder:main",
+            "qball_mapper = quadftc_ros.nodes.qball_mapper:main",
             "quadftc = quadftc_ros.cli:main",
         ],
     },

@@ -106,7 +106,7 @@ def cmd_report(args):
 
 def cmd_campaign(args):
     from .analysis.campaign import run_campaign
-    results, figures = run_campaign(args.group, engine=args.engine, out=args.out, jobs=args.jobs)
+    results, figures, _ = run_campaign(args.group, engine=args.engine, out=args.out, jobs=args.jobs)
     bad = [n for n, r in results.items() if r["diverged"]]
     print(f"{len(results)} scenario(s); summary: {args.out}/summary.md, {args.out}/summary.csv; "
           f"{len(figures)} figure(s) in {args.out}/figures" + (f"; diverged: {', '.join(bad)}" if bad else ""))

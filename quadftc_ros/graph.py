@@ -20,7 +20,7 @@ import yaml
 
 from .nodes.specs import scenario_parameters
 
-NODE_ORDER = ("recorder", "fault_injector", "controller", "plant")
+NODE_ORDER = ("recorder", "fault_injector", "controller", "qball_mapper", "plant")
 
 
 def _nested(flat):
@@ -46,6 +46,8 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     params = scenario_parameters(scenario)
     params["plant"]["min_recorders"] = 1
     params["controller"]["min_recorders"] = 1
+    if "qball_mapper" in params:
+        params["qball_mapper"]["min_recorders"] = 1
     params["fault_injector"]["scenario"] = str(scenario_file)
     params["recorder"] = {"output": str(bag_path), "metrics_file": str(metrics_file),
                           "scenario": str(scenario_file), "storage": storage}
@@ -114,6 +116,8 @@ def _run_processes(params_file, work, timeout):
     logs = []
     try:
         for node in NODE_ORDER:
+            if node == "qball_mapper" and "/qball_mapper:" not in Path(params_file).read_text():
+                continue
             log = open(work / f"{node}.log", "w")
             logs.append(log)
             cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args",
@@ -162,6 +166,7 @@ def _run_composed(params_file, timeout):
     from .nodes.controller import ControllerNode
     from .nodes.fault_injector import FaultInjectorNode
     from .nodes.plant import PlantNode
+    from .nodes.qball_mapper import QballMapperNode
     from .nodes.recorder import RecorderNode
 
     context = rclpy.Context()
@@ -169,7 +174,10 @@ def _run_composed(params_file, timeout):
     nodes = []
     executor = make_executor(context)
     try:
-        for cls in (RecorderNode, FaultInjectorNode, ControllerNode, PlantNode):
+        classes = [RecorderNode, FaultInjectorNode, ControllerNode, PlantNode]
+        if "/qball_mapper:" in Path(params_file).read_text():
+            classes.insert(3, QballMapperNode)
+        for cls in classes:
             node = cls(context=context)
             nodes.append(node)
             executor.add_node(node)

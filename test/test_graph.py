@@ -131,7 +131,7 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
                        timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     lib = ws / "install" / "quadftc_ros" / "lib" / "quadftc_ros"
-    for exe in ("plant", "controller", "fault_injector", "recorder", "quadftc"):
+    for exe in ("plant", "controller", "fault_injector", "recorder", "qball_mapper", "quadftc"):
         assert os.access(lib / exe, os.X_OK), exe
     share = ws / "install" / "quadftc_ros" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "quadftc_ros").is_file()
@@ -143,3 +143,12 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
                        capture_output=True, text=True, timeout=60)
     assert r.returncode != 0
     assert "state_timeout" in (r.stdout + r.stderr)
+
+
+def test_qball_mapper_in_the_loop_agrees_with_offline():
+    """Ch. 6 through plant (PWM + battery), controller and qball_mapper as separate processes."""
+    sc = load_scenario("ch6_battery_low", {"duration": 4.0})
+    offline, _ = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, out=None)
+    assert_agree(ros, offline)
+    assert ros["altitude_step"]["peak"] == pytest.approx(offline["altitude_step"]["peak"], abs=1e-9)

@@ -116,5 +116,33 @@ def main():
            "note": "The thesis reports more overshoot and steady-state error than the adaptive controller."})
 
 
+def ch6():
+    """Qball-X4 altitude hold (Ch. 6): z_r = 0.4 m from the floor, ka = 1.8, kb = 0.9, angles
+    not controlled away from zero; three battery conditions, with and without compensation."""
+    thesis = {
+        "full": {"source": "Fig. 6-3..6-6", "figure": "Fig. 6-3",
+                 "note": "Large overshoot and a long time to settle; the battery output oscillates."},
+        "stable": {"source": "Fig. 6-7..6-10", "figure": "Fig. 6-7",
+                   "note": "Rise time about 3 s; peak 0.4091 m (2.2%), lowest after it 0.3869 m (3.2%)."},
+        "low": {"source": "Fig. 6-11..6-14", "figure": "Fig. 6-11",
+                "note": "Battery down to 10.9 V (below the 11 V warning); steady-state error 7.5%."},
+    }
+    for preset in ("full", "stable", "low"):
+        for comp in (False, True):
+            name = f"ch6_battery_{preset}" + ("_compensated" if comp else "")
+            write(name, f"Ch. 6 Qball-X4 altitude hold at 0.4 m, {preset} battery, "
+                        f"{'with' if comp else 'without'} voltage compensation", 6,
+                  {"duration": 30.0, "control_rate": 1000.0, "ground": True,
+                   "vehicle": {"mass": 1.4, "arm_length": 0.2, "inertia": [0.03, 0.03, 0.04],
+                               "gravity": 9.81, "drag": [0.0] * 6, "yaw_moment_arm": 0.2},
+                   "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
+                   "reference": {"altitude_initial": 0.4, "altitude_rate": 0.0, "attitude_deg": [0.0, 0.0, 0.0]},
+                   "controller": lyap(1.8, 0.9),
+                   "criterion": {"altitude": 0.4, "angle_deg": 10.0},
+                   "qball": {"battery": {"preset": preset}, "compensation": comp}},
+                  thesis[preset])
+
+
 if __name__ == "__main__":
     main()
+    ch6()

@@ -40,6 +40,7 @@ class TraceAssembler:
         self.status = None
         self.counts = {}
         self._last_control_ns = None
+        self._last_pwm_ns = None
 
     def _row(self, t_ns):
         r = self.rows.get(t_ns)
@@ -72,6 +73,14 @@ class TraceAssembler:
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
             self._row(self._last_control_ns)["est"] = tuple(msg.data)
+        elif topic == T.BATTERY:
+            self._row(_ns(msg.header.stamp))["voltage"] = msg.voltage
+        elif topic == T.ROTOR_PWM:
+            t = _ns(msg.header.stamp)
+            self._row(t)["pwm"] = tuple(msg.effort)
+            self._last_pwm_ns = t
+        elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
+            self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic == T.FAULT_SCHEDULE:
             tl = _timeline(msg)
             if tl:
@@ -112,5 +121,6 @@ class TraceAssembler:
                 continue
             state, rates = r["state"]
             tr.append(t_ns * 1e-9, state, rates, r["ref"], r["u"], r["f"],
-                      self.fault_at(t_ns).rotor_effectiveness, r["v"], r.get("est"))
+                      self.fault_at(t_ns).rotor_effectiveness, r["v"], r.get("est"),
+                      r.get("voltage", math.nan), r.get("pwm", NAN4), r.get("beq", NAN4))
         return tr

@@ -21,6 +21,9 @@ OPTIONAL = {
     T.ESTIMATES: "std_msgs/msg/Float64MultiArray",
     T.FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
     T.TRIAL_STATUS: "std_msgs/msg/String",
+    T.BATTERY: "sensor_msgs/msg/BatteryState",
+    T.ROTOR_PWM: "sensor_msgs/msg/JointState",
+    T.EQUIVALENT_EFFECTIVENESS: "std_msgs/msg/Float64MultiArray",
 }
 
 

@@ -37,6 +37,11 @@ OVERLAYS = [
     ("ch5_adaptive_uncertainty", "Ch. 5: adaptive controller under uncertainty at 5 s (Fig. 5-6)",
      [("no uncertainty", "ch5_adaptive_nominal"), ("50% uncertainty", "ch5_adaptive_uncertainty50"),
       ("80% uncertainty", "ch5_adaptive_uncertainty80")]),
+    ("ch6_batteries", "Ch. 6: Qball-X4 altitude hold, battery conditions without compensation (Fig. 6-3, 6-7, 6-11)",
+     [("full", "ch6_battery_full"), ("stable", "ch6_battery_stable"), ("low", "ch6_battery_low")]),
+    ("ch6_batteries_compensated", "Ch. 6: Qball-X4 altitude hold, with voltage compensation",
+     [("full", "ch6_battery_full_compensated"), ("stable", "ch6_battery_stable_compensated"),
+      ("low", "ch6_battery_low_compensated")]),
     ("ch5_adaptive_combined", "Ch. 5: 80% loss with uncertainty at 5 s (Fig. 5-9)",
      [("80% loss", "ch5_adaptive_loss80"), ("+ 50% uncertainty", "ch5_adaptive_loss80_uncertainty50"),
       ("+ 80% uncertainty", "ch5_adaptive_loss80_uncertainty80")]),
@@ -116,7 +121,7 @@ def run_campaign(group, engine="offline", out="runs/campaign", jobs=2, names=Non
     rows = summary_rows(results)
     (out / "summary.csv").write_text(summary_csv(rows))
     (out / "summary.md").write_text(summary_markdown(rows, engine))
-    return results, figures
+    return results, figures, series
 
 
 def overlay_figures(series, fig_dir):
@@ -126,7 +131,8 @@ def overlay_figures(series, fig_dir):
         avail = [(label, series[name]) for label, name in runs if name in series]
         if len(avail) < 2:
             continue
-        faults = [10.0] if stem.startswith("ch4") else [5.0] if not stem.endswith("compare") else []
+        faults = ([10.0] if stem.startswith("ch4") else [] if stem.endswith("compare") or stem.startswith("ch6")
+                  else [5.0])
         made[stem + "_altitude"] = altitude_figure(avail, fig_dir / f"{stem}_altitude.png", faults, title)
         made[stem + "_attitude"] = attitude_figure(avail, fig_dir / f"{stem}_attitude.png", faults, title)
     return made

@@ -26,7 +26,8 @@ def series(trace, points=3000):
     """The plotted data: a dict of decimated columns (tests check these, not pixels)."""
     t = _decimate(trace["t"], points)
     out = {"t": t}
-    for name in ("z", "z_ref", "f1", "f2", "f3", "f4", "alpha1", "alpha2", "alpha3", "alpha4"):
+    for name in ("z", "z_ref", "f1", "f2", "f3", "f4", "alpha1", "alpha2", "alpha3", "alpha4", "voltage",
+                 "pwm1", "pwm2", "pwm3", "pwm4", "beq1", "beq2", "beq3", "beq4"):
         out[name] = _decimate(trace[name], points)
     out["z_error"] = [r - z for r, z in zip(out["z_ref"], out["z"])]
     for ch in ("roll", "pitch", "yaw"):
@@ -106,7 +107,28 @@ def estimates_figure(s, path, fault_times=None, title=None):
     return path
 
 
-def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False):
+def qball_figure(s, path, title=None):
+    """Battery voltage, PWM per rotor and equivalent effectiveness (Ch. 6, Fig. 6-4..6-6)."""
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    a1.plot(s["t"], s["voltage"], lw=0.8, color="tab:purple")
+    a1.set_ylabel("battery voltage [V]")
+    for i in range(1, 5):
+        a2.plot(s["t"], s[f"pwm{i}"], lw=0.9, label=f"rotor {i}")
+        a3.plot(s["t"], s[f"beq{i}"], lw=0.9, label=f"rotor {i}")
+    a2.set_ylabel("PWM duty [-]")
+    a3.set_ylabel("equivalent effectiveness [-]")
+    a3.set_xlabel("time [s]")
+    a2.legend(loc="best", fontsize=8)
+    for ax in (a1, a2, a3):
+        ax.grid(alpha=0.3)
+    a1.set_title(title or "Qball-X4: battery, PWM and equivalent effectiveness")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False, qball=False):
     """The standard figures of one trial; returns {name: path}."""
     s = series(trace)
     figs = {
@@ -116,4 +138,6 @@ def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=Fals
     }
     if adaptive:
         figs["estimates"] = estimates_figure(s, out_dir / "estimates.png", fault_times)
+    if qball:
+        figs["qball"] = qball_figure(s, out_dir / "qball.png")
     return figs

@@ -68,8 +68,7 @@ def _step(rate):
 def write_report(out="docs/reproduction.md", engine="offline", jobs=2, figures=True):
     out = Path(out)
     work = out.parent / "campaign"
-    results, figs = run_campaign("all", engine=engine, out=work, jobs=jobs,
-                                 names=[n for n in _all_names()])
+    results, figs, series = run_campaign("all", engine=engine, out=work, jobs=jobs, names=_all_names())
     ch3 = [f"ch3_gains_{g}_uncertainty{p}" for g in ("1_3", "5_30") for p in (50, 80)]
     with ProcessPoolExecutor(max(1, jobs)) as pool:
         printed = dict(pool.map(_printed, ch3))
@@ -80,16 +79,60 @@ def write_report(out="docs/reproduction.md", engine="offline", jobs=2, figures=T
         for p in figs.values():
             shutil.copy(p, fig_dir / Path(p).name)
     shutil.rmtree(work / "figures", ignore_errors=True)
-    out.write_text(render(results, printed, steps, figs if figures else {}, engine))
+    out.write_text(render(results, printed, steps, figs if figures else {}, engine, series))
     return out
 
 
 def _all_names():
     from .campaign import group_scenarios
-    return [n for n in group_scenarios("all") if not n.startswith("ch6")]
+    return group_scenarios("all")
 
 
-def render(results, printed, steps, figs, engine):
+def _mean(xs):
+    xs = [x for x in xs if x == x]
+    return sum(xs) / len(xs) if xs else float("nan")
+
+
+def render_ch6(w, results, series):
+    w("## Chapter 6: the Qball-X4 and its battery")
+    w("")
+    w("Altitude hold at z_r = 0.4 m from the floor, ka = 1.8, kb = 0.9, PWM-commanded rotors "
+      "(F = K(V) omega/(s + omega) u, K(V) = 120 N (V/11.3 V)^2, omega = 15 rad/s), a 3-cell LiPo "
+      "(2 x 2500 mAh, 0.02 ohm) whose voltage sets the thrust per unit PWM. Battery presets are terminal "
+      "voltages at hover: full 12.2 V with 0.25 V ripple, stable 11.3 V, low 10.9 V. 'Compensated': the "
+      "mapper scales PWM by the measured voltage.")
+    w("")
+    w("| scenario | rise time [s] | peak [m] | lowest after peak [m] | steady-state error [%] | mean voltage [V] "
+      "| mean equivalent effectiveness |")
+    w("|---|---|---|---|---|---|---|")
+    for name in sorted(n for n in results if n.startswith("ch6")):
+        st = results[name].get("altitude_step") or {}
+        s = series.get(name, {})
+        w(f"| {name} | {fmt(st.get('rise_time'))} | {fmt(st.get('peak'))} | {fmt(st.get('lowest_after_peak'))} | "
+          f"{fmt(st.get('steady_state_error_pct'))} | {fmt(_mean(s.get('voltage', [])))} | "
+          f"{fmt(_mean(s.get('beq1', [])))} |")
+    w("")
+    w("Thesis (Sec. 6.2): stable battery: rise time about 3 s, peak 0.4091 m (2.2%), lowest after it "
+      "0.3869 m (3.2%); low battery (10.9 V): steady-state error 7.5%; full charge: larger overshoot and a "
+      "long time to settle.")
+    w("")
+    w("**Notes.**")
+    w("")
+    w("- The ordering reproduces: without compensation the low battery gives a much larger altitude error "
+      "than the stable one, the full battery overshoots, and compensation removes the difference. The "
+      "magnitudes do not: with ka kb = 1.62 the fixed law has e_ss = g (1/b - 1)/(1 + ka kb) = 3.7 m x "
+      "(1/b - 1), so a 1% thrust deficit costs 3.7 cm (9% of 0.4 m). The thesis' 2.2-7.5% therefore needs "
+      "the thrust per unit PWM to be right within about 0.25-0.8%; the equivalent effectiveness of a "
+      "10.9 V battery under the V^2 law is far lower. The thesis does not say how the Qball's software "
+      "scales thrust with voltage.")
+    w("- Rise time: ours about 1.5 s (the loop s^2 + 2.7 s + 2.62 with a 15 rad/s rotor lag); the thesis "
+      "measured about 3 s on the vehicle (sensor and radio delays, not modelled here).")
+    w("- V_nom = 11.3 V (where K applies) is set to the stable preset because the thesis treats that "
+      "condition as the healthy one; it is a configurable assumption (`motor.nominal_voltage`).")
+    w("")
+
+
+def render(results, printed, steps, figs, engine, series=None):
     L = []
     w = L.append
     w("# Reproduction of the thesis' simulations")
@@ -261,6 +304,8 @@ def render(results, printed, steps, figs, engine):
       "run at 5 kHz. A real vehicle needs rotor limits (`actuators.thrust_limited`) and bounded estimates "
       "(`adaptive.projection`), which the thesis does not have.")
     w("")
+    if any(n.startswith("ch6") for n in results):
+        render_ch6(w, results, series or {})
     if figs:
         w("## Figures")
         w("")

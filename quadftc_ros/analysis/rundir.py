@@ -46,7 +46,7 @@ def write_common(run_dir, scenario, result, trace):
     run_dir = Path(run_dir)
     (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2))
     figs = trial_figures(trace, run_dir, _fault_times(scenario), label=scenario.name,
-                         adaptive=scenario.controller_type == "adaptive")
+                         adaptive=scenario.controller_type == "adaptive", qball=scenario.qball is not None)
     result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
     (run_dir / "metrics.json").write_text(dumps(result, indent=2))
 

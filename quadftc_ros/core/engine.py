@@ -15,13 +15,19 @@ from .model import body_rates, initial_state
 from .plant import Plant, SteppedPlant
 from .state import VehicleState
 from .trace import Trace
+from ..qball.motor import equivalent_effectiveness, thrust_to_pwm
 
 
 def build_plant(scenario):
     s = initial_state(scenario.initial_position, scenario.initial_velocity,
                       scenario.initial_attitude, scenario.initial_rates)
+    powertrain = None
+    if scenario.qball is not None:
+        from ..qball.powertrain import Powertrain
+        powertrain = Powertrain(scenario.qball.battery, scenario.qball.motor)
     plant = Plant(scenario.vehicle, scenario.model, scenario.physics_substeps,
-                  scenario.uncertainty_reading, scenario.thrust_min, scenario.thrust_max, state=s)
+                  scenario.uncertainty_reading, scenario.thrust_min, scenario.thrust_max, state=s,
+                  ground=scenario.ground, powertrain=powertrain)
     if scenario.model == "rigid_body":  # the scenario gives Euler rates; this model stores body rates
         plant.state[9:12] = list(body_rates(plant.state, "simplified"))
     return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline)
@@ -83,19 +89,27 @@ def run_offline(scenario, trace=None):
     n = scenario.steps
     diverged, reason = False, None
     out = None
+    qb = scenario.qball
     for k in range(n + 1):
         t = sp.t_ns * 1e-9
         s = plant.state
         meas = VehicleState.from_vector(t, s, model)
         ref = reference(t)
         out = controller.update(t, meas, ref)  # also at the last step, as the ROS controller does
+        command = mix(out.u)
+        extra = {}
+        if qb is not None:  # the qball_mapper's job: thrust -> PWM with the measured voltage
+            v_meas = plant.powertrain.measured_voltage
+            command, _ = thrust_to_pwm(qb.motor, command, v_meas if qb.compensation else None)
+            extra = {"voltage": v_meas, "pwm": command,
+                     "beq": equivalent_effectiveness(qb.motor, mix(out.u), command, v_meas)}
         sp.cursor.advance(sp.t_ns)
         trace.append(t, s[:9], meas.euler_rates, ref.value, out.u, plant.last_thrust,
-                     sp.cursor.state.rotor_effectiveness, out.lyapunov, out.estimates)
+                     sp.cursor.state.rotor_effectiveness, out.lyapunov, out.estimates, **extra)
         reason = plant.divergence() or (None if all(math.isfinite(x) for x in out.u) else "non-finite control")
         if reason:
             diverged = True
             break
         if k < n:
-            sp.advance(mix(out.u))
+            sp.advance(command)
     return trial_result(scenario, trace, "offline", diverged, reason, time.perf_counter() - t0), trace

@@ -59,7 +59,37 @@ def compute_metrics(trace, *, criterion_altitude, criterion_angle_deg, fraction=
             out["peak_error_after_fault"][ch] = max(after) if after else None
         else:
             out["peak_error_after_fault"][ch] = None
+    out["altitude_step"] = altitude_step(trace) if not diverged else None
     out["settling_band"] = bands
     out["diverged"] = bool(diverged)
     out["divergence_reason"] = divergence_reason
     return out
+
+
+def altitude_step(trace):
+    """Step-response figures of the altitude when its reference is constant (Ch. 6), else None.
+
+    rise_time         10% to 90% of the step (s)
+    peak              highest altitude (m) and its time
+    lowest_after_peak lowest altitude after the peak (m)
+    steady_state_error_pct  final error / reference * 100 (%)
+    """
+    zr = trace["z_ref"]
+    if not len(zr) or max(zr) - min(zr) > 1e-12 or zr[0] == 0:
+        return None
+    t, z = list(trace["t"]), list(trace["z"])
+    r, z0 = zr[0], z[0]
+    span = r - z0
+
+    def first(level):
+        for ti, zi in zip(t, z):
+            if (zi - z0) >= level * span:
+                return ti
+        return None
+
+    t10, t90 = first(0.1), first(0.9)
+    i_peak = max(range(len(z)), key=z.__getitem__)
+    after = z[i_peak:]
+    return {"reference": r, "rise_time": None if t10 is None or t90 is None else t90 - t10,
+            "peak": z[i_peak], "peak_time": t[i_peak], "lowest_after_peak": min(after),
+            "steady_state_error_pct": 100.0 * (r - z[-1]) / r}

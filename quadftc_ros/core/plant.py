@@ -22,7 +22,7 @@ class Plant:
     """
 
     def __init__(self, params, model="simplified", substeps=1, uncertainty_reading="physical",
-                 thrust_min=None, thrust_max=None, state=None):
+                 thrust_min=None, thrust_max=None, state=None, ground=False, powertrain=None):
         if not isinstance(substeps, int) or isinstance(substeps, bool) or not 1 <= substeps <= 1000:
             raise ValueError(f"physics_substeps must be an integer in 1..1000, got {substeps!r}")
         self.params = params
@@ -40,6 +40,8 @@ class Plant:
         self._dyn = Dynamics(params, model, uncertainty_reading=uncertainty_reading)
         self.last_thrust = (0.0, 0.0, 0.0, 0.0)
         self.saturated = False
+        self.ground = bool(ground)  # z >= 0: the vehicle rests on the floor until it lifts off
+        self.powertrain = powertrain  # None: commands are thrusts; else PWM duties (Qball-X4)
 
     def set_fault(self, fault: FaultState):
         if (fault.mass_scale, fault.inertia_scale) != (self.fault.mass_scale, self.fault.inertia_scale):
@@ -63,13 +65,21 @@ class Plant:
         self.saturated = sat
         return tuple(out)
 
-    def step(self, commands, dt):
-        """Advance by dt seconds under rotor thrust commands (N)."""
-        f = self.fault.applied_thrust(self.limit(commands))
+    def step(self, commands, dt, t_next=0.0):
+        """Advance by dt seconds under rotor thrust commands (N), or PWM duties with a powertrain."""
         h = dt / self.substeps
         s = self.state
+        pt = self.powertrain
+        f = None if pt else self.fault.applied_thrust(self.limit(commands))
         for _ in range(self.substeps):
+            if pt:
+                f = self.fault.applied_thrust(pt.thrust(commands, h))
             s = rk4_step(self._dyn, s, f, h)
+            if self.ground and s[2] < 0.0:
+                s[2] = 0.0
+                s[5] = max(s[5], 0.0)
+        if pt:
+            pt.end_step(t_next, dt)
         self.state = s
         self.last_thrust = f
         return s
@@ -111,7 +121,7 @@ class SteppedPlant:
 
     def advance(self, commands):
         self.plant.set_fault(self.cursor.advance(self.t_ns))
-        self.plant.step(commands, self.dt_ns * 1e-9)
+        self.plant.step(commands, self.dt_ns * 1e-9, (self.step_index + 1) * self.dt_ns * 1e-9)
         self.step_index += 1
         return self.plant.state
 

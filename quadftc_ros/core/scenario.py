@@ -38,8 +38,11 @@ DEFAULTS = {
     "controller": {"type": "lyapunov"},
     "events": [],
     "criterion": {"altitude": None, "angle_deg": None, "fraction": 0.05},
+    "ground": False,
+    "qball": None,
     "thesis": None,
 }
+QBALL_KEYS = {"battery", "motor", "compensation"}
 
 CONTROLLER_KEYS = {
     "lyapunov": {"type", "ka", "kb"},
@@ -95,7 +98,7 @@ def _merge(defaults, data, source, prefix=""):
         if key not in defaults:
             raise ScenarioError(source, prefix + str(key),
                                 f"unknown key (allowed: {', '.join(sorted(defaults))})")
-        if isinstance(defaults[key], dict) and key not in ("controller",):
+        if isinstance(defaults[key], dict) and key not in ("controller",):  # noqa: SIM102
             out[key] = _merge(defaults[key], value, source, prefix + key + ".")
         else:
             out[key] = value
@@ -148,6 +151,8 @@ class Scenario:
     criterion_altitude: float
     criterion_angle_deg: float
     criterion_fraction: float
+    ground: bool
+    qball: object  # QballConfig or None
     thesis: object
     raw: dict = field(repr=False, default=None)
 
@@ -227,6 +232,9 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     crit_ang = (max(abs(math.degrees(x)) for x in final_ref[1:]) if cr["angle_deg"] is None
                 else _number(source, "criterion.angle_deg", cr["angle_deg"], 1e-9, 180.0))
     frac = _number(source, "criterion.fraction", cr["fraction"], 1e-9, 1.0)
+    if not isinstance(d["ground"], bool):
+        raise ScenarioError(source, "ground", f"expected true or false, got {d['ground']!r}")
+    qball = _qball(source, d["qball"], vehicle)
     thesis = d["thesis"]
     if thesis is not None:
         if not isinstance(thesis, dict) or set(thesis) - THESIS_KEYS:
@@ -242,7 +250,39 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         initial_rates=tuple(math.radians(x) for x in _vec(source, "initial.rates_deg", i["rates_deg"], 3)),
         reference=reference, controller_type=c["type"], gains=gains, schedule=schedule,
         criterion_altitude=crit_alt, criterion_angle_deg=crit_ang or 1.0, criterion_fraction=frac,
-        thesis=thesis, raw=d)
+        ground=d["ground"], qball=qball, thesis=thesis, raw=d)
+
+
+@dataclass(frozen=True)
+class QballConfig:
+    """Ch. 6: PWM-commanded rotors fed by a battery; the mapper compensates voltage or not."""
+
+    battery: object  # BatteryParams
+    motor: object  # MotorParams
+    compensation: bool
+
+
+def _qball(source, q, vehicle):
+    if q is None:
+        return None
+    from ..qball.motor import MotorParams
+    from ..qball.params import battery_from_spec
+    if not isinstance(q, dict) or set(q) - QBALL_KEYS:
+        raise ScenarioError(source, "qball", f"expected a mapping with keys {', '.join(sorted(QBALL_KEYS))}")
+    comp = q.get("compensation", False)
+    if not isinstance(comp, bool):
+        raise ScenarioError(source, "qball.compensation", f"expected true or false, got {comp!r}")
+    try:
+        motor = MotorParams(**(q.get("motor") or {}))
+    except TypeError as exc:
+        raise ScenarioError(source, "qball.motor", f"unknown key ({exc})") from None
+    except ParameterError as exc:
+        raise ScenarioError(source, "qball.motor", str(exc)) from None
+    try:
+        battery = battery_from_spec(q.get("battery"), vehicle, motor)
+    except (ParameterError, TypeError) as exc:
+        raise ScenarioError(source, "qball.battery", str(exc)) from None
+    return QballConfig(battery, motor, comp)
 
 
 def load_scenario(name_or_path, overrides=None):

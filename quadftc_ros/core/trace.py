@@ -15,7 +15,11 @@ COLUMNS = {
     "b1": "1", "b2": "1", "b3": "1", "b4": "1",
     "lyapunov": "1",
     "alpha1": "1", "alpha2": "1", "alpha3": "1", "alpha4": "1",
+    # Qball-X4 (NaN otherwise): measured battery voltage, PWM duty, equivalent effectiveness
+    "voltage": "V", "pwm1": "1", "pwm2": "1", "pwm3": "1", "pwm4": "1",
+    "beq1": "1", "beq2": "1", "beq3": "1", "beq4": "1",
 }
+NAN4 = (float("nan"),) * 4
 
 
 class Trace:
@@ -28,7 +32,8 @@ class Trace:
     def __getitem__(self, name):
         return self.columns[name]
 
-    def append(self, t, state, euler_rates, reference, u, thrust, rotor_eff, lyapunov, estimates):
+    def append(self, t, state, euler_rates, reference, u, thrust, rotor_eff, lyapunov, estimates,
+               voltage=float("nan"), pwm=NAN4, beq=NAN4):
         c = self.columns
         c["t"].append(t)
         for name, v in zip(("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw"), state):
@@ -44,6 +49,11 @@ class Trace:
         for name, v in zip(("b1", "b2", "b3", "b4"), rotor_eff):
             c[name].append(v)
         c["lyapunov"].append(lyapunov)
-        est = estimates if estimates is not None else (float("nan"),) * 4
+        est = estimates if estimates is not None else NAN4
         for name, v in zip(("alpha1", "alpha2", "alpha3", "alpha4"), est):
+            c[name].append(v)
+        c["voltage"].append(voltage)
+        for name, v in zip(("pwm1", "pwm2", "pwm3", "pwm4"), pwm):
+            c[name].append(v)
+        for name, v in zip(("beq1", "beq2", "beq3", "beq4"), beq):
             c[name].append(v)

@@ -122,6 +122,25 @@ def reference_from_pose(msg):
     return Reference((msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w)))
 
 
+def battery_message(t_ns, powertrain, msg=None):
+    """sensor_msgs/BatteryState of the Qball battery: measured voltage (V), current (A), charge."""
+    from sensor_msgs.msg import BatteryState
+    msg = msg or BatteryState()
+    b = powertrain.battery
+    p = b.params
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.voltage = float(powertrain.measured_voltage)
+    msg.current = -float(b.current)  # negative: discharging (REP / BatteryState convention)
+    msg.percentage = float(b.soc)
+    msg.capacity = float(p.capacity_mah * p.packs / 1000.0)
+    msg.design_capacity = msg.capacity
+    msg.charge = float(b.soc * msg.capacity)
+    msg.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    msg.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+    msg.present = True
+    return msg
+
+
 def labelled_array(values, label):
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label=label, size=len(values), stride=len(values))]

@@ -14,21 +14,26 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from ..core.model import body_rates, initial_state
 from ..core.params import VehicleParams
 from ..core.plant import Plant, SteppedPlant
+from ..qball.battery import BatteryParams
+from ..qball.motor import MotorParams
+from ..qball.powertrain import Powertrain
 from . import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
-from .conversions import euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
+from .conversions import battery_message, euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
 from .specs import PLANT
 
 
 def _check(values):
     if values["actuators.thrust_limited"] and values["actuators.thrust_min"] >= values["actuators.thrust_max"]:
         return "actuators.thrust_min must be below actuators.thrust_max"
+    if values["motor.pwm_min"] >= values["motor.pwm_max"]:
+        return "motor.pwm_min must be below motor.pwm_max"
     return None
 
 
@@ -49,9 +54,16 @@ class PlantNode(Node):
         rates = [math.radians(a) for a in p["initial.rates_deg"]]
         s = initial_state(p["initial.position"], p["initial.velocity"], att, rates)
         limited = p["actuators.thrust_limited"]
+        self.input = p["input"]
+        powertrain = None
+        if self.input == "pwm":
+            powertrain = Powertrain(
+                BatteryParams(**{k.split(".", 1)[1]: p[k] for k in p if k.startswith("battery.")}),
+                MotorParams(**{k.split(".", 1)[1]: p[k] for k in p if k.startswith("motor.")}))
         plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"],
                       p["actuators.thrust_min"] if limited else None,
-                      p["actuators.thrust_max"] if limited else None, state=s)
+                      p["actuators.thrust_max"] if limited else None, state=s, ground=p["ground"],
+                      powertrain=powertrain)
         if self.model == "rigid_body":
             plant.state[9:12] = list(body_rates(plant.state, "simplified"))
         dt_ns = int(round(1e9 / p["control_rate"]))
@@ -67,7 +79,10 @@ class PlantNode(Node):
         self.pub_thrust = self.create_publisher(JointState, T.ROTOR_THRUST, RELIABLE)
         self.pub_status = self.create_publisher(String, T.TRIAL_STATUS, LATCHED)
         self.diag = Diagnostics(self, "plant")
-        self.create_subscription(JointState, T.ROTOR_CMD, self._on_command, RELIABLE)
+        self.pub_battery = (self.create_publisher(BatteryState, T.BATTERY, RELIABLE)
+                            if self.input == "pwm" else None)
+        self.create_subscription(JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD,
+                                 self._on_command, RELIABLE)
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
 
         self.phase = "waiting"
@@ -79,6 +94,7 @@ class PlantNode(Node):
         self._failsafe_active = False
         self._clock_msg = Clock()
         self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * 4))  # reused every step
+        self._battery_msg = BatteryState()
         self._status("waiting")
         if self.mode == "lockstep":
             self.create_timer(0.05, self._lockstep_watch)
@@ -104,6 +120,8 @@ class PlantNode(Node):
         self.pub_odom.publish(odometry_from_state(t_ns, s, self.model, self.frame_id, self.child_frame_id, odom))
         self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, euler))
         self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust, thrust))
+        if self.pub_battery is not None:
+            self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))
 
     # -- inputs -----------------------------------------------------------------------------
     def _on_schedule(self, msg):
@@ -159,7 +177,8 @@ class PlantNode(Node):
             ready = (self.have_schedule and self.pub_odom.get_subscription_count() >= 1 + rec
                      and self.pub_thrust.get_subscription_count() >= rec
                      and self.pub_euler.get_subscription_count() >= rec
-                     and self.pub_status.get_subscription_count() >= rec)
+                     and self.pub_status.get_subscription_count() >= rec
+                     and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec))
             if ready:
                 self._status("running")
                 self._publish_state()

@@ -38,7 +38,8 @@ LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
 # The trace is built from these. Status and schedule are decoded as they come; the per-step
 # topics are kept serialized and decoded after the trial, off the lockstep loop's critical path.
 LIVE = {T.FAULT_SCHEDULE, T.TRIAL_STATUS}
-DEFERRED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES}
+DEFERRED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES,
+            T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS}
 QUIET_PERIOD = 0.3  # s without messages after the final status before the trace is closed
 
 

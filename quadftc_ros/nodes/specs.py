@@ -12,6 +12,8 @@ from ..core.controllers.adaptive import AdaptiveGains
 from ..core.controllers.base import CHANNELS
 from ..core.model import MODELS, UNCERTAINTY_READINGS
 from ..core.params import THESIS_VEHICLE
+from ..qball.battery import BatteryParams
+from ..qball.motor import MotorParams
 
 GAIN_LOW, GAIN_HIGH = 1e-6, 1e6
 
@@ -88,6 +90,33 @@ def _vehicle(prefix_desc):
     ]
 
 
+_B, _M = BatteryParams(), MotorParams()
+MOTOR = [
+    Param("motor.gain", _M.gain, "thrust per unit PWM duty at the nominal voltage, K", "N", 1e-6, 1e5, read_only=True),
+    Param("motor.bandwidth", _M.bandwidth, "first-order rotor lag omega in K omega/(s + omega)", "rad/s", 1e-6, 1e5,
+          read_only=True),
+    Param("motor.nominal_voltage", _M.nominal_voltage, "battery voltage K was identified at", "V", 1e-6, 1e3,
+          read_only=True),
+    Param("motor.voltage_exponent", _M.voltage_exponent, "p in K(V) = K (V / V_nom)^p", "", 0.0, 4.0, read_only=True),
+    Param("motor.pwm_min", _M.pwm_min, "lowest PWM duty", "", 0.0, 1.0, read_only=True),
+    Param("motor.pwm_max", _M.pwm_max, "highest PWM duty", "", 0.0, 1.0, read_only=True),
+    Param("motor.current_coeff", _M.current_coeff, "current per motor = coeff * thrust^1.5", "A/N^1.5", 0.0, 100.0,
+          read_only=True),
+]
+BATTERY = [
+    Param("battery.cells", _B.cells, "LiPo cells in series per pack", "", 1, 24, read_only=True),
+    Param("battery.packs", _B.packs, "packs in parallel", "", 1, 16, read_only=True),
+    Param("battery.capacity_mah", _B.capacity_mah, "capacity of one pack", "mAh", 1e-3, 1e6, read_only=True),
+    Param("battery.resistance", _B.resistance, "internal resistance of the battery", "ohm", 0.0, 10.0, read_only=True),
+    Param("battery.soc", _B.soc, "initial state of charge", "", 0.0, 1.0, read_only=True),
+    Param("battery.noise_std", _B.noise_std, "voltage measurement noise (standard deviation)", "V", 0.0, 5.0,
+          read_only=True),
+    Param("battery.ripple_amplitude", _B.ripple_amplitude, "terminal voltage ripple amplitude", "V", 0.0, 5.0,
+          read_only=True),
+    Param("battery.ripple_frequency", _B.ripple_frequency, "terminal voltage ripple frequency", "Hz", 0.0, 1e4,
+          read_only=True),
+    Param("battery.seed", _B.seed, "noise seed", "", 0, 2**31 - 1, read_only=True),
+]
 PLANT = [
     Param("model", "simplified", "plant model: Eq. 3-3, Eq. 2-20/2-21 with drag, or rigid body (Eq. 2-14/2-17)",
           choices=MODELS, read_only=True),
@@ -121,6 +150,11 @@ PLANT = [
           "(so none misses the first steps)", "", 0, 100, read_only=True),
     Param("wait_for_fault_schedule", True, "lockstep: do not start before the fault schedule arrives",
           read_only=True),
+    Param("input", "thrust", "rotor commands: thrust (N, /quadftc/rotor_cmd) or PWM duty (/quadftc/rotor_pwm, "
+          "Qball-X4 motors and battery)", choices=("thrust", "pwm"), read_only=True),
+    Param("ground", False, "a floor at z = 0 the vehicle rests on until its thrust lifts it", read_only=True),
+    *MOTOR,
+    *BATTERY,
     Param("frame_id", "world", "odometry frame (ENU)", read_only=True),
     Param("child_frame_id", "base_link", "body frame (FLU)", read_only=True),
 ]
@@ -160,6 +194,13 @@ FAULT_INJECTOR = [
     Param("diagnostics_period", 1.0, "period of the /diagnostics status", "s", 0.01, 3600.0),
 ]
 
+QBALL_MAPPER = [
+    Param("compensation", False, "scale PWM by nominal/measured voltage so thrust follows the command"),
+    *MOTOR,
+    Param("min_recorders", 0, "answer commands only once every output has this many subscribers besides the "
+          "plant", "", 0, 100, read_only=True),
+]
+
 RECORDER = [
     Param("output", "", "bag folder to write ('' = keep the trace in memory only)", read_only=True),
     Param("storage", "mcap", "rosbag2 storage plugin", choices=("mcap", "sqlite3"), read_only=True),
@@ -167,7 +208,8 @@ RECORDER = [
     Param("scenario", "", "scenario (name or file) the criteria and fault time come from", read_only=True),
 ]
 
-NODES = {"plant": PLANT, "controller": CONTROLLER, "fault_injector": FAULT_INJECTOR, "recorder": RECORDER}
+NODES = {"plant": PLANT, "controller": CONTROLLER, "fault_injector": FAULT_INJECTOR,
+         "qball_mapper": QBALL_MAPPER, "recorder": RECORDER}
 
 
 def by_name(specs):
@@ -211,5 +253,13 @@ def scenario_parameters(scenario):
             ctrl["adaptive.projection"] = True
             ctrl["adaptive.alpha_min"] = g.alpha_min if g.alpha_min is not None else GAIN_LOW
             ctrl["adaptive.alpha_max"] = g.alpha_max if g.alpha_max is not None else GAIN_HIGH
-    faults = {"scenario": scenario.source}
-    return {"plant": plant, "controller": ctrl, "fault_injector": faults}
+    plant["ground"] = scenario.ground
+    out = {"plant": plant, "controller": ctrl, "fault_injector": {"scenario": scenario.source}}
+    if scenario.qball is not None:
+        q = scenario.qball
+        motor = {f"motor.{k}": float(v) for k, v in vars(q.motor).items()}
+        plant["input"] = "pwm"
+        plant.update(motor)
+        plant.update({f"battery.{k}": (float(v) if isinstance(v, float) else v) for k, v in vars(q.battery).items()})
+        out["qball_mapper"] = {"compensation": q.compensation, **motor}
+    return out

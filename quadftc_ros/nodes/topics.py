@@ -58,6 +58,12 @@ TOPICS = [
      "true rotor effectiveness b1..b4 now, dimensionless"),
     (TRIAL_STATUS, "std_msgs/msg/String", "latched", "plant", "on change",
      "JSON {state: waiting|running|finished|diverged, step, t}"),
+    (BATTERY, "sensor_msgs/msg/BatteryState", "reliable", "plant (input=pwm)", "every control step",
+     "Qball battery: measured voltage (V), current (A, negative = discharging), percentage = state of charge"),
+    (ROTOR_PWM, "sensor_msgs/msg/JointState", "reliable", "qball_mapper", "per rotor command",
+     "effort = PWM duty per rotor in [pwm_min, pwm_max], dimensionless; the plant's input when input=pwm"),
+    (EQUIVALENT_EFFECTIVENESS, "std_msgs/msg/Float64MultiArray", "reliable", "qball_mapper", "per rotor command",
+     "thrust the duties give at the measured voltage / thrust commanded, per rotor (battery sag as partial loss)"),
     (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "all nodes", "1 Hz and on events",
      "node health: stale state, failsafe, refused commands, saturation"),
 ]
