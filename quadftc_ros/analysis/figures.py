@@ -75,36 +75,31 @@ def attitude_figure(runs, path, fault_times=None, title=None):
     return path
 
 
-def effort_figure(s, path, fault_times=None, title=None):
+def _four_lines(s, keys, labels, ylabel, title, path, fault_times):
     fig, ax = plt.subplots(figsize=(8, 4))
-    for i in range(1, 5):
-        ax.plot(s["t"], s[f"f{i}"], label=f"rotor {i}", lw=1.0)
+    for key, label in zip(keys, labels):
+        ax.plot(s["t"], s[key], label=label, lw=1.0)
     _fault_lines(ax, fault_times)
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("rotor thrust produced [N]")
-    ax.set_title(title or "Control effort per rotor")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def effort_figure(s, path, fault_times=None, title=None):
+    return _four_lines(s, [f"f{i}" for i in range(1, 5)], [f"rotor {i}" for i in range(1, 5)],
+                       "rotor thrust produced [N]", title or "Control effort per rotor", path, fault_times)
 
 
 def estimates_figure(s, path, fault_times=None, title=None):
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, ch in enumerate(("z", "roll", "pitch", "yaw"), start=1):
-        ax.plot(s["t"], s[f"alpha{i}"], label=f"$\\hat\\alpha$ {ch}", lw=1.0)
-    _fault_lines(ax, fault_times)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("estimate of 1/b* [-]")
-    ax.set_title(title or "Adaptive estimates")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _four_lines(s, [f"alpha{i}" for i in range(1, 5)],
+                       [f"$\\hat\\alpha$ {ch}" for ch in ("z", "roll", "pitch", "yaw")],
+                       "estimate of 1/b* [-]", title or "Adaptive estimates", path, fault_times)
 
 
 def qball_figure(s, path, title=None):
