@@ -199,8 +199,7 @@ def test_bag_missing_a_topic_is_named(tmp_path):
 
 
 def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
-    """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half (less
-    what the recorder had not yet received when the signal came)."""
+    """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
     from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario, stop_processes
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
@@ -229,20 +228,27 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
         end = time.monotonic() + 90
         while seen[0] < 10 and time.monotonic() < end:
             ex.spin_once(timeout_sec=0.05)
+        last_seen = seen[0]
         ex.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        assert seen[0] >= 10
-        recorder = procs[0]
+        assert last_seen >= 10
+        # Halt the trial at >= 10 s of sim time (plant first), give the recorder a moment to take
+        # what is in flight, then interrupt the recorder as a user's Ctrl-C would.
+        plant, recorder = procs[3], procs[0]
+        os.killpg(plant.pid, signal.SIGINT)
+        plant.wait(30)
+        time.sleep(2.0)
         os.killpg(recorder.pid, signal.SIGINT)
         recorder.wait(30)
+        assert recorder.returncode == 0
     finally:
         stop_processes(procs)
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
     counts, _ = topic_counts(tmp_path / "bag")
     n = counts[T.ODOM]
-    assert 9000 <= n < 20001  # the first half, not the whole trial
+    assert 10000 <= n < 20001  # the first half, not the whole trial
     trace, _ = read_trace(tmp_path / "bag")
     assert trace["t"][0] == 0.0
-    assert trace["t"][-1] >= 8.9
+    assert trace["t"][-1] >= 9.99
     assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
