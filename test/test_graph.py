@@ -141,8 +141,8 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
     # The installed entry point runs and refuses a bad parameter with its reason.
     r = subprocess.run([str(lib / "controller"), "--ros-args", "-p", "state_timeout:=-1.0"],
                        capture_output=True, text=True, timeout=60)
-    assert r.returncode != 0
-    assert "state_timeout" in (r.stdout + r.stderr)
+    assert r.returncode == 2
+    assert "state_timeout" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_qball_mapper_in_the_loop_agrees_with_offline():

@@ -3,8 +3,8 @@
 Only attribute access is used, so the same code reads rclpy messages (live, in the recorder)
 and rosbags messages (from a bag file): metrics from a bag equal those of the live trial.
 Rows are keyed by the control step's stamp; the headerless controller topics (Lyapunov value,
-adaptive estimates) belong to the last /quadftc/control message before them (the controller
-publishes them together, in that order, over a reliable connection).
+adaptive estimates) belong to the last /quadftc/control or /quadftc/reference_active message
+before them (the controller publishes them together, in that order, over reliable connections).
 """
 
 import json
@@ -32,8 +32,12 @@ def _timeline(msg):
 class TraceAssembler:
     """Feed (topic, message) pairs; ``trace()`` returns the rows complete so far, in time order."""
 
-    def __init__(self, need_estimates=False, arm_length=0.305, yaw_moment_arm=0.305):
+    FULL = ("state", "u", "ref", "f", "v")
+    METRICS = ("state", "ref")  # all the metrics need: the recorder decodes only these live
+
+    def __init__(self, need_estimates=False, arm_length=0.305, yaw_moment_arm=0.305, required=FULL):
         self.need_estimates = need_estimates
+        self.required = tuple(required) + (("est",) if need_estimates and "u" in required else ())
         self.l, self.ly = arm_length, yaw_moment_arm
         self.rows = {}
         self.timeline = [(0, FaultState())]
@@ -65,8 +69,10 @@ class TraceAssembler:
             self._row(t)["u"] = (w.force.z, w.torque.x / self.l, w.torque.y / self.l, w.torque.z / self.ly)
             self._last_control_ns = t
         elif topic == T.REFERENCE_ACTIVE:
+            t = _ns(msg.header.stamp)
             o = msg.pose.orientation
-            self._row(_ns(msg.header.stamp))["ref"] = (msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
+            self._row(t)["ref"] = (msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
+            self._last_control_ns = t  # published with /quadftc/control, same stamp
         elif topic == T.ROTOR_THRUST:
             self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)
         elif topic == T.LYAPUNOV and self._last_control_ns is not None:
@@ -92,8 +98,7 @@ class TraceAssembler:
                 pass
 
     def _complete(self, r):
-        return ("state" in r and "u" in r and "ref" in r and "f" in r and "v" in r
-                and (not self.need_estimates or "est" in r))
+        return all(k in r for k in self.required)
 
     def complete_until(self, t_ns):
         r = self.rows.get(t_ns)
@@ -120,7 +125,7 @@ class TraceAssembler:
             if not self._complete(r):
                 continue
             state, rates = r["state"]
-            tr.append(t_ns * 1e-9, state, rates, r["ref"], r["u"], r["f"],
-                      self.fault_at(t_ns).rotor_effectiveness, r["v"], r.get("est"),
+            tr.append(t_ns * 1e-9, state, rates, r["ref"], r.get("u", NAN4), r.get("f", NAN4),
+                      self.fault_at(t_ns).rotor_effectiveness, r.get("v", math.nan), r.get("est"),
                       r.get("voltage", math.nan), r.get("pwm", NAN4), r.get("beq", NAN4))
         return tr

@@ -100,12 +100,13 @@ def bench_ros():
     print(f"bare three-hop rclpy loop, 3 processes: {ceiling:,.0f} round trips/s")
     for composed in (False, True):
         r, _ = run_ros_trial(sc, composed=composed)
-        # wall_time includes process start and discovery; steps/s is over the trial itself
-        rate = r["steps"] / r["wall_time"]
+        # loop_wall_time: the plant's stepping phase; wall_time adds start-up, discovery and shut-down
+        loop = r.get("loop_wall_time") or r["wall_time"]
+        rate = r["steps"] / loop
         label = "composed (1 process)" if composed else "separate processes (4)"
-        print(f"lockstep 30 s trial at 1 kHz, {label}: {r['wall_time']:.1f} s wall incl. start-up, "
-              f"{rate:,.0f} steps/s, real-time factor {30.0 / r['wall_time']:.2f}, "
-              f"{100 * rate / ceiling:.0f}% of the bare loop")
+        print(f"lockstep 30 s trial at 1 kHz, {label}: {loop:.1f} s stepping ({r['wall_time']:.1f} s with start-up "
+              f"and shut-down), {rate:,.0f} steps/s, real-time factor {30.0 / loop:.2f} "
+              f"({30.0 / r['wall_time']:.2f} overall), {100 * rate / ceiling:.0f}% of the bare loop")
 
 
 def main(what="all", jobs=1):

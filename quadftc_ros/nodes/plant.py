@@ -86,11 +86,13 @@ class PlantNode(Node):
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
 
         self.phase = "waiting"
+        self._running_wall = None
         self.done = False
         self._last_progress = time.monotonic()
         self._started_wall = time.monotonic()
         self._latest_cmd = None
         self._latest_cmd_wall = None
+        self._running_wall = None
         self._failsafe_active = False
         self._clock_msg = Clock()
         self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * 4))  # reused every step
@@ -107,6 +109,10 @@ class PlantNode(Node):
         self.phase = phase
         info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns * 1e-9,
                 "t_ns": self.sim.t_ns}
+        if phase == "running":
+            self._running_wall = time.monotonic()
+        elif self._running_wall is not None:
+            info["wall_running"] = time.monotonic() - self._running_wall  # s of wall time spent stepping
         if reason:
             info["reason"] = reason
         self.pub_status.publish(String(data=json.dumps(info)))

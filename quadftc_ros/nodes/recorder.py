@@ -35,12 +35,14 @@ RECORDED = {
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
 LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
-# The trace is built from these. Status and schedule are decoded as they come; the per-step
-# topics are kept serialized and decoded after the trial, off the lockstep loop's critical path.
+# The metrics are computed from these. Status and schedule are decoded as they come; state and
+# reference are kept serialized and decoded after the trial, off the lockstep loop's critical
+# path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
+# run folder's figures and `quadftc report` read in full.
 LIVE = {T.FAULT_SCHEDULE, T.TRIAL_STATUS}
-DEFERRED = {T.ODOM, T.CONTROL, T.REFERENCE_ACTIVE, T.ROTOR_THRUST, T.LYAPUNOV, T.ESTIMATES,
-            T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS}
-QUIET_PERIOD = 0.3  # s without messages after the final status before the trace is closed
+DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
+LAST_ONLY = {T.ESTIMATES}
+FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
 
 
 def ros_type_name(cls):
@@ -88,14 +90,16 @@ class RecorderNode(Node):
         v = self.scenario.vehicle if self.scenario else None
         self.assembler = TraceAssembler(
             need_estimates=bool(self.scenario and self.scenario.controller_type == "adaptive"),
-            arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305)
+            arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305,
+            required=TraceAssembler.METRICS)
+        self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
         self.done = False
         self.on_done = None  # called once the trial's metrics are written
         self.result = None
         self._last_sim_ns = 0
         self._deferred = []  # (topic, message class, serialized bytes), in arrival order
-        self._last_message_wall = time.monotonic()
+        self._newest = {}  # deferred topic -> newest stamp received (messages of a topic arrive in order)
         self._final = None
         self._final_wall = None
         self._t0 = time.perf_counter()
@@ -106,17 +110,19 @@ class RecorderNode(Node):
 
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
-        live, deferred = topic in LIVE, topic in DEFERRED
+        live, deferred, last_only = topic in LIVE, topic in DEFERRED, topic in LAST_ONLY
         stamped = cls is Odometry  # bag time: sim time of the newest state (cheap to peek at)
 
         def on_message(data):
-            self._last_message_wall = time.monotonic()
             if stamped:
                 self._last_sim_ns = _peek_stamp(data)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
             if deferred:
                 self._deferred.append((topic, cls, bytes(data)))
+                self._newest[topic] = max(self._newest.get(topic, -1), _peek_stamp(data))
+            elif last_only:
+                self._last[topic] = (cls, bytes(data))
             elif live:
                 self.assembler.feed(topic, deserialize_message(data, cls))
                 if topic == T.TRIAL_STATUS:
@@ -127,6 +133,8 @@ class RecorderNode(Node):
         for topic, cls, data in self._deferred:
             self.assembler.feed(topic, deserialize_message(data, cls))
         self._deferred.clear()
+        for topic, (cls, data) in self._last.items():  # belongs to the last step's reference
+            self.assembler.feed(topic, deserialize_message(data, cls))
 
     def _on_status(self):
         st = self.assembler.status or {}
@@ -137,8 +145,15 @@ class RecorderNode(Node):
     def _check_done(self):
         if self._final is None or self.done:
             return
-        now = time.monotonic()
-        if now - self._last_message_wall > QUIET_PERIOD or now - self._final_wall > 5.0:
+        t_end = self._final.get("t_ns", 0)
+        # Reliable, in-order topics: once the final step's state and reference are here, so is
+        # everything before them.
+        complete = self._final.get("state") == "failed" or all(
+            self._newest.get(topic, -1) >= t_end for topic in DEFERRED)
+        if complete:
+            self.finish()
+        elif time.monotonic() - self._final_wall > FINISH_TIMEOUT:
+            self.get_logger().warning("trial ended but its last step never fully arrived; closing with what did")
             self.finish()
 
     def finish(self):
@@ -153,6 +168,7 @@ class RecorderNode(Node):
             if len(trace):
                 self.result = trial_result(self.scenario, trace, "ros", diverged, st.get("reason"),
                                            time.perf_counter() - self._t0, self.assembler.first_fault_ns)
+                self.result["loop_wall_time"] = st.get("wall_running")
         elif st.get("state") == "failed":
             self.result = {"error": st.get("reason", "trial failed")}
         if self.metrics_file and self.result is not None:
