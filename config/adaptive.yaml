@@ -1,4 +1,4 @@
-# Ch. 5 adaptive controller with the thesis constants; it needs the 5 kHz control step.
+# Ch. 5 adaptive controller with the thesis constants (it needs the 5 kHz control step); the fault_injector applies ch5_adaptive_loss80 (80% loss of every channel at 5 s).
 # Generated: quadftc params ch5_adaptive_loss80. Use with --ros-args --params-file.
 /plant:
   ros__parameters:
@@ -45,6 +45,7 @@
       - 0.0
       - 0.0
       - 0.0
+    ground: false
 /controller:
   ros__parameters:
     controller_type: adaptive

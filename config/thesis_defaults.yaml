@@ -45,6 +45,7 @@
       - 0.0
       - 0.0
       - 0.0
+    ground: false
 /controller:
   ros__parameters:
     controller_type: lyapunov

@@ -137,3 +137,29 @@ def test_fault_injector_survives_1000_bad_commands(context):
         executor.shutdown()
         inj.destroy_node()
         probe.destroy_node()
+
+
+@pytest.mark.parametrize("name", ["thesis_defaults.yaml", "adaptive.yaml", "qball_x4.yaml"])
+def test_shipped_parameter_files_start_the_nodes(name):
+    from pathlib import Path
+    from quadftc_ros.nodes.controller import ControllerNode
+    from quadftc_ros.nodes.fault_injector import FaultInjectorNode
+    from quadftc_ros.nodes.plant import PlantNode
+    from quadftc_ros.nodes.qball_mapper import QballMapperNode
+    path = Path(__file__).resolve().parents[2] / "config" / name
+    ctx = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=ctx)
+    try:
+        classes = [PlantNode, ControllerNode, FaultInjectorNode] + ([QballMapperNode] if "qball" in name else [])
+        nodes = [cls(context=ctx) for cls in classes]
+        plant, ctl = nodes[0], nodes[1]
+        assert plant.get_parameter("duration").value == 30.0
+        if name == "adaptive.yaml":
+            assert ctl.kind == "adaptive" and plant.get_parameter("control_rate").value == 5000.0
+        if name == "qball_x4.yaml":
+            assert plant.input == "pwm" and nodes[3].get_parameter("compensation").value is True
+            assert plant.vehicle.mass == 1.4
+        for n in nodes:
+            n.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
