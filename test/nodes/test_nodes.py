@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from quadftc_ros.nodes import topics as T  # noqa: E402
-from quadftc_ros.nodes.common import COMMANDS, LATCHED, make_executor  # noqa: E402
+from quadftc_ros.nodes.common import COMMANDS, LATCHED, RELIABLE, make_executor  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -163,3 +163,67 @@ def test_shipped_parameter_files_start_the_nodes(name):
             n.destroy_node()
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _diagnostics_probe(context):
+    from diagnostic_msgs.msg import DiagnosticArray
+    probe = rclpy.create_node("diag_probe", context=context)
+    seen = []
+    probe.create_subscription(DiagnosticArray, T.DIAGNOSTICS, lambda m: seen.extend(m.status), 100)
+    return probe, seen
+
+
+@pytest.mark.parametrize("failsafe, falls", [("hover", False), ("zero", True)])
+def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, falls):
+    from nav_msgs.msg import Odometry
+    from quadftc_ros.nodes.plant import PlantNode
+    plant = PlantNode(context=context, parameter_overrides=[
+        Parameter("mode", value="realtime"), Parameter("control_rate", value=200.0),
+        Parameter("failsafe", value=failsafe), Parameter("initial.attitude_deg", value=[0.0, 0.0, 0.0]),
+        Parameter("initial.position", value=[0.0, 0.0, 5.0])])
+    probe, seen = _diagnostics_probe(context)
+    odom = []
+    probe.create_subscription(Odometry, T.ODOM, lambda m: odom.append(m.pose.pose.position.z), RELIABLE)
+    ex = make_executor(context)
+    ex.add_node(plant)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: any("failsafe" in s.message for s in seen) and len(odom) > 60, timeout=20)
+        status = next(s for s in seen if "failsafe" in s.message)
+        from diagnostic_msgs.msg import DiagnosticStatus
+        assert status.level == DiagnosticStatus.WARN
+        assert f"failsafe '{failsafe}'" in status.message
+        if falls:
+            assert odom[-1] < 5.0 - 0.01
+        else:
+            assert odom[-1] == pytest.approx(5.0, abs=1e-9)
+    finally:
+        ex.shutdown()
+        plant.destroy_node()
+        probe.destroy_node()
+
+
+def test_controller_reports_a_stale_state(context):
+    from quadftc_ros.core.model import initial_state
+    from quadftc_ros.nodes.controller import ControllerNode
+    from quadftc_ros.nodes.conversions import odometry_from_state
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    ctl = ControllerNode(context=context, parameter_overrides=[Parameter("state_timeout", value=0.3)])
+    probe, seen = _diagnostics_probe(context)
+    cmds = []
+    probe.create_subscription(JointState, T.ROTOR_CMD, lambda m: cmds.append(list(m.effort)), RELIABLE)
+    pub = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
+    ex = make_executor(context)
+    ex.add_node(ctl)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
+        pub.publish(odometry_from_state(0, initial_state(attitude=(0.5, 0.5, 0.5)), "simplified"))
+        assert spin_until(ex, lambda: len(cmds) == 1)
+        assert sum(cmds[0]) > 0  # an answer to the state
+        assert spin_until(ex, lambda: any("state stale" in s.message for s in seen), timeout=5)
+    finally:
+        ex.shutdown()
+        ctl.destroy_node()
+        probe.destroy_node()
