@@ -142,6 +142,8 @@ def spin_nodes(node_factories, args=None):
     try:
         for factory in node_factories:
             node = factory()
+            if node is None:  # a factory may decline (an optional node)
+                continue
             nodes.append(node)
             executor.add_node(node)
             if hasattr(node, "on_done"):

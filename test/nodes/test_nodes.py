@@ -227,3 +227,47 @@ def test_controller_reports_a_stale_state(context):
         ex.shutdown()
         ctl.destroy_node()
         probe.destroy_node()
+
+
+def test_reference_topic_mode_tracks_a_published_pose(context):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from quadftc_ros.core.model import initial_state
+    from quadftc_ros.core.references import Reference
+    from quadftc_ros.nodes.controller import ControllerNode
+    from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference
+    ctl = ControllerNode(context=context, parameter_overrides=[Parameter("reference_mode", value="topic")])
+    probe = rclpy.create_node("ref_probe", context=context)
+    active = []
+    probe.create_subscription(PoseStamped, T.REFERENCE_ACTIVE, lambda m: active.append(m.pose.position.z), RELIABLE)
+    pub_ref = probe.create_publisher(PoseStamped, T.REFERENCE, RELIABLE)
+    pub_odom = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
+    ex = make_executor(context)
+    ex.add_node(ctl)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: pub_odom.get_subscription_count() > 0 and pub_ref.get_subscription_count() > 0)
+        pub_odom.publish(odometry_from_state(0, initial_state(), "simplified"))
+        spin_until(ex, lambda: False, timeout=0.3)
+        assert active == []  # nothing to track yet: no command
+        pub_ref.publish(pose_from_reference(0, Reference((2.5, 0.0, 0.0, 0.1))))
+        spin_until(ex, lambda: ctl._topic_reference is not None)
+        pub_odom.publish(odometry_from_state(1_000_000, initial_state(), "simplified"))
+        assert spin_until(ex, lambda: len(active) == 1)
+        assert active[0] == pytest.approx(2.5)
+    finally:
+        ex.shutdown()
+        ctl.destroy_node()
+        probe.destroy_node()
+
+
+def test_launch_file_is_valid_and_names_shipped_pieces():
+    import ast
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "launch" / "trial.launch.py").read_text()
+    tree = ast.parse(text)  # launch_ros is not on these machines: check the file, not a launch
+    assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
+    for exe in ("recorder", "fault_injector", "controller", "plant"):
+        assert f'executable="{exe}"' in text
+    assert (root / "config" / "thesis_defaults.yaml").is_file() and "thesis_defaults.yaml" in text

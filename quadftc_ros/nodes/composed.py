@@ -1,0 +1,31 @@
+"""composed: plant, controller, fault_injector and recorder (and the qball_mapper when the
+parameters configure one) in one process on one executor, sharing one --params-file.
+
+    ros2 run quadftc_ros composed --ros-args --params-file config/thesis_defaults.yaml
+
+The process exits when the recorder has closed the trial (the plant's duration elapsed).
+"""
+
+from .controller import ControllerNode
+from .common import spin_nodes
+from .fault_injector import FaultInjectorNode
+from .plant import PlantNode
+from .qball_mapper import QballMapperNode
+from .recorder import RecorderNode
+
+
+def main(args=None):
+    built = {}
+
+    def plant():
+        built["plant"] = PlantNode()
+        return built["plant"]
+
+    def mapper():  # only when the plant takes PWM (the Qball-X4 set-up)
+        return QballMapperNode() if built["plant"].input == "pwm" else None
+
+    return spin_nodes([RecorderNode, FaultInjectorNode, ControllerNode, plant, mapper], args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
