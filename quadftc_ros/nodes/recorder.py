@@ -70,7 +70,8 @@ class BagWriter:
     def write(self, topic, typename, t_ns, data):
         conn = self.connections.get(topic)
         if conn is None:
-            conn = self.connections[topic] = self.writer.add_connection(topic, typename, typestore=self.typestore)
+            conn = self.connections[topic] = self.writer.add_connection(
+                topic, typename, typestore=self.typestore, offered_qos_profiles=[_offered_qos(topic)])
         self.writer.write(conn, int(t_ns), bytes(data))
         self.count += 1
 
@@ -183,6 +184,16 @@ class RecorderNode(Node):
             self.bag.close()
             self.get_logger().info(f"bag closed: {self.bag.path} ({self.bag.count} messages)")
             self.bag = None
+
+
+def _offered_qos(topic):
+    """The QoS the topic is published with, so `ros2 bag play` offers the same (latched stays latched)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+    latched = topic in LATCHED_TOPICS
+    zero = QosTime(0, 0)  # unspecified deadline, lifespan and lease: the rmw defaults
+    return Qos(QosHistory.KEEP_LAST, 1 if latched else 10000, QosReliability.RELIABLE,
+               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE, zero, zero,
+               QosLiveliness.AUTOMATIC, zero, False)
 
 
 def _peek_stamp(data):

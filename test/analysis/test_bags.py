@@ -55,6 +55,14 @@ def test_bag_has_every_topic_with_expected_counts(run):
     for topic in (T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.DIAGNOSTICS):
         assert counts.get(topic, 0) >= 1, topic
     assert types[T.ODOM] == "nav_msgs/msg/Odometry"
+    # The metadata says how each topic was offered: latched topics play back latched.
+    import yaml
+    meta = yaml.safe_load((run_dir / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]
+           for t in meta["topics_with_message_count"]}
+    assert qos[T.TRIAL_STATUS]["durability"] == "transient_local" and qos[T.TRIAL_STATUS]["depth"] == 1
+    assert qos[T.ODOM]["durability"] == "volatile" and qos[T.ODOM]["reliability"] == "reliable"
     # The effectiveness topic switched at the fault: nominal first, rotor 3 at 0.5 after.
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
