@@ -100,10 +100,6 @@ class TraceAssembler:
     def _complete(self, r):
         return all(k in r for k in self.required)
 
-    def complete_until(self, t_ns):
-        r = self.rows.get(t_ns)
-        return r is not None and self._complete(r)
-
     @property
     def first_fault_ns(self):
         """Time of the first change of the fault state the plant was sent, or None."""

@@ -6,7 +6,7 @@ Rotors: 1 rear, 2 left, 3 front, 4 right; 1 and 3 spin counter-clockwise.
 """
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from .errors import ParameterError
 

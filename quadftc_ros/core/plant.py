@@ -6,7 +6,6 @@ Used unchanged by the offline engine and by the ROS plant node.
 import math
 
 from .faults import FaultState, TimelineCursor
-from .mixing import mix
 from .model import Dynamics, rk4_step, initial_state, STATE_SIZE
 from .params import check_finite
 
@@ -124,7 +123,3 @@ class SteppedPlant:
         self.plant.step(commands, self.dt_ns * 1e-9, (self.step_index + 1) * self.dt_ns * 1e-9)
         self.step_index += 1
         return self.plant.state
-
-    @staticmethod
-    def commands_for(control_output):
-        return mix(control_output.u)

@@ -98,7 +98,7 @@ def _merge(defaults, data, source, prefix=""):
         if key not in defaults:
             raise ScenarioError(source, prefix + str(key),
                                 f"unknown key (allowed: {', '.join(sorted(defaults))})")
-        if isinstance(defaults[key], dict) and key not in ("controller",):  # noqa: SIM102
+        if isinstance(defaults[key], dict) and key not in ("controller",):
             out[key] = _merge(defaults[key], value, source, prefix + key + ".")
         else:
             out[key] = value

@@ -25,8 +25,3 @@ class VehicleState:
     def from_vector(cls, t, s, model):
         return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), (s[6], s[7], s[8]),
                    tuple(euler_rates(s, model)))
-
-    @property
-    def channels(self):
-        """(z, roll, pitch, yaw) and their rates: the four controlled channels of Eq. 3-1."""
-        return ((self.position[2], *self.euler), (self.velocity[2], *self.euler_rates))

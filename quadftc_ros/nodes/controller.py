@@ -76,7 +76,6 @@ class ControllerNode(Node):
         self._last_out = None
         self._last_state_wall = None
         self._stale = False
-        self._bad_inputs = 0
         self._msgs = {"u": WrenchStamped(), "ref": PoseStamped(), "v": Float64()}  # reused every step
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
@@ -124,7 +123,6 @@ class ControllerNode(Node):
         try:
             state = state_from_odometry(msg, self._t_origin)
         except ValueError as exc:
-            self._bad_inputs += 1
             self.get_logger().warning(f"ignored state: {exc}")
             self.diag.publish("warn", f"ignored state: {exc}")
             return

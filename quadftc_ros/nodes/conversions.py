@@ -97,12 +97,6 @@ def wrench_message(t_ns, u, params, frame_id="base_link", msg=None):
     return msg
 
 
-def u_from_wrench(msg, params):
-    w = msg.wrench
-    return (w.force.z, w.torque.x / params.arm_length, w.torque.y / params.arm_length,
-            w.torque.z / params.yaw_moment_arm)
-
-
 def pose_from_reference(t_ns, ref, frame_id="world", msg=None):
     msg = msg or PoseStamped()
     ns_to_stamp(t_ns, msg.header.stamp)

@@ -6,7 +6,6 @@ on the wire. The bag is closed cleanly on trial end, SIGINT or shutdown; what ar
 then is kept. When the plant reports the trial finished it writes the metrics and stops.
 """
 
-import json
 import time
 from pathlib import Path
 

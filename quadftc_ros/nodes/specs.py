@@ -212,10 +212,6 @@ NODES = {"plant": PLANT, "controller": CONTROLLER, "fault_injector": FAULT_INJEC
          "qball_mapper": QBALL_MAPPER, "recorder": RECORDER}
 
 
-def by_name(specs):
-    return {p.name: p for p in specs}
-
-
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     v = scenario.vehicle

@@ -214,7 +214,6 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     pf = write_params_file(params, tmp_path / "params.yaml")
     procs = []
-    status = tmp_path / "plant.log"
     try:
         for node in ("recorder", "fault_injector", "controller", "plant"):
             log = open(tmp_path / f"{node}.log", "w")
@@ -223,7 +222,6 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
                                           start_new_session=True))
         # Watch the trial's progress on the bag side: wait until the plant is past 8 s of sim time.
         import rclpy
-        from std_msgs.msg import String
         from quadftc_ros.nodes.common import make_executor, RELIABLE
         from nav_msgs.msg import Odometry
         ctx = rclpy.Context()

@@ -8,8 +8,6 @@ the harmonic mean of the b_i (rotor i delivers b_i F_i while F_i = u1/4 / b_i pe
 after rebalancing), so every single rotor at 50% gives the same altitude error.
 """
 
-import math
-
 import pytest
 
 from quadftc_ros.core.engine import run_offline

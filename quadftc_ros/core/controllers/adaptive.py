@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 from ..params import check_finite
-from .base import CHANNELS, ControlOutput, Controller
+from .base import ControlOutput, Controller
 from .lyapunov import _per_channel
 
 
@@ -113,7 +113,3 @@ class AdaptiveController(Controller):
             self._alpha_dot[i] = -g.gamma[i] * gain[i] * uc * y2
             lyap += 0.5 * (y1 * y1 + y2 * y2)
         return ControlOutput(tuple(u), lyap, tuple(self.alpha_hat))
-
-    @property
-    def channels(self):
-        return CHANNELS

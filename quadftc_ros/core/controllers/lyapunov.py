@@ -20,18 +20,13 @@ from .base import CHANNELS, ControlOutput, Controller
 GAIN_MAX = 1e6
 
 
-def positive_gain(name, value):
-    v = check_finite(name, value, 0.0, GAIN_MAX, low_open=True)
-    return v
-
-
 def _per_channel(name, value):
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = (value,) * 4
     value = tuple(value)
     if len(value) != 4:
         raise ParameterError(f"{name}: expected one value or 4 (z, roll, pitch, yaw), got {len(value)}")
-    return tuple(positive_gain(f"{name}[{c}]", v) for c, v in zip(CHANNELS, value))
+    return tuple(check_finite(f"{name}[{c}]", v, 0.0, GAIN_MAX, low_open=True) for c, v in zip(CHANNELS, value))
 
 
 @dataclass(frozen=True)
