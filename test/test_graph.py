@@ -152,3 +152,14 @@ def test_qball_mapper_in_the_loop_agrees_with_offline():
     ros, run_dir = run_ros_trial(sc, out=None)
     assert_agree(ros, offline)
     assert ros["altitude_step"]["peak"] == pytest.approx(offline["altitude_step"]["peak"], abs=1e-9)
+
+
+def test_a_diverging_trial_stops_at_the_same_step_in_both_engines():
+    # 80% loss of rotors 1 & 4 at 10 s: roll passes 90 deg at 10.478 s.
+    sc = load_scenario("ch4_rotors_14_loss80", {"duration": 11.0})
+    offline, _ = run_offline(sc)
+    ros, _ = run_ros_trial(sc, composed=True)
+    assert offline["diverged"] and ros["diverged"]
+    assert ros["divergence_reason"] == offline["divergence_reason"] == "attitude beyond 90 deg"
+    assert ros["final_time"] == offline["final_time"]
+    assert_agree(ros, offline)

@@ -104,7 +104,7 @@ def run_offline(scenario, trace=None):
             extra = {"voltage": v_meas, "pwm": command,
                      "beq": equivalent_effectiveness(qb.motor, mix(out.u), command, v_meas)}
         sp.cursor.advance(sp.t_ns)
-        trace.append(t, s[:9], meas.euler_rates, ref.value, out.u, plant.last_thrust,
+        trace.append(t, (*s[:6], *meas.euler), meas.euler_rates, ref.value, out.u, plant.last_thrust,
                      sp.cursor.state.rotor_effectiveness, out.lyapunov, out.estimates, **extra)
         reason = plant.divergence() or (None if all(math.isfinite(x) for x in out.u) else "non-finite control")
         if reason:

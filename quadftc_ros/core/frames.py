@@ -57,6 +57,28 @@ def quaternion_to_euler(x, y, z, w):
     return roll, pitch, yaw
 
 
+def wrap_angle(a):
+    """a in (-pi, pi] (returned unchanged, bit for bit, when already there)."""
+    if -math.pi < a <= math.pi:
+        return a
+    w = math.fmod(a + math.pi, 2.0 * math.pi)
+    if w <= 0.0:
+        w += 2.0 * math.pi
+    return w - math.pi
+
+
+def is_canonical(roll, pitch, yaw):
+    return abs(pitch) <= math.pi / 2 and -math.pi < roll <= math.pi and -math.pi < yaw <= math.pi
+
+
+def canonical_euler(roll, pitch, yaw):
+    """The ZYX angles a quaternion gives for this attitude: roll, yaw in (-pi, pi], pitch in
+    [-pi/2, pi/2]. What any Odometry consumer sees; unchanged when already in range."""
+    if is_canonical(roll, pitch, yaw):
+        return roll, pitch, yaw
+    return quaternion_to_euler(*euler_to_quaternion(roll, pitch, yaw))
+
+
 def euler_rates_from_body_rates(roll, pitch, p, q, r):
     """Eq. 2-17: (phi_dot, theta_dot, psi_dot) from body rates (P, Q, R)."""
     sf, cf = math.sin(roll), math.cos(roll)

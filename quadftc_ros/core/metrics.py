@@ -6,6 +6,8 @@ Errors are reference minus actual; altitude in m, angles in degrees.
 
 import math
 
+from .frames import wrap_angle
+
 CHANNELS = ("z", "roll", "pitch", "yaw")
 _COLS = {"z": ("z", "z_ref"), "roll": ("roll", "roll_ref"), "pitch": ("pitch", "pitch_ref"),
          "yaw": ("yaw", "yaw_ref")}
@@ -21,8 +23,10 @@ def _clean(x):
 
 def channel_errors(trace, ch):
     a, r = _COLS[ch]
+    if ch == "z":
+        return [rv - av for av, rv in zip(trace[a], trace[r])]
     k = _scale(ch)
-    return [k * (rv - av) for av, rv in zip(trace[a], trace[r])]
+    return [k * wrap_angle(rv - av) for av, rv in zip(trace[a], trace[r])]
 
 
 def compute_metrics(trace, *, criterion_altitude, criterion_angle_deg, fraction=0.05,

@@ -2,7 +2,8 @@
 
 from dataclasses import dataclass
 
-from .model import euler_rates
+from .frames import canonical_euler, euler_rates_from_body_rates, is_canonical
+from .model import body_rates, euler_rates
 
 
 @dataclass(frozen=True)
@@ -23,5 +24,12 @@ class VehicleState:
 
     @classmethod
     def from_vector(cls, t, s, model):
-        return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), (s[6], s[7], s[8]),
-                   tuple(euler_rates(s, model)))
+        """The state as a quaternion-based source (Odometry) would report it: Euler angles in
+        their canonical ranges, rates re-expressed for them when they had to be changed."""
+        if is_canonical(s[6], s[7], s[8]):
+            return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), (s[6], s[7], s[8]),
+                       tuple(euler_rates(s, model)))
+        angles = canonical_euler(s[6], s[7], s[8])
+        p, q, r = body_rates(s, model)
+        return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), angles,
+                   euler_rates_from_body_rates(angles[0], angles[1], p, q, r))

@@ -93,3 +93,28 @@ def test_bad_vehicle_parameters_are_refused():
         VehicleParams(inertia=(0.01, math.nan, 0.02))
     with pytest.raises(ParameterError, match="drag: expected 6 values"):
         VehicleParams(drag=(0.0,))
+
+
+def test_angles_wrap_and_canonical_euler_is_the_same_attitude():
+    from quadftc_ros.core.frames import canonical_euler, rotation_body_to_world, wrap_angle
+    assert wrap_angle(0.1) == 0.1 and wrap_angle(math.pi) == math.pi
+    assert wrap_angle(-math.pi) == pytest.approx(math.pi)
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    a = (0.3, math.radians(100.0), 2.0)
+    c = canonical_euler(*a)
+    assert abs(c[1]) <= math.pi / 2
+    r1, r2 = rotation_body_to_world(*a), rotation_body_to_world(*c)
+    assert all(x == pytest.approx(y, abs=1e-12) for row1, row2 in zip(r1, r2) for x, y in zip(row1, row2))
+    assert canonical_euler(0.1, 0.2, 0.3) == (0.1, 0.2, 0.3)
+
+
+def test_yaw_error_takes_the_short_way_round():
+    from quadftc_ros.core.controllers import LyapunovController, LyapunovGains
+    from quadftc_ros.core.references import Reference
+    from quadftc_ros.core.state import VehicleState
+    ctl = LyapunovController(P, LyapunovGains())
+    ref = Reference((0.0, 0.0, 0.0, math.radians(175.0)))
+    near = ctl.update(0.0, VehicleState(0.0, (0, 0, 0), (0, 0, 0), (0, 0, math.radians(-179.0)), (0, 0, 0)), ref)
+    same = ctl.update(0.0, VehicleState(0.0, (0, 0, 0), (0, 0, 0), (0, 0, math.radians(181.0)), (0, 0, 0)), ref)
+    assert near.u[3] == pytest.approx(same.u[3], rel=1e-9)
+    assert near.u[3] < 0  # 6 deg the negative way, not 354 deg the positive way

@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import ParameterError
+from ..frames import wrap_angle
 from ..params import check_finite
 from .base import ControlOutput, Controller
 from .lyapunov import _per_channel
@@ -105,6 +106,8 @@ class AdaptiveController(Controller):
         for i in range(4):
             c1, c2 = g.c1[i], g.c2[i]
             y1 = x[i] - reference.value[i]
+            if i:  # angles: the shorter way round
+                y1 = wrap_angle(y1)
             e_rate = dx[i] - reference.rate[i]
             y2 = e_rate + c1 * y1
             dbeta = -c1 * e_rate

@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from ..errors import ParameterError
+from ..frames import wrap_angle
 from ..params import check_finite
 from .base import CHANNELS, ControlOutput, Controller
 
@@ -60,6 +61,8 @@ class LyapunovController(Controller):
         for i in range(4):
             ka, kb = self.gains.ka[i], self.gains.kb[i]
             z1 = reference.value[i] - x[i]
+            if i:  # angles: the shorter way round
+                z1 = wrap_angle(z1)
             z2 = reference.rate[i] + ka * z1 - dx[i]
             v[i] = reference.accel[i] + (1.0 - ka * ka) * z1 + (ka + kb) * z2
             lyap += 0.5 * (z1 * z1 + z2 * z2)
