@@ -248,6 +248,9 @@ def render(results, printed, steps, figs, engine, series=None):
       "shares its thrust differences with roll and pitch), and at 80% loss it loses the attitude in "
       f"{len(worst)} case(s): {', '.join(n for n, _ in worst) or 'none'}. Tables 4-3..4-10 print errors under "
       "ten degrees; the printed equations do not produce those tables, and the model is not tuned to match.")
+    w("- Cells marked *diverged* hold the error at the instant roll or pitch passed 90 deg, with the "
+      "attitude in canonical ZYX form (as an Odometry quaternion gives it: once pitch passes 90 deg, roll and "
+      "yaw jump by 180 deg). Read them as 'attitude lost', not as steady values.")
     w("- Table 4-1 prints \"decrease\" for u_A2 under a loss of rotors 3 & 4; with F4 reduced, u_A2 = F2 - F4 "
       "increases (test/core/test_mixing.py checks every cell of the table at hover).")
     w("")
