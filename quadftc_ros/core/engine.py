@@ -11,7 +11,7 @@ import time
 from .controllers import make_controller
 from .metrics import compute_metrics
 from .mixing import mix
-from .model import body_rates, initial_state
+from .model import initial_state
 from .plant import Plant, SteppedPlant
 from .state import VehicleState
 from .trace import Trace
@@ -20,7 +20,7 @@ from ..qball.motor import equivalent_effectiveness, thrust_to_pwm
 
 def build_plant(scenario):
     s = initial_state(scenario.initial_position, scenario.initial_velocity,
-                      scenario.initial_attitude, scenario.initial_rates)
+                      scenario.initial_attitude, scenario.initial_rates, scenario.model)
     powertrain = None
     if scenario.qball is not None:
         from ..qball.powertrain import Powertrain
@@ -28,8 +28,6 @@ def build_plant(scenario):
     plant = Plant(scenario.vehicle, scenario.model, scenario.physics_substeps,
                   scenario.uncertainty_reading, scenario.thrust_min, scenario.thrust_max, state=s,
                   ground=scenario.ground, powertrain=powertrain)
-    if scenario.model == "rigid_body":  # the scenario gives Euler rates; this model stores body rates
-        plant.state[9:12] = list(body_rates(plant.state, "simplified"))
     return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline)
 
 

@@ -32,8 +32,13 @@ STATE_SIZE = 12
 
 
 def initial_state(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0),
-                  attitude=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0)):
-    return [*map(float, position), *map(float, velocity), *map(float, attitude), *map(float, rates)]
+                  attitude=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), model="simplified"):
+    """A state vector from initial conditions; ``rates`` are Euler angle rates (rad/s), stored
+    as body rates when the model keeps those ('rigid_body')."""
+    s = [*map(float, position), *map(float, velocity), *map(float, attitude), *map(float, rates)]
+    if model == "rigid_body":
+        s[9:12] = body_rates_from_euler_rates(s[6], s[7], s[9], s[10], s[11])
+    return s
 
 
 class Dynamics:

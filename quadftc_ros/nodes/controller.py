@@ -23,7 +23,7 @@ from . import topics as T
 from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import (labelled_array, pose_from_reference, reference_from_pose, rotor_message,
                           state_from_odometry, wrench_message)
-from .specs import CONTROLLER
+from .specs import CONTROLLER, group
 
 
 def _gains(kind, p):
@@ -54,9 +54,7 @@ class ControllerNode(Node):
         if reason:
             raise ValueError(f"parameter {reason}")
         self.kind = p["controller_type"]
-        self.vehicle = VehicleParams(mass=p["vehicle.mass"], arm_length=p["vehicle.arm_length"],
-                                     inertia=tuple(p["vehicle.inertia"]), gravity=p["vehicle.gravity"],
-                                     yaw_moment_arm=p["vehicle.yaw_moment_arm"])
+        self.vehicle = VehicleParams(**group(p, "vehicle."))
         gains = _gains(self.kind, p)
         self.law = (LyapunovController(self.vehicle, gains) if self.kind == "lyapunov"
                     else AdaptiveController(self.vehicle, gains))

@@ -17,7 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from ..core.model import body_rates, initial_state
+from ..core.model import initial_state
 from ..core.params import VehicleParams
 from ..core.plant import Plant, SteppedPlant
 from ..qball.battery import BatteryParams
@@ -26,7 +26,7 @@ from ..qball.powertrain import Powertrain
 from . import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
 from .conversions import battery_message, euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
-from .specs import PLANT
+from .specs import PLANT, group
 
 
 def _check(values):
@@ -46,26 +46,19 @@ class PlantNode(Node):
             raise ValueError(f"parameter {reason}")
         p = self.table.values()
         self.model = p["model"]
-        vehicle = VehicleParams(mass=p["vehicle.mass"], arm_length=p["vehicle.arm_length"],
-                                inertia=tuple(p["vehicle.inertia"]), gravity=p["vehicle.gravity"],
-                                drag=tuple(p["vehicle.drag"]), yaw_moment_arm=p["vehicle.yaw_moment_arm"])
-        self.vehicle = vehicle
+        vehicle = self.vehicle = VehicleParams(**group(p, "vehicle."))
         att = [math.radians(a) for a in p["initial.attitude_deg"]]
         rates = [math.radians(a) for a in p["initial.rates_deg"]]
-        s = initial_state(p["initial.position"], p["initial.velocity"], att, rates)
+        s = initial_state(p["initial.position"], p["initial.velocity"], att, rates, self.model)
         limited = p["actuators.thrust_limited"]
         self.input = p["input"]
         powertrain = None
         if self.input == "pwm":
-            powertrain = Powertrain(
-                BatteryParams(**{k.split(".", 1)[1]: p[k] for k in p if k.startswith("battery.")}),
-                MotorParams(**{k.split(".", 1)[1]: p[k] for k in p if k.startswith("motor.")}))
+            powertrain = Powertrain(BatteryParams(**group(p, "battery.")), MotorParams(**group(p, "motor.")))
         plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"],
                       p["actuators.thrust_min"] if limited else None,
                       p["actuators.thrust_max"] if limited else None, state=s, ground=p["ground"],
                       powertrain=powertrain)
-        if self.model == "rigid_body":
-            plant.state[9:12] = list(body_rates(plant.state, "simplified"))
         dt_ns = int(round(1e9 / p["control_rate"]))
         self.sim = SteppedPlant(plant, dt_ns)
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None

@@ -16,7 +16,7 @@ from ..qball.motor import MotorParams, equivalent_effectiveness, thrust_to_pwm
 from . import topics as T
 from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, rotor_message, rotor_values
-from .specs import QBALL_MAPPER
+from .specs import QBALL_MAPPER, group
 
 KEEP = 1000  # battery readings kept to pair with late commands
 
@@ -35,7 +35,7 @@ class QballMapperNode(Node):
         reason = _check(p)
         if reason:
             raise ValueError(f"parameter {reason}")
-        self.motor = MotorParams(**{k.split(".", 1)[1]: p[k] for k in p if k.startswith("motor.")})
+        self.motor = MotorParams(**group(p, "motor."))
         self.pub_pwm = self.create_publisher(JointState, T.ROTOR_PWM, RELIABLE)
         self.pub_eq = self.create_publisher(Float64MultiArray, T.EQUIVALENT_EFFECTIVENESS, RELIABLE)
         self.diag = Diagnostics(self, "qball_mapper")

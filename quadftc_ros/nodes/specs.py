@@ -212,6 +212,12 @@ NODES = {"plant": PLANT, "controller": CONTROLLER, "fault_injector": FAULT_INJEC
          "qball_mapper": QBALL_MAPPER, "recorder": RECORDER}
 
 
+def group(values, prefix):
+    """The parameters under ``prefix`` ('motor.', 'battery.', 'vehicle.') with it stripped: the
+    keyword arguments of the core's parameter classes."""
+    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+
+
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     v = scenario.vehicle
