@@ -95,7 +95,7 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     if composed:
         result = _run_composed(params_file, timeout)
     else:
-        result = _run_processes(params_file, work, timeout)
+        result = _run_processes(params_file, [n for n in NODE_ORDER if n in params], work, timeout)
     result = result or (json.loads(metrics.read_text()) if metrics.exists() else None)
     if result is None:
         raise RuntimeError(f"the trial produced no metrics (logs in {work})")
@@ -109,15 +109,13 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     return result, run_dir
 
 
-def _run_processes(params_file, work, timeout):
+def _run_processes(params_file, node_names, work, timeout):
     env = dict(os.environ)
     env.setdefault("ROS_LOG_DIR", str(work / "ros_log"))
     procs = {}
     logs = []
     try:
-        for node in NODE_ORDER:
-            if node == "qball_mapper" and "/qball_mapper:" not in Path(params_file).read_text():
-                continue
+        for node in node_names:
             log = open(work / f"{node}.log", "w")
             logs.append(log)
             cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args",
@@ -161,38 +159,18 @@ def stop_processes(procs, grace=5.0):
 
 def _run_composed(params_file, timeout):
     import rclpy
-    from rclpy.task import Future
-    from .nodes.common import make_executor
-    from .nodes.controller import ControllerNode
-    from .nodes.fault_injector import FaultInjectorNode
-    from .nodes.plant import PlantNode
-    from .nodes.qball_mapper import QballMapperNode
-    from .nodes.recorder import RecorderNode
+    from .nodes.common import spin_nodes
+    from .nodes.composed import graph_factories
 
-    context = rclpy.Context()
-    rclpy.init(args=["--ros-args", "--params-file", str(params_file)], context=context)
+    t0 = time.monotonic()
     nodes = []
-    executor = make_executor(context)
-    try:
-        classes = [RecorderNode, FaultInjectorNode, ControllerNode, PlantNode]
-        if "/qball_mapper:" in Path(params_file).read_text():
-            classes.insert(3, QballMapperNode)
-        for cls in classes:
-            node = cls(context=context)
-            nodes.append(node)
-            executor.add_node(node)
-        recorder = nodes[0]
-        finished = Future()
-        recorder.on_done = lambda: finished.set_result(True)
-        executor.spin_until_future_complete(finished, timeout_sec=timeout)
-        if not recorder.done:
+    code = spin_nodes(graph_factories(), ["--ros-args", "--params-file", str(params_file)],
+                      context=rclpy.Context(), timeout=timeout, nodes=nodes)
+    if code:
+        raise RuntimeError("the composed graph refused to start (reason printed above)")
+    recorder = nodes[0]
+    if not recorder.done:
+        if time.monotonic() - t0 >= timeout:
             raise TimeoutError(f"trial did not finish within {timeout} s")
-        return recorder.result
-    finally:
-        for n in nodes:
-            if hasattr(n, "close"):
-                n.close()
-            executor.remove_node(n)
-            n.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown(context=context)
+        raise RuntimeError("the trial stopped before it finished")
+    return recorder.result

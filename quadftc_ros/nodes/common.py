@@ -1,6 +1,7 @@
 """Helpers shared by the nodes: parameter declaration from specs, QoS, executors, main()."""
 
 import sys
+import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -132,23 +133,31 @@ def make_executor(context=None):
         return SingleThreadedExecutor(context=context)
 
 
-def spin_nodes(node_factories, args=None):
-    """Init rclpy, build nodes, spin until shutdown or a node asks to stop; clean up either way."""
-    rclpy.init(args=args)
-    nodes = []
-    executor = make_executor()
+def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None):
+    """Init rclpy (in ``context``, default the global one), build the nodes, spin until shutdown,
+    a node has finished its job (the recorder) or ``timeout`` s; clean up either way.
+
+    ``nodes``, if given, collects the nodes built, for a caller that reads them afterwards.
+    Returns the exit code: 0, or 2 when a start-up parameter was refused.
+    """
+    rclpy.init(args=args, context=context)
+    nodes = [] if nodes is None else nodes
+    executor = make_executor(context)
+    extra = {} if context is None else {"context": context}
+    deadline = None if timeout is None else time.monotonic() + timeout
     code = 0
     stop = Future()  # completed by a node that has finished its job (the recorder)
     try:
         for factory in node_factories:
-            node = factory()
+            node = factory(**extra)
             if node is None:  # a factory may decline (an optional node)
                 continue
             nodes.append(node)
             executor.add_node(node)
             if hasattr(node, "on_done"):
                 node.on_done = lambda: stop.set_result(True)
-        while rclpy.ok() and not stop.done():
+        # EventsExecutor's spin_until_future_complete never returned here without a timeout.
+        while rclpy.ok(context=context) and not stop.done() and (deadline is None or time.monotonic() < deadline):
             executor.spin_until_future_complete(stop, timeout_sec=1.0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -163,5 +172,5 @@ def spin_nodes(node_factories, args=None):
             executor.remove_node(n)
             n.destroy_node()
         executor.shutdown()
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=context)
     return code

@@ -14,17 +14,23 @@ from .qball_mapper import QballMapperNode
 from .recorder import RecorderNode
 
 
-def main(args=None):
+def graph_factories():
+    """The node factories of one trial graph, the recorder first; the mapper only when the plant
+    takes PWM (the Qball-X4 set-up)."""
     built = {}
 
-    def plant():
-        built["plant"] = PlantNode()
+    def plant(**kw):
+        built["plant"] = PlantNode(**kw)
         return built["plant"]
 
-    def mapper():  # only when the plant takes PWM (the Qball-X4 set-up)
-        return QballMapperNode() if built["plant"].input == "pwm" else None
+    def mapper(**kw):
+        return QballMapperNode(**kw) if built["plant"].input == "pwm" else None
 
-    return spin_nodes([RecorderNode, FaultInjectorNode, ControllerNode, plant, mapper], args)
+    return [RecorderNode, FaultInjectorNode, ControllerNode, plant, mapper]
+
+
+def main(args=None):
+    return spin_nodes(graph_factories(), args)
 
 
 if __name__ == "__main__":
