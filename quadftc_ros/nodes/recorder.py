@@ -114,13 +114,14 @@ class RecorderNode(Node):
         stamped = cls is Odometry  # bag time: sim time of the newest state (cheap to peek at)
 
         def on_message(data):
+            stamp = _peek_stamp(data) if stamped or deferred else None  # once per message
             if stamped:
-                self._last_sim_ns = _peek_stamp(data)
+                self._last_sim_ns = stamp
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
             if deferred:
                 self._deferred.append((topic, cls, bytes(data)))
-                self._newest[topic] = max(self._newest.get(topic, -1), _peek_stamp(data))
+                self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             elif last_only:
                 self._last[topic] = (cls, bytes(data))
             elif live:
