@@ -10,8 +10,10 @@ before them (the controller publishes them together, in that order, over reliabl
 import json
 import math
 
-from ..core.faults import FaultState
-from ..core.frames import body_to_world, euler_rates_from_body_rates, quaternion_to_euler
+from ..core.errors import FaultError
+from ..core.faults import FaultState, timeline_from_rows
+from ..core.frames import quaternion_to_euler
+from ..core.state import VehicleState
 from ..core.trace import Trace
 from ..nodes import topics as T
 
@@ -20,13 +22,6 @@ NAN4 = (math.nan,) * 4
 
 def _ns(stamp):
     return stamp.sec * 1_000_000_000 + stamp.nanosec
-
-
-def _timeline(msg):
-    data = list(msg.data)
-    n = 11
-    rows = [data[i:i + n] for i in range(0, len(data), n)]
-    return [(int(round(r[0] * 1e9)), FaultState.from_row(r[1:])) for r in rows if len(r) == n]
 
 
 class TraceAssembler:
@@ -55,14 +50,8 @@ class TraceAssembler:
     def feed(self, topic, msg):
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if topic == T.ODOM:
-            p = msg.pose.pose
-            o = p.orientation
-            roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
-            tw = msg.twist.twist
-            v = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
-            rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
-            self._row(_ns(msg.header.stamp))["state"] = (
-                (p.position.x, p.position.y, p.position.z, *v, roll, pitch, yaw), rates)
+            st = VehicleState.from_odometry(msg, require_finite=False)  # a diverging state is kept
+            self._row(_ns(msg.header.stamp))["state"] = ((*st.position, *st.velocity, *st.euler), st.euler_rates)
         elif topic == T.CONTROL:
             t = _ns(msg.header.stamp)
             w = msg.wrench
@@ -88,9 +77,10 @@ class TraceAssembler:
         elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
             self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic == T.FAULT_SCHEDULE:
-            tl = _timeline(msg)
-            if tl:
-                self.timeline = tl
+            try:
+                self.timeline = timeline_from_rows(msg.data)
+            except FaultError:
+                pass  # a malformed schedule (the plant ignored it too)
         elif topic == T.TRIAL_STATUS:
             try:
                 self.status = json.loads(msg.data)

@@ -289,6 +289,30 @@ class FaultSchedule:
         return state
 
 
+TIMELINE_COLUMNS = 11  # t (s), b1..b4, b*1..b*4, mass_scale, inertia_scale
+
+
+def timeline_to_rows(timeline):
+    """A timeline flattened into rows of TIMELINE_COLUMNS numbers (the fault schedule topic)."""
+    data = []
+    for t_ns, state in timeline:
+        data.append(t_ns * 1e-9)
+        data.extend(state.to_row())
+    return data
+
+
+def timeline_from_rows(data):
+    """Inverse of timeline_to_rows; FaultError when the rows are malformed or out of order."""
+    data = list(data)
+    n = TIMELINE_COLUMNS
+    if not data or len(data) % n:
+        raise FaultError(f"fault schedule must hold rows of {n} values, got {len(data)} values")
+    timeline = [(int(round(data[i] * 1e9)), FaultState.from_row(data[i + 1:i + n])) for i in range(0, len(data), n)]
+    if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
+        raise FaultError("fault schedule times must start at 0 and increase")
+    return timeline
+
+
 class TimelineCursor:
     """Walks a timeline forward in time at O(1) per step (the plant's hot path)."""
 

@@ -1,8 +1,10 @@
 """What a controller sees of the vehicle: the measured state, in SI units and radians."""
 
+import math
 from dataclasses import dataclass
 
-from .frames import canonical_euler, euler_rates_from_body_rates, is_canonical
+from .frames import (body_to_world, canonical_euler, euler_rates_from_body_rates, is_canonical,
+                     quaternion_to_euler)
 from .model import body_rates, euler_rates
 
 
@@ -33,3 +35,25 @@ class VehicleState:
         p, q, r = body_rates(s, model)
         return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), angles,
                    euler_rates_from_body_rates(angles[0], angles[1], p, q, r))
+
+    @classmethod
+    def from_odometry(cls, msg, t_origin_ns=0, require_finite=True):
+        """From anything shaped like nav_msgs/Odometry (an rclpy or a rosbags message): pose in
+        the world frame, twist in the body frame (REP-105). Only attribute access is used.
+
+        Raises ValueError on a degenerate quaternion, and on any non-finite value when
+        ``require_finite`` (a controller must not act on one; a recorded trace keeps it).
+        """
+        p = msg.pose.pose
+        o = p.orientation
+        tw = msg.twist.twist
+        if require_finite and not all(math.isfinite(v) for v in (
+                p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y,
+                tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z)):
+            raise ValueError("odometry holds a non-finite value")
+        roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
+        vel = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
+        rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
+        stamp = msg.header.stamp
+        t = (stamp.sec * 1_000_000_000 + stamp.nanosec - t_origin_ns) * 1e-9
+        return cls(t, (p.position.x, p.position.y, p.position.z), vel, (roll, pitch, yaw), rates)

@@ -7,13 +7,12 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..core.faults import FaultState
-from ..core.frames import (body_to_world, euler_rates_from_body_rates, euler_to_quaternion,
-                           quaternion_to_euler, world_to_body)
+from ..core.faults import TIMELINE_COLUMNS, timeline_from_rows, timeline_to_rows
+from ..core.frames import euler_to_quaternion, quaternion_to_euler, world_to_body
 from ..core.model import body_rates
 from ..core.references import Reference
 from ..core.state import VehicleState
-from .common import ns_to_stamp, stamp_to_ns
+from .common import ns_to_stamp
 from .topics import ROTOR_NAMES
 
 
@@ -38,23 +37,8 @@ def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_l
 
 
 def state_from_odometry(msg, t_origin_ns=0):
-    """VehicleState from any nav_msgs/Odometry (twist in the body frame, as REP-105 says).
-
-    Raises ValueError on non-finite values or a degenerate quaternion.
-    """
-    p = msg.pose.pose
-    o = p.orientation
-    values = (p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w,
-              msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.linear.z,
-              msg.twist.twist.angular.x, msg.twist.twist.angular.y, msg.twist.twist.angular.z)
-    if not all(math.isfinite(v) for v in values):
-        raise ValueError("odometry holds a non-finite value")
-    roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
-    tw = msg.twist.twist
-    vel = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
-    rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
-    t = (stamp_to_ns(msg.header.stamp) - t_origin_ns) * 1e-9
-    return VehicleState(t, (p.position.x, p.position.y, p.position.z), vel, (roll, pitch, yaw), rates)
+    """VehicleState from any nav_msgs/Odometry; ValueError on non-finite values."""
+    return VehicleState.from_odometry(msg, t_origin_ns)
 
 
 def euler_message(t_ns, s, frame_id="world", msg=None):
@@ -142,30 +126,16 @@ def labelled_array(values, label):
     return msg
 
 
-SCHEDULE_COLUMNS = 11  # t, b1..b4, b*1..b*4, mass_scale, inertia_scale
-
-
 def schedule_message(timeline):
     msg = Float64MultiArray()
     msg.layout.dim = [
-        MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * SCHEDULE_COLUMNS),
+        MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * TIMELINE_COLUMNS),
         MultiArrayDimension(label="t,b1,b2,b3,b4,c1,c2,c3,c4,mass_scale,inertia_scale",
-                            size=SCHEDULE_COLUMNS, stride=SCHEDULE_COLUMNS),
+                            size=TIMELINE_COLUMNS, stride=TIMELINE_COLUMNS),
     ]
-    data = []
-    for t_ns, state in timeline:
-        data.append(t_ns * 1e-9)
-        data.extend(state.to_row())
-    msg.data = data
+    msg.data = timeline_to_rows(timeline)
     return msg
 
 
 def timeline_from_message(msg):
-    data = list(msg.data)
-    if not data or len(data) % SCHEDULE_COLUMNS:
-        raise ValueError(f"fault schedule must hold rows of {SCHEDULE_COLUMNS} values, got {len(data)} values")
-    rows = [data[i:i + SCHEDULE_COLUMNS] for i in range(0, len(data), SCHEDULE_COLUMNS)]
-    timeline = [(int(round(r[0] * 1e9)), FaultState.from_row(r[1:])) for r in rows]
-    if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
-        raise ValueError("fault schedule times must start at 0 and increase")
-    return timeline
+    return timeline_from_rows(msg.data)
