@@ -42,12 +42,14 @@ def _fault_times(scenario):
 
 
 def write_common(run_dir, scenario, result, trace):
-    from .figures import trial_figures
+    """provenance.json, the figures (when there is a trace to draw) and metrics.json."""
     run_dir = Path(run_dir)
     (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2))
-    figs = trial_figures(trace, run_dir, _fault_times(scenario), label=scenario.name,
-                         adaptive=scenario.controller_type == "adaptive", qball=scenario.qball is not None)
-    result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
+    if trace is not None:
+        from .figures import trial_figures
+        figs = trial_figures(trace, run_dir, _fault_times(scenario), label=scenario.name,
+                             adaptive=scenario.controller_type == "adaptive", qball=scenario.qball is not None)
+        result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
     (run_dir / "metrics.json").write_text(dumps(result, indent=2))
 
 
@@ -60,12 +62,9 @@ def write_offline_run(scenario, result, trace, out):
 
 
 def finish_run_dir(run_dir, scenario, result):
-    """After a ROS trial: figures from the bag (what was recorded is what is shown)."""
+    """After a ROS trial: figures from the bag (what was recorded is what is shown); with
+    --no-bag there is nothing recorded to draw from."""
     from .bagio import read_trace
     bag = Path(run_dir) / "bag"
-    if not bag.exists():  # --no-bag: nothing recorded to draw from
-        (Path(run_dir) / "provenance.json").write_text(json.dumps(provenance(), indent=2))
-        (Path(run_dir) / "metrics.json").write_text(dumps(result, indent=2))
-        return
-    trace, _ = read_trace(bag, scenario.vehicle.arm_length, scenario.vehicle.yaw_moment_arm)
+    trace = read_trace(bag, scenario.vehicle.arm_length, scenario.vehicle.yaw_moment_arm)[0] if bag.exists() else None
     write_common(run_dir, scenario, result, trace)
