@@ -57,7 +57,8 @@ class ParameterTable:
     """Declares a node's parameters from specs and refuses invalid sets with a reason.
 
     rclpy enforces the ranges of scalar parameters itself; this adds finiteness, array
-    lengths and ranges, choices, and a node-specific cross-check (``extra_check``).
+    lengths and ranges, choices, and a node-specific cross-check (``extra_check``), all applied
+    to the start-up values and to every later set.
     Accepted changes reach ``on_change`` after they are applied (post-set callback).
     """
 
@@ -72,6 +73,9 @@ class ParameterTable:
             reason = s.validate(self.get(s.name))
             if reason:
                 raise ValueError(f"parameter {reason}")
+        reason = extra_check(self.values()) if extra_check is not None else None
+        if reason:
+            raise ValueError(f"parameter {reason}")
         node.add_on_set_parameters_callback(self._on_set)
         if on_change is not None:
             node.add_post_set_parameters_callback(lambda params: on_change({p.name: p.value for p in params}))

@@ -50,9 +50,6 @@ class ControllerNode(Node):
         super().__init__("controller", **kwargs)
         self.table = ParameterTable(self, CONTROLLER, on_change=self._on_change, extra_check=_check)
         p = self.table.values()
-        reason = _check(p)
-        if reason:
-            raise ValueError(f"parameter {reason}")
         self.kind = p["controller_type"]
         self.vehicle = VehicleParams(**group(p, "vehicle."))
         gains = _gains(self.kind, p)

@@ -41,9 +41,6 @@ class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__("plant", **kwargs)
         self.table = ParameterTable(self, PLANT, extra_check=_check)
-        reason = _check(self.table.values())
-        if reason:
-            raise ValueError(f"parameter {reason}")
         p = self.table.values()
         self.model = p["model"]
         vehicle = self.vehicle = VehicleParams(**group(p, "vehicle."))

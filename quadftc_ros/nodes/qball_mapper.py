@@ -32,9 +32,6 @@ class QballMapperNode(Node):
         super().__init__("qball_mapper", **kwargs)
         self.table = ParameterTable(self, QBALL_MAPPER, extra_check=_check)
         p = self.table.values()
-        reason = _check(p)
-        if reason:
-            raise ValueError(f"parameter {reason}")
         self.motor = MotorParams(**group(p, "motor."))
         self.pub_pwm = self.create_publisher(JointState, T.ROTOR_PWM, RELIABLE)
         self.pub_eq = self.create_publisher(Float64MultiArray, T.EQUIVALENT_EFFECTIVENESS, RELIABLE)
