@@ -28,18 +28,20 @@ def cmd_scenarios(args):
     return 0
 
 
+UNITS = {"z": " m", "roll": " deg", "pitch": " deg", "yaw": " deg"}
+
+
+def final_errors_text(m, units=True):
+    """'z=+0.0162 m roll=... ' with (!) behind a channel outside the 5% criterion."""
+    fe, ok = m["final_error"], m["meets_5pct"]
+    return " ".join(f"{c}={'nan' if fe[c] is None else format(fe[c], '+.4g')}{UNITS[c] if units else ''}"
+                    f"{'' if ok[c] else '(!)'}" for c in UNITS)
+
+
 def summary_line(result):
-    fe = result["final_error"]
-    ok = result["meets_5pct"]
-
-    def fmt(ch, unit):
-        v = fe[ch]
-        return f"{ch}={'nan' if v is None else f'{v:+.4g}'}{unit}{'' if ok[ch] else '(!)'}"
-
     status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
     return (f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
-            f"{fmt('z', ' m')} {fmt('roll', ' deg')} {fmt('pitch', ' deg')} {fmt('yaw', ' deg')} "
-            f"[(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s")
+            f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s")
 
 
 def run_trial(args):
@@ -95,11 +97,8 @@ def cmd_report(args):
         print(dumps(metrics))
         return 0
     for m in metrics:
-        fe = m["final_error"]
         print(f"{m['label']} ({m['source']}): {m['steps']} steps to t={m['final_time']:.3f} s; final error "
-              + " ".join(f"{c}={'nan' if fe[c] is None else format(fe[c], '+.4g')}{'' if m['meets_5pct'][c] else '(!)'}"
-                         for c in ("z", "roll", "pitch", "yaw"))
-              + (" DIVERGED" if m["diverged"] else ""))
+              + final_errors_text(m, units=False) + (" DIVERGED" if m["diverged"] else ""))
     print(f"figures: {', '.join(str(p) for p in figs.values())}")
     return 0
 
