@@ -82,8 +82,12 @@ def new_run_dir(out, scenario_name):
     return path
 
 
-def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap"):
-    """Run ``scenario`` on the node graph; return (result dict, run folder or None)."""
+def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap", traces=None):
+    """Run ``scenario`` on the node graph; return (result dict, run folder or None).
+
+    ``traces``, if given, receives the trace read back from the bag for the run folder's
+    figures (so a caller that wants it too need not read the bag again).
+    """
     t0 = time.perf_counter()
     run_dir = new_run_dir(out, scenario.name) if out else None
     work = run_dir if run_dir else Path(tempfile.mkdtemp(prefix="quadftc-"))
@@ -105,7 +109,9 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     result["settings"]["engine"] = "ros-composed" if composed else "ros"
     if run_dir:
         from .analysis.rundir import finish_run_dir
-        finish_run_dir(run_dir, scenario, result)
+        trace = finish_run_dir(run_dir, scenario, result)
+        if traces is not None and trace is not None:
+            traces.append(trace)
     return result, run_dir
 
 

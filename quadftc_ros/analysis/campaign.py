@@ -88,12 +88,10 @@ def _run_offline(name):
 
 def _run_ros(name, out):
     from ..graph import run_ros_trial
-    from .bagio import read_trace
     from .figures import series
-    sc = load_scenario(name)
-    result, run_dir = run_ros_trial(sc, out=out)
-    trace, _ = read_trace(run_dir, sc.vehicle.arm_length, sc.vehicle.yaw_moment_arm)
-    return result, series(trace)
+    traces = []
+    result, _ = run_ros_trial(load_scenario(name), out=out, traces=traces)  # the bag is read once
+    return result, series(traces[0])
 
 
 def run_campaign(group, engine="offline", out="runs/campaign", jobs=2, names=None, progress=True):

@@ -63,8 +63,9 @@ def write_offline_run(scenario, result, trace, out):
 
 def finish_run_dir(run_dir, scenario, result):
     """After a ROS trial: figures from the bag (what was recorded is what is shown); with
-    --no-bag there is nothing recorded to draw from."""
+    --no-bag there is nothing recorded to draw from. Returns the bag's trace, or None."""
     from .bagio import read_trace
     bag = Path(run_dir) / "bag"
     trace = read_trace(bag, scenario.vehicle.arm_length, scenario.vehicle.yaw_moment_arm)[0] if bag.exists() else None
     write_common(run_dir, scenario, result, trace)
+    return trace
