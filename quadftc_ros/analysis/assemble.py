@@ -27,12 +27,14 @@ def _ns(stamp):
 class TraceAssembler:
     """Feed (topic, message) pairs; ``trace()`` returns the rows complete so far, in time order."""
 
-    FULL = ("state", "u", "ref", "f", "v")
+    # The headerless values (Lyapunov, estimates) are not required: topics are not in step with
+    # each other at the receiver, so under load one can land a step off; a row is not dropped
+    # for that.
+    FULL = ("state", "u", "ref", "f")
     METRICS = ("state", "ref")  # all the metrics need: the recorder decodes only these live
 
-    def __init__(self, need_estimates=False, arm_length=0.305, yaw_moment_arm=0.305, required=FULL):
-        self.need_estimates = need_estimates
-        self.required = tuple(required) + (("est",) if need_estimates and "u" in required else ())
+    def __init__(self, arm_length=0.305, yaw_moment_arm=0.305, required=FULL):
+        self.required = tuple(required)
         self.l, self.ly = arm_length, yaw_moment_arm
         self.rows = {}
         self.timeline = [(0, FaultState())]

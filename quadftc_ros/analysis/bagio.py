@@ -66,7 +66,7 @@ def read_trace(path, arm_length=0.305, yaw_moment_arm=0.305):
         if wrong:
             raise BagError(f"{bag}: wrong message type: {'; '.join(wrong)}")
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        asm = TraceAssembler(need_estimates=T.ESTIMATES in types, arm_length=arm_length,
+        asm = TraceAssembler(arm_length=arm_length,
                              yaw_moment_arm=yaw_moment_arm)
         wanted = [c for c in reader.connections if c.topic in REQUIRED or c.topic in OPTIONAL]
         for conn, _, raw in reader.messages(connections=wanted):

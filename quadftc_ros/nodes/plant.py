@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, Int64, String
 
 from ..core.model import initial_state
 from ..core.params import VehicleParams
@@ -74,6 +74,11 @@ class PlantNode(Node):
         self.create_subscription(JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD,
                                  self._on_command, RELIABLE)
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
+        self._recorders_ready = 0
+        self._recorder_ns = 0  # newest state stamp the recorder reports having received
+        self._held = False
+        self.create_subscription(String, T.RECORDER_READY, self._on_recorder_ready, LATCHED)
+        self.create_subscription(Int64, T.RECORDER_PROGRESS, self._on_recorder_progress, RELIABLE)
 
         self.phase = "waiting"
         self._running_wall = None
@@ -130,6 +135,9 @@ class PlantNode(Node):
         self.sim.set_timeline(timeline)
         self.have_schedule = True
 
+    def _on_recorder_ready(self, msg):
+        self._recorders_ready += 1
+
     def _on_command(self, msg):
         t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
@@ -153,11 +161,32 @@ class PlantNode(Node):
     def _advance(self, values):
         self.sim.advance(values)
         reason = self.sim.plant.divergence()
-        self._publish_state()
         if reason:
+            self._publish_state()
             self._finish("diverged", reason)
         elif self.steps is not None and self.sim.step_index >= self.steps:
+            self._publish_state()
             self._finish("finished")
+        elif self._ahead_of_recorder():
+            self._held = True  # the next state waits until the recorder has caught up
+        else:
+            self._publish_state()
+
+    def _ahead_of_recorder(self):
+        """Lockstep with recorders: True when the plant is more than recorder_window steps ahead
+        of what the recorder has taken in. Publishers keep 10,000 samples per topic; a recorder
+        further behind than that would lose messages, so the loop waits for it instead."""
+        if self.mode != "lockstep" or self.get_parameter("min_recorders").value == 0:
+            return False
+        window = self.get_parameter("recorder_window").value
+        return self.sim.t_ns - self._recorder_ns > window * self.sim.dt_ns
+
+    def _on_recorder_progress(self, msg):
+        self._recorder_ns = msg.data
+        if self._held and not self._ahead_of_recorder():
+            self._held = False
+            self._publish_state()
+            self._last_progress = time.monotonic()
 
     def _finish(self, phase, reason=None):
         self._status(phase, reason)
@@ -170,7 +199,8 @@ class PlantNode(Node):
         now = time.monotonic()
         if self.phase == "waiting":
             rec = self.get_parameter("min_recorders").value
-            ready = (self.have_schedule and self.pub_odom.get_subscription_count() >= 1 + rec
+            ready = (self.have_schedule and self._recorders_ready >= rec
+                     and self.pub_odom.get_subscription_count() >= 1 + rec
                      and self.pub_thrust.get_subscription_count() >= rec
                      and self.pub_euler.get_subscription_count() >= rec
                      and self.pub_status.get_subscription_count() >= rec
@@ -182,7 +212,8 @@ class PlantNode(Node):
             elif now - self._started_wall > self.get_parameter("start_timeout").value:
                 what = "no state subscriber" if self.pub_odom.get_subscription_count() == 0 else "no fault schedule"
                 self._finish("failed", f"start timeout: {what}")
-        elif self.phase == "running" and now - self._last_progress > self.get_parameter("resend_period").value:
+        elif (self.phase == "running" and not self._held
+              and now - self._last_progress > self.get_parameter("resend_period").value):
             self._publish_state()  # a command went missing (or the controller restarted): ask again
             self._last_progress = now
 

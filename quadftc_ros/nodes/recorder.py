@@ -6,6 +6,7 @@ on the wire. The bag is closed cleanly on trial end, SIGINT or shutdown; what ar
 then is kept. When the plant reports the trial finished it writes the metrics and stops.
 """
 
+import json
 import time
 from pathlib import Path
 
@@ -15,14 +16,14 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import BatteryState, JointState
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 
 from ..analysis.assemble import TraceAssembler
 from ..core.engine import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
 from . import topics as T
-from .common import LATCHED, RECORDING, ParameterTable, spin_nodes
+from .common import LATCHED, RECORDING, RELIABLE, ParameterTable, spin_nodes
 from .specs import RECORDER
 
 RECORDED = {
@@ -34,6 +35,12 @@ RECORDED = {
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
 LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
+PROGRESS_EVERY = 100  # states between two progress reports
+# Per-step topics with a header (their newest stamp shows how far each has arrived) and the
+# headerless ones, each published right after a stamped partner (so their counts catch up).
+HEADERED = {T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.BATTERY, T.ROTOR_PWM}
+PARTNER = {T.LYAPUNOV: T.CONTROL, T.ESTIMATES: T.CONTROL, T.EQUIVALENT_EFFECTIVENESS: T.ROTOR_PWM}
+PER_STEP = (T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV)
 # The metrics are computed from these. Status and schedule are decoded as they come; state and
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical
 # path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
@@ -89,7 +96,6 @@ class RecorderNode(Node):
         self.metrics_file = p["metrics_file"]
         v = self.scenario.vehicle if self.scenario else None
         self.assembler = TraceAssembler(
-            need_estimates=bool(self.scenario and self.scenario.controller_type == "adaptive"),
             arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305,
             required=TraceAssembler.METRICS)
         self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
@@ -99,29 +105,51 @@ class RecorderNode(Node):
         self.result = None
         self._last_sim_ns = 0
         self._deferred = []  # (topic, message class, serialized bytes), in arrival order
-        self._newest = {}  # deferred topic -> newest stamp received (messages of a topic arrive in order)
+        self._newest = {}  # headered topic -> newest stamp received (a topic's messages arrive in order)
+        self._count = {}  # topic -> messages received
         self._final = None
         self._final_wall = None
         self._t0 = time.perf_counter()
+        self._subs = {}
         for topic, cls in RECORDED.items():
             qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
-            self.create_subscription(cls, topic, self._callback(topic, cls), qos, raw=True)
+            self._subs[topic] = self.create_subscription(cls, topic, self._callback(topic, cls), qos, raw=True)
+        # Per-step topics this trial must have from its first step. The plant's and controller's
+        # publishers see the recorder matched; this is the reader side of the same match.
+        self._needed = list(PER_STEP)
+        if self.scenario is not None and self.scenario.controller_type == "adaptive":
+            self._needed.append(T.ESTIMATES)
+        if self.scenario is not None and self.scenario.qball is not None:
+            self._needed += [T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS]
+        self._pub_ready = self.create_publisher(String, T.RECORDER_READY, LATCHED)
+        self._pub_progress = self.create_publisher(Int64, T.RECORDER_PROGRESS, RELIABLE)
+        self._progress = Int64()
+        self._states = 0
+        self._announced = False
         self.create_timer(0.05, self._check_done)
 
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
         live, deferred, last_only = topic in LIVE, topic in DEFERRED, topic in LAST_ONLY
         stamped = cls is Odometry  # bag time: sim time of the newest state (cheap to peek at)
+        headered = topic in HEADERED
 
         def on_message(data):
-            stamp = _peek_stamp(data) if stamped or deferred else None  # once per message
+            self._count[topic] = self._count.get(topic, 0) + 1
+            stamp = None
+            if headered:  # once per message
+                stamp = _peek_stamp(data)
+                self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             if stamped:
                 self._last_sim_ns = stamp
+                self._states += 1
+                if self._states % PROGRESS_EVERY == 0:  # tell a lockstep plant how far we are
+                    self._progress.data = stamp
+                    self._pub_progress.publish(self._progress)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
             if deferred:
                 self._deferred.append((topic, cls, bytes(data)))
-                self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             elif last_only:
                 self._last[topic] = (cls, bytes(data))
             elif live:
@@ -144,18 +172,29 @@ class RecorderNode(Node):
             self._final_wall = time.monotonic()
 
     def _check_done(self):
+        if not self._announced and all(self._subs[t].get_publisher_count() > 0 for t in self._needed):
+            self._announced = True
+            self._pub_ready.publish(String(data=json.dumps(self._needed)))
         if self._final is None or self.done:
             return
-        t_end = self._final.get("t_ns", 0)
-        # Reliable, in-order topics: once the final step's state and reference are here, so is
-        # everything before them.
-        complete = self._final.get("state") == "failed" or all(
-            self._newest.get(topic, -1) >= t_end for topic in DEFERRED)
+        complete = self._final.get("state") == "failed" or self._all_arrived(self._final.get("t_ns", 0))
         if complete:
             self.finish()
         elif time.monotonic() - self._final_wall > FINISH_TIMEOUT:
             self.get_logger().warning("trial ended but its last step never fully arrived; closing with what did")
             self.finish()
+
+    def _all_arrived(self, t_end):
+        """Every per-step topic of the trial has arrived through the final step. Each topic is
+        reliable and in order, but topics are not in step with each other: the bag must not close
+        on the state and reference alone."""
+        for topic in self._needed:
+            if topic in HEADERED:
+                if self._newest.get(topic, -1) < t_end:
+                    return False
+            elif self._count.get(topic, 0) < self._count.get(PARTNER[topic], 0):
+                return False
+        return True
 
     def finish(self):
         """Compute the metrics (when a scenario is known), write them, close the bag."""

@@ -146,8 +146,12 @@ PLANT = [
     Param("start_timeout", 30.0, "lockstep: wall time to wait for the controller and fault schedule", "s", 0.1, 600.0),
     Param("resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent",
           "s", 0.01, 60.0),
-    Param("min_recorders", 0, "lockstep: wait until this many recorders subscribe to every output "
-          "(so none misses the first steps)", "", 0, 100, read_only=True),
+    Param("min_recorders", 0, "lockstep: wait until this many recorders subscribe to every output and "
+          "announce on /quadftc/recorder_ready that they hear every per-step topic (so none misses the "
+          "first steps)", "", 0, 100, read_only=True),
+    Param("recorder_window", 2000, "lockstep with recorders: most control steps the plant may run ahead of "
+          "the recorder (publishers keep 10,000 samples, so a recorder never falls behind that)", "",
+          1, 9000, read_only=True),
     Param("wait_for_fault_schedule", True, "lockstep: do not start before the fault schedule arrives",
           read_only=True),
     Param("input", "thrust", "rotor commands: thrust (N, /quadftc/rotor_cmd) or PWM duty (/quadftc/rotor_pwm, "

@@ -19,6 +19,8 @@ FAULT_RESULT = "/quadftc/fault_command_result"
 FAULT_SCHEDULE = "/quadftc/fault_schedule"
 EFFECTIVENESS = "/quadftc/actuator_effectiveness"
 TRIAL_STATUS = "/quadftc/trial_status"
+RECORDER_READY = "/quadftc/recorder_ready"
+RECORDER_PROGRESS = "/quadftc/recorder_progress"
 DIAGNOSTICS = "/diagnostics"
 BATTERY = "/quadftc/battery"
 ROTOR_PWM = "/quadftc/rotor_pwm"
@@ -64,6 +66,12 @@ TOPICS = [
      "effort = PWM duty per rotor in [pwm_min, pwm_max], dimensionless; the plant's input when input=pwm"),
     (EQUIVALENT_EFFECTIVENESS, "std_msgs/msg/Float64MultiArray", "reliable", "qball_mapper", "per rotor command",
      "thrust the duties give at the measured voltage / thrust commanded, per rotor (battery sag as partial loss)"),
+    (RECORDER_READY, "std_msgs/msg/String", "latched", "recorder", "once",
+     "JSON list of the per-step topics whose publishers the recorder has matched; a lockstep plant "
+     "with min_recorders > 0 starts only after it"),
+    (RECORDER_PROGRESS, "std_msgs/msg/Int64", "reliable", "recorder", "every 100 states",
+     "stamp (ns) of the newest state received; a lockstep plant with min_recorders > 0 stays within "
+     "recorder_window steps of it"),
     (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", "reliable", "all nodes", "1 Hz and on events",
      "node health: stale state, failsafe, refused commands, saturation"),
 ]
