@@ -76,6 +76,9 @@ class PlantNode(Node):
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
         self._recorders_ready = 0
         self._recorder_ns = 0  # newest state stamp the recorder reports having received
+        # Read-only, so read once: this check runs every step (get_parameter is not cheap).
+        self._window_ns = (p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0
+                           else None)
         self._held = False
         self.create_subscription(String, T.RECORDER_READY, self._on_recorder_ready, LATCHED)
         self.create_subscription(Int64, T.RECORDER_PROGRESS, self._on_recorder_progress, RELIABLE)
@@ -176,10 +179,9 @@ class PlantNode(Node):
         """Lockstep with recorders: True when the plant is more than recorder_window steps ahead
         of what the recorder has taken in. Publishers keep 10,000 samples per topic; a recorder
         further behind than that would lose messages, so the loop waits for it instead."""
-        if self.mode != "lockstep" or self.get_parameter("min_recorders").value == 0:
+        if self._window_ns is None:
             return False
-        window = self.get_parameter("recorder_window").value
-        return self.sim.t_ns - self._recorder_ns > window * self.sim.dt_ns
+        return self.sim.t_ns - self._recorder_ns > self._window_ns
 
     def _on_recorder_progress(self, msg):
         self._recorder_ns = msg.data

@@ -30,8 +30,9 @@ def _check(p):
 class QballMapperNode(Node):
     def __init__(self, **kwargs):
         super().__init__("qball_mapper", **kwargs)
-        self.table = ParameterTable(self, QBALL_MAPPER, extra_check=_check)
+        self.table = ParameterTable(self, QBALL_MAPPER, extra_check=_check, on_change=self._on_change)
         p = self.table.values()
+        self.compensation = p["compensation"]  # kept here: it is read on every command
         self.motor = MotorParams(**group(p, "motor."))
         self.pub_pwm = self.create_publisher(JointState, T.ROTOR_PWM, RELIABLE)
         self.pub_eq = self.create_publisher(Float64MultiArray, T.EQUIVALENT_EFFECTIVENESS, RELIABLE)
@@ -44,6 +45,10 @@ class QballMapperNode(Node):
         self._min_recorders = p["min_recorders"]
         self._ready = self._min_recorders == 0
         self._msg = rotor_message(0, (0.0,) * 4)
+
+    def _on_change(self, changed):
+        if "compensation" in changed:
+            self.compensation = changed["compensation"]
 
     def _on_battery(self, msg):
         t = stamp_to_ns(msg.header.stamp)
@@ -78,8 +83,7 @@ class QballMapperNode(Node):
         if not self._outputs_ready():
             return  # the plant re-sends its state; the command comes again
         v = self._voltage[t_ns]
-        comp = self.get_parameter("compensation").value
-        duty, sat = thrust_to_pwm(self.motor, thrust, v if comp else None)
+        duty, sat = thrust_to_pwm(self.motor, thrust, v if self.compensation else None)
         self.pub_pwm.publish(rotor_message(t_ns, duty, self._msg))
         self.pub_eq.publish(labelled_array(equivalent_effectiveness(self.motor, thrust, duty, v), "b_eq 1..4"))
         if sat != self._saturated:

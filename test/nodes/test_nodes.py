@@ -271,3 +271,14 @@ def test_launch_file_is_valid_and_names_shipped_pieces():
     for exe in ("recorder", "fault_injector", "controller", "plant"):
         assert f'executable="{exe}"' in text
     assert (root / "config" / "thesis_defaults.yaml").is_file() and "thesis_defaults.yaml" in text
+
+
+def test_mapper_compensation_can_be_switched_while_running(context):
+    from quadftc_ros.nodes.qball_mapper import QballMapperNode
+    node = QballMapperNode(context=context)
+    try:
+        assert node.compensation is False
+        (res,) = node.set_parameters([Parameter("compensation", value=True)])
+        assert res.successful and node.compensation is True
+    finally:
+        node.destroy_node()
