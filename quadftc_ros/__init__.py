@@ -5,3 +5,5 @@ The math lives in ``quadftc_ros.core`` and ``quadftc_ros.qball`` and never impor
 """
 
 __version__ = "0.1.0"
+
+from . import qball  # noqa: E402,F401 - registers the scenario files' qball section

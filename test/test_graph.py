@@ -55,7 +55,7 @@ def _start(node, params_file, log):
 def test_fault_command_topic_changes_effectiveness_and_response(tmp_path):
     """No scenario faults: a rotor fault published on the command topic must reach the plant."""
     from std_msgs.msg import Float64MultiArray, String
-    from quadftc_ros.nodes import topics as T
+    from quadftc_ros import topics as T
     from quadftc_ros.nodes.common import COMMANDS, LATCHED, make_executor
 
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})

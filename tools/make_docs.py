@@ -11,7 +11,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from quadftc_ros.nodes.specs import NODES  # noqa: E402
-from quadftc_ros.nodes.topics import TOPICS  # noqa: E402
+from quadftc_ros.topics import TOPICS  # noqa: E402
 
 
 def topics_md():

@@ -133,8 +133,8 @@ def ch6():
             write(name, f"Ch. 6 Qball-X4 altitude hold at 0.4 m, {preset} battery, "
                         f"{'with' if comp else 'without'} voltage compensation", 6,
                   {"duration": 30.0, "control_rate": 1000.0, "ground": True,
-                   "vehicle": {"mass": 1.4, "arm_length": 0.2, "inertia": [0.03, 0.03, 0.04],
-                               "gravity": 9.81, "drag": [0.0] * 6, "yaw_moment_arm": 0.2},
+                   "vehicle": {"mass": 1.4, "inertia": [0.03, 0.03, 0.04], "gravity": 9.81, "drag": [0.0] * 6,
+                               "geometry": "thesis_plus", "arm_length": 0.2, "torque_ratio": 0.2},
                    "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
                    "reference": {"altitude_initial": 0.4, "altitude_rate": 0.0, "attitude_deg": [0.0, 0.0, 0.0]},
                    "controller": lyap(1.8, 0.9),

@@ -8,11 +8,12 @@ control_rate: 1000.0
 ground: true
 vehicle:
   mass: 1.4
-  arm_length: 0.2
   inertia: [0.03, 0.03, 0.04]
   gravity: 9.81
   drag: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-  yaw_moment_arm: 0.2
+  geometry: thesis_plus
+  arm_length: 0.2
+  torque_ratio: 0.2
 initial:
   attitude_deg: [0.0, 0.0, 0.0]
 reference:

@@ -15,7 +15,7 @@ from ..core.faults import FaultState, timeline_from_rows
 from ..core.frames import quaternion_to_euler
 from ..core.state import VehicleState
 from ..core.trace import Trace
-from ..nodes import topics as T
+from .. import topics as T
 
 NAN4 = (math.nan,) * 4
 

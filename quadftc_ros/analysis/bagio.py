@@ -7,7 +7,7 @@ by `ros2 bag record`; what is missing is named in a BagError.
 from pathlib import Path
 
 from ..core.errors import QuadFTCError
-from ..nodes import topics as T
+from .. import topics as T
 from .assemble import TraceAssembler
 
 REQUIRED = {

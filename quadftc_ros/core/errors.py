@@ -21,3 +21,12 @@ class ScenarioError(QuadFTCError):
 
 class ParameterError(QuadFTCError):
     """A gain, limit or vehicle parameter is out of its valid range."""
+
+
+class DivergenceError(QuadFTCError):
+    """The simulated vehicle left the states a trial can continue from (non-finite, inverted).
+    Returned (not raised) by Plant.divergence; ``reason`` is the short text the metrics carry."""
+
+    def __init__(self, reason):
+        self.reason = str(reason)
+        super().__init__(self.reason)

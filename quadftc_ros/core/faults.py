@@ -6,7 +6,8 @@ Two fault models, both from the thesis, both applied in the plant only:
   commanded, F_i = b_i * F_cmd_i, so U_A = P_A(b) P_A^-1 U.
 * channel effectiveness b*_j in (0, 1] (Ch. 5, Eq. 5-1): the virtual control actually applied
   is U_c = B* U. In the plant this is realised on the rotor commands as
-  F = P_A^-1 B* P_A F_cmd, before rotor effectiveness.
+  F = B_u^+ B* B_u F_cmd (for the thesis' '+' frame P_A^-1 B* P_A F_cmd), before rotor
+  effectiveness; with more than four rotors the part of F_cmd that makes no wrench is kept.
 
 Parameter uncertainty scales the plant's mass and inertias (Ch. 3 and 5); the controller keeps
 its nominal values. Time is held in integer nanoseconds so that the offline engine and the ROS
@@ -15,12 +16,12 @@ graph switch faults on exactly the same control step.
 
 import json
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, replace
 
 import yaml
 
 from .errors import FaultError
-from .mixing import mix, unmix
 
 NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
 EVENT_TYPES = ("rotor_loss", "channel_loss", "uncertainty", "clear")
@@ -35,7 +36,7 @@ def seconds_to_ns(t):
 class FaultState:
     """The true actuator and parameter condition of the plant at one instant.
 
-    rotor_effectiveness    (b1..b4), dimensionless, each in (0, 1]
+    rotor_effectiveness    (b1..bN), one per rotor, dimensionless, each in (0, 1]
     channel_effectiveness  (b*1..b*4) on (u1..u4), dimensionless, each in (0, 1]
     mass_scale             plant mass / nominal mass, in (0, 10]
     inertia_scale          plant inertias / nominal inertias, in (0, 10]
@@ -46,29 +47,37 @@ class FaultState:
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
 
+    @classmethod
+    def healthy(cls, n_rotors=4):
+        return cls((1.0,) * n_rotors)
+
     @property
     def nominal(self):
-        return self == FaultState()
+        return self == FaultState.healthy(len(self.rotor_effectiveness))
 
-    def applied_thrust(self, commanded):
+    def applied_thrust(self, commanded, geometry):
         """Rotor forces (N) the plant really produces for commanded forces ``commanded``."""
         f = commanded
-        if self.channel_effectiveness != NOMINAL4:
-            u = unmix(f)
-            f = mix(tuple(c * x for c, x in zip(self.channel_effectiveness, u)))
-        b = self.rotor_effectiveness
-        return (b[0] * f[0], b[1] * f[1], b[2] * f[2], b[3] * f[3])
+        c = self.channel_effectiveness
+        if c != NOMINAL4:
+            u = geometry.virtual(f)
+            if geometry.count == 4:
+                f = geometry.allocate((c[0] * u[0], c[1] * u[1], c[2] * u[2], c[3] * u[3]))
+            else:  # scale the wrench, keep the null-space part of the command
+                d = geometry.allocate(tuple((ci - 1.0) * ui for ci, ui in zip(c, u)))
+                f = tuple(a + b for a, b in zip(f, d))
+        return tuple(b * x for b, x in zip(self.rotor_effectiveness, f))
 
     def to_row(self):
-        return [*self.rotor_effectiveness, *self.channel_effectiveness,
-                self.mass_scale, self.inertia_scale]
+        return [*self.rotor_effectiveness, *self.channel_effectiveness, self.mass_scale, self.inertia_scale]
 
     @classmethod
-    def from_row(cls, row):
+    def from_row(cls, row, n_rotors):
         row = [float(x) for x in row]
-        if len(row) != 10:
-            raise FaultError(f"fault state row: expected 10 values, got {len(row)}")
-        return cls(tuple(row[0:4]), tuple(row[4:8]), row[8], row[9])
+        if len(row) != n_rotors + 6:
+            raise FaultError(f"fault state row: expected {n_rotors + 6} values for {n_rotors} rotors, got {len(row)}")
+        n = n_rotors
+        return cls(tuple(row[0:n]), tuple(row[n:n + 4]), row[n + 4], row[n + 5])
 
 
 def _effectiveness(value, where):
@@ -81,15 +90,15 @@ def _effectiveness(value, where):
     return v
 
 
-def _indices(value, key, where):
+def _indices(value, key, where, high=4):
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         value = [value]
     if not isinstance(value, (list, tuple)) or not value:
-        raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..4, got {value!r}")
+        raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..{high}, got {value!r}")
     out = []
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != int(v) or not 1 <= int(v) <= 4:
-            raise FaultError(f"{where}: '{key}' entries must be integers 1..4, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != int(v) or not 1 <= int(v) <= high:
+            raise FaultError(f"{where}: '{key}' entries must be integers 1..{high}, got {v!r}")
         if int(v) in out:
             raise FaultError(f"{where}: '{key}' lists {int(v)} twice")
         out.append(int(v))
@@ -118,7 +127,7 @@ _ALLOWED = {
 class FaultEvent:
     """One change of the fault state at time ``time_ns`` (integer nanoseconds of sim time).
 
-    kind: rotor_loss (``targets`` are rotors 1..4), channel_loss (``targets`` are channels
+    kind: rotor_loss (``targets`` are rotors 1..N), channel_loss (``targets`` are channels
     1..4 = thrust, roll, pitch, yaw), uncertainty (``mass_scale``/``inertia_scale``) or clear.
     ``values`` holds one effectiveness per target. An event sets values; it does not multiply.
     """
@@ -161,8 +170,9 @@ class FaultEvent:
         return d
 
     @classmethod
-    def from_dict(cls, d, where="event", default_time=None):
-        """Validate a mapping (from a scenario file or a fault command) into an event."""
+    def from_dict(cls, d, where="event", default_time=None, n_rotors=4):
+        """Validate a mapping (from a scenario file or a fault command) into an event for a
+        vehicle with ``n_rotors`` rotors."""
         if not isinstance(d, dict):
             raise FaultError(f"{where}: expected a mapping with a 'type', got {type(d).__name__}")
         kind = d.get("type")
@@ -187,7 +197,7 @@ class FaultEvent:
                 raise FaultError(f"{where}: '{key}' is required for {kind}")
             if "effectiveness" not in d:
                 raise FaultError(f"{where}: 'effectiveness' is required for {kind}")
-            targets = _indices(d[key], key, where)
+            targets = _indices(d[key], key, where, n_rotors if kind == "rotor_loss" else 4)
             eff = d["effectiveness"]
             if isinstance(eff, (list, tuple)):
                 if len(eff) != len(targets):
@@ -206,7 +216,7 @@ class FaultEvent:
         return cls(time_ns, kind)
 
 
-def parse_fault_command(text, now_ns):
+def parse_fault_command(text, now_ns, n_rotors=4):
     """Parse a run-time fault command (JSON or YAML text) into a FaultEvent.
 
     Without 'time' the event applies at ``now_ns``. A start time in the past is refused.
@@ -222,7 +232,7 @@ def parse_fault_command(text, now_ns):
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise FaultError(f"fault command: neither JSON nor YAML ({str(exc).splitlines()[0]})") from None
-    event = FaultEvent.from_dict(data, where="fault command", default_time=now_ns)
+    event = FaultEvent.from_dict(data, where="fault command", default_time=now_ns, n_rotors=n_rotors)
     if event.time_ns < now_ns:
         raise FaultError(f"fault command: start time {event.time:.6f} s is before the current "
                          f"sim time {now_ns * 1e-9:.6f} s")
@@ -232,28 +242,33 @@ def parse_fault_command(text, now_ns):
 class FaultSchedule:
     """An ordered list of fault events and the piecewise-constant fault state they define."""
 
-    def __init__(self, events=(), require_order=True):
+    def __init__(self, events=(), require_order=True, n_rotors=4):
+        self.n_rotors = n_rotors
         self._events = []
         last = -1
         for i, e in enumerate(events):
             if require_order and e.time_ns < last:
                 raise FaultError(f"events[{i}]: time {e.time} s is earlier than the event before it "
                                  f"({last * 1e-9} s); events must be in time order")
+            if e.kind == "rotor_loss" and max(e.targets) > n_rotors:
+                raise FaultError(f"events[{i}]: rotor {max(e.targets)} does not exist (the vehicle has "
+                                 f"{n_rotors} rotors)")
             last = e.time_ns
             self._events.append(e)
         self._rebuild()
 
     @classmethod
-    def from_dicts(cls, dicts, where="events"):
+    def from_dicts(cls, dicts, where="events", n_rotors=4):
         if dicts is None:
             dicts = []
         if not isinstance(dicts, (list, tuple)):
             raise FaultError(f"{where}: expected a list of events")
-        return cls([FaultEvent.from_dict(d, where=f"{where}[{i}]") for i, d in enumerate(dicts)])
+        return cls([FaultEvent.from_dict(d, where=f"{where}[{i}]", n_rotors=n_rotors) for i, d in enumerate(dicts)],
+                   n_rotors=n_rotors)
 
     def _rebuild(self):
         self._events.sort(key=lambda e: e.time_ns)  # stable: ties keep their order
-        timeline = [(0, FaultState())]
+        timeline = [(0, FaultState.healthy(self.n_rotors))]
         for e in self._events:
             state = e.apply(timeline[-1][1])
             if e.time_ns == timeline[-1][0]:
@@ -280,58 +295,69 @@ class FaultSchedule:
         return self._events[0].time_ns if self._events else None
 
     def state_at(self, t_ns):
-        state = self._timeline[0][1]
-        for t, s in self._timeline:
-            if t <= t_ns:
-                state = s
-            else:
-                break
-        return state
+        return state_at(self._timeline, t_ns)
 
 
-TIMELINE_COLUMNS = 11  # t (s), b1..b4, b*1..b*4, mass_scale, inertia_scale
+def state_at(timeline, t_ns):
+    """The fault state in force at ``t_ns``: that of the last entry starting at or before it. The
+    one rule every engine, node and reader uses."""
+    return timeline[_entry_at([t for t, _ in timeline], t_ns)][1]
+
+
+def _entry_at(times, t_ns):
+    return max(0, bisect_right(times, t_ns) - 1)
+
+
+def timeline_columns(n_rotors):
+    """Numbers per timeline row: t (ns), b1..bN, b*1..b*4, mass_scale, inertia_scale."""
+    return n_rotors + 7
 
 
 def timeline_to_rows(timeline):
-    """A timeline flattened into rows of TIMELINE_COLUMNS numbers (the fault schedule topic)."""
+    """A timeline flattened into rows of timeline_columns(N) numbers (the fault schedule topic).
+    Times are integer nanoseconds (exact in a float64 up to 2^53 ns, 104 days)."""
     data = []
     for t_ns, state in timeline:
-        data.append(t_ns * 1e-9)
+        data.append(float(t_ns))
         data.extend(state.to_row())
     return data
 
 
-def timeline_from_rows(data):
+def timeline_from_rows(data, n_rotors):
     """Inverse of timeline_to_rows; FaultError when the rows are malformed or out of order."""
     data = list(data)
-    n = TIMELINE_COLUMNS
+    n = timeline_columns(n_rotors)
     if not data or len(data) % n:
-        raise FaultError(f"fault schedule must hold rows of {n} values, got {len(data)} values")
-    timeline = [(int(round(data[i] * 1e9)), FaultState.from_row(data[i + 1:i + n])) for i in range(0, len(data), n)]
+        raise FaultError(f"fault schedule must hold rows of {n} values ({n_rotors} rotors), got {len(data)} values")
+    if not all(math.isfinite(x) for x in data):
+        raise FaultError("fault schedule holds a non-finite value")
+    timeline = []
+    for i in range(0, len(data), n):
+        t = data[i]
+        if t != int(t) or not 0 <= t < 2.0 ** 53:
+            raise FaultError(f"fault schedule time {t!r} is not a whole number of nanoseconds")
+        timeline.append((int(t), FaultState.from_row(data[i + 1:i + n], n_rotors)))
     if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
         raise FaultError("fault schedule times must start at 0 and increase")
     return timeline
 
 
 class TimelineCursor:
-    """Walks a timeline forward in time at O(1) per step (the plant's hot path)."""
+    """The state in force as time moves on (the plant's hot path), by the rule of ``state_at``."""
 
     def __init__(self, timeline):
         self.reset(timeline)
 
-    def reset(self, timeline, t_ns=None):
+    def reset(self, timeline, t_ns=0):
         self._timeline = list(timeline)
-        self._i = 0
-        self.state = self._timeline[0][1] if self._timeline else FaultState()
-        if t_ns is not None:
-            self.advance(t_ns)
+        self._times = [t for t, _ in self._timeline]
+        self._i = None
+        self.advance(t_ns)
 
     def advance(self, t_ns):
-        """Return the state in force at ``t_ns``; True in ``changed`` if it switched."""
-        self.changed = False
-        tl = self._timeline
-        while self._i + 1 < len(tl) and tl[self._i + 1][0] <= t_ns:
-            self._i += 1
-            self.state = tl[self._i][1]
-            self.changed = True
+        """Return the state in force at ``t_ns``; ``changed`` tells whether it switched."""
+        i = _entry_at(self._times, t_ns)
+        self.changed = i != self._i and self._i is not None
+        self._i = i
+        self.state = self._timeline[i][1]
         return self.state

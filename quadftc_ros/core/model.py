@@ -1,12 +1,8 @@
-"""The quadrotor plant (Ch. 2 and Eq. 3-3) and its fixed-step RK4 integrator.
+"""The multirotor plant (Ch. 2 and Eq. 3-3) and its fixed-step RK4 integrator.
 
-State vector, 12 floats (SI units, radians):
-    0-2   x, y, z           position in the world frame, m
-    3-5   vx, vy, vz        velocity in the world frame, m/s
-    6-8   roll, pitch, yaw  ZYX Euler angles, rad
-    9-11  w1, w2, w3        angular rates, rad/s: the Euler angle rates for the 'simplified'
-                            and 'full' models (they assume Euler rates = body rates, as the
-                            thesis does after Eq. 2-17), body rates (P, Q, R) for 'rigid_body'
+The plant's state is a ``PlantState`` (named fields, frames and units below). Inside this module
+and the integrator it travels as a flat list of 12 floats in the order of ``PlantState.to_vector``
+(position, velocity, Euler angles, rates), which keeps RK4 fast; nothing outside reads it by index.
 
 Models:
     simplified  Eq. 3-3: Eq. 2-20/2-21 with all drag coefficients zero (what the thesis simulates)
@@ -14,6 +10,12 @@ Models:
                 (Eq. 2-19 is the same translational motion written in body axes)
     rigid_body  Eq. 2-14/2-15 in body rates with the exact Euler kinematics of Eq. 2-17 and the
                 navigation equations 2-21; no small-angle assumption
+The first two take the Euler angle rates for the body rates, as the thesis does after Eq. 2-17;
+their state carries Euler rates, the rigid body's carries body rates.
+
+Forces and moments come from the vehicle's rotor geometry: u = B_u F (core/geometry.py), thrust
+u1 along body z, moments (s_x u2, s_y u3, s_z u4). For the thesis' '+' frame these are Eq. 3-2's
+sums, in its order, so the thesis scenarios keep their results bit for bit.
 
 Parameter uncertainty readings (how mass_scale / inertia_scale enter the plant):
     physical    the plant's mass and inertias are scaled everywhere (m' = s m, J' = s J)
@@ -22,23 +24,66 @@ Parameter uncertainty readings (how mass_scale / inertia_scale enter the plant):
 """
 
 import math
+from dataclasses import dataclass
 
 from .frames import body_rates_from_euler_rates, euler_rates_from_body_rates
 from .params import VehicleParams
 
 MODELS = ("simplified", "full", "rigid_body")
 UNCERTAINTY_READINGS = ("physical", "printed")
-STATE_SIZE = 12
+RATES_KIND = {"simplified": "euler", "full": "euler", "rigid_body": "body"}
 
 
-def initial_state(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0),
-                  attitude=(0.0, 0.0, 0.0), rates=(0.0, 0.0, 0.0), model="simplified"):
-    """A state vector from initial conditions; ``rates`` are Euler angle rates (rad/s), stored
-    as body rates when the model keeps those ('rigid_body')."""
-    s = [*map(float, position), *map(float, velocity), *map(float, attitude), *map(float, rates)]
-    if model == "rigid_body":
-        s[9:12] = body_rates_from_euler_rates(s[6], s[7], s[9], s[10], s[11])
-    return s
+@dataclass(frozen=True)
+class PlantState:
+    """The true state of the vehicle.
+
+    position    (x, y, z) in the world frame (ENU), m
+    velocity    (vx, vy, vz) in the world frame, m/s
+    euler       (roll, pitch, yaw), ZYX Euler angles of body -> world, rad
+    rates       angular rates, rad/s: Euler angle rates (roll_dot, pitch_dot, yaw_dot) when
+                ``rates_kind`` is 'euler' (the thesis' models), body rates (P, Q, R) when 'body'
+    rates_kind  'euler' | 'body' (RATES_KIND of the model)
+    """
+
+    position: tuple
+    velocity: tuple
+    euler: tuple
+    rates: tuple
+    rates_kind: str = "euler"
+
+    @classmethod
+    def initial(cls, position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
+                euler_rates=(0.0, 0.0, 0.0), model="simplified"):
+        """From initial conditions; ``euler_rates`` are Euler angle rates (rad/s), stored as body
+        rates when the model keeps those."""
+        kind = RATES_KIND[model]
+        att = tuple(map(float, attitude))
+        rates = tuple(map(float, euler_rates))
+        if kind == "body":
+            rates = body_rates_from_euler_rates(att[0], att[1], *rates)
+        return cls(tuple(map(float, position)), tuple(map(float, velocity)), att, rates, kind)
+
+    def to_vector(self):
+        return [*self.position, *self.velocity, *self.euler, *self.rates]
+
+    @classmethod
+    def from_vector(cls, s, rates_kind):
+        return cls((s[0], s[1], s[2]), (s[3], s[4], s[5]), (s[6], s[7], s[8]), (s[9], s[10], s[11]), rates_kind)
+
+    def euler_rates(self):
+        if self.rates_kind == "body":
+            return euler_rates_from_body_rates(self.euler[0], self.euler[1], *self.rates)
+        return self.rates
+
+    def body_rates(self):
+        """Body rates (P, Q, R); for the Euler-rate models via Eq. 2-17."""
+        if self.rates_kind == "body":
+            return self.rates
+        return body_rates_from_euler_rates(self.euler[0], self.euler[1], *self.rates)
+
+    def is_finite(self):
+        return all(math.isfinite(v) for v in (*self.position, *self.velocity, *self.euler, *self.rates))
 
 
 class Dynamics:
@@ -67,13 +112,14 @@ class Dynamics:
         self.m, self.g = m, params.gravity
         self.jx, self.jy, self.jz = jx, jy, jz
         self.cx, self.cy, self.cz = (gz - gy), (gx - gz), (gy - gx)
-        self.l, self.ly = params.arm_length, params.yaw_moment_arm
-        kd = params.drag if model != "simplified" else (0.0,) * 6
-        self.kd = kd
+        geo = params.geometry
+        self.virtual = geo.virtual
+        self.sx, self.sy, self.sz = geo.scales
+        self.lateral = geo.lateral if geo.has_lateral_force else None
+        self.kd = params.drag if model != "simplified" else (0.0,) * 6
 
     def __call__(self, s, f):
-        f1, f2, f3, f4 = f
-        thrust = f1 + f2 + f3 + f4
+        thrust, ux, uy, uz = self.virtual(f)
         vx, vy, vz = s[3], s[4], s[5]
         roll, pitch, yaw = s[6], s[7], s[8]
         w1, w2, w3 = s[9], s[10], s[11]
@@ -85,9 +131,15 @@ class Dynamics:
         ax = tm * (cp * st * cf + sp * sf) - kd[0] * vx / m
         ay = tm * (sp * st * cf - cp * sf) - kd[1] * vy / m
         az = tm * ct * cf - kd[2] * vz / m - self.g
-        mx = (f2 - f4) * self.l
-        my = (f1 - f3) * self.l
-        mz = (f1 - f2 + f3 - f4) * self.ly
+        if self.lateral is not None:  # tilted rotors: body x/y force, rotated to the world frame
+            bx = sum(c * fi for c, fi in zip(self.lateral[0], f)) / m
+            by = sum(c * fi for c, fi in zip(self.lateral[1], f)) / m
+            ax += cp * ct * bx + (cp * st * sf - sp * cf) * by
+            ay += sp * ct * bx + (sp * st * sf + cp * cf) * by
+            az += -st * bx + ct * sf * by
+        mx = ux * self.sx
+        my = uy * self.sy
+        mz = uz * self.sz
         if self.model == "rigid_body":
             # Eq. 2-14 in body rates; Euler angle rates from Eq. 2-17.
             p, q, r = w1, w2, w3
@@ -117,17 +169,3 @@ def rk4_step(deriv, s, f, h):
     k4 = deriv(s4, f)
     h6 = h / 6.0
     return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
-
-
-def euler_rates(state, model):
-    """(roll_dot, pitch_dot, yaw_dot) of a state vector, whatever the model stores."""
-    if model == "rigid_body":
-        return euler_rates_from_body_rates(state[6], state[7], state[9], state[10], state[11])
-    return state[9], state[10], state[11]
-
-
-def body_rates(state, model):
-    """Body rates (P, Q, R) of a state vector (for the Euler-rate models, via Eq. 2-17)."""
-    if model == "rigid_body":
-        return state[9], state[10], state[11]
-    return body_rates_from_euler_rates(state[6], state[7], state[9], state[10], state[11])

@@ -1,13 +1,12 @@
-"""The simulated vehicle: model + actuator faults + limits, advanced one control period at a time.
-
-Used unchanged by the offline engine and by the ROS plant node.
+"""The simulated vehicle: model + actuator faults + rotor limits and lag, advanced one control
+period at a time. Used unchanged by the offline engine and by the ROS plant node.
 """
 
 import math
 
+from .errors import DivergenceError
 from .faults import FaultState, TimelineCursor
-from .model import Dynamics, rk4_step, initial_state, STATE_SIZE
-from .params import check_finite
+from .model import Dynamics, PlantState, RATES_KIND, rk4_step
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
 
@@ -16,31 +15,41 @@ class Plant:
     """Integrates the vehicle over one control period with the rotor commands held constant.
 
     rotor commands  thrust each rotor is asked for, N (b_i w_i^2 with the nominal b_i)
-    thrust_min/max  per-rotor saturation of the command, N; None = unlimited (the thesis)
+    limits          each rotor's [thrust_min, thrust_max] from the geometry saturate its command
+    lag             a rotor with a time constant tau follows its command as dF/dt = (F_cmd - F)/tau,
+                    integrated exactly over each physics step
     substeps        RK4 steps per control period
+    powertrain      None: commands are thrusts; else PWM duties through battery and motors
+                    (the Qball-X4, injected by the caller; it replaces limits and lag)
     """
 
     def __init__(self, params, model="simplified", substeps=1, uncertainty_reading="physical",
-                 thrust_min=None, thrust_max=None, state=None, ground=False, powertrain=None):
+                 state=None, ground=False, powertrain=None):
         if not isinstance(substeps, int) or isinstance(substeps, bool) or not 1 <= substeps <= 1000:
             raise ValueError(f"physics_substeps must be an integer in 1..1000, got {substeps!r}")
         self.params = params
+        self.geometry = geo = params.geometry
         self.model = model
         self.uncertainty_reading = uncertainty_reading
         self.substeps = substeps
-        self.thrust_min = None if thrust_min is None else check_finite("thrust_min", thrust_min)
-        self.thrust_max = None if thrust_max is None else check_finite("thrust_max", thrust_max)
-        if self.thrust_min is not None and self.thrust_max is not None and self.thrust_min >= self.thrust_max:
-            raise ValueError(f"thrust_min ({thrust_min}) must be below thrust_max ({thrust_max})")
-        self.state = list(state) if state is not None else initial_state()
-        if len(self.state) != STATE_SIZE:
-            raise ValueError(f"state must have {STATE_SIZE} values")
-        self.fault = FaultState()
+        state = state if state is not None else PlantState.initial(model=model)
+        if state.rates_kind != RATES_KIND[model]:
+            raise ValueError(f"state holds {state.rates_kind} rates; model {model!r} keeps {RATES_KIND[model]} rates")
+        self._s = state.to_vector()
+        self.fault = FaultState.healthy(geo.count)
         self._dyn = Dynamics(params, model, uncertainty_reading=uncertainty_reading)
-        self.last_thrust = (0.0, 0.0, 0.0, 0.0)
+        self._lo, self._hi = geo.thrust_limits()
+        self._limited = geo.limited
+        self._tau = tuple(r.time_constant for r in geo.rotors) if geo.lagged else None
+        self._rotor_thrust = [0.0] * geo.count  # lagged rotors' thrust state, N
+        self.last_thrust = (0.0,) * geo.count
         self.saturated = False
         self.ground = bool(ground)  # z >= 0: the vehicle rests on the floor until it lifts off
-        self.powertrain = powertrain  # None: commands are thrusts; else PWM duties (Qball-X4)
+        self.powertrain = powertrain
+
+    @property
+    def state(self):
+        return PlantState.from_vector(self._s, RATES_KIND[self.model])
 
     def set_fault(self, fault: FaultState):
         if (fault.mass_scale, fault.inertia_scale) != (self.fault.mass_scale, self.fault.inertia_scale):
@@ -49,13 +58,13 @@ class Plant:
         self.fault = fault
 
     def limit(self, commands):
-        lo, hi = self.thrust_min, self.thrust_max
-        if lo is None and hi is None:
+        """Commands clipped to each rotor's limits; ``saturated`` says whether any was."""
+        if not self._limited:
             self.saturated = False
             return tuple(commands)
         out = []
         sat = False
-        for c in commands:
+        for c, lo, hi in zip(commands, self._lo, self._hi):
             if lo is not None and c < lo:
                 c, sat = lo, True
             elif hi is not None and c > hi:
@@ -64,32 +73,43 @@ class Plant:
         self.saturated = sat
         return tuple(out)
 
+    def _lagged(self, target, h):
+        f = self._rotor_thrust
+        for i, (tau, x) in enumerate(zip(self._tau, target)):
+            f[i] = x if tau == 0.0 else x + (f[i] - x) * math.exp(-h / tau)
+        return tuple(f)
+
     def step(self, commands, dt, t_next=0.0):
         """Advance by dt seconds under rotor thrust commands (N), or PWM duties with a powertrain."""
+        if len(commands) != self.geometry.count:
+            raise ValueError(f"expected {self.geometry.count} rotor commands, got {len(commands)}")
         h = dt / self.substeps
-        s = self.state
+        s = self._s
         pt = self.powertrain
-        f = None if pt else self.fault.applied_thrust(self.limit(commands))
+        geo = self.geometry
+        target = None if pt else self.limit(commands)
+        f = None if (pt or self._tau) else self.fault.applied_thrust(target, geo)
         for _ in range(self.substeps):
             if pt:
-                f = self.fault.applied_thrust(pt.thrust(commands, h))
+                f = self.fault.applied_thrust(pt.thrust(commands, h), geo)
+            elif self._tau:
+                f = self.fault.applied_thrust(self._lagged(target, h), geo)
             s = rk4_step(self._dyn, s, f, h)
             if self.ground and s[2] < 0.0:
                 s[2] = 0.0
                 s[5] = max(s[5], 0.0)
         if pt:
             pt.end_step(t_next, dt)
-        self.state = s
+        self._s = s
         self.last_thrust = f
-        return s
 
     def divergence(self):
-        """None while the state is sane, else a short reason."""
-        s = self.state
+        """None while the state is sane, else a DivergenceError saying why."""
+        s = self._s
         if not all(math.isfinite(v) for v in s):
-            return "non-finite state"
+            return DivergenceError("non-finite state")
         if abs(s[6]) > ATTITUDE_LIMIT or abs(s[7]) > ATTITUDE_LIMIT:
-            return "attitude beyond 90 deg"
+            return DivergenceError("attitude beyond 90 deg")
         return None
 
 
@@ -101,14 +121,14 @@ class SteppedPlant:
     faults switch on the same step in both.
     """
 
-    def __init__(self, plant: Plant, dt_ns: int, timeline=((0, FaultState()),)):
+    def __init__(self, plant: Plant, dt_ns: int, timeline=None):
         if dt_ns <= 0:
             raise ValueError("control period must be positive")
         self.plant = plant
         self.dt_ns = int(dt_ns)
         self.step_index = 0
-        self.cursor = TimelineCursor(timeline)
-        self.plant.set_fault(self.cursor.advance(0))
+        self.cursor = TimelineCursor(timeline or ((0, FaultState.healthy(plant.geometry.count)),))
+        self.plant.set_fault(self.cursor.state)
 
     @property
     def t_ns(self):
@@ -118,8 +138,11 @@ class SteppedPlant:
         self.cursor.reset(timeline, self.t_ns)
         self.plant.set_fault(self.cursor.state)
 
+    def fault_now(self):
+        """The fault state in force at the current step (what the next ``advance`` applies)."""
+        return self.cursor.advance(self.t_ns)
+
     def advance(self, commands):
-        self.plant.set_fault(self.cursor.advance(self.t_ns))
+        self.plant.set_fault(self.fault_now())
         self.plant.step(commands, self.dt_ns * 1e-9, (self.step_index + 1) * self.dt_ns * 1e-9)
         self.step_index += 1
-        return self.plant.state

@@ -16,6 +16,7 @@ import yaml
 from .controllers import CONTROLLER_TYPES, AdaptiveGains, LyapunovGains
 from .errors import FaultError, ParameterError, ScenarioError
 from .faults import FaultSchedule
+from .geometry import PRESETS, custom, preset
 from .model import MODELS, UNCERTAINTY_READINGS
 from .params import VehicleParams
 from .references import ThesisReference
@@ -29,9 +30,9 @@ DEFAULTS = {
     "physics_substeps": 1,
     "model": "simplified",
     "uncertainty_reading": "physical",
-    "vehicle": {"mass": 0.612, "arm_length": 0.305, "inertia": [0.0154, 0.0154, 0.0309],
-                "gravity": 9.81, "drag": [0.0] * 6, "yaw_moment_arm": 0.305},
-    "actuators": {"thrust_min": None, "thrust_max": None},
+    "vehicle": {"mass": 0.612, "inertia": [0.0154, 0.0154, 0.0309], "gravity": 9.81, "drag": [0.0] * 6,
+                "geometry": "thesis_plus", "arm_length": None, "torque_ratio": None, "rotors": None},
+    "actuators": {"thrust_min": None, "thrust_max": None, "time_constant": 0.0},
     "initial": {"position": [0.0, 0.0, 0.0], "velocity": [0.0, 0.0, 0.0],
                 "attitude_deg": [30.0, 30.0, 30.0], "rates_deg": [0.0, 0.0, 0.0]},
     "reference": {"altitude_initial": 1.0, "altitude_rate": 0.1, "attitude_deg": [10.0, 10.0, 10.0]},
@@ -42,7 +43,17 @@ DEFAULTS = {
     "qball": None,
     "thesis": None,
 }
-QBALL_KEYS = {"battery", "motor", "compensation"}
+ATTITUDE_MAX_DEG = 89.9  # initial roll/pitch/yaw; the plant node's parameter has the same range
+ROTOR_KEYS = {"positions", "directions", "km", "axes"}
+RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
+
+# Optional sections parsed by other packages (the Qball-X4's 'qball'), so the core imports none
+# of them: name -> parse(source, value, vehicle) returning the section's config object.
+SECTIONS = {}
+
+
+def register_section(name, parse):
+    SECTIONS[name] = parse
 
 CONTROLLER_KEYS = {
     "lyapunov": {"type", "ka", "kb"},
@@ -95,10 +106,12 @@ def _merge(defaults, data, source, prefix=""):
         raise ScenarioError(source, prefix.rstrip(".") or "scenario", "expected a mapping")
     out = copy.deepcopy(defaults)
     for key, value in data.items():
+        if prefix + str(key) in RENAMED:
+            raise ScenarioError(source, prefix + str(key), f"renamed: use {RENAMED[prefix + str(key)]}")
         if key not in defaults:
             raise ScenarioError(source, prefix + str(key),
                                 f"unknown key (allowed: {', '.join(sorted(defaults))})")
-        if isinstance(defaults[key], dict) and key not in ("controller",):
+        if isinstance(defaults[key], dict) and key not in ("controller",) and isinstance(value, dict):
             out[key] = _merge(defaults[key], value, source, prefix + key + ".")
         else:
             out[key] = value
@@ -138,8 +151,6 @@ class Scenario:
     model: str
     uncertainty_reading: str
     vehicle: VehicleParams
-    thrust_min: object
-    thrust_max: object
     initial_position: tuple
     initial_velocity: tuple
     initial_attitude: tuple  # rad
@@ -187,23 +198,12 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     if d["uncertainty_reading"] not in UNCERTAINTY_READINGS:
         raise ScenarioError(source, "uncertainty_reading",
                             f"expected one of {', '.join(UNCERTAINTY_READINGS)}, got {d['uncertainty_reading']!r}")
-    v = d["vehicle"]
-    try:
-        vehicle = VehicleParams(
-            mass=v["mass"], arm_length=v["arm_length"], inertia=_vec(source, "vehicle.inertia", v["inertia"], 3),
-            gravity=v["gravity"], drag=_vec(source, "vehicle.drag", v["drag"], 6),
-            yaw_moment_arm=v["yaw_moment_arm"])
-    except ParameterError as exc:
-        raise ScenarioError(source, "vehicle", str(exc)) from None
-    a = d["actuators"]
-    tmin = None if a["thrust_min"] is None else _number(source, "actuators.thrust_min", a["thrust_min"], -1e4, 1e4)
-    tmax = None if a["thrust_max"] is None else _number(source, "actuators.thrust_max", a["thrust_max"], -1e4, 1e4)
-    if tmin is not None and tmax is not None and tmin >= tmax:
-        raise ScenarioError(source, "actuators", f"thrust_min ({tmin}) must be below thrust_max ({tmax})")
+    vehicle = vehicle_from_sections(source, d["vehicle"], d["actuators"])
     i = d["initial"]
     att = _vec(source, "initial.attitude_deg", i["attitude_deg"], 3)
-    if any(abs(x) >= 90.0 for x in att):
-        raise ScenarioError(source, "initial.attitude_deg", "angles must be inside (-90, 90) deg")
+    if any(abs(x) > ATTITUDE_MAX_DEG for x in att):
+        raise ScenarioError(source, "initial.attitude_deg",
+                            f"angles must be within [-{ATTITUDE_MAX_DEG}, {ATTITUDE_MAX_DEG}] deg, got {list(att)}")
     r = d["reference"]
     try:
         reference = ThesisReference(r["altitude_initial"], r["altitude_rate"],
@@ -223,7 +223,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     except (ParameterError, TypeError, ValueError) as exc:
         raise ScenarioError(source, "controller", str(exc)) from None
     try:
-        schedule = FaultSchedule.from_dicts(d["events"])
+        schedule = FaultSchedule.from_dicts(d["events"], n_rotors=vehicle.geometry.count)
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
     cr = d["criterion"]
@@ -234,7 +234,11 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     frac = _number(source, "criterion.fraction", cr["fraction"], 1e-9, 1.0)
     if not isinstance(d["ground"], bool):
         raise ScenarioError(source, "ground", f"expected true or false, got {d['ground']!r}")
-    qball = _qball(source, d["qball"], vehicle)
+    qball = None
+    if d["qball"] is not None:
+        if "qball" not in SECTIONS:
+            raise ScenarioError(source, "qball", "this section needs quadftc_ros.qball (import it first)")
+        qball = SECTIONS["qball"](source, d["qball"], vehicle)
     thesis = d["thesis"]
     if thesis is not None:
         if not isinstance(thesis, dict) or set(thesis) - THESIS_KEYS:
@@ -243,7 +247,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     return Scenario(
         name=name, source=str(source), description=str(d["description"]), chapter=d["chapter"],
         duration=duration, control_rate=rate, physics_substeps=substeps, model=d["model"],
-        uncertainty_reading=d["uncertainty_reading"], vehicle=vehicle, thrust_min=tmin, thrust_max=tmax,
+        uncertainty_reading=d["uncertainty_reading"], vehicle=vehicle,
         initial_position=_vec(source, "initial.position", i["position"], 3),
         initial_velocity=_vec(source, "initial.velocity", i["velocity"], 3),
         initial_attitude=tuple(math.radians(x) for x in att),
@@ -253,36 +257,54 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         ground=d["ground"], qball=qball, thesis=thesis, raw=d)
 
 
-@dataclass(frozen=True)
-class QballConfig:
-    """Ch. 6: PWM-commanded rotors fed by a battery; the mapper compensates voltage or not."""
+def _limits(source, key, value, n):
+    """One value for every rotor, or a list with one per rotor (None: unlimited)."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != n:
+            raise ScenarioError(source, key, f"expected one value or {n} (one per rotor), got {len(value)}")
+        return [None if v is None else _number(source, key, v, -1e4, 1e4) for v in value]
+    return None if value is None else _number(source, key, value, -1e4, 1e4)
 
-    battery: object  # BatteryParams
-    motor: object  # MotorParams
-    compensation: bool
 
-
-def _qball(source, q, vehicle):
-    if q is None:
-        return None
-    from ..qball.motor import MotorParams
-    from ..qball.params import battery_from_spec
-    if not isinstance(q, dict) or set(q) - QBALL_KEYS:
-        raise ScenarioError(source, "qball", f"expected a mapping with keys {', '.join(sorted(QBALL_KEYS))}")
-    comp = q.get("compensation", False)
-    if not isinstance(comp, bool):
-        raise ScenarioError(source, "qball.compensation", f"expected true or false, got {comp!r}")
+def vehicle_from_sections(source, vehicle, actuators):
+    """VehicleParams from a scenario's 'vehicle' and 'actuators' sections (missing keys take their
+    defaults). The plant and controller nodes build theirs with this too, from their parameters,
+    so a vehicle that validates in a scenario file starts in the ROS graph and vice versa."""
+    v = _merge(DEFAULTS["vehicle"], vehicle, source, "vehicle.")
+    a = _merge(DEFAULTS["actuators"], actuators, source, "actuators.")
+    name = v["geometry"]
+    if not isinstance(name, str) or (name not in PRESETS and name != "custom"):
+        raise ScenarioError(source, "vehicle.geometry", f"expected a preset ({', '.join(PRESETS)}) or 'custom', "
+                                                        f"got {name!r}")
+    rotors = v["rotors"]
+    if name == "custom":
+        if not isinstance(rotors, dict) or set(rotors) - ROTOR_KEYS or "positions" not in rotors:
+            raise ScenarioError(source, "vehicle.rotors", "a custom geometry needs a mapping with 'positions' and "
+                                                          "'directions' (cw/ccw) or signed 'km' (keys: "
+                                                          f"{', '.join(sorted(ROTOR_KEYS))})")
+        if v["arm_length"] is not None:
+            raise ScenarioError(source, "vehicle.arm_length", "a custom geometry takes rotor positions, not an arm length")
+        n = len(rotors["positions"]) if isinstance(rotors["positions"], list) else 0
+    else:
+        if rotors is not None:
+            raise ScenarioError(source, "vehicle.rotors", f"only for geometry 'custom' (this is preset {name!r})")
+        n = len(PRESETS[name]["angles"])
+    lo = _limits(source, "actuators.thrust_min", a["thrust_min"], n)
+    hi = _limits(source, "actuators.thrust_max", a["thrust_max"], n)
+    tc = a["time_constant"]
     try:
-        motor = MotorParams(**(q.get("motor") or {}))
-    except TypeError as exc:
-        raise ScenarioError(source, "qball.motor", f"unknown key ({exc})") from None
+        if name == "custom":
+            km = rotors.get("km", v["torque_ratio"])
+            geometry = custom(rotors["positions"], rotors.get("directions"), km, rotors.get("axes"), lo, hi, tc)
+        else:
+            geometry = preset(name, v["arm_length"], v["torque_ratio"], lo, hi, tc)
     except ParameterError as exc:
-        raise ScenarioError(source, "qball.motor", str(exc)) from None
+        raise ScenarioError(source, "vehicle" if name == "custom" else "actuators", str(exc)) from None
     try:
-        battery = battery_from_spec(q.get("battery"), vehicle, motor)
-    except (ParameterError, TypeError) as exc:
-        raise ScenarioError(source, "qball.battery", str(exc)) from None
-    return QballConfig(battery, motor, comp)
+        return VehicleParams(mass=v["mass"], inertia=_vec(source, "vehicle.inertia", v["inertia"], 3),
+                             gravity=v["gravity"], drag=_vec(source, "vehicle.drag", v["drag"], 6), geometry=geometry)
+    except ParameterError as exc:
+        raise ScenarioError(source, "vehicle", str(exc)) from None
 
 
 def load_scenario(name_or_path, overrides=None):

@@ -5,7 +5,6 @@ from dataclasses import dataclass
 
 from .frames import (body_to_world, canonical_euler, euler_rates_from_body_rates, is_canonical,
                      quaternion_to_euler)
-from .model import body_rates, euler_rates
 
 
 @dataclass(frozen=True)
@@ -25,16 +24,16 @@ class VehicleState:
     euler_rates: tuple
 
     @classmethod
-    def from_vector(cls, t, s, model):
-        """The state as a quaternion-based source (Odometry) would report it: Euler angles in
-        their canonical ranges, rates re-expressed for them when they had to be changed."""
-        if is_canonical(s[6], s[7], s[8]):
-            return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), (s[6], s[7], s[8]),
-                       tuple(euler_rates(s, model)))
-        angles = canonical_euler(s[6], s[7], s[8])
-        p, q, r = body_rates(s, model)
-        return cls(t, (s[0], s[1], s[2]), (s[3], s[4], s[5]), angles,
-                   euler_rates_from_body_rates(angles[0], angles[1], p, q, r))
+    def measure(cls, t, plant_state):
+        """What the controller sees of the true PlantState, as a quaternion-based source
+        (Odometry) reports it: Euler angles in their canonical ranges, rates re-expressed for them
+        when they had to be changed. The one 'measure' step of both engines."""
+        ps = plant_state
+        if is_canonical(*ps.euler):
+            return cls(t, ps.position, ps.velocity, ps.euler, tuple(ps.euler_rates()))
+        angles = canonical_euler(*ps.euler)
+        p, q, r = ps.body_rates()
+        return cls(t, ps.position, ps.velocity, angles, euler_rates_from_body_rates(angles[0], angles[1], p, q, r))
 
     @classmethod
     def from_odometry(cls, msg, t_origin_ns=0, require_finite=True):

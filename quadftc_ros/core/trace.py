@@ -2,29 +2,51 @@
 
 from array import array
 
-# column name -> unit; the order is the recording order
-COLUMNS = {
+NAN = float("nan")
+NAN4 = (NAN,) * 4
+
+# column name -> unit, for the columns every trace has; the per-rotor and Qball-X4 columns
+# follow (see Trace.units)
+FIXED = {
     "t": "s",
     "x": "m", "y": "m", "z": "m",
     "vx": "m/s", "vy": "m/s", "vz": "m/s",
     "roll": "rad", "pitch": "rad", "yaw": "rad",
     "droll": "rad/s", "dpitch": "rad/s", "dyaw": "rad/s",
     "z_ref": "m", "roll_ref": "rad", "pitch_ref": "rad", "yaw_ref": "rad",
-    "u1": "N", "u2": "N", "u3": "N", "u4": "N",
-    "f1": "N", "f2": "N", "f3": "N", "f4": "N",
-    "b1": "1", "b2": "1", "b3": "1", "b4": "1",
+    # the controller's wrench: total thrust along body z and the body moments it asked for
+    "thrust": "N", "mx": "N m", "my": "N m", "mz": "N m",
     "lyapunov": "1",
     "alpha1": "1", "alpha2": "1", "alpha3": "1", "alpha4": "1",
-    # Qball-X4 (NaN otherwise): measured battery voltage, PWM duty, equivalent effectiveness
-    "voltage": "V", "pwm1": "1", "pwm2": "1", "pwm3": "1", "pwm4": "1",
-    "beq1": "1", "beq2": "1", "beq3": "1", "beq4": "1",
+    # Qball-X4 (NaN otherwise): measured battery voltage
+    "voltage": "V",
 }
-NAN4 = (float("nan"),) * 4
+_STATE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
+_REF = ("z_ref", "roll_ref", "pitch_ref", "yaw_ref")
+_WRENCH = ("thrust", "mx", "my", "mz")
+_ALPHA = ("alpha1", "alpha2", "alpha3", "alpha4")
+
+
+def rotor_columns(prefix, n):
+    return tuple(f"{prefix}{i + 1}" for i in range(n))
 
 
 class Trace:
-    def __init__(self):
-        self.columns = {name: array("d") for name in COLUMNS}
+    """Per rotor i = 1..N: f<i> thrust produced (N), b<i> true effectiveness; with a Qball-X4
+    powertrain also pwm<i> (duty) and beq<i> (equivalent effectiveness)."""
+
+    def __init__(self, n_rotors=4):
+        self.n_rotors = n_rotors
+        self._f, self._b = rotor_columns("f", n_rotors), rotor_columns("b", n_rotors)
+        self._pwm, self._beq = rotor_columns("pwm", n_rotors), rotor_columns("beq", n_rotors)
+        self.columns = {name: array("d") for name in self.units()}
+        self._nan_rotors = (NAN,) * n_rotors
+
+    def units(self):
+        u = dict(FIXED)
+        for prefix, unit in (("f", "N"), ("b", "1"), ("pwm", "1"), ("beq", "1")):
+            u.update({c: unit for c in rotor_columns(prefix, self.n_rotors)})
+        return u
 
     def __len__(self):
         return len(self.columns["t"])
@@ -32,28 +54,18 @@ class Trace:
     def __getitem__(self, name):
         return self.columns[name]
 
-    def append(self, t, state, euler_rates, reference, u, thrust, rotor_eff, lyapunov, estimates,
-               voltage=float("nan"), pwm=NAN4, beq=NAN4):
+    def append(self, t, state, reference, wrench, thrust, rotor_eff, lyapunov, estimates,
+               voltage=NAN, pwm=None, beq=None):
+        """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
+        (z, roll, pitch, yaw) values it tracked, ``wrench`` (thrust N, mx, my, mz N m)."""
         c = self.columns
         c["t"].append(t)
-        for name, v in zip(("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw"), state):
+        for name, v in zip(_STATE, (*state.position, *state.velocity, *state.euler, *state.euler_rates)):
             c[name].append(v)
-        for name, v in zip(("droll", "dpitch", "dyaw"), euler_rates):
-            c[name].append(v)
-        for name, v in zip(("z_ref", "roll_ref", "pitch_ref", "yaw_ref"), reference):
-            c[name].append(v)
-        for name, v in zip(("u1", "u2", "u3", "u4"), u):
-            c[name].append(v)
-        for name, v in zip(("f1", "f2", "f3", "f4"), thrust):
-            c[name].append(v)
-        for name, v in zip(("b1", "b2", "b3", "b4"), rotor_eff):
-            c[name].append(v)
+        for names, values in ((_REF, reference), (_WRENCH, wrench), (self._f, thrust), (self._b, rotor_eff),
+                              (_ALPHA, estimates if estimates is not None else NAN4),
+                              (self._pwm, pwm or self._nan_rotors), (self._beq, beq or self._nan_rotors)):
+            for name, v in zip(names, values):
+                c[name].append(v)
         c["lyapunov"].append(lyapunov)
-        est = estimates if estimates is not None else NAN4
-        for name, v in zip(("alpha1", "alpha2", "alpha3", "alpha4"), est):
-            c[name].append(v)
         c["voltage"].append(voltage)
-        for name, v in zip(("pwm1", "pwm2", "pwm3", "pwm4"), pwm):
-            c[name].append(v)
-        for name, v in zip(("beq1", "beq2", "beq3", "beq4"), beq):
-            c[name].append(v)

@@ -1,2 +1,2 @@
 """Thin rclpy nodes around the core: plant, controller, fault_injector, recorder (and the Qball
-mapper). ``specs`` and ``topics`` import no rclpy; the node modules do."""
+mapper). ``specs`` imports no rclpy; the node modules do. Topic names are in quadftc_ros.topics."""

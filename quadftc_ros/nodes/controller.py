@@ -19,7 +19,7 @@ from ..core.controllers.base import CHANNELS
 from ..core.mixing import mix
 from ..core.params import VehicleParams
 from ..core.references import ThesisReference
-from . import topics as T
+from .. import topics as T
 from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import (labelled_array, pose_from_reference, reference_from_pose, rotor_message,
                           state_from_odometry, wrench_message)

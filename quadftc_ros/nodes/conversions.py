@@ -7,17 +7,16 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..core.faults import TIMELINE_COLUMNS, timeline_from_rows, timeline_to_rows
+from ..core.faults import timeline_columns, timeline_from_rows, timeline_to_rows
 from ..core.frames import euler_to_quaternion, quaternion_to_euler, world_to_body
-from ..core.model import body_rates
 from ..core.references import Reference
 from ..core.state import VehicleState
 from .common import ns_to_stamp
-from .topics import ROTOR_NAMES
 
 
-def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_link", msg=None):
-    """Odometry per REP-105: pose in ``frame_id``, twist in the body frame ``child_frame_id``.
+def odometry_from_state(t_ns, ps, frame_id="world", child_frame_id="base_link", msg=None):
+    """Odometry of a PlantState per REP-105: pose in ``frame_id``, twist in the body frame
+    ``child_frame_id``.
 
     ``msg``: a message to fill in place (building a new Odometry costs more than the physics).
     """
@@ -26,13 +25,11 @@ def odometry_from_state(t_ns, s, model, frame_id="world", child_frame_id="base_l
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
     p = msg.pose.pose
-    p.position.x, p.position.y, p.position.z = s[0], s[1], s[2]
-    q = euler_to_quaternion(s[6], s[7], s[8])
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = q
-    v = world_to_body((s[3], s[4], s[5]), s[6], s[7], s[8])
+    p.position.x, p.position.y, p.position.z = ps.position
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = euler_to_quaternion(*ps.euler)
     tw = msg.twist.twist
-    tw.linear.x, tw.linear.y, tw.linear.z = v
-    tw.angular.x, tw.angular.y, tw.angular.z = body_rates(s, model)
+    tw.linear.x, tw.linear.y, tw.linear.z = world_to_body(ps.velocity, *ps.euler)
+    tw.angular.x, tw.angular.y, tw.angular.z = ps.body_rates()
     return msg
 
 
@@ -41,43 +38,42 @@ def state_from_odometry(msg, t_origin_ns=0):
     return VehicleState.from_odometry(msg, t_origin_ns)
 
 
-def euler_message(t_ns, s, frame_id="world", msg=None):
+def euler_message(t_ns, ps, frame_id="world", msg=None):
     msg = msg or Vector3Stamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
-    msg.vector.x, msg.vector.y, msg.vector.z = s[6], s[7], s[8]
+    msg.vector.x, msg.vector.y, msg.vector.z = ps.euler
     return msg
 
 
-def rotor_message(t_ns, thrust, msg=None):
+def rotor_message(t_ns, thrust, names, msg=None):
+    """JointState with one effort per rotor; ``names`` from the geometry (rotor_1..rotor_N)."""
     if msg is None:
         msg = JointState()
-        msg.name = list(ROTOR_NAMES)
+        msg.name = list(names)
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.effort = [float(f) for f in thrust]
     return msg
 
 
-def rotor_values(msg):
-    """Thrust values (N) of a rotor JointState; ValueError when malformed."""
-    if len(msg.effort) != 4:
-        raise ValueError(f"rotor command needs 4 effort values, got {len(msg.effort)}")
-    if msg.name and list(msg.name) != list(ROTOR_NAMES):
-        raise ValueError(f"rotor command names must be {list(ROTOR_NAMES)}, got {list(msg.name)}")
+def rotor_values(msg, names):
+    """Thrust values (N) of a rotor JointState for rotors ``names``; ValueError when malformed."""
+    if len(msg.effort) != len(names):
+        raise ValueError(f"rotor command needs {len(names)} effort values (one per rotor), got {len(msg.effort)}")
+    if msg.name and list(msg.name) != list(names):
+        raise ValueError(f"rotor command names must be {list(names)}, got {list(msg.name)}")
     values = tuple(float(v) for v in msg.effort)
     if not all(math.isfinite(v) for v in values):
         raise ValueError("rotor command holds a non-finite value")
     return values
 
 
-def wrench_message(t_ns, u, params, frame_id="base_link", msg=None):
+def wrench_message(t_ns, wrench, frame_id="base_link", msg=None):
+    """WrenchStamped of (thrust N, mx, my, mz N m) in the body frame, as the controller computed it."""
     msg = msg or WrenchStamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
-    msg.wrench.force.z = u[0]
-    msg.wrench.torque.x = params.arm_length * u[1]
-    msg.wrench.torque.y = params.arm_length * u[2]
-    msg.wrench.torque.z = params.yaw_moment_arm * u[3]
+    msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z = wrench
     return msg
 
 
@@ -127,15 +123,17 @@ def labelled_array(values, label):
 
 
 def schedule_message(timeline):
+    n = len(timeline[0][1].rotor_effectiveness)
+    cols = timeline_columns(n)
     msg = Float64MultiArray()
     msg.layout.dim = [
-        MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * TIMELINE_COLUMNS),
-        MultiArrayDimension(label="t,b1,b2,b3,b4,c1,c2,c3,c4,mass_scale,inertia_scale",
-                            size=TIMELINE_COLUMNS, stride=TIMELINE_COLUMNS),
+        MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * cols),
+        MultiArrayDimension(label="t_ns," + ",".join(f"b{i + 1}" for i in range(n)) + ",c1,c2,c3,c4,mass_scale,"
+                            "inertia_scale", size=cols, stride=cols),
     ]
     msg.data = timeline_to_rows(timeline)
     return msg
 
 
-def timeline_from_message(msg):
-    return timeline_from_rows(msg.data)
+def timeline_from_message(msg, n_rotors):
+    return timeline_from_rows(msg.data, n_rotors)

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.errors import FaultError, QuadFTCError
 from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
 from ..core.scenario import load_scenario
-from . import topics as T
+from .. import topics as T
 from .common import COMMANDS, LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR

@@ -23,7 +23,7 @@ from ..core.plant import Plant, SteppedPlant
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
-from . import topics as T
+from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
 from .conversions import battery_message, euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
 from .specs import PLANT, group

@@ -13,7 +13,7 @@ from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..qball.motor import MotorParams, equivalent_effectiveness, thrust_to_pwm
-from . import topics as T
+from .. import topics as T
 from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, rotor_message, rotor_values
 from .specs import QBALL_MAPPER, group

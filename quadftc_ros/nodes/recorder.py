@@ -22,7 +22,7 @@ from ..analysis.assemble import TraceAssembler
 from ..core.engine import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
-from . import topics as T
+from .. import topics as T
 from .common import LATCHED, RECORDING, RELIABLE, ParameterTable, spin_nodes
 from .specs import RECORDER
 

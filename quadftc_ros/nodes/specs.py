@@ -10,8 +10,10 @@ from dataclasses import dataclass
 
 from ..core.controllers.adaptive import AdaptiveGains
 from ..core.controllers.base import CHANNELS
+from ..core.geometry import PRESETS
 from ..core.model import MODELS, UNCERTAINTY_READINGS
 from ..core.params import THESIS_VEHICLE
+from ..core.scenario import ATTITUDE_MAX_DEG
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 
@@ -41,6 +43,8 @@ class Param:
             return "double"
         if isinstance(d, str):
             return "string"
+        if d and all(isinstance(x, str) for x in d):
+            return "string[]"
         return "double[]"
 
     def range_text(self):
@@ -78,16 +82,76 @@ class Param:
 
 
 def _vehicle(prefix_desc):
+    """The vehicle and actuator parameters: the scenario files' 'vehicle' and 'actuators' keys,
+    built into a vehicle by the same core function (core.scenario.vehicle_from_sections)."""
     v = THESIS_VEHICLE
     return [
         Param("vehicle.mass", v.mass, f"{prefix_desc} mass (Table 3-1)", "kg", 1e-6, 1e4, read_only=True),
-        Param("vehicle.arm_length", v.arm_length, f"{prefix_desc} rotor arm l", "m", 1e-6, 100.0, read_only=True),
         Param("vehicle.inertia", list(v.inertia), f"{prefix_desc} inertias Jx, Jy, Jz", "kg m^2",
               1e-9, 1e4, length=3, read_only=True),
         Param("vehicle.gravity", v.gravity, "gravitational acceleration g", "m/s^2", 0.0, 100.0, read_only=True),
-        Param("vehicle.yaw_moment_arm", v.yaw_moment_arm,
-              "yaw moment per unit of u4 (the thesis uses l)", "m", 1e-6, 100.0, read_only=True),
+        Param("vehicle.geometry", "thesis_plus", "rotor geometry: a preset (README 'Bring your own vehicle') or "
+              "'custom' (vehicle.rotors.positions and .km)", choices=(*PRESETS, "custom"), read_only=True),
+        Param("vehicle.arm_length", 0.0, "preset: centre-to-rotor distance (0 = the preset's own)", "m", 0.0, 100.0,
+              read_only=True),
+        Param("vehicle.torque_ratio", 0.0, "preset: the rotors' |k_m/k_f|, yaw moment per newton of thrust "
+              "(0 = the preset's own; thesis_plus: l, as in Eq. 2-15)", "m", 0.0, 10.0, read_only=True),
+        Param("vehicle.rotors.positions", [0.0], "custom: x, y, z of each rotor in the body frame (FLU), "
+              "3 values per rotor", "m", -100.0, 100.0, read_only=True),
+        Param("vehicle.rotors.km", [0.0], "custom: signed k_m/k_f per rotor (> 0: spins clockwise seen from "
+              "above)", "m", -10.0, 10.0, read_only=True),
+        Param("actuators.thrust_limited", False, "limit each rotor's thrust to [thrust_min, thrust_max]",
+              read_only=True),
+        Param("actuators.thrust_min", [0.0], "lowest rotor thrust when limited: one value or one per rotor",
+              "N", -1e4, 1e4, read_only=True),
+        Param("actuators.thrust_max", [10.0], "highest rotor thrust when limited: one value or one per rotor",
+              "N", -1e4, 1e4, read_only=True),
+        Param("actuators.time_constant", [0.0], "first-order motor lag: one value or one per rotor (0 = none)",
+              "s", 0.0, 10.0, read_only=True),
     ]
+
+
+def vehicle_sections(values):
+    """The 'vehicle' and 'actuators' scenario sections from a node's parameter values."""
+    v = {"mass": values["vehicle.mass"], "inertia": list(values["vehicle.inertia"]),
+         "gravity": values["vehicle.gravity"], "geometry": values["vehicle.geometry"]}
+    if "vehicle.drag" in values:
+        v["drag"] = list(values["vehicle.drag"])
+    if v["geometry"] == "custom":
+        pos = list(values["vehicle.rotors.positions"])
+        if len(pos) % 3:
+            raise ValueError(f"vehicle.rotors.positions: expected 3 values per rotor, got {len(pos)}")
+        v["rotors"] = {"positions": [pos[i:i + 3] for i in range(0, len(pos), 3)],
+                       "km": list(values["vehicle.rotors.km"])}
+    else:
+        v["arm_length"] = values["vehicle.arm_length"] or None
+        v["torque_ratio"] = values["vehicle.torque_ratio"] or None
+    tc = list(values["actuators.time_constant"])
+    a = {"time_constant": tc[0] if len(tc) == 1 else tc}
+    if values["actuators.thrust_limited"]:
+        for k in ("thrust_min", "thrust_max"):
+            x = list(values[f"actuators.{k}"])
+            a[k] = x[0] if len(x) == 1 else x
+    return v, a
+
+
+def vehicle_parameters(vehicle):
+    """Parameter values that rebuild ``vehicle`` (VehicleParams) in a node."""
+    geo = vehicle.geometry
+    out = {"vehicle.mass": vehicle.mass, "vehicle.inertia": list(vehicle.inertia), "vehicle.gravity": vehicle.gravity}
+    if geo.name in PRESETS:
+        out["vehicle.geometry"] = geo.name
+        out["vehicle.arm_length"], out["vehicle.torque_ratio"] = geo.preset_args
+    else:
+        out.update({"vehicle.geometry": "custom", "vehicle.rotors.positions": [x for r in geo.rotors for x in r.position],
+                    "vehicle.rotors.km": [r.km for r in geo.rotors]})
+    lo, hi = geo.thrust_limits()
+    out["actuators.thrust_limited"] = geo.limited
+    if geo.limited:
+        out["actuators.thrust_min"] = [-1e4 if x is None else x for x in lo]
+        out["actuators.thrust_max"] = [1e4 if x is None else x for x in hi]
+    out["actuators.time_constant"] = [r.time_constant for r in geo.rotors]
+    return out
 
 
 _B, _M = BatteryParams(), MotorParams()
@@ -124,19 +188,17 @@ PLANT = [
           choices=UNCERTAINTY_READINGS, read_only=True),
     Param("mode", "lockstep", "lockstep: step when the period's command arrives; realtime: wall-clock timer",
           choices=("lockstep", "realtime"), read_only=True),
-    Param("control_rate", 1000.0, "control steps per second of sim time", "Hz", 1.0, 1e5, read_only=True),
+    Param("control_rate", 1000.0, "control steps per second of sim time", "Hz", 1.0, 1e6, read_only=True),
     Param("physics_substeps", 1, "RK4 steps per control period", "", 1, 1000, read_only=True),
     Param("duration", 0.0, "stop after this much sim time (0 = run until shut down)", "s", 0.0, 1e6, read_only=True),
     *_vehicle("plant"),
     Param("vehicle.drag", [0.0] * 6, "drag kd1..kd3 (N s/m) and kd4..kd6 (N m s/rad); 'full' and 'rigid_body' only",
           "", 0.0, 1e4, length=6, read_only=True),
-    Param("actuators.thrust_limited", False, "saturate each rotor command to [thrust_min, thrust_max]", read_only=True),
-    Param("actuators.thrust_min", 0.0, "lowest rotor thrust when limited", "N", -1e4, 1e4, read_only=True),
-    Param("actuators.thrust_max", 10.0, "highest rotor thrust when limited", "N", -1e4, 1e4, read_only=True),
     Param("initial.position", [0.0, 0.0, 0.0], "initial position x, y, z (world)", "m", -1e4, 1e4, length=3,
           read_only=True),
     Param("initial.velocity", [0.0, 0.0, 0.0], "initial velocity (world)", "m/s", -1e3, 1e3, length=3, read_only=True),
-    Param("initial.attitude_deg", [30.0, 30.0, 30.0], "initial roll, pitch, yaw", "deg", -89.9, 89.9, length=3,
+    Param("initial.attitude_deg", [30.0, 30.0, 30.0], "initial roll, pitch, yaw", "deg", -ATTITUDE_MAX_DEG,
+          ATTITUDE_MAX_DEG, length=3,
           read_only=True),
     Param("initial.rates_deg", [0.0, 0.0, 0.0], "initial Euler angle rates", "deg/s", -1e4, 1e4, length=3,
           read_only=True),
@@ -224,17 +286,11 @@ def group(values, prefix):
 
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
-    v = scenario.vehicle
-    vehicle = {"vehicle.mass": v.mass, "vehicle.arm_length": v.arm_length, "vehicle.inertia": list(v.inertia),
-               "vehicle.gravity": v.gravity, "vehicle.yaw_moment_arm": v.yaw_moment_arm}
-    limited = scenario.thrust_min is not None or scenario.thrust_max is not None
+    vehicle = vehicle_parameters(scenario.vehicle)
     plant = {
         "model": scenario.model, "uncertainty_reading": scenario.uncertainty_reading, "mode": "lockstep",
         "control_rate": scenario.control_rate, "physics_substeps": scenario.physics_substeps,
-        "duration": scenario.duration, **vehicle, "vehicle.drag": list(v.drag),
-        "actuators.thrust_limited": limited,
-        "actuators.thrust_min": -1e4 if scenario.thrust_min is None else scenario.thrust_min,
-        "actuators.thrust_max": 1e4 if scenario.thrust_max is None else scenario.thrust_max,
+        "duration": scenario.duration, **vehicle, "vehicle.drag": list(scenario.vehicle.drag),
         "initial.position": list(scenario.initial_position), "initial.velocity": list(scenario.initial_velocity),
         "initial.attitude_deg": [math.degrees(a) for a in scenario.initial_attitude],
         "initial.rates_deg": [math.degrees(a) for a in scenario.initial_rates],

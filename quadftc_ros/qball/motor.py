@@ -67,6 +67,14 @@ def thrust_to_pwm(params: MotorParams, thrust, voltage=None):
     return tuple(out), sat
 
 
+def pwm_command(params: MotorParams, thrust, voltage, compensation):
+    """The qball_mapper's step, shared by its node and the offline engine: PWM duties for thrust
+    commands (N) with the measured ``voltage`` (compensation) or the nominal one, the equivalent
+    effectiveness they give at ``voltage``, and whether any duty saturated."""
+    duty, sat = thrust_to_pwm(params, thrust, voltage if compensation else None)
+    return duty, equivalent_effectiveness(params, thrust, duty, voltage), sat
+
+
 def equivalent_effectiveness(params: MotorParams, thrust_cmd, duty, voltage):
     """Steady-state thrust the duties give at ``voltage`` over the thrust commanded, per rotor:
     the thesis' view of battery sag as a partial loss of effectiveness (1 = none)."""

@@ -10,12 +10,14 @@ package's assumptions. All are defaults, every one configurable.
 from dataclasses import replace
 
 from ..core.errors import ParameterError
+from ..core.geometry import preset
 from ..core.params import VehicleParams
 from .battery import BatteryParams, soc_for_voltage
 from .motor import MotorParams
 
-QBALL_VEHICLE = VehicleParams(mass=1.4, arm_length=0.2, inertia=(0.03, 0.03, 0.04), yaw_moment_arm=0.2)
-QBALL_MOTOR = MotorParams()
+# The thesis' '+' frame with the Qball's 0.2 m arm; the yaw moment arm is taken equal to it, as
+# the thesis does for its own vehicle (Eq. 2-15).
+QBALL_VEHICLE = VehicleParams(mass=1.4, inertia=(0.03, 0.03, 0.04), geometry=preset("thesis_plus", 0.2, 0.2))
 
 # The thesis' three conditions (Ch. 6): full charge (oscillating output), stable, low (10.9 V,
 # under the 11 V warning). Terminal voltages are at hover current.

@@ -20,7 +20,7 @@ from quadftc_ros.core.engine import run_offline  # noqa: E402
 from quadftc_ros.core.metrics import compute_metrics  # noqa: E402
 from quadftc_ros.core.scenario import load_scenario  # noqa: E402
 from quadftc_ros.graph import run_ros_trial  # noqa: E402
-from quadftc_ros.nodes import topics as T  # noqa: E402
+from quadftc_ros import topics as T  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CH = ("z", "roll", "pitch", "yaw")

@@ -12,7 +12,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
-from quadftc_ros.nodes import topics as T  # noqa: E402
+from quadftc_ros import topics as T  # noqa: E402
 from quadftc_ros.nodes.common import COMMANDS, LATCHED, RELIABLE, make_executor  # noqa: E402
 
 pytestmark = pytest.mark.ros

@@ -11,13 +11,13 @@ from .adaptive import AdaptiveController, AdaptiveGains
 CONTROLLER_TYPES = ("lyapunov", "adaptive")
 
 __all__ = ["ControlOutput", "Controller", "LyapunovController", "LyapunovGains",
-           "AdaptiveController", "AdaptiveGains", "CONTROLLER_TYPES", "make_controller"]
+           "AdaptiveController", "AdaptiveGains", "CONTROLLER_TYPES", "CONTROLLERS", "build_controller"]
+
+CONTROLLERS = {"lyapunov": (LyapunovController, LyapunovGains), "adaptive": (AdaptiveController, AdaptiveGains)}
 
 
-def make_controller(kind, params, gains):
-    """Build a controller of ``kind`` for nominal vehicle ``params`` with validated ``gains``."""
-    if kind == "lyapunov":
-        return LyapunovController(params, gains)
-    if kind == "adaptive":
-        return AdaptiveController(params, gains)
-    raise ValueError(f"controller type must be one of {', '.join(CONTROLLER_TYPES)}, got {kind!r}")
+def build_controller(kind, params, gains):
+    """A controller of ``kind`` for nominal vehicle ``params`` with validated ``gains``."""
+    if kind not in CONTROLLERS:
+        raise ValueError(f"controller type must be one of {', '.join(CONTROLLER_TYPES)}, got {kind!r}")
+    return CONTROLLERS[kind][0](params, gains)

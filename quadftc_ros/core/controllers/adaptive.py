@@ -6,7 +6,8 @@ For each channel i (z, roll, pitch, yaw) with plant gain b*_i (Eq. 5-1) and alph
     u_ci = G_i^-1 (-c_i2 y_i2 - y_i1 + beta_i_dot + r_ddot - Psi_i)      (Eq. 5-6, 5-16, ...)
     u_i  = alpha_hat_i u_ci                                             (Eq. 5-5, 5-15, ...)
     alpha_hat_i_dot = -gamma_i G_i u_ci y_i2                            (Eq. 5-8, 5-18, ...)
-with G = (cos(theta)cos(phi)/m, l/Jx, l/Jy, ly/Jz) and Psi the drift terms of Eq. 3-2.
+with G = (cos(theta)cos(phi)/m, s_x/Jx, s_y/Jy, s_z/Jz) and Psi the drift terms of Eq. 3-2; s are
+the moment scales of the geometry's virtual control (l, l, l for the thesis' '+' frame).
 (Eq. 5-14 and 5-16 print psi where psi_dot is meant; psi_dot is used.)
 
 Discrete time: the law is evaluated once per control period and alpha_hat is advanced by
@@ -96,7 +97,8 @@ class AdaptiveController(Controller):
         roll, pitch = state.euler[0], state.euler[1]
         droll, dpitch, dyaw = state.euler_rates
         cc = math.cos(pitch) * math.cos(roll)
-        gain = (cc / p.mass, p.arm_length / jx, p.arm_length / jy, p.yaw_moment_arm / jz)
+        sx, sy, sz = p.geometry.scales
+        gain = (cc / p.mass, sx / jx, sy / jy, sz / jz)
         drift = (-p.gravity, -dpitch * dyaw * (jz - jy) / jx, -droll * dyaw * (jx - jz) / jy,
                  -dpitch * droll * (jy - jx) / jz)
         x = (state.position[2], *state.euler)

@@ -9,8 +9,8 @@ CHANNELS = ("z", "roll", "pitch", "yaw")
 class ControlOutput:
     """One control decision.
 
-    u          virtual control (u1..u4), N: total thrust and the roll/pitch/yaw thrust
-               differences (moments are l*u2, l*u3, yaw_moment_arm*u4)
+    u          virtual control (u1..u4), N: total thrust and the body moments over the geometry's
+               scales (moments = s_x u2, s_y u3, s_z u4; Geometry.wrench gives them)
     lyapunov   value of the controller's Lyapunov function at this instant (see each class)
     estimates  adaptive estimates alpha_hat (1/b*) per channel, or None
     """

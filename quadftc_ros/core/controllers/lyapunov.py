@@ -4,8 +4,10 @@ For each channel x in (z, roll, pitch, yaw) with reference r:
     z1 = r - x,  z2 = r_dot + ka z1 - x_dot                         (Eq. 3-4, 3-8)
     v  = r_ddot + (1 - ka^2) z1 + (ka + kb) z2                       (Eq. 3-12)
     u1 = m / (cos(theta) cos(phi)) (v_z + g)
-    u2 = (Jz - Jy) theta_dot psi_dot / l + Jx v_phi / l   (likewise u3, u4; u4 uses the yaw
-                                                           moment arm, which the thesis sets to l)
+    u2 = ((Jz - Jy) theta_dot psi_dot + Jx v_phi) / s_x   (likewise u3, u4)
+u is the virtual control of the vehicle's geometry (core/geometry.py): u1 the thrust (N), u2..u4
+the body moments over the scales s of the geometry; for the thesis' '+' frame s = (l, l, l) and
+u is the thesis' U exactly.
 The Lyapunov function reported is V2 = sum over channels of (z1^2 + z2^2) / 2, whose derivative
 along the nominal closed loop is -sum(ka z1^2 + kb z2^2).
 """
@@ -69,7 +71,8 @@ class LyapunovController(Controller):
         roll, pitch = state.euler[0], state.euler[1]
         droll, dpitch, dyaw = state.euler_rates
         u1 = p.mass / (math.cos(pitch) * math.cos(roll)) * (v[0] + p.gravity)
-        u2 = ((jz - jy) * dpitch * dyaw + jx * v[1]) / p.arm_length
-        u3 = ((jx - jz) * droll * dyaw + jy * v[2]) / p.arm_length
-        u4 = ((jy - jx) * dpitch * droll + jz * v[3]) / p.yaw_moment_arm
+        sx, sy, sz = p.geometry.scales
+        u2 = ((jz - jy) * dpitch * dyaw + jx * v[1]) / sx
+        u3 = ((jx - jz) * droll * dyaw + jy * v[2]) / sy
+        u4 = ((jy - jx) * dpitch * droll + jz * v[3]) / sz
         return ControlOutput((u1, u2, u3, u4), lyap)

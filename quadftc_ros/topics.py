@@ -26,7 +26,7 @@ BATTERY = "/quadftc/battery"
 ROTOR_PWM = "/quadftc/rotor_pwm"
 EQUIVALENT_EFFECTIVENESS = "/quadftc/equivalent_effectiveness"
 
-ROTOR_NAMES = ("rotor_1", "rotor_2", "rotor_3", "rotor_4")
+VEHICLE = "/quadftc/vehicle"
 
 TOPICS = [
     # name, type, qos, publisher, rate, units / content
@@ -37,11 +37,14 @@ TOPICS = [
     (EULER, "geometry_msgs/msg/Vector3Stamped", "reliable", "plant", "every control step",
      "roll, pitch, yaw (ZYX) in rad, for plotting"),
     (ROTOR_THRUST, "sensor_msgs/msg/JointState", "reliable", "plant", "every control step",
-     "effort = thrust each rotor actually produced over the last step, N"),
+     "effort = thrust each rotor actually produced over the last step, N; names rotor_1..rotor_N"),
+    (VEHICLE, "std_msgs/msg/String", "latched", "plant", "once",
+     "JSON of the plant's rotor geometry (preset, positions, spin directions, k_m/k_f, limits); the "
+     "controller refuses to command a plant whose rotor count differs from its own geometry"),
     (ROTOR_CMD, "sensor_msgs/msg/JointState", "reliable", "controller", "per state message",
-     "effort = thrust commanded per rotor (b_i w_i^2 with nominal b_i), N; names rotor_1..rotor_4"),
+     "effort = thrust commanded per rotor (b_i w_i^2 with nominal b_i), N; names rotor_1..rotor_N"),
     (CONTROL, "geometry_msgs/msg/WrenchStamped", "reliable", "controller", "per state message",
-     "virtual control: force.z = u1 (N); torque = (l u2, l u3, l_yaw u4) (N m)"),
+     "the wrench asked for: force.z = total thrust (N), torque = body moments (N m)"),
     (REFERENCE, "geometry_msgs/msg/PoseStamped", "reliable", "user", "any",
      "reference_mode=topic: position.z (m) and orientation (ZYX Euler from the quaternion); derivatives taken as zero"),
     (REFERENCE_ACTIVE, "geometry_msgs/msg/PoseStamped", "reliable", "controller", "per state message",
@@ -55,9 +58,9 @@ TOPICS = [
     (FAULT_RESULT, "std_msgs/msg/String", "reliable", "fault_injector", "per command",
      "JSON {accepted, reason, command, time}"),
     (FAULT_SCHEDULE, "std_msgs/msg/Float64MultiArray", "latched", "fault_injector", "on change",
-     "rows [t (s), b1..b4, b*1..b*4, mass_scale, inertia_scale]: the fault state from time t on"),
+     "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale]: the fault state from time t on"),
     (EFFECTIVENESS, "std_msgs/msg/Float64MultiArray", "latched", "fault_injector", "on change",
-     "true rotor effectiveness b1..b4 now, dimensionless"),
+     "true rotor effectiveness b1..bN now, dimensionless"),
     (TRIAL_STATUS, "std_msgs/msg/String", "latched", "plant", "on change",
      "JSON {state: waiting|running|finished|diverged, step, t}"),
     (BATTERY, "sensor_msgs/msg/BatteryState", "reliable", "plant (input=pwm)", "every control step",
