@@ -10,13 +10,14 @@
     duration: 30.0
     vehicle:
       mass: 0.612
-      arm_length: 0.305
       inertia:
       - 0.0154
       - 0.0154
       - 0.0309
       gravity: 9.81
-      yaw_moment_arm: 0.305
+      geometry: thesis_plus
+      arm_length: 0.305
+      torque_ratio: 0.305
       drag:
       - 0.0
       - 0.0
@@ -26,8 +27,11 @@
       - 0.0
     actuators:
       thrust_limited: false
-      thrust_min: -10000.0
-      thrust_max: 10000.0
+      time_constant:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
     initial:
       position:
       - 0.0
@@ -51,13 +55,21 @@
     controller_type: adaptive
     vehicle:
       mass: 0.612
-      arm_length: 0.305
       inertia:
       - 0.0154
       - 0.0154
       - 0.0309
       gravity: 9.81
-      yaw_moment_arm: 0.305
+      geometry: thesis_plus
+      arm_length: 0.305
+      torque_ratio: 0.305
+    actuators:
+      thrust_limited: false
+      time_constant:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
     reference_mode: scenario
     reference:
       altitude_initial: 1.0

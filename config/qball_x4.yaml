@@ -10,13 +10,14 @@
     duration: 30.0
     vehicle:
       mass: 1.4
-      arm_length: 0.2
       inertia:
       - 0.03
       - 0.03
       - 0.04
       gravity: 9.81
-      yaw_moment_arm: 0.2
+      geometry: thesis_plus
+      arm_length: 0.2
+      torque_ratio: 0.2
       drag:
       - 0.0
       - 0.0
@@ -26,8 +27,11 @@
       - 0.0
     actuators:
       thrust_limited: false
-      thrust_min: -10000.0
-      thrust_max: 10000.0
+      time_constant:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
     initial:
       position:
       - 0.0
@@ -70,13 +74,21 @@
     controller_type: lyapunov
     vehicle:
       mass: 1.4
-      arm_length: 0.2
       inertia:
       - 0.03
       - 0.03
       - 0.04
       gravity: 9.81
-      yaw_moment_arm: 0.2
+      geometry: thesis_plus
+      arm_length: 0.2
+      torque_ratio: 0.2
+    actuators:
+      thrust_limited: false
+      time_constant:
+      - 0.0
+      - 0.0
+      - 0.0
+      - 0.0
     reference_mode: scenario
     reference:
       altitude_initial: 0.4

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import yaml
 
+from .analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, write_resolved_scenario
 from .nodes.specs import scenario_parameters
 
 NODE_ORDER = ("recorder", "fault_injector", "controller", "qball_mapper", "plant")
@@ -35,13 +36,6 @@ def _nested(flat):
     return out
 
 
-class _NoAliasDumper(yaml.SafeDumper):
-    """rcl's params-file parser refuses YAML aliases; write every value out in full."""
-
-    def ignore_aliases(self, data):
-        return True
-
-
 def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", storage="mcap"):
     params = scenario_parameters(scenario)
     params["plant"]["min_recorders"] = 1
@@ -54,31 +48,14 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     return params
 
 
-def write_resolved_scenario(scenario, path):
-    """The scenario exactly as run (defaults and command-line overrides filled in)."""
-    Path(path).write_text(yaml.dump(scenario.to_dict(), Dumper=_NoAliasDumper, sort_keys=False))
-    return path
-
-
 def params_file_text(params):
     """A ROS 2 parameter file, keyed by node name, for ``--ros-args --params-file``."""
     doc = {f"/{node}": {"ros__parameters": _nested(values)} for node, values in params.items()}
-    return yaml.dump(doc, Dumper=_NoAliasDumper, sort_keys=False)
+    return yaml.dump(doc, Dumper=NoAliasDumper, sort_keys=False)
 
 
 def write_params_file(params, path):
     Path(path).write_text(params_file_text(params))
-    return path
-
-
-def new_run_dir(out, scenario_name):
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = Path(out) / f"{scenario_name}-{stamp}"
-    path, i = base, 1
-    while path.exists():
-        i += 1
-        path = Path(f"{base}-{i}")
-    path.mkdir(parents=True)
     return path
 
 
@@ -108,7 +85,6 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     result["wall_time"] = time.perf_counter() - t0
     result["settings"]["engine"] = "ros-composed" if composed else "ros"
     if run_dir:
-        from .analysis.rundir import finish_run_dir
         trace = finish_run_dir(run_dir, scenario, result)
         if traces is not None and trace is not None:
             traces.append(trace)

@@ -47,6 +47,48 @@ def test_lockstep_composed_agrees_with_offline_adaptive():
     assert ros["settings"]["engine"] == "ros-composed"
 
 
+@pytest.mark.parametrize("name,composed", [("frame_quad_x_fault_free", True), ("frame_custom_fault_free", True),
+                                           ("frame_hexa_x_fault_free", False)])
+def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
+    """quad_x, hexa_x and a custom frame: the plant integrates, the controller allocates, from the
+    same geometry parameters; the 4-process run also records its 6 rotors in the bag."""
+    sc = load_scenario(name, {"duration": 3.0})
+    offline, _ = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, composed=composed, out=None if composed else tmp_path, record=not composed)
+    assert_agree(ros, offline)
+    assert ros["settings"]["geometry"] == sc.vehicle.geometry.name
+    if not composed:
+        from quadftc_ros.analysis.bagio import read_trace
+        trace, _ = read_trace(run_dir)
+        assert trace.n_rotors == 6 and len(trace["f6"]) == sc.steps + 1
+
+
+def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path):
+    """A hexarotor plant with a quadrotor controller: the controller says why and sends nothing."""
+    from quadftc_ros.graph import node_parameters
+    sc = load_scenario("frame_hexa_x_fault_free", {"duration": 1.0})
+    params = node_parameters(sc, sc.source)
+    params["controller"].update({"vehicle.geometry": "thesis_plus", "actuators.time_constant": [0.0], "min_recorders": 0})
+    params["plant"].update({"min_recorders": 0, "start_timeout": 60.0})
+    pf = write_params_file({k: params[k] for k in ("plant", "controller", "fault_injector")}, tmp_path / "p.yaml")
+    logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("fault_injector", "controller", "plant")}
+    procs = [_start(n, pf, logs[n]) for n in logs]
+    try:
+        deadline = time.monotonic() + 60
+        text = ""
+        while time.monotonic() < deadline and "no commands sent" not in text:
+            time.sleep(0.2)
+            text = (tmp_path / "controller.log").read_text()
+        assert "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in text
+        time.sleep(1.0)
+        status = (tmp_path / "plant.log").read_text()
+        assert "trial finished" not in status  # no step was taken
+    finally:
+        stop_processes(procs)
+        for f in logs.values():
+            f.close()
+
+
 def _start(node, params_file, log):
     cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
     return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)

@@ -2,7 +2,8 @@
 
 Only attribute access is used, so the same code reads rclpy messages (live, in the recorder)
 and rosbags messages (from a bag file): metrics from a bag equal those of the live trial.
-Rows are keyed by the control step's stamp; the headerless controller topics (Lyapunov value,
+Rows are keyed by the control step's stamp; the wrench is recorded as the controller computed it
+(thrust N, moments N m), with no conversion; the headerless controller topics (Lyapunov value,
 adaptive estimates) belong to the last /quadftc/control or /quadftc/reference_active message
 before them (the controller publishes them together, in that order, over reliable connections).
 """
@@ -11,13 +12,14 @@ import json
 import math
 
 from ..core.errors import FaultError
-from ..core.faults import FaultState, timeline_from_rows
+from ..core.faults import FaultState, state_at, timeline_from_rows
 from ..core.frames import quaternion_to_euler
 from ..core.state import VehicleState
 from ..core.trace import Trace
 from .. import topics as T
 
 NAN4 = (math.nan,) * 4
+SCHEDULE_FIXED_COLUMNS = 7  # t_ns, b*1..b*4, mass_scale, inertia_scale: the rest are rotors
 
 
 def _ns(stamp):
@@ -33,11 +35,11 @@ class TraceAssembler:
     FULL = ("state", "u", "ref", "f")
     METRICS = ("state", "ref")  # all the metrics need: the recorder decodes only these live
 
-    def __init__(self, arm_length=0.305, yaw_moment_arm=0.305, required=FULL):
+    def __init__(self, required=FULL):
         self.required = tuple(required)
-        self.l, self.ly = arm_length, yaw_moment_arm
         self.rows = {}
-        self.timeline = [(0, FaultState())]
+        self.n_rotors = None  # from the first rotor thrust message or schedule
+        self.timeline = None
         self.status = None
         self.counts = {}
         self._last_control_ns = None
@@ -52,12 +54,12 @@ class TraceAssembler:
     def feed(self, topic, msg):
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if topic == T.ODOM:
-            st = VehicleState.from_odometry(msg, require_finite=False)  # a diverging state is kept
-            self._row(_ns(msg.header.stamp))["state"] = ((*st.position, *st.velocity, *st.euler), st.euler_rates)
+            # a diverging state is kept; t is not used (rows are keyed by the stamp)
+            self._row(_ns(msg.header.stamp))["state"] = VehicleState.from_odometry(msg, require_finite=False)
         elif topic == T.CONTROL:
             t = _ns(msg.header.stamp)
             w = msg.wrench
-            self._row(t)["u"] = (w.force.z, w.torque.x / self.l, w.torque.y / self.l, w.torque.z / self.ly)
+            self._row(t)["u"] = (w.force.z, w.torque.x, w.torque.y, w.torque.z)
             self._last_control_ns = t
         elif topic == T.REFERENCE_ACTIVE:
             t = _ns(msg.header.stamp)
@@ -66,6 +68,7 @@ class TraceAssembler:
             self._last_control_ns = t  # published with /quadftc/control, same stamp
         elif topic == T.ROTOR_THRUST:
             self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)
+            self.n_rotors = self.n_rotors or len(msg.effort)
         elif topic == T.LYAPUNOV and self._last_control_ns is not None:
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
@@ -80,8 +83,10 @@ class TraceAssembler:
             self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic == T.FAULT_SCHEDULE:
             try:
-                self.timeline = timeline_from_rows(msg.data)
-            except FaultError:
+                n = msg.layout.dim[1].size - SCHEDULE_FIXED_COLUMNS
+                self.timeline = timeline_from_rows(msg.data, n)
+                self.n_rotors = self.n_rotors or n
+            except (FaultError, IndexError):
                 pass  # a malformed schedule (the plant ignored it too)
         elif topic == T.TRIAL_STATUS:
             try:
@@ -95,25 +100,19 @@ class TraceAssembler:
     @property
     def first_fault_ns(self):
         """Time of the first change of the fault state the plant was sent, or None."""
-        return self.timeline[1][0] if len(self.timeline) > 1 else None
-
-    def fault_at(self, t_ns):
-        state = self.timeline[0][1]
-        for t, s in self.timeline:
-            if t <= t_ns:
-                state = s
-        return state
+        return self.timeline[1][0] if self.timeline and len(self.timeline) > 1 else None
 
     def trace(self, until_ns=None):
-        tr = Trace()
+        n = self.n_rotors or 4
+        timeline = self.timeline or [(0, FaultState.healthy(n))]
+        tr = Trace(n)
         for t_ns in sorted(self.rows):
             if until_ns is not None and t_ns > until_ns:
                 break
             r = self.rows[t_ns]
             if not self._complete(r):
                 continue
-            state, rates = r["state"]
-            tr.append(t_ns * 1e-9, state, rates, r["ref"], r.get("u", NAN4), r.get("f", NAN4),
-                      self.fault_at(t_ns).rotor_effectiveness, r.get("v", math.nan), r.get("est"),
-                      r.get("voltage", math.nan), r.get("pwm", NAN4), r.get("beq", NAN4))
+            tr.append(t_ns * 1e-9, r["state"], r["ref"], r.get("u", NAN4), r.get("f", (math.nan,) * n),
+                      state_at(timeline, t_ns).rotor_effectiveness, r.get("v", math.nan), r.get("est"),
+                      r.get("voltage", math.nan), r.get("pwm"), r.get("beq"))
         return tr

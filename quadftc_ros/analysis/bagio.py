@@ -46,7 +46,7 @@ def topic_counts(path):
         return {c.topic: c.msgcount for c in reader.connections}, {c.topic: c.msgtype for c in reader.connections}
 
 
-def read_trace(path, arm_length=0.305, yaw_moment_arm=0.305):
+def read_trace(path):
     """(Trace, assembler) from a bag; BagError names a missing topic or a wrong type."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -66,8 +66,7 @@ def read_trace(path, arm_length=0.305, yaw_moment_arm=0.305):
         if wrong:
             raise BagError(f"{bag}: wrong message type: {'; '.join(wrong)}")
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        asm = TraceAssembler(arm_length=arm_length,
-                             yaw_moment_arm=yaw_moment_arm)
+        asm = TraceAssembler()
         wanted = [c for c in reader.connections if c.topic in REQUIRED or c.topic in OPTIONAL]
         for conn, _, raw in reader.messages(connections=wanted):
             asm.feed(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype))

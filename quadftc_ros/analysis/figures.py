@@ -25,9 +25,10 @@ def _decimate(col, n):
 def series(trace, points=3000):
     """The plotted data: a dict of decimated columns (tests check these, not pixels)."""
     t = _decimate(trace["t"], points)
-    out = {"t": t}
-    for name in ("z", "z_ref", "f1", "f2", "f3", "f4", "alpha1", "alpha2", "alpha3", "alpha4", "voltage",
-                 "pwm1", "pwm2", "pwm3", "pwm4", "beq1", "beq2", "beq3", "beq4"):
+    out = {"t": t, "rotors": trace.n_rotors}
+    n = range(1, trace.n_rotors + 1)
+    for name in ("z", "z_ref", "alpha1", "alpha2", "alpha3", "alpha4", "voltage",
+                 *(f"{p}{i}" for p in ("f", "pwm", "beq") for i in n)):
         out[name] = _decimate(trace[name], points)
     out["z_error"] = [r - z for r, z in zip(out["z_ref"], out["z"])]
     for ch in ("roll", "pitch", "yaw"):
@@ -92,7 +93,8 @@ def _four_lines(s, keys, labels, ylabel, title, path, fault_times):
 
 
 def effort_figure(s, path, fault_times=None, title=None):
-    return _four_lines(s, [f"f{i}" for i in range(1, 5)], [f"rotor {i}" for i in range(1, 5)],
+    n = range(1, s["rotors"] + 1)
+    return _four_lines(s, [f"f{i}" for i in n], [f"rotor {i}" for i in n],
                        "rotor thrust produced [N]", title or "Control effort per rotor", path, fault_times)
 
 

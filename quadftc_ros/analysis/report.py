@@ -19,8 +19,7 @@ def analyse(path):
     bag = find_bag(p)
     scenario_file = bag.parent / "scenario.yaml"
     scenario = load_scenario(str(scenario_file)) if scenario_file.is_file() else None
-    v = scenario.vehicle if scenario else None
-    trace, asm = read_trace(bag, v.arm_length if v else 0.305, v.yaw_moment_arm if v else 0.305)
+    trace, asm = read_trace(bag)
     if scenario:
         crit_alt, crit_ang, frac = scenario.criterion_altitude, scenario.criterion_angle_deg, scenario.criterion_fraction
         label = scenario.name

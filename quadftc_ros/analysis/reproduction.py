@@ -62,7 +62,7 @@ def _printed(name):
 
 def _step(rate):
     r, tr = run_offline(load_scenario("ch5_adaptive_loss80", {"control_rate": rate}))
-    return rate, r, max(tr["u1"]), max(tr["alpha1"])
+    return rate, r, max(tr["thrust"]), max(tr["alpha1"])
 
 
 def write_report(out="docs/reproduction.md", engine="offline", jobs=2, figures=True):
@@ -252,7 +252,7 @@ def render(results, printed, steps, figs, engine, series=None):
       "attitude in canonical ZYX form (as an Odometry quaternion gives it: once pitch passes 90 deg, roll and "
       "yaw jump by 180 deg). Read them as 'attitude lost', not as steady values.")
     w("- Table 4-1 prints \"decrease\" for u_A2 under a loss of rotors 3 & 4; with F4 reduced, u_A2 = F2 - F4 "
-      "increases (test/core/test_mixing.py checks every cell of the table at hover).")
+      "increases (test/core/test_geometry.py checks every cell of the table at hover).")
     w("")
     # ---- Chapter 5 ---------------------------------------------------------------------------
     w("## Chapter 5: adaptive control (Fig. 5-2 to 5-9)")

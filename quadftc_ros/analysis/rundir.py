@@ -8,8 +8,36 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
+
 from .. import __version__
 from ..jsonutil import dumps
+
+
+class NoAliasDumper(yaml.SafeDumper):
+    """rcl's params-file parser refuses YAML aliases; write every value out in full."""
+
+    def ignore_aliases(self, data):
+        return True
+
+
+def new_run_dir(out, scenario_name):
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = Path(out) / f"{scenario_name}-{stamp}"
+    path, i = base, 1
+    while path.exists():
+        i += 1
+        path = Path(f"{base}-{i}")
+    path.mkdir(parents=True)
+    return path
+
+
+def write_resolved_scenario(scenario, path):
+    """The scenario exactly as run (defaults and command-line overrides filled in)."""
+    Path(path).write_text(yaml.dump(scenario.to_dict(), Dumper=NoAliasDumper, sort_keys=False))
+    return path
+
+
 
 
 def source_revision():
@@ -54,7 +82,6 @@ def write_common(run_dir, scenario, result, trace):
 
 
 def write_offline_run(scenario, result, trace, out):
-    from ..graph import new_run_dir, write_resolved_scenario
     run_dir = new_run_dir(out, scenario.name)
     write_resolved_scenario(scenario, run_dir / "scenario.yaml")
     write_common(run_dir, scenario, result, trace)
@@ -66,6 +93,6 @@ def finish_run_dir(run_dir, scenario, result):
     --no-bag there is nothing recorded to draw from. Returns the bag's trace, or None."""
     from .bagio import read_trace
     bag = Path(run_dir) / "bag"
-    trace = read_trace(bag, scenario.vehicle.arm_length, scenario.vehicle.yaw_moment_arm)[0] if bag.exists() else None
+    trace = read_trace(bag)[0] if bag.exists() else None
     write_common(run_dir, scenario, result, trace)
     return trace

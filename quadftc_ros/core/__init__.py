@@ -1,4 +1,4 @@
-"""ROS-free core: vehicle model, actuator mixing, faults, controllers, metrics, scenarios.
+"""ROS-free core: vehicle model, rotor geometry and allocation, faults, controllers, metrics, scenarios.
 
 Nothing in this package imports rclpy, so the offline engine and the ROS nodes run the
 same code.

@@ -15,9 +15,9 @@ import time
 
 from .controllers import build_controller
 from .errors import DivergenceError
-from .metrics import compute_metrics
 from .model import PlantState
 from .plant import Plant, SteppedPlant
+from .results import trial_result
 from .state import VehicleState
 from .trace import Trace
 
@@ -44,52 +44,6 @@ def rotor_commands(geometry, out):
 def control_divergence(out):
     """A DivergenceError when the controller's output is not finite, else None."""
     return None if all(math.isfinite(x) for x in out.u) else DivergenceError("non-finite control")
-
-
-def settings_of(scenario, engine):
-    """The settings a trial ran with, for its JSON."""
-    g = scenario.gains
-    gains = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(g).items()}
-    geo = scenario.vehicle.geometry
-    lo, hi = geo.thrust_limits()
-    return {
-        "engine": engine,
-        "controller": scenario.controller_type,
-        "gains": gains,
-        "model": scenario.model,
-        "uncertainty_reading": scenario.uncertainty_reading,
-        "duration": scenario.duration,
-        "control_rate": scenario.control_rate,
-        "physics_substeps": scenario.physics_substeps,
-        "geometry": geo.name,
-        "rotors": geo.count,
-        "thrust_limits": [list(lo), list(hi)],
-        "events": [e.to_dict() for e in scenario.schedule.events],
-        "criterion": {"altitude": scenario.criterion_altitude,
-                      "angle_deg": scenario.criterion_angle_deg,
-                      "fraction": scenario.criterion_fraction},
-    }
-
-
-def trial_result(scenario, trace, engine, divergence, wall_time, fault_ns=None):
-    """The trial JSON. ``divergence``: a DivergenceError or None; ``fault_ns``: first fault actually
-    applied (default: the scenario's)."""
-    fault = scenario.schedule.first_fault_ns if fault_ns is None else fault_ns
-    m = compute_metrics(trace, criterion_altitude=scenario.criterion_altitude,
-                        criterion_angle_deg=scenario.criterion_angle_deg,
-                        fraction=scenario.criterion_fraction,
-                        fault_time=None if fault is None else fault * 1e-9,
-                        diverged=divergence is not None,
-                        divergence_reason=None if divergence is None else divergence.reason)
-    result = {"scenario": scenario.name}
-    result.update(m)
-    result["steps"] = max(0, len(trace) - 1)
-    result["final_time"] = trace["t"][-1] if len(trace) else 0.0
-    result["final_estimates"] = (None if scenario.controller_type != "adaptive" or not len(trace)
-                                 else [trace[f"alpha{i}"][-1] for i in range(1, 5)])
-    result["wall_time"] = wall_time
-    result["settings"] = settings_of(scenario, engine)
-    return result
 
 
 def run_offline(scenario, trace=None):

@@ -5,6 +5,7 @@ lockstep loop and an external state source (motion capture, another simulator) w
 Gains are parameters that can be changed while it runs; invalid values are refused.
 """
 
+import json
 import math
 import time
 
@@ -12,18 +13,17 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 
-from ..core.controllers import AdaptiveController, AdaptiveGains, LyapunovController, LyapunovGains
+from ..core.controllers import AdaptiveGains, LyapunovGains, build_controller
 from ..core.controllers.base import CHANNELS
-from ..core.mixing import mix
-from ..core.params import VehicleParams
+from ..core.engine import rotor_commands
 from ..core.references import ThesisReference
 from .. import topics as T
-from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import (labelled_array, pose_from_reference, reference_from_pose, rotor_message,
                           state_from_odometry, wrench_message)
-from .specs import CONTROLLER, group
+from .specs import CONTROLLER, build_vehicle
 
 
 def _gains(kind, p):
@@ -42,6 +42,10 @@ def _gains(kind, p):
 def _check(p):
     if p["adaptive.projection"] and p["adaptive.alpha_min"] >= p["adaptive.alpha_max"]:
         return "adaptive.alpha_min must be below adaptive.alpha_max"
+    try:
+        build_vehicle(p, "controller")
+    except ValueError as exc:
+        return str(exc)
     return None
 
 
@@ -51,10 +55,10 @@ class ControllerNode(Node):
         self.table = ParameterTable(self, CONTROLLER, on_change=self._on_change, extra_check=_check)
         p = self.table.values()
         self.kind = p["controller_type"]
-        self.vehicle = VehicleParams(**group(p, "vehicle."))
-        gains = _gains(self.kind, p)
-        self.law = (LyapunovController(self.vehicle, gains) if self.kind == "lyapunov"
-                    else AdaptiveController(self.vehicle, gains))
+        self.vehicle = build_vehicle(p, "controller")
+        self.geometry = self.vehicle.geometry
+        self.law = build_controller(self.kind, self.vehicle, _gains(self.kind, p))
+        self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._build_reference(p)
         self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
         self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
@@ -65,6 +69,7 @@ class ControllerNode(Node):
         self.diag = Diagnostics(self, "controller")
         self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
         self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
+        self.create_subscription(String, T.VEHICLE, self._on_vehicle, LATCHED)
         self._topic_reference = None
         self._t_origin = None
         self._last_t_ns = None
@@ -89,6 +94,21 @@ class ControllerNode(Node):
         if any(k.startswith("reference") for k in changed):
             self._build_reference(p)
 
+    def _on_vehicle(self, msg):
+        """The plant's geometry: refuse to command one with another rotor count."""
+        try:
+            n = len(json.loads(msg.data)["rotors"])
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().warning(f"ignored {T.VEHICLE}: not a geometry description")
+            return
+        if n != self.geometry.count:
+            self._mismatch = (f"the plant has {n} rotors, this controller's geometry '{self.geometry.name}' has "
+                              f"{self.geometry.count}: no commands sent (set vehicle.geometry to match)")
+            self.get_logger().error(self._mismatch)
+            self.diag.publish("error", self._mismatch)
+        else:
+            self._mismatch = None
+
     def _on_reference(self, msg):
         try:
             self._topic_reference = reference_from_pose(msg)
@@ -108,7 +128,7 @@ class ControllerNode(Node):
     def _on_state(self, msg):
         t_ns = stamp_to_ns(msg.header.stamp)
         self._last_state_wall = time.monotonic()
-        if not self._ready():
+        if not self._ready() or self._mismatch:
             return  # the plant re-sends the state; answer once the recorder listens
         if t_ns == self._last_t_ns and self._last_out is not None:
             self._publish(*self._last_out)  # the plant asked again: same answer, no second update
@@ -134,9 +154,9 @@ class ControllerNode(Node):
 
     def _publish(self, t_ns, out, ref):
         m = self._msgs
-        m["cmd"] = rotor_message(t_ns, mix(out.u), m.get("cmd"))
+        m["cmd"] = rotor_message(t_ns, rotor_commands(self.geometry, out), self.geometry.names, m.get("cmd"))
         self.pub_cmd.publish(m["cmd"])
-        self.pub_u.publish(wrench_message(t_ns, out.u, self.vehicle, msg=m["u"]))
+        self.pub_u.publish(wrench_message(t_ns, self.geometry.wrench(out.u), msg=m["u"]))
         self.pub_ref.publish(pose_from_reference(t_ns, ref, msg=m["ref"]))
         m["v"].data = out.lyapunov
         self.pub_v.publish(m["v"])

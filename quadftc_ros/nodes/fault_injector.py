@@ -28,15 +28,22 @@ class FaultInjectorNode(Node):
         self.table = ParameterTable(self, FAULT_INJECTOR)
         p = self.table.values()
         events = []
+        n = p["rotors"] or 4
         try:
             if p["scenario"]:
-                events.extend(load_scenario(p["scenario"]).schedule.events)
+                scenario = load_scenario(p["scenario"])
+                n = p["rotors"] or scenario.vehicle.geometry.count
+                if n != scenario.vehicle.geometry.count:
+                    raise ValueError(f"parameter rotors ({n}) differs from the scenario's geometry "
+                                     f"({scenario.vehicle.geometry.count} rotors)")
+                events.extend(scenario.schedule.events)
             if p["events"]:
                 extra = yaml.safe_load(p["events"])
-                events.extend(FaultSchedule.from_dicts(extra, where="parameter 'events'").events)
+                events.extend(FaultSchedule.from_dicts(extra, where="parameter 'events'", n_rotors=n).events)
         except (QuadFTCError, yaml.YAMLError) as exc:
             raise ValueError(f"parameter scenario/events: {exc}") from None
-        self.schedule = FaultSchedule(sorted(events, key=lambda e: e.time_ns), require_order=False)
+        self.n_rotors = n
+        self.schedule = FaultSchedule(sorted(events, key=lambda e: e.time_ns), require_order=False, n_rotors=n)
         self.now_ns = 0
         self.cursor = TimelineCursor(self.schedule.timeline)
         self.accepted = 0
@@ -54,7 +61,8 @@ class FaultInjectorNode(Node):
         self.get_logger().info(f"{len(self.schedule.events)} scheduled event(s)")
 
     def _publish_effectiveness(self):
-        self.pub_eff.publish(labelled_array(self.cursor.state.rotor_effectiveness, "b1,b2,b3,b4"))
+        b = self.cursor.state.rotor_effectiveness
+        self.pub_eff.publish(labelled_array(b, ",".join(f"b{i + 1}" for i in range(len(b)))))
 
     def _on_clock(self, msg):
         self.now_ns = stamp_to_ns(msg.clock)
@@ -73,7 +81,7 @@ class FaultInjectorNode(Node):
     def _on_command(self, msg):
         text = msg.data
         try:
-            event = parse_fault_command(text, self.now_ns)
+            event = parse_fault_command(text, self.now_ns, self.n_rotors)
         except FaultError as exc:
             self._refuse(text, str(exc))
             return

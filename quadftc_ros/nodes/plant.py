@@ -17,8 +17,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, Int64, String
 
-from ..core.model import initial_state
-from ..core.params import VehicleParams
+from ..core.model import PlantState
 from ..core.plant import Plant, SteppedPlant
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
@@ -26,14 +25,18 @@ from ..qball.powertrain import Powertrain
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
 from .conversions import battery_message, euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
-from .specs import PLANT, group
+from .specs import PLANT, build_vehicle, group
 
 
 def _check(values):
-    if values["actuators.thrust_limited"] and values["actuators.thrust_min"] >= values["actuators.thrust_max"]:
-        return "actuators.thrust_min must be below actuators.thrust_max"
     if values["motor.pwm_min"] >= values["motor.pwm_max"]:
         return "motor.pwm_min must be below motor.pwm_max"
+    try:
+        vehicle = build_vehicle(values, "plant")
+    except ValueError as exc:
+        return str(exc)
+    if values["input"] == "pwm" and vehicle.geometry.count != 4:
+        return f"input 'pwm' drives the Qball-X4's 4 motors; the geometry has {vehicle.geometry.count} rotors"
     return None
 
 
@@ -43,19 +46,17 @@ class PlantNode(Node):
         self.table = ParameterTable(self, PLANT, extra_check=_check)
         p = self.table.values()
         self.model = p["model"]
-        vehicle = self.vehicle = VehicleParams(**group(p, "vehicle."))
+        vehicle = self.vehicle = build_vehicle(p, "plant")
+        self.rotor_names = vehicle.geometry.names
         att = [math.radians(a) for a in p["initial.attitude_deg"]]
         rates = [math.radians(a) for a in p["initial.rates_deg"]]
-        s = initial_state(p["initial.position"], p["initial.velocity"], att, rates, self.model)
-        limited = p["actuators.thrust_limited"]
+        s = PlantState.initial(p["initial.position"], p["initial.velocity"], att, rates, self.model)
         self.input = p["input"]
         powertrain = None
         if self.input == "pwm":
             powertrain = Powertrain(BatteryParams(**group(p, "battery.")), MotorParams(**group(p, "motor.")))
-        plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"],
-                      p["actuators.thrust_min"] if limited else None,
-                      p["actuators.thrust_max"] if limited else None, state=s, ground=p["ground"],
-                      powertrain=powertrain)
+        plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"], state=s,
+                      ground=p["ground"], powertrain=powertrain)
         dt_ns = int(round(1e9 / p["control_rate"]))
         self.sim = SteppedPlant(plant, dt_ns)
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
@@ -68,6 +69,8 @@ class PlantNode(Node):
         self.pub_euler = self.create_publisher(Vector3Stamped, T.EULER, RELIABLE)
         self.pub_thrust = self.create_publisher(JointState, T.ROTOR_THRUST, RELIABLE)
         self.pub_status = self.create_publisher(String, T.TRIAL_STATUS, LATCHED)
+        self.pub_vehicle = self.create_publisher(String, T.VEHICLE, LATCHED)
+        self.pub_vehicle.publish(String(data=json.dumps(vehicle.geometry.describe())))
         self.diag = Diagnostics(self, "plant")
         self.pub_battery = (self.create_publisher(BatteryState, T.BATTERY, RELIABLE)
                             if self.input == "pwm" else None)
@@ -93,7 +96,8 @@ class PlantNode(Node):
         self._running_wall = None
         self._failsafe_active = False
         self._clock_msg = Clock()
-        self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * 4))  # reused every step
+        self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * len(self.rotor_names),
+                                                                  self.rotor_names))  # reused every step
         self._battery_msg = BatteryState()
         self._status("waiting")
         if self.mode == "lockstep":
@@ -121,16 +125,16 @@ class PlantNode(Node):
         ns_to_stamp(t_ns, self._clock_msg.clock)
         self.pub_clock.publish(self._clock_msg)
         odom, euler, thrust = self._msgs
-        self.pub_odom.publish(odometry_from_state(t_ns, s, self.model, self.frame_id, self.child_frame_id, odom))
+        self.pub_odom.publish(odometry_from_state(t_ns, s, self.frame_id, self.child_frame_id, odom))
         self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, euler))
-        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust, thrust))
+        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust, self.rotor_names, thrust))
         if self.pub_battery is not None:
             self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))
 
     # -- inputs -----------------------------------------------------------------------------
     def _on_schedule(self, msg):
         try:
-            timeline = timeline_from_message(msg)
+            timeline = timeline_from_message(msg, len(self.rotor_names))
         except ValueError as exc:
             self.get_logger().error(f"ignored fault schedule: {exc}")
             self.diag.publish("error", f"ignored fault schedule: {exc}", stamp_ns=self.sim.t_ns)
@@ -144,10 +148,10 @@ class PlantNode(Node):
     def _on_command(self, msg):
         t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
-            values = rotor_values(msg)
+            values = rotor_values(msg, self.rotor_names)
         except ValueError as exc:
-            if self.mode == "lockstep" and self.phase == "running" and t_ns == self.sim.t_ns \
-                    and "non-finite" in str(exc):
+            if (self.mode == "lockstep" and self.phase == "running" and t_ns == self.sim.t_ns
+                    and len(msg.effort) == len(self.rotor_names) and not all(map(math.isfinite, msg.effort))):
                 self._finish("diverged", "non-finite control")
                 return
             self.get_logger().warning(f"ignored rotor command: {exc}")
@@ -163,10 +167,10 @@ class PlantNode(Node):
 
     def _advance(self, values):
         self.sim.advance(values)
-        reason = self.sim.plant.divergence()
-        if reason:
+        divergence = self.sim.plant.divergence()
+        if divergence:
             self._publish_state()
-            self._finish("diverged", reason)
+            self._finish("diverged", divergence.reason)
         elif self.steps is not None and self.sim.step_index >= self.steps:
             self._publish_state()
             self._finish("finished")
@@ -204,7 +208,6 @@ class PlantNode(Node):
             ready = (self.have_schedule and self._recorders_ready >= rec
                      and self.pub_odom.get_subscription_count() >= 1 + rec
                      and self.pub_thrust.get_subscription_count() >= rec
-                     and self.pub_euler.get_subscription_count() >= rec
                      and self.pub_status.get_subscription_count() >= rec
                      and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec))
             if ready:
@@ -236,9 +239,9 @@ class PlantNode(Node):
             if mode == "hold_last" and self._latest_cmd is not None:
                 cmd = self._latest_cmd
             elif mode == "zero":
-                cmd = (0.0,) * 4
+                cmd = (0.0,) * len(self.rotor_names)
             else:
-                cmd = (self.vehicle.hover_thrust / 4,) * 4
+                cmd = self.vehicle.geometry.allocate((self.vehicle.hover_thrust, 0.0, 0.0, 0.0))
             if not self._failsafe_active:
                 self._failsafe_active = True
                 msg = f"rotor commands stale (> {timeout} s): failsafe '{mode}' applied"

@@ -12,13 +12,15 @@ from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..qball.motor import MotorParams, equivalent_effectiveness, thrust_to_pwm
+from ..core.geometry import preset
+from ..qball.motor import MotorParams, pwm_command
 from .. import topics as T
 from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, rotor_message, rotor_values
 from .specs import QBALL_MAPPER, group
 
 KEEP = 1000  # battery readings kept to pair with late commands
+ROTORS = preset("thesis_plus").names  # the Qball-X4 is a '+' quadrotor
 
 
 def _check(p):
@@ -44,7 +46,7 @@ class QballMapperNode(Node):
         self._saturated = False
         self._min_recorders = p["min_recorders"]
         self._ready = self._min_recorders == 0
-        self._msg = rotor_message(0, (0.0,) * 4)
+        self._msg = rotor_message(0, (0.0,) * 4, ROTORS)
 
     def _on_change(self, changed):
         if "compensation" in changed:
@@ -62,7 +64,7 @@ class QballMapperNode(Node):
     def _on_command(self, msg):
         t = stamp_to_ns(msg.header.stamp)
         try:
-            thrust = rotor_values(msg)
+            thrust = rotor_values(msg, ROTORS)
         except ValueError as exc:
             self.get_logger().warning(f"ignored rotor command: {exc}")
             self.diag.publish("warn", f"ignored rotor command: {exc}", stamp_ns=t)
@@ -83,9 +85,9 @@ class QballMapperNode(Node):
         if not self._outputs_ready():
             return  # the plant re-sends its state; the command comes again
         v = self._voltage[t_ns]
-        duty, sat = thrust_to_pwm(self.motor, thrust, v if self.compensation else None)
-        self.pub_pwm.publish(rotor_message(t_ns, duty, self._msg))
-        self.pub_eq.publish(labelled_array(equivalent_effectiveness(self.motor, thrust, duty, v), "b_eq 1..4"))
+        duty, beq, sat = pwm_command(self.motor, thrust, v, self.compensation)
+        self.pub_pwm.publish(rotor_message(t_ns, duty, ROTORS, self._msg))
+        self.pub_eq.publish(labelled_array(beq, "b_eq 1..4"))
         if sat != self._saturated:
             self._saturated = sat
             if sat:

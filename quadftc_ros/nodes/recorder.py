@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -19,7 +19,8 @@ from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 
 from ..analysis.assemble import TraceAssembler
-from ..core.engine import trial_result
+from ..core.errors import DivergenceError
+from ..core.results import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
 from .. import topics as T
@@ -27,20 +28,20 @@ from .common import LATCHED, RECORDING, RELIABLE, ParameterTable, spin_nodes
 from .specs import RECORDER
 
 RECORDED = {
-    T.ODOM: Odometry, T.EULER: Vector3Stamped, T.ROTOR_CMD: JointState, T.ROTOR_THRUST: JointState,
+    T.ODOM: Odometry, T.ROTOR_CMD: JointState, T.ROTOR_THRUST: JointState, T.VEHICLE: String,
     T.CONTROL: WrenchStamped, T.REFERENCE_ACTIVE: PoseStamped, T.LYAPUNOV: Float64,
     T.ESTIMATES: Float64MultiArray, T.FAULT_COMMAND: String, T.FAULT_RESULT: String,
     T.FAULT_SCHEDULE: Float64MultiArray, T.EFFECTIVENESS: Float64MultiArray, T.TRIAL_STATUS: String,
     T.DIAGNOSTICS: DiagnosticArray, T.BATTERY: BatteryState, T.ROTOR_PWM: JointState,
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
-LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS}
+LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE}
 PROGRESS_EVERY = 100  # states between two progress reports
 # Per-step topics with a header (their newest stamp shows how far each has arrived) and the
 # headerless ones, each published right after a stamped partner (so their counts catch up).
-HEADERED = {T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.BATTERY, T.ROTOR_PWM}
+HEADERED = {T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.BATTERY, T.ROTOR_PWM}
 PARTNER = {T.LYAPUNOV: T.CONTROL, T.ESTIMATES: T.CONTROL, T.EQUIVALENT_EFFECTIVENESS: T.ROTOR_PWM}
-PER_STEP = (T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV)
+PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV)
 # The metrics are computed from these. Status and schedule are decoded as they come; state and
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical
 # path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
@@ -94,10 +95,7 @@ class RecorderNode(Node):
         p = self.table.values()
         self.scenario = load_scenario(p["scenario"]) if p["scenario"] else None
         self.metrics_file = p["metrics_file"]
-        v = self.scenario.vehicle if self.scenario else None
-        self.assembler = TraceAssembler(
-            arm_length=v.arm_length if v else 0.305, yaw_moment_arm=v.yaw_moment_arm if v else 0.305,
-            required=TraceAssembler.METRICS)
+        self.assembler = TraceAssembler(required=TraceAssembler.METRICS)
         self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
         self.done = False
@@ -206,7 +204,8 @@ class RecorderNode(Node):
             trace = self.assembler.trace(st.get("t_ns"))
             diverged = st.get("state") == "diverged"
             if len(trace):
-                self.result = trial_result(self.scenario, trace, "ros", diverged, st.get("reason"),
+                divergence = DivergenceError(st.get("reason")) if diverged else None
+                self.result = trial_result(self.scenario, trace, "ros", divergence,
                                            time.perf_counter() - self._t0, self.assembler.first_fault_ns)
                 self.result["loop_wall_time"] = st.get("wall_running")
         elif st.get("state") == "failed":

@@ -13,7 +13,8 @@ from ..core.controllers.base import CHANNELS
 from ..core.geometry import PRESETS
 from ..core.model import MODELS, UNCERTAINTY_READINGS
 from ..core.params import THESIS_VEHICLE
-from ..core.scenario import ATTITUDE_MAX_DEG
+from ..core.errors import QuadFTCError
+from ..core.scenario import ATTITUDE_MAX_DEG, vehicle_from_sections
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 
@@ -133,6 +134,15 @@ def vehicle_sections(values):
             x = list(values[f"actuators.{k}"])
             a[k] = x[0] if len(x) == 1 else x
     return v, a
+
+
+def build_vehicle(values, who):
+    """VehicleParams from a node's parameter values, through the scenario files' own parser;
+    ValueError naming the key when they do not make a vehicle."""
+    try:
+        return vehicle_from_sections(f"{who} parameters", *vehicle_sections(values))
+    except (QuadFTCError, ValueError) as exc:
+        raise ValueError(str(exc)) from None
 
 
 def vehicle_parameters(vehicle):
@@ -257,6 +267,8 @@ CONTROLLER = [
 FAULT_INJECTOR = [
     Param("scenario", "", "scenario name or YAML file whose events are applied ('' = none)", read_only=True),
     Param("events", "", "extra events as a YAML/JSON list, same format as a scenario's 'events'", read_only=True),
+    Param("rotors", 0, "rotor count of the vehicle faults refer to (0 = the scenario's, or 4 without one)", "",
+          0, 16, read_only=True),
     Param("diagnostics_period", 1.0, "period of the /diagnostics status", "s", 0.01, 3600.0),
 ]
 

@@ -50,9 +50,12 @@ def test_bag_has_every_topic_with_expected_counts(run):
     sc, _, run_dir = run
     counts, types = topic_counts(run_dir)
     steps = sc.steps + 1  # states at t_0 .. t_N
-    for topic in (T.ODOM, T.EULER, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV):
-        assert abs(counts[topic] - steps) <= 0.01 * steps, topic
-    for topic in (T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.DIAGNOSTICS):
+    # Lockstep: one state per step and one answer per state; none is lost (nor re-sent on a
+    # machine that keeps up within the plant's resend_period).
+    for topic in (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV):
+        assert counts[topic] == steps, topic
+    assert T.EULER not in counts  # plotting only: the recorder does not take it
+    for topic in (T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.DIAGNOSTICS, T.VEHICLE):
         assert counts.get(topic, 0) >= 1, topic
     assert types[T.ODOM] == "nav_msgs/msg/Odometry"
     # The metadata says how each topic was offered: latched topics play back latched.
@@ -91,7 +94,7 @@ def test_bag_messages_deserialize_with_rclpy(run):
 
 def test_metrics_from_bag_equal_live_metrics(run):
     sc, result, run_dir = run
-    trace, asm = read_trace(run_dir, sc.vehicle.arm_length, sc.vehicle.yaw_moment_arm)
+    trace, asm = read_trace(run_dir)
     m = compute_metrics(trace, criterion_altitude=sc.criterion_altitude, criterion_angle_deg=sc.criterion_angle_deg,
                         fraction=sc.criterion_fraction, fault_time=asm.first_fault_ns * 1e-9)
     for key in ("final_error", "overshoot", "rms_error", "peak_error_after_fault"):
@@ -153,13 +156,13 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import Float64
-    from quadftc_ros.core.mixing import mix
-    from quadftc_ros.core.engine import build_controller, build_plant
+    from quadftc_ros.core.engine import build_plant, rotor_commands, scenario_controller
     from quadftc_ros.core.state import VehicleState
     from quadftc_ros.nodes.conversions import (odometry_from_state, pose_from_reference, rotor_message,
                                                wrench_message)
     sc = load_scenario("ch4_fault_free", {"duration": 2.0})
-    sp, ctl = build_plant(sc), build_controller(sc)
+    sp, ctl = build_plant(sc), scenario_controller(sc)
+    geo = sc.vehicle.geometry
     ts = get_typestore(Stores.ROS2_JAZZY)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     topics = {T.ODOM: "nav_msgs/msg/Odometry", T.CONTROL: "geometry_msgs/msg/WrenchStamped",
@@ -172,16 +175,16 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
             t_ns = sp.t_ns
             s = sp.plant.state
             ref = sc.reference(t_ns * 1e-9)
-            out = ctl.update(t_ns * 1e-9, VehicleState.from_vector(t_ns * 1e-9, s, sc.model), ref)
-            msgs = {T.ODOM: odometry_from_state(t_ns, s, sc.model),
-                    T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust),
-                    T.CONTROL: wrench_message(t_ns, out.u, sc.vehicle),
+            out = ctl.update(t_ns * 1e-9, VehicleState.measure(t_ns * 1e-9, s), ref)
+            msgs = {T.ODOM: odometry_from_state(t_ns, s),
+                    T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust, geo.names),
+                    T.CONTROL: wrench_message(t_ns, geo.wrench(out.u)),
                     T.REFERENCE_ACTIVE: pose_from_reference(t_ns, ref), T.LYAPUNOV: Float64(data=out.lyapunov)}
             for topic in topics:
                 if topic in conns:
                     w.write(conns[topic], wall + t_ns, ts.serialize_cdr(_to_rosbags(msgs[topic], ts), topics[topic]))
             if k < sc.steps:
-                sp.advance(mix(out.u))
+                sp.advance(rotor_commands(geo, out))
     return sc
 
 

@@ -91,4 +91,4 @@ def test_bad_fault_commands(text, message):
 
 def test_fault_state_row_round_trip():
     fs = FaultState((0.5, 1, 1, 0.2), (1, 0.5, 1, 1), 0.5, 0.8)
-    assert FaultState.from_row(fs.to_row()) == fs
+    assert FaultState.from_row(fs.to_row(), 4) == fs

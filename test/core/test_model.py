@@ -2,11 +2,19 @@ import math
 
 import pytest
 
-from quadftc_ros.core.model import Dynamics, initial_state, rk4_step
+from quadftc_ros.core.geometry import preset
+from quadftc_ros.core.model import Dynamics, PlantState, rk4_step
 from quadftc_ros.core.params import VehicleParams
 from quadftc_ros.core.plant import Plant
 
 P = VehicleParams()
+L = P.geometry.scales[0]
+
+
+def initial_state(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
+                  rates=(0.0, 0.0, 0.0), model="simplified"):
+    """The integrator's vector of a PlantState (what Dynamics takes)."""
+    return PlantState.initial(position, velocity, attitude, rates, model).to_vector()
 
 
 def integrate(model, h, t_end, f):
@@ -34,15 +42,15 @@ def test_hover_is_an_equilibrium():
     hover = P.mass * P.gravity / 4
     for _ in range(1000):
         plant.step((hover,) * 4, 1e-3)
-    assert max(abs(v) for v in plant.state) < 1e-12
+    assert max(abs(v) for v in plant.state.to_vector()) < 1e-12
 
 
 def test_free_fall_matches_gravity():
-    plant = Plant(P, state=initial_state(position=(0, 0, 10)))
+    plant = Plant(P, state=PlantState.initial(position=(0, 0, 10)))
     for _ in range(1000):
         plant.step((0.0,) * 4, 1e-3)
-    assert plant.state[2] == pytest.approx(10 - 0.5 * P.gravity * 1.0, abs=1e-9)
-    assert plant.state[5] == pytest.approx(-P.gravity, abs=1e-9)
+    assert plant.state.position[2] == pytest.approx(10 - 0.5 * P.gravity * 1.0, abs=1e-9)
+    assert plant.state.velocity[2] == pytest.approx(-P.gravity, abs=1e-9)
 
 
 def test_pure_roll_moment_gives_analytic_rotation():
@@ -52,9 +60,46 @@ def test_pure_roll_moment_gives_analytic_rotation():
     hover = P.mass * P.gravity / 4
     for _ in range(100):
         plant.step((hover, hover + d / 2, hover, hover - d / 2), 1e-3)
-    acc = d * P.arm_length / P.inertia[0]
-    assert plant.state[9] == pytest.approx(acc * 0.1, rel=1e-9)
-    assert plant.state[6] == pytest.approx(0.5 * acc * 0.01, rel=1e-9)
+    acc = d * L / P.inertia[0]
+    assert plant.state.rates[0] == pytest.approx(acc * 0.1, rel=1e-9)
+    assert plant.state.euler[0] == pytest.approx(0.5 * acc * 0.01, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["quad_x", "hexa_x", "octa_x"])
+def test_hover_is_an_equilibrium_on_every_preset(name):
+    v = VehicleParams(geometry=preset(name))
+    plant = Plant(v)
+    for _ in range(500):
+        plant.step(v.geometry.allocate((v.hover_thrust, 0.0, 0.0, 0.0)), 1e-3)
+    assert max(abs(x) for x in plant.state.to_vector()) < 1e-12
+
+
+def test_yaw_moment_is_the_torque_ratio_times_thrust():
+    # quad_x: rotors 3 and 4 spin clockwise (k > 0); 0.1 N more on each, 0.1 N less on 1 and 2
+    # gives Mz = 4 * 0.1 * k and a yaw acceleration Mz / Jz, nothing else.
+    v = VehicleParams(geometry=preset("quad_x", km=0.02))
+    h = v.hover_thrust / 4
+    plant = Plant(v)
+    plant.step((h - 0.1, h - 0.1, h + 0.1, h + 0.1), 1e-3)
+    assert plant.state.rates[2] == pytest.approx(4 * 0.1 * 0.02 / v.inertia[2] * 1e-3, rel=1e-9)
+    assert abs(plant.state.rates[0]) < 1e-20 and abs(plant.state.rates[1]) < 1e-20  # no roll or pitch moment
+
+
+def test_rotor_limits_clip_each_command():
+    v = VehicleParams(geometry=preset("quad_x", thrust_min=[0.0, 0.0, 0.5, 0.0], thrust_max=2.0))
+    plant = Plant(v)
+    plant.step((-1.0, 3.0, 0.2, 1.0), 1e-3)
+    assert plant.last_thrust == (0.0, 2.0, 0.5, 1.0)
+    assert plant.saturated
+
+
+def test_motor_lag_follows_the_first_order_step_response():
+    tau = 0.03
+    v = VehicleParams(geometry=preset("quad_x", time_constant=tau))
+    plant = Plant(v, substeps=4)
+    for _ in range(30):  # 30 ms = one time constant
+        plant.step((1.0,) * 4, 1e-3)
+    assert plant.last_thrust == pytest.approx((1.0 - math.exp(-1.0),) * 4, rel=1e-12)
 
 
 def test_drag_only_in_full_model():

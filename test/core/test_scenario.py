@@ -54,7 +54,7 @@ def write(tmp_path, data):
     ({"controller": {"type": "adaptive", "ka": 1}}, "controller.ka", "unknown key"),
     ({"controller": {"type": "pid"}}, "controller.type", "expected one of"),
     ({"events": [{"time": 1, "type": "rotor_loss", "rotors": [7], "effectiveness": 0.5}]}, "events", "1..4"),
-    ({"initial": {"attitude_deg": [95, 0, 0]}}, "initial.attitude_deg", "inside"),
+    ({"initial": {"attitude_deg": [95, 0, 0]}}, "initial.attitude_deg", "within"),
     ({"actuators": {"thrust_min": 5, "thrust_max": 1}}, "actuators", "below"),
 ])
 def test_bad_scenarios_name_file_key_and_reason(tmp_path, data, key, reason):

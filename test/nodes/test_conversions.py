@@ -5,7 +5,8 @@ import math
 import pytest
 
 from quadftc_ros.core.faults import FaultSchedule
-from quadftc_ros.core.model import initial_state
+from quadftc_ros.core.geometry import THESIS_GEOMETRY, preset
+from quadftc_ros.core.model import PlantState
 from quadftc_ros.nodes.conversions import (odometry_from_state, reference_from_pose, pose_from_reference,
                                            rotor_message, rotor_values, schedule_message,
                                            state_from_odometry, timeline_from_message)
@@ -14,8 +15,9 @@ from quadftc_ros.core.references import Reference
 
 @pytest.mark.parametrize("model", ["simplified", "rigid_body"])
 def test_odometry_round_trip(model):
-    s = initial_state((1.0, -2.0, 3.0), (0.3, -0.1, 0.2), (0.4, -0.3, 1.1), (0.2, -0.5, 0.7))
-    msg = odometry_from_state(12_345_000_000, s, model)
+    ps = PlantState.initial((1.0, -2.0, 3.0), (0.3, -0.1, 0.2), (0.4, -0.3, 1.1), (0.2, -0.5, 0.7), model)
+    s = ps.to_vector()
+    msg = odometry_from_state(12_345_000_000, ps)
     assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 345_000_000
     assert msg.header.frame_id == "world" and msg.child_frame_id == "base_link"
     st = state_from_odometry(msg)
@@ -23,13 +25,13 @@ def test_odometry_round_trip(model):
     assert st.position == pytest.approx(s[0:3], abs=1e-12)
     assert st.velocity == pytest.approx(s[3:6], abs=1e-12)
     assert st.euler == pytest.approx(s[6:9], abs=1e-12)
-    if model == "simplified":  # the state holds Euler rates; they come back through body rates
-        assert st.euler_rates == pytest.approx(s[9:12], abs=1e-12)
+    # body rates on the wire, Euler rates back, whichever the model keeps
+    assert st.euler_rates == pytest.approx(ps.euler_rates(), abs=1e-12)
+    assert st.euler_rates == pytest.approx((0.2, -0.5, 0.7), abs=1e-12)
 
 
 def test_level_body_twist_equals_world_velocity():
-    s = initial_state(velocity=(1.0, 2.0, 3.0))
-    msg = odometry_from_state(0, s, "simplified")
+    msg = odometry_from_state(0, PlantState.initial(velocity=(1.0, 2.0, 3.0)))
     t = msg.twist.twist.linear
     assert (t.x, t.y, t.z) == pytest.approx((1.0, 2.0, 3.0))
     q = msg.pose.pose.orientation
@@ -37,29 +39,40 @@ def test_level_body_twist_equals_world_velocity():
 
 
 def test_non_finite_odometry_is_refused():
-    msg = odometry_from_state(0, initial_state(), "simplified")
+    msg = odometry_from_state(0, PlantState.initial())
     msg.pose.pose.position.z = math.nan
     with pytest.raises(ValueError, match="non-finite"):
         state_from_odometry(msg)
 
 
 def test_rotor_message_validation():
-    msg = rotor_message(0, (1.0, 2.0, 3.0, 4.0))
-    assert rotor_values(msg) == (1.0, 2.0, 3.0, 4.0)
+    names = THESIS_GEOMETRY.names
+    msg = rotor_message(0, (1.0, 2.0, 3.0, 4.0), names)
+    assert list(msg.name) == ["rotor_1", "rotor_2", "rotor_3", "rotor_4"]
+    assert rotor_values(msg, names) == (1.0, 2.0, 3.0, 4.0)
     msg.effort = [1.0, 2.0]
     with pytest.raises(ValueError, match="4 effort values"):
-        rotor_values(msg)
+        rotor_values(msg, names)
     msg.effort = [1.0, 2.0, math.inf, 4.0]
     with pytest.raises(ValueError, match="non-finite"):
-        rotor_values(msg)
+        rotor_values(msg, names)
+    hexa = preset("hexa_x").names
+    msg = rotor_message(0, (1.0,) * 6, hexa)
+    assert rotor_values(msg, hexa) == (1.0,) * 6
+    with pytest.raises(ValueError, match="6 effort values"):
+        rotor_values(rotor_message(0, (1.0,) * 4, names), hexa)
 
 
 def test_schedule_message_round_trip():
     sched = FaultSchedule.from_dicts([
         {"time": 10.0, "type": "rotor_loss", "rotors": [2, 3], "effectiveness": 0.2},
         {"time": 12.5, "type": "uncertainty", "mass_scale": 0.5}])
-    tl = timeline_from_message(schedule_message(sched.timeline))
+    tl = timeline_from_message(schedule_message(sched.timeline), 4)
     assert tl == list(sched.timeline)
+    hexa = FaultSchedule.from_dicts([{"time": 1e-9 * 123_456_789_013, "type": "rotor_loss", "rotors": [6],
+                                      "effectiveness": 0.5}], n_rotors=6)
+    tl = timeline_from_message(schedule_message(hexa.timeline), 6)
+    assert tl == list(hexa.timeline) and tl[1][0] == 123_456_789_013  # integer ns, exactly
 
 
 def test_reference_pose_round_trip():
@@ -72,5 +85,5 @@ def test_recorder_stamp_peek_matches_deserialization():
     from rclpy.serialization import serialize_message
     from quadftc_ros.nodes.recorder import _peek_stamp
     for t_ns in (0, 1_000_000, 12_345_678_901, 2**31 * 1_000_000_000 - 1):
-        msg = odometry_from_state(t_ns, initial_state(), "simplified")
+        msg = odometry_from_state(t_ns, PlantState.initial())
         assert _peek_stamp(serialize_message(msg)) == t_ns

@@ -71,10 +71,18 @@ def test_bad_startup_parameters_refuse_to_start(context):
     with pytest.raises(Exception, match="initial.attitude_deg|range"):
         PlantNode(context=context, parameter_overrides=[
             Parameter("initial.attitude_deg", value=[95.0, 0.0, 0.0])])
-    with pytest.raises(ValueError, match="thrust_min must be below"):
+    with pytest.raises(ValueError, match="thrust_min .* must be below thrust_max"):
         PlantNode(context=context, parameter_overrides=[
-            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_min", value=5.0),
-            Parameter("actuators.thrust_max", value=1.0)])
+            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_min", value=[5.0]),
+            Parameter("actuators.thrust_max", value=[1.0])])
+    with pytest.raises(ValueError, match="actuators.thrust_max: expected one value or 4"):
+        PlantNode(context=context, parameter_overrides=[
+            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_max", value=[1.0, 2.0])])
+    with pytest.raises(ValueError, match="rank < 4"):  # a custom frame whose rotors all spin one way
+        PlantNode(context=context, parameter_overrides=[
+            Parameter("vehicle.geometry", value="custom"),
+            Parameter("vehicle.rotors.positions", value=[1.0, 0, 0, 0, 1.0, 0, -1.0, 0, 0, 0, -1.0, 0]),
+            Parameter("vehicle.rotors.km", value=[0.02] * 4)])
 
 
 def random_command(rng):
@@ -204,7 +212,7 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
 
 
 def test_controller_reports_a_stale_state(context):
-    from quadftc_ros.core.model import initial_state
+    from quadftc_ros.core.model import PlantState
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state
     from nav_msgs.msg import Odometry
@@ -219,7 +227,7 @@ def test_controller_reports_a_stale_state(context):
     ex.add_node(probe)
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
-        pub.publish(odometry_from_state(0, initial_state(attitude=(0.5, 0.5, 0.5)), "simplified"))
+        pub.publish(odometry_from_state(0, PlantState.initial(attitude=(0.5, 0.5, 0.5))))
         assert spin_until(ex, lambda: len(cmds) == 1)
         assert sum(cmds[0]) > 0  # an answer to the state
         assert spin_until(ex, lambda: any("state stale" in s.message for s in seen), timeout=5)
@@ -232,7 +240,7 @@ def test_controller_reports_a_stale_state(context):
 def test_reference_topic_mode_tracks_a_published_pose(context):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
-    from quadftc_ros.core.model import initial_state
+    from quadftc_ros.core.model import PlantState
     from quadftc_ros.core.references import Reference
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference
@@ -247,12 +255,12 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
     ex.add_node(probe)
     try:
         assert spin_until(ex, lambda: pub_odom.get_subscription_count() > 0 and pub_ref.get_subscription_count() > 0)
-        pub_odom.publish(odometry_from_state(0, initial_state(), "simplified"))
+        pub_odom.publish(odometry_from_state(0, PlantState.initial()))
         spin_until(ex, lambda: False, timeout=0.3)
         assert active == []  # nothing to track yet: no command
         pub_ref.publish(pose_from_reference(0, Reference((2.5, 0.0, 0.0, 0.1))))
         spin_until(ex, lambda: ctl._topic_reference is not None)
-        pub_odom.publish(odometry_from_state(1_000_000, initial_state(), "simplified"))
+        pub_odom.publish(odometry_from_state(1_000_000, PlantState.initial()))
         assert spin_until(ex, lambda: len(active) == 1)
         assert active[0] == pytest.approx(2.5)
     finally:

@@ -6,7 +6,7 @@ import pytest
 
 from quadftc_ros.core.engine import run_offline
 from quadftc_ros.core.errors import ParameterError, ScenarioError
-from quadftc_ros.core.model import initial_state
+from quadftc_ros.core.model import PlantState
 from quadftc_ros.core.plant import Plant
 from quadftc_ros.core.scenario import load_scenario, parse_scenario
 from quadftc_ros.qball.battery import Battery, BatteryParams, cell_ocv, soc_for_voltage
@@ -103,14 +103,14 @@ def test_bad_motor_parameters_and_voltages():
 
 def test_ground_holds_the_vehicle_until_thrust_exceeds_weight():
     p = QBALL_VEHICLE
-    plant = Plant(p, ground=True, state=initial_state())
+    plant = Plant(p, ground=True, state=PlantState.initial())
     w = p.mass * p.gravity / 4
     for _ in range(500):
         plant.step((0.9 * w,) * 4, 1e-3)
-    assert plant.state[2] == 0.0 and plant.state[5] == 0.0
+    assert plant.state.position[2] == 0.0 and plant.state.velocity[2] == 0.0
     for _ in range(500):
         plant.step((1.1 * w,) * 4, 1e-3)
-    assert plant.state[2] == pytest.approx(0.5 * (0.1 * p.gravity) * 0.5 ** 2, rel=1e-9)
+    assert plant.state.position[2] == pytest.approx(0.5 * (0.1 * p.gravity) * 0.5 ** 2, rel=1e-9)
 
 
 def test_pwm_plant_hovers_at_the_model_duty():
