@@ -31,10 +31,17 @@ setup(
         # ROS 2 Jazzy from its PyPI wheels (real rclpy and Fast DDS), for machines without ROS.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10"],
-        "test": ["pytest>=7"],
+        "test": ["pytest>=7", "ruff>=0.6"],
         # colcon from PyPI, to build this package as a ROS workspace would (tested).
-        "colcon": ["colcon-core", "colcon-ros", "colcon-python-setup-py", "colcon-package-information",
-                   "colcon-library-path", "colcon-bash", "ros-jazzy-ament-package"],
+        "colcon": [
+            "colcon-core",
+            "colcon-ros",
+            "colcon-python-setup-py",
+            "colcon-package-information",
+            "colcon-library-path",
+            "colcon-bash",
+            "ros-jazzy-ament-package",
+        ],
     },
     zip_safe=True,
     entry_points={

@@ -21,14 +21,27 @@ def generate_launch_description():
     params = os.path.join(share, "config", "thesis_defaults.yaml")
     scenario = LaunchConfiguration("scenario")
     bag = LaunchConfiguration("bag")
-    return LaunchDescription([
-        DeclareLaunchArgument("scenario", default_value="ch4_rotor_1_loss50",
-                              description="scenario name (config/scenarios) or YAML file"),
-        DeclareLaunchArgument("bag", default_value="", description="bag folder to record ('' = none)"),
-        Node(package="quadftc_ros", executable="recorder", name="recorder",
-             parameters=[{"scenario": scenario, "output": bag}]),
-        Node(package="quadftc_ros", executable="fault_injector", name="fault_injector",
-             parameters=[params, {"scenario": scenario}]),
-        Node(package="quadftc_ros", executable="controller", name="controller", parameters=[params]),
-        Node(package="quadftc_ros", executable="plant", name="plant", parameters=[params]),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "scenario",
+                default_value="ch4_rotor_1_loss50",
+                description="scenario name (config/scenarios) or YAML file",
+            ),
+            DeclareLaunchArgument("bag", default_value="", description="bag folder to record ('' = none)"),
+            Node(
+                package="quadftc_ros",
+                executable="recorder",
+                name="recorder",
+                parameters=[{"scenario": scenario, "output": bag}],
+            ),
+            Node(
+                package="quadftc_ros",
+                executable="fault_injector",
+                name="fault_injector",
+                parameters=[params, {"scenario": scenario}],
+            ),
+            Node(package="quadftc_ros", executable="controller", name="controller", parameters=[params]),
+            Node(package="quadftc_ros", executable="plant", name="plant", parameters=[params]),
+        ]
+    )

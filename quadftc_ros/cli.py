@@ -1,9 +1,9 @@
 """The ``quadftc`` command: scenarios, trials on either engine, reports, benchmarks.
 
-    quadftc scenarios                     list the named scenarios
-    quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
-    quadftc reproduce [--out docs/reproduction.md]
-    quadftc benchmark [--what core|ros|all]
+quadftc scenarios                     list the named scenarios
+quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
+quadftc reproduce [--out docs/reproduction.md]
+quadftc benchmark [--what core|ros|all]
 """
 
 import argparse
@@ -34,29 +34,37 @@ UNITS = {"z": " m", "roll": " deg", "pitch": " deg", "yaw": " deg"}
 def final_errors_text(m, units=True):
     """'z=+0.0162 m roll=... ' with (!) behind a channel outside the 5% criterion."""
     fe, ok = m["final_error"], m["meets_5pct"]
-    return " ".join(f"{c}={'nan' if fe[c] is None else format(fe[c], '+.4g')}{UNITS[c] if units else ''}"
-                    f"{'' if ok[c] else '(!)'}" for c in UNITS)
+    return " ".join(
+        f"{c}={'nan' if fe[c] is None else format(fe[c], '+.4g')}{UNITS[c] if units else ''}{'' if ok[c] else '(!)'}"
+        for c in UNITS
+    )
 
 
 def summary_line(result):
     status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
-    return (f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
-            f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s")
+    return (
+        f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
+        f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s"
+    )
 
 
 def run_trial(args):
     scenario = load_scenario(args.scenario, _overrides(args))
     if args.engine == "offline":
         from .core.engine import run_offline
+
         result, trace = run_offline(scenario)
         run_dir = None
         if args.out:
             from .analysis.rundir import write_offline_run
+
             run_dir = write_offline_run(scenario, result, trace, args.out)
     else:
         from .graph import run_ros_trial
-        result, run_dir = run_ros_trial(scenario, composed=args.composed, out=args.out,
-                                        record=not args.no_bag, timeout=args.timeout)
+
+        result, run_dir = run_ros_trial(
+            scenario, composed=args.composed, out=args.out, record=not args.no_bag, timeout=args.timeout
+        )
     if run_dir is not None:
         result["run_dir"] = str(run_dir)
     return result
@@ -75,8 +83,10 @@ def cmd_trial(args):
 
 def cmd_params(args):
     from .graph import params_file_text
+
     scenario = load_scenario(args.scenario, _overrides(args))
     from .nodes.specs import scenario_parameters
+
     params = scenario_parameters(scenario)
     params["fault_injector"]["scenario"] = args.scenario
     print(params_file_text(params), end="")
@@ -85,6 +95,7 @@ def cmd_params(args):
 
 def cmd_reproduce(args):
     from .analysis.reproduction import write_report
+
     path = write_report(args.out, engine=args.engine, jobs=args.jobs, figures=not args.no_figures)
     print(f"wrote {path}")
     return 0
@@ -92,28 +103,36 @@ def cmd_reproduce(args):
 
 def cmd_report(args):
     from .analysis.report import report
+
     metrics, figs = report(args.paths, args.out)
     if args.json:
         print(dumps(metrics))
         return 0
     for m in metrics:
-        print(f"{m['label']} ({m['source']}): {m['steps']} steps to t={m['final_time']:.3f} s; final error "
-              + final_errors_text(m, units=False) + (" DIVERGED" if m["diverged"] else ""))
+        print(
+            f"{m['label']} ({m['source']}): {m['steps']} steps to t={m['final_time']:.3f} s; final error "
+            + final_errors_text(m, units=False)
+            + (" DIVERGED" if m["diverged"] else "")
+        )
     print(f"figures: {', '.join(str(p) for p in figs.values())}")
     return 0
 
 
 def cmd_campaign(args):
     from .analysis.campaign import run_campaign
+
     results, figures, _ = run_campaign(args.group, engine=args.engine, out=args.out, jobs=args.jobs)
     bad = [n for n, r in results.items() if r["diverged"]]
-    print(f"{len(results)} scenario(s); summary: {args.out}/summary.md, {args.out}/summary.csv; "
-          f"{len(figures)} figure(s) in {args.out}/figures" + (f"; diverged: {', '.join(bad)}" if bad else ""))
+    print(
+        f"{len(results)} scenario(s); summary: {args.out}/summary.md, {args.out}/summary.csv; "
+        f"{len(figures)} figure(s) in {args.out}/figures" + (f"; diverged: {', '.join(bad)}" if bad else "")
+    )
     return 0
 
 
 def cmd_benchmark(args):
     from .analysis.benchmark import main as bench
+
     return bench(args.what, args.jobs)
 
 

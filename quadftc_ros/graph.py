@@ -43,8 +43,12 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     if "qball_mapper" in params:
         params["qball_mapper"]["min_recorders"] = 1
     params["fault_injector"]["scenario"] = str(scenario_file)
-    params["recorder"] = {"output": str(bag_path), "metrics_file": str(metrics_file),
-                          "scenario": str(scenario_file), "storage": storage}
+    params["recorder"] = {
+        "output": str(bag_path),
+        "metrics_file": str(metrics_file),
+        "scenario": str(scenario_file),
+        "storage": storage,
+    }
     return params
 
 
@@ -100,10 +104,8 @@ def _run_processes(params_file, node_names, work, timeout):
         for node in node_names:
             log = open(work / f"{node}.log", "w")
             logs.append(log)
-            cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args",
-                   "--params-file", str(params_file)]
-            procs[node] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                           start_new_session=True)
+            cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
+            procs[node] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         deadline = time.monotonic() + timeout
         recorder = procs["recorder"]
         while recorder.poll() is None:
@@ -146,8 +148,13 @@ def _run_composed(params_file, timeout):
 
     t0 = time.monotonic()
     nodes = []
-    code = spin_nodes(graph_factories(), ["--ros-args", "--params-file", str(params_file)],
-                      context=rclpy.Context(), timeout=timeout, nodes=nodes)
+    code = spin_nodes(
+        graph_factories(),
+        ["--ros-args", "--params-file", str(params_file)],
+        context=rclpy.Context(),
+        timeout=timeout,
+        nodes=nodes,
+    )
     if code:
         raise RuntimeError("the composed graph refused to start (reason printed above)")
     recorder = nodes[0]

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# The test command: build the environment if needed, then run the whole suite.
+# The test command: build the environment if needed, lint and format-check (ruff, ruff.toml),
+# then run the whole suite. The fast subset without ROS: bash scripts/test.sh -m "not ros and not slow".
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$(bash "$root/scripts/setup_env.sh")"
 cd "$root"
+"$venv/bin/ruff" check .
+"$venv/bin/ruff" format --check .
 exec "$venv/bin/python" -m pytest -q -p no:cacheprovider "$@"

@@ -47,8 +47,10 @@ def test_lockstep_composed_agrees_with_offline_adaptive():
     assert ros["settings"]["engine"] == "ros-composed"
 
 
-@pytest.mark.parametrize("name,composed", [("frame_quad_x_fault_free", True), ("frame_custom_fault_free", True),
-                                           ("frame_hexa_x_fault_free", False)])
+@pytest.mark.parametrize(
+    "name,composed",
+    [("frame_quad_x_fault_free", True), ("frame_custom_fault_free", True), ("frame_hexa_x_fault_free", False)],
+)
 def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
     """quad_x, hexa_x and a custom frame: the plant integrates, the controller allocates, from the
     same geometry parameters; the 4-process run also records its 6 rotors in the bag."""
@@ -59,6 +61,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
     assert ros["settings"]["geometry"] == sc.vehicle.geometry.name
     if not composed:
         from quadftc_ros.analysis.bagio import read_trace
+
         trace, _ = read_trace(run_dir)
         assert trace.n_rotors == 6 and len(trace["f6"]) == sc.steps + 1
 
@@ -66,9 +69,12 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
 def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path):
     """A hexarotor plant with a quadrotor controller: the controller says why and sends nothing."""
     from quadftc_ros.graph import node_parameters
+
     sc = load_scenario("frame_hexa_x_fault_free", {"duration": 1.0})
     params = node_parameters(sc, sc.source)
-    params["controller"].update({"vehicle.geometry": "thesis_plus", "actuators.time_constant": [0.0], "min_recorders": 0})
+    params["controller"].update(
+        {"vehicle.geometry": "thesis_plus", "actuators.time_constant": [0.0], "min_recorders": 0}
+    )
     params["plant"].update({"min_recorders": 0, "start_timeout": 60.0})
     pf = write_params_file({k: params[k] for k in ("plant", "controller", "fault_injector")}, tmp_path / "p.yaml")
     logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("fault_injector", "controller", "plant")}
@@ -103,6 +109,7 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path):
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})
     resolved = tmp_path / "scenario.yaml"
     from quadftc_ros.graph import node_parameters, write_resolved_scenario
+
     write_resolved_scenario(sc, resolved)
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params_file = write_params_file(params, tmp_path / "params.yaml")
@@ -156,9 +163,13 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path):
     assert metrics["peak_error_after_fault"]["z"] is not None
 
 
-@pytest.mark.skipif(not any(os.access(os.path.join(p, "colcon"), os.X_OK)
-                            for p in [os.path.dirname(sys.executable), *os.environ.get("PATH", "").split(os.pathsep)]),
-                    reason="colcon not installed")
+@pytest.mark.skipif(
+    not any(
+        os.access(os.path.join(p, "colcon"), os.X_OK)
+        for p in [os.path.dirname(sys.executable), *os.environ.get("PATH", "").split(os.pathsep)]
+    ),
+    reason="colcon not installed",
+)
 def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
     repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     ws = tmp_path / "ws"
@@ -168,9 +179,14 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
     if not os.access(colcon, os.X_OK):
         colcon = "colcon"
     env = dict(os.environ, COLCON_HOME=str(tmp_path / "colcon_home"))
-    r = subprocess.run([colcon, "build", "--base-paths", "src", "--build-base", "build",
-                        "--install-base", "install"], cwd=ws, env=env, capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run(
+        [colcon, "build", "--base-paths", "src", "--build-base", "build", "--install-base", "install"],
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     lib = ws / "install" / "quadftc_ros" / "lib" / "quadftc_ros"
     for exe in ("plant", "controller", "fault_injector", "recorder", "qball_mapper", "composed", "quadftc"):
@@ -181,8 +197,9 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
     assert (share / "quadftc_ros" / "config" / "scenarios" / "ch4_fault_free.yaml").is_file()
     assert (share / "quadftc_ros" / "launch" / "trial.launch.py").is_file()
     # The installed entry point runs and refuses a bad parameter with its reason.
-    r = subprocess.run([str(lib / "controller"), "--ros-args", "-p", "state_timeout:=-1.0"],
-                       capture_output=True, text=True, timeout=60)
+    r = subprocess.run(
+        [str(lib / "controller"), "--ros-args", "-p", "state_timeout:=-1.0"], capture_output=True, text=True, timeout=60
+    )
     assert r.returncode == 2
     assert "state_timeout" in r.stderr and "Traceback" not in r.stderr
 

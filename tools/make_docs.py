@@ -1,7 +1,7 @@
 """Regenerate the README sections that are derived from code (topics, parameters).
 
-    python tools/make_docs.py          rewrite README.md in place
-    python tools/make_docs.py --check  exit 1 if README.md is out of date
+python tools/make_docs.py          rewrite README.md in place
+python tools/make_docs.py --check  exit 1 if README.md is out of date
 """
 
 import sys
@@ -30,8 +30,10 @@ def params_md():
         for p in specs:
             default = p.default if p.default != "" else "''"
             ro = " (read-only at run time)" if p.read_only else ""
-            out.append(f"| `{p.name}` | {p.kind} | `{default}` | {p.units or '-'} | {p.range_text() or '-'} | "
-                       f"{p.description}{ro} |")
+            out.append(
+                f"| `{p.name}` | {p.kind} | `{default}` | {p.units or '-'} | {p.range_text() or '-'} | "
+                f"{p.description}{ro} |"
+            )
         out.append("")
     return "\n".join(out).rstrip()
 

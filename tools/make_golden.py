@@ -11,18 +11,28 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "test" / "golden" / "thesis_scenarios.json"
-KEYS = ("final_error", "rms_error", "peak_error_after_fault", "diverged", "divergence_reason", "steps",
-        "final_time", "final_estimates")
+KEYS = (
+    "final_error",
+    "rms_error",
+    "peak_error_after_fault",
+    "diverged",
+    "divergence_reason",
+    "steps",
+    "final_time",
+    "final_estimates",
+)
 
 
 def thesis_names():
     from quadftc_ros.core.scenario import list_scenarios
+
     return [n for n in list_scenarios() if n[:4] in ("ch3_", "ch4_", "ch5_", "ch6_")]
 
 
 def golden_entry(name):
     from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+
     result, _ = run_offline(load_scenario(name))
     return name, {k: result[k] for k in KEYS}
 

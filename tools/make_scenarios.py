@@ -42,50 +42,118 @@ def main():
     }
     for (ka, kb), (table, angles, z) in ch3.items():
         for case, scale in (("nominal", None), ("uncertainty50", 0.5), ("uncertainty80", 0.2)):
-            events = [] if scale is None else [
-                {"time": 5.0, "type": "uncertainty", "mass_scale": scale, "inertia_scale": scale}]
+            events = (
+                []
+                if scale is None
+                else [{"time": 5.0, "type": "uncertainty", "mass_scale": scale, "inertia_scale": scale}]
+            )
             label = "no uncertainty" if scale is None else f"{case[-2:]}% uncertainty"
-            write(f"ch3_gains_{ka}_{kb}_{case}",
-                  f"Ch. 3 Lyapunov controller, ka={ka}, kb={kb}, {label}", 3,
-                  {"controller": lyap(float(ka), float(kb)), "events": events},
-                  {"source": f"{table}, {label}", "final_error": err(angles, z[case])})
+            write(
+                f"ch3_gains_{ka}_{kb}_{case}",
+                f"Ch. 3 Lyapunov controller, ka={ka}, kb={kb}, {label}",
+                3,
+                {"controller": lyap(float(ka), float(kb)), "events": events},
+                {"source": f"{table}, {label}", "final_error": err(angles, z[case])},
+            )
 
     # Chapter 4: rotor partial loss at 10 s, ka=5, kb=30.
-    write("ch4_fault_free", "Ch. 4 passive FTC, ka=5, kb=30, fault free", 4,
-          {"controller": lyap(5.0, 30.0), "events": []},
-          {"source": "Tables 4-2..4-10, fault free", "final_error": err(NOM5, -8.2687e-4)})
+    write(
+        "ch4_fault_free",
+        "Ch. 4 passive FTC, ka=5, kb=30, fault free",
+        4,
+        {"controller": lyap(5.0, 30.0), "events": []},
+        {"source": "Tables 4-2..4-10, fault free", "final_error": err(NOM5, -8.2687e-4)},
+    )
     ch4 = {
-        "rotor_1": ([1], "Table 4-3", {50: ({"roll": -1.5454e-13, "pitch": -0.4430, "yaw": -0.4430}, 0.0152),
-                                        80: ({"roll": -1.5454e-13, "pitch": -2.5235, "yaw": -2.5235}, 0.0632)}),
-        "rotor_2": ([2], "Table 4-4", {50: ({"roll": -0.443, "pitch": -1.5454e-13, "yaw": 0.443}, 0.0152),
-                                        80: ({"roll": 8.5384, "pitch": -1.5454e-13, "yaw": -8.5384}, 0.0632)}),
-        "rotor_3": ([3], "Table 4-5", {50: ({"roll": -1.5454e-13, "pitch": 0.2457, "yaw": -0.2457}, 0.0152),
-                                        80: ({"roll": -1.5454e-13, "pitch": 1.0410, "yaw": -1.0410}, 0.0632)}),
-        "rotor_4": ([4], "Table 4-6", {50: ({"roll": 0.2457, "pitch": -1.5454e-13, "yaw": 0.2457}, 0.0152),
-                                        80: ({"roll": 1.0410, "pitch": -1.5454e-13, "yaw": 1.0410}, 0.0632)}),
-        "rotors_14": ([1, 4], "Table 4-7", {50: ({"roll": 0.3236, "pitch": -0.3236, "yaw": -1.5454e-13}, 0.0312),
-                                             80: ({"roll": 2.4692, "pitch": -2.4692, "yaw": -1.5454e-13}, 0.1273)}),
-        "rotors_23": ([2, 3], "Table 4-8", {50: ({"roll": -0.3236, "pitch": 0.3236, "yaw": -8.5265e-14}, 0.0312),
-                                             80: ({"roll": -5.4371, "pitch": 5.4371, "yaw": -8.5265e-14}, 0.1273)}),
-        "rotors_34": ([3, 4], "Table 4-9", {50: ({"roll": 0.2217, "pitch": 0.2217, "yaw": -8.5265e-14}, 0.0312),
-                                             80: ({"roll": 0.8360, "pitch": 0.8360, "yaw": -8.5265e-14}, 0.1273)}),
-        "rotors_234": ([2, 3, 4], "Table 4-10", {50: ({"roll": 8.7041e-14, "pitch": 0.2457, "yaw": 0.2457}, 0.0472),
-                                                  80: ({"roll": 5.5067e-14, "pitch": 1.0410, "yaw": 1.0410}, 0.1914)}),
+        "rotor_1": (
+            [1],
+            "Table 4-3",
+            {
+                50: ({"roll": -1.5454e-13, "pitch": -0.4430, "yaw": -0.4430}, 0.0152),
+                80: ({"roll": -1.5454e-13, "pitch": -2.5235, "yaw": -2.5235}, 0.0632),
+            },
+        ),
+        "rotor_2": (
+            [2],
+            "Table 4-4",
+            {
+                50: ({"roll": -0.443, "pitch": -1.5454e-13, "yaw": 0.443}, 0.0152),
+                80: ({"roll": 8.5384, "pitch": -1.5454e-13, "yaw": -8.5384}, 0.0632),
+            },
+        ),
+        "rotor_3": (
+            [3],
+            "Table 4-5",
+            {
+                50: ({"roll": -1.5454e-13, "pitch": 0.2457, "yaw": -0.2457}, 0.0152),
+                80: ({"roll": -1.5454e-13, "pitch": 1.0410, "yaw": -1.0410}, 0.0632),
+            },
+        ),
+        "rotor_4": (
+            [4],
+            "Table 4-6",
+            {
+                50: ({"roll": 0.2457, "pitch": -1.5454e-13, "yaw": 0.2457}, 0.0152),
+                80: ({"roll": 1.0410, "pitch": -1.5454e-13, "yaw": 1.0410}, 0.0632),
+            },
+        ),
+        "rotors_14": (
+            [1, 4],
+            "Table 4-7",
+            {
+                50: ({"roll": 0.3236, "pitch": -0.3236, "yaw": -1.5454e-13}, 0.0312),
+                80: ({"roll": 2.4692, "pitch": -2.4692, "yaw": -1.5454e-13}, 0.1273),
+            },
+        ),
+        "rotors_23": (
+            [2, 3],
+            "Table 4-8",
+            {
+                50: ({"roll": -0.3236, "pitch": 0.3236, "yaw": -8.5265e-14}, 0.0312),
+                80: ({"roll": -5.4371, "pitch": 5.4371, "yaw": -8.5265e-14}, 0.1273),
+            },
+        ),
+        "rotors_34": (
+            [3, 4],
+            "Table 4-9",
+            {
+                50: ({"roll": 0.2217, "pitch": 0.2217, "yaw": -8.5265e-14}, 0.0312),
+                80: ({"roll": 0.8360, "pitch": 0.8360, "yaw": -8.5265e-14}, 0.1273),
+            },
+        ),
+        "rotors_234": (
+            [2, 3, 4],
+            "Table 4-10",
+            {
+                50: ({"roll": 8.7041e-14, "pitch": 0.2457, "yaw": 0.2457}, 0.0472),
+                80: ({"roll": 5.5067e-14, "pitch": 1.0410, "yaw": 1.0410}, 0.1914),
+            },
+        ),
         "rotors_1234": (ALL, "Table 4-2", {50: (NOM5, 0.0632), 80: (NOM5, 0.2555)}),
     }
     for key, (rotors, table, cases) in ch4.items():
         for loss, (angles, z) in cases.items():
             eff = round(1 - loss / 100, 6)
-            write(f"ch4_{key}_loss{loss}",
-                  f"Ch. 4 passive FTC, ka=5, kb=30, rotor(s) {rotors} lose {loss}% at 10 s", 4,
-                  {"controller": lyap(5.0, 30.0),
-                   "events": [{"time": 10.0, "type": "rotor_loss", "rotors": rotors, "effectiveness": eff}]},
-                  {"source": f"{table}, {loss}% loss", "final_error": err(angles, z)})
+            write(
+                f"ch4_{key}_loss{loss}",
+                f"Ch. 4 passive FTC, ka=5, kb=30, rotor(s) {rotors} lose {loss}% at 10 s",
+                4,
+                {
+                    "controller": lyap(5.0, 30.0),
+                    "events": [{"time": 10.0, "type": "rotor_loss", "rotors": rotors, "effectiveness": eff}],
+                },
+                {"source": f"{table}, {loss}% loss", "final_error": err(angles, z)},
+            )
 
     # Chapter 5: adaptive controller; channel-level loss B* on all four channels and/or
     # uncertainty at 5 s. The thesis constants need a fine control step (5 kHz here).
-    adaptive = {"type": "adaptive", "c1": [302.0, 416.0, 408.0, 390.0], "c2": [18.0, 14.0, 15.0, 12.8],
-                "gamma": [0.01, 0.015, 0.0146, 0.013], "alpha_initial": [1.0, 1.0, 1.0, 1.0]}
+    adaptive = {
+        "type": "adaptive",
+        "c1": [302.0, 416.0, 408.0, 390.0],
+        "c2": [18.0, 14.0, 15.0, 12.8],
+        "gamma": [0.01, 0.015, 0.0146, 0.013],
+        "alpha_initial": [1.0, 1.0, 1.0, 1.0],
+    }
 
     def loss(e):
         return {"time": 5.0, "type": "channel_loss", "channels": ALL, "effectiveness": e}
@@ -106,41 +174,79 @@ def main():
         # A plant at 0.2x mass and inertia has 5x the loop gain: at 5 kHz the discrete law diverges
         # 5 ms after the change, so this one case runs at 10 kHz (docs/reproduction.md).
         rate = 10000.0 if name == "ch5_adaptive_uncertainty80" else 5000.0
-        write(name, f"Ch. 5 adaptive controller, {label}", 5,
-              {"control_rate": rate, "controller": adaptive, "events": events},
-              {"source": fig, "figure": fig,
-               "note": "The thesis gives figures only; it reports an altitude error close to the fault-free one."})
-    write("ch5_fixed_loss80", "Ch. 5 fixed-gain side of Fig. 5-8: ka=5, kb=30, 80% loss of all channels at 5 s", 5,
-          {"controller": lyap(5.0, 30.0), "events": [loss(0.2)]},
-          {"source": "Fig. 5-8", "figure": "Fig. 5-8",
-           "note": "The thesis reports more overshoot and steady-state error than the adaptive controller."})
+        write(
+            name,
+            f"Ch. 5 adaptive controller, {label}",
+            5,
+            {"control_rate": rate, "controller": adaptive, "events": events},
+            {
+                "source": fig,
+                "figure": fig,
+                "note": "The thesis gives figures only; it reports an altitude error close to the fault-free one.",
+            },
+        )
+    write(
+        "ch5_fixed_loss80",
+        "Ch. 5 fixed-gain side of Fig. 5-8: ka=5, kb=30, 80% loss of all channels at 5 s",
+        5,
+        {"controller": lyap(5.0, 30.0), "events": [loss(0.2)]},
+        {
+            "source": "Fig. 5-8",
+            "figure": "Fig. 5-8",
+            "note": "The thesis reports more overshoot and steady-state error than the adaptive controller.",
+        },
+    )
 
 
 def ch6():
     """Qball-X4 altitude hold (Ch. 6): z_r = 0.4 m from the floor, ka = 1.8, kb = 0.9, angles
     not controlled away from zero; three battery conditions, with and without compensation."""
     thesis = {
-        "full": {"source": "Fig. 6-3..6-6", "figure": "Fig. 6-3",
-                 "note": "Large overshoot and a long time to settle; the battery output oscillates."},
-        "stable": {"source": "Fig. 6-7..6-10", "figure": "Fig. 6-7",
-                   "note": "Rise time about 3 s; peak 0.4091 m (2.2%), lowest after it 0.3869 m (3.2%)."},
-        "low": {"source": "Fig. 6-11..6-14", "figure": "Fig. 6-11",
-                "note": "Battery down to 10.9 V (below the 11 V warning); steady-state error 7.5%."},
+        "full": {
+            "source": "Fig. 6-3..6-6",
+            "figure": "Fig. 6-3",
+            "note": "Large overshoot and a long time to settle; the battery output oscillates.",
+        },
+        "stable": {
+            "source": "Fig. 6-7..6-10",
+            "figure": "Fig. 6-7",
+            "note": "Rise time about 3 s; peak 0.4091 m (2.2%), lowest after it 0.3869 m (3.2%).",
+        },
+        "low": {
+            "source": "Fig. 6-11..6-14",
+            "figure": "Fig. 6-11",
+            "note": "Battery down to 10.9 V (below the 11 V warning); steady-state error 7.5%.",
+        },
     }
     for preset in ("full", "stable", "low"):
         for comp in (False, True):
             name = f"ch6_battery_{preset}" + ("_compensated" if comp else "")
-            write(name, f"Ch. 6 Qball-X4 altitude hold at 0.4 m, {preset} battery, "
-                        f"{'with' if comp else 'without'} voltage compensation", 6,
-                  {"duration": 30.0, "control_rate": 1000.0, "ground": True,
-                   "vehicle": {"mass": 1.4, "inertia": [0.03, 0.03, 0.04], "gravity": 9.81, "drag": [0.0] * 6,
-                               "geometry": "thesis_plus", "arm_length": 0.2, "torque_ratio": 0.2},
-                   "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
-                   "reference": {"altitude_initial": 0.4, "altitude_rate": 0.0, "attitude_deg": [0.0, 0.0, 0.0]},
-                   "controller": lyap(1.8, 0.9),
-                   "criterion": {"altitude": 0.4, "angle_deg": 10.0},
-                   "qball": {"battery": {"preset": preset}, "compensation": comp}},
-                  thesis[preset])
+            write(
+                name,
+                f"Ch. 6 Qball-X4 altitude hold at 0.4 m, {preset} battery, "
+                f"{'with' if comp else 'without'} voltage compensation",
+                6,
+                {
+                    "duration": 30.0,
+                    "control_rate": 1000.0,
+                    "ground": True,
+                    "vehicle": {
+                        "mass": 1.4,
+                        "inertia": [0.03, 0.03, 0.04],
+                        "gravity": 9.81,
+                        "drag": [0.0] * 6,
+                        "geometry": "thesis_plus",
+                        "arm_length": 0.2,
+                        "torque_ratio": 0.2,
+                    },
+                    "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
+                    "reference": {"altitude_initial": 0.4, "altitude_rate": 0.0, "attitude_deg": [0.0, 0.0, 0.0]},
+                    "controller": lyap(1.8, 0.9),
+                    "criterion": {"altitude": 0.4, "angle_deg": 10.0},
+                    "qball": {"battery": {"preset": preset}, "compensation": comp},
+                },
+                thesis[preset],
+            )
 
 
 if __name__ == "__main__":

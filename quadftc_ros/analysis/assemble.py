@@ -112,7 +112,17 @@ class TraceAssembler:
             r = self.rows[t_ns]
             if not self._complete(r):
                 continue
-            tr.append(t_ns * 1e-9, r["state"], r["ref"], r.get("u", NAN4), r.get("f", (math.nan,) * n),
-                      state_at(timeline, t_ns).rotor_effectiveness, r.get("v", math.nan), r.get("est"),
-                      r.get("voltage", math.nan), r.get("pwm"), r.get("beq"))
+            tr.append(
+                t_ns * 1e-9,
+                r["state"],
+                r["ref"],
+                r.get("u", NAN4),
+                r.get("f", (math.nan,) * n),
+                state_at(timeline, t_ns).rotor_effectiveness,
+                r.get("v", math.nan),
+                r.get("est"),
+                r.get("voltage", math.nan),
+                r.get("pwm"),
+                r.get("beq"),
+            )
         return tr

@@ -42,6 +42,7 @@ def find_bag(path):
 
 def topic_counts(path):
     from rosbags.rosbag2 import Reader
+
     with Reader(find_bag(path)) as reader:
         return {c.topic: c.msgcount for c in reader.connections}, {c.topic: c.msgtype for c in reader.connections}
 
@@ -50,6 +51,7 @@ def read_trace(path):
     """(Trace, assembler) from a bag; BagError names a missing topic or a wrong type."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
+
     bag = find_bag(path)
     try:
         reader = Reader(bag)
@@ -61,8 +63,11 @@ def read_trace(path):
         missing = [f"{t} ({ty})" for t, ty in REQUIRED.items() if t not in types]
         if missing:
             raise BagError(f"{bag}: missing topic(s) needed for metrics: {', '.join(missing)}")
-        wrong = [f"{t} is {types[t]}, expected {ty}" for t, ty in {**REQUIRED, **OPTIONAL}.items()
-                 if t in types and types[t] != ty]
+        wrong = [
+            f"{t} is {types[t]}, expected {ty}"
+            for t, ty in {**REQUIRED, **OPTIONAL}.items()
+            if t in types and types[t] != ty
+        ]
         if wrong:
             raise BagError(f"{bag}: wrong message type: {'; '.join(wrong)}")
         typestore = get_typestore(Stores.ROS2_JAZZY)

@@ -1,8 +1,8 @@
 """Benchmarks that print figures (no pass/fail): the offline engine and the ROS graph.
 
-    quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
-    quadftc benchmark --what ros    30 s lockstep trial at 1 kHz in processes and composed, beside
-                                    a bare three-hop message loop measured in the same run
+quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
+quadftc benchmark --what ros    30 s lockstep trial at 1 kHz in processes and composed, beside
+                                a bare three-hop message loop measured in the same run
 """
 
 import os
@@ -23,8 +23,10 @@ def _timed(name):
 
 def bench_core(jobs=1):
     times = [_timed("ch4_rotor_1_loss50")[1] for _ in range(3)]
-    print(f"offline 30 s fixed-gain trial at 1 kHz (ch4_rotor_1_loss50): best {min(times):.3f} s, "
-          f"median {sorted(times)[1]:.3f} s of 3 (goal < 1 s); {30000 / min(times):,.0f} steps/s")
+    print(
+        f"offline 30 s fixed-gain trial at 1 kHz (ch4_rotor_1_loss50): best {min(times):.3f} s, "
+        f"median {sorted(times)[1]:.3f} s of 3 (goal < 1 s); {30000 / min(times):,.0f} steps/s"
+    )
     names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
     t0 = time.perf_counter()
     if jobs > 1:
@@ -34,21 +36,28 @@ def bench_core(jobs=1):
         rows = [_timed(n) for n in names]
     total = time.perf_counter() - t0
     steps = sum(r[2] for r in rows)
-    print(f"offline Ch. 3-5 catalogue: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall "
-          f"with {jobs} job(s) (goal < 60 s); slowest {max(rows, key=lambda r: r[1])[0]} "
-          f"{max(r[1] for r in rows):.2f} s")
+    print(
+        f"offline Ch. 3-5 catalogue: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall "
+        f"with {jobs} job(s) (goal < 60 s); slowest {max(rows, key=lambda r: r[1])[0]} "
+        f"{max(r[1] for r in rows):.2f} s"
+    )
 
 
 # -- the bare three-hop loop: a -> b -> c -> a, tiny stamped messages ---------------------------
+
 
 def loop_node(role, n_steps):
     import rclpy
     from std_msgs.msg import Header
     from ..nodes.common import RELIABLE, make_executor
+
     rclpy.init()
     node = rclpy.create_node(f"loop_{role}")
-    src, dst = {"a": ("/bench/c2a", "/bench/a2b"), "b": ("/bench/a2b", "/bench/b2c"),
-                "c": ("/bench/b2c", "/bench/c2a")}[role]
+    src, dst = {
+        "a": ("/bench/c2a", "/bench/a2b"),
+        "b": ("/bench/a2b", "/bench/b2c"),
+        "c": ("/bench/b2c", "/bench/c2a"),
+    }[role]
     pub = node.create_publisher(Header, dst, RELIABLE)
     state = {"k": 0, "t0": None, "done": False}
 
@@ -83,9 +92,15 @@ def loop_node(role, n_steps):
 
 
 def bare_loop_processes(n_steps=20000):
-    procs = [subprocess.Popen([sys.executable, "-m", "quadftc_ros.analysis.benchmark", "loop", r, str(n_steps)],
-                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-             for r in ("b", "c", "a")]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "quadftc_ros.analysis.benchmark", "loop", r, str(n_steps)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        for r in ("b", "c", "a")
+    ]
     out, _ = procs[2].communicate(timeout=180)
     for p in procs[:2]:
         p.terminate()
@@ -95,6 +110,7 @@ def bare_loop_processes(n_steps=20000):
 
 def bench_ros():
     from ..graph import run_ros_trial
+
     sc = load_scenario("ch4_rotor_1_loss50")
     ceiling = bare_loop_processes()
     print(f"bare three-hop rclpy loop, 3 processes: {ceiling:,.0f} round trips/s")
@@ -104,9 +120,11 @@ def bench_ros():
         loop = r.get("loop_wall_time") or r["wall_time"]
         rate = r["steps"] / loop
         label = "composed (1 process)" if composed else "separate processes (4)"
-        print(f"lockstep 30 s trial at 1 kHz, {label}: {loop:.1f} s stepping ({r['wall_time']:.1f} s with start-up "
-              f"and shut-down), {rate:,.0f} steps/s, real-time factor {30.0 / loop:.2f} "
-              f"({30.0 / r['wall_time']:.2f} overall), {100 * rate / ceiling:.0f}% of the bare loop")
+        print(
+            f"lockstep 30 s trial at 1 kHz, {label}: {loop:.1f} s stepping ({r['wall_time']:.1f} s with start-up "
+            f"and shut-down), {rate:,.0f} steps/s, real-time factor {30.0 / loop:.2f} "
+            f"({30.0 / r['wall_time']:.2f} overall), {100 * rate / ceiling:.0f}% of the bare loop"
+        )
 
 
 def main(what="all", jobs=1):

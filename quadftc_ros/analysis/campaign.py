@@ -16,34 +16,87 @@ CHANNELS = ("z", "roll", "pitch", "yaw")
 
 # Overlay figures in the thesis' arrangement: (file stem, title, [(label, scenario)]).
 OVERLAYS = [
-    ("ch3_gains_compare", "Ch. 3: gains 1 & 3 vs 5 & 30, no uncertainty (Fig. 3-5, 3-6)",
-     [("ka=1, kb=3", "ch3_gains_1_3_nominal"), ("ka=5, kb=30", "ch3_gains_5_30_nominal")]),
-    *[(f"ch3_gains_{g}_uncertainty", f"Ch. 3: uncertainty with gains {g.replace('_', ' & ')} "
-       f"(Fig. {'3-7, 3-8' if g == '1_3' else '3-9, 3-10'})",
-       [("no uncertainty", f"ch3_gains_{g}_nominal"), ("50% uncertainty", f"ch3_gains_{g}_uncertainty50"),
-        ("80% uncertainty", f"ch3_gains_{g}_uncertainty80")]) for g in ("1_3", "5_30")],
-    *[(f"ch4_{key}", f"Ch. 4: {what}, fault free / 50% / 80% loss at 10 s",
-       [("fault free", "ch4_fault_free"), ("50% loss", f"ch4_{key}_loss50"), ("80% loss", f"ch4_{key}_loss80")])
-      for key, what in (("rotors_1234", "all four rotors"), ("rotor_1", "rotor 1"), ("rotor_2", "rotor 2"),
-                        ("rotor_3", "rotor 3"), ("rotor_4", "rotor 4"), ("rotors_14", "rotors 1 & 4"),
-                        ("rotors_23", "rotors 2 & 3"), ("rotors_34", "rotors 3 & 4"),
-                        ("rotors_234", "rotors 2, 3 & 4"))],
-    ("ch5_adaptive_loss", "Ch. 5: adaptive controller, fault free / 50% / 80% loss at 5 s (Fig. 5-7)",
-     [("fault free", "ch5_adaptive_nominal"), ("50% loss", "ch5_adaptive_loss50"),
-      ("80% loss", "ch5_adaptive_loss80")]),
-    ("ch5_fixed_vs_adaptive", "Ch. 5: 80% loss at 5 s, fixed gains 5 & 30 vs adaptive (Fig. 5-8)",
-     [("fixed gains 5 & 30", "ch5_fixed_loss80"), ("adaptive", "ch5_adaptive_loss80")]),
-    ("ch5_adaptive_uncertainty", "Ch. 5: adaptive controller under uncertainty at 5 s (Fig. 5-6)",
-     [("no uncertainty", "ch5_adaptive_nominal"), ("50% uncertainty", "ch5_adaptive_uncertainty50"),
-      ("80% uncertainty", "ch5_adaptive_uncertainty80")]),
-    ("ch6_batteries", "Ch. 6: Qball-X4 altitude hold, battery conditions without compensation (Fig. 6-3, 6-7, 6-11)",
-     [("full", "ch6_battery_full"), ("stable", "ch6_battery_stable"), ("low", "ch6_battery_low")]),
-    ("ch6_batteries_compensated", "Ch. 6: Qball-X4 altitude hold, with voltage compensation",
-     [("full", "ch6_battery_full_compensated"), ("stable", "ch6_battery_stable_compensated"),
-      ("low", "ch6_battery_low_compensated")]),
-    ("ch5_adaptive_combined", "Ch. 5: 80% loss with uncertainty at 5 s (Fig. 5-9)",
-     [("80% loss", "ch5_adaptive_loss80"), ("+ 50% uncertainty", "ch5_adaptive_loss80_uncertainty50"),
-      ("+ 80% uncertainty", "ch5_adaptive_loss80_uncertainty80")]),
+    (
+        "ch3_gains_compare",
+        "Ch. 3: gains 1 & 3 vs 5 & 30, no uncertainty (Fig. 3-5, 3-6)",
+        [("ka=1, kb=3", "ch3_gains_1_3_nominal"), ("ka=5, kb=30", "ch3_gains_5_30_nominal")],
+    ),
+    *[
+        (
+            f"ch3_gains_{g}_uncertainty",
+            f"Ch. 3: uncertainty with gains {g.replace('_', ' & ')} (Fig. {'3-7, 3-8' if g == '1_3' else '3-9, 3-10'})",
+            [
+                ("no uncertainty", f"ch3_gains_{g}_nominal"),
+                ("50% uncertainty", f"ch3_gains_{g}_uncertainty50"),
+                ("80% uncertainty", f"ch3_gains_{g}_uncertainty80"),
+            ],
+        )
+        for g in ("1_3", "5_30")
+    ],
+    *[
+        (
+            f"ch4_{key}",
+            f"Ch. 4: {what}, fault free / 50% / 80% loss at 10 s",
+            [("fault free", "ch4_fault_free"), ("50% loss", f"ch4_{key}_loss50"), ("80% loss", f"ch4_{key}_loss80")],
+        )
+        for key, what in (
+            ("rotors_1234", "all four rotors"),
+            ("rotor_1", "rotor 1"),
+            ("rotor_2", "rotor 2"),
+            ("rotor_3", "rotor 3"),
+            ("rotor_4", "rotor 4"),
+            ("rotors_14", "rotors 1 & 4"),
+            ("rotors_23", "rotors 2 & 3"),
+            ("rotors_34", "rotors 3 & 4"),
+            ("rotors_234", "rotors 2, 3 & 4"),
+        )
+    ],
+    (
+        "ch5_adaptive_loss",
+        "Ch. 5: adaptive controller, fault free / 50% / 80% loss at 5 s (Fig. 5-7)",
+        [
+            ("fault free", "ch5_adaptive_nominal"),
+            ("50% loss", "ch5_adaptive_loss50"),
+            ("80% loss", "ch5_adaptive_loss80"),
+        ],
+    ),
+    (
+        "ch5_fixed_vs_adaptive",
+        "Ch. 5: 80% loss at 5 s, fixed gains 5 & 30 vs adaptive (Fig. 5-8)",
+        [("fixed gains 5 & 30", "ch5_fixed_loss80"), ("adaptive", "ch5_adaptive_loss80")],
+    ),
+    (
+        "ch5_adaptive_uncertainty",
+        "Ch. 5: adaptive controller under uncertainty at 5 s (Fig. 5-6)",
+        [
+            ("no uncertainty", "ch5_adaptive_nominal"),
+            ("50% uncertainty", "ch5_adaptive_uncertainty50"),
+            ("80% uncertainty", "ch5_adaptive_uncertainty80"),
+        ],
+    ),
+    (
+        "ch6_batteries",
+        "Ch. 6: Qball-X4 altitude hold, battery conditions without compensation (Fig. 6-3, 6-7, 6-11)",
+        [("full", "ch6_battery_full"), ("stable", "ch6_battery_stable"), ("low", "ch6_battery_low")],
+    ),
+    (
+        "ch6_batteries_compensated",
+        "Ch. 6: Qball-X4 altitude hold, with voltage compensation",
+        [
+            ("full", "ch6_battery_full_compensated"),
+            ("stable", "ch6_battery_stable_compensated"),
+            ("low", "ch6_battery_low_compensated"),
+        ],
+    ),
+    (
+        "ch5_adaptive_combined",
+        "Ch. 5: 80% loss with uncertainty at 5 s (Fig. 5-9)",
+        [
+            ("80% loss", "ch5_adaptive_loss80"),
+            ("+ 50% uncertainty", "ch5_adaptive_loss80_uncertainty50"),
+            ("+ 80% uncertainty", "ch5_adaptive_loss80_uncertainty80"),
+        ],
+    ),
 ]
 
 
@@ -82,6 +135,7 @@ class Progress:
 def _run_offline(name):
     from ..core.engine import run_offline
     from .figures import series
+
     result, trace = run_offline(load_scenario(name))
     return result, series(trace)
 
@@ -89,6 +143,7 @@ def _run_offline(name):
 def _run_ros(name, out):
     from ..graph import run_ros_trial
     from .figures import series
+
     traces = []
     result, _ = run_ros_trial(load_scenario(name), out=out, traces=traces)  # the bag is read once
     return result, series(traces[0])
@@ -123,13 +178,15 @@ def run_campaign(group, engine="offline", out="runs/campaign", jobs=2, names=Non
 
 def overlay_figures(series, fig_dir):
     from .figures import altitude_figure, attitude_figure
+
     made = {}
     for stem, title, runs in OVERLAYS:
         avail = [(label, series[name]) for label, name in runs if name in series]
         if len(avail) < 2:
             continue
-        faults = ([10.0] if stem.startswith("ch4") else [] if stem.endswith("compare") or stem.startswith("ch6")
-                  else [5.0])
+        faults = (
+            [10.0] if stem.startswith("ch4") else [] if stem.endswith("compare") or stem.startswith("ch6") else [5.0]
+        )
         made[stem + "_altitude"] = altitude_figure(avail, fig_dir / f"{stem}_altitude.png", faults, title)
         made[stem + "_attitude"] = attitude_figure(avail, fig_dir / f"{stem}_attitude.png", faults, title)
     return made
@@ -169,11 +226,16 @@ def fmt(v, digits=4):
 
 
 def summary_markdown(rows, engine):
-    lines = [f"# Campaign summary ({engine} engine)", "",
-             "Final error = reference - actual at the end of the trial (z in m, angles in deg); "
-             "(!) marks a value outside the 5% criterion (0.05 x 4 m, 0.05 x 10 deg for Ch. 3-5).", "",
-             "| scenario | thesis source | z ours | z thesis | roll ours | roll thesis | pitch ours | pitch thesis "
-             "| yaw ours | yaw thesis |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# Campaign summary ({engine} engine)",
+        "",
+        "Final error = reference - actual at the end of the trial (z in m, angles in deg); "
+        "(!) marks a value outside the 5% criterion (0.05 x 4 m, 0.05 x 10 deg for Ch. 3-5).",
+        "",
+        "| scenario | thesis source | z ours | z thesis | roll ours | roll thesis | pitch ours | pitch thesis "
+        "| yaw ours | yaw thesis |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         cells = [r["scenario"] + (" (diverged)" if r["diverged"] else ""), r["source"]]
         for ch in CHANNELS:

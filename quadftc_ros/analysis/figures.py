@@ -27,8 +27,16 @@ def series(trace, points=3000):
     t = _decimate(trace["t"], points)
     out = {"t": t, "rotors": trace.n_rotors}
     n = range(1, trace.n_rotors + 1)
-    for name in ("z", "z_ref", "alpha1", "alpha2", "alpha3", "alpha4", "voltage",
-                 *(f"{p}{i}" for p in ("f", "pwm", "beq") for i in n)):
+    for name in (
+        "z",
+        "z_ref",
+        "alpha1",
+        "alpha2",
+        "alpha3",
+        "alpha4",
+        "voltage",
+        *(f"{p}{i}" for p in ("f", "pwm", "beq") for i in n),
+    ):
         out[name] = _decimate(trace[name], points)
     out["z_error"] = [r - z for r, z in zip(out["z_ref"], out["z"])]
     for ch in ("roll", "pitch", "yaw"):
@@ -94,14 +102,27 @@ def _four_lines(s, keys, labels, ylabel, title, path, fault_times):
 
 def effort_figure(s, path, fault_times=None, title=None):
     n = range(1, s["rotors"] + 1)
-    return _four_lines(s, [f"f{i}" for i in n], [f"rotor {i}" for i in n],
-                       "rotor thrust produced [N]", title or "Control effort per rotor", path, fault_times)
+    return _four_lines(
+        s,
+        [f"f{i}" for i in n],
+        [f"rotor {i}" for i in n],
+        "rotor thrust produced [N]",
+        title or "Control effort per rotor",
+        path,
+        fault_times,
+    )
 
 
 def estimates_figure(s, path, fault_times=None, title=None):
-    return _four_lines(s, [f"alpha{i}" for i in range(1, 5)],
-                       [f"$\\hat\\alpha$ {ch}" for ch in ("z", "roll", "pitch", "yaw")],
-                       "estimate of 1/b* [-]", title or "Adaptive estimates", path, fault_times)
+    return _four_lines(
+        s,
+        [f"alpha{i}" for i in range(1, 5)],
+        [f"$\\hat\\alpha$ {ch}" for ch in ("z", "roll", "pitch", "yaw")],
+        "estimate of 1/b* [-]",
+        title or "Adaptive estimates",
+        path,
+        fault_times,
+    )
 
 
 def qball_figure(s, path, title=None):

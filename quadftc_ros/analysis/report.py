@@ -21,7 +21,11 @@ def analyse(path):
     scenario = load_scenario(str(scenario_file)) if scenario_file.is_file() else None
     trace, asm = read_trace(bag)
     if scenario:
-        crit_alt, crit_ang, frac = scenario.criterion_altitude, scenario.criterion_angle_deg, scenario.criterion_fraction
+        crit_alt, crit_ang, frac = (
+            scenario.criterion_altitude,
+            scenario.criterion_angle_deg,
+            scenario.criterion_fraction,
+        )
         label = scenario.name
     else:
         crit_alt = abs(trace["z_ref"][-1]) or 1.0
@@ -30,11 +34,25 @@ def analyse(path):
         label = bag.name if bag.name != "bag" else bag.parent.name
     status = asm.status or {}
     fault = asm.first_fault_ns
-    m = compute_metrics(trace, criterion_altitude=crit_alt, criterion_angle_deg=crit_ang, fraction=frac,
-                        fault_time=None if fault is None else fault * 1e-9,
-                        diverged=status.get("state") == "diverged", divergence_reason=status.get("reason"))
-    m.update({"source": str(p), "label": label, "steps": max(0, len(trace) - 1), "final_time": trace["t"][-1],
-              "topics": dict(sorted(asm.counts.items())), "fault_time": None if fault is None else fault * 1e-9})
+    m = compute_metrics(
+        trace,
+        criterion_altitude=crit_alt,
+        criterion_angle_deg=crit_ang,
+        fraction=frac,
+        fault_time=None if fault is None else fault * 1e-9,
+        diverged=status.get("state") == "diverged",
+        divergence_reason=status.get("reason"),
+    )
+    m.update(
+        {
+            "source": str(p),
+            "label": label,
+            "steps": max(0, len(trace) - 1),
+            "final_time": trace["t"][-1],
+            "topics": dict(sorted(asm.counts.items())),
+            "fault_time": None if fault is None else fault * 1e-9,
+        }
+    )
     return label, m, series(trace)
 
 
@@ -49,6 +67,8 @@ def report(paths, out="report"):
         if m["fault_time"] is not None:
             faults.add(m["fault_time"])
     title = " vs ".join(label for label, _ in runs)
-    figs = {"altitude": altitude_figure(runs, out / "altitude.png", sorted(faults), title),
-            "attitude_errors": attitude_figure(runs, out / "attitude_errors.png", sorted(faults), title)}
+    figs = {
+        "altitude": altitude_figure(runs, out / "altitude.png", sorted(faults), title),
+        "attitude_errors": attitude_figure(runs, out / "attitude_errors.png", sorted(faults), title),
+    }
     return metrics, figs

@@ -38,27 +38,35 @@ def write_resolved_scenario(scenario, path):
     return path
 
 
-
-
 def source_revision():
     here = Path(__file__).resolve().parents[2]
     try:
-        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=5)
+        rev = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
         if rev.returncode != 0:
             return "unknown"
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
         return rev.stdout.strip() + ("+modified" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
 
 def provenance():
-    info = {"package": "quadftc_ros", "version": __version__, "source_revision": source_revision(),
-            "python": platform.python_version(), "command": sys.argv, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+    info = {
+        "package": "quadftc_ros",
+        "version": __version__,
+        "source_revision": source_revision(),
+        "python": platform.python_version(),
+        "command": sys.argv,
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
     try:
         from importlib.metadata import version
+
         info["rclpy"] = version("ros-jazzy-rclpy")
     except Exception:  # noqa: BLE001 - a colcon/apt install has no wheel metadata
         pass
@@ -75,8 +83,15 @@ def write_common(run_dir, scenario, result, trace):
     (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2))
     if trace is not None:
         from .figures import trial_figures
-        figs = trial_figures(trace, run_dir, _fault_times(scenario), label=scenario.name,
-                             adaptive=scenario.controller_type == "adaptive", qball=scenario.qball is not None)
+
+        figs = trial_figures(
+            trace,
+            run_dir,
+            _fault_times(scenario),
+            label=scenario.name,
+            adaptive=scenario.controller_type == "adaptive",
+            qball=scenario.qball is not None,
+        )
         result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
     (run_dir / "metrics.json").write_text(dumps(result, indent=2))
 
@@ -92,6 +107,7 @@ def finish_run_dir(run_dir, scenario, result):
     """After a ROS trial: figures from the bag (what was recorded is what is shown); with
     --no-bag there is nothing recorded to draw from. Returns the bag's trace, or None."""
     from .bagio import read_trace
+
     bag = Path(run_dir) / "bag"
     trace = read_trace(bag)[0] if bag.exists() else None
     write_common(run_dir, scenario, result, trace)

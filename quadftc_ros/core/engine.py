@@ -23,11 +23,23 @@ from .trace import Trace
 
 
 def build_plant(scenario):
-    s = PlantState.initial(scenario.initial_position, scenario.initial_velocity, scenario.initial_attitude,
-                           scenario.initial_rates, scenario.model)
+    s = PlantState.initial(
+        scenario.initial_position,
+        scenario.initial_velocity,
+        scenario.initial_attitude,
+        scenario.initial_rates,
+        scenario.model,
+    )
     powertrain = scenario.qball.powertrain() if scenario.qball is not None else None
-    plant = Plant(scenario.vehicle, scenario.model, scenario.physics_substeps, scenario.uncertainty_reading,
-                  state=s, ground=scenario.ground, powertrain=powertrain)
+    plant = Plant(
+        scenario.vehicle,
+        scenario.model,
+        scenario.physics_substeps,
+        scenario.uncertainty_reading,
+        state=s,
+        ground=scenario.ground,
+        powertrain=powertrain,
+    )
     return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline)
 
 
@@ -67,8 +79,17 @@ def run_offline(scenario, trace=None):
         extra = {}
         if command_map is not None:
             command, extra = command_map(command, plant.powertrain.measured_voltage)
-        trace.append(t, meas, ref.value, geo.wrench(out.u), plant.last_thrust, sp.fault_now().rotor_effectiveness,
-                     out.lyapunov, out.estimates, **extra)
+        trace.append(
+            t,
+            meas,
+            ref.value,
+            geo.wrench(out.u),
+            plant.last_thrust,
+            sp.fault_now().rotor_effectiveness,
+            out.lyapunov,
+            out.estimates,
+            **extra,
+        )
         divergence = plant.divergence() or control_divergence(out)
         if divergence:
             break

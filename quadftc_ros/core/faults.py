@@ -77,7 +77,7 @@ class FaultState:
         if len(row) != n_rotors + 6:
             raise FaultError(f"fault state row: expected {n_rotors + 6} values for {n_rotors} rotors, got {len(row)}")
         n = n_rotors
-        return cls(tuple(row[0:n]), tuple(row[n:n + 4]), row[n + 4], row[n + 5])
+        return cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5])
 
 
 def _effectiveness(value, where):
@@ -150,7 +150,8 @@ class FaultEvent:
             return replace(
                 state,
                 mass_scale=state.mass_scale if self.mass_scale is None else self.mass_scale,
-                inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale)
+                inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale,
+            )
         field_name = "rotor_effectiveness" if self.kind == "rotor_loss" else "channel_effectiveness"
         eff = list(getattr(state, field_name))
         for i, v in zip(self.targets, self.values):
@@ -180,8 +181,10 @@ class FaultEvent:
             raise FaultError(f"{where}: 'type' must be one of {', '.join(EVENT_TYPES)}, got {kind!r}")
         unknown = sorted(set(map(str, d)) - _ALLOWED[kind])
         if unknown:
-            raise FaultError(f"{where}: unknown key(s) for {kind}: {', '.join(unknown)} "
-                             f"(allowed: {', '.join(sorted(_ALLOWED[kind]))})")
+            raise FaultError(
+                f"{where}: unknown key(s) for {kind}: {', '.join(unknown)} "
+                f"(allowed: {', '.join(sorted(_ALLOWED[kind]))})"
+            )
         if "time" in d and d["time"] is not None:
             t = d["time"]
             if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
@@ -201,8 +204,7 @@ class FaultEvent:
             eff = d["effectiveness"]
             if isinstance(eff, (list, tuple)):
                 if len(eff) != len(targets):
-                    raise FaultError(f"{where}: 'effectiveness' has {len(eff)} values for "
-                                     f"{len(targets)} {key}")
+                    raise FaultError(f"{where}: 'effectiveness' has {len(eff)} values for {len(targets)} {key}")
                 values = tuple(_effectiveness(v, where) for v in eff)
             else:
                 values = (_effectiveness(eff, where),) * len(targets)
@@ -234,8 +236,9 @@ def parse_fault_command(text, now_ns, n_rotors=4):
             raise FaultError(f"fault command: neither JSON nor YAML ({str(exc).splitlines()[0]})") from None
     event = FaultEvent.from_dict(data, where="fault command", default_time=now_ns, n_rotors=n_rotors)
     if event.time_ns < now_ns:
-        raise FaultError(f"fault command: start time {event.time:.6f} s is before the current "
-                         f"sim time {now_ns * 1e-9:.6f} s")
+        raise FaultError(
+            f"fault command: start time {event.time:.6f} s is before the current sim time {now_ns * 1e-9:.6f} s"
+        )
     return event
 
 
@@ -248,11 +251,14 @@ class FaultSchedule:
         last = -1
         for i, e in enumerate(events):
             if require_order and e.time_ns < last:
-                raise FaultError(f"events[{i}]: time {e.time} s is earlier than the event before it "
-                                 f"({last * 1e-9} s); events must be in time order")
+                raise FaultError(
+                    f"events[{i}]: time {e.time} s is earlier than the event before it "
+                    f"({last * 1e-9} s); events must be in time order"
+                )
             if e.kind == "rotor_loss" and max(e.targets) > n_rotors:
-                raise FaultError(f"events[{i}]: rotor {max(e.targets)} does not exist (the vehicle has "
-                                 f"{n_rotors} rotors)")
+                raise FaultError(
+                    f"events[{i}]: rotor {max(e.targets)} does not exist (the vehicle has {n_rotors} rotors)"
+                )
             last = e.time_ns
             self._events.append(e)
         self._rebuild()
@@ -263,8 +269,10 @@ class FaultSchedule:
             dicts = []
         if not isinstance(dicts, (list, tuple)):
             raise FaultError(f"{where}: expected a list of events")
-        return cls([FaultEvent.from_dict(d, where=f"{where}[{i}]", n_rotors=n_rotors) for i, d in enumerate(dicts)],
-                   n_rotors=n_rotors)
+        return cls(
+            [FaultEvent.from_dict(d, where=f"{where}[{i}]", n_rotors=n_rotors) for i, d in enumerate(dicts)],
+            n_rotors=n_rotors,
+        )
 
     def _rebuild(self):
         self._events.sort(key=lambda e: e.time_ns)  # stable: ties keep their order
@@ -334,9 +342,9 @@ def timeline_from_rows(data, n_rotors):
     timeline = []
     for i in range(0, len(data), n):
         t = data[i]
-        if t != int(t) or not 0 <= t < 2.0 ** 53:
+        if t != int(t) or not 0 <= t < 2.0**53:
             raise FaultError(f"fault schedule time {t!r} is not a whole number of nanoseconds")
-        timeline.append((int(t), FaultState.from_row(data[i + 1:i + n], n_rotors)))
+        timeline.append((int(t), FaultState.from_row(data[i + 1 : i + n], n_rotors)))
     if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
         raise FaultError("fault schedule times must start at 0 and increase")
     return timeline

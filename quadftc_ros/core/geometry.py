@@ -151,10 +151,14 @@ class Geometry:
         object.__setattr__(self, "rotors", rotors)
         exact = []  # rows Fx, Fy, Fz, Mx, My, Mz
         for r in rotors:
-            (px, py, pz), (ax, ay, az), k = ([Fraction(v) for v in r.position], [Fraction(v) for v in r.axis],
-                                             Fraction(r.km))
-            exact.append((ax, ay, az, py * az - pz * ay + k * ax, pz * ax - px * az + k * ay,
-                          px * ay - py * ax + k * az))
+            (px, py, pz), (ax, ay, az), k = (
+                [Fraction(v) for v in r.position],
+                [Fraction(v) for v in r.axis],
+                Fraction(r.km),
+            )
+            exact.append(
+                (ax, ay, az, py * az - pz * ay + k * ax, pz * ax - px * az + k * ay, px * ay - py * ax + k * az)
+            )
         cols = list(zip(*exact))
         self_b = [list(cols[2]), list(cols[3]), list(cols[4]), list(cols[5])]
         scales = []
@@ -166,8 +170,10 @@ class Geometry:
         unit = [self_b[0]] + [[x / s for x in row] for row, s in zip(self_b[1:], scales)]
         pinv = _exact_pinv(unit)
         if pinv is None:
-            raise ParameterError("geometry: thrust, roll, pitch and yaw moment cannot be set independently "
-                                 "(the effectiveness matrix has rank < 4)")
+            raise ParameterError(
+                "geometry: thrust, roll, pitch and yaw moment cannot be set independently "
+                "(the effectiveness matrix has rank < 4)"
+            )
         object.__setattr__(self, "scales", tuple(float(s) for s in scales))
         object.__setattr__(self, "B", tuple(tuple(float(x) for x in row) for row in self_b))
         object.__setattr__(self, "unit", tuple(tuple(float(x) for x in row) for row in unit))
@@ -212,10 +218,21 @@ class Geometry:
 
     def describe(self):
         """Plain data for JSON and docs."""
-        return {"name": self.name, "rotors": [
-            {"position": list(r.position), "axis": list(r.axis), "km": r.km, "direction": r.direction,
-             "thrust_min": r.thrust_min, "thrust_max": r.thrust_max, "time_constant": r.time_constant}
-            for r in self.rotors]}
+        return {
+            "name": self.name,
+            "rotors": [
+                {
+                    "position": list(r.position),
+                    "axis": list(r.axis),
+                    "km": r.km,
+                    "direction": r.direction,
+                    "thrust_min": r.thrust_min,
+                    "thrust_max": r.thrust_max,
+                    "time_constant": r.time_constant,
+                }
+                for r in self.rotors
+            ],
+        }
 
 
 # --- presets -------------------------------------------------------------------------------------
@@ -226,28 +243,48 @@ PRESETS = {
     # rotors 1 and 3 give the positive yaw moment, i.e. spin clockwise seen from above (the thesis'
     # text calls them counter-clockwise; the equations are what is simulated). The thesis takes the
     # yaw moment arm equal to l (Eq. 2-15), so k = l = 0.305 m.
-    "thesis_plus": {"angles": (180.0, 90.0, 0.0, -90.0), "spins": ("cw", "ccw", "cw", "ccw"),
-                    "arm_length": 0.305, "km": 0.305,
-                    "source": "thesis Table 3-1 and Eq. 3-2 (yaw moment arm = l)"},
+    "thesis_plus": {
+        "angles": (180.0, 90.0, 0.0, -90.0),
+        "spins": ("cw", "ccw", "cw", "ccw"),
+        "arm_length": 0.305,
+        "km": 0.305,
+        "source": "thesis Table 3-1 and Eq. 3-2 (yaw moment arm = l)",
+    },
     # PX4 'Quadrotor x': 1 front right, 2 rear left, 3 front left, 4 rear right; 1 and 2 CCW.
-    "quad_x": {"angles": (-45.0, 135.0, 45.0, -135.0), "spins": ("ccw", "ccw", "cw", "cw"),
-               "arm_length": 0.305, "km": 0.02, "source": "PX4 airframe reference, Quadrotor x"},
+    "quad_x": {
+        "angles": (-45.0, 135.0, 45.0, -135.0),
+        "spins": ("ccw", "ccw", "cw", "cw"),
+        "arm_length": 0.305,
+        "km": 0.02,
+        "source": "PX4 airframe reference, Quadrotor x",
+    },
     # PX4 'Hexarotor x': 1 right, 2 left, 3 front left, 4 rear right, 5 front right, 6 rear left;
     # spins alternate around the frame (PNPNPN).
-    "hexa_x": {"angles": (-90.0, 90.0, 30.0, -150.0, -30.0, 150.0),
-               "spins": ("cw", "ccw", "cw", "ccw", "ccw", "cw"),
-               "arm_length": 0.305, "km": 0.02, "source": "PX4 airframe reference, Hexarotor x"},
+    "hexa_x": {
+        "angles": (-90.0, 90.0, 30.0, -150.0, -30.0, 150.0),
+        "spins": ("cw", "ccw", "cw", "ccw", "ccw", "cw"),
+        "arm_length": 0.305,
+        "km": 0.02,
+        "source": "PX4 airframe reference, Hexarotor x",
+    },
     # Hexarotor with the PPNNPN spin pattern (numbered counter-clockwise from the front right):
     # every rotor but two has a same-spin neighbour, so its loss keeps a zero-moment hover
     # (Michieletto, Ryll, Franchi, IEEE T-RO 2018).
-    "hexa_ppnnpn": {"angles": (-30.0, 30.0, 90.0, 150.0, -150.0, -90.0),
-                    "spins": ("ccw", "ccw", "cw", "cw", "ccw", "cw"),
-                    "arm_length": 0.305, "km": 0.02,
-                    "source": "Michieletto et al., IEEE T-RO 2018 (PPNNPN star hexarotor)"},
+    "hexa_ppnnpn": {
+        "angles": (-30.0, 30.0, 90.0, 150.0, -150.0, -90.0),
+        "spins": ("ccw", "ccw", "cw", "cw", "ccw", "cw"),
+        "arm_length": 0.305,
+        "km": 0.02,
+        "source": "Michieletto et al., IEEE T-RO 2018 (PPNNPN star hexarotor)",
+    },
     # PX4 'Octorotor x': spins alternate around the frame.
-    "octa_x": {"angles": (-22.5, 157.5, 22.5, -157.5, -67.5, 112.5, 67.5, -112.5),
-               "spins": ("ccw", "ccw", "cw", "cw", "cw", "cw", "ccw", "ccw"),
-               "arm_length": 0.305, "km": 0.02, "source": "PX4 airframe reference, Octorotor x"},
+    "octa_x": {
+        "angles": (-22.5, 157.5, 22.5, -157.5, -67.5, 112.5, 67.5, -112.5),
+        "spins": ("ccw", "ccw", "cw", "cw", "cw", "cw", "ccw", "ccw"),
+        "arm_length": 0.305,
+        "km": 0.02,
+        "source": "PX4 airframe reference, Octorotor x",
+    },
 }
 
 
@@ -274,8 +311,11 @@ def preset(name, arm_length=None, km=None, thrust_min=None, thrust_max=None, tim
     arm = spec["arm_length"] if arm_length is None else _finite("arm_length", arm_length, 1e-6, 100.0)
     k = spec["km"] if km is None else _finite("torque_ratio", km, 0.0, 10.0)
     n = len(spec["angles"])
-    lo, hi, tc = (_per_rotor("thrust_min", thrust_min, n), _per_rotor("thrust_max", thrust_max, n),
-                  _per_rotor("time_constant", time_constant, n))
+    lo, hi, tc = (
+        _per_rotor("thrust_min", thrust_min, n),
+        _per_rotor("thrust_max", thrust_max, n),
+        _per_rotor("time_constant", time_constant, n),
+    )
     rotors = []
     for i, (angle, spin) in enumerate(zip(spec["angles"], spec["spins"])):
         a = math.radians(angle)
@@ -289,8 +329,7 @@ def preset(name, arm_length=None, km=None, thrust_min=None, thrust_max=None, tim
     return g
 
 
-def custom(positions, directions=None, km=None, axes=None, thrust_min=None, thrust_max=None,
-           time_constant=0.0):
+def custom(positions, directions=None, km=None, axes=None, thrust_min=None, thrust_max=None, time_constant=0.0):
     """A geometry from per-rotor lists. ``directions`` ('cw'/'ccw') with a magnitude ``km`` (m), or
     ``km`` as a list of signed ratios. Limits and time constants: one value or one per rotor."""
     n = len(positions) if isinstance(positions, (list, tuple)) else 0
@@ -312,11 +351,15 @@ def custom(positions, directions=None, km=None, axes=None, thrust_min=None, thru
     elif isinstance(km, (list, tuple)):
         kms = per_rotor("km", km)
     else:
-        raise ParameterError("geometry: give 'directions' (cw/ccw) with a 'km' magnitude, or 'km' as a "
-                             "list of signed ratios")
+        raise ParameterError(
+            "geometry: give 'directions' (cw/ccw) with a 'km' magnitude, or 'km' as a list of signed ratios"
+        )
     axes = per_rotor("axes", axes) if axes is not None else [AXIS_Z] * n
-    lo, hi, tc = per_rotor("thrust_min", thrust_min), per_rotor("thrust_max", thrust_max), \
-        per_rotor("time_constant", time_constant)
+    lo, hi, tc = (
+        per_rotor("thrust_min", thrust_min),
+        per_rotor("thrust_max", thrust_max),
+        per_rotor("time_constant", time_constant),
+    )
     rotors = []
     for i in range(n):
         try:

@@ -9,8 +9,7 @@ import math
 from .frames import wrap_angle
 
 CHANNELS = ("z", "roll", "pitch", "yaw")
-_COLS = {"z": ("z", "z_ref"), "roll": ("roll", "roll_ref"), "pitch": ("pitch", "pitch_ref"),
-         "yaw": ("yaw", "yaw_ref")}
+_COLS = {"z": ("z", "z_ref"), "roll": ("roll", "roll_ref"), "pitch": ("pitch", "pitch_ref"), "yaw": ("yaw", "yaw_ref")}
 
 
 def _scale(ch):
@@ -29,12 +28,26 @@ def channel_errors(trace, ch):
     return [k * wrap_angle(rv - av) for av, rv in zip(trace[a], trace[r])]
 
 
-def compute_metrics(trace, *, criterion_altitude, criterion_angle_deg, fraction=0.05,
-                    fault_time=None, diverged=False, divergence_reason=None):
+def compute_metrics(
+    trace,
+    *,
+    criterion_altitude,
+    criterion_angle_deg,
+    fraction=0.05,
+    fault_time=None,
+    diverged=False,
+    divergence_reason=None,
+):
     """Metrics of a trace (a Trace or any mapping of column name -> sequence)."""
     t = list(trace["t"])
-    out = {"final_error": {}, "meets_5pct": {}, "overshoot": {}, "settling_time": {},
-           "rms_error": {}, "peak_error_after_fault": {}}
+    out = {
+        "final_error": {},
+        "meets_5pct": {},
+        "overshoot": {},
+        "settling_time": {},
+        "rms_error": {},
+        "peak_error_after_fault": {},
+    }
     bands = {"z": fraction * criterion_altitude}
     for ch in CHANNELS[1:]:
         bands[ch] = fraction * criterion_angle_deg
@@ -56,8 +69,9 @@ def compute_metrics(trace, *, criterion_altitude, criterion_angle_deg, fraction=
                     break
         out["settling_time"][ch] = settle
         finite = [x for x in e if math.isfinite(x)]
-        out["rms_error"][ch] = (_clean(math.sqrt(sum(x * x for x in finite) / len(finite)))
-                                if finite and not diverged else None)
+        out["rms_error"][ch] = (
+            _clean(math.sqrt(sum(x * x for x in finite) / len(finite))) if finite and not diverged else None
+        )
         if fault_time is not None:
             after = [abs(x) for ti, x in zip(t, e) if ti >= fault_time - 1e-12 and math.isfinite(x)]
             out["peak_error_after_fault"][ch] = max(after) if after else None
@@ -94,6 +108,11 @@ def altitude_step(trace):
     t10, t90 = first(0.1), first(0.9)
     i_peak = max(range(len(z)), key=z.__getitem__)
     after = z[i_peak:]
-    return {"reference": r, "rise_time": None if t10 is None or t90 is None else t90 - t10,
-            "peak": z[i_peak], "peak_time": t[i_peak], "lowest_after_peak": min(after),
-            "steady_state_error_pct": 100.0 * (r - z[-1]) / r}
+    return {
+        "reference": r,
+        "rise_time": None if t10 is None or t90 is None else t90 - t10,
+        "peak": z[i_peak],
+        "peak_time": t[i_peak],
+        "lowest_after_peak": min(after),
+        "steady_state_error_pct": 100.0 * (r - z[-1]) / r,
+    }

@@ -53,8 +53,14 @@ class PlantState:
     rates_kind: str = "euler"
 
     @classmethod
-    def initial(cls, position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
-                euler_rates=(0.0, 0.0, 0.0), model="simplified"):
+    def initial(
+        cls,
+        position=(0.0, 0.0, 0.0),
+        velocity=(0.0, 0.0, 0.0),
+        attitude=(0.0, 0.0, 0.0),
+        euler_rates=(0.0, 0.0, 0.0),
+        model="simplified",
+    ):
         """From initial conditions; ``euler_rates`` are Euler angle rates (rad/s), stored as body
         rates when the model keeps those."""
         kind = RATES_KIND[model]
@@ -93,13 +99,20 @@ class Dynamics:
     is built when the uncertainty changes, which is rare).
     """
 
-    def __init__(self, params: VehicleParams, model="simplified", mass_scale=1.0,
-                 inertia_scale=1.0, uncertainty_reading="physical"):
+    def __init__(
+        self,
+        params: VehicleParams,
+        model="simplified",
+        mass_scale=1.0,
+        inertia_scale=1.0,
+        uncertainty_reading="physical",
+    ):
         if model not in MODELS:
             raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
         if uncertainty_reading not in UNCERTAINTY_READINGS:
-            raise ValueError(f"uncertainty_reading must be one of {', '.join(UNCERTAINTY_READINGS)}, "
-                             f"got {uncertainty_reading!r}")
+            raise ValueError(
+                f"uncertainty_reading must be one of {', '.join(UNCERTAINTY_READINGS)}, got {uncertainty_reading!r}"
+            )
         self.params = params
         self.model = model
         jx, jy, jz = params.inertia

@@ -51,14 +51,16 @@ class VehicleParams:
         inertia = tuple(self.inertia)
         if len(inertia) != 3:
             raise ParameterError(f"inertia: expected 3 values (Jx, Jy, Jz), got {len(inertia)}")
-        object.__setattr__(self, "inertia", tuple(
-            check_finite(f"inertia[{i}]", j, 0.0, 1e4, low_open=True) for i, j in enumerate(inertia)))
+        object.__setattr__(
+            self,
+            "inertia",
+            tuple(check_finite(f"inertia[{i}]", j, 0.0, 1e4, low_open=True) for i, j in enumerate(inertia)),
+        )
         object.__setattr__(self, "gravity", check_finite("gravity", self.gravity, 0.0, 100.0))
         drag = tuple(self.drag)
         if len(drag) != 6:
             raise ParameterError(f"drag: expected 6 values (kd1..kd6), got {len(drag)}")
-        object.__setattr__(self, "drag", tuple(
-            check_finite(f"drag[{i}]", d, 0.0, 1e4) for i, d in enumerate(drag)))
+        object.__setattr__(self, "drag", tuple(check_finite(f"drag[{i}]", d, 0.0, 1e4) for i, d in enumerate(drag)))
         if not isinstance(self.geometry, Geometry):
             raise ParameterError(f"geometry: expected a Geometry, got {type(self.geometry).__name__}")
 

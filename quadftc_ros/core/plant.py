@@ -23,8 +23,16 @@ class Plant:
                     (the Qball-X4, injected by the caller; it replaces limits and lag)
     """
 
-    def __init__(self, params, model="simplified", substeps=1, uncertainty_reading="physical",
-                 state=None, ground=False, powertrain=None):
+    def __init__(
+        self,
+        params,
+        model="simplified",
+        substeps=1,
+        uncertainty_reading="physical",
+        state=None,
+        ground=False,
+        powertrain=None,
+    ):
         if not isinstance(substeps, int) or isinstance(substeps, bool) or not 1 <= substeps <= 1000:
             raise ValueError(f"physics_substeps must be an integer in 1..1000, got {substeps!r}")
         self.params = params
@@ -53,8 +61,9 @@ class Plant:
 
     def set_fault(self, fault: FaultState):
         if (fault.mass_scale, fault.inertia_scale) != (self.fault.mass_scale, self.fault.inertia_scale):
-            self._dyn = Dynamics(self.params, self.model, fault.mass_scale, fault.inertia_scale,
-                                 self.uncertainty_reading)
+            self._dyn = Dynamics(
+                self.params, self.model, fault.mass_scale, fault.inertia_scale, self.uncertainty_reading
+            )
         self.fault = fault
 
     def limit(self, commands):

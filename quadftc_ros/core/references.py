@@ -24,8 +24,10 @@ class ThesisReference:
         self.rate = check_finite("reference.altitude.rate", altitude_rate, -100.0, 100.0)
         if len(attitude_deg) != 3:
             raise ValueError("reference.attitude_deg: expected 3 angles (roll, pitch, yaw)")
-        self.attitude = tuple(math.radians(check_finite(f"reference.attitude_deg[{i}]", a, -89.0, 89.0))
-                              for i, a in enumerate(attitude_deg))
+        self.attitude = tuple(
+            math.radians(check_finite(f"reference.attitude_deg[{i}]", a, -89.0, 89.0))
+            for i, a in enumerate(attitude_deg)
+        )
 
     def __call__(self, t):
         return Reference((self.z0 + self.rate * t, *self.attitude), (self.rate, 0.0, 0.0, 0.0))

@@ -23,9 +23,11 @@ def settings_of(scenario, engine):
         "rotors": geo.count,
         "thrust_limits": [list(lo), list(hi)],
         "events": [e.to_dict() for e in scenario.schedule.events],
-        "criterion": {"altitude": scenario.criterion_altitude,
-                      "angle_deg": scenario.criterion_angle_deg,
-                      "fraction": scenario.criterion_fraction},
+        "criterion": {
+            "altitude": scenario.criterion_altitude,
+            "angle_deg": scenario.criterion_angle_deg,
+            "fraction": scenario.criterion_fraction,
+        },
     }
 
 
@@ -33,18 +35,24 @@ def trial_result(scenario, trace, engine, divergence, wall_time, fault_ns=None):
     """The trial JSON. ``divergence``: a DivergenceError or None; ``fault_ns``: first fault actually
     applied (default: the scenario's)."""
     fault = scenario.schedule.first_fault_ns if fault_ns is None else fault_ns
-    m = compute_metrics(trace, criterion_altitude=scenario.criterion_altitude,
-                        criterion_angle_deg=scenario.criterion_angle_deg,
-                        fraction=scenario.criterion_fraction,
-                        fault_time=None if fault is None else fault * 1e-9,
-                        diverged=divergence is not None,
-                        divergence_reason=None if divergence is None else divergence.reason)
+    m = compute_metrics(
+        trace,
+        criterion_altitude=scenario.criterion_altitude,
+        criterion_angle_deg=scenario.criterion_angle_deg,
+        fraction=scenario.criterion_fraction,
+        fault_time=None if fault is None else fault * 1e-9,
+        diverged=divergence is not None,
+        divergence_reason=None if divergence is None else divergence.reason,
+    )
     result = {"scenario": scenario.name}
     result.update(m)
     result["steps"] = max(0, len(trace) - 1)
     result["final_time"] = trace["t"][-1] if len(trace) else 0.0
-    result["final_estimates"] = (None if scenario.controller_type != "adaptive" or not len(trace)
-                                 else [trace[f"alpha{i}"][-1] for i in range(1, 5)])
+    result["final_estimates"] = (
+        None
+        if scenario.controller_type != "adaptive" or not len(trace)
+        else [trace[f"alpha{i}"][-1] for i in range(1, 5)]
+    )
     result["wall_time"] = wall_time
     result["settings"] = settings_of(scenario, engine)
     return result

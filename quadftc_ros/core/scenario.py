@@ -30,11 +30,23 @@ DEFAULTS = {
     "physics_substeps": 1,
     "model": "simplified",
     "uncertainty_reading": "physical",
-    "vehicle": {"mass": 0.612, "inertia": [0.0154, 0.0154, 0.0309], "gravity": 9.81, "drag": [0.0] * 6,
-                "geometry": "thesis_plus", "arm_length": None, "torque_ratio": None, "rotors": None},
+    "vehicle": {
+        "mass": 0.612,
+        "inertia": [0.0154, 0.0154, 0.0309],
+        "gravity": 9.81,
+        "drag": [0.0] * 6,
+        "geometry": "thesis_plus",
+        "arm_length": None,
+        "torque_ratio": None,
+        "rotors": None,
+    },
     "actuators": {"thrust_min": None, "thrust_max": None, "time_constant": 0.0},
-    "initial": {"position": [0.0, 0.0, 0.0], "velocity": [0.0, 0.0, 0.0],
-                "attitude_deg": [30.0, 30.0, 30.0], "rates_deg": [0.0, 0.0, 0.0]},
+    "initial": {
+        "position": [0.0, 0.0, 0.0],
+        "velocity": [0.0, 0.0, 0.0],
+        "attitude_deg": [30.0, 30.0, 30.0],
+        "rates_deg": [0.0, 0.0, 0.0],
+    },
     "reference": {"altitude_initial": 1.0, "altitude_rate": 0.1, "attitude_deg": [10.0, 10.0, 10.0]},
     "controller": {"type": "lyapunov"},
     "events": [],
@@ -55,6 +67,7 @@ SECTIONS = {}
 def register_section(name, parse):
     SECTIONS[name] = parse
 
+
 CONTROLLER_KEYS = {
     "lyapunov": {"type", "ka", "kb"},
     "adaptive": {"type", "c1", "c2", "gamma", "alpha_initial", "alpha_min", "alpha_max"},
@@ -73,6 +86,7 @@ def scenario_dirs():
     dirs.append(Path(sys.prefix) / "share" / "quadftc_ros" / "config" / "scenarios")
     try:  # a colcon install or a full ROS environment
         from ament_index_python.packages import get_package_share_directory
+
         dirs.append(Path(get_package_share_directory("quadftc_ros")) / "config" / "scenarios")
     except Exception:  # noqa: BLE001 - ament index absent or package not registered
         pass
@@ -109,8 +123,7 @@ def _merge(defaults, data, source, prefix=""):
         if prefix + str(key) in RENAMED:
             raise ScenarioError(source, prefix + str(key), f"renamed: use {RENAMED[prefix + str(key)]}")
         if key not in defaults:
-            raise ScenarioError(source, prefix + str(key),
-                                f"unknown key (allowed: {', '.join(sorted(defaults))})")
+            raise ScenarioError(source, prefix + str(key), f"unknown key (allowed: {', '.join(sorted(defaults))})")
         if isinstance(defaults[key], dict) and key not in ("controller",) and isinstance(value, dict):
             out[key] = _merge(defaults[key], value, source, prefix + key + ".")
         else:
@@ -196,18 +209,25 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     if d["model"] not in MODELS:
         raise ScenarioError(source, "model", f"expected one of {', '.join(MODELS)}, got {d['model']!r}")
     if d["uncertainty_reading"] not in UNCERTAINTY_READINGS:
-        raise ScenarioError(source, "uncertainty_reading",
-                            f"expected one of {', '.join(UNCERTAINTY_READINGS)}, got {d['uncertainty_reading']!r}")
+        raise ScenarioError(
+            source,
+            "uncertainty_reading",
+            f"expected one of {', '.join(UNCERTAINTY_READINGS)}, got {d['uncertainty_reading']!r}",
+        )
     vehicle = vehicle_from_sections(source, d["vehicle"], d["actuators"])
     i = d["initial"]
     att = _vec(source, "initial.attitude_deg", i["attitude_deg"], 3)
     if any(abs(x) > ATTITUDE_MAX_DEG for x in att):
-        raise ScenarioError(source, "initial.attitude_deg",
-                            f"angles must be within [-{ATTITUDE_MAX_DEG}, {ATTITUDE_MAX_DEG}] deg, got {list(att)}")
+        raise ScenarioError(
+            source,
+            "initial.attitude_deg",
+            f"angles must be within [-{ATTITUDE_MAX_DEG}, {ATTITUDE_MAX_DEG}] deg, got {list(att)}",
+        )
     r = d["reference"]
     try:
-        reference = ThesisReference(r["altitude_initial"], r["altitude_rate"],
-                                    _vec(source, "reference.attitude_deg", r["attitude_deg"], 3))
+        reference = ThesisReference(
+            r["altitude_initial"], r["altitude_rate"], _vec(source, "reference.attitude_deg", r["attitude_deg"], 3)
+        )
     except (ValueError, ParameterError) as exc:
         raise ScenarioError(source, "reference", str(exc)) from None
     c = d["controller"]
@@ -215,8 +235,11 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         raise ScenarioError(source, "controller.type", f"expected one of {', '.join(CONTROLLER_TYPES)}")
     bad = sorted(set(c) - CONTROLLER_KEYS[c["type"]])
     if bad:
-        raise ScenarioError(source, f"controller.{bad[0]}",
-                            f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})")
+        raise ScenarioError(
+            source,
+            f"controller.{bad[0]}",
+            f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
+        )
     args = {k: val for k, val in c.items() if k != "type"}
     try:
         gains = LyapunovGains(**args) if c["type"] == "lyapunov" else AdaptiveGains(**args)
@@ -228,9 +251,16 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         raise ScenarioError(source, "events", str(exc)) from None
     cr = d["criterion"]
     final_ref = reference(duration).value
-    crit_alt = abs(final_ref[0]) if cr["altitude"] is None else _number(source, "criterion.altitude", cr["altitude"], 1e-9, 1e6)
-    crit_ang = (max(abs(math.degrees(x)) for x in final_ref[1:]) if cr["angle_deg"] is None
-                else _number(source, "criterion.angle_deg", cr["angle_deg"], 1e-9, 180.0))
+    crit_alt = (
+        abs(final_ref[0])
+        if cr["altitude"] is None
+        else _number(source, "criterion.altitude", cr["altitude"], 1e-9, 1e6)
+    )
+    crit_ang = (
+        max(abs(math.degrees(x)) for x in final_ref[1:])
+        if cr["angle_deg"] is None
+        else _number(source, "criterion.angle_deg", cr["angle_deg"], 1e-9, 180.0)
+    )
     frac = _number(source, "criterion.fraction", cr["fraction"], 1e-9, 1.0)
     if not isinstance(d["ground"], bool):
         raise ScenarioError(source, "ground", f"expected true or false, got {d['ground']!r}")
@@ -245,16 +275,32 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             raise ScenarioError(source, "thesis", f"expected a mapping with keys {', '.join(sorted(THESIS_KEYS))}")
     d["name"] = name
     return Scenario(
-        name=name, source=str(source), description=str(d["description"]), chapter=d["chapter"],
-        duration=duration, control_rate=rate, physics_substeps=substeps, model=d["model"],
-        uncertainty_reading=d["uncertainty_reading"], vehicle=vehicle,
+        name=name,
+        source=str(source),
+        description=str(d["description"]),
+        chapter=d["chapter"],
+        duration=duration,
+        control_rate=rate,
+        physics_substeps=substeps,
+        model=d["model"],
+        uncertainty_reading=d["uncertainty_reading"],
+        vehicle=vehicle,
         initial_position=_vec(source, "initial.position", i["position"], 3),
         initial_velocity=_vec(source, "initial.velocity", i["velocity"], 3),
         initial_attitude=tuple(math.radians(x) for x in att),
         initial_rates=tuple(math.radians(x) for x in _vec(source, "initial.rates_deg", i["rates_deg"], 3)),
-        reference=reference, controller_type=c["type"], gains=gains, schedule=schedule,
-        criterion_altitude=crit_alt, criterion_angle_deg=crit_ang or 1.0, criterion_fraction=frac,
-        ground=d["ground"], qball=qball, thesis=thesis, raw=d)
+        reference=reference,
+        controller_type=c["type"],
+        gains=gains,
+        schedule=schedule,
+        criterion_altitude=crit_alt,
+        criterion_angle_deg=crit_ang or 1.0,
+        criterion_fraction=frac,
+        ground=d["ground"],
+        qball=qball,
+        thesis=thesis,
+        raw=d,
+    )
 
 
 def _limits(source, key, value, n):
@@ -274,16 +320,23 @@ def vehicle_from_sections(source, vehicle, actuators):
     a = _merge(DEFAULTS["actuators"], actuators, source, "actuators.")
     name = v["geometry"]
     if not isinstance(name, str) or (name not in PRESETS and name != "custom"):
-        raise ScenarioError(source, "vehicle.geometry", f"expected a preset ({', '.join(PRESETS)}) or 'custom', "
-                                                        f"got {name!r}")
+        raise ScenarioError(
+            source, "vehicle.geometry", f"expected a preset ({', '.join(PRESETS)}) or 'custom', got {name!r}"
+        )
     rotors = v["rotors"]
     if name == "custom":
         if not isinstance(rotors, dict) or set(rotors) - ROTOR_KEYS or "positions" not in rotors:
-            raise ScenarioError(source, "vehicle.rotors", "a custom geometry needs a mapping with 'positions' and "
-                                                          "'directions' (cw/ccw) or signed 'km' (keys: "
-                                                          f"{', '.join(sorted(ROTOR_KEYS))})")
+            raise ScenarioError(
+                source,
+                "vehicle.rotors",
+                "a custom geometry needs a mapping with 'positions' and "
+                "'directions' (cw/ccw) or signed 'km' (keys: "
+                f"{', '.join(sorted(ROTOR_KEYS))})",
+            )
         if v["arm_length"] is not None:
-            raise ScenarioError(source, "vehicle.arm_length", "a custom geometry takes rotor positions, not an arm length")
+            raise ScenarioError(
+                source, "vehicle.arm_length", "a custom geometry takes rotor positions, not an arm length"
+            )
         n = len(rotors["positions"]) if isinstance(rotors["positions"], list) else 0
     else:
         if rotors is not None:
@@ -301,8 +354,13 @@ def vehicle_from_sections(source, vehicle, actuators):
     except ParameterError as exc:
         raise ScenarioError(source, "vehicle" if name == "custom" else "actuators", str(exc)) from None
     try:
-        return VehicleParams(mass=v["mass"], inertia=_vec(source, "vehicle.inertia", v["inertia"], 3),
-                             gravity=v["gravity"], drag=_vec(source, "vehicle.drag", v["drag"], 6), geometry=geometry)
+        return VehicleParams(
+            mass=v["mass"],
+            inertia=_vec(source, "vehicle.inertia", v["inertia"], 3),
+            gravity=v["gravity"],
+            drag=_vec(source, "vehicle.drag", v["drag"], 6),
+            geometry=geometry,
+        )
     except ParameterError as exc:
         raise ScenarioError(source, "vehicle", str(exc)) from None
 

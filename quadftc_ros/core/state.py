@@ -3,8 +3,7 @@
 import math
 from dataclasses import dataclass
 
-from .frames import (body_to_world, canonical_euler, euler_rates_from_body_rates, is_canonical,
-                     quaternion_to_euler)
+from .frames import body_to_world, canonical_euler, euler_rates_from_body_rates, is_canonical, quaternion_to_euler
 
 
 @dataclass(frozen=True)
@@ -46,9 +45,24 @@ class VehicleState:
         p = msg.pose.pose
         o = p.orientation
         tw = msg.twist.twist
-        if require_finite and not all(math.isfinite(v) for v in (
-                p.position.x, p.position.y, p.position.z, o.x, o.y, o.z, o.w, tw.linear.x, tw.linear.y,
-                tw.linear.z, tw.angular.x, tw.angular.y, tw.angular.z)):
+        if require_finite and not all(
+            math.isfinite(v)
+            for v in (
+                p.position.x,
+                p.position.y,
+                p.position.z,
+                o.x,
+                o.y,
+                o.z,
+                o.w,
+                tw.linear.x,
+                tw.linear.y,
+                tw.linear.z,
+                tw.angular.x,
+                tw.angular.y,
+                tw.angular.z,
+            )
+        ):
             raise ValueError("odometry holds a non-finite value")
         roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
         vel = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)

@@ -9,15 +9,32 @@ NAN4 = (NAN,) * 4
 # follow (see Trace.units)
 FIXED = {
     "t": "s",
-    "x": "m", "y": "m", "z": "m",
-    "vx": "m/s", "vy": "m/s", "vz": "m/s",
-    "roll": "rad", "pitch": "rad", "yaw": "rad",
-    "droll": "rad/s", "dpitch": "rad/s", "dyaw": "rad/s",
-    "z_ref": "m", "roll_ref": "rad", "pitch_ref": "rad", "yaw_ref": "rad",
+    "x": "m",
+    "y": "m",
+    "z": "m",
+    "vx": "m/s",
+    "vy": "m/s",
+    "vz": "m/s",
+    "roll": "rad",
+    "pitch": "rad",
+    "yaw": "rad",
+    "droll": "rad/s",
+    "dpitch": "rad/s",
+    "dyaw": "rad/s",
+    "z_ref": "m",
+    "roll_ref": "rad",
+    "pitch_ref": "rad",
+    "yaw_ref": "rad",
     # the controller's wrench: total thrust along body z and the body moments it asked for
-    "thrust": "N", "mx": "N m", "my": "N m", "mz": "N m",
+    "thrust": "N",
+    "mx": "N m",
+    "my": "N m",
+    "mz": "N m",
     "lyapunov": "1",
-    "alpha1": "1", "alpha2": "1", "alpha3": "1", "alpha4": "1",
+    "alpha1": "1",
+    "alpha2": "1",
+    "alpha3": "1",
+    "alpha4": "1",
     # Qball-X4 (NaN otherwise): measured battery voltage
     "voltage": "V",
 }
@@ -54,17 +71,24 @@ class Trace:
     def __getitem__(self, name):
         return self.columns[name]
 
-    def append(self, t, state, reference, wrench, thrust, rotor_eff, lyapunov, estimates,
-               voltage=NAN, pwm=None, beq=None):
+    def append(
+        self, t, state, reference, wrench, thrust, rotor_eff, lyapunov, estimates, voltage=NAN, pwm=None, beq=None
+    ):
         """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
         (z, roll, pitch, yaw) values it tracked, ``wrench`` (thrust N, mx, my, mz N m)."""
         c = self.columns
         c["t"].append(t)
         for name, v in zip(_STATE, (*state.position, *state.velocity, *state.euler, *state.euler_rates)):
             c[name].append(v)
-        for names, values in ((_REF, reference), (_WRENCH, wrench), (self._f, thrust), (self._b, rotor_eff),
-                              (_ALPHA, estimates if estimates is not None else NAN4),
-                              (self._pwm, pwm or self._nan_rotors), (self._beq, beq or self._nan_rotors)):
+        for names, values in (
+            (_REF, reference),
+            (_WRENCH, wrench),
+            (self._f, thrust),
+            (self._b, rotor_eff),
+            (_ALPHA, estimates if estimates is not None else NAN4),
+            (self._pwm, pwm or self._nan_rotors),
+            (self._beq, beq or self._nan_rotors),
+        ):
             for name, v in zip(names, values):
                 c[name].append(v)
         c["lyapunov"].append(lyapunov)

@@ -13,19 +13,39 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 # Reliable keep-last on the publisher side drops samples a slow subscriber has not acknowledged
 # once the history is full; 10,000 is 10 s of a 1 kHz loop, so the recorder never loses any.
-RELIABLE = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+RELIABLE = QoSProfile(
+    depth=10000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
+LATCHED = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # Commands arrive in bursts (scripts, fuzzers); keep enough that none is dropped unanswered.
-COMMANDS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+COMMANDS = QoSProfile(
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # The recorder must not lose a message even when it falls behind a fast lockstep loop.
-RECORDING = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+RECORDING = QoSProfile(
+    depth=100000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
-LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR,
-          "stale": DiagnosticStatus.STALE}
+LEVELS = {
+    "ok": DiagnosticStatus.OK,
+    "warn": DiagnosticStatus.WARN,
+    "error": DiagnosticStatus.ERROR,
+    "stale": DiagnosticStatus.STALE,
+}
 
 
 def ns_to_stamp(t_ns, msg_time):
@@ -38,16 +58,18 @@ def stamp_to_ns(stamp):
 
 
 def descriptor(spec):
-    d = ParameterDescriptor(description=f"{spec.description}" + (f" [{spec.units}]" if spec.units else ""),
-                            read_only=spec.read_only)
+    d = ParameterDescriptor(
+        description=f"{spec.description}" + (f" [{spec.units}]" if spec.units else ""), read_only=spec.read_only
+    )
     if spec.choices:
         d.additional_constraints = "one of: " + ", ".join(spec.choices)
     if spec.low is not None and spec.high is not None:
         if spec.kind == "int":
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
         elif spec.kind == "double":
-            d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high),
-                                                         step=0.0)]
+            d.floating_point_range = [
+                FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
+            ]
         else:
             d.additional_constraints = f"each value in [{spec.low}, {spec.high}]"
     return d
@@ -121,8 +143,9 @@ class Diagnostics:
             ns_to_stamp(stamp_ns, arr.header.stamp)
         else:
             arr.header.stamp = self.node.get_clock().now().to_msg()
-        st = DiagnosticStatus(level=LEVELS[level], name=f"quadftc: {self.name}", message=message,
-                              hardware_id="quadftc_sim")
+        st = DiagnosticStatus(
+            level=LEVELS[level], name=f"quadftc: {self.name}", message=message, hardware_id="quadftc_sim"
+        )
         st.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
         arr.status = [st]
         self.pub.publish(arr)
@@ -132,6 +155,7 @@ def make_executor(context=None):
     """rclpy.experimental.EventsExecutor when available (several times faster), else the default."""
     try:
         from rclpy.experimental import EventsExecutor
+
         return EventsExecutor(context=context)
     except Exception:  # noqa: BLE001 - older rclpy or a build without it
         return SingleThreadedExecutor(context=context)

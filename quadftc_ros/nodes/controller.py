@@ -21,22 +21,29 @@ from ..core.engine import rotor_commands
 from ..core.references import ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
-from .conversions import (labelled_array, pose_from_reference, reference_from_pose, rotor_message,
-                          state_from_odometry, wrench_message)
+from .conversions import (
+    labelled_array,
+    pose_from_reference,
+    reference_from_pose,
+    rotor_message,
+    state_from_odometry,
+    wrench_message,
+)
 from .specs import CONTROLLER, build_vehicle
 
 
 def _gains(kind, p):
     if kind == "lyapunov":
-        return LyapunovGains(ka=[p[f"lyapunov.ka_{c}"] for c in CHANNELS],
-                             kb=[p[f"lyapunov.kb_{c}"] for c in CHANNELS])
+        return LyapunovGains(ka=[p[f"lyapunov.ka_{c}"] for c in CHANNELS], kb=[p[f"lyapunov.kb_{c}"] for c in CHANNELS])
     proj = p["adaptive.projection"]
-    return AdaptiveGains(c1=[p[f"adaptive.c1_{c}"] for c in CHANNELS],
-                         c2=[p[f"adaptive.c2_{c}"] for c in CHANNELS],
-                         gamma=[p[f"adaptive.gamma_{c}"] for c in CHANNELS],
-                         alpha_initial=[p[f"adaptive.alpha_initial_{c}"] for c in CHANNELS],
-                         alpha_min=p["adaptive.alpha_min"] if proj else None,
-                         alpha_max=p["adaptive.alpha_max"] if proj else None)
+    return AdaptiveGains(
+        c1=[p[f"adaptive.c1_{c}"] for c in CHANNELS],
+        c2=[p[f"adaptive.c2_{c}"] for c in CHANNELS],
+        gamma=[p[f"adaptive.gamma_{c}"] for c in CHANNELS],
+        alpha_initial=[p[f"adaptive.alpha_initial_{c}"] for c in CHANNELS],
+        alpha_min=p["adaptive.alpha_min"] if proj else None,
+        alpha_max=p["adaptive.alpha_max"] if proj else None,
+    )
 
 
 def _check(p):
@@ -64,8 +71,9 @@ class ControllerNode(Node):
         self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
         self.pub_v = self.create_publisher(Float64, T.LYAPUNOV, RELIABLE)
         self.pub_ref = self.create_publisher(PoseStamped, T.REFERENCE_ACTIVE, RELIABLE)
-        self.pub_est = (self.create_publisher(Float64MultiArray, T.ESTIMATES, RELIABLE)
-                        if self.kind == "adaptive" else None)
+        self.pub_est = (
+            self.create_publisher(Float64MultiArray, T.ESTIMATES, RELIABLE) if self.kind == "adaptive" else None
+        )
         self.diag = Diagnostics(self, "controller")
         self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
         self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
@@ -82,8 +90,9 @@ class ControllerNode(Node):
         self.create_timer(0.2, self._watch)
 
     def _build_reference(self, p):
-        self.reference = ThesisReference(p["reference.altitude_initial"], p["reference.altitude_rate"],
-                                         p["reference.attitude_deg"])
+        self.reference = ThesisReference(
+            p["reference.altitude_initial"], p["reference.altitude_rate"], p["reference.attitude_deg"]
+        )
         self.reference_mode = p["reference_mode"]
 
     def _on_change(self, changed):
@@ -102,8 +111,10 @@ class ControllerNode(Node):
             self.get_logger().warning(f"ignored {T.VEHICLE}: not a geometry description")
             return
         if n != self.geometry.count:
-            self._mismatch = (f"the plant has {n} rotors, this controller's geometry '{self.geometry.name}' has "
-                              f"{self.geometry.count}: no commands sent (set vehicle.geometry to match)")
+            self._mismatch = (
+                f"the plant has {n} rotors, this controller's geometry '{self.geometry.name}' has "
+                f"{self.geometry.count}: no commands sent (set vehicle.geometry to match)"
+            )
             self.get_logger().error(self._mismatch)
             self.diag.publish("error", self._mismatch)
         else:
@@ -121,8 +132,9 @@ class ControllerNode(Node):
         if not self._outputs_ready:
             n = self._min_recorders
             pubs = [self.pub_u, self.pub_v, self.pub_ref] + ([self.pub_est] if self.pub_est else [])
-            self._outputs_ready = (self.pub_cmd.get_subscription_count() >= 1 + n
-                                   and all(p.get_subscription_count() >= n for p in pubs))
+            self._outputs_ready = self.pub_cmd.get_subscription_count() >= 1 + n and all(
+                p.get_subscription_count() >= n for p in pubs
+            )
         return self._outputs_ready
 
     def _on_state(self, msg):

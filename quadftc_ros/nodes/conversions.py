@@ -99,6 +99,7 @@ def reference_from_pose(msg):
 def battery_message(t_ns, powertrain, msg=None):
     """sensor_msgs/BatteryState of the Qball battery: measured voltage (V), current (A), charge."""
     from sensor_msgs.msg import BatteryState
+
     msg = msg or BatteryState()
     b = powertrain.battery
     p = b.params
@@ -128,8 +129,11 @@ def schedule_message(timeline):
     msg = Float64MultiArray()
     msg.layout.dim = [
         MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * cols),
-        MultiArrayDimension(label="t_ns," + ",".join(f"b{i + 1}" for i in range(n)) + ",c1,c2,c3,c4,mass_scale,"
-                            "inertia_scale", size=cols, stride=cols),
+        MultiArrayDimension(
+            label="t_ns," + ",".join(f"b{i + 1}" for i in range(n)) + ",c1,c2,c3,c4,mass_scale,inertia_scale",
+            size=cols,
+            stride=cols,
+        ),
     ]
     msg.data = timeline_to_rows(timeline)
     return msg

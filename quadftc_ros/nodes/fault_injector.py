@@ -34,8 +34,10 @@ class FaultInjectorNode(Node):
                 scenario = load_scenario(p["scenario"])
                 n = p["rotors"] or scenario.vehicle.geometry.count
                 if n != scenario.vehicle.geometry.count:
-                    raise ValueError(f"parameter rotors ({n}) differs from the scenario's geometry "
-                                     f"({scenario.vehicle.geometry.count} rotors)")
+                    raise ValueError(
+                        f"parameter rotors ({n}) differs from the scenario's geometry "
+                        f"({scenario.vehicle.geometry.count} rotors)"
+                    )
                 events.extend(scenario.schedule.events)
             if p["events"]:
                 extra = yaml.safe_load(p["events"])
@@ -69,14 +71,21 @@ class FaultInjectorNode(Node):
         self.cursor.advance(self.now_ns)
         if self.cursor.changed:
             self._publish_effectiveness()
-            self.diag.publish("warn" if not self.cursor.state.nominal else "ok",
-                              "fault state changed", self._state_values(), stamp_ns=self.now_ns)
+            self.diag.publish(
+                "warn" if not self.cursor.state.nominal else "ok",
+                "fault state changed",
+                self._state_values(),
+                stamp_ns=self.now_ns,
+            )
 
     def _state_values(self):
         s = self.cursor.state
-        return {"rotor_effectiveness": list(s.rotor_effectiveness),
-                "channel_effectiveness": list(s.channel_effectiveness),
-                "mass_scale": s.mass_scale, "inertia_scale": s.inertia_scale}
+        return {
+            "rotor_effectiveness": list(s.rotor_effectiveness),
+            "channel_effectiveness": list(s.channel_effectiveness),
+            "mass_scale": s.mass_scale,
+            "inertia_scale": s.inertia_scale,
+        }
 
     def _on_command(self, msg):
         text = msg.data
@@ -96,24 +105,39 @@ class FaultInjectorNode(Node):
         info = {"accepted": True, "reason": "", "command": event.to_dict(), "time": event.time}
         self.pub_result.publish(String(data=json.dumps(info)))
         self.get_logger().info(f"fault command accepted: {event.to_dict()}")
-        self.diag.publish("ok", "fault command accepted", {"command": json.dumps(event.to_dict())},
-                          stamp_ns=self.now_ns)
+        self.diag.publish(
+            "ok", "fault command accepted", {"command": json.dumps(event.to_dict())}, stamp_ns=self.now_ns
+        )
 
     def _refuse(self, text, reason):
         self.refused += 1
         self.last_refusal = reason
         self.get_logger().warning(f"refused fault command: {reason}")
-        self.pub_result.publish(String(data=json.dumps(
-            {"accepted": False, "reason": reason, "command": text[:200], "time": self.now_ns * 1e-9})))
+        self.pub_result.publish(
+            String(
+                data=json.dumps(
+                    {"accepted": False, "reason": reason, "command": text[:200], "time": self.now_ns * 1e-9}
+                )
+            )
+        )
         self.diag.publish("warn", f"refused fault command: {reason}", stamp_ns=self.now_ns)
 
     def _diagnostics_tick(self):
         values = self._state_values()
-        values.update({"accepted": self.accepted, "refused": self.refused, "last_refusal": self.last_refusal,
-                       "scheduled_events": len(self.schedule.events)})
-        self.diag.publish("ok" if self.cursor.state.nominal else "warn",
-                          "nominal" if self.cursor.state.nominal else "fault active", values,
-                          stamp_ns=self.now_ns)
+        values.update(
+            {
+                "accepted": self.accepted,
+                "refused": self.refused,
+                "last_refusal": self.last_refusal,
+                "scheduled_events": len(self.schedule.events),
+            }
+        )
+        self.diag.publish(
+            "ok" if self.cursor.state.nominal else "warn",
+            "nominal" if self.cursor.state.nominal else "fault active",
+            values,
+            stamp_ns=self.now_ns,
+        )
 
 
 def main(args=None):

@@ -24,7 +24,14 @@ from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
-from .conversions import battery_message, euler_message, odometry_from_state, rotor_message, rotor_values, timeline_from_message
+from .conversions import (
+    battery_message,
+    euler_message,
+    odometry_from_state,
+    rotor_message,
+    rotor_values,
+    timeline_from_message,
+)
 from .specs import PLANT, build_vehicle, group
 
 
@@ -55,8 +62,15 @@ class PlantNode(Node):
         powertrain = None
         if self.input == "pwm":
             powertrain = Powertrain(BatteryParams(**group(p, "battery.")), MotorParams(**group(p, "motor.")))
-        plant = Plant(vehicle, self.model, p["physics_substeps"], p["uncertainty_reading"], state=s,
-                      ground=p["ground"], powertrain=powertrain)
+        plant = Plant(
+            vehicle,
+            self.model,
+            p["physics_substeps"],
+            p["uncertainty_reading"],
+            state=s,
+            ground=p["ground"],
+            powertrain=powertrain,
+        )
         dt_ns = int(round(1e9 / p["control_rate"]))
         self.sim = SteppedPlant(plant, dt_ns)
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
@@ -72,16 +86,15 @@ class PlantNode(Node):
         self.pub_vehicle = self.create_publisher(String, T.VEHICLE, LATCHED)
         self.pub_vehicle.publish(String(data=json.dumps(vehicle.geometry.describe())))
         self.diag = Diagnostics(self, "plant")
-        self.pub_battery = (self.create_publisher(BatteryState, T.BATTERY, RELIABLE)
-                            if self.input == "pwm" else None)
-        self.create_subscription(JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD,
-                                 self._on_command, RELIABLE)
+        self.pub_battery = self.create_publisher(BatteryState, T.BATTERY, RELIABLE) if self.input == "pwm" else None
+        self.create_subscription(
+            JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD, self._on_command, RELIABLE
+        )
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
         self._recorders_ready = 0
         self._recorder_ns = 0  # newest state stamp the recorder reports having received
         # Read-only, so read once: this check runs every step (get_parameter is not cheap).
-        self._window_ns = (p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0
-                           else None)
+        self._window_ns = p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0 else None
         self._held = False
         self.create_subscription(String, T.RECORDER_READY, self._on_recorder_ready, LATCHED)
         self.create_subscription(Int64, T.RECORDER_PROGRESS, self._on_recorder_progress, RELIABLE)
@@ -96,8 +109,11 @@ class PlantNode(Node):
         self._running_wall = None
         self._failsafe_active = False
         self._clock_msg = Clock()
-        self._msgs = (Odometry(), Vector3Stamped(), rotor_message(0, (0.0,) * len(self.rotor_names),
-                                                                  self.rotor_names))  # reused every step
+        self._msgs = (
+            Odometry(),
+            Vector3Stamped(),
+            rotor_message(0, (0.0,) * len(self.rotor_names), self.rotor_names),
+        )  # reused every step
         self._battery_msg = BatteryState()
         self._status("waiting")
         if self.mode == "lockstep":
@@ -109,8 +125,7 @@ class PlantNode(Node):
     # -- publishing -------------------------------------------------------------------------
     def _status(self, phase, reason=None):
         self.phase = phase
-        info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns * 1e-9,
-                "t_ns": self.sim.t_ns}
+        info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns * 1e-9, "t_ns": self.sim.t_ns}
         if phase == "running":
             self._running_wall = time.monotonic()
         elif self._running_wall is not None:
@@ -150,8 +165,13 @@ class PlantNode(Node):
         try:
             values = rotor_values(msg, self.rotor_names)
         except ValueError as exc:
-            if (self.mode == "lockstep" and self.phase == "running" and t_ns == self.sim.t_ns
-                    and len(msg.effort) == len(self.rotor_names) and not all(map(math.isfinite, msg.effort))):
+            if (
+                self.mode == "lockstep"
+                and self.phase == "running"
+                and t_ns == self.sim.t_ns
+                and len(msg.effort) == len(self.rotor_names)
+                and not all(map(math.isfinite, msg.effort))
+            ):
                 self._finish("diverged", "non-finite control")
                 return
             self.get_logger().warning(f"ignored rotor command: {exc}")
@@ -205,11 +225,14 @@ class PlantNode(Node):
         now = time.monotonic()
         if self.phase == "waiting":
             rec = self.get_parameter("min_recorders").value
-            ready = (self.have_schedule and self._recorders_ready >= rec
-                     and self.pub_odom.get_subscription_count() >= 1 + rec
-                     and self.pub_thrust.get_subscription_count() >= rec
-                     and self.pub_status.get_subscription_count() >= rec
-                     and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec))
+            ready = (
+                self.have_schedule
+                and self._recorders_ready >= rec
+                and self.pub_odom.get_subscription_count() >= 1 + rec
+                and self.pub_thrust.get_subscription_count() >= rec
+                and self.pub_status.get_subscription_count() >= rec
+                and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec)
+            )
             if ready:
                 self._status("running")
                 self._publish_state()
@@ -217,8 +240,11 @@ class PlantNode(Node):
             elif now - self._started_wall > self.get_parameter("start_timeout").value:
                 what = "no state subscriber" if self.pub_odom.get_subscription_count() == 0 else "no fault schedule"
                 self._finish("failed", f"start timeout: {what}")
-        elif (self.phase == "running" and not self._held
-              and now - self._last_progress > self.get_parameter("resend_period").value):
+        elif (
+            self.phase == "running"
+            and not self._held
+            and now - self._last_progress > self.get_parameter("resend_period").value
+        ):
             self._publish_state()  # a command went missing (or the controller restarted): ask again
             self._last_progress = now
 
@@ -251,11 +277,17 @@ class PlantNode(Node):
 
     def _diagnostics_tick(self):
         level = "warn" if self._failsafe_active else "ok"
-        self.diag.publish(level, f"{self.phase}, mode {self.mode}",
-                          {"step": self.sim.step_index, "sim_time": self.sim.t_ns * 1e-9,
-                           "saturated": self.sim.plant.saturated,
-                           "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness)},
-                          stamp_ns=self.sim.t_ns)
+        self.diag.publish(
+            level,
+            f"{self.phase}, mode {self.mode}",
+            {
+                "step": self.sim.step_index,
+                "sim_time": self.sim.t_ns * 1e-9,
+                "saturated": self.sim.plant.saturated,
+                "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness),
+            },
+            stamp_ns=self.sim.t_ns,
+        )
 
 
 def main(args=None):

@@ -77,8 +77,7 @@ class QballMapperNode(Node):
     def _outputs_ready(self):
         if not self._ready:
             n = self._min_recorders
-            self._ready = (self.pub_pwm.get_subscription_count() >= 1 + n
-                           and self.pub_eq.get_subscription_count() >= n)
+            self._ready = self.pub_pwm.get_subscription_count() >= 1 + n and self.pub_eq.get_subscription_count() >= n
         return self._ready
 
     def _map(self, t_ns, thrust):

@@ -28,11 +28,22 @@ from .common import LATCHED, RECORDING, RELIABLE, ParameterTable, spin_nodes
 from .specs import RECORDER
 
 RECORDED = {
-    T.ODOM: Odometry, T.ROTOR_CMD: JointState, T.ROTOR_THRUST: JointState, T.VEHICLE: String,
-    T.CONTROL: WrenchStamped, T.REFERENCE_ACTIVE: PoseStamped, T.LYAPUNOV: Float64,
-    T.ESTIMATES: Float64MultiArray, T.FAULT_COMMAND: String, T.FAULT_RESULT: String,
-    T.FAULT_SCHEDULE: Float64MultiArray, T.EFFECTIVENESS: Float64MultiArray, T.TRIAL_STATUS: String,
-    T.DIAGNOSTICS: DiagnosticArray, T.BATTERY: BatteryState, T.ROTOR_PWM: JointState,
+    T.ODOM: Odometry,
+    T.ROTOR_CMD: JointState,
+    T.ROTOR_THRUST: JointState,
+    T.VEHICLE: String,
+    T.CONTROL: WrenchStamped,
+    T.REFERENCE_ACTIVE: PoseStamped,
+    T.LYAPUNOV: Float64,
+    T.ESTIMATES: Float64MultiArray,
+    T.FAULT_COMMAND: String,
+    T.FAULT_RESULT: String,
+    T.FAULT_SCHEDULE: Float64MultiArray,
+    T.EFFECTIVENESS: Float64MultiArray,
+    T.TRIAL_STATUS: String,
+    T.DIAGNOSTICS: DiagnosticArray,
+    T.BATTERY: BatteryState,
+    T.ROTOR_PWM: JointState,
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
 LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE}
@@ -63,6 +74,7 @@ class BagWriter:
     def __init__(self, path, storage="mcap"):
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
+
         self.path = Path(path)
         if self.path.exists():
             raise ValueError(f"bag folder {self.path} exists already")
@@ -78,7 +90,8 @@ class BagWriter:
         conn = self.connections.get(topic)
         if conn is None:
             conn = self.connections[topic] = self.writer.add_connection(
-                topic, typename, typestore=self.typestore, offered_qos_profiles=[_offered_qos(topic)])
+                topic, typename, typestore=self.typestore, offered_qos_profiles=[_offered_qos(topic)]
+            )
         self.writer.write(conn, int(t_ns), bytes(data))
         self.count += 1
 
@@ -154,6 +167,7 @@ class RecorderNode(Node):
                 self.assembler.feed(topic, deserialize_message(data, cls))
                 if topic == T.TRIAL_STATUS:
                     self._on_status()
+
         return on_message
 
     def _decode_deferred(self):
@@ -205,8 +219,14 @@ class RecorderNode(Node):
             diverged = st.get("state") == "diverged"
             if len(trace):
                 divergence = DivergenceError(st.get("reason")) if diverged else None
-                self.result = trial_result(self.scenario, trace, "ros", divergence,
-                                           time.perf_counter() - self._t0, self.assembler.first_fault_ns)
+                self.result = trial_result(
+                    self.scenario,
+                    trace,
+                    "ros",
+                    divergence,
+                    time.perf_counter() - self._t0,
+                    self.assembler.first_fault_ns,
+                )
                 self.result["loop_wall_time"] = st.get("wall_running")
         elif st.get("state") == "failed":
             self.result = {"error": st.get("reason", "trial failed")}
@@ -227,11 +247,20 @@ class RecorderNode(Node):
 def _offered_qos(topic):
     """The QoS the topic is published with, so `ros2 bag play` offers the same (latched stays latched)."""
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
     latched = topic in LATCHED_TOPICS
     zero = QosTime(0, 0)  # unspecified deadline, lifespan and lease: the rmw defaults
-    return Qos(QosHistory.KEEP_LAST, 1 if latched else 10000, QosReliability.RELIABLE,
-               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE, zero, zero,
-               QosLiveliness.AUTOMATIC, zero, False)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        1 if latched else 10000,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        zero,
+        zero,
+        QosLiveliness.AUTOMATIC,
+        zero,
+        False,
+    )
 
 
 def _peek_stamp(data):

@@ -88,42 +88,112 @@ def _vehicle(prefix_desc):
     v = THESIS_VEHICLE
     return [
         Param("vehicle.mass", v.mass, f"{prefix_desc} mass (Table 3-1)", "kg", 1e-6, 1e4, read_only=True),
-        Param("vehicle.inertia", list(v.inertia), f"{prefix_desc} inertias Jx, Jy, Jz", "kg m^2",
-              1e-9, 1e4, length=3, read_only=True),
+        Param(
+            "vehicle.inertia",
+            list(v.inertia),
+            f"{prefix_desc} inertias Jx, Jy, Jz",
+            "kg m^2",
+            1e-9,
+            1e4,
+            length=3,
+            read_only=True,
+        ),
         Param("vehicle.gravity", v.gravity, "gravitational acceleration g", "m/s^2", 0.0, 100.0, read_only=True),
-        Param("vehicle.geometry", "thesis_plus", "rotor geometry: a preset (README 'Bring your own vehicle') or "
-              "'custom' (vehicle.rotors.positions and .km)", choices=(*PRESETS, "custom"), read_only=True),
-        Param("vehicle.arm_length", 0.0, "preset: centre-to-rotor distance (0 = the preset's own)", "m", 0.0, 100.0,
-              read_only=True),
-        Param("vehicle.torque_ratio", 0.0, "preset: the rotors' |k_m/k_f|, yaw moment per newton of thrust "
-              "(0 = the preset's own; thesis_plus: l, as in Eq. 2-15)", "m", 0.0, 10.0, read_only=True),
-        Param("vehicle.rotors.positions", [0.0], "custom: x, y, z of each rotor in the body frame (FLU), "
-              "3 values per rotor", "m", -100.0, 100.0, read_only=True),
-        Param("vehicle.rotors.km", [0.0], "custom: signed k_m/k_f per rotor (> 0: spins clockwise seen from "
-              "above)", "m", -10.0, 10.0, read_only=True),
-        Param("actuators.thrust_limited", False, "limit each rotor's thrust to [thrust_min, thrust_max]",
-              read_only=True),
-        Param("actuators.thrust_min", [0.0], "lowest rotor thrust when limited: one value or one per rotor",
-              "N", -1e4, 1e4, read_only=True),
-        Param("actuators.thrust_max", [10.0], "highest rotor thrust when limited: one value or one per rotor",
-              "N", -1e4, 1e4, read_only=True),
-        Param("actuators.time_constant", [0.0], "first-order motor lag: one value or one per rotor (0 = none)",
-              "s", 0.0, 10.0, read_only=True),
+        Param(
+            "vehicle.geometry",
+            "thesis_plus",
+            "rotor geometry: a preset (README 'Bring your own vehicle') or 'custom' (vehicle.rotors.positions and .km)",
+            choices=(*PRESETS, "custom"),
+            read_only=True,
+        ),
+        Param(
+            "vehicle.arm_length",
+            0.0,
+            "preset: centre-to-rotor distance (0 = the preset's own)",
+            "m",
+            0.0,
+            100.0,
+            read_only=True,
+        ),
+        Param(
+            "vehicle.torque_ratio",
+            0.0,
+            "preset: the rotors' |k_m/k_f|, yaw moment per newton of thrust "
+            "(0 = the preset's own; thesis_plus: l, as in Eq. 2-15)",
+            "m",
+            0.0,
+            10.0,
+            read_only=True,
+        ),
+        Param(
+            "vehicle.rotors.positions",
+            [0.0],
+            "custom: x, y, z of each rotor in the body frame (FLU), 3 values per rotor",
+            "m",
+            -100.0,
+            100.0,
+            read_only=True,
+        ),
+        Param(
+            "vehicle.rotors.km",
+            [0.0],
+            "custom: signed k_m/k_f per rotor (> 0: spins clockwise seen from above)",
+            "m",
+            -10.0,
+            10.0,
+            read_only=True,
+        ),
+        Param(
+            "actuators.thrust_limited", False, "limit each rotor's thrust to [thrust_min, thrust_max]", read_only=True
+        ),
+        Param(
+            "actuators.thrust_min",
+            [0.0],
+            "lowest rotor thrust when limited: one value or one per rotor",
+            "N",
+            -1e4,
+            1e4,
+            read_only=True,
+        ),
+        Param(
+            "actuators.thrust_max",
+            [10.0],
+            "highest rotor thrust when limited: one value or one per rotor",
+            "N",
+            -1e4,
+            1e4,
+            read_only=True,
+        ),
+        Param(
+            "actuators.time_constant",
+            [0.0],
+            "first-order motor lag: one value or one per rotor (0 = none)",
+            "s",
+            0.0,
+            10.0,
+            read_only=True,
+        ),
     ]
 
 
 def vehicle_sections(values):
     """The 'vehicle' and 'actuators' scenario sections from a node's parameter values."""
-    v = {"mass": values["vehicle.mass"], "inertia": list(values["vehicle.inertia"]),
-         "gravity": values["vehicle.gravity"], "geometry": values["vehicle.geometry"]}
+    v = {
+        "mass": values["vehicle.mass"],
+        "inertia": list(values["vehicle.inertia"]),
+        "gravity": values["vehicle.gravity"],
+        "geometry": values["vehicle.geometry"],
+    }
     if "vehicle.drag" in values:
         v["drag"] = list(values["vehicle.drag"])
     if v["geometry"] == "custom":
         pos = list(values["vehicle.rotors.positions"])
         if len(pos) % 3:
             raise ValueError(f"vehicle.rotors.positions: expected 3 values per rotor, got {len(pos)}")
-        v["rotors"] = {"positions": [pos[i:i + 3] for i in range(0, len(pos), 3)],
-                       "km": list(values["vehicle.rotors.km"])}
+        v["rotors"] = {
+            "positions": [pos[i : i + 3] for i in range(0, len(pos), 3)],
+            "km": list(values["vehicle.rotors.km"]),
+        }
     else:
         v["arm_length"] = values["vehicle.arm_length"] or None
         v["torque_ratio"] = values["vehicle.torque_ratio"] or None
@@ -153,8 +223,13 @@ def vehicle_parameters(vehicle):
         out["vehicle.geometry"] = geo.name
         out["vehicle.arm_length"], out["vehicle.torque_ratio"] = geo.preset_args
     else:
-        out.update({"vehicle.geometry": "custom", "vehicle.rotors.positions": [x for r in geo.rotors for x in r.position],
-                    "vehicle.rotors.km": [r.km for r in geo.rotors]})
+        out.update(
+            {
+                "vehicle.geometry": "custom",
+                "vehicle.rotors.positions": [x for r in geo.rotors for x in r.position],
+                "vehicle.rotors.km": [r.km for r in geo.rotors],
+            }
+        )
     lo, hi = geo.thrust_limits()
     out["actuators.thrust_limited"] = geo.limited
     if geo.limited:
@@ -167,15 +242,36 @@ def vehicle_parameters(vehicle):
 _B, _M = BatteryParams(), MotorParams()
 MOTOR = [
     Param("motor.gain", _M.gain, "thrust per unit PWM duty at the nominal voltage, K", "N", 1e-6, 1e5, read_only=True),
-    Param("motor.bandwidth", _M.bandwidth, "first-order rotor lag omega in K omega/(s + omega)", "rad/s", 1e-6, 1e5,
-          read_only=True),
-    Param("motor.nominal_voltage", _M.nominal_voltage, "battery voltage K was identified at", "V", 1e-6, 1e3,
-          read_only=True),
+    Param(
+        "motor.bandwidth",
+        _M.bandwidth,
+        "first-order rotor lag omega in K omega/(s + omega)",
+        "rad/s",
+        1e-6,
+        1e5,
+        read_only=True,
+    ),
+    Param(
+        "motor.nominal_voltage",
+        _M.nominal_voltage,
+        "battery voltage K was identified at",
+        "V",
+        1e-6,
+        1e3,
+        read_only=True,
+    ),
     Param("motor.voltage_exponent", _M.voltage_exponent, "p in K(V) = K (V / V_nom)^p", "", 0.0, 4.0, read_only=True),
     Param("motor.pwm_min", _M.pwm_min, "lowest PWM duty", "", 0.0, 1.0, read_only=True),
     Param("motor.pwm_max", _M.pwm_max, "highest PWM duty", "", 0.0, 1.0, read_only=True),
-    Param("motor.current_coeff", _M.current_coeff, "current per motor = coeff * thrust^1.5", "A/N^1.5", 0.0, 100.0,
-          read_only=True),
+    Param(
+        "motor.current_coeff",
+        _M.current_coeff,
+        "current per motor = coeff * thrust^1.5",
+        "A/N^1.5",
+        0.0,
+        100.0,
+        read_only=True,
+    ),
 ]
 BATTERY = [
     Param("battery.cells", _B.cells, "LiPo cells in series per pack", "", 1, 24, read_only=True),
@@ -183,51 +279,135 @@ BATTERY = [
     Param("battery.capacity_mah", _B.capacity_mah, "capacity of one pack", "mAh", 1e-3, 1e6, read_only=True),
     Param("battery.resistance", _B.resistance, "internal resistance of the battery", "ohm", 0.0, 10.0, read_only=True),
     Param("battery.soc", _B.soc, "initial state of charge", "", 0.0, 1.0, read_only=True),
-    Param("battery.noise_std", _B.noise_std, "voltage measurement noise (standard deviation)", "V", 0.0, 5.0,
-          read_only=True),
-    Param("battery.ripple_amplitude", _B.ripple_amplitude, "terminal voltage ripple amplitude", "V", 0.0, 5.0,
-          read_only=True),
-    Param("battery.ripple_frequency", _B.ripple_frequency, "terminal voltage ripple frequency", "Hz", 0.0, 1e4,
-          read_only=True),
+    Param(
+        "battery.noise_std",
+        _B.noise_std,
+        "voltage measurement noise (standard deviation)",
+        "V",
+        0.0,
+        5.0,
+        read_only=True,
+    ),
+    Param(
+        "battery.ripple_amplitude",
+        _B.ripple_amplitude,
+        "terminal voltage ripple amplitude",
+        "V",
+        0.0,
+        5.0,
+        read_only=True,
+    ),
+    Param(
+        "battery.ripple_frequency",
+        _B.ripple_frequency,
+        "terminal voltage ripple frequency",
+        "Hz",
+        0.0,
+        1e4,
+        read_only=True,
+    ),
     Param("battery.seed", _B.seed, "noise seed", "", 0, 2**31 - 1, read_only=True),
 ]
 PLANT = [
-    Param("model", "simplified", "plant model: Eq. 3-3, Eq. 2-20/2-21 with drag, or rigid body (Eq. 2-14/2-17)",
-          choices=MODELS, read_only=True),
-    Param("uncertainty_reading", "physical", "how mass/inertia scaling enters the plant (see core/model.py)",
-          choices=UNCERTAINTY_READINGS, read_only=True),
-    Param("mode", "lockstep", "lockstep: step when the period's command arrives; realtime: wall-clock timer",
-          choices=("lockstep", "realtime"), read_only=True),
+    Param(
+        "model",
+        "simplified",
+        "plant model: Eq. 3-3, Eq. 2-20/2-21 with drag, or rigid body (Eq. 2-14/2-17)",
+        choices=MODELS,
+        read_only=True,
+    ),
+    Param(
+        "uncertainty_reading",
+        "physical",
+        "how mass/inertia scaling enters the plant (see core/model.py)",
+        choices=UNCERTAINTY_READINGS,
+        read_only=True,
+    ),
+    Param(
+        "mode",
+        "lockstep",
+        "lockstep: step when the period's command arrives; realtime: wall-clock timer",
+        choices=("lockstep", "realtime"),
+        read_only=True,
+    ),
     Param("control_rate", 1000.0, "control steps per second of sim time", "Hz", 1.0, 1e6, read_only=True),
     Param("physics_substeps", 1, "RK4 steps per control period", "", 1, 1000, read_only=True),
     Param("duration", 0.0, "stop after this much sim time (0 = run until shut down)", "s", 0.0, 1e6, read_only=True),
     *_vehicle("plant"),
-    Param("vehicle.drag", [0.0] * 6, "drag kd1..kd3 (N s/m) and kd4..kd6 (N m s/rad); 'full' and 'rigid_body' only",
-          "", 0.0, 1e4, length=6, read_only=True),
-    Param("initial.position", [0.0, 0.0, 0.0], "initial position x, y, z (world)", "m", -1e4, 1e4, length=3,
-          read_only=True),
+    Param(
+        "vehicle.drag",
+        [0.0] * 6,
+        "drag kd1..kd3 (N s/m) and kd4..kd6 (N m s/rad); 'full' and 'rigid_body' only",
+        "",
+        0.0,
+        1e4,
+        length=6,
+        read_only=True,
+    ),
+    Param(
+        "initial.position",
+        [0.0, 0.0, 0.0],
+        "initial position x, y, z (world)",
+        "m",
+        -1e4,
+        1e4,
+        length=3,
+        read_only=True,
+    ),
     Param("initial.velocity", [0.0, 0.0, 0.0], "initial velocity (world)", "m/s", -1e3, 1e3, length=3, read_only=True),
-    Param("initial.attitude_deg", [30.0, 30.0, 30.0], "initial roll, pitch, yaw", "deg", -ATTITUDE_MAX_DEG,
-          ATTITUDE_MAX_DEG, length=3,
-          read_only=True),
-    Param("initial.rates_deg", [0.0, 0.0, 0.0], "initial Euler angle rates", "deg/s", -1e4, 1e4, length=3,
-          read_only=True),
+    Param(
+        "initial.attitude_deg",
+        [30.0, 30.0, 30.0],
+        "initial roll, pitch, yaw",
+        "deg",
+        -ATTITUDE_MAX_DEG,
+        ATTITUDE_MAX_DEG,
+        length=3,
+        read_only=True,
+    ),
+    Param(
+        "initial.rates_deg", [0.0, 0.0, 0.0], "initial Euler angle rates", "deg/s", -1e4, 1e4, length=3, read_only=True
+    ),
     Param("command_timeout", 0.05, "realtime: command age after which the failsafe applies", "s", 1e-4, 10.0),
-    Param("failsafe", "hover", "realtime, commands stale: hover thrust, zero thrust, or hold the last command",
-          choices=("hover", "zero", "hold_last")),
+    Param(
+        "failsafe",
+        "hover",
+        "realtime, commands stale: hover thrust, zero thrust, or hold the last command",
+        choices=("hover", "zero", "hold_last"),
+    ),
     Param("start_timeout", 30.0, "lockstep: wall time to wait for the controller and fault schedule", "s", 0.1, 600.0),
-    Param("resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent",
-          "s", 0.01, 60.0),
-    Param("min_recorders", 0, "lockstep: wait until this many recorders subscribe to every output and "
-          "announce on /quadftc/recorder_ready that they hear every per-step topic (so none misses the "
-          "first steps)", "", 0, 100, read_only=True),
-    Param("recorder_window", 2000, "lockstep with recorders: most control steps the plant may run ahead of "
-          "the recorder (publishers keep 10,000 samples, so a recorder never falls behind that)", "",
-          1, 9000, read_only=True),
-    Param("wait_for_fault_schedule", True, "lockstep: do not start before the fault schedule arrives",
-          read_only=True),
-    Param("input", "thrust", "rotor commands: thrust (N, /quadftc/rotor_cmd) or PWM duty (/quadftc/rotor_pwm, "
-          "Qball-X4 motors and battery)", choices=("thrust", "pwm"), read_only=True),
+    Param(
+        "resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent", "s", 0.01, 60.0
+    ),
+    Param(
+        "min_recorders",
+        0,
+        "lockstep: wait until this many recorders subscribe to every output and "
+        "announce on /quadftc/recorder_ready that they hear every per-step topic (so none misses the "
+        "first steps)",
+        "",
+        0,
+        100,
+        read_only=True,
+    ),
+    Param(
+        "recorder_window",
+        2000,
+        "lockstep with recorders: most control steps the plant may run ahead of "
+        "the recorder (publishers keep 10,000 samples, so a recorder never falls behind that)",
+        "",
+        1,
+        9000,
+        read_only=True,
+    ),
+    Param("wait_for_fault_schedule", True, "lockstep: do not start before the fault schedule arrives", read_only=True),
+    Param(
+        "input",
+        "thrust",
+        "rotor commands: thrust (N, /quadftc/rotor_cmd) or PWM duty (/quadftc/rotor_pwm, Qball-X4 motors and battery)",
+        choices=("thrust", "pwm"),
+        read_only=True,
+    ),
     Param("ground", False, "a floor at z = 0 the vehicle rests on until its thrust lifts it", read_only=True),
     *MOTOR,
     *BATTERY,
@@ -237,46 +417,99 @@ PLANT = [
 
 _AG = AdaptiveGains()
 CONTROLLER = [
-    Param("controller_type", "lyapunov", "control law: Eq. 3-13 or the adaptive law of Ch. 5",
-          choices=("lyapunov", "adaptive"), read_only=True),
+    Param(
+        "controller_type",
+        "lyapunov",
+        "control law: Eq. 3-13 or the adaptive law of Ch. 5",
+        choices=("lyapunov", "adaptive"),
+        read_only=True,
+    ),
     *_vehicle("nominal (controller model)"),
     *[Param(f"lyapunov.ka_{c}", 5.0, f"Lyapunov gain ka, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH) for c in CHANNELS],
     *[Param(f"lyapunov.kb_{c}", 30.0, f"Lyapunov gain kb, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH) for c in CHANNELS],
-    *[Param(f"adaptive.c1_{c}", _AG.c1[i], f"adaptive constant c_i1, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
-      for i, c in enumerate(CHANNELS)],
-    *[Param(f"adaptive.c2_{c}", _AG.c2[i], f"adaptive constant c_i2, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
-      for i, c in enumerate(CHANNELS)],
-    *[Param(f"adaptive.gamma_{c}", _AG.gamma[i], f"adaptation rate gamma_i, {c} channel", "", GAIN_LOW, GAIN_HIGH)
-      for i, c in enumerate(CHANNELS)],
-    *[Param(f"adaptive.alpha_initial_{c}", 1.0, f"initial alpha_hat (1/b*), {c} channel", "", GAIN_LOW, GAIN_HIGH,
-            read_only=True) for c in CHANNELS],
+    *[
+        Param(f"adaptive.c1_{c}", _AG.c1[i], f"adaptive constant c_i1, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
+        for i, c in enumerate(CHANNELS)
+    ],
+    *[
+        Param(f"adaptive.c2_{c}", _AG.c2[i], f"adaptive constant c_i2, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
+        for i, c in enumerate(CHANNELS)
+    ],
+    *[
+        Param(f"adaptive.gamma_{c}", _AG.gamma[i], f"adaptation rate gamma_i, {c} channel", "", GAIN_LOW, GAIN_HIGH)
+        for i, c in enumerate(CHANNELS)
+    ],
+    *[
+        Param(
+            f"adaptive.alpha_initial_{c}",
+            1.0,
+            f"initial alpha_hat (1/b*), {c} channel",
+            "",
+            GAIN_LOW,
+            GAIN_HIGH,
+            read_only=True,
+        )
+        for c in CHANNELS
+    ],
     Param("adaptive.projection", False, "keep alpha_hat inside [alpha_min, alpha_max] (not in the thesis)"),
     Param("adaptive.alpha_min", 0.5, "projection lower bound", "", GAIN_LOW, GAIN_HIGH),
     Param("adaptive.alpha_max", 20.0, "projection upper bound", "", GAIN_LOW, GAIN_HIGH),
-    Param("reference_mode", "scenario", "scenario: z_r = initial + rate t, fixed angles; topic: /quadftc/reference",
-          choices=("scenario", "topic")),
+    Param(
+        "reference_mode",
+        "scenario",
+        "scenario: z_r = initial + rate t, fixed angles; topic: /quadftc/reference",
+        choices=("scenario", "topic"),
+    ),
     Param("reference.altitude_initial", 1.0, "z_r at t = 0", "m", -1e4, 1e4),
     Param("reference.altitude_rate", 0.1, "dz_r/dt", "m/s", -100.0, 100.0),
     Param("reference.attitude_deg", [10.0, 10.0, 10.0], "reference roll, pitch, yaw", "deg", -89.0, 89.0, length=3),
-    Param("min_recorders", 0, "answer states only once every output has this many subscribers besides "
-          "the plant (a recorder that must not miss the first steps)", "", 0, 100, read_only=True),
-    Param("state_timeout", 1.0, "wall time without a state message after which the state is reported stale",
-          "s", 1e-3, 600.0),
+    Param(
+        "min_recorders",
+        0,
+        "answer states only once every output has this many subscribers besides "
+        "the plant (a recorder that must not miss the first steps)",
+        "",
+        0,
+        100,
+        read_only=True,
+    ),
+    Param(
+        "state_timeout",
+        1.0,
+        "wall time without a state message after which the state is reported stale",
+        "s",
+        1e-3,
+        600.0,
+    ),
 ]
 
 FAULT_INJECTOR = [
     Param("scenario", "", "scenario name or YAML file whose events are applied ('' = none)", read_only=True),
     Param("events", "", "extra events as a YAML/JSON list, same format as a scenario's 'events'", read_only=True),
-    Param("rotors", 0, "rotor count of the vehicle faults refer to (0 = the scenario's, or 4 without one)", "",
-          0, 16, read_only=True),
+    Param(
+        "rotors",
+        0,
+        "rotor count of the vehicle faults refer to (0 = the scenario's, or 4 without one)",
+        "",
+        0,
+        16,
+        read_only=True,
+    ),
     Param("diagnostics_period", 1.0, "period of the /diagnostics status", "s", 0.01, 3600.0),
 ]
 
 QBALL_MAPPER = [
     Param("compensation", False, "scale PWM by nominal/measured voltage so thrust follows the command"),
     *MOTOR,
-    Param("min_recorders", 0, "answer commands only once every output has this many subscribers besides the "
-          "plant", "", 0, 100, read_only=True),
+    Param(
+        "min_recorders",
+        0,
+        "answer commands only once every output has this many subscribers besides the plant",
+        "",
+        0,
+        100,
+        read_only=True,
+    ),
 ]
 
 RECORDER = [
@@ -286,32 +519,46 @@ RECORDER = [
     Param("scenario", "", "scenario (name or file) the criteria and fault time come from", read_only=True),
 ]
 
-NODES = {"plant": PLANT, "controller": CONTROLLER, "fault_injector": FAULT_INJECTOR,
-         "qball_mapper": QBALL_MAPPER, "recorder": RECORDER}
+NODES = {
+    "plant": PLANT,
+    "controller": CONTROLLER,
+    "fault_injector": FAULT_INJECTOR,
+    "qball_mapper": QBALL_MAPPER,
+    "recorder": RECORDER,
+}
 
 
 def group(values, prefix):
     """The parameters under ``prefix`` ('motor.', 'battery.', 'vehicle.') with it stripped: the
     keyword arguments of the core's parameter classes."""
-    return {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+    return {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
 
 
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     vehicle = vehicle_parameters(scenario.vehicle)
     plant = {
-        "model": scenario.model, "uncertainty_reading": scenario.uncertainty_reading, "mode": "lockstep",
-        "control_rate": scenario.control_rate, "physics_substeps": scenario.physics_substeps,
-        "duration": scenario.duration, **vehicle, "vehicle.drag": list(scenario.vehicle.drag),
-        "initial.position": list(scenario.initial_position), "initial.velocity": list(scenario.initial_velocity),
+        "model": scenario.model,
+        "uncertainty_reading": scenario.uncertainty_reading,
+        "mode": "lockstep",
+        "control_rate": scenario.control_rate,
+        "physics_substeps": scenario.physics_substeps,
+        "duration": scenario.duration,
+        **vehicle,
+        "vehicle.drag": list(scenario.vehicle.drag),
+        "initial.position": list(scenario.initial_position),
+        "initial.velocity": list(scenario.initial_velocity),
         "initial.attitude_deg": [math.degrees(a) for a in scenario.initial_attitude],
         "initial.rates_deg": [math.degrees(a) for a in scenario.initial_rates],
     }
-    ctrl = {"controller_type": scenario.controller_type, **vehicle,
-            "reference_mode": "scenario",
-            "reference.altitude_initial": scenario.reference.z0,
-            "reference.altitude_rate": scenario.reference.rate,
-            "reference.attitude_deg": [math.degrees(a) for a in scenario.reference.attitude]}
+    ctrl = {
+        "controller_type": scenario.controller_type,
+        **vehicle,
+        "reference_mode": "scenario",
+        "reference.altitude_initial": scenario.reference.z0,
+        "reference.altitude_rate": scenario.reference.rate,
+        "reference.attitude_deg": [math.degrees(a) for a in scenario.reference.attitude],
+    }
     g = scenario.gains
     if scenario.controller_type == "lyapunov":
         for i, c in enumerate(CHANNELS):

@@ -80,8 +80,10 @@ def soc_for_voltage(params, voltage, current):
     lo, hi = params.voltage_range
     target = voltage + current * params.resistance
     if not lo <= target <= hi:
-        raise ParameterError(f"battery voltage {voltage} V under {current:.1f} A is outside the pack's "
-                             f"range [{lo:.2f}, {hi:.2f}] V (open circuit)")
+        raise ParameterError(
+            f"battery voltage {voltage} V under {current:.1f} A is outside the pack's "
+            f"range [{lo:.2f}, {hi:.2f}] V (open circuit)"
+        )
     a, b = 0.0, 1.0
     for _ in range(60):
         m = 0.5 * (a + b)

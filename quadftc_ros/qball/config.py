@@ -42,8 +42,9 @@ def parse_qball(source, q, vehicle):
     if not isinstance(q, dict) or set(q) - QBALL_KEYS:
         raise ScenarioError(source, "qball", f"expected a mapping with keys {', '.join(sorted(QBALL_KEYS))}")
     if vehicle.geometry.count != 4:
-        raise ScenarioError(source, "qball", f"the Qball-X4 has 4 rotors; the vehicle geometry has "
-                                             f"{vehicle.geometry.count}")
+        raise ScenarioError(
+            source, "qball", f"the Qball-X4 has 4 rotors; the vehicle geometry has {vehicle.geometry.count}"
+        )
     comp = q.get("compensation", False)
     if not isinstance(comp, bool):
         raise ScenarioError(source, "qball.compensation", f"expected true or false, got {comp!r}")

@@ -26,14 +26,25 @@ PRESETS = {
     "stable": {"voltage_at_hover": 11.3, "ripple_amplitude": 0.02, "ripple_frequency": 3.0, "noise_std": 0.01},
     "low": {"voltage_at_hover": 10.9, "ripple_amplitude": 0.02, "ripple_frequency": 3.0, "noise_std": 0.02},
 }
-BATTERY_KEYS = {"preset", "voltage_at_hover", "cells", "packs", "capacity_mah", "resistance", "soc", "noise_std",
-                "ripple_amplitude", "ripple_frequency", "seed"}
+BATTERY_KEYS = {
+    "preset",
+    "voltage_at_hover",
+    "cells",
+    "packs",
+    "capacity_mah",
+    "resistance",
+    "soc",
+    "noise_std",
+    "ripple_amplitude",
+    "ripple_frequency",
+    "seed",
+}
 MOTOR_KEYS = set(MotorParams.__dataclass_fields__)
 
 
 def hover_current(vehicle, motor):
     f = vehicle.mass * vehicle.gravity / 4
-    return 4 * motor.current_coeff * f ** 1.5
+    return 4 * motor.current_coeff * f**1.5
 
 
 def battery_from_spec(spec, vehicle, motor):
@@ -41,7 +52,9 @@ def battery_from_spec(spec, vehicle, motor):
     spec = dict(spec or {})
     unknown = sorted(set(spec) - BATTERY_KEYS)
     if unknown:
-        raise ParameterError(f"battery: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(BATTERY_KEYS))})")
+        raise ParameterError(
+            f"battery: unknown key(s) {', '.join(unknown)} (allowed: {', '.join(sorted(BATTERY_KEYS))})"
+        )
     preset = spec.pop("preset", None)
     if preset is not None:
         if preset not in PRESETS:

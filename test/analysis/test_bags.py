@@ -36,8 +36,16 @@ def run(tmp_path_factory):
 
 def test_run_folder_contents(run):
     sc, result, run_dir = run
-    for name in ("metrics.json", "scenario.yaml", "params.yaml", "provenance.json", "altitude.png",
-                 "attitude_errors.png", "rotor_thrust.png", "bag/metadata.yaml"):
+    for name in (
+        "metrics.json",
+        "scenario.yaml",
+        "params.yaml",
+        "provenance.json",
+        "altitude.png",
+        "attitude_errors.png",
+        "rotor_thrust.png",
+        "bag/metadata.yaml",
+    ):
         assert (run_dir / name).is_file(), name
     prov = json.loads((run_dir / "provenance.json").read_text())
     assert prov["version"] and prov["source_revision"]
@@ -60,15 +68,19 @@ def test_bag_has_every_topic_with_expected_counts(run):
     assert types[T.ODOM] == "nav_msgs/msg/Odometry"
     # The metadata says how each topic was offered: latched topics play back latched.
     import yaml
+
     meta = yaml.safe_load((run_dir / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
-    qos = {t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]
-           for t in meta["topics_with_message_count"]}
+    qos = {
+        t["topic_metadata"]["name"]: t["topic_metadata"]["offered_qos_profiles"][0]
+        for t in meta["topics_with_message_count"]
+    }
     assert qos[T.TRIAL_STATUS]["durability"] == "transient_local" and qos[T.TRIAL_STATUS]["depth"] == 1
     assert qos[T.ODOM]["durability"] == "volatile" and qos[T.ODOM]["reliability"] == "reliable"
     # The effectiveness topic switched at the fault: nominal first, rotor 3 at 0.5 after.
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
+
     ts = get_typestore(Stores.ROS2_JAZZY)
     with Reader(run_dir / "bag") as r:
         conns = [c for c in r.connections if c.topic == T.EFFECTIVENESS]
@@ -80,6 +92,7 @@ def test_bag_messages_deserialize_with_rclpy(run):
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
     from rosbags.rosbag2 import Reader
+
     _, _, run_dir = run
     with Reader(run_dir / "bag") as r:
         conns = [c for c in r.connections if c.topic == T.ODOM]
@@ -95,8 +108,13 @@ def test_bag_messages_deserialize_with_rclpy(run):
 def test_metrics_from_bag_equal_live_metrics(run):
     sc, result, run_dir = run
     trace, asm = read_trace(run_dir)
-    m = compute_metrics(trace, criterion_altitude=sc.criterion_altitude, criterion_angle_deg=sc.criterion_angle_deg,
-                        fraction=sc.criterion_fraction, fault_time=asm.first_fault_ns * 1e-9)
+    m = compute_metrics(
+        trace,
+        criterion_altitude=sc.criterion_altitude,
+        criterion_angle_deg=sc.criterion_angle_deg,
+        fraction=sc.criterion_fraction,
+        fault_time=asm.first_fault_ns * 1e-9,
+    )
     for key in ("final_error", "overshoot", "rms_error", "peak_error_after_fault"):
         for ch in CH:
             assert m[key][ch] == pytest.approx(result[key][ch], abs=1e-9), (key, ch)
@@ -125,8 +143,12 @@ def test_report_overlays_bags_and_run_folders(run, tmp_path):
     assert len(metrics) == 2
     assert metrics[0]["final_error"]["z"] == pytest.approx(result["final_error"]["z"], abs=1e-9)
     assert all(Path(p).stat().st_size > 20_000 for p in figs.values())
-    cli = subprocess.run([sys.executable, "-m", "quadftc_ros.cli", "report", str(run_dir), "--json",
-                          "--out", str(tmp_path / "cli")], capture_output=True, text=True, timeout=120)
+    cli = subprocess.run(
+        [sys.executable, "-m", "quadftc_ros.cli", "report", str(run_dir), "--json", "--out", str(tmp_path / "cli")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert cli.returncode == 0, cli.stderr
     assert json.loads(cli.stdout)[0]["steps"] == 12000
 
@@ -134,6 +156,7 @@ def test_report_overlays_bags_and_run_folders(run, tmp_path):
 def _to_rosbags(msg, ts):
     """An rclpy message as the typestore's message object (what a generic rosbag2 writer serializes)."""
     import numpy as np
+
     mod, _, name = type(msg).__module__.partition(".msg")
     cls = ts.types[f"{mod}/msg/{type(msg).__name__}"]
     kwargs = {}
@@ -158,16 +181,20 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
     from std_msgs.msg import Float64
     from quadftc_ros.core.engine import build_plant, rotor_commands, scenario_controller
     from quadftc_ros.core.state import VehicleState
-    from quadftc_ros.nodes.conversions import (odometry_from_state, pose_from_reference, rotor_message,
-                                               wrench_message)
+    from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference, rotor_message, wrench_message
+
     sc = load_scenario("ch4_fault_free", {"duration": 2.0})
     sp, ctl = build_plant(sc), scenario_controller(sc)
     geo = sc.vehicle.geometry
     ts = get_typestore(Stores.ROS2_JAZZY)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-    topics = {T.ODOM: "nav_msgs/msg/Odometry", T.CONTROL: "geometry_msgs/msg/WrenchStamped",
-              T.REFERENCE_ACTIVE: "geometry_msgs/msg/PoseStamped", T.ROTOR_THRUST: "sensor_msgs/msg/JointState",
-              T.LYAPUNOV: "std_msgs/msg/Float64"}
+    topics = {
+        T.ODOM: "nav_msgs/msg/Odometry",
+        T.CONTROL: "geometry_msgs/msg/WrenchStamped",
+        T.REFERENCE_ACTIVE: "geometry_msgs/msg/PoseStamped",
+        T.ROTOR_THRUST: "sensor_msgs/msg/JointState",
+        T.LYAPUNOV: "std_msgs/msg/Float64",
+    }
     with Writer(path, version=9, storage_plugin=plugin) as w:
         conns = {t: w.add_connection(t, ty, typestore=ts) for t, ty in topics.items() if t != drop}
         wall = time.time_ns()
@@ -176,10 +203,13 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
             s = sp.plant.state
             ref = sc.reference(t_ns * 1e-9)
             out = ctl.update(t_ns * 1e-9, VehicleState.measure(t_ns * 1e-9, s), ref)
-            msgs = {T.ODOM: odometry_from_state(t_ns, s),
-                    T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust, geo.names),
-                    T.CONTROL: wrench_message(t_ns, geo.wrench(out.u)),
-                    T.REFERENCE_ACTIVE: pose_from_reference(t_ns, ref), T.LYAPUNOV: Float64(data=out.lyapunov)}
+            msgs = {
+                T.ODOM: odometry_from_state(t_ns, s),
+                T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust, geo.names),
+                T.CONTROL: wrench_message(t_ns, geo.wrench(out.u)),
+                T.REFERENCE_ACTIVE: pose_from_reference(t_ns, ref),
+                T.LYAPUNOV: Float64(data=out.lyapunov),
+            }
             for topic in topics:
                 if topic in conns:
                     w.write(conns[topic], wall + t_ns, ts.serialize_cdr(_to_rosbags(msgs[topic], ts), topics[topic]))
@@ -202,8 +232,12 @@ def test_bag_missing_a_topic_is_named(tmp_path):
     _write_foreign_bag(tmp_path / "rec", drop=T.CONTROL)
     with pytest.raises(BagError, match="missing topic.*/quadftc/control"):
         analyse(tmp_path / "rec")
-    cli = subprocess.run([sys.executable, "-m", "quadftc_ros.cli", "report", str(tmp_path / "rec")],
-                         capture_output=True, text=True, timeout=60)
+    cli = subprocess.run(
+        [sys.executable, "-m", "quadftc_ros.cli", "report", str(tmp_path / "rec")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert cli.returncode == 2
     assert "missing topic(s) needed for metrics: /quadftc/control" in cli.stderr
     assert "Traceback" not in cli.stderr
@@ -212,6 +246,7 @@ def test_bag_missing_a_topic_is_named(tmp_path):
 def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
     """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
     from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario, stop_processes
+
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
@@ -220,13 +255,19 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
     try:
         for node in ("recorder", "fault_injector", "controller", "plant"):
             log = open(tmp_path / f"{node}.log", "w")
-            procs.append(subprocess.Popen([sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args",
-                                           "--params-file", str(pf)], stdout=log, stderr=subprocess.STDOUT,
-                                          start_new_session=True))
+            procs.append(
+                subprocess.Popen(
+                    [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(pf)],
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    start_new_session=True,
+                )
+            )
         # Watch the trial's progress on the bag side: wait until the plant is past 8 s of sim time.
         import rclpy
         from quadftc_ros.nodes.common import make_executor, RELIABLE
         from nav_msgs.msg import Odometry
+
         ctx = rclpy.Context()
         rclpy.init(context=ctx)
         node = rclpy.create_node("sigint_probe", context=ctx)

@@ -36,8 +36,7 @@ def test_fault_free_tracking_error_is_near_zero(thesis_scenario, ka, kb):
 @pytest.mark.parametrize("b", [0.5, 0.2])
 @pytest.mark.parametrize("ka, kb", [(5.0, 30.0), (1.0, 3.0)])
 def test_all_four_rotors_give_analytic_altitude_error(thesis_scenario, b, ka, kb):
-    sc = thesis_scenario(controller={"type": "lyapunov", "ka": ka, "kb": kb},
-                         events=rotor_loss([1, 2, 3, 4], b))
+    sc = thesis_scenario(controller={"type": "lyapunov", "ka": ka, "kb": kb}, events=rotor_loss([1, 2, 3, 4], b))
     r, _ = run_offline(sc)
     assert r["final_error"]["z"] == pytest.approx(e_ss(b, ka, kb), rel=0.01)
     # Equal loss on all rotors leaves the moments balanced: angles unaffected.
@@ -67,9 +66,11 @@ def test_mirror_rotors_give_mirrored_attitude_errors(thesis_scenario):
 
 
 def test_adaptive_holds_altitude_after_80pct_loss_at_fine_step(thesis_scenario):
-    sc = thesis_scenario(control_rate=5000.0, controller={"type": "adaptive"},
-                         events=[{"time": 5.0, "type": "channel_loss", "channels": [1, 2, 3, 4],
-                                  "effectiveness": 0.2}])
+    sc = thesis_scenario(
+        control_rate=5000.0,
+        controller={"type": "adaptive"},
+        events=[{"time": 5.0, "type": "channel_loss", "channels": [1, 2, 3, 4], "effectiveness": 0.2}],
+    )
     r, trace = run_offline(sc)
     assert not r["diverged"]
     assert abs(r["final_error"]["z"]) < 5e-3

@@ -4,19 +4,20 @@ import math
 import pytest
 
 from quadftc_ros.core.errors import FaultError
-from quadftc_ros.core.faults import (FaultEvent, FaultSchedule, FaultState, TimelineCursor,
-                                     parse_fault_command)
+from quadftc_ros.core.faults import FaultEvent, FaultSchedule, FaultState, TimelineCursor, parse_fault_command
 
 S = 1_000_000_000
 
 
 def test_schedule_timeline_sets_values_in_order():
-    sched = FaultSchedule.from_dicts([
-        {"time": 5.0, "type": "uncertainty", "mass_scale": 0.5},
-        {"time": 10.0, "type": "rotor_loss", "rotors": [1, 3], "effectiveness": [0.5, 0.2]},
-        {"time": 10.0, "type": "channel_loss", "channels": 4, "effectiveness": 0.8},
-        {"time": 20.0, "type": "clear"},
-    ])
+    sched = FaultSchedule.from_dicts(
+        [
+            {"time": 5.0, "type": "uncertainty", "mass_scale": 0.5},
+            {"time": 10.0, "type": "rotor_loss", "rotors": [1, 3], "effectiveness": [0.5, 0.2]},
+            {"time": 10.0, "type": "channel_loss", "channels": 4, "effectiveness": 0.8},
+            {"time": 20.0, "type": "clear"},
+        ]
+    )
     assert sched.state_at(0) == FaultState()
     assert sched.state_at(5 * S).mass_scale == 0.5
     s10 = sched.state_at(10 * S)
@@ -35,27 +36,30 @@ def test_cursor_walks_the_timeline():
     assert states == [1.0, 1.0, 0.5, 0.5]
 
 
-@pytest.mark.parametrize("event, message", [
-    ({"time": 1, "type": "rotor_loss", "rotors": [5], "effectiveness": 0.5}, "integers 1..4"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [0], "effectiveness": 0.5}, "integers 1..4"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [], "effectiveness": 0.5}, "non-empty list"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1, 1], "effectiveness": 0.5}, "lists 1 twice"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.0}, r"in \(0, 1\]"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": 1.5}, r"in \(0, 1\]"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": -0.2}, r"in \(0, 1\]"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": math.nan}, r"in \(0, 1\]"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": "half"}, "must be a number"),
-    ({"time": 1, "type": "rotor_loss", "rotors": [1, 2], "effectiveness": [0.5]}, "1 values for 2 rotors"),
-    ({"time": -1, "type": "clear"}, "'time' must be a finite number"),
-    ({"time": math.inf, "type": "clear"}, "'time' must be a finite number"),
-    ({"time": 1, "type": "explode"}, "'type' must be one of"),
-    ({"time": 1, "type": "clear", "rotors": [1]}, "unknown key"),
-    ({"time": 1, "type": "uncertainty"}, "needs 'mass_scale'"),
-    ({"time": 1, "type": "uncertainty", "mass_scale": -0.5}, "'mass_scale' must be in"),
-    ({"time": 1, "type": "uncertainty", "inertia_scale": math.nan}, "'inertia_scale' must be in"),
-    ({"type": "clear"}, "'time' \\(s\\) is required"),
-    ([1, 2], "expected a mapping"),
-])
+@pytest.mark.parametrize(
+    "event, message",
+    [
+        ({"time": 1, "type": "rotor_loss", "rotors": [5], "effectiveness": 0.5}, "integers 1..4"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [0], "effectiveness": 0.5}, "integers 1..4"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [], "effectiveness": 0.5}, "non-empty list"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1, 1], "effectiveness": 0.5}, "lists 1 twice"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.0}, r"in \(0, 1\]"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": 1.5}, r"in \(0, 1\]"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": -0.2}, r"in \(0, 1\]"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": math.nan}, r"in \(0, 1\]"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": "half"}, "must be a number"),
+        ({"time": 1, "type": "rotor_loss", "rotors": [1, 2], "effectiveness": [0.5]}, "1 values for 2 rotors"),
+        ({"time": -1, "type": "clear"}, "'time' must be a finite number"),
+        ({"time": math.inf, "type": "clear"}, "'time' must be a finite number"),
+        ({"time": 1, "type": "explode"}, "'type' must be one of"),
+        ({"time": 1, "type": "clear", "rotors": [1]}, "unknown key"),
+        ({"time": 1, "type": "uncertainty"}, "needs 'mass_scale'"),
+        ({"time": 1, "type": "uncertainty", "mass_scale": -0.5}, "'mass_scale' must be in"),
+        ({"time": 1, "type": "uncertainty", "inertia_scale": math.nan}, "'inertia_scale' must be in"),
+        ({"type": "clear"}, "'time' \\(s\\) is required"),
+        ([1, 2], "expected a mapping"),
+    ],
+)
 def test_bad_events_are_refused_with_reason(event, message):
     with pytest.raises(FaultError, match=message):
         FaultEvent.from_dict(event)
@@ -77,13 +81,16 @@ def test_fault_commands_json_and_yaml():
     assert FaultEvent.from_dict(json.loads(json.dumps(e.to_dict()))) == e
 
 
-@pytest.mark.parametrize("text, message", [
-    ("", "empty"),
-    ("{not json: [", "neither JSON nor YAML"),
-    ("42", "expected a mapping"),
-    ('{"type": "rotor_loss", "rotors": [1], "effectiveness": 0.5, "time": 1.0}', "before the current sim time"),
-    ("x" * 5000, "longer than 4096"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "empty"),
+        ("{not json: [", "neither JSON nor YAML"),
+        ("42", "expected a mapping"),
+        ('{"type": "rotor_loss", "rotors": [1], "effectiveness": 0.5, "time": 1.0}', "before the current sim time"),
+        ("x" * 5000, "longer than 4096"),
+    ],
+)
 def test_bad_fault_commands(text, message):
     with pytest.raises(FaultError, match=message):
         parse_fault_command(text, 2 * S)

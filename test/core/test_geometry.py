@@ -28,8 +28,12 @@ def test_thesis_plus_is_p_a_and_its_allocation_is_p_a_inverse_exactly():
     g = THESIS_GEOMETRY
     assert g.scales == (L, L, L)
     assert g.unit == pa_matrix()
-    assert g.allocation == ((0.25, 0.0, 0.5, 0.25), (0.25, 0.5, 0.0, -0.25), (0.25, 0.0, -0.5, 0.25),
-                            (0.25, -0.5, 0.0, -0.25))  # Eq. 4-5 with b = 1, bit for bit
+    assert g.allocation == (
+        (0.25, 0.0, 0.5, 0.25),
+        (0.25, 0.5, 0.0, -0.25),
+        (0.25, 0.0, -0.5, 0.25),
+        (0.25, -0.5, 0.0, -0.25),
+    )  # Eq. 4-5 with b = 1, bit for bit
     assert g.B == ((1.0,) * 4, (0.0, L, 0.0, -L), (L, 0.0, -L, 0.0), (L, -L, L, -L))
 
 
@@ -38,10 +42,12 @@ HAND_B = {
     # PX4 quad x: 1 front right (CCW), 2 rear left (CCW), 3 front left (CW), 4 rear right (CW)
     "quad_x": ((1, 1, 1, 1), (-A, A, A, -A), (-A, A, -A, A), (-K, -K, K, K)),
     # PX4 hexa x: 1 right CW, 2 left CCW, 3 front left CW, 4 rear right CCW, 5 front right CCW, 6 rear left CW
-    "hexa_x": ((1,) * 6,
-               (-L, L, L / 2, -L / 2, -L / 2, L / 2),
-               (0.0, 0.0, -L * math.sqrt(3) / 2, L * math.sqrt(3) / 2, -L * math.sqrt(3) / 2, L * math.sqrt(3) / 2),
-               (K, -K, K, -K, -K, K)),
+    "hexa_x": (
+        (1,) * 6,
+        (-L, L, L / 2, -L / 2, -L / 2, L / 2),
+        (0.0, 0.0, -L * math.sqrt(3) / 2, L * math.sqrt(3) / 2, -L * math.sqrt(3) / 2, L * math.sqrt(3) / 2),
+        (K, -K, K, -K, -K, K),
+    ),
 }
 
 

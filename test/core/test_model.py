@@ -11,8 +11,13 @@ P = VehicleParams()
 L = P.geometry.scales[0]
 
 
-def initial_state(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0), attitude=(0.0, 0.0, 0.0),
-                  rates=(0.0, 0.0, 0.0), model="simplified"):
+def initial_state(
+    position=(0.0, 0.0, 0.0),
+    velocity=(0.0, 0.0, 0.0),
+    attitude=(0.0, 0.0, 0.0),
+    rates=(0.0, 0.0, 0.0),
+    model="simplified",
+):
     """The integrator's vector of a PlantState (what Dynamics takes)."""
     return PlantState.initial(position, velocity, attitude, rates, model).to_vector()
 
@@ -34,7 +39,7 @@ def test_rk4_is_fourth_order(model):
         s = integrate(model, h, 1.0, f)
         errs.append(max(abs(a - b) for a, b in zip(s, ref)))
     for coarse, fine in zip(errs, errs[1:]):
-        assert 2 ** 3.7 < coarse / fine < 2 ** 4.3
+        assert 2**3.7 < coarse / fine < 2**4.3
 
 
 def test_hover_is_an_equilibrium():
@@ -132,6 +137,7 @@ def test_rigid_body_agrees_with_simplified_at_small_angles():
 
 def test_bad_vehicle_parameters_are_refused():
     from quadftc_ros.core.errors import ParameterError
+
     with pytest.raises(ParameterError, match="mass: must be > 0"):
         VehicleParams(mass=0.0)
     with pytest.raises(ParameterError, match=r"inertia\[1\]: must be finite"):
@@ -142,6 +148,7 @@ def test_bad_vehicle_parameters_are_refused():
 
 def test_angles_wrap_and_canonical_euler_is_the_same_attitude():
     from quadftc_ros.core.frames import canonical_euler, rotation_body_to_world, wrap_angle
+
     assert wrap_angle(0.1) == 0.1 and wrap_angle(math.pi) == math.pi
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
     assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
@@ -157,6 +164,7 @@ def test_yaw_error_takes_the_short_way_round():
     from quadftc_ros.core.controllers import LyapunovController, LyapunovGains
     from quadftc_ros.core.references import Reference
     from quadftc_ros.core.state import VehicleState
+
     ctl = LyapunovController(P, LyapunovGains())
     ref = Reference((0.0, 0.0, 0.0, math.radians(175.0)))
     near = ctl.update(0.0, VehicleState(0.0, (0, 0, 0), (0, 0, 0), (0, 0, math.radians(-179.0)), (0, 0, 0)), ref)

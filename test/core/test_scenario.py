@@ -9,9 +9,16 @@ EXPECTED = (
     + ["ch4_fault_free"]
     + [f"ch4_rotor_{i}_loss{p}" for i in range(1, 5) for p in (50, 80)]
     + [f"ch4_rotors_{r}_loss{p}" for r in ("14", "23", "34", "234", "1234") for p in (50, 80)]
-    + ["ch5_adaptive_nominal", "ch5_adaptive_uncertainty50", "ch5_adaptive_uncertainty80",
-       "ch5_adaptive_loss50", "ch5_adaptive_loss80", "ch5_adaptive_loss80_uncertainty50",
-       "ch5_adaptive_loss80_uncertainty80", "ch5_fixed_loss80"]
+    + [
+        "ch5_adaptive_nominal",
+        "ch5_adaptive_uncertainty50",
+        "ch5_adaptive_uncertainty80",
+        "ch5_adaptive_loss50",
+        "ch5_adaptive_loss80",
+        "ch5_adaptive_loss80_uncertainty50",
+        "ch5_adaptive_loss80_uncertainty80",
+        "ch5_fixed_loss80",
+    ]
 )
 
 
@@ -40,23 +47,26 @@ def write(tmp_path, data):
     return p
 
 
-@pytest.mark.parametrize("data, key, reason", [
-    ({"durration": 3}, "durration", "unknown key"),
-    ({"vehicle": {"mas": 1}}, "vehicle.mas", "unknown key"),
-    ({"duration": -1}, "duration", "expected a number"),
-    ({"control_rate": 0}, "control_rate", "expected a number"),
-    ({"control_rate": 3000}, "control_rate", "whole number of nanoseconds"),
-    ({"physics_substeps": 1.5}, "physics_substeps", "integer"),
-    ({"model": "magic"}, "model", "expected one of"),
-    ({"vehicle": {"mass": -0.6}}, "vehicle", "mass: must be > 0"),
-    ({"controller": {"type": "lyapunov", "ka": 0}}, "controller", "ka"),
-    ({"controller": {"type": "lyapunov", "ka": float("nan")}}, "controller", "finite"),
-    ({"controller": {"type": "adaptive", "ka": 1}}, "controller.ka", "unknown key"),
-    ({"controller": {"type": "pid"}}, "controller.type", "expected one of"),
-    ({"events": [{"time": 1, "type": "rotor_loss", "rotors": [7], "effectiveness": 0.5}]}, "events", "1..4"),
-    ({"initial": {"attitude_deg": [95, 0, 0]}}, "initial.attitude_deg", "within"),
-    ({"actuators": {"thrust_min": 5, "thrust_max": 1}}, "actuators", "below"),
-])
+@pytest.mark.parametrize(
+    "data, key, reason",
+    [
+        ({"durration": 3}, "durration", "unknown key"),
+        ({"vehicle": {"mas": 1}}, "vehicle.mas", "unknown key"),
+        ({"duration": -1}, "duration", "expected a number"),
+        ({"control_rate": 0}, "control_rate", "expected a number"),
+        ({"control_rate": 3000}, "control_rate", "whole number of nanoseconds"),
+        ({"physics_substeps": 1.5}, "physics_substeps", "integer"),
+        ({"model": "magic"}, "model", "expected one of"),
+        ({"vehicle": {"mass": -0.6}}, "vehicle", "mass: must be > 0"),
+        ({"controller": {"type": "lyapunov", "ka": 0}}, "controller", "ka"),
+        ({"controller": {"type": "lyapunov", "ka": float("nan")}}, "controller", "finite"),
+        ({"controller": {"type": "adaptive", "ka": 1}}, "controller.ka", "unknown key"),
+        ({"controller": {"type": "pid"}}, "controller.type", "expected one of"),
+        ({"events": [{"time": 1, "type": "rotor_loss", "rotors": [7], "effectiveness": 0.5}]}, "events", "1..4"),
+        ({"initial": {"attitude_deg": [95, 0, 0]}}, "initial.attitude_deg", "within"),
+        ({"actuators": {"thrust_min": 5, "thrust_max": 1}}, "actuators", "below"),
+    ],
+)
 def test_bad_scenarios_name_file_key_and_reason(tmp_path, data, key, reason):
     path = write(tmp_path, data)
     with pytest.raises(ScenarioError) as info:
@@ -67,8 +77,14 @@ def test_bad_scenarios_name_file_key_and_reason(tmp_path, data, key, reason):
 
 
 def test_user_scenario_file(tmp_path):
-    p = write(tmp_path, {"duration": 2.0, "controller": {"type": "lyapunov", "ka": [5, 4, 4, 3], "kb": 30},
-                         "events": [{"time": 1.0, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.7}]})
+    p = write(
+        tmp_path,
+        {
+            "duration": 2.0,
+            "controller": {"type": "lyapunov", "ka": [5, 4, 4, 3], "kb": 30},
+            "events": [{"time": 1.0, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.7}],
+        },
+    )
     sc = load_scenario(str(p))
     assert sc.name == "mine" and sc.gains.ka == (5.0, 4.0, 4.0, 3.0) and sc.steps == 2000
 

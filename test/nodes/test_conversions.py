@@ -7,9 +7,16 @@ import pytest
 from quadftc_ros.core.faults import FaultSchedule
 from quadftc_ros.core.geometry import THESIS_GEOMETRY, preset
 from quadftc_ros.core.model import PlantState
-from quadftc_ros.nodes.conversions import (odometry_from_state, reference_from_pose, pose_from_reference,
-                                           rotor_message, rotor_values, schedule_message,
-                                           state_from_odometry, timeline_from_message)
+from quadftc_ros.nodes.conversions import (
+    odometry_from_state,
+    reference_from_pose,
+    pose_from_reference,
+    rotor_message,
+    rotor_values,
+    schedule_message,
+    state_from_odometry,
+    timeline_from_message,
+)
 from quadftc_ros.core.references import Reference
 
 
@@ -64,13 +71,17 @@ def test_rotor_message_validation():
 
 
 def test_schedule_message_round_trip():
-    sched = FaultSchedule.from_dicts([
-        {"time": 10.0, "type": "rotor_loss", "rotors": [2, 3], "effectiveness": 0.2},
-        {"time": 12.5, "type": "uncertainty", "mass_scale": 0.5}])
+    sched = FaultSchedule.from_dicts(
+        [
+            {"time": 10.0, "type": "rotor_loss", "rotors": [2, 3], "effectiveness": 0.2},
+            {"time": 12.5, "type": "uncertainty", "mass_scale": 0.5},
+        ]
+    )
     tl = timeline_from_message(schedule_message(sched.timeline), 4)
     assert tl == list(sched.timeline)
-    hexa = FaultSchedule.from_dicts([{"time": 1e-9 * 123_456_789_013, "type": "rotor_loss", "rotors": [6],
-                                      "effectiveness": 0.5}], n_rotors=6)
+    hexa = FaultSchedule.from_dicts(
+        [{"time": 1e-9 * 123_456_789_013, "type": "rotor_loss", "rotors": [6], "effectiveness": 0.5}], n_rotors=6
+    )
     tl = timeline_from_message(schedule_message(hexa.timeline), 6)
     assert tl == list(hexa.timeline) and tl[1][0] == 123_456_789_013  # integer ns, exactly
 
@@ -84,6 +95,7 @@ def test_reference_pose_round_trip():
 def test_recorder_stamp_peek_matches_deserialization():
     from rclpy.serialization import serialize_message
     from quadftc_ros.nodes.recorder import _peek_stamp
+
     for t_ns in (0, 1_000_000, 12_345_678_901, 2**31 * 1_000_000_000 - 1):
         msg = odometry_from_state(t_ns, PlantState.initial())
         assert _peek_stamp(serialize_message(msg)) == t_ns

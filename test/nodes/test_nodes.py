@@ -35,10 +35,16 @@ def spin_until(executor, cond, timeout=10.0):
 
 def test_controller_gains_validated_and_changed_live(context):
     from quadftc_ros.nodes.controller import ControllerNode
+
     node = ControllerNode(context=context)
     try:
-        bad = [("lyapunov.ka_z", -1.0), ("lyapunov.kb_roll", 0.0), ("lyapunov.ka_yaw", math.nan),
-               ("lyapunov.kb_z", math.inf), ("adaptive.gamma_z", 5e6)]
+        bad = [
+            ("lyapunov.ka_z", -1.0),
+            ("lyapunov.kb_roll", 0.0),
+            ("lyapunov.ka_yaw", math.nan),
+            ("lyapunov.kb_z", math.inf),
+            ("adaptive.gamma_z", 5e6),
+        ]
         for name, value in bad:
             (res,) = node.set_parameters([Parameter(name, value=value)])
             assert not res.successful, name
@@ -57,6 +63,7 @@ def test_controller_gains_validated_and_changed_live(context):
 
 def test_out_of_range_range_reason_comes_from_rclpy(context):
     from quadftc_ros.nodes.controller import ControllerNode
+
     node = ControllerNode(context=context)
     try:
         (res,) = node.set_parameters([Parameter("lyapunov.ka_z", value=-3.0)])
@@ -68,21 +75,37 @@ def test_out_of_range_range_reason_comes_from_rclpy(context):
 
 def test_bad_startup_parameters_refuse_to_start(context):
     from quadftc_ros.nodes.plant import PlantNode
+
     with pytest.raises(Exception, match="initial.attitude_deg|range"):
-        PlantNode(context=context, parameter_overrides=[
-            Parameter("initial.attitude_deg", value=[95.0, 0.0, 0.0])])
+        PlantNode(context=context, parameter_overrides=[Parameter("initial.attitude_deg", value=[95.0, 0.0, 0.0])])
     with pytest.raises(ValueError, match="thrust_min .* must be below thrust_max"):
-        PlantNode(context=context, parameter_overrides=[
-            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_min", value=[5.0]),
-            Parameter("actuators.thrust_max", value=[1.0])])
+        PlantNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("actuators.thrust_limited", value=True),
+                Parameter("actuators.thrust_min", value=[5.0]),
+                Parameter("actuators.thrust_max", value=[1.0]),
+            ],
+        )
     with pytest.raises(ValueError, match="actuators.thrust_max: expected one value or 4"):
-        PlantNode(context=context, parameter_overrides=[
-            Parameter("actuators.thrust_limited", value=True), Parameter("actuators.thrust_max", value=[1.0, 2.0])])
+        PlantNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("actuators.thrust_limited", value=True),
+                Parameter("actuators.thrust_max", value=[1.0, 2.0]),
+            ],
+        )
     with pytest.raises(ValueError, match="rank < 4"):  # a custom frame whose rotors all spin one way
-        PlantNode(context=context, parameter_overrides=[
-            Parameter("vehicle.geometry", value="custom"),
-            Parameter("vehicle.rotors.positions", value=[1.0, 0, 0, 0, 1.0, 0, -1.0, 0, 0, 0, -1.0, 0]),
-            Parameter("vehicle.rotors.km", value=[0.02] * 4)])
+        PlantNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("vehicle.geometry", value="custom"),
+                Parameter(
+                    "vehicle.rotors.positions", value=[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0]
+                ),
+                Parameter("vehicle.rotors.km", value=[0.02] * 4),
+            ],
+        )
 
 
 def random_command(rng):
@@ -91,11 +114,13 @@ def random_command(rng):
     if kind == 0:
         return "".join(chr(rng.randrange(1, 0x250)) for _ in range(rng.randrange(0, 60)))
     if kind == 1:
-        return json.dumps({"type": "rotor_loss", "rotors": [rng.choice([0, 5, -1, 2.5, "x", None])],
-                           "effectiveness": 0.5})
+        return json.dumps(
+            {"type": "rotor_loss", "rotors": [rng.choice([0, 5, -1, 2.5, "x", None])], "effectiveness": 0.5}
+        )
     if kind == 2:
-        return json.dumps({"type": "rotor_loss", "rotors": [1],
-                           "effectiveness": rng.choice([0.0, -0.1, 1.01, 7, "half", None])})
+        return json.dumps(
+            {"type": "rotor_loss", "rotors": [1], "effectiveness": rng.choice([0.0, -0.1, 1.01, 7, "half", None])}
+        )
     if kind == 3:
         return json.dumps({"type": rng.choice(["explode", "", None, 3]), "rotors": [1]})
     if kind == 4:
@@ -111,8 +136,13 @@ def random_command(rng):
 
 def test_fault_injector_survives_1000_bad_commands(context):
     from quadftc_ros.nodes.fault_injector import FaultInjectorNode
-    inj = FaultInjectorNode(context=context, parameter_overrides=[
-        Parameter("events", value='[{time: 100.0, type: rotor_loss, rotors: [2], effectiveness: 0.7}]')])
+
+    inj = FaultInjectorNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("events", value="[{time: 100.0, type: rotor_loss, rotors: [2], effectiveness: 0.7}]")
+        ],
+    )
     probe = rclpy.create_node("probe", context=context)
     executor = make_executor(context)
     executor.add_node(inj)
@@ -129,7 +159,7 @@ def test_fault_injector_survives_1000_bad_commands(context):
         for i in range(n):
             pub.publish(String(data=random_command(rng)))
             if i % 20 == 0:
-                spin_until(executor, lambda: len(results) >= i - 100, timeout=5)
+                spin_until(executor, lambda i=i: len(results) >= i - 100, timeout=5)
         assert spin_until(executor, lambda: len(results) >= n, timeout=60)
         assert len(results) == n
         assert all(r["accepted"] is False and r["reason"] for r in results)
@@ -154,6 +184,7 @@ def test_shipped_parameter_files_start_the_nodes(name):
     from quadftc_ros.nodes.fault_injector import FaultInjectorNode
     from quadftc_ros.nodes.plant import PlantNode
     from quadftc_ros.nodes.qball_mapper import QballMapperNode
+
     path = Path(__file__).resolve().parents[2] / "config" / name
     ctx = rclpy.Context()
     rclpy.init(args=["--ros-args", "--params-file", str(path)], context=ctx)
@@ -175,6 +206,7 @@ def test_shipped_parameter_files_start_the_nodes(name):
 
 def _diagnostics_probe(context):
     from diagnostic_msgs.msg import DiagnosticArray
+
     probe = rclpy.create_node("diag_probe", context=context)
     seen = []
     probe.create_subscription(DiagnosticArray, T.DIAGNOSTICS, lambda m: seen.extend(m.status), 100)
@@ -185,10 +217,17 @@ def _diagnostics_probe(context):
 def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, falls):
     from nav_msgs.msg import Odometry
     from quadftc_ros.nodes.plant import PlantNode
-    plant = PlantNode(context=context, parameter_overrides=[
-        Parameter("mode", value="realtime"), Parameter("control_rate", value=200.0),
-        Parameter("failsafe", value=failsafe), Parameter("initial.attitude_deg", value=[0.0, 0.0, 0.0]),
-        Parameter("initial.position", value=[0.0, 0.0, 5.0])])
+
+    plant = PlantNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("mode", value="realtime"),
+            Parameter("control_rate", value=200.0),
+            Parameter("failsafe", value=failsafe),
+            Parameter("initial.attitude_deg", value=[0.0, 0.0, 0.0]),
+            Parameter("initial.position", value=[0.0, 0.0, 5.0]),
+        ],
+    )
     probe, seen = _diagnostics_probe(context)
     odom = []
     probe.create_subscription(Odometry, T.ODOM, lambda m: odom.append(m.pose.pose.position.z), RELIABLE)
@@ -199,6 +238,7 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
         assert spin_until(ex, lambda: any("failsafe" in s.message for s in seen) and len(odom) > 60, timeout=20)
         status = next(s for s in seen if "failsafe" in s.message)
         from diagnostic_msgs.msg import DiagnosticStatus
+
         assert status.level == DiagnosticStatus.WARN
         assert f"failsafe '{failsafe}'" in status.message
         if falls:
@@ -217,6 +257,7 @@ def test_controller_reports_a_stale_state(context):
     from quadftc_ros.nodes.conversions import odometry_from_state
     from nav_msgs.msg import Odometry
     from sensor_msgs.msg import JointState
+
     ctl = ControllerNode(context=context, parameter_overrides=[Parameter("state_timeout", value=0.3)])
     probe, seen = _diagnostics_probe(context)
     cmds = []
@@ -244,6 +285,7 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
     from quadftc_ros.core.references import Reference
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference
+
     ctl = ControllerNode(context=context, parameter_overrides=[Parameter("reference_mode", value="topic")])
     probe = rclpy.create_node("ref_probe", context=context)
     active = []
@@ -272,6 +314,7 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
 def test_launch_file_is_valid_and_names_shipped_pieces():
     import ast
     from pathlib import Path
+
     root = Path(__file__).resolve().parents[2]
     text = (root / "launch" / "trial.launch.py").read_text()
     tree = ast.parse(text)  # launch_ros is not on these machines: check the file, not a launch
@@ -283,6 +326,7 @@ def test_launch_file_is_valid_and_names_shipped_pieces():
 
 def test_mapper_compensation_can_be_switched_while_running(context):
     from quadftc_ros.nodes.qball_mapper import QballMapperNode
+
     node = QballMapperNode(context=context)
     try:
         assert node.compensation is False

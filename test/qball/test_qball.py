@@ -72,13 +72,16 @@ def test_presets_hit_their_voltage_at_hover():
     assert soc_for_voltage(BatteryParams(), 10.9, i) < soc_for_voltage(BatteryParams(), 11.3, i)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"capacity_mah": -2500.0}, "capacity_mah: must be > 0"),
-    ({"resistance": -0.1}, "resistance: must be >= 0"),
-    ({"soc": 1.5}, "soc: must be <= 1"),
-    ({"cells": 0}, "cells: must be an integer"),
-    ({"noise_std": math.nan}, "noise_std: must be finite"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"capacity_mah": -2500.0}, "capacity_mah: must be > 0"),
+        ({"resistance": -0.1}, "resistance: must be >= 0"),
+        ({"soc": 1.5}, "soc: must be <= 1"),
+        ({"cells": 0}, "cells: must be an integer"),
+        ({"noise_std": math.nan}, "noise_std: must be finite"),
+    ],
+)
 def test_bad_battery_parameters(kwargs, message):
     with pytest.raises(ParameterError, match=message):
         BatteryParams(**kwargs)
@@ -110,7 +113,7 @@ def test_ground_holds_the_vehicle_until_thrust_exceeds_weight():
     assert plant.state.position[2] == 0.0 and plant.state.velocity[2] == 0.0
     for _ in range(500):
         plant.step((1.1 * w,) * 4, 1e-3)
-    assert plant.state.position[2] == pytest.approx(0.5 * (0.1 * p.gravity) * 0.5 ** 2, rel=1e-9)
+    assert plant.state.position[2] == pytest.approx(0.5 * (0.1 * p.gravity) * 0.5**2, rel=1e-9)
 
 
 def test_pwm_plant_hovers_at_the_model_duty():
@@ -129,8 +132,12 @@ def test_pwm_plant_hovers_at_the_model_duty():
 
 def test_low_battery_error_larger_than_stable_and_compensation_shrinks_it():
     err = {}
-    for name in ("ch6_battery_stable", "ch6_battery_low", "ch6_battery_stable_compensated",
-                 "ch6_battery_low_compensated"):
+    for name in (
+        "ch6_battery_stable",
+        "ch6_battery_low",
+        "ch6_battery_stable_compensated",
+        "ch6_battery_low_compensated",
+    ):
         r, trace = run_offline(load_scenario(name, {"duration": 15.0}))
         assert not r["diverged"]
         err[name] = abs(r["final_error"]["z"])

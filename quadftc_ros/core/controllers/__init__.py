@@ -10,8 +10,17 @@ from .adaptive import AdaptiveController, AdaptiveGains
 
 CONTROLLER_TYPES = ("lyapunov", "adaptive")
 
-__all__ = ["ControlOutput", "Controller", "LyapunovController", "LyapunovGains",
-           "AdaptiveController", "AdaptiveGains", "CONTROLLER_TYPES", "CONTROLLERS", "build_controller"]
+__all__ = [
+    "ControlOutput",
+    "Controller",
+    "LyapunovController",
+    "LyapunovGains",
+    "AdaptiveController",
+    "AdaptiveGains",
+    "CONTROLLER_TYPES",
+    "CONTROLLERS",
+    "build_controller",
+]
 
 CONTROLLERS = {"lyapunov": (LyapunovController, LyapunovGains), "adaptive": (AdaptiveController, AdaptiveGains)}
 

@@ -99,8 +99,12 @@ class AdaptiveController(Controller):
         cc = math.cos(pitch) * math.cos(roll)
         sx, sy, sz = p.geometry.scales
         gain = (cc / p.mass, sx / jx, sy / jy, sz / jz)
-        drift = (-p.gravity, -dpitch * dyaw * (jz - jy) / jx, -droll * dyaw * (jx - jz) / jy,
-                 -dpitch * droll * (jy - jx) / jz)
+        drift = (
+            -p.gravity,
+            -dpitch * dyaw * (jz - jy) / jx,
+            -droll * dyaw * (jx - jz) / jy,
+            -dpitch * droll * (jy - jx) / jz,
+        )
         x = (state.position[2], *state.euler)
         dx = (state.velocity[2], *state.euler_rates)
         u = [0.0] * 4
