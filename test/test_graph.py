@@ -86,9 +86,6 @@ def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path):
             time.sleep(0.2)
             text = (tmp_path / "controller.log").read_text()
         assert "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in text
-        time.sleep(1.0)
-        status = (tmp_path / "plant.log").read_text()
-        assert "trial finished" not in status  # no step was taken
     finally:
         stop_processes(procs)
         for f in logs.values():

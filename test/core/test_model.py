@@ -86,8 +86,10 @@ def test_yaw_moment_is_the_torque_ratio_times_thrust():
     h = v.hover_thrust / 4
     plant = Plant(v)
     plant.step((h - 0.1, h - 0.1, h + 0.1, h + 0.1), 1e-3)
-    assert plant.state.rates[2] == pytest.approx(4 * 0.1 * 0.02 / v.inertia[2] * 1e-3, rel=1e-9)
-    assert abs(plant.state.rates[0]) < 1e-20 and abs(plant.state.rates[1]) < 1e-20  # no roll or pitch moment
+    yaw_rate = 4 * 0.1 * 0.02 / v.inertia[2] * 1e-3
+    assert plant.state.rates[2] == pytest.approx(yaw_rate, rel=1e-9)
+    # no roll or pitch moment, but for the rounding of the rotors' x, y = 0.305 cos(45 deg)
+    assert abs(plant.state.rates[0]) < 1e-12 * yaw_rate and abs(plant.state.rates[1]) < 1e-12 * yaw_rate
 
 
 def test_rotor_limits_clip_each_command():
