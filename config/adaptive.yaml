@@ -2,11 +2,12 @@
 # Generated: quadftc params ch5_adaptive_loss80. Use with --ros-args --params-file.
 /plant:
   ros__parameters:
-    model: simplified
-    uncertainty_reading: physical
-    mode: lockstep
     control_rate: 5000.0
     physics_substeps: 1
+    model: simplified
+    uncertainty_reading: physical
+    ground: false
+    mode: lockstep
     duration: 30.0
     vehicle:
       mass: 0.612
@@ -15,9 +16,6 @@
       - 0.0154
       - 0.0309
       gravity: 9.81
-      geometry: thesis_plus
-      arm_length: 0.305
-      torque_ratio: 0.305
       drag:
       - 0.0
       - 0.0
@@ -25,6 +23,9 @@
       - 0.0
       - 0.0
       - 0.0
+      geometry: thesis_plus
+      arm_length: 0.305
+      torque_ratio: 0.305
     actuators:
       thrust_limited: false
       time_constant:
@@ -42,14 +43,13 @@
       - 0.0
       - 0.0
       attitude_deg:
-      - 29.999999999999996
-      - 29.999999999999996
-      - 29.999999999999996
+      - 30.0
+      - 30.0
+      - 30.0
       rates_deg:
       - 0.0
       - 0.0
       - 0.0
-    ground: false
 /controller:
   ros__parameters:
     controller_type: adaptive
@@ -80,20 +80,20 @@
       - 10.0
     adaptive:
       c1_z: 302.0
-      c2_z: 18.0
-      gamma_z: 0.01
-      alpha_initial_z: 1.0
       c1_roll: 416.0
-      c2_roll: 14.0
-      gamma_roll: 0.015
-      alpha_initial_roll: 1.0
       c1_pitch: 408.0
-      c2_pitch: 15.0
-      gamma_pitch: 0.0146
-      alpha_initial_pitch: 1.0
       c1_yaw: 390.0
+      c2_z: 18.0
+      c2_roll: 14.0
+      c2_pitch: 15.0
       c2_yaw: 12.8
+      gamma_z: 0.01
+      gamma_roll: 0.015
+      gamma_pitch: 0.0146
       gamma_yaw: 0.013
+      alpha_initial_z: 1.0
+      alpha_initial_roll: 1.0
+      alpha_initial_pitch: 1.0
       alpha_initial_yaw: 1.0
 /fault_injector:
   ros__parameters:

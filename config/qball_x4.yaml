@@ -2,11 +2,12 @@
 # Generated: quadftc params ch6_battery_stable_compensated. Use with --ros-args --params-file.
 /plant:
   ros__parameters:
-    model: simplified
-    uncertainty_reading: physical
-    mode: lockstep
     control_rate: 1000.0
     physics_substeps: 1
+    model: simplified
+    uncertainty_reading: physical
+    ground: true
+    mode: lockstep
     duration: 30.0
     vehicle:
       mass: 1.4
@@ -15,9 +16,6 @@
       - 0.03
       - 0.04
       gravity: 9.81
-      geometry: thesis_plus
-      arm_length: 0.2
-      torque_ratio: 0.2
       drag:
       - 0.0
       - 0.0
@@ -25,6 +23,9 @@
       - 0.0
       - 0.0
       - 0.0
+      geometry: thesis_plus
+      arm_length: 0.2
+      torque_ratio: 0.2
     actuators:
       thrust_limited: false
       time_constant:
@@ -49,7 +50,6 @@
       - 0.0
       - 0.0
       - 0.0
-    ground: true
     input: pwm
     motor:
       gain: 120.0
@@ -99,12 +99,12 @@
       - 0.0
     lyapunov:
       ka_z: 1.8
-      kb_z: 0.9
       ka_roll: 1.8
-      kb_roll: 0.9
       ka_pitch: 1.8
-      kb_pitch: 0.9
       ka_yaw: 1.8
+      kb_z: 0.9
+      kb_roll: 0.9
+      kb_pitch: 0.9
       kb_yaw: 0.9
 /fault_injector:
   ros__parameters:

@@ -2,11 +2,12 @@
 # Generated: quadftc params ch4_fault_free. Use with --ros-args --params-file.
 /plant:
   ros__parameters:
-    model: simplified
-    uncertainty_reading: physical
-    mode: lockstep
     control_rate: 1000.0
     physics_substeps: 1
+    model: simplified
+    uncertainty_reading: physical
+    ground: false
+    mode: lockstep
     duration: 30.0
     vehicle:
       mass: 0.612
@@ -15,9 +16,6 @@
       - 0.0154
       - 0.0309
       gravity: 9.81
-      geometry: thesis_plus
-      arm_length: 0.305
-      torque_ratio: 0.305
       drag:
       - 0.0
       - 0.0
@@ -25,6 +23,9 @@
       - 0.0
       - 0.0
       - 0.0
+      geometry: thesis_plus
+      arm_length: 0.305
+      torque_ratio: 0.305
     actuators:
       thrust_limited: false
       time_constant:
@@ -42,14 +43,13 @@
       - 0.0
       - 0.0
       attitude_deg:
-      - 29.999999999999996
-      - 29.999999999999996
-      - 29.999999999999996
+      - 30.0
+      - 30.0
+      - 30.0
       rates_deg:
       - 0.0
       - 0.0
       - 0.0
-    ground: false
 /controller:
   ros__parameters:
     controller_type: lyapunov
@@ -80,12 +80,12 @@
       - 10.0
     lyapunov:
       ka_z: 5.0
-      kb_z: 30.0
       ka_roll: 5.0
-      kb_roll: 30.0
       ka_pitch: 5.0
-      kb_pitch: 30.0
       ka_yaw: 5.0
+      kb_z: 30.0
+      kb_roll: 30.0
+      kb_pitch: 30.0
       kb_yaw: 30.0
 /fault_injector:
   ros__parameters:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from .errors import ParameterError
+from .paramspec import spec
 
 AXIS_Z = (0.0, 0.0, 1.0)
 DIRECTIONS = {"cw": 1.0, "ccw": -1.0}  # sign of k_i for a rotor pushing along +z
@@ -370,3 +371,48 @@ def custom(positions, directions=None, km=None, axes=None, thrust_min=None, thru
 
 
 THESIS_GEOMETRY = preset("thesis_plus")
+
+
+@dataclass(frozen=True)
+class GeometrySpec:
+    """How a scenario's 'vehicle' section (and the nodes' vehicle.* parameters) name the rotor
+    geometry; custom frames add 'rotors' (positions, directions or km, axes)."""
+
+    geometry: str = spec(
+        "thesis_plus",
+        "rotor geometry: a preset (README 'Bring your own vehicle') or 'custom'",
+        choices=(*PRESETS, "custom"),
+    )
+    arm_length: float = spec(
+        None, "preset: centre of gravity to rotor hub (unset: the preset's own)", "m", 1e-6, 100.0, optional=True
+    )
+    torque_ratio: float = spec(
+        None,
+        "the rotors' |k_m/k_f|: yaw moment per newton of thrust (unset: the preset's "
+        "own; thesis_plus: l, as in Eq. 2-15)",
+        "m",
+        1e-6,
+        10.0,
+        optional=True,
+    )
+
+
+@dataclass(frozen=True)
+class ActuatorSpec:
+    """A scenario's 'actuators' section: rotor limits and motor lag, one value or one per rotor."""
+
+    thrust_min: object = spec(
+        None,
+        "lowest thrust of each rotor (unset: unlimited, as in the thesis)",
+        "N",
+        -1e4,
+        1e4,
+        per_rotor=True,
+        optional=True,
+    )
+    thrust_max: object = spec(
+        None, "highest thrust of each rotor (unset: unlimited)", "N", -1e4, 1e4, per_rotor=True, optional=True
+    )
+    time_constant: object = spec(
+        0.0, "first-order motor lag from command to thrust (0: none, as in the thesis)", "s", 0.0, 10.0, per_rotor=True
+    )

@@ -3,7 +3,7 @@
 import math
 from dataclasses import dataclass
 
-from .params import check_finite
+from .paramspec import check, spec
 
 
 @dataclass(frozen=True)
@@ -15,19 +15,25 @@ class Reference:
     accel: tuple = (0.0, 0.0, 0.0, 0.0)
 
 
+@dataclass(frozen=True)
 class ThesisReference:
     """z_r = z0 + rate * t with constant Euler angles (Ch. 3-5: z_r = 1 + 0.1 t, 10 deg each;
     Ch. 6: z_r = 0.4 m, rate 0)."""
 
-    def __init__(self, altitude_initial=1.0, altitude_rate=0.1, attitude_deg=(10.0, 10.0, 10.0)):
-        self.z0 = check_finite("reference.altitude.initial", altitude_initial, -1e4, 1e4)
-        self.rate = check_finite("reference.altitude.rate", altitude_rate, -100.0, 100.0)
-        if len(attitude_deg) != 3:
-            raise ValueError("reference.attitude_deg: expected 3 angles (roll, pitch, yaw)")
-        self.attitude = tuple(
-            math.radians(check_finite(f"reference.attitude_deg[{i}]", a, -89.0, 89.0))
-            for i, a in enumerate(attitude_deg)
-        )
+    altitude_initial: float = spec(1.0, "z_r at t = 0", "m", -1e4, 1e4, live=True)
+    altitude_rate: float = spec(0.1, "dz_r/dt", "m/s", -100.0, 100.0, live=True)
+    attitude_deg: tuple = spec(
+        (10.0, 10.0, 10.0), "reference roll, pitch, yaw", "deg", -89.0, 89.0, length=3, live=True
+    )
+
+    def __post_init__(self):
+        check(ThesisReference, vars(self), "reference.")
+        object.__setattr__(self, "altitude_initial", float(self.altitude_initial))
+        object.__setattr__(self, "altitude_rate", float(self.altitude_rate))
+        object.__setattr__(self, "attitude_deg", tuple(float(a) for a in self.attitude_deg))
+        object.__setattr__(self, "attitude", tuple(math.radians(a) for a in self.attitude_deg))
 
     def __call__(self, t):
-        return Reference((self.z0 + self.rate * t, *self.attitude), (self.rate, 0.0, 0.0, 0.0))
+        return Reference(
+            (self.altitude_initial + self.altitude_rate * t, *self.attitude), (self.altitude_rate, 0.0, 0.0, 0.0)
+        )

@@ -13,49 +13,87 @@ from pathlib import Path
 
 import yaml
 
-from .controllers import CONTROLLER_TYPES, AdaptiveGains, LyapunovGains
+from .controllers import CONTROLLER_TYPES, CONTROLLERS
 from .errors import FaultError, ParameterError, ScenarioError
 from .faults import FaultSchedule
-from .geometry import PRESETS, custom, preset
+from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .model import MODELS, UNCERTAINTY_READINGS
 from .params import VehicleParams
+from .paramspec import check, defaults_of, spec
 from .references import ThesisReference
 
-DEFAULTS = {
-    "name": None,
-    "description": "",
-    "chapter": None,
-    "duration": 30.0,
-    "control_rate": 1000.0,
-    "physics_substeps": 1,
-    "model": "simplified",
-    "uncertainty_reading": "physical",
-    "vehicle": {
-        "mass": 0.612,
-        "inertia": [0.0154, 0.0154, 0.0309],
-        "gravity": 9.81,
-        "drag": [0.0] * 6,
-        "geometry": "thesis_plus",
-        "arm_length": None,
-        "torque_ratio": None,
-        "rotors": None,
-    },
-    "actuators": {"thrust_min": None, "thrust_max": None, "time_constant": 0.0},
-    "initial": {
-        "position": [0.0, 0.0, 0.0],
-        "velocity": [0.0, 0.0, 0.0],
-        "attitude_deg": [30.0, 30.0, 30.0],
-        "rates_deg": [0.0, 0.0, 0.0],
-    },
-    "reference": {"altitude_initial": 1.0, "altitude_rate": 0.1, "attitude_deg": [10.0, 10.0, 10.0]},
-    "controller": {"type": "lyapunov"},
-    "events": [],
-    "criterion": {"altitude": None, "angle_deg": None, "fraction": 0.05},
-    "ground": False,
-    "qball": None,
-    "thesis": None,
+ATTITUDE_MAX_DEG = 89.9  # initial roll/pitch/yaw
+
+
+@dataclass(frozen=True)
+class TrialSettings:
+    """The scenario's top-level settings."""
+
+    duration: float = spec(30.0, "trial length in sim time", "s", 1e-3, 3600.0)
+    control_rate: float = spec(
+        1000.0,
+        "control steps per second of sim time (the period must be a whole number of nanoseconds)",
+        "Hz",
+        1.0,
+        1e6,
+    )
+    physics_substeps: int = spec(1, "RK4 steps per control period", "", 1, 1000, integer=True)
+    model: str = spec(
+        "simplified", "plant model: Eq. 3-3, Eq. 2-20/2-21 with drag, or rigid body (Eq. 2-14/2-17)", choices=MODELS
+    )
+    uncertainty_reading: str = spec(
+        "physical",
+        "how mass/inertia scaling enters the plant: scaled everywhere, or Eq. 3-14 as printed (see core/model.py)",
+        choices=UNCERTAINTY_READINGS,
+    )
+    ground: bool = spec(False, "a floor at z = 0 the vehicle rests on until its thrust lifts it")
+
+
+@dataclass(frozen=True)
+class InitialConditions:
+    """The 'initial' section: where the trial starts."""
+
+    position: tuple = spec((0.0, 0.0, 0.0), "initial position x, y, z (world, ENU)", "m", -1e4, 1e4, length=3)
+    velocity: tuple = spec((0.0, 0.0, 0.0), "initial velocity (world)", "m/s", -1e3, 1e3, length=3)
+    attitude_deg: tuple = spec(
+        (30.0, 30.0, 30.0), "initial roll, pitch, yaw (ZYX)", "deg", -ATTITUDE_MAX_DEG, ATTITUDE_MAX_DEG, length=3
+    )
+    rates_deg: tuple = spec((0.0, 0.0, 0.0), "initial Euler angle rates", "deg/s", -1e4, 1e4, length=3)
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """The 'criterion' section: the band of the thesis' 5% criterion (meets_5pct)."""
+
+    altitude: float = spec(
+        None, "altitude the fraction is taken of (unset: |final reference|)", "m", 1e-9, 1e6, optional=True
+    )
+    angle_deg: float = spec(
+        None,
+        "angle the fraction is taken of (unset: largest |final reference angle|)",
+        "deg",
+        1e-9,
+        180.0,
+        optional=True,
+    )
+    fraction: float = spec(0.05, "fraction of them the final error must stay under", "", 1e-9, 1.0)
+
+
+# Spec'd sections: key -> the core dataclasses whose fields are its keys (one source of truth).
+SPEC_SECTIONS = {
+    "": (TrialSettings,),
+    "vehicle": (VehicleParams, GeometrySpec),
+    "actuators": (ActuatorSpec,),
+    "initial": (InitialConditions,),
+    "reference": (ThesisReference,),
+    "criterion": (Criterion,),
 }
-ATTITUDE_MAX_DEG = 89.9  # initial roll/pitch/yaw; the plant node's parameter has the same range
+DEFAULTS = {"name": None, "description": "", "chapter": None, **defaults_of(TrialSettings)}
+for _key, _classes in SPEC_SECTIONS.items():
+    if _key:
+        DEFAULTS[_key] = {k: v for cls in _classes for k, v in defaults_of(cls).items()}
+DEFAULTS["vehicle"]["rotors"] = None
+DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None})
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
 RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
 
@@ -68,10 +106,7 @@ def register_section(name, parse):
     SECTIONS[name] = parse
 
 
-CONTROLLER_KEYS = {
-    "lyapunov": {"type", "ka", "kb"},
-    "adaptive": {"type", "c1", "c2", "gamma", "alpha_initial", "alpha_min", "alpha_max"},
-}
+CONTROLLER_KEYS = {kind: {"type", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()}
 THESIS_KEYS = {"source", "final_error", "note", "figure"}
 
 
@@ -131,25 +166,22 @@ def _merge(defaults, data, source, prefix=""):
     return out
 
 
-def _vec(source, key, value, n):
-    if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise ScenarioError(source, key, f"expected a list of {n} numbers, got {value!r}")
-    out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ScenarioError(source, key, f"expected finite numbers, got {v!r}")
-        out.append(float(v))
-    return tuple(out)
+def _checked(source, classes, values, prefix="", count=None):
+    """Validate a section's spec'd keys; ScenarioError(file, key, reason) on the first bad one."""
+    for cls in classes:
+        try:
+            check(cls, values, prefix, count)
+        except ParameterError as exc:
+            key, _, reason = str(exc).partition(": ")
+            raise ScenarioError(source, key, reason) from None
 
 
-def _number(source, key, value, low, high, integer=False):
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-    if integer:
-        ok = ok and float(value) == int(value)
-    if not ok or not math.isfinite(value) or not low <= value <= high:
-        kind = "an integer" if integer else "a number"
-        raise ScenarioError(source, key, f"expected {kind} in [{low}, {high}], got {value!r}")
-    return int(value) if integer else float(value)
+def _build(source, cls, values, prefix):
+    """An instance of a spec'd section dataclass (its own checks too), errors with file and key."""
+    try:
+        return cls(**{k: v for k, v in values.items() if k in defaults_of(cls)})
+    except ParameterError as exc:
+        raise ScenarioError(source, prefix.rstrip(".") or cls.__name__, str(exc)) from None
 
 
 @dataclass
@@ -178,6 +210,8 @@ class Scenario:
     ground: bool
     qball: object  # QballConfig or None
     thesis: object
+    settings: TrialSettings = None
+    initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
 
     @property
@@ -201,35 +235,16 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     name = d["name"] or Path(str(source)).stem
     if not isinstance(name, str) or not name:
         raise ScenarioError(source, "name", "expected a non-empty string")
-    duration = _number(source, "duration", d["duration"], 1e-3, 3600.0)
-    rate = _number(source, "control_rate", d["control_rate"], 1.0, 1e6)
+    _checked(source, (TrialSettings,), d)
+    settings = _build(source, TrialSettings, d, "")
+    rate = float(settings.control_rate)
     if abs(1e9 / rate - round(1e9 / rate)) > 1e-6:
         raise ScenarioError(source, "control_rate", f"1/{rate} s is not a whole number of nanoseconds")
-    substeps = _number(source, "physics_substeps", d["physics_substeps"], 1, 1000, integer=True)
-    if d["model"] not in MODELS:
-        raise ScenarioError(source, "model", f"expected one of {', '.join(MODELS)}, got {d['model']!r}")
-    if d["uncertainty_reading"] not in UNCERTAINTY_READINGS:
-        raise ScenarioError(
-            source,
-            "uncertainty_reading",
-            f"expected one of {', '.join(UNCERTAINTY_READINGS)}, got {d['uncertainty_reading']!r}",
-        )
     vehicle = vehicle_from_sections(source, d["vehicle"], d["actuators"])
-    i = d["initial"]
-    att = _vec(source, "initial.attitude_deg", i["attitude_deg"], 3)
-    if any(abs(x) > ATTITUDE_MAX_DEG for x in att):
-        raise ScenarioError(
-            source,
-            "initial.attitude_deg",
-            f"angles must be within [-{ATTITUDE_MAX_DEG}, {ATTITUDE_MAX_DEG}] deg, got {list(att)}",
-        )
-    r = d["reference"]
-    try:
-        reference = ThesisReference(
-            r["altitude_initial"], r["altitude_rate"], _vec(source, "reference.attitude_deg", r["attitude_deg"], 3)
-        )
-    except (ValueError, ParameterError) as exc:
-        raise ScenarioError(source, "reference", str(exc)) from None
+    _checked(source, (InitialConditions,), d["initial"], "initial.")
+    initial = _build(source, InitialConditions, d["initial"], "initial.")
+    _checked(source, (ThesisReference,), d["reference"], "reference.")
+    reference = _build(source, ThesisReference, d["reference"], "reference.")
     c = d["controller"]
     if not isinstance(c, dict) or c.get("type") not in CONTROLLER_TYPES:
         raise ScenarioError(source, "controller.type", f"expected one of {', '.join(CONTROLLER_TYPES)}")
@@ -240,30 +255,19 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             f"controller.{bad[0]}",
             f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
         )
+    gains_cls = CONTROLLERS[c["type"]][1]
     args = {k: val for k, val in c.items() if k != "type"}
-    try:
-        gains = LyapunovGains(**args) if c["type"] == "lyapunov" else AdaptiveGains(**args)
-    except (ParameterError, TypeError, ValueError) as exc:
-        raise ScenarioError(source, "controller", str(exc)) from None
+    _checked(source, (gains_cls,), args, "controller.")
+    gains = _build(source, gains_cls, args, "controller.")
     try:
         schedule = FaultSchedule.from_dicts(d["events"], n_rotors=vehicle.geometry.count)
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
     cr = d["criterion"]
-    final_ref = reference(duration).value
-    crit_alt = (
-        abs(final_ref[0])
-        if cr["altitude"] is None
-        else _number(source, "criterion.altitude", cr["altitude"], 1e-9, 1e6)
-    )
-    crit_ang = (
-        max(abs(math.degrees(x)) for x in final_ref[1:])
-        if cr["angle_deg"] is None
-        else _number(source, "criterion.angle_deg", cr["angle_deg"], 1e-9, 180.0)
-    )
-    frac = _number(source, "criterion.fraction", cr["fraction"], 1e-9, 1.0)
-    if not isinstance(d["ground"], bool):
-        raise ScenarioError(source, "ground", f"expected true or false, got {d['ground']!r}")
+    _checked(source, (Criterion,), cr, "criterion.")
+    final_ref = reference(settings.duration).value
+    crit_alt = abs(final_ref[0]) if cr["altitude"] is None else float(cr["altitude"])
+    crit_ang = max(abs(math.degrees(x)) for x in final_ref[1:]) if cr["angle_deg"] is None else float(cr["angle_deg"])
     qball = None
     if d["qball"] is not None:
         if "qball" not in SECTIONS:
@@ -279,37 +283,30 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         source=str(source),
         description=str(d["description"]),
         chapter=d["chapter"],
-        duration=duration,
+        duration=float(settings.duration),
         control_rate=rate,
-        physics_substeps=substeps,
-        model=d["model"],
-        uncertainty_reading=d["uncertainty_reading"],
+        physics_substeps=int(settings.physics_substeps),
+        model=settings.model,
+        uncertainty_reading=settings.uncertainty_reading,
         vehicle=vehicle,
-        initial_position=_vec(source, "initial.position", i["position"], 3),
-        initial_velocity=_vec(source, "initial.velocity", i["velocity"], 3),
-        initial_attitude=tuple(math.radians(x) for x in att),
-        initial_rates=tuple(math.radians(x) for x in _vec(source, "initial.rates_deg", i["rates_deg"], 3)),
+        initial_position=tuple(map(float, initial.position)),
+        initial_velocity=tuple(map(float, initial.velocity)),
+        initial_attitude=tuple(math.radians(x) for x in initial.attitude_deg),
+        initial_rates=tuple(math.radians(x) for x in initial.rates_deg),
         reference=reference,
         controller_type=c["type"],
         gains=gains,
         schedule=schedule,
         criterion_altitude=crit_alt,
         criterion_angle_deg=crit_ang or 1.0,
-        criterion_fraction=frac,
-        ground=d["ground"],
+        criterion_fraction=float(cr["fraction"]),
+        ground=settings.ground,
         qball=qball,
         thesis=thesis,
+        settings=settings,
+        initial=initial,
         raw=d,
     )
-
-
-def _limits(source, key, value, n):
-    """One value for every rotor, or a list with one per rotor (None: unlimited)."""
-    if isinstance(value, (list, tuple)):
-        if len(value) != n:
-            raise ScenarioError(source, key, f"expected one value or {n} (one per rotor), got {len(value)}")
-        return [None if v is None else _number(source, key, v, -1e4, 1e4) for v in value]
-    return None if value is None else _number(source, key, value, -1e4, 1e4)
 
 
 def vehicle_from_sections(source, vehicle, actuators):
@@ -318,11 +315,8 @@ def vehicle_from_sections(source, vehicle, actuators):
     so a vehicle that validates in a scenario file starts in the ROS graph and vice versa."""
     v = _merge(DEFAULTS["vehicle"], vehicle, source, "vehicle.")
     a = _merge(DEFAULTS["actuators"], actuators, source, "actuators.")
+    _checked(source, (VehicleParams, GeometrySpec), v, "vehicle.")
     name = v["geometry"]
-    if not isinstance(name, str) or (name not in PRESETS and name != "custom"):
-        raise ScenarioError(
-            source, "vehicle.geometry", f"expected a preset ({', '.join(PRESETS)}) or 'custom', got {name!r}"
-        )
     rotors = v["rotors"]
     if name == "custom":
         if not isinstance(rotors, dict) or set(rotors) - ROTOR_KEYS or "positions" not in rotors:
@@ -342,9 +336,8 @@ def vehicle_from_sections(source, vehicle, actuators):
         if rotors is not None:
             raise ScenarioError(source, "vehicle.rotors", f"only for geometry 'custom' (this is preset {name!r})")
         n = len(PRESETS[name]["angles"])
-    lo = _limits(source, "actuators.thrust_min", a["thrust_min"], n)
-    hi = _limits(source, "actuators.thrust_max", a["thrust_max"], n)
-    tc = a["time_constant"]
+    _checked(source, (ActuatorSpec,), a, "actuators.", count=n)
+    lo, hi, tc = a["thrust_min"], a["thrust_max"], a["time_constant"]
     try:
         if name == "custom":
             km = rotors.get("km", v["torque_ratio"])
@@ -355,11 +348,7 @@ def vehicle_from_sections(source, vehicle, actuators):
         raise ScenarioError(source, "vehicle" if name == "custom" else "actuators", str(exc)) from None
     try:
         return VehicleParams(
-            mass=v["mass"],
-            inertia=_vec(source, "vehicle.inertia", v["inertia"], 3),
-            gravity=v["gravity"],
-            drag=_vec(source, "vehicle.drag", v["drag"], 6),
-            geometry=geometry,
+            mass=v["mass"], inertia=v["inertia"], gravity=v["gravity"], drag=v["drag"], geometry=geometry
         )
     except ParameterError as exc:
         raise ScenarioError(source, "vehicle", str(exc)) from None

@@ -15,8 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from ..core.controllers import AdaptiveGains, LyapunovGains, build_controller
-from ..core.controllers.base import CHANNELS
+from ..core.controllers import build_controller
 from ..core.engine import rotor_commands
 from ..core.references import ThesisReference
 from .. import topics as T
@@ -29,21 +28,7 @@ from .conversions import (
     state_from_odometry,
     wrench_message,
 )
-from .specs import CONTROLLER, build_vehicle
-
-
-def _gains(kind, p):
-    if kind == "lyapunov":
-        return LyapunovGains(ka=[p[f"lyapunov.ka_{c}"] for c in CHANNELS], kb=[p[f"lyapunov.kb_{c}"] for c in CHANNELS])
-    proj = p["adaptive.projection"]
-    return AdaptiveGains(
-        c1=[p[f"adaptive.c1_{c}"] for c in CHANNELS],
-        c2=[p[f"adaptive.c2_{c}"] for c in CHANNELS],
-        gamma=[p[f"adaptive.gamma_{c}"] for c in CHANNELS],
-        alpha_initial=[p[f"adaptive.alpha_initial_{c}"] for c in CHANNELS],
-        alpha_min=p["adaptive.alpha_min"] if proj else None,
-        alpha_max=p["adaptive.alpha_max"] if proj else None,
-    )
+from .specs import CONTROLLER, build_vehicle, from_ros, gains_from
 
 
 def _check(p):
@@ -64,7 +49,7 @@ class ControllerNode(Node):
         self.kind = p["controller_type"]
         self.vehicle = build_vehicle(p, "controller")
         self.geometry = self.vehicle.geometry
-        self.law = build_controller(self.kind, self.vehicle, _gains(self.kind, p))
+        self.law = build_controller(self.kind, self.vehicle, gains_from(self.kind, p))
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._build_reference(p)
         self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
@@ -90,15 +75,13 @@ class ControllerNode(Node):
         self.create_timer(0.2, self._watch)
 
     def _build_reference(self, p):
-        self.reference = ThesisReference(
-            p["reference.altitude_initial"], p["reference.altitude_rate"], p["reference.attitude_deg"]
-        )
+        self.reference = ThesisReference(**from_ros(ThesisReference, p, "reference."))
         self.reference_mode = p["reference_mode"]
 
     def _on_change(self, changed):
         p = self.table.values()
         if any(k.startswith(("lyapunov.", "adaptive.")) for k in changed):
-            self.law.gains = _gains(self.kind, p)
+            self.law.gains = gains_from(self.kind, p)
             self.get_logger().info(f"gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
         if any(k.startswith("reference") for k in changed):
             self._build_reference(p)

@@ -1,134 +1,92 @@
 """Every ROS parameter of every node: name, default, description, units, valid range.
 
-Pure data (no rclpy): the nodes declare from it (with FloatingPointRange / IntegerRange so
-rclpy itself refuses out-of-range values), validate against it in their on-set callbacks,
-and docs/parameters.md is generated from it.
+Pure data (no rclpy). Parameters that are also scenario keys are generated from the core
+dataclass fields that define them (core/paramspec.py): same default, range, units and text, and
+built back into core objects by the same constructors the scenario parser uses. The parameters
+only nodes have (lockstep, realtime, recording, frames) are written here, once. The nodes declare
+from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses out-of-range
+values) and validate against them in their on-set callbacks; the README tables come from them.
 """
 
-import math
-from dataclasses import dataclass
-
-from ..core.controllers.adaptive import AdaptiveGains
-from ..core.controllers.base import CHANNELS
-from ..core.geometry import PRESETS
-from ..core.model import MODELS, UNCERTAINTY_READINGS
-from ..core.params import THESIS_VEHICLE
+from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
 from ..core.errors import QuadFTCError
-from ..core.scenario import ATTITUDE_MAX_DEG, vehicle_from_sections
+from ..core.geometry import GeometrySpec, PRESETS
+from ..core.params import VehicleParams
+from ..core.paramspec import CHANNELS, Param, params_of
+from ..core.references import ThesisReference
+from ..core.scenario import InitialConditions, TrialSettings, vehicle_from_sections
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 
 GAIN_LOW, GAIN_HIGH = 1e-6, 1e6
 
 
-@dataclass(frozen=True)
-class Param:
-    name: str
-    default: object
-    description: str
-    units: str = ""
-    low: float = None
-    high: float = None
-    choices: tuple = None
-    length: int = None
-    read_only: bool = False
-
-    @property
-    def kind(self):
-        d = self.default
-        if isinstance(d, bool):
-            return "bool"
-        if isinstance(d, int):
-            return "int"
-        if isinstance(d, float):
-            return "double"
-        if isinstance(d, str):
-            return "string"
-        if d and all(isinstance(x, str) for x in d):
-            return "string[]"
-        return "double[]"
-
-    def range_text(self):
-        if self.choices:
-            return " | ".join(self.choices)
-        if self.low is not None or self.high is not None:
-            return f"[{self.low}, {self.high}]"
-        return ""
-
-    def validate(self, value):
-        """None if ``value`` is acceptable, else the reason (naming the parameter)."""
-        n = self.name
-        kind = self.kind
-        if kind == "string":
-            if not isinstance(value, str):
-                return f"{n}: expected a string"
-            if self.choices and value not in self.choices:
-                return f"{n}: must be one of {', '.join(self.choices)}, got {value!r}"
-            return None
-        if kind == "bool":
-            return None if isinstance(value, bool) else f"{n}: expected true or false"
-        values = list(value) if kind == "double[]" else [value]
-        if kind == "double[]" and self.length is not None and len(values) != self.length:
-            return f"{n}: expected {self.length} values, got {len(values)}"
-        for v in values:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                return f"{n}: expected a number, got {v!r}"
-            if not math.isfinite(v):
-                return f"{n}: must be finite, got {v}"
-            if self.low is not None and v < self.low:
-                return f"{n}: must be >= {self.low} {self.units}".rstrip() + f", got {v}"
-            if self.high is not None and v > self.high:
-                return f"{n}: must be <= {self.high} {self.units}".rstrip() + f", got {v}"
-        return None
+def ros_params(cls, prefix="", exclude=(), describe=""):
+    """ROS parameters for the spec'd fields of ``cls``: per-channel fields become one parameter
+    per channel (``ka_z`` .. ``ka_yaw``); an optional field's "unset" is 0."""
+    out = []
+    for p in params_of(cls, prefix):
+        if p.name[len(prefix) :] in exclude:
+            continue
+        desc = f"{describe}{p.description}"
+        if p.per_channel:
+            for i, ch in enumerate(CHANNELS):
+                d = p.default[i] if isinstance(p.default, (list, tuple)) else p.default
+                out.append(
+                    p.renamed(
+                        f"{p.name}_{ch}", default=float(d), per_channel=False, description=f"{desc}, {ch} channel"
+                    )
+                )
+        elif p.optional:
+            out.append(p.renamed(p.name, default=0.0, low=0.0, optional=False, description=f"{desc} (0 = unset)"))
+        else:
+            d = list(p.default) if isinstance(p.default, tuple) else p.default
+            out.append(p.renamed(p.name, default=d, description=desc))
+    return out
 
 
-def _vehicle(prefix_desc):
-    """The vehicle and actuator parameters: the scenario files' 'vehicle' and 'actuators' keys,
-    built into a vehicle by the same core function (core.scenario.vehicle_from_sections)."""
-    v = THESIS_VEHICLE
+def ros_values(obj, prefix="", exclude=()):
+    """Parameter values of a spec'd core object, named as ``ros_params`` names them."""
+    out = {}
+    for p in params_of(type(obj), prefix):
+        key = p.name[len(prefix) :]
+        if key in exclude:
+            continue
+        v = getattr(obj, key)
+        if p.per_channel:
+            for ch, x in zip(CHANNELS, v):
+                out[f"{p.name}_{ch}"] = float(x)
+        elif p.optional:
+            out[p.name] = 0.0 if v is None else v
+        else:
+            out[p.name] = list(v) if isinstance(v, tuple) else v
+    return out
+
+
+def from_ros(cls, values, prefix=""):
+    """Keyword arguments for ``cls`` from parameter values named as ``ros_params`` names them."""
+    kw = {}
+    for p in params_of(cls, prefix):
+        key = p.name[len(prefix) :]
+        if p.per_channel:
+            names = [f"{p.name}_{ch}" for ch in CHANNELS]
+            if all(n in values for n in names):
+                kw[key] = [values[n] for n in names]
+        elif p.name in values:
+            v = values[p.name]
+            kw[key] = (v or None) if p.optional else v
+    return kw
+
+
+# --- the vehicle: the scenario's 'vehicle' and 'actuators' keys ----------------------------------
+def _vehicle(who, drag):
     return [
-        Param("vehicle.mass", v.mass, f"{prefix_desc} mass (Table 3-1)", "kg", 1e-6, 1e4, read_only=True),
-        Param(
-            "vehicle.inertia",
-            list(v.inertia),
-            f"{prefix_desc} inertias Jx, Jy, Jz",
-            "kg m^2",
-            1e-9,
-            1e4,
-            length=3,
-            read_only=True,
-        ),
-        Param("vehicle.gravity", v.gravity, "gravitational acceleration g", "m/s^2", 0.0, 100.0, read_only=True),
-        Param(
-            "vehicle.geometry",
-            "thesis_plus",
-            "rotor geometry: a preset (README 'Bring your own vehicle') or 'custom' (vehicle.rotors.positions and .km)",
-            choices=(*PRESETS, "custom"),
-            read_only=True,
-        ),
-        Param(
-            "vehicle.arm_length",
-            0.0,
-            "preset: centre-to-rotor distance (0 = the preset's own)",
-            "m",
-            0.0,
-            100.0,
-            read_only=True,
-        ),
-        Param(
-            "vehicle.torque_ratio",
-            0.0,
-            "preset: the rotors' |k_m/k_f|, yaw moment per newton of thrust "
-            "(0 = the preset's own; thesis_plus: l, as in Eq. 2-15)",
-            "m",
-            0.0,
-            10.0,
-            read_only=True,
-        ),
+        *ros_params(VehicleParams, "vehicle.", exclude=() if drag else ("drag",), describe=f"{who}: "),
+        *ros_params(GeometrySpec, "vehicle."),
         Param(
             "vehicle.rotors.positions",
             [0.0],
-            "custom: x, y, z of each rotor in the body frame (FLU), 3 values per rotor",
+            "custom geometry: x, y, z of each rotor in the body frame (FLU), 3 values per rotor",
             "m",
             -100.0,
             100.0,
@@ -137,7 +95,7 @@ def _vehicle(prefix_desc):
         Param(
             "vehicle.rotors.km",
             [0.0],
-            "custom: signed k_m/k_f per rotor (> 0: spins clockwise seen from above)",
+            "custom geometry: signed k_m/k_f per rotor (> 0: spins clockwise seen from above)",
             "m",
             -10.0,
             10.0,
@@ -178,14 +136,8 @@ def _vehicle(prefix_desc):
 
 def vehicle_sections(values):
     """The 'vehicle' and 'actuators' scenario sections from a node's parameter values."""
-    v = {
-        "mass": values["vehicle.mass"],
-        "inertia": list(values["vehicle.inertia"]),
-        "gravity": values["vehicle.gravity"],
-        "geometry": values["vehicle.geometry"],
-    }
-    if "vehicle.drag" in values:
-        v["drag"] = list(values["vehicle.drag"])
+    v = from_ros(VehicleParams, values, "vehicle.")
+    v.update(from_ros(GeometrySpec, values, "vehicle."))
     if v["geometry"] == "custom":
         pos = list(values["vehicle.rotors.positions"])
         if len(pos) % 3:
@@ -194,9 +146,7 @@ def vehicle_sections(values):
             "positions": [pos[i : i + 3] for i in range(0, len(pos), 3)],
             "km": list(values["vehicle.rotors.km"]),
         }
-    else:
-        v["arm_length"] = values["vehicle.arm_length"] or None
-        v["torque_ratio"] = values["vehicle.torque_ratio"] or None
+        v.pop("arm_length", None)
     tc = list(values["actuators.time_constant"])
     a = {"time_constant": tc[0] if len(tc) == 1 else tc}
     if values["actuators.thrust_limited"]:
@@ -215,13 +165,13 @@ def build_vehicle(values, who):
         raise ValueError(str(exc)) from None
 
 
-def vehicle_parameters(vehicle):
+def vehicle_parameters(vehicle, drag=True):
     """Parameter values that rebuild ``vehicle`` (VehicleParams) in a node."""
     geo = vehicle.geometry
-    out = {"vehicle.mass": vehicle.mass, "vehicle.inertia": list(vehicle.inertia), "vehicle.gravity": vehicle.gravity}
+    out = ros_values(vehicle, "vehicle.", exclude=() if drag else ("drag",))
     if geo.name in PRESETS:
-        out["vehicle.geometry"] = geo.name
-        out["vehicle.arm_length"], out["vehicle.torque_ratio"] = geo.preset_args
+        arm, k = geo.preset_args
+        out.update(ros_values(GeometrySpec(geo.name, arm, k), "vehicle."))
     else:
         out.update(
             {
@@ -239,90 +189,13 @@ def vehicle_parameters(vehicle):
     return out
 
 
-_B, _M = BatteryParams(), MotorParams()
-MOTOR = [
-    Param("motor.gain", _M.gain, "thrust per unit PWM duty at the nominal voltage, K", "N", 1e-6, 1e5, read_only=True),
-    Param(
-        "motor.bandwidth",
-        _M.bandwidth,
-        "first-order rotor lag omega in K omega/(s + omega)",
-        "rad/s",
-        1e-6,
-        1e5,
-        read_only=True,
-    ),
-    Param(
-        "motor.nominal_voltage",
-        _M.nominal_voltage,
-        "battery voltage K was identified at",
-        "V",
-        1e-6,
-        1e3,
-        read_only=True,
-    ),
-    Param("motor.voltage_exponent", _M.voltage_exponent, "p in K(V) = K (V / V_nom)^p", "", 0.0, 4.0, read_only=True),
-    Param("motor.pwm_min", _M.pwm_min, "lowest PWM duty", "", 0.0, 1.0, read_only=True),
-    Param("motor.pwm_max", _M.pwm_max, "highest PWM duty", "", 0.0, 1.0, read_only=True),
-    Param(
-        "motor.current_coeff",
-        _M.current_coeff,
-        "current per motor = coeff * thrust^1.5",
-        "A/N^1.5",
-        0.0,
-        100.0,
-        read_only=True,
-    ),
-]
-BATTERY = [
-    Param("battery.cells", _B.cells, "LiPo cells in series per pack", "", 1, 24, read_only=True),
-    Param("battery.packs", _B.packs, "packs in parallel", "", 1, 16, read_only=True),
-    Param("battery.capacity_mah", _B.capacity_mah, "capacity of one pack", "mAh", 1e-3, 1e6, read_only=True),
-    Param("battery.resistance", _B.resistance, "internal resistance of the battery", "ohm", 0.0, 10.0, read_only=True),
-    Param("battery.soc", _B.soc, "initial state of charge", "", 0.0, 1.0, read_only=True),
-    Param(
-        "battery.noise_std",
-        _B.noise_std,
-        "voltage measurement noise (standard deviation)",
-        "V",
-        0.0,
-        5.0,
-        read_only=True,
-    ),
-    Param(
-        "battery.ripple_amplitude",
-        _B.ripple_amplitude,
-        "terminal voltage ripple amplitude",
-        "V",
-        0.0,
-        5.0,
-        read_only=True,
-    ),
-    Param(
-        "battery.ripple_frequency",
-        _B.ripple_frequency,
-        "terminal voltage ripple frequency",
-        "Hz",
-        0.0,
-        1e4,
-        read_only=True,
-    ),
-    Param("battery.seed", _B.seed, "noise seed", "", 0, 2**31 - 1, read_only=True),
-]
+# --- the Qball-X4 ---------------------------------------------------------------------------------
+MOTOR = ros_params(MotorParams, "motor.")
+BATTERY = ros_params(BatteryParams, "battery.")
+
+# --- the nodes ------------------------------------------------------------------------------------
 PLANT = [
-    Param(
-        "model",
-        "simplified",
-        "plant model: Eq. 3-3, Eq. 2-20/2-21 with drag, or rigid body (Eq. 2-14/2-17)",
-        choices=MODELS,
-        read_only=True,
-    ),
-    Param(
-        "uncertainty_reading",
-        "physical",
-        "how mass/inertia scaling enters the plant (see core/model.py)",
-        choices=UNCERTAINTY_READINGS,
-        read_only=True,
-    ),
+    *ros_params(TrialSettings, exclude=("duration",)),
     Param(
         "mode",
         "lockstep",
@@ -330,44 +203,9 @@ PLANT = [
         choices=("lockstep", "realtime"),
         read_only=True,
     ),
-    Param("control_rate", 1000.0, "control steps per second of sim time", "Hz", 1.0, 1e6, read_only=True),
-    Param("physics_substeps", 1, "RK4 steps per control period", "", 1, 1000, read_only=True),
     Param("duration", 0.0, "stop after this much sim time (0 = run until shut down)", "s", 0.0, 1e6, read_only=True),
-    *_vehicle("plant"),
-    Param(
-        "vehicle.drag",
-        [0.0] * 6,
-        "drag kd1..kd3 (N s/m) and kd4..kd6 (N m s/rad); 'full' and 'rigid_body' only",
-        "",
-        0.0,
-        1e4,
-        length=6,
-        read_only=True,
-    ),
-    Param(
-        "initial.position",
-        [0.0, 0.0, 0.0],
-        "initial position x, y, z (world)",
-        "m",
-        -1e4,
-        1e4,
-        length=3,
-        read_only=True,
-    ),
-    Param("initial.velocity", [0.0, 0.0, 0.0], "initial velocity (world)", "m/s", -1e3, 1e3, length=3, read_only=True),
-    Param(
-        "initial.attitude_deg",
-        [30.0, 30.0, 30.0],
-        "initial roll, pitch, yaw",
-        "deg",
-        -ATTITUDE_MAX_DEG,
-        ATTITUDE_MAX_DEG,
-        length=3,
-        read_only=True,
-    ),
-    Param(
-        "initial.rates_deg", [0.0, 0.0, 0.0], "initial Euler angle rates", "deg/s", -1e4, 1e4, length=3, read_only=True
-    ),
+    *_vehicle("plant", drag=True),
+    *ros_params(InitialConditions, "initial."),
     Param("command_timeout", 0.05, "realtime: command age after which the failsafe applies", "s", 1e-4, 10.0),
     Param(
         "failsafe",
@@ -408,49 +246,24 @@ PLANT = [
         choices=("thrust", "pwm"),
         read_only=True,
     ),
-    Param("ground", False, "a floor at z = 0 the vehicle rests on until its thrust lifts it", read_only=True),
     *MOTOR,
     *BATTERY,
     Param("frame_id", "world", "odometry frame (ENU)", read_only=True),
     Param("child_frame_id", "base_link", "body frame (FLU)", read_only=True),
 ]
 
-_AG = AdaptiveGains()
+_ADAPTIVE = CONTROLLERS["adaptive"][1]
 CONTROLLER = [
     Param(
         "controller_type",
         "lyapunov",
         "control law: Eq. 3-13 or the adaptive law of Ch. 5",
-        choices=("lyapunov", "adaptive"),
+        choices=CONTROLLER_TYPES,
         read_only=True,
     ),
-    *_vehicle("nominal (controller model)"),
-    *[Param(f"lyapunov.ka_{c}", 5.0, f"Lyapunov gain ka, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH) for c in CHANNELS],
-    *[Param(f"lyapunov.kb_{c}", 30.0, f"Lyapunov gain kb, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH) for c in CHANNELS],
-    *[
-        Param(f"adaptive.c1_{c}", _AG.c1[i], f"adaptive constant c_i1, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
-        for i, c in enumerate(CHANNELS)
-    ],
-    *[
-        Param(f"adaptive.c2_{c}", _AG.c2[i], f"adaptive constant c_i2, {c} channel", "1/s", GAIN_LOW, GAIN_HIGH)
-        for i, c in enumerate(CHANNELS)
-    ],
-    *[
-        Param(f"adaptive.gamma_{c}", _AG.gamma[i], f"adaptation rate gamma_i, {c} channel", "", GAIN_LOW, GAIN_HIGH)
-        for i, c in enumerate(CHANNELS)
-    ],
-    *[
-        Param(
-            f"adaptive.alpha_initial_{c}",
-            1.0,
-            f"initial alpha_hat (1/b*), {c} channel",
-            "",
-            GAIN_LOW,
-            GAIN_HIGH,
-            read_only=True,
-        )
-        for c in CHANNELS
-    ],
+    *_vehicle("nominal (controller model)", drag=False),
+    *ros_params(CONTROLLERS["lyapunov"][1], "lyapunov."),
+    *ros_params(_ADAPTIVE, "adaptive.", exclude=("alpha_min", "alpha_max")),
     Param("adaptive.projection", False, "keep alpha_hat inside [alpha_min, alpha_max] (not in the thesis)"),
     Param("adaptive.alpha_min", 0.5, "projection lower bound", "", GAIN_LOW, GAIN_HIGH),
     Param("adaptive.alpha_max", 20.0, "projection upper bound", "", GAIN_LOW, GAIN_HIGH),
@@ -460,9 +273,7 @@ CONTROLLER = [
         "scenario: z_r = initial + rate t, fixed angles; topic: /quadftc/reference",
         choices=("scenario", "topic"),
     ),
-    Param("reference.altitude_initial", 1.0, "z_r at t = 0", "m", -1e4, 1e4),
-    Param("reference.altitude_rate", 0.1, "dz_r/dt", "m/s", -100.0, 100.0),
-    Param("reference.attitude_deg", [10.0, 10.0, 10.0], "reference roll, pitch, yaw", "deg", -89.0, 89.0, length=3),
+    *ros_params(ThesisReference, "reference."),
     Param(
         "min_recorders",
         0,
@@ -529,58 +340,49 @@ NODES = {
 
 
 def group(values, prefix):
-    """The parameters under ``prefix`` ('motor.', 'battery.', 'vehicle.') with it stripped: the
-    keyword arguments of the core's parameter classes."""
+    """The parameters under ``prefix`` ('motor.', 'battery.') with it stripped: the keyword
+    arguments of the core's parameter classes."""
     return {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
+
+
+def gains_from(kind, values):
+    """The controller's gains from its parameter values (the scenario's constructor validates)."""
+    cls = CONTROLLERS[kind][1]
+    kw = from_ros(cls, values, f"{kind}.")
+    if kind == "adaptive":
+        proj = values["adaptive.projection"]
+        kw["alpha_min"] = values["adaptive.alpha_min"] if proj else None
+        kw["alpha_max"] = values["adaptive.alpha_max"] if proj else None
+    return cls(**kw)
 
 
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
-    vehicle = vehicle_parameters(scenario.vehicle)
     plant = {
-        "model": scenario.model,
-        "uncertainty_reading": scenario.uncertainty_reading,
+        **ros_values(scenario.settings, exclude=("duration",)),
         "mode": "lockstep",
-        "control_rate": scenario.control_rate,
-        "physics_substeps": scenario.physics_substeps,
         "duration": scenario.duration,
-        **vehicle,
-        "vehicle.drag": list(scenario.vehicle.drag),
-        "initial.position": list(scenario.initial_position),
-        "initial.velocity": list(scenario.initial_velocity),
-        "initial.attitude_deg": [math.degrees(a) for a in scenario.initial_attitude],
-        "initial.rates_deg": [math.degrees(a) for a in scenario.initial_rates],
+        **vehicle_parameters(scenario.vehicle),
+        **ros_values(scenario.initial, "initial."),
     }
     ctrl = {
         "controller_type": scenario.controller_type,
-        **vehicle,
+        **vehicle_parameters(scenario.vehicle, drag=False),
         "reference_mode": "scenario",
-        "reference.altitude_initial": scenario.reference.z0,
-        "reference.altitude_rate": scenario.reference.rate,
-        "reference.attitude_deg": [math.degrees(a) for a in scenario.reference.attitude],
+        **ros_values(scenario.reference, "reference."),
     }
     g = scenario.gains
-    if scenario.controller_type == "lyapunov":
-        for i, c in enumerate(CHANNELS):
-            ctrl[f"lyapunov.ka_{c}"] = g.ka[i]
-            ctrl[f"lyapunov.kb_{c}"] = g.kb[i]
-    else:
-        for i, c in enumerate(CHANNELS):
-            ctrl[f"adaptive.c1_{c}"] = g.c1[i]
-            ctrl[f"adaptive.c2_{c}"] = g.c2[i]
-            ctrl[f"adaptive.gamma_{c}"] = g.gamma[i]
-            ctrl[f"adaptive.alpha_initial_{c}"] = g.alpha_initial[i]
-        if g.alpha_min is not None or g.alpha_max is not None:
-            ctrl["adaptive.projection"] = True
-            ctrl["adaptive.alpha_min"] = g.alpha_min if g.alpha_min is not None else GAIN_LOW
-            ctrl["adaptive.alpha_max"] = g.alpha_max if g.alpha_max is not None else GAIN_HIGH
-    plant["ground"] = scenario.ground
+    ctrl.update(ros_values(g, f"{scenario.controller_type}.", exclude=("alpha_min", "alpha_max")))
+    if scenario.controller_type == "adaptive" and (g.alpha_min is not None or g.alpha_max is not None):
+        ctrl["adaptive.projection"] = True
+        ctrl["adaptive.alpha_min"] = g.alpha_min if g.alpha_min is not None else GAIN_LOW
+        ctrl["adaptive.alpha_max"] = g.alpha_max if g.alpha_max is not None else GAIN_HIGH
     out = {"plant": plant, "controller": ctrl, "fault_injector": {"scenario": scenario.source}}
     if scenario.qball is not None:
         q = scenario.qball
         motor = {f"motor.{k}": float(v) for k, v in vars(q.motor).items()}
         plant["input"] = "pwm"
         plant.update(motor)
-        plant.update({f"battery.{k}": (float(v) if isinstance(v, float) else v) for k, v in vars(q.battery).items()})
+        plant.update({f"battery.{k}": v for k, v in vars(q.battery).items()})
         out["qball_mapper"] = {"compensation": q.compensation, **motor}
     return out

@@ -11,7 +11,7 @@ from bisect import bisect_left
 from dataclasses import dataclass
 
 from ..core.errors import ParameterError
-from ..core.params import check_finite
+from ..core.paramspec import check, spec
 
 # Open-circuit voltage of one LiPo cell vs state of charge (typical curve of a 1C discharge at
 # rest; 3.0 V empty, 4.2 V full).
@@ -32,38 +32,23 @@ def cell_ocv(soc):
 
 @dataclass(frozen=True)
 class BatteryParams:
-    """cells            series cells per pack (Qball-X4: 3)
-    packs               packs in parallel (Qball-X4: 2 x 2500 mAh)
-    capacity_mah        capacity of one pack, mAh
-    resistance          internal resistance of the whole battery, ohm
-    soc                 initial state of charge, [0, 1]
-    noise_std           standard deviation of the voltage measurement noise, V
-    ripple_amplitude    amplitude of the terminal-voltage ripple, V (the thesis' full charge)
-    ripple_frequency    Hz
-    seed                noise seed
-    """
+    """The Qball-X4's battery (two 3-cell 2500 mAh LiPo packs, thesis Sec. 6.1); resistance, noise,
+    ripple and the OCV curve are this package's assumptions."""
 
-    cells: int = 3
-    packs: int = 2
-    capacity_mah: float = 2500.0
-    resistance: float = 0.02
-    soc: float = 0.6
-    noise_std: float = 0.01
-    ripple_amplitude: float = 0.0
-    ripple_frequency: float = 2.0
-    seed: int = 1
+    cells: int = spec(3, "LiPo cells in series per pack", "", 1, 24, integer=True)
+    packs: int = spec(2, "packs in parallel", "", 1, 16, integer=True)
+    capacity_mah: float = spec(2500.0, "capacity of one pack", "mAh", 1e-3, 1e6)
+    resistance: float = spec(0.02, "internal resistance of the whole battery", "ohm", 0.0, 10.0)
+    soc: float = spec(0.6, "initial state of charge", "", 0.0, 1.0)
+    noise_std: float = spec(0.01, "voltage measurement noise (standard deviation)", "V", 0.0, 5.0)
+    ripple_amplitude: float = spec(0.0, "terminal-voltage ripple amplitude (the thesis' full charge)", "V", 0.0, 5.0)
+    ripple_frequency: float = spec(2.0, "terminal-voltage ripple frequency", "Hz", 0.0, 1e4)
+    seed: int = spec(1, "measurement noise seed", "", 0, 2**31 - 1, integer=True)
 
     def __post_init__(self):
-        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or not 1 <= self.cells <= 24:
-            raise ParameterError(f"battery.cells: must be an integer 1..24, got {self.cells!r}")
-        if isinstance(self.packs, bool) or not isinstance(self.packs, int) or not 1 <= self.packs <= 16:
-            raise ParameterError(f"battery.packs: must be an integer 1..16, got {self.packs!r}")
-        check_finite("battery.capacity_mah", self.capacity_mah, 0.0, 1e6, low_open=True)
-        check_finite("battery.resistance", self.resistance, 0.0, 10.0)
-        check_finite("battery.soc", self.soc, 0.0, 1.0)
-        check_finite("battery.noise_std", self.noise_std, 0.0, 5.0)
-        check_finite("battery.ripple_amplitude", self.ripple_amplitude, 0.0, 5.0)
-        check_finite("battery.ripple_frequency", self.ripple_frequency, 0.0, 1e4)
+        check(BatteryParams, vars(self), "battery.")
+        for name in ("cells", "packs", "seed"):
+            object.__setattr__(self, name, int(getattr(self, name)))
 
     @property
     def voltage_range(self):

@@ -15,35 +15,31 @@ import math
 from dataclasses import dataclass
 
 from ..core.errors import ParameterError
-from ..core.params import check_finite
+from ..core.paramspec import check, spec
 
 
 @dataclass(frozen=True)
 class MotorParams:
-    """gain            K_nom: thrust per unit duty at V_nom, N
-    bandwidth          omega, rad/s
-    nominal_voltage    V_nom, V
-    voltage_exponent   p in K(V) = K_nom (V/V_nom)^p
-    pwm_min, pwm_max   duty limits
-    current_coeff      current per motor = current_coeff * F^1.5, A/N^1.5 (momentum theory: P ~ T^1.5)
-    """
+    """The Qball-X4's rotors: F = K(V) omega/(s + omega) u."""
 
-    gain: float = 120.0
-    bandwidth: float = 15.0
-    nominal_voltage: float = 11.3
-    voltage_exponent: float = 2.0
-    pwm_min: float = 0.0
-    pwm_max: float = 1.0
-    current_coeff: float = 0.6
+    gain: float = spec(120.0, "K_nom: thrust per unit PWM duty at the nominal voltage", "N", 1e-6, 1e5)
+    bandwidth: float = spec(15.0, "omega, the first-order rotor lag in K omega/(s + omega)", "rad/s", 1e-6, 1e5)
+    nominal_voltage: float = spec(
+        11.3, "battery voltage K was identified at (this package's assumption)", "V", 1e-6, 1e3
+    )
+    voltage_exponent: float = spec(2.0, "p in K(V) = K_nom (V / V_nom)^p (this package's assumption)", "", 0.0, 4.0)
+    pwm_min: float = spec(0.0, "lowest PWM duty", "", 0.0, 1.0)
+    pwm_max: float = spec(1.0, "highest PWM duty", "", 0.0, 1.0)
+    current_coeff: float = spec(
+        0.6,
+        "current per motor = coeff * thrust^1.5 (momentum theory; this package's assumption)",
+        "A/N^1.5",
+        0.0,
+        100.0,
+    )
 
     def __post_init__(self):
-        check_finite("motor.gain", self.gain, 0.0, 1e5, low_open=True)
-        check_finite("motor.bandwidth", self.bandwidth, 0.0, 1e5, low_open=True)
-        check_finite("motor.nominal_voltage", self.nominal_voltage, 0.0, 1e3, low_open=True)
-        check_finite("motor.voltage_exponent", self.voltage_exponent, 0.0, 4.0)
-        check_finite("motor.pwm_min", self.pwm_min, 0.0, 1.0)
-        check_finite("motor.pwm_max", self.pwm_max, 0.0, 1.0)
-        check_finite("motor.current_coeff", self.current_coeff, 0.0, 100.0)
+        check(MotorParams, vars(self), "motor.")
         if self.pwm_min >= self.pwm_max:
             raise ParameterError(f"motor.pwm_min ({self.pwm_min}) must be below motor.pwm_max ({self.pwm_max})")
 

@@ -140,7 +140,7 @@ def test_rigid_body_agrees_with_simplified_at_small_angles():
 def test_bad_vehicle_parameters_are_refused():
     from quadftc_ros.core.errors import ParameterError
 
-    with pytest.raises(ParameterError, match="mass: must be > 0"):
+    with pytest.raises(ParameterError, match="mass: must be >= 1e-06 kg, got 0.0"):
         VehicleParams(mass=0.0)
     with pytest.raises(ParameterError, match=r"inertia\[1\]: must be finite"):
         VehicleParams(inertia=(0.01, math.nan, 0.02))

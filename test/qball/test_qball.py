@@ -75,10 +75,10 @@ def test_presets_hit_their_voltage_at_hover():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        ({"capacity_mah": -2500.0}, "capacity_mah: must be > 0"),
+        ({"capacity_mah": -2500.0}, "battery.capacity_mah: must be >= 0.001 mAh"),
         ({"resistance": -0.1}, "resistance: must be >= 0"),
         ({"soc": 1.5}, "soc: must be <= 1"),
-        ({"cells": 0}, "cells: must be an integer"),
+        ({"cells": 0}, "battery.cells: must be >= 1"),
         ({"noise_std": math.nan}, "noise_std: must be finite"),
     ],
 )
@@ -90,7 +90,7 @@ def test_bad_battery_parameters(kwargs, message):
 def test_bad_motor_parameters_and_voltages():
     with pytest.raises(ParameterError, match="pwm_min .* must be below motor.pwm_max"):
         MotorParams(pwm_min=0.9, pwm_max=0.1)
-    with pytest.raises(ParameterError, match="gain: must be > 0"):
+    with pytest.raises(ParameterError, match="motor.gain: must be >= 1e-06 N"):
         MotorParams(gain=0.0)
     with pytest.raises(ParameterError, match="outside the pack's range"):
         battery_from_spec({"voltage_at_hover": 14.0}, QBALL_VEHICLE, M)

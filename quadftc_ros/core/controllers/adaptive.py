@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 from ..errors import ParameterError
 from ..frames import wrap_angle
-from ..params import check_finite
+from ..paramspec import check, per_channel, spec
 from .base import ControlOutput, Controller
-from .lyapunov import _per_channel
+from .lyapunov import GAIN_HIGH, GAIN_LOW
 
 
 @dataclass(frozen=True)
@@ -41,21 +41,42 @@ class AdaptiveGains:
     alpha_min, alpha_max      projection bounds; None disables projection (thesis)
     """
 
-    c1: tuple = (302.0, 416.0, 408.0, 390.0)
-    c2: tuple = (18.0, 14.0, 15.0, 12.8)
-    gamma: tuple = (0.01, 0.015, 0.0146, 0.013)
-    alpha_initial: tuple = (1.0, 1.0, 1.0, 1.0)
-    alpha_min: float = None
-    alpha_max: float = None
+    c1: tuple = spec(
+        (302.0, 416.0, 408.0, 390.0), "adaptive constant c_i1", "1/s", GAIN_LOW, GAIN_HIGH, per_channel=True, live=True
+    )
+    c2: tuple = spec(
+        (18.0, 14.0, 15.0, 12.8), "adaptive constant c_i2", "1/s", GAIN_LOW, GAIN_HIGH, per_channel=True, live=True
+    )
+    gamma: tuple = spec(
+        (0.01, 0.015, 0.0146, 0.013), "adaptation rate gamma_i", "", GAIN_LOW, GAIN_HIGH, per_channel=True, live=True
+    )
+    alpha_initial: tuple = spec((1.0,) * 4, "initial alpha_hat (1/b*)", "", GAIN_LOW, GAIN_HIGH, per_channel=True)
+    alpha_min: float = spec(
+        None,
+        "projection lower bound on alpha_hat (unset: no projection, as in the thesis)",
+        "",
+        GAIN_LOW,
+        GAIN_HIGH,
+        optional=True,
+        live=True,
+    )
+    alpha_max: float = spec(
+        None,
+        "projection upper bound on alpha_hat (unset: no projection)",
+        "",
+        GAIN_LOW,
+        GAIN_HIGH,
+        optional=True,
+        live=True,
+    )
 
     def __post_init__(self):
+        check(AdaptiveGains, vars(self))
         for name in ("c1", "c2", "gamma", "alpha_initial"):
-            object.__setattr__(self, name, _per_channel(name, getattr(self, name)))
+            object.__setattr__(self, name, per_channel(getattr(self, name)))
         lo, hi = self.alpha_min, self.alpha_max
-        if lo is not None:
-            lo = check_finite("alpha_min", lo, 0.0, 1e6, low_open=True)
-        if hi is not None:
-            hi = check_finite("alpha_max", hi, 0.0, 1e6, low_open=True)
+        lo = None if lo is None else float(lo)
+        hi = None if hi is None else float(hi)
         if lo is not None and hi is not None and lo >= hi:
             raise ParameterError(f"alpha_min ({lo}) must be below alpha_max ({hi})")
         object.__setattr__(self, "alpha_min", lo)

@@ -15,33 +15,24 @@ along the nominal closed loop is -sum(ka z1^2 + kb z2^2).
 import math
 from dataclasses import dataclass
 
-from ..errors import ParameterError
 from ..frames import wrap_angle
-from ..params import check_finite
-from .base import CHANNELS, ControlOutput, Controller
+from ..paramspec import check, per_channel, spec
+from .base import ControlOutput, Controller
 
-GAIN_MAX = 1e6
-
-
-def _per_channel(name, value):
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = (value,) * 4
-    value = tuple(value)
-    if len(value) != 4:
-        raise ParameterError(f"{name}: expected one value or 4 (z, roll, pitch, yaw), got {len(value)}")
-    return tuple(check_finite(f"{name}[{c}]", v, 0.0, GAIN_MAX, low_open=True) for c, v in zip(CHANNELS, value))
+GAIN_LOW, GAIN_HIGH = 1e-6, 1e6
 
 
 @dataclass(frozen=True)
 class LyapunovGains:
-    """ka, kb per channel (z, roll, pitch, yaw), each > 0 (thesis: 1 & 3, 5 & 30, 1.8 & 0.9)."""
+    """ka, kb per channel (z, roll, pitch, yaw): one value or four (thesis: 1 & 3, 5 & 30, 1.8 & 0.9)."""
 
-    ka: tuple = (5.0, 5.0, 5.0, 5.0)
-    kb: tuple = (30.0, 30.0, 30.0, 30.0)
+    ka: tuple = spec((5.0,) * 4, "Lyapunov gain ka (Eq. 3-4)", "1/s", GAIN_LOW, GAIN_HIGH, per_channel=True, live=True)
+    kb: tuple = spec((30.0,) * 4, "Lyapunov gain kb (Eq. 3-8)", "1/s", GAIN_LOW, GAIN_HIGH, per_channel=True, live=True)
 
     def __post_init__(self):
-        object.__setattr__(self, "ka", _per_channel("ka", self.ka))
-        object.__setattr__(self, "kb", _per_channel("kb", self.kb))
+        check(LyapunovGains, vars(self))
+        for name in ("ka", "kb"):
+            object.__setattr__(self, name, per_channel(getattr(self, name)))
 
 
 class LyapunovController(Controller):
