@@ -55,7 +55,7 @@ def rotor_commands(geometry, out):
 
 def control_divergence(out):
     """A DivergenceError when the controller's output is not finite, else None."""
-    return None if all(math.isfinite(x) for x in out.u) else DivergenceError("non-finite control")
+    return None if math.isfinite(sum(out.u)) else DivergenceError("non-finite control")
 
 
 def run_offline(scenario, trace=None):

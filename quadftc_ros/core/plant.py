@@ -115,7 +115,7 @@ class Plant:
     def divergence(self):
         """None while the state is sane, else a DivergenceError saying why."""
         s = self._s
-        if not all(math.isfinite(v) for v in s):
+        if not math.isfinite(sum(s)):  # a NaN or inf anywhere (or values near 1e308: diverged anyway)
             return DivergenceError("non-finite state")
         if abs(s[6]) > ATTITUDE_LIMIT or abs(s[7]) > ATTITUDE_LIMIT:
             return DivergenceError("attitude beyond 90 deg")

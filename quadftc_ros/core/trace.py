@@ -58,6 +58,20 @@ class Trace:
         self._pwm, self._beq = rotor_columns("pwm", n_rotors), rotor_columns("beq", n_rotors)
         self.columns = {name: array("d") for name in self.units()}
         self._nan_rotors = (NAN,) * n_rotors
+        order = (
+            "t",
+            *_STATE,
+            *_REF,
+            *_WRENCH,
+            "lyapunov",
+            *_ALPHA,
+            "voltage",
+            *self._f,
+            *self._b,
+            *self._pwm,
+            *self._beq,
+        )
+        self._adders = [self.columns[name].append for name in order]  # bound appends, in row order
 
     def units(self):
         u = dict(FIXED)
@@ -76,20 +90,21 @@ class Trace:
     ):
         """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
         (z, roll, pitch, yaw) values it tracked, ``wrench`` (thrust N, mx, my, mz N m)."""
-        c = self.columns
-        c["t"].append(t)
-        for name, v in zip(_STATE, (*state.position, *state.velocity, *state.euler, *state.euler_rates)):
-            c[name].append(v)
-        for names, values in (
-            (_REF, reference),
-            (_WRENCH, wrench),
-            (self._f, thrust),
-            (self._b, rotor_eff),
-            (_ALPHA, estimates if estimates is not None else NAN4),
-            (self._pwm, pwm or self._nan_rotors),
-            (self._beq, beq or self._nan_rotors),
-        ):
-            for name, v in zip(names, values):
-                c[name].append(v)
-        c["lyapunov"].append(lyapunov)
-        c["voltage"].append(voltage)
+        row = (
+            t,
+            *state.position,
+            *state.velocity,
+            *state.euler,
+            *state.euler_rates,
+            *reference,
+            *wrench,
+            lyapunov,
+            *(estimates if estimates is not None else NAN4),
+            voltage,
+            *thrust,
+            *rotor_eff,
+            *(pwm or self._nan_rotors),
+            *(beq or self._nan_rotors),
+        )
+        for add, v in zip(self._adders, row):
+            add(v)

@@ -18,6 +18,7 @@ def test_groups_select_by_chapter():
         group_scenarios("ch9")
 
 
+@pytest.mark.slow
 def test_ch6_campaign_writes_summary_and_figures(tmp_path):
     results, figures, series = run_campaign("ch6", out=tmp_path, jobs=2, progress=False)
     assert set(results) == set(group_scenarios("ch6"))

@@ -23,6 +23,7 @@ def rotor_loss(rotors, eff, t=10.0):
     return [{"time": t, "type": "rotor_loss", "rotors": rotors, "effectiveness": eff}]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ka, kb", [(1.0, 3.0), (5.0, 30.0)])
 def test_fault_free_tracking_error_is_near_zero(thesis_scenario, ka, kb):
     r, _ = run_offline(thesis_scenario(controller={"type": "lyapunov", "ka": ka, "kb": kb}))
@@ -33,6 +34,7 @@ def test_fault_free_tracking_error_is_near_zero(thesis_scenario, ka, kb):
     assert all(r["meets_5pct"].values())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("b", [0.5, 0.2])
 @pytest.mark.parametrize("ka, kb", [(5.0, 30.0), (1.0, 3.0)])
 def test_all_four_rotors_give_analytic_altitude_error(thesis_scenario, b, ka, kb):
@@ -44,6 +46,7 @@ def test_all_four_rotors_give_analytic_altitude_error(thesis_scenario, b, ka, kb
         assert abs(r["final_error"][ch]) < 1e-9
 
 
+@pytest.mark.slow
 def test_single_rotor_loss_altitude_error_is_the_same_for_every_rotor(thesis_scenario):
     errors = []
     for rotor in (1, 2, 3, 4):
@@ -56,6 +59,7 @@ def test_single_rotor_loss_altitude_error_is_the_same_for_every_rotor(thesis_sce
         assert e == pytest.approx(e_ss(beta, 5, 30), rel=0.01)
 
 
+@pytest.mark.slow
 def test_mirror_rotors_give_mirrored_attitude_errors(thesis_scenario):
     # Rotors 1 (rear) and 3 (front) act on pitch with opposite signs and on yaw alike:
     # at 50% loss the final pitch errors have opposite sign (Table 4-3 vs 4-5 pattern).
@@ -65,6 +69,7 @@ def test_mirror_rotors_give_mirrored_attitude_errors(thesis_scenario):
     assert abs(r1["final_error"]["roll"]) < 1e-6 and abs(r3["final_error"]["roll"]) < 1e-6
 
 
+@pytest.mark.slow
 def test_adaptive_holds_altitude_after_80pct_loss_at_fine_step(thesis_scenario):
     sc = thesis_scenario(
         control_rate=5000.0,
@@ -86,6 +91,7 @@ def test_adaptive_at_coarse_step_is_flagged_as_diverged(thesis_scenario):
     assert r["meets_5pct"] == {"z": False, "roll": False, "pitch": False, "yaw": False}
 
 
+@pytest.mark.slow
 def test_fixed_gain_mass_uncertainty_error(thesis_scenario):
     # Plant mass halved (physical reading): beta = m / m' = 2, so e_ss = g (1/2 - 1)/(1 + ka kb).
     sc = thesis_scenario(events=[{"time": 5.0, "type": "uncertainty", "mass_scale": 0.5, "inertia_scale": 0.5}])
@@ -101,6 +107,7 @@ def test_lyapunov_function_does_not_increase_fault_free(thesis_scenario):
     assert all(b <= a * (1 + 1e-9) + 1e-15 for a, b in zip(v, v[1:]))
 
 
+@pytest.mark.slow
 def test_metrics_overshoot_settling_and_fault_peak(thesis_scenario):
     r, trace = run_offline(thesis_scenario(events=rotor_loss([1, 2, 3, 4], 0.5)))
     assert r["settling_time"]["z"] is not None and 0 < r["settling_time"]["z"] < 10

@@ -130,6 +130,7 @@ def test_pwm_plant_hovers_at_the_model_duty():
     assert plant.last_thrust[0] < M.gain_at(v) * duty[0]
 
 
+@pytest.mark.slow
 def test_low_battery_error_larger_than_stable_and_compensation_shrinks_it():
     err = {}
     for name in (
@@ -151,6 +152,7 @@ def test_low_battery_error_larger_than_stable_and_compensation_shrinks_it():
     assert err["ch6_battery_low_compensated"] < 0.01 * 0.4
 
 
+@pytest.mark.slow
 def test_step_metrics_of_the_compensated_qball():
     r, _ = run_offline(load_scenario("ch6_battery_stable_compensated"))
     st = r["altitude_step"]
