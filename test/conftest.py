@@ -21,3 +21,63 @@ def thesis_scenario():
         return parse_scenario(data)
 
     return make
+
+
+@pytest.fixture
+def launch_node(tmp_path):
+    """Start package nodes as separate processes, as `ros2 run quadftc_ros <node> --ros-args
+    --params-file FILE` would; each logs to tmp_path/<node>.log. Every process is stopped
+    (SIGINT, then SIGKILL) and every log closed when the test ends, whatever happened."""
+    import subprocess
+    import sys
+
+    from quadftc_ros.graph import stop_processes
+
+    procs, logs = [], []
+
+    def start(node, params_file):
+        log = open(tmp_path / f"{node}.log", "w")
+        logs.append(log)
+        cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
+        p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        procs.append(p)
+        return p
+
+    yield start
+    stop_processes(procs)
+    for log in logs:
+        log.close()
+
+
+@pytest.fixture
+def probe():
+    """A node in a private context to watch and poke the graph: ``probe.node``, and
+    ``probe.spin_until(condition, timeout)`` (spins until the condition holds; returns it)."""
+    import time as _time
+
+    import rclpy
+
+    from quadftc_ros.nodes.common import make_executor
+
+    class Probe:
+        def __init__(self):
+            self.ctx = rclpy.Context()
+            rclpy.init(context=self.ctx)
+            self.node = rclpy.create_node("test_probe", context=self.ctx)
+            self.ex = make_executor(self.ctx)
+            self.ex.add_node(self.node)
+
+        def spin_until(self, cond, timeout):
+            end = _time.monotonic() + timeout
+            while not cond() and _time.monotonic() < end:
+                self.ex.spin_once(timeout_sec=0.05)
+            return cond()
+
+        def close(self):
+            self.ex.shutdown()
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.ctx)
+
+    p = Probe()
+    yield p
+    p.close()

@@ -4,7 +4,6 @@ import json
 import os
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -12,7 +11,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from quadftc_ros.core.engine import run_offline  # noqa: E402
 from quadftc_ros.core.scenario import load_scenario  # noqa: E402
-from quadftc_ros.graph import run_ros_trial, stop_processes, write_params_file  # noqa: E402
+from quadftc_ros.graph import run_ros_trial, write_params_file  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CHANNELS = ("z", "roll", "pitch", "yaw")
@@ -66,9 +65,15 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         assert trace.n_rotors == 6 and len(trace["f6"]) == sc.steps + 1
 
 
-def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path):
-    """A hexarotor plant with a quadrotor controller: the controller says why and sends nothing."""
+def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_node, probe):
+    """A hexarotor plant with a quadrotor controller: the controller says why, on /diagnostics and
+    in its log, and sends no command."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from nav_msgs.msg import Odometry
+
+    from quadftc_ros import topics as T
     from quadftc_ros.graph import node_parameters
+    from quadftc_ros.nodes.common import RELIABLE
 
     sc = load_scenario("frame_hexa_x_fault_free", {"duration": 1.0})
     params = node_parameters(sc, sc.source)
@@ -76,83 +81,54 @@ def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path):
         {"vehicle.geometry": "thesis_plus", "actuators.time_constant": [0.0], "min_recorders": 0}
     )
     params["plant"].update({"min_recorders": 0, "start_timeout": 60.0})
+    errors, stamps = [], []
+    probe.node.create_subscription(
+        DiagnosticArray,
+        T.DIAGNOSTICS,
+        lambda m: errors.extend(s.message for s in m.status if s.level == DiagnosticStatus.ERROR),
+        RELIABLE,
+    )
+    probe.node.create_subscription(Odometry, T.ODOM, lambda m: stamps.append(m.header.stamp.nanosec), RELIABLE)
     pf = write_params_file({k: params[k] for k in ("plant", "controller", "fault_injector")}, tmp_path / "p.yaml")
-    logs = {n: open(tmp_path / f"{n}.log", "w") for n in ("fault_injector", "controller", "plant")}
-    procs = [_start(n, pf, logs[n]) for n in logs]
-    try:
-        deadline = time.monotonic() + 60
-        text = ""
-        while time.monotonic() < deadline and "no commands sent" not in text:
-            time.sleep(0.2)
-            text = (tmp_path / "controller.log").read_text()
-        assert "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in text
-    finally:
-        stop_processes(procs)
-        for f in logs.values():
-            f.close()
+    for node in ("fault_injector", "controller", "plant"):
+        launch_node(node, pf)
+    assert probe.spin_until(lambda: any("rotors" in e for e in errors), 60), (tmp_path / "controller.log").read_text()
+    assert "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in errors[0]
+    assert "no commands sent" in (tmp_path / "controller.log").read_text()
+    assert probe.spin_until(lambda: stamps, 10) and set(stamps) == {0}  # the plant never took a step
 
 
-def _start(node, params_file, log):
-    cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
-    return subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def test_fault_command_topic_changes_effectiveness_and_response(tmp_path):
+def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch_node, probe):
     """No scenario faults: a rotor fault published on the command topic must reach the plant."""
     from std_msgs.msg import Float64MultiArray, String
+
     from quadftc_ros import topics as T
-    from quadftc_ros.nodes.common import COMMANDS, LATCHED, make_executor
+    from quadftc_ros.graph import node_parameters, write_resolved_scenario
+    from quadftc_ros.nodes.common import COMMANDS, LATCHED
 
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})
     resolved = tmp_path / "scenario.yaml"
-    from quadftc_ros.graph import node_parameters, write_resolved_scenario
-
     write_resolved_scenario(sc, resolved)
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params_file = write_params_file(params, tmp_path / "params.yaml")
-    logs = [open(tmp_path / f"{n}.log", "w") for n in ("recorder", "fault_injector", "controller", "plant")]
-    procs = {}
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    probe = rclpy.create_node("fault_probe", context=ctx)
-    ex = make_executor(ctx)
-    ex.add_node(probe)
     results, eff = [], []
-    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
-    probe.create_subscription(Float64MultiArray, T.EFFECTIVENESS, lambda m: eff.append(list(m.data)), LATCHED)
-    pub = probe.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
-
-    def spin_until(cond, timeout):
-        end = time.monotonic() + timeout
-        while not cond() and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        return cond()
-
-    try:
-        for node, log in zip(("recorder", "fault_injector", "controller"), logs):
-            procs[node] = _start(node, params_file, log)
-        assert spin_until(lambda: pub.get_subscription_count() > 0 and eff, 30)
-        assert eff[-1] == [1.0, 1.0, 1.0, 1.0]
-        pub.publish(String(data="{type: rotor_loss, rotors: [1, 2, 3, 4], effectiveness: 0.5, time: 2.0}"))
-        pub.publish(String(data='{"type": "rotor_loss", "rotors": [9], "effectiveness": 0.5}'))
-        assert spin_until(lambda: len(results) >= 2, 10)
-        assert results[0]["accepted"] is True
-        assert results[1]["accepted"] is False and "1..4" in results[1]["reason"]
-        procs["plant"] = _start("plant", params_file, logs[3])
-        recorder = procs["recorder"]
-        end = time.monotonic() + 120
-        while recorder.poll() is None and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        assert recorder.returncode == 0
-        spin_until(lambda: eff[-1] == [0.5] * 4, 5)
-        assert eff[-1] == [0.5, 0.5, 0.5, 0.5]
-    finally:
-        stop_processes(procs.values())
-        for log in logs:
-            log.close()
-        ex.shutdown()
-        probe.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
+    probe.node.create_subscription(Float64MultiArray, T.EFFECTIVENESS, lambda m: eff.append(list(m.data)), LATCHED)
+    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
+    recorder = launch_node("recorder", params_file)
+    for node in ("fault_injector", "controller"):
+        launch_node(node, params_file)
+    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and eff, 30)
+    assert eff[-1] == [1.0, 1.0, 1.0, 1.0]
+    pub.publish(String(data="{type: rotor_loss, rotors: [1, 2, 3, 4], effectiveness: 0.5, time: 2.0}"))
+    pub.publish(String(data='{"type": "rotor_loss", "rotors": [9], "effectiveness": 0.5}'))
+    assert probe.spin_until(lambda: len(results) >= 2, 10)
+    assert results[0]["accepted"] is True
+    assert results[1]["accepted"] is False and "1..4" in results[1]["reason"]
+    launch_node("plant", params_file)
+    assert probe.spin_until(lambda: recorder.poll() is not None, 120)
+    assert recorder.returncode == 0
+    assert probe.spin_until(lambda: eff[-1] == [0.5] * 4, 5)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["diverged"] is False and metrics["steps"] == 5000
     # All four rotors at 50% from 2 s: e_ss = g (1/b - 1) / (1 + ka kb) with ka=5, kb=30.

@@ -51,6 +51,7 @@ class ControllerNode(Node):
         self.geometry = self.vehicle.geometry
         self.law = build_controller(self.kind, self.vehicle, gains_from(self.kind, p))
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
+        self._mismatch_said = 0.0
         self._build_reference(p)
         self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
         self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
@@ -100,6 +101,7 @@ class ControllerNode(Node):
             )
             self.get_logger().error(self._mismatch)
             self.diag.publish("error", self._mismatch)
+            self._mismatch_said = time.monotonic()
         else:
             self._mismatch = None
 
@@ -161,6 +163,10 @@ class ControllerNode(Node):
             self.diag.publish("error", "control is not finite", stamp_ns=t_ns)
 
     def _watch(self):
+        now = time.monotonic()
+        if self._mismatch and now - self._mismatch_said >= 1.0:  # an error that lasts is repeated at 1 Hz
+            self._mismatch_said = now
+            self.diag.publish("error", self._mismatch)
         if self._last_state_wall is None:
             return
         stale = time.monotonic() - self._last_state_wall > self.get_parameter("state_timeout").value

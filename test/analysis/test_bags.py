@@ -243,57 +243,33 @@ def test_bag_missing_a_topic_is_named(tmp_path):
     assert "Traceback" not in cli.stderr
 
 
-def test_sigint_halfway_leaves_a_readable_bag(tmp_path):
+def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
-    from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario, stop_processes
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Int64
+
+    from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
+    from quadftc_ros.nodes.common import RELIABLE
 
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     pf = write_params_file(params, tmp_path / "params.yaml")
-    procs = []
-    try:
-        for node in ("recorder", "fault_injector", "controller", "plant"):
-            log = open(tmp_path / f"{node}.log", "w")
-            procs.append(
-                subprocess.Popen(
-                    [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(pf)],
-                    stdout=log,
-                    stderr=subprocess.STDOUT,
-                    start_new_session=True,
-                )
-            )
-        # Watch the trial's progress on the bag side: wait until the plant is past 8 s of sim time.
-        import rclpy
-        from quadftc_ros.nodes.common import make_executor, RELIABLE
-        from nav_msgs.msg import Odometry
-
-        ctx = rclpy.Context()
-        rclpy.init(context=ctx)
-        node = rclpy.create_node("sigint_probe", context=ctx)
-        seen = [0]
-        node.create_subscription(Odometry, T.ODOM, lambda m: seen.__setitem__(0, m.header.stamp.sec), RELIABLE)
-        ex = make_executor(ctx)
-        ex.add_node(node)
-        end = time.monotonic() + 90
-        while seen[0] < 10 and time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.05)
-        last_seen = seen[0]
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
-        assert last_seen >= 10
-        # Halt the trial at >= 10 s of sim time (plant first), give the recorder a moment to take
-        # what is in flight, then interrupt the recorder as a user's Ctrl-C would.
-        plant, recorder = procs[3], procs[0]
-        os.killpg(plant.pid, signal.SIGINT)
-        plant.wait(30)
-        time.sleep(2.0)
-        os.killpg(recorder.pid, signal.SIGINT)
-        recorder.wait(30)
-        assert recorder.returncode == 0
-    finally:
-        stop_processes(procs)
+    newest, recorded = [0], [0]
+    probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
+    probe.node.create_subscription(Int64, T.RECORDER_PROGRESS, lambda m: recorded.__setitem__(0, m.data), RELIABLE)
+    recorder, *_, plant = [launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")]
+    # Watch the trial's progress: wait until the plant is past 10 s of sim time, halt it (plant
+    # first), wait until the recorder reports it has taken in what the plant sent by then, then
+    # interrupt the recorder as a user's Ctrl-C would.
+    assert probe.spin_until(lambda: newest[0] >= 10, 90)
+    os.killpg(plant.pid, signal.SIGINT)
+    plant.wait(30)
+    # (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms)
+    assert probe.spin_until(lambda: recorded[0] >= 9_999_000_000, 30), (recorded, newest)
+    os.killpg(recorder.pid, signal.SIGINT)
+    recorder.wait(30)
+    assert recorder.returncode == 0
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
     counts, _ = topic_counts(tmp_path / "bag")
     n = counts[T.ODOM]
