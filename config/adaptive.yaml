@@ -70,7 +70,7 @@
       - 0.0
       - 0.0
       - 0.0
-    reference_mode: scenario
+    reference_mode: thesis
     reference:
       altitude_initial: 1.0
       altitude_rate: 0.1

@@ -89,7 +89,7 @@
       - 0.0
       - 0.0
       - 0.0
-    reference_mode: scenario
+    reference_mode: thesis
     reference:
       altitude_initial: 0.4
       altitude_rate: 0.0

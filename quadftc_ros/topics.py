@@ -27,6 +27,7 @@ ROTOR_PWM = "/quadftc/rotor_pwm"
 EQUIVALENT_EFFECTIVENESS = "/quadftc/equivalent_effectiveness"
 
 VEHICLE = "/quadftc/vehicle"
+SATURATION = "/quadftc/saturation"
 
 TOPICS = [
     # name, type, qos, publisher, rate, units / content
@@ -86,8 +87,9 @@ TOPICS = [
         "reliable",
         "user",
         "any",
-        "reference_mode=topic: position.z (m) and orientation (ZYX Euler from the quaternion); "
-        "derivatives taken as zero",
+        "reference_mode=position: a setpoint, position (m, from where control started) and the yaw of the "
+        "orientation, held until the next; reference_mode=topic: position.z (m) and orientation (ZYX Euler "
+        "from the quaternion); derivatives taken as zero",
     ),
     (
         REFERENCE_ACTIVE,
@@ -95,7 +97,17 @@ TOPICS = [
         "reliable",
         "controller",
         "per state message",
-        "the reference the controller used: position.z (m) and orientation",
+        "what the controller tracked: position (m; x, y NaN under the thesis' reference) and orientation "
+        "(its roll, pitch and yaw references)",
+    ),
+    (
+        SATURATION,
+        "std_msgs/msg/Float64MultiArray",
+        "reliable",
+        "controller (rotor limits set)",
+        "per state message",
+        "per rotor 1 = at a limit, 0 = not; then the wrench shortfall u1 (N), u2..u4; then the fraction of "
+        "the yaw demand kept",
     ),
     (
         LYAPUNOV,

@@ -64,7 +64,8 @@ class TraceAssembler:
         elif topic == T.REFERENCE_ACTIVE:
             t = _ns(msg.header.stamp)
             o = msg.pose.orientation
-            self._row(t)["ref"] = (msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
+            pos = msg.pose.position
+            self._row(t)["ref"] = (pos.x, pos.y, pos.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
             self._last_control_ns = t  # published with /quadftc/control, same stamp
         elif topic == T.ROTOR_THRUST:
             self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)

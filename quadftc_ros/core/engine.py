@@ -13,13 +13,17 @@ The core knows no powertrain: a scenario's optional section object (the Qball-X4
 import math
 import time
 
+from .allocation import Allocator
 from .controllers import build_controller
+from .controllers.position import PositionController
 from .errors import DivergenceError
 from .model import PlantState
 from .plant import Plant, SteppedPlant
 from .results import trial_result
 from .state import VehicleState
-from .trace import Trace
+from .trace import NAN, Trace
+
+POSITION_BOX = 50.0  # m from the setpoint: beyond it a position-controlled trial counts as diverged
 
 
 def build_plant(scenario):
@@ -44,13 +48,47 @@ def build_plant(scenario):
 
 
 def scenario_controller(scenario):
-    return build_controller(scenario.controller_type, scenario.vehicle, scenario.gains)
+    law = build_controller(scenario.controller_type, scenario.vehicle, scenario.gains)
+    if scenario.reference_mode == "position":
+        return PositionController(scenario.vehicle, scenario.position_gains, law)
+    return law
+
+
+class ControlStep:
+    """control -> allocate, with the allocator's saturation fed back to the controller (the
+    position loop's anti-windup) for the next step: the one composition the offline engine and
+    the controller node both run."""
+
+    def __init__(self, controller, geometry):
+        self.controller = controller
+        self.allocator = Allocator(geometry)
+
+    def __call__(self, t, state, reference):
+        out = self.controller.update(t, state, reference)
+        alloc = self.allocator.allocate(out.u)
+        if isinstance(self.controller, PositionController):
+            self.controller.saturated = alloc.any_saturated
+        return out, alloc
 
 
 def rotor_commands(geometry, out):
-    """The allocate step: rotor thrust commands (N) for a ControlOutput, on the nominal geometry.
-    The controller node and the offline engine both call this."""
+    """Rotor thrust commands (N) for a ControlOutput on the nominal, unlimited geometry."""
     return geometry.allocate(out.u)
+
+
+def tracked(out, ref):
+    """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
+    if out.reference is not None:
+        return out.reference
+    return (NAN, NAN, *ref.value)
+
+
+def position_divergence(state, out, box):
+    """A DivergenceError when the vehicle is further than ``box`` m from its position setpoint."""
+    if out.reference is None:
+        return None
+    d = math.dist(state.position, out.reference[:3])
+    return DivergenceError(f"position error beyond {box:g} m") if not d <= box else None
 
 
 def control_divergence(out):
@@ -65,7 +103,7 @@ def run_offline(scenario, trace=None):
     trace = trace if trace is not None else Trace(geo.count)
     sp = build_plant(scenario)
     plant = sp.plant
-    controller = scenario_controller(scenario)
+    step = ControlStep(scenario_controller(scenario), geo)
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     n = scenario.steps
@@ -74,23 +112,24 @@ def run_offline(scenario, trace=None):
         t = sp.t_ns * 1e-9
         meas = VehicleState.measure(t, plant.state)
         ref = reference(t)
-        out = controller.update(t, meas, ref)  # also at the last step, as the ROS controller does
-        command = rotor_commands(geo, out)
+        out, alloc = step(t, meas, ref)  # also at the last step, as the ROS controller does
+        command = alloc.thrust
         extra = {}
         if command_map is not None:
             command, extra = command_map(command, plant.powertrain.measured_voltage)
         trace.append(
             t,
             meas,
-            ref.value,
+            tracked(out, ref),
             geo.wrench(out.u),
             plant.last_thrust,
             sp.fault_now().rotor_effectiveness,
             out.lyapunov,
             out.estimates,
+            n_saturated=sum(alloc.saturated),
             **extra,
         )
-        divergence = plant.divergence() or control_divergence(out)
+        divergence = plant.divergence() or control_divergence(out) or position_divergence(meas, out, POSITION_BOX)
         if divergence:
             break
         if k < n:

@@ -78,10 +78,36 @@ def compute_metrics(
         else:
             out["peak_error_after_fault"][ch] = None
     out["altitude_step"] = altitude_step(trace) if not diverged else None
+    out["position"] = position_metrics(trace, fault_time)
     out["settling_band"] = bands
     out["diverged"] = bool(diverged)
     out["divergence_reason"] = divergence_reason
     return out
+
+
+def position_metrics(trace, fault_time=None):
+    """Under position control (x_ref set): distance to the setpoint (m) at the end and its peak
+    after the fault (or over the trial), and the peak tilt from level (deg) over the trial;
+    None under the thesis' reference."""
+    if not len(trace["t"]) or not math.isfinite(trace["x_ref"][0]):
+        return None
+    t = trace["t"]
+    dist = [
+        math.dist((x, y, z), (xr, yr, zr))
+        for x, y, z, xr, yr, zr in zip(
+            trace["x"], trace["y"], trace["z"], trace["x_ref"], trace["y_ref"], trace["z_ref"]
+        )
+    ]
+    after = [d for ti, d in zip(t, dist) if fault_time is None or ti >= fault_time - 1e-12]
+    tilt = [
+        math.degrees(math.acos(max(-1.0, min(1.0, math.cos(r) * math.cos(p)))))
+        for r, p in zip(trace["roll"], trace["pitch"])
+    ]
+    return {
+        "final_error_m": _clean(dist[-1]),
+        "peak_error_after_fault_m": _clean(max(after)) if after else None,
+        "peak_tilt_deg": _clean(max(tilt)),
+    }
 
 
 def altitude_step(trace):

@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 
 from .controllers import CONTROLLER_TYPES, CONTROLLERS
+from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
 from .faults import FaultSchedule
 from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
@@ -93,6 +94,9 @@ for _key, _classes in SPEC_SECTIONS.items():
     if _key:
         DEFAULTS[_key] = {k: v for cls in _classes for k, v in defaults_of(cls).items()}
 DEFAULTS["vehicle"]["rotors"] = None
+DEFAULTS["reference"].update({"mode": "thesis", "waypoints": None})
+REFERENCE_MODES = ("thesis", "position")
+WAYPOINT_KEYS = {"time", "position", "yaw_deg"}
 DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None})
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
 RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
@@ -106,7 +110,7 @@ def register_section(name, parse):
     SECTIONS[name] = parse
 
 
-CONTROLLER_KEYS = {kind: {"type", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()}
+CONTROLLER_KEYS = {kind: {"type", "position", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()}
 THESIS_KEYS = {"source", "final_error", "note", "figure"}
 
 
@@ -210,6 +214,8 @@ class Scenario:
     ground: bool
     qball: object  # QballConfig or None
     thesis: object
+    reference_mode: str = "thesis"
+    position_gains: object = None  # PositionGains when reference_mode is 'position'
     settings: TrialSettings = None
     initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
@@ -243,8 +249,9 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     vehicle = vehicle_from_sections(source, d["vehicle"], d["actuators"])
     _checked(source, (InitialConditions,), d["initial"], "initial.")
     initial = _build(source, InitialConditions, d["initial"], "initial.")
-    _checked(source, (ThesisReference,), d["reference"], "reference.")
-    reference = _build(source, ThesisReference, d["reference"], "reference.")
+    mode, reference = _reference(source, d["reference"], (data.get("reference") or {}))
+    for key in defaults_of(ThesisReference) if mode == "position" else ("waypoints",):
+        d["reference"].pop(key)  # the resolved scenario keeps only the keys of its mode
     c = d["controller"]
     if not isinstance(c, dict) or c.get("type") not in CONTROLLER_TYPES:
         raise ScenarioError(source, "controller.type", f"expected one of {', '.join(CONTROLLER_TYPES)}")
@@ -256,7 +263,20 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
         )
     gains_cls = CONTROLLERS[c["type"]][1]
-    args = {k: val for k, val in c.items() if k != "type"}
+    args = {k: val for k, val in c.items() if k not in ("type", "position")}
+    position_gains = None
+    if mode == "position":
+        pg = c.get("position") or {}
+        if not isinstance(pg, dict) or set(pg) - set(defaults_of(PositionGains)):
+            raise ScenarioError(
+                source,
+                "controller.position",
+                f"expected a mapping with keys from {', '.join(defaults_of(PositionGains))}",
+            )
+        _checked(source, (PositionGains,), pg, "controller.position.")
+        position_gains = _build(source, PositionGains, pg, "controller.position.")
+    elif "position" in c:
+        raise ScenarioError(source, "controller.position", "only with reference.mode: position")
     _checked(source, (gains_cls,), args, "controller.")
     gains = _build(source, gains_cls, args, "controller.")
     try:
@@ -265,9 +285,15 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         raise ScenarioError(source, "events", str(exc)) from None
     cr = d["criterion"]
     _checked(source, (Criterion,), cr, "criterion.")
-    final_ref = reference(settings.duration).value
+    if mode == "position":
+        final = reference(settings.duration)
+        final_ref = (final.position[2] + initial.position[2], 0.0, 0.0, final.yaw)
+    else:
+        final_ref = reference(settings.duration).value
     crit_alt = abs(final_ref[0]) if cr["altitude"] is None else float(cr["altitude"])
     crit_ang = max(abs(math.degrees(x)) for x in final_ref[1:]) if cr["angle_deg"] is None else float(cr["angle_deg"])
+    if mode == "position" and cr["angle_deg"] is None:
+        crit_ang = 10.0
     qball = None
     if d["qball"] is not None:
         if "qball" not in SECTIONS:
@@ -303,10 +329,63 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         ground=settings.ground,
         qball=qball,
         thesis=thesis,
+        reference_mode=mode,
+        position_gains=position_gains,
         settings=settings,
         initial=initial,
         raw=d,
     )
+
+
+def _reference(source, r, given):
+    """(mode, reference): the thesis' ramp and angles, or position setpoints (waypoints)."""
+    mode = r["mode"]
+    if mode not in REFERENCE_MODES:
+        raise ScenarioError(source, "reference.mode", f"must be one of {', '.join(REFERENCE_MODES)}, got {mode!r}")
+    if mode == "thesis":
+        if r["waypoints"] is not None:
+            raise ScenarioError(source, "reference.waypoints", "only with reference.mode: position")
+        _checked(source, (ThesisReference,), r, "reference.")
+        return mode, _build(source, ThesisReference, r, "reference.")
+    extra = sorted(set(given) & set(defaults_of(ThesisReference)))
+    if extra:
+        raise ScenarioError(source, f"reference.{extra[0]}", "only with reference.mode: thesis")
+    wps = r["waypoints"] if r["waypoints"] is not None else [{"time": 0.0, "position": [0.0, 0.0, 0.0]}]
+    if not isinstance(wps, list) or not wps:
+        raise ScenarioError(source, "reference.waypoints", "expected a non-empty list of {time, position, yaw_deg}")
+    out = []
+    for i, w in enumerate(wps):
+        key = f"reference.waypoints[{i}]"
+        if not isinstance(w, dict) or set(w) - WAYPOINT_KEYS or not {"time", "position"} <= set(w):
+            raise ScenarioError(
+                source,
+                key,
+                "expected a mapping with 'time' (s), 'position' [x, y, z] (m, from "
+                "where control starts) and optionally 'yaw_deg'",
+            )
+        for k, bad in (
+            ("time", not _finite_number(w["time"]) or w["time"] < 0),
+            (
+                "position",
+                not (
+                    isinstance(w["position"], list)
+                    and len(w["position"]) == 3
+                    and all(_finite_number(x) and abs(x) <= 1e4 for x in w["position"])
+                ),
+            ),
+            ("yaw_deg", "yaw_deg" in w and not (_finite_number(w["yaw_deg"]) and abs(w["yaw_deg"]) <= 360)),
+        ):
+            if bad:
+                raise ScenarioError(source, f"{key}.{k}", f"out of range or not a number: {w.get(k)!r}")
+        out.append(Waypoint(float(w["time"]), tuple(map(float, w["position"])), float(w.get("yaw_deg", 0.0))))
+    try:
+        return mode, WaypointReference(out)
+    except ValueError as exc:
+        raise ScenarioError(source, "reference.waypoints", str(exc)) from None
+
+
+def _finite_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def vehicle_from_sections(source, vehicle, actuators):

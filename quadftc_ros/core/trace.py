@@ -21,6 +21,8 @@ FIXED = {
     "droll": "rad/s",
     "dpitch": "rad/s",
     "dyaw": "rad/s",
+    "x_ref": "m",
+    "y_ref": "m",
     "z_ref": "m",
     "roll_ref": "rad",
     "pitch_ref": "rad",
@@ -35,11 +37,13 @@ FIXED = {
     "alpha2": "1",
     "alpha3": "1",
     "alpha4": "1",
+    # rotors the allocator left at a limit
+    "n_saturated": "1",
     # Qball-X4 (NaN otherwise): measured battery voltage
     "voltage": "V",
 }
 _STATE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
-_REF = ("z_ref", "roll_ref", "pitch_ref", "yaw_ref")
+_REF = ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")
 _WRENCH = ("thrust", "mx", "my", "mz")
 _ALPHA = ("alpha1", "alpha2", "alpha3", "alpha4")
 
@@ -65,6 +69,7 @@ class Trace:
             *_WRENCH,
             "lyapunov",
             *_ALPHA,
+            "n_saturated",
             "voltage",
             *self._f,
             *self._b,
@@ -86,10 +91,23 @@ class Trace:
         return self.columns[name]
 
     def append(
-        self, t, state, reference, wrench, thrust, rotor_eff, lyapunov, estimates, voltage=NAN, pwm=None, beq=None
+        self,
+        t,
+        state,
+        reference,
+        wrench,
+        thrust,
+        rotor_eff,
+        lyapunov,
+        estimates,
+        voltage=NAN,
+        pwm=None,
+        beq=None,
+        n_saturated=0,
     ):
         """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
-        (z, roll, pitch, yaw) values it tracked, ``wrench`` (thrust N, mx, my, mz N m)."""
+        (x, y, z, roll, pitch, yaw) it tracked (x, y NaN under the thesis' reference), ``wrench``
+        (thrust N, mx, my, mz N m), ``n_saturated`` rotors at a limit."""
         row = (
             t,
             *state.position,
@@ -100,6 +118,7 @@ class Trace:
             *wrench,
             lyapunov,
             *(estimates if estimates is not None else NAN4),
+            n_saturated,
             voltage,
             *thrust,
             *rotor_eff,

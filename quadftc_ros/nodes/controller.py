@@ -16,7 +16,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from ..core.controllers import build_controller
-from ..core.engine import rotor_commands
+from ..core.controllers.position import PositionController, PositionGains
+from ..core.engine import ControlStep, tracked
 from ..core.references import ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
@@ -24,11 +25,13 @@ from .conversions import (
     labelled_array,
     pose_from_reference,
     reference_from_pose,
+    saturation_message,
+    setpoint_from_pose,
     rotor_message,
     state_from_odometry,
     wrench_message,
 )
-from .specs import CONTROLLER, build_vehicle, from_ros, gains_from
+from .specs import CONTROLLER, build_vehicle, from_ros, gains_from, waypoints_from_param
 
 
 def _check(p):
@@ -50,6 +53,12 @@ class ControllerNode(Node):
         self.vehicle = build_vehicle(p, "controller")
         self.geometry = self.vehicle.geometry
         self.law = build_controller(self.kind, self.vehicle, gains_from(self.kind, p))
+        self.reference_mode = p["reference_mode"]
+        if self.reference_mode == "position":
+            self.law = PositionController(
+                self.vehicle, PositionGains(**from_ros(PositionGains, p, "position.")), self.law
+            )
+        self.step = ControlStep(self.law, self.geometry)
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._mismatch_said = 0.0
         self._build_reference(p)
@@ -57,6 +66,9 @@ class ControllerNode(Node):
         self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
         self.pub_v = self.create_publisher(Float64, T.LYAPUNOV, RELIABLE)
         self.pub_ref = self.create_publisher(PoseStamped, T.REFERENCE_ACTIVE, RELIABLE)
+        self.pub_sat = (
+            self.create_publisher(Float64MultiArray, T.SATURATION, RELIABLE) if self.geometry.limited else None
+        )
         self.pub_est = (
             self.create_publisher(Float64MultiArray, T.ESTIMATES, RELIABLE) if self.kind == "adaptive" else None
         )
@@ -76,13 +88,19 @@ class ControllerNode(Node):
         self.create_timer(0.2, self._watch)
 
     def _build_reference(self, p):
-        self.reference = ThesisReference(**from_ros(ThesisReference, p, "reference."))
-        self.reference_mode = p["reference_mode"]
+        if self.reference_mode == "position":
+            self.reference = waypoints_from_param(p["reference.waypoints"])
+        else:
+            self.reference = ThesisReference(**from_ros(ThesisReference, p, "reference."))
 
     def _on_change(self, changed):
         p = self.table.values()
+        if any(k.startswith("position.") for k in changed) and isinstance(self.law, PositionController):
+            self.law.gains = PositionGains(**from_ros(PositionGains, p, "position."))
+            self.get_logger().info(f"position gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
         if any(k.startswith(("lyapunov.", "adaptive.")) for k in changed):
-            self.law.gains = gains_from(self.kind, p)
+            inner = self.law.inner if isinstance(self.law, PositionController) else self.law
+            inner.gains = gains_from(self.kind, p)
             self.get_logger().info(f"gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
         if any(k.startswith("reference") for k in changed):
             self._build_reference(p)
@@ -107,6 +125,9 @@ class ControllerNode(Node):
 
     def _on_reference(self, msg):
         try:
+            if self.reference_mode == "position":  # x, y, z from where control started, and yaw
+                self._topic_reference = setpoint_from_pose(msg)
+                return
             self._topic_reference = reference_from_pose(msg)
         except ValueError as exc:
             self.get_logger().warning(f"ignored reference: {exc}")
@@ -142,19 +163,24 @@ class ControllerNode(Node):
             if self._topic_reference is None:
                 return  # nothing to track yet
             ref = self._topic_reference
+        elif self.reference_mode == "position" and self._topic_reference is not None:
+            ref = self._topic_reference  # a setpoint from /quadftc/reference overrides the waypoints
         else:
             ref = self.reference(state.t)
-        out = self.law.update(state.t, state, ref)
+        out, alloc = self.step(state.t, state, ref)
         self._last_t_ns = t_ns
-        self._last_out = (t_ns, out, ref)
-        self._publish(t_ns, out, ref)
+        self._last_out = (t_ns, out, ref, alloc)
+        self._publish(t_ns, out, ref, alloc)
 
-    def _publish(self, t_ns, out, ref):
+    def _publish(self, t_ns, out, ref, alloc):
         m = self._msgs
-        m["cmd"] = rotor_message(t_ns, rotor_commands(self.geometry, out), self.geometry.names, m.get("cmd"))
+        m["cmd"] = rotor_message(t_ns, alloc.thrust, self.geometry.names, m.get("cmd"))
         self.pub_cmd.publish(m["cmd"])
         self.pub_u.publish(wrench_message(t_ns, self.geometry.wrench(out.u), msg=m["u"]))
-        self.pub_ref.publish(pose_from_reference(t_ns, ref, msg=m["ref"]))
+        self.pub_ref.publish(pose_from_reference(t_ns, tracked(out, ref), msg=m["ref"]))
+        if self.pub_sat is not None:
+            m["sat"] = saturation_message(t_ns, alloc, m.get("sat"))
+            self.pub_sat.publish(m["sat"])
         m["v"].data = out.lyapunov
         self.pub_v.publish(m["v"])
         if self.pub_est is not None:

@@ -78,13 +78,16 @@ def wrench_message(t_ns, wrench, frame_id="base_link", msg=None):
 
 
 def pose_from_reference(t_ns, ref, frame_id="world", msg=None):
+    """PoseStamped of what was tracked: a 6-tuple (x, y, z, roll, pitch, yaw), or a thesis
+    Reference (z and angles; x and y are NaN: the thesis' reference has none)."""
     msg = msg or PoseStamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
-    msg.pose.position.z = ref.value[0]
-    q = euler_to_quaternion(*ref.value[1:])
+    x, y, z, roll, pitch, yaw = ref if isinstance(ref, tuple) else (math.nan, math.nan, *ref.value)
+    p = msg.pose.position
+    p.x, p.y, p.z = x, y, z
     o = msg.pose.orientation
-    o.x, o.y, o.z, o.w = q
+    o.x, o.y, o.z, o.w = euler_to_quaternion(roll, pitch, yaw)
     return msg
 
 
@@ -94,6 +97,32 @@ def reference_from_pose(msg):
     if not all(math.isfinite(v) for v in vals):
         raise ValueError("reference pose holds a non-finite value")
     return Reference((msg.pose.position.z, *quaternion_to_euler(o.x, o.y, o.z, o.w)))
+
+
+def setpoint_from_pose(msg):
+    """A position Setpoint from a PoseStamped: position (m, from where control started) and the
+    yaw of its orientation; ValueError on non-finite values."""
+    from ..core.controllers.position import Setpoint
+
+    p, o = msg.pose.position, msg.pose.orientation
+    if not all(math.isfinite(v) for v in (p.x, p.y, p.z, o.x, o.y, o.z, o.w)):
+        raise ValueError("setpoint pose holds a non-finite value")
+    return Setpoint((p.x, p.y, p.z), quaternion_to_euler(o.x, o.y, o.z, o.w)[2])
+
+
+def saturation_message(t_ns, alloc, msg=None):
+    """/quadftc/saturation: per rotor 1 (at a limit) or 0, then the wrench shortfall (u1 N, u2..u4)
+    and the fraction of the yaw demand kept."""
+    msg = msg or Float64MultiArray()
+    n = len(alloc.saturated)
+    if not msg.layout.dim:
+        msg.layout.dim = [
+            MultiArrayDimension(
+                label=f"saturated rotor_1..rotor_{n}, shortfall u1..u4, yaw_scale", size=n + 5, stride=n + 5
+            )
+        ]
+    msg.data = [float(s) for s in alloc.saturated] + [float(x) for x in alloc.shortfall] + [float(alloc.yaw_scale)]
+    return msg
 
 
 def battery_message(t_ns, powertrain, msg=None):

@@ -36,6 +36,7 @@ RECORDED = {
     T.REFERENCE_ACTIVE: PoseStamped,
     T.LYAPUNOV: Float64,
     T.ESTIMATES: Float64MultiArray,
+    T.SATURATION: Float64MultiArray,
     T.FAULT_COMMAND: String,
     T.FAULT_RESULT: String,
     T.FAULT_SCHEDULE: Float64MultiArray,

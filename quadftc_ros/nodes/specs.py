@@ -9,6 +9,7 @@ values) and validate against them in their on-set callbacks; the README tables c
 """
 
 from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
+from ..core.controllers.position import PositionGains, Waypoint, WaypointReference
 from ..core.errors import QuadFTCError
 from ..core.geometry import GeometrySpec, PRESETS
 from ..core.params import VehicleParams
@@ -269,11 +270,25 @@ CONTROLLER = [
     Param("adaptive.alpha_max", 20.0, "projection upper bound", "", GAIN_LOW, GAIN_HIGH),
     Param(
         "reference_mode",
-        "scenario",
-        "scenario: z_r = initial + rate t, fixed angles; topic: /quadftc/reference",
-        choices=("scenario", "topic"),
+        "thesis",
+        "thesis: z_r = initial + rate t, fixed angles (Ch. 3-6); position: hold and "
+        "waypoints (reference.waypoints, position.*; a PoseStamped on /quadftc/reference overrides them); topic: "
+        "z and angles from /quadftc/reference",
+        choices=("thesis", "position", "topic"),
+        read_only=True,
     ),
     *ros_params(ThesisReference, "reference."),
+    Param(
+        "reference.waypoints",
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        "position mode: t (s), x, y, z (m, from where control "
+        "starts), yaw (deg) per waypoint, 5 values each; each holds from its time on, the first at t = 0",
+        "",
+        -1e4,
+        1e4,
+        read_only=True,
+    ),
+    *ros_params(PositionGains, "position."),
     Param(
         "min_recorders",
         0,
@@ -356,6 +371,14 @@ def gains_from(kind, values):
     return cls(**kw)
 
 
+def waypoints_from_param(values):
+    """A WaypointReference from reference.waypoints (t, x, y, z, yaw_deg per waypoint)."""
+    v = list(values)
+    if not v or len(v) % 5:
+        raise ValueError(f"reference.waypoints: expected 5 values per waypoint (t, x, y, z, yaw_deg), got {len(v)}")
+    return WaypointReference([Waypoint(v[i], tuple(v[i + 1 : i + 4]), v[i + 4]) for i in range(0, len(v), 5)])
+
+
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     plant = {
@@ -368,9 +391,15 @@ def scenario_parameters(scenario):
     ctrl = {
         "controller_type": scenario.controller_type,
         **vehicle_parameters(scenario.vehicle, drag=False),
-        "reference_mode": "scenario",
-        **ros_values(scenario.reference, "reference."),
+        "reference_mode": scenario.reference_mode,
     }
+    if scenario.reference_mode == "position":
+        ctrl["reference.waypoints"] = [
+            x for w in scenario.reference.waypoints for x in (w.time, *w.position, w.yaw_deg)
+        ]
+        ctrl.update(ros_values(scenario.position_gains, "position."))
+    else:
+        ctrl.update(ros_values(scenario.reference, "reference."))
     g = scenario.gains
     ctrl.update(ros_values(g, f"{scenario.controller_type}.", exclude=("alpha_min", "alpha_max")))
     if scenario.controller_type == "adaptive" and (g.alpha_min is not None or g.alpha_max is not None):

@@ -53,10 +53,45 @@ def test_controller_gains_validated_and_changed_live(context):
         (res,) = node.set_parameters([Parameter("lyapunov.ka_z", value=7.5)])
         assert res.successful
         assert node.law.gains.ka[0] == 7.5
-        (res,) = node.set_parameters([Parameter("reference_mode", value="joystick")])
-        assert not res.successful and "reference_mode: must be one of" in res.reason
+        (res,) = node.set_parameters([Parameter("reference_mode", value="position")])
+        assert not res.successful and "read-only" in res.reason  # the law is built for its mode
         (res,) = node.set_parameters([Parameter("controller_type", value="adaptive")])
         assert not res.successful  # read-only while running
+    finally:
+        node.destroy_node()
+
+
+def test_controller_refuses_an_unknown_reference_mode_at_start(context):
+    from quadftc_ros.nodes.controller import ControllerNode
+
+    with pytest.raises(ValueError, match="reference_mode: must be one of thesis, position, topic, got 'joystick'"):
+        ControllerNode(context=context, parameter_overrides=[Parameter("reference_mode", value="joystick")])
+
+
+def test_position_mode_controller_answers_with_limited_commands_and_saturation(context):
+    """reference_mode position on a limited quad_x: commands stay within the limits and the
+    saturation topic is declared; gains of the outer loop change live."""
+    from quadftc_ros.nodes.controller import ControllerNode
+
+    node = ControllerNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("reference_mode", value="position"),
+            Parameter("vehicle.geometry", value="quad_x"),
+            Parameter("actuators.thrust_limited", value=True),
+            Parameter("actuators.thrust_min", value=[0.0]),
+            Parameter("actuators.thrust_max", value=[3.75]),
+            Parameter("reference.waypoints", value=[0.0, 0.0, 0.0, 2.0, 0.0]),
+        ],
+    )
+    try:
+        assert node.pub_sat is not None
+        (res,) = node.set_parameters([Parameter("position.kp", value=3.0)])
+        assert res.successful and node.law.gains.kp == 3.0
+        (res,) = node.set_parameters([Parameter("position.tilt_max_deg", value=95.0)])
+        assert not res.successful
+        (res,) = node.set_parameters([Parameter("lyapunov.ka_roll", value=12.0)])
+        assert res.successful and node.law.inner.gains.ka[1] == 12.0
     finally:
         node.destroy_node()
 

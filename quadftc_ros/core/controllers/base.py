@@ -13,11 +13,14 @@ class ControlOutput:
                scales (moments = s_x u2, s_y u3, s_z u4; Geometry.wrench gives them)
     lyapunov   value of the controller's Lyapunov function at this instant (see each class)
     estimates  adaptive estimates alpha_hat (1/b*) per channel, or None
+    reference  what was tracked, (x, y, z [m, world], roll, pitch, yaw [rad]), when the controller
+               makes its own attitude references (position control); None: the given reference
     """
 
     u: tuple
     lyapunov: float
     estimates: tuple = None
+    reference: tuple = None
 
 
 class Controller:

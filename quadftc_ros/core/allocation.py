@@ -1,0 +1,167 @@
+"""Control allocation under rotor limits: virtual control u -> rotor thrust commands F.
+
+Unlimited and healthy (the thesis): F = B_u^+ u, exactly ``Geometry.allocate``. With limits,
+priorities in the manner of PX4's sequential desaturation (our own formulation):
+
+1. thrust, roll and pitch: F_rp = B_u^+ (u1, u2, u3, 0). If it leaves the limits, shift every
+   rotor along the pure-thrust direction d = B_u^+ (1, 0, 0, 0) by the smallest amount that fits;
+   if no shift fits, scale roll and pitch down (bisection) until one does.
+2. yaw is given up first: the largest fraction s of B_u^+ (0, 0, 0, u4) that still fits.
+3. what is left outside the limits (an infeasible thrust demand) is clipped.
+
+The result carries the achieved virtual control B_u F (what the vehicle will get if the rotors
+are as assumed), the per-rotor saturation and the shortfall u - achieved, for the controller's
+anti-windup and for /quadftc/saturation.
+
+Known effectiveness (an annunciated fault, b_i per rotor): the allocation uses B_u diag(b), so
+the wrench is redistributed over the healthy rotors. When b leaves B_u diag(b) without full rank
+(a quadrotor that lost a rotor), yaw is given up: the allocation solves thrust, roll and pitch
+only.
+"""
+
+from dataclasses import dataclass
+
+from .errors import ParameterError
+
+EPS = 1e-12
+
+
+def _pinv_rows(rows):
+    """Pseudo-inverse (as a list of N rows of len(rows) entries) of a full-row-rank matrix, plain
+    floats; None when A A^T is singular."""
+    m, n = len(rows), len(rows[0])
+    g = [[sum(rows[i][k] * rows[j][k] for k in range(n)) for j in range(m)] for i in range(m)]
+    inv = [[float(i == j) for j in range(m)] for i in range(m)]
+    scale = max(abs(x) for r in g for x in r) or 1.0
+    for c in range(m):
+        p = max(range(c, m), key=lambda r: abs(g[r][c]))
+        if abs(g[p][c]) < 1e-12 * scale:
+            return None
+        g[c], g[p], inv[c], inv[p] = g[p], g[c], inv[p], inv[c]
+        piv = g[c][c]
+        g[c] = [x / piv for x in g[c]]
+        inv[c] = [x / piv for x in inv[c]]
+        for r in range(m):
+            if r != c and g[r][c] != 0.0:
+                f = g[r][c]
+                g[r] = [a - f * b for a, b in zip(g[r], g[c])]
+                inv[r] = [a - f * b for a, b in zip(inv[r], inv[c])]
+    return [[sum(rows[k][i] * inv[k][j] for k in range(m)) for j in range(m)] for i in range(n)]
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """thrust     rotor thrust commands, N (within the limits)
+    achieved      virtual control they give on the assumed effectiveness, (N, u2, u3, u4)
+    saturated     per rotor: at a limit
+    shortfall     requested minus achieved virtual control
+    yaw_scale     fraction of the requested yaw kept (1 = all)"""
+
+    thrust: tuple
+    achieved: tuple
+    saturated: tuple
+    shortfall: tuple
+    yaw_scale: float = 1.0
+
+    @property
+    def any_saturated(self):
+        return any(self.saturated)
+
+
+class Allocator:
+    """Allocation for one geometry; ``set_effectiveness`` tells it of known rotor faults."""
+
+    def __init__(self, geometry):
+        self.geometry = geometry
+        lo, hi = geometry.thrust_limits()
+        n = geometry.count
+        self.lo = tuple(-float("inf") if x is None else x for x in lo)
+        self.hi = tuple(float("inf") if x is None else x for x in hi)
+        self.limited = geometry.limited
+        self.effectiveness = (1.0,) * n
+        self._m = [list(r) for r in geometry.allocation]  # N x 4
+        self._yaw = True
+
+    def set_effectiveness(self, b):
+        """Allocate on B_u diag(b) from now on (b: one factor per rotor in [0, 1])."""
+        b = tuple(float(x) for x in b)
+        if len(b) != self.geometry.count or not all(0.0 <= x <= 1.0 for x in b):
+            raise ParameterError(f"effectiveness: expected {self.geometry.count} values in [0, 1], got {list(b)}")
+        self.effectiveness = b
+        if all(x == 1.0 for x in b):
+            self._m, self._yaw = [list(r) for r in self.geometry.allocation], True
+            return
+        rows = [[c * bi for c, bi in zip(row, b)] for row in self.geometry.unit]
+        m = _pinv_rows(rows)
+        self._yaw = m is not None
+        if m is None:  # no independent yaw left: thrust, roll and pitch only, yaw given up
+            m3 = _pinv_rows(rows[:3])
+            if m3 is None:
+                raise ParameterError(f"effectiveness {list(b)} leaves thrust, roll and pitch uncontrollable")
+            m = [r + [0.0] for r in m3]
+        self._m = m
+
+    def _apply(self, u):
+        return [sum(c * x for c, x in zip(row, u)) for row in self._m]
+
+    def _fits(self, f):
+        return all(lo - EPS <= x <= hi + EPS for x, lo, hi in zip(f, self.lo, self.hi))
+
+    def _shift_interval(self, f, d):
+        """[kmin, kmax] such that f + k d is within the limits (kmin > kmax: none)."""
+        kmin, kmax = -float("inf"), float("inf")
+        for x, di, lo, hi in zip(f, d, self.lo, self.hi):
+            if abs(di) < EPS:
+                if not lo - EPS <= x <= hi + EPS:
+                    return 1.0, -1.0
+                continue
+            a, b = (lo - x) / di, (hi - x) / di
+            if a > b:
+                a, b = b, a
+            kmin, kmax = max(kmin, a), min(kmax, b)
+        return kmin, kmax
+
+    def _shifted(self, f, d):
+        kmin, kmax = self._shift_interval(f, d)
+        if kmin > kmax:
+            return None
+        k = min(max(0.0, kmin), kmax)  # the smallest change of thrust that fits
+        return [x + k * di for x, di in zip(f, d)]
+
+    def allocate(self, u):
+        """An Allocation for virtual control u (see the module docstring)."""
+        geo = self.geometry
+        if not self.limited and all(b == 1.0 for b in self.effectiveness):
+            f = geo.allocate(u)  # the thesis' path, bit for bit
+            return Allocation(f, tuple(u), (False,) * geo.count, (0.0, 0.0, 0.0, 0.0))
+        d = self._apply((1.0, 0.0, 0.0, 0.0))
+        base = self._apply((u[0], 0.0, 0.0, 0.0))
+        rp = self._apply((0.0, u[1], u[2], 0.0))
+        yaw = self._apply((0.0, 0.0, 0.0, u[3])) if self._yaw else [0.0] * geo.count
+
+        def with_rp(s):
+            return [a + s * b for a, b in zip(base, rp)]
+
+        f = self._shifted(with_rp(1.0), d)
+        if f is None:  # roll and pitch do not fit at any thrust: keep the largest fraction that does
+            lo_s, hi_s = 0.0, 1.0
+            for _ in range(40):
+                mid = 0.5 * (lo_s + hi_s)
+                lo_s, hi_s = (mid, hi_s) if self._shifted(with_rp(mid), d) is not None else (lo_s, mid)
+            f = self._shifted(with_rp(lo_s), d) or with_rp(lo_s)
+        s_yaw = 1.0
+        if not self._fits([a + b for a, b in zip(f, yaw)]):
+            lo_s, hi_s = 0.0, 1.0
+            for _ in range(40):
+                mid = 0.5 * (lo_s + hi_s)
+                lo_s, hi_s = (mid, hi_s) if self._fits([a + mid * b for a, b in zip(f, yaw)]) else (lo_s, mid)
+            s_yaw = lo_s
+        f = [a + s_yaw * b for a, b in zip(f, yaw)]
+        out, sat = [], []
+        for x, lo, hi in zip(f, self.lo, self.hi):
+            c = min(max(x, lo), hi)
+            out.append(c)
+            sat.append(c <= lo + 1e-9 or c >= hi - 1e-9)
+        applied = tuple(c * b for c, b in zip(out, self.effectiveness))
+        achieved = geo.virtual(applied)
+        return Allocation(tuple(out), achieved, tuple(sat), tuple(r - a for r, a in zip(u, achieved)), s_yaw)
