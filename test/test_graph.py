@@ -65,6 +65,20 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         assert trace.n_rotors == 6 and len(trace["f6"]) == sc.steps + 1
 
 
+@pytest.mark.parametrize(
+    "name,duration,composed", [("flight_quad_x_rotor1_loss50", 6.0, True), ("flight_square_rotor2_loss60", 11.0, False)]
+)
+def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path):
+    """Position control, rotor limits, motor lag and the allocator through the node graph: the
+    square passes two waypoints and its fault (at 10 s) inside the 11 s run."""
+    sc = load_scenario(name, {"duration": duration})
+    offline, _ = run_offline(sc)
+    ros, _ = run_ros_trial(sc, composed=composed, out=None if composed else tmp_path, record=not composed)
+    assert_agree(ros, offline)
+    for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
+        assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+
+
 def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_node, probe):
     """A hexarotor plant with a quadrotor controller: the controller says why, on /diagnostics and
     in its log, and sends no command."""

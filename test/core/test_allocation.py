@@ -1,0 +1,65 @@
+"""Allocation under rotor limits: the unlimited path is the exact pseudo-inverse; with limits the
+rotors stay inside them, thrust and roll/pitch come first and yaw is given up first; known
+effectiveness redistributes over the healthy rotors."""
+
+import pytest
+
+from quadftc_ros.core.allocation import Allocator
+from quadftc_ros.core.errors import ParameterError
+from quadftc_ros.core.geometry import THESIS_GEOMETRY, preset
+
+HOVER = 0.612 * 9.81
+
+
+def test_unlimited_healthy_allocation_is_the_geometry_s_own_bit_for_bit():
+    a = Allocator(THESIS_GEOMETRY)
+    u = (6.3, 0.21, -0.17, 0.05)
+    r = a.allocate(u)
+    assert r.thrust == THESIS_GEOMETRY.allocate(u) and r.achieved == u and not r.any_saturated
+
+
+@pytest.mark.parametrize("name", ["quad_x", "hexa_x", "octa_x"])
+def test_feasible_demand_is_met_exactly_within_limits(name):
+    g = preset(name, thrust_min=0.0, thrust_max=2.5 * HOVER / len(preset(name).rotors))
+    r = Allocator(g).allocate((HOVER, 0.1, -0.1, 0.5))
+    assert r.achieved == pytest.approx((HOVER, 0.1, -0.1, 0.5), abs=1e-9)
+    assert r.yaw_scale == 1.0 and not r.any_saturated
+
+
+def test_yaw_is_given_up_first_and_limits_hold():
+    g = preset("quad_x", thrust_min=0.0, thrust_max=3.0)
+    r = Allocator(g).allocate((6.0, 1.0, 0.0, 50.0))  # 50 N of yaw "difference" cannot fit
+    assert all(0.0 <= f <= 3.0 for f in r.thrust)
+    assert r.achieved[:3] == pytest.approx((6.0, 1.0, 0.0), abs=1e-9)  # thrust and roll kept
+    assert 0.0 < r.yaw_scale < 1.0 and r.achieved[3] == pytest.approx(50.0 * r.yaw_scale, abs=1e-6)
+    assert r.shortfall[3] == pytest.approx(50.0 - r.achieved[3], abs=1e-9)
+    assert r.any_saturated
+
+
+def test_thrust_is_shifted_before_roll_and_pitch_are_cut():
+    g = preset("quad_x", thrust_min=0.0, thrust_max=3.0)
+    # 11.5 N with a roll demand: roll fits only with less total thrust, so thrust gives way.
+    r = Allocator(g).allocate((11.5, 1.0, 0.5, 0.0))
+    assert r.achieved[1:3] == pytest.approx((1.0, 0.5), abs=1e-9)
+    assert r.achieved[0] < 11.5 and all(0.0 <= f <= 3.0 + 1e-12 for f in r.thrust)
+
+
+def test_known_rotor_loss_is_redistributed_to_keep_the_wrench():
+    g = preset("hexa_x", thrust_min=0.0, thrust_max=3.0)
+    a = Allocator(g)
+    a.set_effectiveness((1.0, 1.0, 0.5, 1.0, 1.0, 1.0))
+    r = a.allocate((HOVER, 0.0, 0.0, 0.0))
+    delivered = [f * b for f, b in zip(r.thrust, a.effectiveness)]
+    assert g.virtual(delivered) == pytest.approx((HOVER, 0.0, 0.0, 0.0), abs=1e-9)
+
+
+def test_a_quadrotor_that_lost_a_rotor_gives_up_yaw():
+    g = preset("quad_x", thrust_min=0.0, thrust_max=5.0)
+    a = Allocator(g)
+    a.set_effectiveness((0.0, 1.0, 1.0, 1.0))
+    r = a.allocate((HOVER, 0.0, 0.0, 0.0))
+    assert r.thrust[0] == 0.0
+    assert r.achieved[:3] == pytest.approx((HOVER, 0.0, 0.0), abs=1e-9)  # hover kept, the yaw moment is not
+    assert abs(r.achieved[3]) > 1.0
+    with pytest.raises(ParameterError, match="expected 4 values in \\[0, 1\\]"):
+        a.set_effectiveness((0.5, 1.0, 1.0))

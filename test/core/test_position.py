@@ -1,0 +1,98 @@
+"""Position control: the outer loop's equilibrium and its limits, scenario parsing, and the flight
+scenarios' bounds (the figures are in the README; these hold them)."""
+
+import math
+
+import pytest
+
+from quadftc_ros.core.controllers import LyapunovController, LyapunovGains
+from quadftc_ros.core.controllers.position import PositionController, PositionGains, Setpoint
+from quadftc_ros.core.errors import ScenarioError
+from quadftc_ros.core.geometry import preset
+from quadftc_ros.core.params import VehicleParams
+from quadftc_ros.core.scenario import parse_scenario
+from quadftc_ros.core.state import VehicleState
+
+V = VehicleParams(geometry=preset("quad_x"))
+
+
+def controller(**gains):
+    return PositionController(V, PositionGains(**gains), LyapunovController(V, LyapunovGains()))
+
+
+def at(position, velocity=(0.0, 0.0, 0.0), euler=(0.0, 0.0, 0.0)):
+    return VehicleState(0.0, position, velocity, euler, (0.0, 0.0, 0.0))
+
+
+def test_at_the_setpoint_the_controller_asks_for_hover_from_wherever_it_starts():
+    c = controller()
+    out = c.update(0.0, at((3.0, -2.0, 7.0)), Setpoint((0.0, 0.0, 0.0)))
+    assert c.origin == (3.0, -2.0, 7.0)  # setpoints are relative to the start
+    assert out.u == pytest.approx((V.hover_thrust, 0.0, 0.0, 0.0), abs=1e-12)
+    assert out.reference == pytest.approx((3.0, -2.0, 7.0, 0.0, 0.0, 0.0))
+
+
+def test_a_position_error_tilts_the_thrust_towards_the_setpoint_within_the_limit():
+    c = controller(kp=6.0, kd=0.0, ki=0.0, tilt_max_deg=20.0)
+    c.update(0.0, at((0.0, 0.0, 0.0)), Setpoint((0.0, 0.0, 0.0)))
+    out = c.update(0.0, at((0.0, 0.0, 0.0)), Setpoint((0.5, 0.0, 0.0)))  # 0.5 m ahead (+x)
+    roll_d, pitch_d = out.reference[3], out.reference[4]
+    assert roll_d == pytest.approx(0.0, abs=1e-12)
+    assert pitch_d == pytest.approx(math.atan(3.0 / 9.81))  # a = kp e = 3 m/s^2: nose down to go forward
+    out = c.update(0.0, at((0.0, 0.0, 0.0)), Setpoint((0.0, 5.0, 0.0)))  # far to the left: the tilt limit
+    assert out.reference[3] == pytest.approx(-math.radians(20.0), abs=1e-12)
+
+
+def test_the_integrator_waits_while_the_allocator_saturates_and_outside_its_band():
+    c = controller(ki=2.0, i_band=0.5)
+    c.update(0.0, at((0.0, 0.0, 0.0)), Setpoint((0.0, 0.0, 0.0)))
+    c.update(1.0, at((0.0, 0.0, -0.2)), Setpoint((0.0, 0.0, 0.0)))
+    assert c._integral[2] == pytest.approx(0.2)
+    c.saturated = True
+    c.update(2.0, at((0.0, 0.0, -0.2)), Setpoint((0.0, 0.0, 0.0)))
+    assert c._integral[2] == pytest.approx(0.2)  # frozen
+    c.saturated = False
+    c.update(3.0, at((0.0, 0.0, -2.0)), Setpoint((0.0, 0.0, 0.0)))
+    assert c._integral[2] == pytest.approx(0.2)  # 2 m off: outside the band
+
+
+@pytest.mark.parametrize(
+    "data, key",
+    [
+        ({"reference": {"mode": "position", "altitude_rate": 0.2}}, "reference.altitude_rate"),
+        ({"reference": {"mode": "orbit"}}, "reference.mode"),
+        (
+            {"reference": {"mode": "position", "waypoints": [{"time": 1.0, "position": [0, 0, 1]}]}},
+            "reference.waypoints",
+        ),
+        (
+            {"reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0, 0]}]}},
+            "reference.waypoints[0].position",
+        ),
+        (
+            {"reference": {"mode": "position"}, "controller": {"type": "lyapunov", "position": {"kp": -1}}},
+            "controller.position.kp",
+        ),
+        ({"controller": {"type": "lyapunov", "position": {"kp": 1.0}}}, "controller.position"),
+    ],
+)
+def test_bad_position_scenarios_name_the_key(data, key):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario({"name": "t", **data})
+    assert info.value.key == key
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rate", [500.0, 1000.0])
+def test_flight_quad_x_rotor1_loss50_meets_its_bounds(rate):
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import load_scenario
+
+    sc = load_scenario("flight_quad_x_rotor1_loss50", {"control_rate": rate})
+    r, tr = run_offline(sc)
+    assert not r["diverged"]
+    assert r["position"]["peak_error_after_fault_m"] < 0.5
+    assert r["position"]["final_error_m"] < 0.1
+    assert r["position"]["peak_tilt_deg"] < 30.0
+    for i in range(1, 5):
+        assert 0.0 <= min(tr[f"f{i}"]) and max(tr[f"f{i}"]) <= 3.75  # delivered thrust within the limits
