@@ -18,7 +18,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from ..core.controllers import build_controller
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
-from ..core.references import ThesisReference
+from ..core.references import Reference, ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import (
@@ -61,6 +61,9 @@ class ControllerNode(Node):
         self.step = ControlStep(self.law, self.geometry)
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._mismatch_said = 0.0
+        self._refused_said = -1e9
+        self._hold = None  # topic mode: the hold reference used until one arrives
+        self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
         self._build_reference(p)
         self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
         self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
@@ -151,18 +154,31 @@ class ControllerNode(Node):
         if t_ns == self._last_t_ns and self._last_out is not None:
             self._publish(*self._last_out)  # the plant asked again: same answer, no second update
             return
+        if msg.header.frame_id != self.frame_id or msg.child_frame_id != self.child_frame_id:
+            # A twist in another frame (a world-frame one, say) would be read as body rates: refuse it.
+            self._refuse_state(
+                f"odometry in frames ({msg.header.frame_id!r}, {msg.child_frame_id!r}), expected "
+                f"({self.frame_id!r}, {self.child_frame_id!r}): pose in {self.frame_id}, twist in {self.child_frame_id}"
+            )
+            return
         if self._t_origin is None:
             self._t_origin = t_ns  # the thesis references start at the first state received
         try:
             state = state_from_odometry(msg, self._t_origin)
         except ValueError as exc:
-            self.get_logger().warning(f"ignored state: {exc}")
-            self.diag.publish("warn", f"ignored state: {exc}")
+            self._refuse_state(str(exc))
             return
         if self.reference_mode == "topic":
             if self._topic_reference is None:
-                return  # nothing to track yet
-            ref = self._topic_reference
+                if self._hold is None:  # hold where it is, level, until a reference arrives
+                    self._hold = Reference((state.position[2], 0.0, 0.0, state.euler[2]))
+                    self.get_logger().info(
+                        f"no reference on {T.REFERENCE} yet: holding z = {state.position[2]:.3f} m, level, "
+                        f"yaw {math.degrees(state.euler[2]):.1f} deg"
+                    )
+                ref = self._hold
+            else:
+                ref = self._topic_reference
         elif self.reference_mode == "position" and self._topic_reference is not None:
             ref = self._topic_reference  # a setpoint from /quadftc/reference overrides the waypoints
         else:
@@ -171,6 +187,14 @@ class ControllerNode(Node):
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)
+
+    def _refuse_state(self, reason):
+        """A refused state: a warning at most every 2 s and an error on /diagnostics."""
+        now = time.monotonic()
+        if now - self._refused_said >= 2.0:
+            self._refused_said = now
+            self.get_logger().warning(f"ignored state: {reason}")
+            self.diag.publish("error", f"ignored state: {reason}")
 
     def _publish(self, t_ns, out, ref, alloc):
         m = self._msgs

@@ -299,6 +299,10 @@ CONTROLLER = [
         100,
         read_only=True,
     ),
+    Param("frame_id", "world", "expected odometry frame (ENU); states in another are refused", read_only=True),
+    Param(
+        "child_frame_id", "base_link", "expected twist frame (FLU body); states in another are refused", read_only=True
+    ),
     Param(
         "state_timeout",
         1.0,

@@ -332,14 +332,18 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
     ex.add_node(probe)
     try:
         assert spin_until(ex, lambda: pub_odom.get_subscription_count() > 0 and pub_ref.get_subscription_count() > 0)
-        pub_odom.publish(odometry_from_state(0, PlantState.initial()))
-        spin_until(ex, lambda: False, timeout=0.3)
-        assert active == []  # nothing to track yet: no command
+        pub_odom.publish(odometry_from_state(0, PlantState.initial(position=(0.0, 0.0, 1.25))))
+        assert spin_until(ex, lambda: len(active) == 1)  # no reference yet: hold where it is, answered
+        assert active[0] == pytest.approx(1.25)
         pub_ref.publish(pose_from_reference(0, Reference((2.5, 0.0, 0.0, 0.1))))
         spin_until(ex, lambda: ctl._topic_reference is not None)
         pub_odom.publish(odometry_from_state(1_000_000, PlantState.initial()))
-        assert spin_until(ex, lambda: len(active) == 1)
-        assert active[0] == pytest.approx(2.5)
+        assert spin_until(ex, lambda: len(active) == 2)
+        assert active[1] == pytest.approx(2.5)
+        # a twist in the world frame is refused, not read as body rates
+        pub_odom.publish(odometry_from_state(2_000_000, PlantState.initial(), child_frame_id="world"))
+        spin_until(ex, lambda: False, timeout=0.3)
+        assert len(active) == 2
     finally:
         ex.shutdown()
         ctl.destroy_node()
