@@ -130,6 +130,36 @@ def cmd_campaign(args):
     return 0
 
 
+def cmd_attainable(args):
+    """Which single rotor losses leave a zero-moment hover inside the rotor limits."""
+    from .core.allocation import hover_margin
+    from .core.geometry import preset
+    from .core.params import VehicleParams
+
+    v = VehicleParams(mass=args.mass)
+    n = len(preset(args.geometry).rotors)
+    g = preset(args.geometry, thrust_min=0.0, thrust_max=args.thrust_max_factor * v.hover_thrust / n)
+    print(
+        f"{args.geometry}: {n} rotors, mass {args.mass} kg, rotor thrust 0 .. {g.rotors[0].thrust_max:.3f} N "
+        f"({args.thrust_max_factor} x hover); margin = how far every working rotor can stay from its limits"
+    )
+    print("rotor  spin  zero-moment hover   hover with yaw given up")
+    for r in range(n):
+        b = [1.0] * n
+        b[r] = 0.0
+        m, _ = hover_margin(g, b, v.hover_thrust)
+        my, _ = hover_margin(g, b, v.hover_thrust, with_yaw=False)
+
+        def text(x):
+            if x is None:
+                return "not computed"
+            x = 0.0 if abs(x) < 1e-9 else x
+            return ("no " if x < -1e-9 else "yes") + (f" ({x:+.3f} N)" if x > -1e300 else " (uncontrollable)")
+
+        print(f"{r + 1:5d}  {g.rotors[r].direction:4s}  {text(m):18s}  {text(my)}")
+    return 0
+
+
 def cmd_benchmark(args):
     from .analysis.benchmark import main as bench
 
@@ -173,6 +203,11 @@ def build_parser():
     c.add_argument("--out", default="runs/campaign")
     c.add_argument("--jobs", type=int, default=2, help="offline engine: parallel processes")
     c.set_defaults(func=cmd_campaign)
+    at = sub.add_parser("attainable", help="single rotor losses a preset survives in hover (attainable set)")
+    at.add_argument("geometry", help="a geometry preset, e.g. hexa_ppnnpn")
+    at.add_argument("--mass", type=float, default=0.612, help="vehicle mass, kg")
+    at.add_argument("--thrust-max-factor", type=float, default=2.5, help="rotor thrust limit / hover share")
+    at.set_defaults(func=cmd_attainable)
     b = sub.add_parser("benchmark", help="print speed figures")
     b.add_argument("--what", choices=("core", "ros", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)

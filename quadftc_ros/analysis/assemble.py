@@ -74,6 +74,9 @@ class TraceAssembler:
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
             self._row(self._last_control_ns)["est"] = tuple(msg.data)
+        elif topic == T.SATURATION and self._last_control_ns is not None:
+            n = len(msg.data) - 5  # per rotor, then the shortfall (4) and the yaw scale
+            self._row(self._last_control_ns)["nsat"] = sum(msg.data[:n])
         elif topic == T.BATTERY:
             self._row(_ns(msg.header.stamp))["voltage"] = msg.voltage
         elif topic == T.ROTOR_PWM:
@@ -125,5 +128,6 @@ class TraceAssembler:
                 r.get("voltage", math.nan),
                 r.get("pwm"),
                 r.get("beq"),
+                n_saturated=r.get("nsat", 0),
             )
         return tr

@@ -19,6 +19,7 @@ REQUIRED = {
 }
 OPTIONAL = {
     T.ESTIMATES: "std_msgs/msg/Float64MultiArray",
+    T.SATURATION: "std_msgs/msg/Float64MultiArray",
     T.FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
     T.TRIAL_STATUS: "std_msgs/msg/String",
     T.BATTERY: "sensor_msgs/msg/BatteryState",

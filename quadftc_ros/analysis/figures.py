@@ -28,6 +28,11 @@ def series(trace, points=3000):
     out = {"t": t, "rotors": trace.n_rotors}
     n = range(1, trace.n_rotors + 1)
     for name in (
+        "x",
+        "y",
+        "x_ref",
+        "y_ref",
+        "n_saturated",
         "z",
         "z_ref",
         "alpha1",
@@ -146,7 +151,51 @@ def qball_figure(s, path, title=None):
     return path
 
 
-def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False, qball=False):
+def flight_figure(s, path, limits=None, fault_times=None, title=None):
+    """Position control: top-down path with the setpoints, distance to the setpoint, rotor thrust
+    with its limits, and how many rotors sit at a limit."""
+    fig = plt.figure(figsize=(11, 8))
+    ax_path = fig.add_subplot(2, 2, 1)
+    ax_path.plot(s["y"], s["x"], lw=1.2, label="path")
+    ax_path.plot(s["y_ref"], s["x_ref"], "k--", lw=0.8, label="setpoint")
+    ax_path.set_xlabel("y [m] (left)")
+    ax_path.set_ylabel("x [m] (forward)")
+    ax_path.invert_xaxis()  # seen from above: x up the page, y to the left
+    ax_path.set_aspect("equal", adjustable="datalim")
+    ax_path.legend(fontsize=8)
+    ax_path.set_title("top-down path")
+    ax_err = fig.add_subplot(2, 2, 2)
+    for axis in ("x", "y", "z"):
+        ax_err.plot(s["t"], [r - v for r, v in zip(s[axis + "_ref"], s[axis])], lw=1.0, label=f"{axis}_ref - {axis}")
+    ax_err.set_ylabel("position error [m]")
+    ax_err.legend(fontsize=8)
+    ax_f = fig.add_subplot(2, 2, 3)
+    for i in range(1, s["rotors"] + 1):
+        ax_f.plot(s["t"], s[f"f{i}"], lw=0.9, label=f"rotor {i}")
+    for lim in limits or ():
+        if lim is not None:
+            ax_f.axhline(lim, color="k", lw=0.8, ls=":")
+    ax_f.set_ylabel("rotor thrust produced [N] (limits dotted)")
+    ax_f.set_xlabel("time [s]")
+    ax_f.legend(fontsize=7, ncol=2)
+    ax_s = fig.add_subplot(2, 2, 4)
+    ax_s.step(s["t"], s["n_saturated"], where="post", lw=1.0, color="tab:red")
+    ax_s.set_ylabel("rotors at a limit")
+    ax_s.set_xlabel("time [s]")
+    for ax in (ax_err, ax_f, ax_s):
+        _fault_lines(ax, fault_times)
+        ax.grid(alpha=0.3)
+    ax_path.grid(alpha=0.3)
+    fig.suptitle(title or "Position control")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False, qball=False, flight=None):
+    """The standard figures of one trial; returns {name: path}. ``flight``: the rotor thrust limits
+    (min, max) of a position-controlled trial, which adds the flight figure."""
     """The standard figures of one trial; returns {name: path}."""
     s = series(trace)
     figs = {
@@ -158,4 +207,6 @@ def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=Fals
         figs["estimates"] = estimates_figure(s, out_dir / "estimates.png", fault_times)
     if qball:
         figs["qball"] = qball_figure(s, out_dir / "qball.png")
+    if flight is not None:
+        figs["flight"] = flight_figure(s, out_dir / "flight.png", flight, fault_times, label)
     return figs

@@ -77,6 +77,11 @@ def _fault_times(scenario):
     return sorted({e.time for e in scenario.schedule.events})
 
 
+def _limits(scenario):
+    lo, hi = scenario.vehicle.geometry.thrust_limits()
+    return sorted({x for x in (*lo, *hi) if x is not None})
+
+
 def write_common(run_dir, scenario, result, trace):
     """provenance.json, the figures (when there is a trace to draw) and metrics.json."""
     run_dir = Path(run_dir)
@@ -91,6 +96,7 @@ def write_common(run_dir, scenario, result, trace):
             label=scenario.name,
             adaptive=scenario.controller_type == "adaptive",
             qball=scenario.qball is not None,
+            flight=_limits(scenario) if scenario.reference_mode == "position" else None,
         )
         result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
     (run_dir / "metrics.json").write_text(dumps(result, indent=2))

@@ -165,3 +165,100 @@ class Allocator:
         applied = tuple(c * b for c, b in zip(out, self.effectiveness))
         achieved = geo.virtual(applied)
         return Allocation(tuple(out), achieved, tuple(sat), tuple(r - a for r, a in zip(u, achieved)), s_yaw)
+
+
+def _solve(rows, rhs):
+    """A least-squares-exact particular solution x of rows x = rhs (full row rank), or None."""
+    m = _pinv_rows(rows)
+    if m is None:
+        return None
+    return [sum(c * r for c, r in zip(row, rhs)) for row in m]
+
+
+def _null_basis(rows, n):
+    """An orthonormal-ish basis (unit vectors) of the null space of ``rows`` (m x n), by
+    elimination; one vector per free column."""
+    a = [list(r) for r in rows]
+    piv_cols, r = [], 0
+    for c in range(n):
+        if r == len(a):
+            break
+        p = max(range(r, len(a)), key=lambda i: abs(a[i][c]))
+        if abs(a[p][c]) < 1e-12:
+            continue
+        a[r], a[p] = a[p], a[r]
+        a[r] = [x / a[r][c] for x in a[r]]
+        for i in range(len(a)):
+            if i != r and a[i][c] != 0.0:
+                f = a[i][c]
+                a[i] = [x - f * y for x, y in zip(a[i], a[r])]
+        piv_cols.append(c)
+        r += 1
+    basis = []
+    for fc in (c for c in range(n) if c not in piv_cols):
+        v = [0.0] * n
+        v[fc] = 1.0
+        for i, c in enumerate(piv_cols):
+            v[c] = -a[i][fc]
+        norm = sum(x * x for x in v) ** 0.5
+        basis.append([x / norm for x in v])
+    return basis
+
+
+def _ternary_max(f, a, b, iters=100):
+    """The maximiser of a concave function on [a, b]."""
+    for _ in range(iters):
+        m1, m2 = a + (b - a) / 3, b - (b - a) / 3
+        if f(m1) < f(m2):
+            a = m1
+        else:
+            b = m2
+    return 0.5 * (a + b)
+
+
+def hover_margin(geometry, effectiveness, weight, with_yaw=True):
+    """Can the rotors hold a zero-moment hover (thrust ``weight`` N, no roll, pitch or -- with
+    ``with_yaw`` -- yaw moment) inside their limits with effectiveness b? The attainable-set
+    question: the hover is attainable when the largest margin by which every working rotor stays
+    inside its limits, over all rotor thrusts that give that wrench, is >= 0. The margin is concave
+    on the affine set of solutions; up to two spare degrees of freedom (a hexarotor with one rotor
+    lost, with or without yaw) it is maximised by nested ternary searches.
+
+    Returns (margin N, rotor thrusts); (None, None) beyond two spare degrees of freedom.
+    """
+    lo, hi = geometry.thrust_limits()
+    live = [i for i, b in enumerate(effectiveness) if b > 0.0]
+    rows = [[geometry.unit[k][i] * effectiveness[i] for i in live] for k in range(4 if with_yaw else 3)]
+    rhs = [weight, 0.0, 0.0, 0.0][: len(rows)]
+    x0 = _solve(rows, rhs)
+    if x0 is None:
+        return -float("inf"), None  # the remaining rotors cannot set these independently
+    lo_l = [(-1e9 if lo[i] is None else lo[i]) for i in live]
+    hi_l = [(1e9 if hi[i] is None else hi[i]) for i in live]
+
+    def margin(x):
+        return min(min(xi - a, b - xi) for xi, a, b in zip(x, lo_l, hi_l))
+
+    basis = _null_basis(rows, len(live))
+    if len(basis) > 2:
+        return None, None
+    span = 4 * (max(abs(b - a) for a, b in zip(lo_l, hi_l)) + max(abs(x) for x in x0) + 1.0)
+
+    def point(coeffs):
+        return [p + sum(c * v[i] for c, v in zip(coeffs, basis)) for i, p in enumerate(x0)]
+
+    if len(basis) == 0:
+        x = x0
+    elif len(basis) == 1:
+        x = point([_ternary_max(lambda s1: margin(point([s1])), -span, span)])
+    else:
+
+        def best_over_s2(s1):
+            return margin(point([s1, _ternary_max(lambda s2: margin(point([s1, s2])), -span, span, 60)]))
+
+        s1 = _ternary_max(best_over_s2, -span, span, 60)
+        x = point([s1, _ternary_max(lambda s2: margin(point([s1, s2])), -span, span, 60)])
+    full = [0.0] * geometry.count
+    for i, xi in zip(live, x):
+        full[i] = xi
+    return margin(x), tuple(full)

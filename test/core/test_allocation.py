@@ -63,3 +63,29 @@ def test_a_quadrotor_that_lost_a_rotor_gives_up_yaw():
     assert abs(r.achieved[3]) > 1.0
     with pytest.raises(ParameterError, match="expected 4 values in \\[0, 1\\]"):
         a.set_effectiveness((0.5, 1.0, 1.0))
+
+
+def _margins(name):
+    from quadftc_ros.core.allocation import hover_margin
+
+    g = preset(name, thrust_min=0.0, thrust_max=2.5 * HOVER / 6)
+    out = []
+    for r in range(6):
+        b = [1.0] * 6
+        b[r] = 0.0
+        out.append((hover_margin(g, b, HOVER)[0], hover_margin(g, b, HOVER, with_yaw=False)[0]))
+    return out
+
+
+@pytest.mark.slow
+def test_attainable_hover_after_losing_one_rotor_of_a_hexarotor():
+    # The alternating PNPNPN hexarotor keeps a zero-moment hover only on the edge of its attainable
+    # set (margin 0: the opposite rotor at 0 N); PPNNPN keeps it with margin for the four rotors
+    # that have a same-spin neighbour and loses it for the other two (Michieletto et al. 2018).
+    # Giving up yaw, every single loss leaves 0.8 N of margin on both.
+    for zero_moment, yaw_free in _margins("hexa_x"):
+        assert zero_moment == pytest.approx(0.0, abs=1e-6) and yaw_free == pytest.approx(0.8, abs=1e-3)
+    ppnnpn = _margins("hexa_ppnnpn")
+    assert [m > 0.1 for m, _ in ppnnpn] == [True, True, True, True, False, False]
+    assert all(m < -0.4 for m, _ in ppnnpn[4:])
+    assert all(y == pytest.approx(0.8, abs=1e-3) for _, y in ppnnpn)
