@@ -198,7 +198,7 @@ def build_parser():
     rp.add_argument("--json", action="store_true", help="print the metrics as one JSON list")
     rp.set_defaults(func=cmd_report)
     c = sub.add_parser("campaign", help="run a group of scenarios with a summary table and figures")
-    c.add_argument("group", choices=("ch3", "ch4", "ch5", "ch6", "all"))
+    c.add_argument("group", choices=("ch3", "ch4", "ch5", "ch6", "all", "flight", "frame"))
     c.add_argument("--engine", choices=("offline", "ros"), default="offline")
     c.add_argument("--out", default="runs/campaign")
     c.add_argument("--jobs", type=int, default=2, help="offline engine: parallel processes")

@@ -40,6 +40,7 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     params = scenario_parameters(scenario)
     params["plant"]["min_recorders"] = 1
     params["controller"]["min_recorders"] = 1
+    params["controller"]["wait_for_fault_schedule"] = True
     if "qball_mapper" in params:
         params["qball_mapper"]["min_recorders"] = 1
     params["fault_injector"]["scenario"] = str(scenario_file)

@@ -147,7 +147,9 @@ TOPICS = [
         "latched",
         "fault_injector",
         "on change",
-        "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale]: the fault state from time t on",
+        "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, k1..kN]: the fault state from "
+        "time t on (the plant applies b, b*, the scales); k = the rotor effectiveness annunciated to the "
+        "controller (1 where faults are silent), which its allocator uses from time t on",
     ),
     (
         EFFECTIVENESS,

@@ -249,6 +249,42 @@ def ch6():
             )
 
 
+def flight():
+    """The hexarotors with one rotor failed (effectiveness 0) at 5 s, annunciated to the
+    allocator. Which single losses a frame survives follows from its attainable set
+    (quadftc attainable NAME): PPNNPN keeps a zero-moment hover after losing rotor 1, 2, 3 or 4,
+    not 5 or 6; the alternating hexa_x only on the edge (margin 0) for every rotor."""
+    cases = [("hexa_ppnnpn", r) for r in range(1, 7)] + [("hexa_x", 1)]
+    for geometry, rotor in cases:
+        name = f"flight_{geometry}_rotor{rotor}_failure"
+        write(
+            name,
+            f"Flight, {geometry}, hover 2 m above the start, rotor {rotor} fails (0) at 5 s, annunciated "
+            "to the allocator; limits 0 .. 2.5 x hover, 30 ms lag",
+            "flight",
+            {
+                "duration": 20.0,
+                "control_rate": 1000.0,
+                "physics_substeps": 2,
+                "model": "rigid_body",
+                "vehicle": {"geometry": geometry, "arm_length": 0.305, "torque_ratio": 0.02},
+                "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
+                "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
+                "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 2.0]}]},
+                "controller": {
+                    "type": "lyapunov",
+                    "ka": [5.0, 15.0, 15.0, 15.0],
+                    "kb": [30.0, 15.0, 15.0, 15.0],
+                    "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0},
+                },
+                "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [rotor], "annunciated": True}],
+                "criterion": {"altitude": 2.0, "angle_deg": 10.0},
+            },
+            None,
+        )
+
+
 if __name__ == "__main__":
     main()
     ch6()
+    flight()

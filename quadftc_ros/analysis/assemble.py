@@ -19,7 +19,7 @@ from ..core.trace import Trace
 from .. import topics as T
 
 NAN4 = (math.nan,) * 4
-SCHEDULE_FIXED_COLUMNS = 7  # t_ns, b*1..b*4, mass_scale, inertia_scale: the rest are rotors
+SCHEDULE_FIXED_COLUMNS = 7  # t_ns, b*1..b*4, mass_scale, inertia_scale: the rest, 2 per rotor
 
 
 def _ns(stamp):
@@ -87,7 +87,7 @@ class TraceAssembler:
             self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic == T.FAULT_SCHEDULE:
             try:
-                n = msg.layout.dim[1].size - SCHEDULE_FIXED_COLUMNS
+                n = (msg.layout.dim[1].size - SCHEDULE_FIXED_COLUMNS) // 2
                 self.timeline = timeline_from_rows(msg.data, n)
                 self.n_rotors = self.n_rotors or n
             except (FaultError, IndexError):

@@ -11,7 +11,7 @@ from pathlib import Path
 from ..core.scenario import list_scenarios, load_scenario
 from ..jsonutil import dumps
 
-GROUPS = ("ch3", "ch4", "ch5", "ch6", "all")
+GROUPS = ("ch3", "ch4", "ch5", "ch6", "all", "flight", "frame")
 CHANNELS = ("z", "roll", "pitch", "yaw")
 
 # Overlay figures in the thesis' arrangement: (file stem, title, [(label, scenario)]).
@@ -173,7 +173,32 @@ def run_campaign(group, engine="offline", out="runs/campaign", jobs=2, names=Non
     rows = summary_rows(results)
     (out / "summary.csv").write_text(summary_csv(rows))
     (out / "summary.md").write_text(summary_markdown(rows, engine))
+    flown = {n: r for n, r in results.items() if r.get("position")}
+    if flown:
+        (out / "flight.md").write_text(flight_markdown(flown, engine))
     return results, figures, series
+
+
+def flight_markdown(results, engine):
+    """The position-controlled trials: survived or not (and why), distance to the setpoint, tilt."""
+
+    def num(x, f):
+        return "-" if x is None else format(x, f)
+
+    lines = [
+        f"Position-controlled trials ({engine} engine). Position error = distance to the setpoint.",
+        "",
+        "| scenario | survived | peak position error after the fault [m] | at the end [m] | peak tilt [deg] |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in results.items():
+        p = r["position"]
+        ok = "no: " + str(r["divergence_reason"]) + f" at {r['final_time']:.2f} s" if r["diverged"] else "yes"
+        lines.append(
+            f"| `{name}` | {ok} | {num(p['peak_error_after_fault_m'], '.3f')} | "
+            f"{num(p['final_error_m'], '.4f')} | {num(p['peak_tilt_deg'], '.1f')} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def overlay_figures(series, fig_dir):

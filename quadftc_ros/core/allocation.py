@@ -158,10 +158,10 @@ class Allocator:
             s_yaw = lo_s
         f = [a + s_yaw * b for a, b in zip(f, yaw)]
         out, sat = [], []
-        for x, lo, hi in zip(f, self.lo, self.hi):
+        for x, lo, hi, b in zip(f, self.lo, self.hi, self.effectiveness):
             c = min(max(x, lo), hi)
             out.append(c)
-            sat.append(c <= lo + 1e-9 or c >= hi - 1e-9)
+            sat.append(b > 0.0 and (c <= lo + 1e-9 or c >= hi - 1e-9))  # a failed rotor is not "saturated"
         applied = tuple(c * b for c, b in zip(out, self.effectiveness))
         achieved = geo.virtual(applied)
         return Allocation(tuple(out), achieved, tuple(sat), tuple(r - a for r, a in zip(u, achieved)), s_yaw)

@@ -63,7 +63,10 @@ class ControlStep:
         self.controller = controller
         self.allocator = Allocator(geometry)
 
-    def __call__(self, t, state, reference):
+    def __call__(self, t, state, reference, known=None):
+        """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy)."""
+        if known is not None and known != self.allocator.effectiveness:
+            self.allocator.set_effectiveness(known)
         out = self.controller.update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
         if isinstance(self.controller, PositionController):
@@ -112,7 +115,8 @@ def run_offline(scenario, trace=None):
         t = sp.t_ns * 1e-9
         meas = VehicleState.measure(t, plant.state)
         ref = reference(t)
-        out, alloc = step(t, meas, ref)  # also at the last step, as the ROS controller does
+        fault = sp.fault_now()
+        out, alloc = step(t, meas, ref, fault.known_effectiveness)  # also at the last step, as the ROS controller
         command = alloc.thrust
         extra = {}
         if command_map is not None:
@@ -123,7 +127,7 @@ def run_offline(scenario, trace=None):
             tracked(out, ref),
             geo.wrench(out.u),
             plant.last_thrust,
-            sp.fault_now().rotor_effectiveness,
+            fault.rotor_effectiveness,
             out.lyapunov,
             out.estimates,
             n_saturated=sum(alloc.saturated),

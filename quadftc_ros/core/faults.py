@@ -24,7 +24,8 @@ import yaml
 from .errors import FaultError
 
 NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
-EVENT_TYPES = ("rotor_loss", "channel_loss", "uncertainty", "clear")
+EVENT_TYPES = ("rotor_loss", "rotor_failure", "channel_loss", "uncertainty", "clear")
+ROTOR_KINDS = ("rotor_loss", "rotor_failure")
 SCALE_MAX = 10.0  # largest accepted mass or inertia scale factor
 
 
@@ -36,16 +37,24 @@ def seconds_to_ns(t):
 class FaultState:
     """The true actuator and parameter condition of the plant at one instant.
 
-    rotor_effectiveness    (b1..bN), one per rotor, dimensionless, each in (0, 1]
+    rotor_effectiveness    (b1..bN), one per rotor, dimensionless, each in [0, 1] (0: failed)
     channel_effectiveness  (b*1..b*4) on (u1..u4), dimensionless, each in (0, 1]
     mass_scale             plant mass / nominal mass, in (0, 10]
     inertia_scale          plant inertias / nominal inertias, in (0, 10]
+    known_effectiveness    (b1..bN) as annunciated to the controller side: what an annunciated
+                           rotor fault set, 1 where the faults were silent (the controller's
+                           allocator redistributes over it); None: all 1
     """
 
     rotor_effectiveness: tuple = NOMINAL4
     channel_effectiveness: tuple = NOMINAL4
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
+    known_effectiveness: tuple = None
+
+    def __post_init__(self):
+        if self.known_effectiveness is None:
+            object.__setattr__(self, "known_effectiveness", (1.0,) * len(self.rotor_effectiveness))
 
     @classmethod
     def healthy(cls, n_rotors=4):
@@ -69,15 +78,21 @@ class FaultState:
         return tuple(b * x for b, x in zip(self.rotor_effectiveness, f))
 
     def to_row(self):
-        return [*self.rotor_effectiveness, *self.channel_effectiveness, self.mass_scale, self.inertia_scale]
+        return [
+            *self.rotor_effectiveness,
+            *self.channel_effectiveness,
+            self.mass_scale,
+            self.inertia_scale,
+            *self.known_effectiveness,
+        ]
 
     @classmethod
     def from_row(cls, row, n_rotors):
         row = [float(x) for x in row]
-        if len(row) != n_rotors + 6:
-            raise FaultError(f"fault state row: expected {n_rotors + 6} values for {n_rotors} rotors, got {len(row)}")
         n = n_rotors
-        return cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5])
+        if len(row) != 2 * n + 6:
+            raise FaultError(f"fault state row: expected {2 * n + 6} values for {n} rotors, got {len(row)}")
+        return cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5], tuple(row[n + 6 :]))
 
 
 def _effectiveness(value, where):
@@ -116,7 +131,8 @@ def _scale(value, key, where):
 
 
 _ALLOWED = {
-    "rotor_loss": {"type", "time", "rotors", "effectiveness"},
+    "rotor_loss": {"type", "time", "rotors", "effectiveness", "annunciated"},
+    "rotor_failure": {"type", "time", "rotors", "annunciated"},
     "channel_loss": {"type", "time", "channels", "effectiveness"},
     "uncertainty": {"type", "time", "mass_scale", "inertia_scale"},
     "clear": {"type", "time"},
@@ -127,9 +143,11 @@ _ALLOWED = {
 class FaultEvent:
     """One change of the fault state at time ``time_ns`` (integer nanoseconds of sim time).
 
-    kind: rotor_loss (``targets`` are rotors 1..N), channel_loss (``targets`` are channels
-    1..4 = thrust, roll, pitch, yaw), uncertainty (``mass_scale``/``inertia_scale``) or clear.
-    ``values`` holds one effectiveness per target. An event sets values; it does not multiply.
+    kind: rotor_loss (``targets`` are rotors 1..N), rotor_failure (effectiveness 0: the rotor
+    produces nothing), channel_loss (``targets`` are channels 1..4 = thrust, roll, pitch, yaw),
+    uncertainty (``mass_scale``/``inertia_scale``) or clear. ``values`` holds one effectiveness per
+    target. An event sets values; it does not multiply. ``annunciated`` (rotor faults): the
+    controller side is told (its allocator redistributes); silent ones are seen only by the plant.
     """
 
     time_ns: int
@@ -138,6 +156,7 @@ class FaultEvent:
     values: tuple = ()
     mass_scale: float = None
     inertia_scale: float = None
+    annunciated: bool = False
 
     @property
     def time(self):
@@ -145,24 +164,30 @@ class FaultEvent:
 
     def apply(self, state):
         if self.kind == "clear":
-            return FaultState()
+            return FaultState.healthy(len(state.rotor_effectiveness))
         if self.kind == "uncertainty":
             return replace(
                 state,
                 mass_scale=state.mass_scale if self.mass_scale is None else self.mass_scale,
                 inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale,
             )
-        field_name = "rotor_effectiveness" if self.kind == "rotor_loss" else "channel_effectiveness"
+        field_name = "rotor_effectiveness" if self.kind in ROTOR_KINDS else "channel_effectiveness"
         eff = list(getattr(state, field_name))
+        known = list(state.known_effectiveness)
         for i, v in zip(self.targets, self.values):
             eff[i - 1] = v
-        return replace(state, **{field_name: tuple(eff)})
+            if self.annunciated:
+                known[i - 1] = v
+        return replace(state, **{field_name: tuple(eff)}, known_effectiveness=tuple(known))
 
     def to_dict(self):
         d = {"type": self.kind, "time": self.time}
-        if self.kind in ("rotor_loss", "channel_loss"):
-            d["rotors" if self.kind == "rotor_loss" else "channels"] = list(self.targets)
-            d["effectiveness"] = list(self.values) if len(set(self.values)) > 1 else self.values[0]
+        if self.kind in ("rotor_loss", "rotor_failure", "channel_loss"):
+            d["rotors" if self.kind in ROTOR_KINDS else "channels"] = list(self.targets)
+            if self.kind != "rotor_failure":
+                d["effectiveness"] = list(self.values) if len(set(self.values)) > 1 else self.values[0]
+            if self.annunciated:
+                d["annunciated"] = True
         elif self.kind == "uncertainty":
             if self.mass_scale is not None:
                 d["mass_scale"] = self.mass_scale
@@ -194,6 +219,14 @@ class FaultEvent:
             time_ns = int(default_time)
         else:
             raise FaultError(f"{where}: 'time' (s) is required")
+        annunciated = d.get("annunciated", False)
+        if not isinstance(annunciated, bool):
+            raise FaultError(f"{where}: 'annunciated' must be true or false, got {annunciated!r}")
+        if kind == "rotor_failure":
+            if "rotors" not in d:
+                raise FaultError(f"{where}: 'rotors' is required for {kind}")
+            targets = _indices(d["rotors"], "rotors", where, n_rotors)
+            return cls(time_ns, kind, targets, (0.0,) * len(targets), annunciated=annunciated)
         if kind in ("rotor_loss", "channel_loss"):
             key = "rotors" if kind == "rotor_loss" else "channels"
             if key not in d:
@@ -208,7 +241,7 @@ class FaultEvent:
                 values = tuple(_effectiveness(v, where) for v in eff)
             else:
                 values = (_effectiveness(eff, where),) * len(targets)
-            return cls(time_ns, kind, targets, values)
+            return cls(time_ns, kind, targets, values, annunciated=annunciated)
         if kind == "uncertainty":
             if "mass_scale" not in d and "inertia_scale" not in d:
                 raise FaultError(f"{where}: uncertainty needs 'mass_scale' and/or 'inertia_scale'")
@@ -255,7 +288,7 @@ class FaultSchedule:
                     f"events[{i}]: time {e.time} s is earlier than the event before it "
                     f"({last * 1e-9} s); events must be in time order"
                 )
-            if e.kind == "rotor_loss" and max(e.targets) > n_rotors:
+            if e.kind in ROTOR_KINDS and max(e.targets) > n_rotors:
                 raise FaultError(
                     f"events[{i}]: rotor {max(e.targets)} does not exist (the vehicle has {n_rotors} rotors)"
                 )
@@ -317,8 +350,9 @@ def _entry_at(times, t_ns):
 
 
 def timeline_columns(n_rotors):
-    """Numbers per timeline row: t (ns), b1..bN, b*1..b*4, mass_scale, inertia_scale."""
-    return n_rotors + 7
+    """Numbers per timeline row: t (ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, then the
+    annunciated k1..kN."""
+    return 2 * n_rotors + 7
 
 
 def timeline_to_rows(timeline):

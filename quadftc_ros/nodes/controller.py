@@ -18,6 +18,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from ..core.controllers import build_controller
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
+from ..core.faults import state_at
 from ..core.references import Reference, ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
@@ -27,6 +28,7 @@ from .conversions import (
     reference_from_pose,
     saturation_message,
     setpoint_from_pose,
+    timeline_from_message,
     rotor_message,
     state_from_odometry,
     wrench_message,
@@ -79,6 +81,9 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
         self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
         self.create_subscription(String, T.VEHICLE, self._on_vehicle, LATCHED)
+        self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
+        self._timeline = None  # the fault schedule: its annunciated effectiveness reaches the allocator
+        self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None
         self._t_origin = None
         self._last_t_ns = None
@@ -126,6 +131,13 @@ class ControllerNode(Node):
         else:
             self._mismatch = None
 
+    def _on_schedule(self, msg):
+        try:
+            self._timeline = timeline_from_message(msg, self.geometry.count)
+        except ValueError as exc:
+            self.get_logger().error(f"ignored fault schedule: {exc}")
+            self.diag.publish("error", f"ignored fault schedule: {exc}")
+
     def _on_reference(self, msg):
         try:
             if self.reference_mode == "position":  # x, y, z from where control started, and yaw
@@ -149,7 +161,7 @@ class ControllerNode(Node):
     def _on_state(self, msg):
         t_ns = stamp_to_ns(msg.header.stamp)
         self._last_state_wall = time.monotonic()
-        if not self._ready() or self._mismatch:
+        if not self._ready() or self._mismatch or (self._wait_schedule and self._timeline is None):
             return  # the plant re-sends the state; answer once the recorder listens
         if t_ns == self._last_t_ns and self._last_out is not None:
             self._publish(*self._last_out)  # the plant asked again: same answer, no second update
@@ -183,7 +195,8 @@ class ControllerNode(Node):
             ref = self._topic_reference  # a setpoint from /quadftc/reference overrides the waypoints
         else:
             ref = self.reference(state.t)
-        out, alloc = self.step(state.t, state, ref)
+        known = state_at(self._timeline, t_ns).known_effectiveness if self._timeline else None
+        out, alloc = self.step(state.t, state, ref, known)
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)

@@ -159,7 +159,10 @@ def schedule_message(timeline):
     msg.layout.dim = [
         MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * cols),
         MultiArrayDimension(
-            label="t_ns," + ",".join(f"b{i + 1}" for i in range(n)) + ",c1,c2,c3,c4,mass_scale,inertia_scale",
+            label="t_ns,"
+            + ",".join(f"b{i + 1}" for i in range(n))
+            + ",c1,c2,c3,c4,mass_scale,inertia_scale,"
+            + ",".join(f"k{i + 1}" for i in range(n)),
             size=cols,
             stride=cols,
         ),

@@ -299,6 +299,13 @@ CONTROLLER = [
         100,
         read_only=True,
     ),
+    Param(
+        "wait_for_fault_schedule",
+        False,
+        "answer no state before /quadftc/fault_schedule has arrived (its "
+        "annunciated effectiveness reaches the allocator from the exact step; set by quadftc trial)",
+        read_only=True,
+    ),
     Param("frame_id", "world", "expected odometry frame (ENU); states in another are refused", read_only=True),
     Param(
         "child_frame_id", "base_link", "expected twist frame (FLU body); states in another are refused", read_only=True

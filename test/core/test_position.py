@@ -96,3 +96,30 @@ def test_flight_quad_x_rotor1_loss50_meets_its_bounds(rate):
     assert r["position"]["peak_tilt_deg"] < 30.0
     for i in range(1, 5):
         assert 0.0 <= min(tr[f"f{i}"]) and max(tr[f"f{i}"]) <= 3.75  # delivered thrust within the limits
+
+
+@pytest.mark.slow
+def test_ppnnpn_survives_an_annunciated_failure_its_attainable_set_allows_and_not_the_others():
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import load_scenario
+
+    ok, _ = run_offline(load_scenario("flight_hexa_ppnnpn_rotor1_failure"))
+    assert not ok["diverged"]
+    assert ok["position"]["peak_error_after_fault_m"] < 0.5 and ok["position"]["final_error_m"] < 0.1
+    lost, _ = run_offline(load_scenario("flight_hexa_ppnnpn_rotor5_failure"))  # margin -0.5 N: no hover
+    assert lost["diverged"]
+
+
+@pytest.mark.slow
+def test_waypoint_square_reaches_every_corner_within_0_3_m_despite_the_fault():
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import load_scenario
+
+    sc = load_scenario("flight_square_rotor2_loss60")
+    r, tr = run_offline(sc)
+    assert not r["diverged"]
+    wps = sc.reference.waypoints
+    for k, w in enumerate(wps):
+        t_end = wps[k + 1].time if k + 1 < len(wps) else sc.duration
+        i = round((t_end - 0.001) * sc.control_rate)  # the last step of this corner's hold
+        assert math.dist((tr["x"][i], tr["y"][i], tr["z"][i]), (w.position[0], w.position[1], 2.0)) < 0.3, k
