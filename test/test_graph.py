@@ -66,7 +66,12 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "name,duration,composed", [("flight_quad_x_rotor1_loss50", 6.0, True), ("flight_square_rotor2_loss60", 11.0, False)]
+    "name,duration,composed",
+    [
+        ("flight_quad_x_rotor1_loss50", 6.0, True),
+        ("flight_hexa_ppnnpn_rotor1_failure", 6.0, True),  # annunciated: the allocator is told at 5 s
+        ("flight_square_rotor2_loss60", 11.0, False),
+    ],
 )
 def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path):
     """Position control, rotor limits, motor lag and the allocator through the node graph: the
