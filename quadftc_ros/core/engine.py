@@ -69,8 +69,9 @@ class ControlStep:
             self.allocator.set_effectiveness(known)
         out = self.controller.update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
-        if isinstance(self.controller, PositionController):
-            self.controller.saturated = alloc.any_saturated
+        for law in (self.controller, getattr(self.controller, "inner", None)):
+            if hasattr(law, "saturated"):
+                law.saturated = alloc.any_saturated
         return out, alloc
 
 

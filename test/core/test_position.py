@@ -123,3 +123,17 @@ def test_waypoint_square_reaches_every_corner_within_0_3_m_despite_the_fault():
         t_end = wps[k + 1].time if k + 1 < len(wps) else sc.duration
         i = round((t_end - 0.001) * sc.control_rate)  # the last step of this corner's hold
         assert math.dist((tr["x"][i], tr["y"][i], tr["z"][i]), (w.position[0], w.position[1], 2.0)) < 0.3, k
+
+
+@pytest.mark.slow
+def test_adaptive_flight_tuning_estimates_one_over_b_after_a_channel_loss():
+    """With projection and adaptation held under saturation at 1 kHz, alpha_hat_z goes to 1/b* = 2
+    after a 50% loss of every channel instead of winding up, and the position holds."""
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import load_scenario
+
+    r, tr = run_offline(load_scenario("flight_quad_x_adaptive_channel_loss50"))
+    assert not r["diverged"]
+    assert r["final_estimates"][0] == pytest.approx(2.0, rel=0.01)
+    assert max(tr["alpha1"]) <= 5.0  # the projection bound
+    assert r["position"]["peak_error_after_fault_m"] < 0.5 and r["position"]["final_error_m"] < 0.1

@@ -69,6 +69,12 @@ class AdaptiveGains:
         optional=True,
         live=True,
     )
+    freeze_on_saturation: bool = spec(
+        False,
+        "hold alpha_hat while the allocator has a rotor at a limit (not in the thesis: the law cannot tell a "
+        "saturated rotor from a lost one)",
+        live=True,
+    )
 
     def __post_init__(self):
         check(AdaptiveGains, vars(self))
@@ -93,12 +99,17 @@ class AdaptiveController(Controller):
         self.gains = gains
         self.reset()
 
+    saturated = False  # set by the control step after allocating: the allocator had a rotor at a limit
+
     def reset(self):
         self.alpha_hat = list(self.gains.alpha_initial)
         self._alpha_dot = [0.0] * 4
         self._t_last = None
 
     def _advance_estimates(self, t):
+        if self.saturated and self.gains.freeze_on_saturation:
+            self._t_last = t
+            return
         if self._t_last is not None and t > self._t_last:
             dt = t - self._t_last
             lo, hi = self.gains.alpha_min, self.gains.alpha_max

@@ -124,9 +124,17 @@ class PositionController(Controller):
         cyw, syw = math.cos(yaw), math.sin(yaw)
         body_z = (cyw * sp * cr + syw * sr, syw * sp * cr - cyw * sr, cp * cr)
         thrust = max(0.0, fx * body_z[0] + fy * body_z[1] + fz * body_z[2])
-        z, vz = state.position[2], state.velocity[2]
-        inner_ref = Reference((z, roll_d, pitch_d, setpoint.yaw), (vz, 0.0, 0.0, 0.0))
-        out = self.inner.update(t, state, inner_ref)
+        if self.inner.kind == "adaptive":
+            # The adaptive law keeps its own altitude channel (Eq. 5-5..5-8) on the setpoint's
+            # altitude, so its estimate alpha_hat_z sees a thrust channel loss; x, y come from
+            # the outer loop through the tilt.
+            inner_ref = Reference((target[2], roll_d, pitch_d, setpoint.yaw))
+            out = self.inner.update(t, state, inner_ref)
+            thrust = out.u[0]
+        else:
+            z, vz = state.position[2], state.velocity[2]
+            inner_ref = Reference((z, roll_d, pitch_d, setpoint.yaw), (vz, 0.0, 0.0, 0.0))
+            out = self.inner.update(t, state, inner_ref)
         lyap = out.lyapunov + 0.5 * sum(x * x for x in e)
         return ControlOutput(
             (thrust, out.u[1], out.u[2], out.u[3]), lyap, out.estimates, (*target, roll_d, pitch_d, setpoint.yaw)
