@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -14,6 +15,7 @@ from quadftc_ros.core.scenario import load_scenario  # noqa: E402
 from quadftc_ros.graph import run_ros_trial, write_params_file  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+ROOT = Path(__file__).resolve().parents[1]
 CHANNELS = ("z", "roll", "pitch", "yaw")
 
 
@@ -83,6 +85,23 @@ def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path)
     assert_agree(ros, offline)
     for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
         assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+
+
+def test_leaving_the_position_box_ends_both_engines_on_the_same_step(tmp_path):
+    """hexa_x with a silent rotor failure drifts away; the plant (the judge, in both engines) stops
+    the trial when it is 50 m from its setpoint."""
+    text = (ROOT / "config" / "scenarios" / "flight_hexa_x_rotor1_failure.yaml").read_text()
+    path = tmp_path / "silent.yaml"
+    path.write_text(
+        text.replace("annunciated: true", "annunciated: false").replace(
+            "name: flight_hexa_x_rotor1_failure", "name: silent"
+        )
+    )
+    sc = load_scenario(str(path))
+    offline, _ = run_offline(sc)
+    ros, _ = run_ros_trial(sc, composed=True)
+    assert offline["divergence_reason"] == ros["divergence_reason"] == "position error beyond 50 m"
+    assert_agree(ros, offline)
 
 
 def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_node, probe):

@@ -44,7 +44,8 @@ def build_plant(scenario):
         ground=scenario.ground,
         powertrain=powertrain,
     )
-    return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline)
+    setpoints = scenario.reference if scenario.reference_mode == "position" else None
+    return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline, setpoints, POSITION_BOX)
 
 
 def scenario_controller(scenario):
@@ -87,14 +88,6 @@ def tracked(out, ref):
     return (NAN, NAN, *ref.value)
 
 
-def position_divergence(state, out, box):
-    """A DivergenceError when the vehicle is further than ``box`` m from its position setpoint."""
-    if out.reference is None:
-        return None
-    d = math.dist(state.position, out.reference[:3])
-    return DivergenceError(f"position error beyond {box:g} m") if not d <= box else None
-
-
 def control_divergence(out):
     """A DivergenceError when the controller's output is not finite, else None."""
     return None if math.isfinite(sum(out.u)) else DivergenceError("non-finite control")
@@ -134,7 +127,7 @@ def run_offline(scenario, trace=None):
             n_saturated=sum(alloc.saturated),
             **extra,
         )
-        divergence = plant.divergence() or control_divergence(out) or position_divergence(meas, out, POSITION_BOX)
+        divergence = sp.divergence() or control_divergence(out)
         if divergence:
             break
         if k < n:

@@ -130,10 +130,16 @@ class SteppedPlant:
     faults switch on the same step in both.
     """
 
-    def __init__(self, plant: Plant, dt_ns: int, timeline=None):
+    def __init__(self, plant: Plant, dt_ns: int, timeline=None, setpoints=None, position_box=50.0):
+        """``setpoints``: under position control, the waypoint reference (t -> Setpoint relative to
+        the start); the trial counts as diverged when the vehicle is more than ``position_box`` m
+        from its setpoint. The plant is the judge, so both engines stop on the same step."""
         if dt_ns <= 0:
             raise ValueError("control period must be positive")
         self.plant = plant
+        self.setpoints = setpoints
+        self.position_box = position_box
+        self.origin = plant.state.position
         self.dt_ns = int(dt_ns)
         self.step_index = 0
         self.cursor = TimelineCursor(timeline or ((0, FaultState.healthy(plant.geometry.count)),))
@@ -150,6 +156,17 @@ class SteppedPlant:
     def fault_now(self):
         """The fault state in force at the current step (what the next ``advance`` applies)."""
         return self.cursor.advance(self.t_ns)
+
+    def divergence(self):
+        """The plant's own divergence, or leaving the position box around the setpoint."""
+        d = self.plant.divergence()
+        if d or self.setpoints is None:
+            return d
+        sp = self.setpoints(self.t_ns * 1e-9)
+        target = tuple(o + s for o, s in zip(self.origin, sp.position))
+        if not math.dist(self.plant.state.position, target) <= self.position_box:
+            return DivergenceError(f"position error beyond {self.position_box:g} m")
+        return None
 
     def advance(self, commands):
         self.plant.set_fault(self.fault_now())

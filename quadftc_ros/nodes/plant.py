@@ -32,7 +32,7 @@ from .conversions import (
     rotor_values,
     timeline_from_message,
 )
-from .specs import PLANT, build_vehicle, group
+from .specs import PLANT, build_vehicle, group, waypoints_from_param
 
 
 def _check(values):
@@ -72,7 +72,8 @@ class PlantNode(Node):
             powertrain=powertrain,
         )
         dt_ns = int(round(1e9 / p["control_rate"]))
-        self.sim = SteppedPlant(plant, dt_ns)
+        setpoints = waypoints_from_param(p["reference.waypoints"]) if p["position_box"] > 0 else None
+        self.sim = SteppedPlant(plant, dt_ns, setpoints=setpoints, position_box=p["position_box"])
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
         self.mode = p["mode"]
         self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
@@ -187,7 +188,7 @@ class PlantNode(Node):
 
     def _advance(self, values):
         self.sim.advance(values)
-        divergence = self.sim.plant.divergence()
+        divergence = self.sim.divergence()
         if divergence:
             self._publish_state()
             self._finish("diverged", divergence.reason)

@@ -8,6 +8,7 @@ from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses
 values) and validate against them in their on-set callbacks; the README tables come from them.
 """
 
+from ..core.engine import POSITION_BOX
 from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
 from ..core.controllers.position import PositionGains, Waypoint, WaypointReference
 from ..core.errors import QuadFTCError
@@ -205,6 +206,25 @@ PLANT = [
         read_only=True,
     ),
     Param("duration", 0.0, "stop after this much sim time (0 = run until shut down)", "s", 0.0, 1e6, read_only=True),
+    Param(
+        "position_box",
+        0.0,
+        "position control: the trial ends as diverged when the vehicle is further than this "
+        "from the setpoint of reference.waypoints (0 = not checked)",
+        "m",
+        0.0,
+        1e6,
+        read_only=True,
+    ),
+    Param(
+        "reference.waypoints",
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        "with position_box: the controller's waypoints, t (s), x, y, z (m, from the start), yaw (deg) per waypoint",
+        "",
+        -1e4,
+        1e4,
+        read_only=True,
+    ),
     *_vehicle("plant", drag=True),
     *ros_params(InitialConditions, "initial."),
     Param("command_timeout", 0.05, "realtime: command age after which the failsafe applies", "s", 1e-4, 10.0),
@@ -408,6 +428,7 @@ def scenario_parameters(scenario):
         ctrl["reference.waypoints"] = [
             x for w in scenario.reference.waypoints for x in (w.time, *w.position, w.yaw_deg)
         ]
+        plant["reference.waypoints"], plant["position_box"] = ctrl["reference.waypoints"], POSITION_BOX
         ctrl.update(ros_values(scenario.position_gains, "position."))
     else:
         ctrl.update(ros_values(scenario.reference, "reference."))
