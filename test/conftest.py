@@ -2,8 +2,12 @@
 
 import os
 import random
+import sys
+from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # One ROS domain per test session, so other ROS processes on the machine are not seen.
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
@@ -81,3 +85,26 @@ def probe():
     p = Probe()
     yield p
     p.close()
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """When the golden test is selected, start its 39 offline trials now in one background worker:
+    they then overlap the rest of the suite instead of adding to it."""
+    if not any(item.nodeid.startswith("test/core/test_golden.py") for item in items):
+        return
+    from concurrent.futures import ProcessPoolExecutor
+
+    sys.path.insert(0, str(ROOT / "tools"))
+    try:
+        from make_golden import golden_entry, thesis_names
+    finally:
+        sys.path.pop(0)
+    pool = ProcessPoolExecutor(1)
+    config._golden_pool = pool
+    config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}
+
+
+def pytest_unconfigure(config):
+    pool = getattr(config, "_golden_pool", None)
+    if pool is not None:
+        pool.shutdown(cancel_futures=True)

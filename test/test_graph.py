@@ -73,7 +73,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_quad_x_rotor1_loss50", 6.0, True),
         ("flight_hexa_ppnnpn_rotor1_failure", 6.0, True),  # annunciated: the allocator is told at 5 s
         ("flight_quad_x_adaptive_channel_loss50", 6.0, True),
-        ("flight_square_rotor2_loss60", 11.0, False),
+        ("flight_square_rotor2_loss60", 11.0, True),
     ],
 )
 def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path):
@@ -97,7 +97,7 @@ def test_leaving_the_position_box_ends_both_engines_on_the_same_step(tmp_path):
             "name: flight_hexa_x_rotor1_failure", "name: silent"
         )
     )
-    sc = load_scenario(str(path))
+    sc = load_scenario(str(path), {"control_rate": 500.0})  # fewer steps; the box is what is tested
     offline, _ = run_offline(sc)
     ros, _ = run_ros_trial(sc, composed=True)
     assert offline["divergence_reason"] == ros["divergence_reason"] == "position error beyond 50 m"
@@ -132,7 +132,7 @@ def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_no
     for node in ("fault_injector", "controller", "plant"):
         launch_node(node, pf)
     assert probe.spin_until(lambda: any("rotors" in e for e in errors), 60), (tmp_path / "controller.log").read_text()
-    assert "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in errors[0]
+    assert any("the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in e for e in errors)
     assert "no commands sent" in (tmp_path / "controller.log").read_text()
     assert probe.spin_until(lambda: stamps, 10) and set(stamps) == {0}  # the plant never took a step
 

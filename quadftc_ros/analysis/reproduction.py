@@ -384,6 +384,17 @@ def render(results, printed, steps, figs, engine, series=None):
         "(`adaptive.projection`), which the thesis does not have."
     )
     w("")
+    w(
+        "Where the small steady error comes from: in closed loop the altitude channel acts as a PD law with "
+        "gains c_11 c_12 + 1 = 5,437 1/s^2 and c_11 + c_12 = 320 1/s, so a thrust channel at b* leaves "
+        "e_ss = -g (1 - 1/(b* alpha_hat_z)) / (1 + c_11 c_12): with alpha_hat_z near 8.8 (where 1/b* = 5 "
+        "after an 80% loss) that is the -7.8e-4 m above. The estimate is not what makes the error small; "
+        "the gain is, and that gain is what needs a 0.4 ms step. The flight tuning "
+        "(`flight_quad_x_adaptive_channel_loss50`, README 'Flying with faults') keeps the law with gains for "
+        "the vehicle and a 1 ms step, projection onto [0.5, 5] and adaptation held while a rotor is at a "
+        "limit; its alpha_hat_z then goes to 1/b* = 2.000 after a 50% loss."
+    )
+    w("")
     if any(n.startswith("ch6") for n in results):
         render_ch6(w, results, series or {})
     if figs:

@@ -18,12 +18,10 @@ from .controllers import build_controller
 from .controllers.position import PositionController
 from .errors import DivergenceError
 from .model import PlantState
-from .plant import Plant, SteppedPlant
+from .plant import POSITION_BOX, Plant, SteppedPlant
 from .results import trial_result
 from .state import VehicleState
 from .trace import NAN, Trace
-
-POSITION_BOX = 50.0  # m from the setpoint: beyond it a position-controlled trial counts as diverged
 
 
 def build_plant(scenario):

@@ -32,6 +32,8 @@ from .params import VehicleParams
 MODELS = ("simplified", "full", "rigid_body")
 UNCERTAINTY_READINGS = ("physical", "printed")
 RATES_KIND = {"simplified": "euler", "full": "euler", "rigid_body": "body"}
+# Where the integrator's vector keeps what (PlantState.to_vector): for the plant's hot loop only.
+Z, VZ, ROLL, PITCH = 2, 5, 6, 7
 
 
 @dataclass(frozen=True)
@@ -87,9 +89,6 @@ class PlantState:
         if self.rates_kind == "body":
             return self.rates
         return body_rates_from_euler_rates(self.euler[0], self.euler[1], *self.rates)
-
-    def is_finite(self):
-        return all(math.isfinite(v) for v in (*self.position, *self.velocity, *self.euler, *self.rates))
 
 
 class Dynamics:

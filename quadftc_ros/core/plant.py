@@ -6,9 +6,10 @@ import math
 
 from .errors import DivergenceError
 from .faults import FaultState, TimelineCursor
-from .model import Dynamics, PlantState, RATES_KIND, rk4_step
+from .model import PITCH, RATES_KIND, ROLL, VZ, Z, Dynamics, PlantState, rk4_step
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
+POSITION_BOX = 50.0  # m from the setpoint: beyond it a position-controlled trial counts as diverged
 
 
 class Plant:
@@ -104,9 +105,9 @@ class Plant:
             elif self._tau:
                 f = self.fault.applied_thrust(self._lagged(target, h), geo)
             s = rk4_step(self._dyn, s, f, h)
-            if self.ground and s[2] < 0.0:
-                s[2] = 0.0
-                s[5] = max(s[5], 0.0)
+            if self.ground and s[Z] < 0.0:
+                s[Z] = 0.0
+                s[VZ] = max(s[VZ], 0.0)
         if pt:
             pt.end_step(t_next, dt)
         self._s = s
@@ -117,7 +118,7 @@ class Plant:
         s = self._s
         if not math.isfinite(sum(s)):  # a NaN or inf anywhere (or values near 1e308: diverged anyway)
             return DivergenceError("non-finite state")
-        if abs(s[6]) > ATTITUDE_LIMIT or abs(s[7]) > ATTITUDE_LIMIT:
+        if abs(s[ROLL]) > ATTITUDE_LIMIT or abs(s[PITCH]) > ATTITUDE_LIMIT:
             return DivergenceError("attitude beyond 90 deg")
         return None
 

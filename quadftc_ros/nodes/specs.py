@@ -8,12 +8,12 @@ from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses
 values) and validate against them in their on-set callbacks; the README tables come from them.
 """
 
-from ..core.engine import POSITION_BOX
 from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
 from ..core.controllers.position import PositionGains, Waypoint, WaypointReference
 from ..core.errors import QuadFTCError
 from ..core.geometry import GeometrySpec, PRESETS
 from ..core.params import VehicleParams
+from ..core.plant import POSITION_BOX
 from ..core.paramspec import CHANNELS, Param, params_of
 from ..core.references import ThesisReference
 from ..core.scenario import InitialConditions, TrialSettings, vehicle_from_sections

@@ -12,7 +12,12 @@ GOLDEN = json.loads((ROOT / "test" / "golden" / "thesis_scenarios.json").read_te
 
 
 @pytest.fixture(scope="module")
-def current():
+def current(request):
+    # conftest starts the catalogue in a background process as soon as this test is selected, so
+    # it runs beside the ROS tests (which spend much of their time waiting on discovery).
+    pending = getattr(request.config, "_golden_pending", None)
+    if pending is not None:
+        return {name: f.result()[1] for name, f in pending.items()}
     sys.path.insert(0, str(ROOT / "tools"))
     try:
         from make_golden import compute
