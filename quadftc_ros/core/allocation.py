@@ -81,6 +81,7 @@ class Allocator:
         self.effectiveness = (1.0,) * n
         self._m = [list(r) for r in geometry.allocation]  # N x 4
         self._yaw = True
+        self._plain = not self.limited  # unlimited and healthy: the geometry's own allocation
 
     def set_effectiveness(self, b):
         """Allocate on B_u diag(b) from now on (b: one factor per rotor in [0, 1])."""
@@ -88,6 +89,7 @@ class Allocator:
         if len(b) != self.geometry.count or not all(0.0 <= x <= 1.0 for x in b):
             raise ParameterError(f"effectiveness: expected {self.geometry.count} values in [0, 1], got {list(b)}")
         self.effectiveness = b
+        self._plain = not self.limited and all(x == 1.0 for x in b)
         if all(x == 1.0 for x in b):
             self._m, self._yaw = [list(r) for r in self.geometry.allocation], True
             return
@@ -131,7 +133,7 @@ class Allocator:
     def allocate(self, u):
         """An Allocation for virtual control u (see the module docstring)."""
         geo = self.geometry
-        if not self.limited and all(b == 1.0 for b in self.effectiveness):
+        if self._plain:
             f = geo.allocate(u)  # the thesis' path, bit for bit
             return Allocation(f, tuple(u), (False,) * geo.count, (0.0, 0.0, 0.0, 0.0))
         d = self._apply((1.0, 0.0, 0.0, 0.0))

@@ -61,6 +61,8 @@ class ControlStep:
     def __init__(self, controller, geometry):
         self.controller = controller
         self.allocator = Allocator(geometry)
+        # the laws that take the allocator's saturation back (the position loop, the adaptive law)
+        self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
 
     def __call__(self, t, state, reference, known=None):
         """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy)."""
@@ -68,9 +70,10 @@ class ControlStep:
             self.allocator.set_effectiveness(known)
         out = self.controller.update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
-        for law in (self.controller, getattr(self.controller, "inner", None)):
-            if hasattr(law, "saturated"):
-                law.saturated = alloc.any_saturated
+        if self._feedback:
+            sat = alloc.any_saturated
+            for law in self._feedback:
+                law.saturated = sat
         return out, alloc
 
 

@@ -398,7 +398,12 @@ class TimelineCursor:
 
     def advance(self, t_ns):
         """Return the state in force at ``t_ns``; ``changed`` tells whether it switched."""
-        i = _entry_at(self._times, t_ns)
+        i = self._i
+        times = self._times
+        if i is not None and times[i] <= t_ns and (i + 1 == len(times) or t_ns < times[i + 1]):
+            self.changed = False  # still in the same entry (every step but a switch): no search
+            return self.state
+        i = _entry_at(times, t_ns)
         self.changed = i != self._i and self._i is not None
         self._i = i
         self.state = self._timeline[i][1]

@@ -125,7 +125,7 @@ class Dynamics:
         self.jx, self.jy, self.jz = jx, jy, jz
         self.cx, self.cy, self.cz = (gz - gy), (gx - gz), (gy - gx)
         geo = params.geometry
-        self.virtual = geo.virtual
+        self.virtual = geo._virtual  # the compiled sums themselves: this runs four times per RK4 step
         self.sx, self.sy, self.sz = geo.scales
         self.lateral = geo.lateral if geo.has_lateral_force else None
         self.kd = params.drag if model != "simplified" else (0.0,) * 6
