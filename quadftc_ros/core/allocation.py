@@ -19,11 +19,12 @@ the wrench is redistributed over the healthy rotors. When b leaves B_u diag(b) w
 only.
 """
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from .errors import ParameterError
 
 EPS = 1e-12
+ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 
 def _pinv_rows(rows):
@@ -49,13 +50,13 @@ def _pinv_rows(rows):
     return [[sum(rows[k][i] * inv[k][j] for k in range(m)) for j in range(m)] for i in range(n)]
 
 
-@dataclass(frozen=True)
-class Allocation:
+class Allocation(NamedTuple):
     """thrust     rotor thrust commands, N (within the limits)
     achieved      virtual control they give on the assumed effectiveness, (N, u2, u3, u4)
     saturated     per rotor: at a limit
     shortfall     requested minus achieved virtual control
-    yaw_scale     fraction of the requested yaw kept (1 = all)"""
+    yaw_scale     fraction of the requested yaw kept (1 = all)
+    (a NamedTuple: one is made every control step)"""
 
     thrust: tuple
     achieved: tuple
@@ -82,6 +83,7 @@ class Allocator:
         self._m = [list(r) for r in geometry.allocation]  # N x 4
         self._yaw = True
         self._plain = not self.limited  # unlimited and healthy: the geometry's own allocation
+        self._none_saturated = (False,) * n
 
     def set_effectiveness(self, b):
         """Allocate on B_u diag(b) from now on (b: one factor per rotor in [0, 1])."""
@@ -134,8 +136,7 @@ class Allocator:
         """An Allocation for virtual control u (see the module docstring)."""
         geo = self.geometry
         if self._plain:
-            f = geo.allocate(u)  # the thesis' path, bit for bit
-            return Allocation(f, tuple(u), (False,) * geo.count, (0.0, 0.0, 0.0, 0.0))
+            return Allocation(geo._allocate(u), u, self._none_saturated, ZERO4)  # the thesis' path, bit for bit
         d = self._apply((1.0, 0.0, 0.0, 0.0))
         base = self._apply((u[0], 0.0, 0.0, 0.0))
         rp = self._apply((0.0, u[1], u[2], 0.0))

@@ -61,13 +61,15 @@ class ControlStep:
     def __init__(self, controller, geometry):
         self.controller = controller
         self.allocator = Allocator(geometry)
+        self._known = None
         # the laws that take the allocator's saturation back (the position loop, the adaptive law)
         self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
 
     def __call__(self, t, state, reference, known=None):
         """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy)."""
-        if known is not None and known != self.allocator.effectiveness:
+        if known is not None and known is not self._known and known != self.allocator.effectiveness:
             self.allocator.set_effectiveness(known)
+        self._known = known
         out = self.controller.update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
         if self._feedback:

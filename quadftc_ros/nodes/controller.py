@@ -18,7 +18,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from ..core.controllers import build_controller
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
-from ..core.faults import state_at
+from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
@@ -82,7 +82,7 @@ class ControllerNode(Node):
         self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
         self.create_subscription(String, T.VEHICLE, self._on_vehicle, LATCHED)
         self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
-        self._timeline = None  # the fault schedule: its annunciated effectiveness reaches the allocator
+        self._timeline = None  # cursor on the fault schedule: its annunciated effectiveness reaches the allocator
         self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None
         self._t_origin = None
@@ -133,7 +133,7 @@ class ControllerNode(Node):
 
     def _on_schedule(self, msg):
         try:
-            self._timeline = timeline_from_message(msg, self.geometry.count)
+            self._timeline = TimelineCursor(timeline_from_message(msg, self.geometry.count))
         except ValueError as exc:
             self.get_logger().error(f"ignored fault schedule: {exc}")
             self.diag.publish("error", f"ignored fault schedule: {exc}")
@@ -195,7 +195,7 @@ class ControllerNode(Node):
             ref = self._topic_reference  # a setpoint from /quadftc/reference overrides the waypoints
         else:
             ref = self.reference(state.t)
-        known = state_at(self._timeline, t_ns).known_effectiveness if self._timeline else None
+        known = self._timeline.advance(t_ns).known_effectiveness if self._timeline else None
         out, alloc = self.step(state.t, state, ref, known)
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
