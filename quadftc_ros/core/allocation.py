@@ -22,32 +22,13 @@ only.
 from typing import NamedTuple
 
 from .errors import ParameterError
+from .geometry import pseudo_inverse
 
 EPS = 1e-12
 ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 
-def _pinv_rows(rows):
-    """Pseudo-inverse (as a list of N rows of len(rows) entries) of a full-row-rank matrix, plain
-    floats; None when A A^T is singular."""
-    m, n = len(rows), len(rows[0])
-    g = [[sum(rows[i][k] * rows[j][k] for k in range(n)) for j in range(m)] for i in range(m)]
-    inv = [[float(i == j) for j in range(m)] for i in range(m)]
-    scale = max(abs(x) for r in g for x in r) or 1.0
-    for c in range(m):
-        p = max(range(c, m), key=lambda r: abs(g[r][c]))
-        if abs(g[p][c]) < 1e-12 * scale:
-            return None
-        g[c], g[p], inv[c], inv[p] = g[p], g[c], inv[p], inv[c]
-        piv = g[c][c]
-        g[c] = [x / piv for x in g[c]]
-        inv[c] = [x / piv for x in inv[c]]
-        for r in range(m):
-            if r != c and g[r][c] != 0.0:
-                f = g[r][c]
-                g[r] = [a - f * b for a, b in zip(g[r], g[c])]
-                inv[r] = [a - f * b for a, b in zip(inv[r], inv[c])]
-    return [[sum(rows[k][i] * inv[k][j] for k in range(m)) for j in range(m)] for i in range(n)]
+TOL = 1e-12  # relative pivot below which A A^T counts as singular (float allocations)
 
 
 class Allocation(NamedTuple):
@@ -96,10 +77,10 @@ class Allocator:
             self._m, self._yaw = [list(r) for r in self.geometry.allocation], True
             return
         rows = [[c * bi for c, bi in zip(row, b)] for row in self.geometry.unit]
-        m = _pinv_rows(rows)
+        m = pseudo_inverse(rows, TOL)
         self._yaw = m is not None
         if m is None:  # no independent yaw left: thrust, roll and pitch only, yaw given up
-            m3 = _pinv_rows(rows[:3])
+            m3 = pseudo_inverse(rows[:3], TOL)
             if m3 is None:
                 raise ParameterError(f"effectiveness {list(b)} leaves thrust, roll and pitch uncontrollable")
             m = [r + [0.0] for r in m3]
@@ -172,7 +153,7 @@ class Allocator:
 
 def _solve(rows, rhs):
     """A least-squares-exact particular solution x of rows x = rhs (full row rank), or None."""
-    m = _pinv_rows(rows)
+    m = pseudo_inverse(rows, TOL)
     if m is None:
         return None
     return [sum(c * r for c, r in zip(row, rhs)) for row in m]

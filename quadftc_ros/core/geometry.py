@@ -85,14 +85,19 @@ class Rotor:
         return "cw" if self.km > 0 else "ccw"
 
 
-def _exact_pinv(rows):
-    """Moore-Penrose pseudo-inverse A^T (A A^T)^-1 of a full-row-rank matrix of Fractions."""
+def pseudo_inverse(rows, tol=0.0):
+    """Moore-Penrose pseudo-inverse A^T (A A^T)^-1 of a full-row-rank matrix (m x n, given as rows),
+    as n rows of m entries, by Gauss-Jordan on A A^T with the largest pivot; None when A A^T is
+    singular (a pivot at or under ``tol`` times its largest entry). Exact for Fractions (tol 0: the
+    geometry's matrices, rounded once); plain floats for the allocator's runtime updates."""
     m, n = len(rows), len(rows[0])
     g = [[sum(rows[i][k] * rows[j][k] for k in range(n)) for j in range(m)] for i in range(m)]
-    inv = [[Fraction(int(i == j)) for j in range(m)] for i in range(m)]
-    for c in range(m):  # Gauss-Jordan; exact, so any non-zero pivot will do
-        p = next((r for r in range(c, m) if g[r][c] != 0), None)
-        if p is None:
+    kind = type(g[0][0])
+    inv = [[kind(int(i == j)) for j in range(m)] for i in range(m)]
+    limit = tol * (max(abs(x) for r in g for x in r) or 1)
+    for c in range(m):
+        p = max(range(c, m), key=lambda r: abs(g[r][c]))
+        if abs(g[p][c]) <= limit:
             return None
         g[c], g[p], inv[c], inv[p] = g[p], g[c], inv[p], inv[c]
         piv = g[c][c]
@@ -169,7 +174,7 @@ class Geometry:
                 raise ParameterError("geometry: the rotors produce no moment about one body axis")
             scales.append(s)
         unit = [self_b[0]] + [[x / s for x in row] for row, s in zip(self_b[1:], scales)]
-        pinv = _exact_pinv(unit)
+        pinv = pseudo_inverse(unit)
         if pinv is None:
             raise ParameterError(
                 "geometry: thrust, roll, pitch and yaw moment cannot be set independently "
