@@ -131,8 +131,8 @@ def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_no
     pf = write_params_file({k: params[k] for k in ("plant", "controller", "fault_injector")}, tmp_path / "p.yaml")
     for node in ("fault_injector", "controller", "plant"):
         launch_node(node, pf)
-    assert probe.spin_until(lambda: any("rotors" in e for e in errors), 60), (tmp_path / "controller.log").read_text()
-    assert any("the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4" in e for e in errors)
+    said = "the plant has 6 rotors, this controller's geometry 'thesis_plus' has 4"
+    assert probe.spin_until(lambda: any(said in e for e in errors), 60), (tmp_path / "controller.log").read_text()
     assert "no commands sent" in (tmp_path / "controller.log").read_text()
     assert probe.spin_until(lambda: stamps, 10) and set(stamps) == {0}  # the plant never took a step
 
