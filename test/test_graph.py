@@ -73,6 +73,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_quad_x_rotor1_loss50", 6.0, True),
         ("flight_hexa_ppnnpn_rotor1_failure", 6.0, True),  # annunciated: the allocator is told at 5 s
         ("flight_quad_x_adaptive_channel_loss50", 6.0, True),
+        ("flight_hexa_ppnnpn_rotor5_failure", 7.0, True),  # tumbles at 6.4 s: the same step in both
         ("flight_square_rotor2_loss60", 11.0, True),
     ],
 )

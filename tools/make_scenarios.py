@@ -267,6 +267,7 @@ def flight():
                 "control_rate": 1000.0,
                 "physics_substeps": 2,
                 "model": "rigid_body",
+                "measurement": "odometry",
                 "vehicle": {"geometry": geometry, "arm_length": 0.305, "torque_ratio": 0.02},
                 "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
                 "initial": {"attitude_deg": [0.0, 0.0, 0.0]},

@@ -8,6 +8,7 @@ duration: 20.0
 control_rate: 1000.0
 physics_substeps: 2
 model: rigid_body
+measurement: odometry
 vehicle: {geometry: hexa_ppnnpn, arm_length: 0.305, torque_ratio: 0.02}
 actuators: {thrust_min: 0.0, thrust_max: 2.5, time_constant: 0.03}
 initial:

@@ -7,6 +7,7 @@ duration: 30.0
 control_rate: 1000.0
 physics_substeps: 2
 model: rigid_body
+measurement: odometry
 vehicle: {geometry: quad_x, arm_length: 0.305, torque_ratio: 0.02}
 actuators: {thrust_min: 0.0, thrust_max: 3.75, time_constant: 0.03}
 initial: {attitude_deg: [0.0, 0.0, 0.0]}

@@ -7,6 +7,7 @@ duration: 30.0
 control_rate: 1000.0
 physics_substeps: 2
 model: rigid_body
+measurement: odometry
 vehicle:
   geometry: quad_x
   arm_length: 0.305

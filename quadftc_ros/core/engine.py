@@ -106,11 +106,12 @@ def run_offline(scenario, trace=None):
     step = ControlStep(scenario_controller(scenario), geo)
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
+    measure = VehicleState.measure_odometry if scenario.settings.measurement == "odometry" else VehicleState.measure
     n = scenario.steps
     divergence = None
     for k in range(n + 1):
         t = sp.t_ns * 1e-9
-        meas = VehicleState.measure(t, plant.state)
+        meas = measure(t, plant.state)
         ref = reference(t)
         fault = sp.fault_now()
         out, alloc = step(t, meas, ref, fault.known_effectiveness)  # also at the last step, as the ROS controller

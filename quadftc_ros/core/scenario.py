@@ -48,6 +48,14 @@ class TrialSettings:
         choices=UNCERTAINTY_READINGS,
     )
     ground: bool = spec(False, "a floor at z = 0 the vehicle rests on until its thrust lifts it")
+    measurement: str = spec(
+        "exact",
+        "offline engine: what the controller sees: the state itself (exact; the "
+        "thesis scenarios) or its Odometry encoding decoded again (odometry: bit for bit "
+        "what the ROS controller sees, so even a tumbling trial stops on the same step in "
+        "both engines)",
+        choices=("exact", "odometry"),
+    )
 
 
 @dataclass(frozen=True)

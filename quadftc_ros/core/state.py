@@ -3,7 +3,15 @@
 import math
 from dataclasses import dataclass
 
-from .frames import body_to_world, canonical_euler, euler_rates_from_body_rates, is_canonical, quaternion_to_euler
+from .frames import (
+    body_to_world,
+    canonical_euler,
+    euler_rates_from_body_rates,
+    euler_to_quaternion,
+    is_canonical,
+    quaternion_to_euler,
+    world_to_body,
+)
 
 
 @dataclass(frozen=True)
@@ -64,9 +72,33 @@ class VehicleState:
             )
         ):
             raise ValueError("odometry holds a non-finite value")
-        roll, pitch, yaw = quaternion_to_euler(o.x, o.y, o.z, o.w)
-        vel = body_to_world((tw.linear.x, tw.linear.y, tw.linear.z), roll, pitch, yaw)
-        rates = euler_rates_from_body_rates(roll, pitch, tw.angular.x, tw.angular.y, tw.angular.z)
         stamp = msg.header.stamp
         t = (stamp.sec * 1_000_000_000 + stamp.nanosec - t_origin_ns) * 1e-9
-        return cls(t, (p.position.x, p.position.y, p.position.z), vel, (roll, pitch, yaw), rates)
+        return cls.from_odometry_values(
+            t,
+            (p.position.x, p.position.y, p.position.z),
+            (o.x, o.y, o.z, o.w),
+            (tw.linear.x, tw.linear.y, tw.linear.z),
+            (tw.angular.x, tw.angular.y, tw.angular.z),
+        )
+
+    @classmethod
+    def from_odometry_values(cls, t, position, quaternion, body_velocity, body_rates):
+        """What a controller reads from an Odometry's numbers: the one decoding both the ROS
+        controller and the offline engine's 'odometry' measurement use."""
+        roll, pitch, yaw = quaternion_to_euler(*quaternion)
+        vel = body_to_world(body_velocity, roll, pitch, yaw)
+        rates = euler_rates_from_body_rates(roll, pitch, *body_rates)
+        return cls(t, tuple(position), vel, (roll, pitch, yaw), rates)
+
+    @classmethod
+    def measure_odometry(cls, t, plant_state):
+        """The measurement as it travels in the ROS graph: encoded as an Odometry's numbers
+        (``odometry_values``) and decoded again, bit for bit what the controller node sees."""
+        return cls.from_odometry_values(t, *odometry_values(plant_state))
+
+
+def odometry_values(ps):
+    """(position, quaternion x-y-z-w, body-frame velocity, body rates) of a PlantState: the numbers
+    an Odometry carries (REP-105), the one encoding the plant node and the offline engine use."""
+    return ps.position, euler_to_quaternion(*ps.euler), world_to_body(ps.velocity, *ps.euler), ps.body_rates()

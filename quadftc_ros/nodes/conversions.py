@@ -8,9 +8,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ..core.faults import timeline_columns, timeline_from_rows, timeline_to_rows
-from ..core.frames import euler_to_quaternion, quaternion_to_euler, world_to_body
+from ..core.frames import euler_to_quaternion, quaternion_to_euler
 from ..core.references import Reference
-from ..core.state import VehicleState
+from ..core.state import VehicleState, odometry_values
 from .common import ns_to_stamp
 
 
@@ -24,12 +24,13 @@ def odometry_from_state(t_ns, ps, frame_id="world", child_frame_id="base_link", 
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
+    position, quaternion, velocity, rates = odometry_values(ps)
     p = msg.pose.pose
-    p.position.x, p.position.y, p.position.z = ps.position
-    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = euler_to_quaternion(*ps.euler)
+    p.position.x, p.position.y, p.position.z = position
+    p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = quaternion
     tw = msg.twist.twist
-    tw.linear.x, tw.linear.y, tw.linear.z = world_to_body(ps.velocity, *ps.euler)
-    tw.angular.x, tw.angular.y, tw.angular.z = ps.body_rates()
+    tw.linear.x, tw.linear.y, tw.linear.z = velocity
+    tw.angular.x, tw.angular.y, tw.angular.z = rates
     return msg
 
 

@@ -197,7 +197,7 @@ BATTERY = ros_params(BatteryParams, "battery.")
 
 # --- the nodes ------------------------------------------------------------------------------------
 PLANT = [
-    *ros_params(TrialSettings, exclude=("duration",)),
+    *ros_params(TrialSettings, exclude=("duration", "measurement")),
     Param(
         "mode",
         "lockstep",
@@ -413,7 +413,7 @@ def waypoints_from_param(values):
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     plant = {
-        **ros_values(scenario.settings, exclude=("duration",)),
+        **ros_values(scenario.settings, exclude=("duration", "measurement")),
         "mode": "lockstep",
         "duration": scenario.duration,
         **vehicle_parameters(scenario.vehicle),
