@@ -72,8 +72,9 @@ class Allocator:
         if len(b) != self.geometry.count or not all(0.0 <= x <= 1.0 for x in b):
             raise ParameterError(f"effectiveness: expected {self.geometry.count} values in [0, 1], got {list(b)}")
         self.effectiveness = b
-        self._plain = not self.limited and all(x == 1.0 for x in b)
-        if all(x == 1.0 for x in b):
+        healthy = all(x == 1.0 for x in b)
+        self._plain = healthy and not self.limited
+        if healthy:
             self._m, self._yaw = [list(r) for r in self.geometry.allocation], True
             return
         rows = [[c * bi for c, bi in zip(row, b)] for row in self.geometry.unit]
@@ -237,11 +238,11 @@ def hover_margin(geometry, effectiveness, weight, with_yaw=True):
         x = point([_ternary_max(lambda s1: margin(point([s1])), -span, span)])
     else:
 
-        def best_over_s2(s1):
-            return margin(point([s1, _ternary_max(lambda s2: margin(point([s1, s2])), -span, span, 60)]))
+        def best_s2(s1):
+            return _ternary_max(lambda s2: margin(point([s1, s2])), -span, span, 60)
 
-        s1 = _ternary_max(best_over_s2, -span, span, 60)
-        x = point([s1, _ternary_max(lambda s2: margin(point([s1, s2])), -span, span, 60)])
+        s1 = _ternary_max(lambda s: margin(point([s, best_s2(s)])), -span, span, 60)
+        x = point([s1, best_s2(s1)])
     full = [0.0] * geometry.count
     for i, xi in zip(live, x):
         full[i] = xi

@@ -79,11 +79,6 @@ class ControlStep:
         return out, alloc
 
 
-def rotor_commands(geometry, out):
-    """Rotor thrust commands (N) for a ControlOutput on the nominal, unlimited geometry."""
-    return geometry.allocate(out.u)
-
-
 def tracked(out, ref):
     """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
     if out.reference is not None:

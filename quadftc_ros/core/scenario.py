@@ -104,7 +104,7 @@ for _key, _classes in SPEC_SECTIONS.items():
 DEFAULTS["vehicle"]["rotors"] = None
 DEFAULTS["reference"].update({"mode": "thesis", "waypoints": None})
 REFERENCE_MODES = ("thesis", "position")
-WAYPOINT_KEYS = {"time", "position", "yaw_deg"}
+WAYPOINT_KEYS = set(defaults_of(Waypoint))
 DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None})
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
 RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
@@ -371,29 +371,12 @@ def _reference(source, r, given):
                 "expected a mapping with 'time' (s), 'position' [x, y, z] (m, from "
                 "where control starts) and optionally 'yaw_deg'",
             )
-        for k, bad in (
-            ("time", not _finite_number(w["time"]) or w["time"] < 0),
-            (
-                "position",
-                not (
-                    isinstance(w["position"], list)
-                    and len(w["position"]) == 3
-                    and all(_finite_number(x) and abs(x) <= 1e4 for x in w["position"])
-                ),
-            ),
-            ("yaw_deg", "yaw_deg" in w and not (_finite_number(w["yaw_deg"]) and abs(w["yaw_deg"]) <= 360)),
-        ):
-            if bad:
-                raise ScenarioError(source, f"{key}.{k}", f"out of range or not a number: {w.get(k)!r}")
+        _checked(source, (Waypoint,), w, key + ".")
         out.append(Waypoint(float(w["time"]), tuple(map(float, w["position"])), float(w.get("yaw_deg", 0.0))))
     try:
         return mode, WaypointReference(out)
     except ValueError as exc:
         raise ScenarioError(source, "reference.waypoints", str(exc)) from None
-
-
-def _finite_number(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def vehicle_from_sections(source, vehicle, actuators):

@@ -179,13 +179,13 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import Float64
-    from quadftc_ros.core.engine import build_plant, rotor_commands, scenario_controller
+    from quadftc_ros.core.engine import ControlStep, build_plant, scenario_controller
     from quadftc_ros.core.state import VehicleState
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference, rotor_message, wrench_message
 
     sc = load_scenario("ch4_fault_free", {"duration": 2.0})
-    sp, ctl = build_plant(sc), scenario_controller(sc)
     geo = sc.vehicle.geometry
+    sp, step = build_plant(sc), ControlStep(scenario_controller(sc), geo)
     ts = get_typestore(Stores.ROS2_JAZZY)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     topics = {
@@ -202,7 +202,7 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
             t_ns = sp.t_ns
             s = sp.plant.state
             ref = sc.reference(t_ns * 1e-9)
-            out = ctl.update(t_ns * 1e-9, VehicleState.measure(t_ns * 1e-9, s), ref)
+            out, alloc = step(t_ns * 1e-9, VehicleState.measure(t_ns * 1e-9, s), ref)
             msgs = {
                 T.ODOM: odometry_from_state(t_ns, s),
                 T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust, geo.names),
@@ -214,7 +214,7 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
                 if topic in conns:
                     w.write(conns[topic], wall + t_ns, ts.serialize_cdr(_to_rosbags(msgs[topic], ts), topics[topic]))
             if k < sc.steps:
-                sp.advance(rotor_commands(geo, out))
+                sp.advance(alloc.thrust)
     return sc
 
 

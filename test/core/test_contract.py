@@ -6,7 +6,7 @@ import math
 import pytest
 
 from quadftc_ros.core.controllers import CONTROLLERS, build_controller
-from quadftc_ros.core.engine import rotor_commands
+from quadftc_ros.core.engine import ControlStep
 from quadftc_ros.core.geometry import PRESETS, preset
 from quadftc_ros.core.params import VehicleParams
 from quadftc_ros.core.references import Reference
@@ -19,13 +19,12 @@ LEVEL = VehicleState(0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.
 @pytest.mark.parametrize("kind", sorted(CONTROLLERS))
 def test_at_the_reference_every_controller_asks_for_hover_on_every_geometry(kind, geometry):
     v = VehicleParams(geometry=preset(geometry))
-    ctl = build_controller(kind, v, CONTROLLERS[kind][1]())
-    out = ctl.update(0.0, LEVEL, Reference((1.0, 0.0, 0.0, 0.0)))
+    step = ControlStep(build_controller(kind, v, CONTROLLERS[kind][1]()), v.geometry)
+    out, alloc = step(0.0, LEVEL, Reference((1.0, 0.0, 0.0, 0.0)))
     assert out.u == pytest.approx((v.hover_thrust, 0.0, 0.0, 0.0), abs=1e-12)
     assert out.lyapunov == 0.0
     assert (out.estimates is None) == (kind == "lyapunov")
-    f = rotor_commands(v.geometry, out)
-    assert f == pytest.approx((v.hover_thrust / v.geometry.count,) * v.geometry.count, abs=1e-12)
+    assert alloc.thrust == pytest.approx((v.hover_thrust / v.geometry.count,) * v.geometry.count, abs=1e-12)
 
 
 @pytest.mark.parametrize("geometry", sorted(PRESETS))
@@ -34,9 +33,9 @@ def test_a_roll_error_gives_a_restoring_roll_moment_and_nothing_else(kind, geome
     # Rolled right (positive roll) with the reference level: the moment asked for is negative
     # about x, whatever the frame; the allocation realises exactly that wrench.
     v = VehicleParams(geometry=preset(geometry))
-    ctl = build_controller(kind, v, CONTROLLERS[kind][1]())
+    step = ControlStep(build_controller(kind, v, CONTROLLERS[kind][1]()), v.geometry)
     tilted = VehicleState(0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (math.radians(5.0), 0.0, 0.0), (0.0, 0.0, 0.0))
-    out = ctl.update(0.0, tilted, Reference((1.0, 0.0, 0.0, 0.0)))
+    out, alloc = step(0.0, tilted, Reference((1.0, 0.0, 0.0, 0.0)))
     wrench = v.geometry.wrench(out.u)
     assert wrench[1] < 0.0 and wrench[2] == 0.0 and wrench[3] == 0.0
-    assert v.geometry.virtual(rotor_commands(v.geometry, out)) == pytest.approx(out.u, abs=1e-9)
+    assert v.geometry.virtual(alloc.thrust) == pytest.approx(out.u, abs=1e-9)

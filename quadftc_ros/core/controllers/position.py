@@ -143,9 +143,11 @@ class PositionController(Controller):
 
 @dataclass(frozen=True)
 class Waypoint:
-    time: float  # s: from when the setpoint holds
-    position: tuple  # m, relative to where control starts
-    yaw_deg: float = 0.0
+    """One entry of a scenario's 'reference.waypoints'."""
+
+    time: float = spec(0.0, "from when the setpoint holds", "s", 0.0, 1e6)
+    position: tuple = spec((0.0, 0.0, 0.0), "x, y, z from where control starts", "m", -1e4, 1e4, length=3)
+    yaw_deg: float = spec(0.0, "yaw setpoint", "deg", -360.0, 360.0)
 
 
 class WaypointReference:
