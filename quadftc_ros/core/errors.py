@@ -13,9 +13,11 @@ class ScenarioError(QuadFTCError):
     """A scenario file is malformed. The message names the file, the key and the reason."""
 
     def __init__(self, source, key, reason):
-        self.source = str(source)
-        self.key = str(key)
-        self.reason = str(reason)
+        from .textio import printable  # control characters never reach a log or terminal raw
+
+        self.source = printable(source)
+        self.key = printable(key)[:120]
+        self.reason = printable(reason)
         super().__init__(f"{self.source}: {self.key}: {self.reason}")
 
 

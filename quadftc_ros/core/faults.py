@@ -14,19 +14,19 @@ its nominal values. Time is held in integer nanoseconds so that the offline engi
 graph switch faults on exactly the same control step.
 """
 
-import json
 import math
 from bisect import bisect_right
 from dataclasses import dataclass, replace
 
-import yaml
-
 from .errors import FaultError
+from .textio import TextError, load_json_or_yaml, quote
 
 NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
 EVENT_TYPES = ("rotor_loss", "rotor_failure", "channel_loss", "uncertainty", "clear")
 ROTOR_KINDS = ("rotor_loss", "rotor_failure")
 SCALE_MAX = 10.0  # largest accepted mass or inertia scale factor
+TIME_MAX = 1e6  # s; a fault time beyond this is a typo (ns of it still fit a float64 exactly)
+COMMAND_MAX_BYTES = 4096  # a fault command is a few dozen bytes; refuse more before parsing
 
 
 def seconds_to_ns(t):
@@ -95,25 +95,29 @@ class FaultState:
         return cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5], tuple(row[n + 6 :]))
 
 
+def _is_number(v):
+    """A real number: a bool or the string "0.25" is not one (strict, as every input path)."""
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _effectiveness(value, where):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FaultError(f"{where}: effectiveness must be a number in (0, 1], got {value!r}") from None
+    if not _is_number(value):
+        raise FaultError(f"{where}: 'effectiveness' must be a number in (0, 1], got {quote(value)}")
+    v = float(value)
     if not math.isfinite(v) or not 0.0 < v <= 1.0:
-        raise FaultError(f"{where}: effectiveness must be in (0, 1], got {value!r}")
+        raise FaultError(f"{where}: 'effectiveness' must be in (0, 1], got {quote(value)}")
     return v
 
 
 def _indices(value, key, where, high=4):
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = [value]
     if not isinstance(value, (list, tuple)) or not value:
-        raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..{high}, got {value!r}")
+        raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..{high}, got {quote(value)}")
+    if len(value) > high:
+        raise FaultError(f"{where}: '{key}' lists {len(value)} entries; there are {high}")
     out = []
     for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != int(v) or not 1 <= int(v) <= high:
-            raise FaultError(f"{where}: '{key}' entries must be integers 1..{high}, got {v!r}")
+        if not _is_number(v) or not math.isfinite(v) or v != int(v) or not 1 <= int(v) <= high:
+            raise FaultError(f"{where}: '{key}' entries must be integers 1..{high}, got {quote(v)}")
         if int(v) in out:
             raise FaultError(f"{where}: '{key}' lists {int(v)} twice")
         out.append(int(v))
@@ -121,12 +125,11 @@ def _indices(value, key, where, high=4):
 
 
 def _scale(value, key, where):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FaultError(f"{where}: '{key}' must be a number in (0, {SCALE_MAX}], got {value!r}") from None
+    if not _is_number(value):
+        raise FaultError(f"{where}: '{key}' must be a number in (0, {SCALE_MAX}], got {quote(value)}")
+    v = float(value)
     if not math.isfinite(v) or not 0.0 < v <= SCALE_MAX:
-        raise FaultError(f"{where}: '{key}' must be in (0, {SCALE_MAX}], got {value!r}")
+        raise FaultError(f"{where}: '{key}' must be in (0, {SCALE_MAX}], got {quote(value)}")
     return v
 
 
@@ -202,18 +205,18 @@ class FaultEvent:
         if not isinstance(d, dict):
             raise FaultError(f"{where}: expected a mapping with a 'type', got {type(d).__name__}")
         kind = d.get("type")
-        if kind not in EVENT_TYPES:
-            raise FaultError(f"{where}: 'type' must be one of {', '.join(EVENT_TYPES)}, got {kind!r}")
-        unknown = sorted(set(map(str, d)) - _ALLOWED[kind])
+        if not isinstance(kind, str) or kind not in EVENT_TYPES:
+            raise FaultError(f"{where}: 'type' must be one of {', '.join(EVENT_TYPES)}, got {quote(kind)}")
+        unknown = [k for k in d if k not in _ALLOWED[kind]]
         if unknown:
+            shown = ", ".join(quote(k, 40) for k in unknown[:3]) + (", ..." if len(unknown) > 3 else "")
             raise FaultError(
-                f"{where}: unknown key(s) for {kind}: {', '.join(unknown)} "
-                f"(allowed: {', '.join(sorted(_ALLOWED[kind]))})"
+                f"{where}: unknown key(s) for {kind}: {shown} (allowed: {', '.join(sorted(_ALLOWED[kind]))})"
             )
         if "time" in d and d["time"] is not None:
             t = d["time"]
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t) or t < 0:
-                raise FaultError(f"{where}: 'time' must be a finite number of seconds >= 0, got {t!r}")
+            if not _is_number(t) or not math.isfinite(t) or not 0 <= t <= TIME_MAX:
+                raise FaultError(f"{where}: 'time' must be a number of seconds in [0, {TIME_MAX:g}], got {quote(t)}")
             time_ns = seconds_to_ns(t)
         elif default_time is not None:
             time_ns = int(default_time)
@@ -221,7 +224,7 @@ class FaultEvent:
             raise FaultError(f"{where}: 'time' (s) is required")
         annunciated = d.get("annunciated", False)
         if not isinstance(annunciated, bool):
-            raise FaultError(f"{where}: 'annunciated' must be true or false, got {annunciated!r}")
+            raise FaultError(f"{where}: 'annunciated' must be true or false, got {quote(annunciated)}")
         if kind == "rotor_failure":
             if "rotors" not in d:
                 raise FaultError(f"{where}: 'rotors' is required for {kind}")
@@ -258,15 +261,10 @@ def parse_fault_command(text, now_ns, n_rotors=4):
     """
     if not isinstance(text, str) or not text.strip():
         raise FaultError("fault command: empty message")
-    if len(text) > 4096:
-        raise FaultError(f"fault command: longer than 4096 characters ({len(text)})")
     try:
-        data = json.loads(text)
-    except ValueError:
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise FaultError(f"fault command: neither JSON nor YAML ({str(exc).splitlines()[0]})") from None
+        data = load_json_or_yaml(text, COMMAND_MAX_BYTES)
+    except TextError as exc:
+        raise FaultError(f"fault command: {exc}") from None
     event = FaultEvent.from_dict(data, where="fault command", default_time=now_ns, n_rotors=n_rotors)
     if event.time_ns < now_ns:
         raise FaultError(

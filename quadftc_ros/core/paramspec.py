@@ -17,6 +17,7 @@ import math
 from dataclasses import MISSING, dataclass, field, fields
 
 from .errors import ParameterError
+from .textio import quote
 
 CHANNELS = ("z", "roll", "pitch", "yaw")
 
@@ -122,9 +123,8 @@ class Param:
 
 
 def _short(value, limit=100):
-    """A value as quoted in a refusal: at most ``limit`` characters."""
-    text = repr(value)
-    return text if len(text) <= limit else text[: limit - 3] + "..."
+    """A value as quoted in a refusal: at most ``limit`` characters (core/textio.py)."""
+    return quote(value, limit)
 
 
 def spec(default, description, units="", low=None, high=None, live=False, **shape):

@@ -11,11 +11,10 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
 from .controllers import CONTROLLER_TYPES, CONTROLLERS
 from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
+from .textio import TextError, load_yaml, quote
 from .faults import FaultSchedule
 from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .model import MODELS, UNCERTAINTY_READINGS
@@ -170,7 +169,9 @@ def _merge(defaults, data, source, prefix=""):
         if prefix + str(key) in RENAMED:
             raise ScenarioError(source, prefix + str(key), f"renamed: use {RENAMED[prefix + str(key)]}")
         if key not in defaults:
-            raise ScenarioError(source, prefix + str(key), f"unknown key (allowed: {', '.join(sorted(defaults))})")
+            raise ScenarioError(
+                source, prefix + quote(key, 60).strip("'"), f"unknown key (allowed: {', '.join(sorted(defaults))})"
+            )
         if isinstance(defaults[key], dict) and key not in ("controller",) and isinstance(value, dict):
             out[key] = _merge(defaults[key], value, source, prefix + key + ".")
         else:
@@ -242,6 +243,11 @@ class Scenario:
 
 
 def parse_scenario(data, source="<scenario>", overrides=None):
+    if data is not None and not isinstance(data, dict):
+        raise ScenarioError(source, "file", f"must be a mapping of scenario keys, got a {type(data).__name__}")
+    bad = [k for k in (data or {}) if not isinstance(k, str)]
+    if bad:
+        raise ScenarioError(source, quote(bad[0]), "keys must be strings")
     data = dict(data or {})
     if overrides:
         data.update({k: v for k, v in overrides.items() if v is not None})
@@ -262,7 +268,10 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         d["reference"].pop(key)  # the resolved scenario keeps only the keys of its mode
     c = d["controller"]
     if not isinstance(c, dict) or c.get("type") not in CONTROLLER_TYPES:
-        raise ScenarioError(source, "controller.type", f"expected one of {', '.join(CONTROLLER_TYPES)}")
+        got = c.get("type") if isinstance(c, dict) else c
+        raise ScenarioError(
+            source, "controller.type", f"expected one of {', '.join(CONTROLLER_TYPES)}, got {quote(got)}"
+        )
     bad = sorted(set(c) - CONTROLLER_KEYS[c["type"]])
     if bad:
         raise ScenarioError(
@@ -291,6 +300,12 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         schedule = FaultSchedule.from_dicts(d["events"], n_rotors=vehicle.geometry.count)
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
+    end_ns = round(settings.duration * 1e9)
+    for i, e in enumerate(schedule.events):
+        if e.time_ns > end_ns:
+            raise ScenarioError(
+                source, f"events[{i}].time", f"{e.time:g} s is after the end of the trial ({settings.duration:g} s)"
+            )
     cr = d["criterion"]
     _checked(source, (Criterion,), cr, "criterion.")
     if mode == "position":
@@ -424,10 +439,26 @@ def vehicle_from_sections(source, vehicle, actuators):
         raise ScenarioError(source, "vehicle", str(exc)) from None
 
 
+SCENARIO_MAX_BYTES = 1_000_000  # the largest shipped scenario is a few kB
+
+
 def load_scenario(name_or_path, overrides=None):
+    """A scenario file: a non-empty YAML mapping with at least a ``controller`` section (a file
+    without one is more likely a mistake than a wish for the default controller)."""
     path = find_scenario(name_or_path)
     try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ScenarioError(path, "file", f"not valid YAML: {str(exc).splitlines()[0]}") from None
+        size = path.stat().st_size
+        if size > SCENARIO_MAX_BYTES:
+            raise ScenarioError(path, "file", f"larger than {SCENARIO_MAX_BYTES} bytes ({size})")
+        data = load_yaml(path.read_text(encoding="utf-8"), SCENARIO_MAX_BYTES)
+    except TextError as exc:
+        raise ScenarioError(path, "file", str(exc)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(path, "file", f"cannot be read: {type(exc).__name__}: {quote(str(exc))}") from None
+    if data is None:
+        raise ScenarioError(path, "file", "is empty")
+    if not isinstance(data, dict):
+        raise ScenarioError(path, "file", f"must be a mapping of scenario keys, got a {type(data).__name__}")
+    if "controller" not in data:
+        raise ScenarioError(path, "controller", "is required (e.g. controller: {type: lyapunov})")
     return parse_scenario(data, source=path, overrides=overrides)

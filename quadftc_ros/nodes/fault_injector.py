@@ -8,14 +8,14 @@ rotor effectiveness in force now is published (latched) when it changes.
 
 import json
 
-import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
 from ..core.errors import FaultError, QuadFTCError
 from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
-from ..core.scenario import load_scenario
+from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
+from ..core.textio import TextError, load_yaml, printable  # noqa: F401
 from .. import topics as T
 from .common import COMMANDS, LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, schedule_message
@@ -40,9 +40,9 @@ class FaultInjectorNode(Node):
                     )
                 events.extend(scenario.schedule.events)
             if p["events"]:
-                extra = yaml.safe_load(p["events"])
+                extra = load_yaml(p["events"], SCENARIO_MAX_BYTES)
                 events.extend(FaultSchedule.from_dicts(extra, where="parameter 'events'", n_rotors=n).events)
-        except (QuadFTCError, yaml.YAMLError) as exc:
+        except (QuadFTCError, TextError) as exc:
             raise ValueError(f"parameter scenario/events: {exc}") from None
         self.n_rotors = n
         self.schedule = FaultSchedule(sorted(events, key=lambda e: e.time_ns), require_order=False, n_rotors=n)

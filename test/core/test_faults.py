@@ -14,7 +14,7 @@ def test_schedule_timeline_sets_values_in_order():
         [
             {"time": 5.0, "type": "uncertainty", "mass_scale": 0.5},
             {"time": 10.0, "type": "rotor_loss", "rotors": [1, 3], "effectiveness": [0.5, 0.2]},
-            {"time": 10.0, "type": "channel_loss", "channels": 4, "effectiveness": 0.8},
+            {"time": 10.0, "type": "channel_loss", "channels": [4], "effectiveness": 0.8},
             {"time": 20.0, "type": "clear"},
         ]
     )
@@ -49,8 +49,8 @@ def test_cursor_walks_the_timeline():
         ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": math.nan}, r"in \(0, 1\]"),
         ({"time": 1, "type": "rotor_loss", "rotors": [1], "effectiveness": "half"}, "must be a number"),
         ({"time": 1, "type": "rotor_loss", "rotors": [1, 2], "effectiveness": [0.5]}, "1 values for 2 rotors"),
-        ({"time": -1, "type": "clear"}, "'time' must be a finite number"),
-        ({"time": math.inf, "type": "clear"}, "'time' must be a finite number"),
+        ({"time": -1, "type": "clear"}, "'time' must be a number of seconds"),
+        ({"time": math.inf, "type": "clear"}, "'time' must be a number of seconds"),
         ({"time": 1, "type": "explode"}, "'type' must be one of"),
         ({"time": 1, "type": "clear", "rotors": [1]}, "unknown key"),
         ({"time": 1, "type": "uncertainty"}, "needs 'mass_scale'"),

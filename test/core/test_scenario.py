@@ -43,7 +43,7 @@ def test_ch4_scenarios_fault_at_10s_and_ch5_at_5s():
 
 def write(tmp_path, data):
     p = tmp_path / "mine.yaml"
-    p.write_text(yaml.safe_dump(data))
+    p.write_text(yaml.safe_dump({"controller": {"type": "lyapunov"}, **data}))
     return p
 
 
