@@ -17,6 +17,7 @@ ESTIMATES = "/quadftc/adaptive_estimates"
 FAULT_COMMAND = "/quadftc/fault_command"
 FAULT_RESULT = "/quadftc/fault_command_result"
 FAULT_SCHEDULE = "/quadftc/fault_schedule"
+FAULT_APPLIED = "/quadftc/fault_applied"
 EFFECTIVENESS = "/quadftc/actuator_effectiveness"
 TRIAL_STATUS = "/quadftc/trial_status"
 RECORDER_READY = "/quadftc/recorder_ready"
@@ -150,6 +151,16 @@ TOPICS = [
         "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, k1..kN]: the fault state from "
         "time t on (the plant applies b, b*, the scales); k = the rotor effectiveness annunciated to the "
         "controller (1 where faults are silent), which its allocator uses from time t on",
+    ),
+    (
+        FAULT_APPLIED,
+        "std_msgs/msg/Float64MultiArray",
+        "latched",
+        "plant",
+        "on change",
+        "the fault schedule as the plant applies it (same rows): the plant is the judge of time, so a "
+        "change requested for a step it has already taken is applied at its next step and listed here "
+        "at that time; the controller, the recorder and the metrics use this one",
     ),
     (
         EFFECTIVENESS,

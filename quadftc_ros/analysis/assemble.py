@@ -40,6 +40,7 @@ class TraceAssembler:
         self.rows = {}
         self.n_rotors = None  # from the first rotor thrust message or schedule
         self.timeline = None
+        self.applied = False  # the timeline came from the plant (fault_applied), not the request
         self.status = None
         self.counts = {}
         self._last_control_ns = None
@@ -85,11 +86,14 @@ class TraceAssembler:
             self._last_pwm_ns = t
         elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
             self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
-        elif topic == T.FAULT_SCHEDULE:
+        elif topic in (T.FAULT_SCHEDULE, T.FAULT_APPLIED):
+            if topic == T.FAULT_SCHEDULE and self.applied:
+                return  # what the plant applied is the truth; the request only for bags without it
             try:
                 n = (msg.layout.dim[1].size - SCHEDULE_FIXED_COLUMNS) // 2
                 self.timeline = timeline_from_rows(msg.data, n)
                 self.n_rotors = self.n_rotors or n
+                self.applied = self.applied or topic == T.FAULT_APPLIED
             except (FaultError, IndexError):
                 pass  # a malformed schedule (the plant ignored it too)
         elif topic == T.TRIAL_STATUS:

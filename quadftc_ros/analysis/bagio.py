@@ -21,6 +21,7 @@ OPTIONAL = {
     T.ESTIMATES: "std_msgs/msg/Float64MultiArray",
     T.SATURATION: "std_msgs/msg/Float64MultiArray",
     T.FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
+    T.FAULT_APPLIED: "std_msgs/msg/Float64MultiArray",
     T.TRIAL_STATUS: "std_msgs/msg/String",
     T.BATTERY: "sensor_msgs/msg/BatteryState",
     T.ROTOR_PWM: "sensor_msgs/msg/JointState",

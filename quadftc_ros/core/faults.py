@@ -92,7 +92,26 @@ class FaultState:
         n = n_rotors
         if len(row) != 2 * n + 6:
             raise FaultError(f"fault state row: expected {2 * n + 6} values for {n} rotors, got {len(row)}")
-        return cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5], tuple(row[n + 6 :]))
+        state = cls(tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5], tuple(row[n + 6 :]))
+        state.check()
+        return state
+
+    def check(self):
+        """FaultError unless every value is in the range a fault event can set: what arrives off
+        the wire passes the same rules as a fault command."""
+        groups = (
+            ("rotor effectiveness", self.rotor_effectiveness, 0.0, True),
+            ("annunciated effectiveness", self.known_effectiveness, 0.0, True),
+            ("channel effectiveness", self.channel_effectiveness, 0.0, False),
+        )
+        for name, values, low, closed in groups:
+            for i, v in enumerate(values):
+                if not (math.isfinite(v) and (low <= v if closed else low < v) and v <= 1.0):
+                    raise FaultError(f"fault state: {name} {i + 1} must be in {'[' if closed else '('}0, 1], got {v!r}")
+        for name in ("mass_scale", "inertia_scale"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and 0.0 < v <= SCALE_MAX):
+                raise FaultError(f"fault state: {name} must be in (0, {SCALE_MAX}], got {v!r}")
 
 
 def _is_number(v):
@@ -380,6 +399,26 @@ def timeline_from_rows(data, n_rotors):
     if timeline[0][0] != 0 or any(b[0] <= a[0] for a, b in zip(timeline, timeline[1:])):
         raise FaultError("fault schedule times must start at 0 and increase")
     return timeline
+
+
+def merge_late(applied, requested, t_ns):
+    """The plant is the judge of time. ``applied`` is the timeline it has followed, ``t_ns`` the
+    start of the next step it will take, ``requested`` a new timeline from the fault injector.
+
+    Returns (timeline, late): the past is kept as it happened (steps before ``t_ns`` are not
+    redone); what ``requested`` puts in force at ``t_ns`` applies from ``t_ns``; its future entries
+    follow. ``late`` lists (requested_ns, applied_ns) for each requested change of the past that
+    had not been applied: it takes effect at ``t_ns`` instead and the returned timeline says so.
+    """
+    applied, requested = list(applied), list(requested)
+    past = [(t, s) for t, s in applied if t < t_ns]
+    late = [(t, t_ns) for t, s in requested if t < t_ns and state_at(applied, t) != s]
+    out = past + [(t_ns, state_at(requested, t_ns))] + [(t, s) for t, s in requested if t > t_ns]
+    merged = [out[0]]  # past[0] or (t_ns = 0, ...): a timeline opens at 0
+    for t, s in out[1:]:
+        if s != merged[-1][1]:  # a timeline lists changes only
+            merged.append((t, s))
+    return merged, late
 
 
 class TimelineCursor:

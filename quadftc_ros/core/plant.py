@@ -5,7 +5,7 @@ period at a time. Used unchanged by the offline engine and by the ROS plant node
 import math
 
 from .errors import DivergenceError
-from .faults import FaultState, TimelineCursor
+from .faults import FaultState, TimelineCursor, merge_late
 from .model import PITCH, RATES_KIND, ROLL, VZ, Z, Dynamics, PlantState, rk4_step
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
@@ -143,7 +143,8 @@ class SteppedPlant:
         self.origin = plant.state.position
         self.dt_ns = int(dt_ns)
         self.step_index = 0
-        self.cursor = TimelineCursor(timeline or ((0, FaultState.healthy(plant.geometry.count)),))
+        self.timeline = tuple(timeline or ((0, FaultState.healthy(plant.geometry.count)),))
+        self.cursor = TimelineCursor(self.timeline)
         self.plant.set_fault(self.cursor.state)
 
     @property
@@ -151,8 +152,14 @@ class SteppedPlant:
         return self.step_index * self.dt_ns
 
     def set_timeline(self, timeline):
-        self.cursor.reset(timeline, self.t_ns)
+        """Follow ``timeline`` from the current step on. The steps already taken stay as they
+        were: a change it asks for in the past applies now (``merge_late``). Returns the
+        (requested_ns, applied_ns) of such late changes; ``self.timeline`` is what was applied."""
+        merged, late = merge_late(self.timeline, timeline, self.t_ns)
+        self.timeline = tuple(merged)
+        self.cursor.reset(self.timeline, self.t_ns)
         self.plant.set_fault(self.cursor.state)
+        return late
 
     def fault_now(self):
         """The fault state in force at the current step (what the next ``advance`` applies)."""

@@ -81,7 +81,7 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
         self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
         self.create_subscription(String, T.VEHICLE, self._on_vehicle, LATCHED)
-        self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
+        self.create_subscription(Float64MultiArray, T.FAULT_APPLIED, self._on_schedule, LATCHED)
         self._timeline = None  # cursor on the fault schedule: its annunciated effectiveness reaches the allocator
         self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None

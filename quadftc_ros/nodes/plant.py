@@ -30,6 +30,7 @@ from .conversions import (
     odometry_from_state,
     rotor_message,
     rotor_values,
+    schedule_message,
     timeline_from_message,
 )
 from .specs import PLANT, build_vehicle, group, waypoints_from_param
@@ -86,6 +87,8 @@ class PlantNode(Node):
         self.pub_status = self.create_publisher(String, T.TRIAL_STATUS, LATCHED)
         self.pub_vehicle = self.create_publisher(String, T.VEHICLE, LATCHED)
         self.pub_vehicle.publish(String(data=json.dumps(vehicle.geometry.describe())))
+        self.pub_applied = self.create_publisher(Float64MultiArray, T.FAULT_APPLIED, LATCHED)
+        self.pub_applied.publish(schedule_message(self.sim.timeline))
         self.diag = Diagnostics(self, "plant")
         self.pub_battery = self.create_publisher(BatteryState, T.BATTERY, RELIABLE) if self.input == "pwm" else None
         self.create_subscription(
@@ -155,8 +158,17 @@ class PlantNode(Node):
             self.get_logger().error(f"ignored fault schedule: {exc}")
             self.diag.publish("error", f"ignored fault schedule: {exc}", stamp_ns=self.sim.t_ns)
             return
-        self.sim.set_timeline(timeline)
+        late = self.sim.set_timeline(timeline)
+        self.pub_applied.publish(schedule_message(self.sim.timeline))
         self.have_schedule = True
+        for requested_ns, applied_ns in late:
+            steps = -(-(applied_ns - requested_ns) // self.sim.dt_ns)
+            msg = (
+                f"fault change requested for t={requested_ns * 1e-9:.6f} s arrived after that step; "
+                f"applied at t={applied_ns * 1e-9:.6f} s ({steps} step(s) late, recorded so on {T.FAULT_APPLIED})"
+            )
+            self.get_logger().warning(msg)
+            self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
 
     def _on_recorder_ready(self, msg):
         self._recorders_ready += 1

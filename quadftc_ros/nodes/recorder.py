@@ -40,6 +40,7 @@ RECORDED = {
     T.FAULT_COMMAND: String,
     T.FAULT_RESULT: String,
     T.FAULT_SCHEDULE: Float64MultiArray,
+    T.FAULT_APPLIED: Float64MultiArray,
     T.EFFECTIVENESS: Float64MultiArray,
     T.TRIAL_STATUS: String,
     T.DIAGNOSTICS: DiagnosticArray,
@@ -47,7 +48,7 @@ RECORDED = {
     T.ROTOR_PWM: JointState,
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
-LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE}
+LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE}
 PROGRESS_EVERY = 100  # states between two progress reports
 # Per-step topics with a header (their newest stamp shows how far each has arrived) and the
 # headerless ones, each published right after a stamped partner (so their counts catch up).
@@ -58,7 +59,7 @@ PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, 
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical
 # path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
 # run folder's figures and `quadftc report` read in full.
-LIVE = {T.FAULT_SCHEDULE, T.TRIAL_STATUS}
+LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES}
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived

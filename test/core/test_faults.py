@@ -99,3 +99,39 @@ def test_bad_fault_commands(text, message):
 def test_fault_state_row_round_trip():
     fs = FaultState((0.5, 1, 1, 0.2), (1, 0.5, 1, 1), 0.5, 0.8)
     assert FaultState.from_row(fs.to_row(), 4) == fs
+
+
+def test_a_change_requested_for_a_step_already_taken_applies_at_the_next_one_and_says_so():
+    from quadftc_ros.core.faults import merge_late
+
+    ms = 1_000_000
+    healthy = FaultSchedule().timeline
+    late = FaultSchedule.from_dicts([{"time": 0.003, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.5}])
+    merged, slipped = merge_late(healthy, late.timeline, 7 * ms)
+    assert slipped == [(3 * ms, 7 * ms)]
+    assert [t for t, _ in merged] == [0, 7 * ms]
+    assert merged[1][1] == late.state_at(3 * ms)
+    # on time (or in the future): the request as it is, nothing late
+    assert merge_late(healthy, late.timeline, 3 * ms) == (list(late.timeline), [])
+    assert merge_late(healthy, late.timeline, 0) == (list(late.timeline), [])
+    # a past that is already what the request says is not late
+    assert merge_late(late.timeline, late.timeline, 9 * ms) == (list(late.timeline), [])
+
+
+@pytest.mark.parametrize(
+    "index, value, names",
+    [
+        (0, -1.0, "rotor effectiveness 1"),
+        (8, 0.0, "mass_scale"),
+        (4, 0.0, "channel effectiveness 1"),
+        (9, 20.0, "inertia_scale"),
+        (10, 2.0, "annunciated effectiveness 1"),
+    ],
+)
+def test_a_forged_schedule_row_out_of_range_is_refused(index, value, names):
+    from quadftc_ros.core.faults import timeline_from_rows, timeline_to_rows
+
+    rows = timeline_to_rows(FaultSchedule().timeline)
+    rows[1 + index] = value
+    with pytest.raises(FaultError, match=names):
+        timeline_from_rows(rows, 4)
