@@ -336,8 +336,20 @@ class FaultSchedule:
         self._timeline = timeline
 
     def add(self, event):
-        self._events.append(event)
-        self._rebuild()
+        if self._events and event.time_ns < self._events[-1].time_ns:
+            self._events.append(event)
+            self._rebuild()  # out of order: replay all
+            return
+        self._events.append(event)  # in order (the usual run-time command): O(1)
+        t_last, last = self._timeline[-1]
+        state = event.apply(last)
+        if event.time_ns == t_last:
+            self._timeline[-1] = (t_last, state)
+        else:
+            self._timeline.append((event.time_ns, state))
+
+    def __len__(self):
+        return len(self._events)
 
     @property
     def events(self):

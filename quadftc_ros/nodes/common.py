@@ -1,5 +1,6 @@
 """Helpers shared by the nodes: parameter declaration from specs, QoS, executors, main()."""
 
+import os
 import sys
 import time
 
@@ -10,6 +11,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ..core.textio import printable
 
 # Reliable keep-last on the publisher side drops samples a slow subscriber has not acknowledged
 # once the history is full; 10,000 is 10 s of a 1 kHz loop, so the recorder never loses any.
@@ -31,6 +34,15 @@ COMMANDS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
+)
+# Fault commands and their answers: keep all, so a burst is held back by reliable flow control
+# instead of dropped, and every command that reaches the wire is answered (a deep keep-last queue
+# costs Fast DDS more per message the deeper it is: depth 100,000 took 1.8 ms a command).
+EVERY_COMMAND = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_ALL,
 )
 # The recorder must not lose a message even when it falls behind a fast lockstep loop.
 RECORDING = QoSProfile(
@@ -129,6 +141,32 @@ class ParameterTable:
         return SetParametersResult(successful=True)
 
 
+class LogLimiter:
+    """At most ``per_second`` log lines per second through rclpy's logger (about 6 ms a line: it
+    inspects the caller's source each time), the rest counted and reported in the next line, so a
+    burst of 10,000 commands costs their parsing, not 60 s of logging. Text is escaped."""
+
+    def __init__(self, node, per_second=10):
+        self.logger = node.get_logger()
+        self.per_second = per_second
+        self._window = 0.0
+        self._count = 0
+        self.suppressed = 0
+
+    def __call__(self, level, text):
+        now = time.monotonic()
+        if now - self._window >= 1.0:
+            self._window, self._count = now, 0
+        if self._count >= self.per_second:
+            self.suppressed += 1
+            return
+        self._count += 1
+        if self.suppressed:
+            text = f"{text} ({self.suppressed} similar line(s) not logged)"
+            self.suppressed = 0
+        getattr(self.logger, level)(printable(text))
+
+
 class Diagnostics:
     """Publishes diagnostic_msgs/DiagnosticArray for one node."""
 
@@ -153,6 +191,8 @@ class Diagnostics:
 
 def make_executor(context=None):
     """rclpy.experimental.EventsExecutor when available (several times faster), else the default."""
+    if os.environ.get("QUADFTC_EXECUTOR") == "single":
+        return SingleThreadedExecutor(context=context)
     try:
         from rclpy.experimental import EventsExecutor
 

@@ -7,6 +7,7 @@ rotor effectiveness in force now is published (latched) when it changes.
 """
 
 import json
+import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -15,9 +16,9 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.errors import FaultError, QuadFTCError
 from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
 from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
-from ..core.textio import TextError, load_yaml, printable  # noqa: F401
+from ..core.textio import TextError, load_yaml, printable
 from .. import topics as T
-from .common import COMMANDS, LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .common import EVERY_COMMAND, LATCHED, RELIABLE, Diagnostics, LogLimiter, ParameterTable, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR
 
@@ -53,14 +54,35 @@ class FaultInjectorNode(Node):
         self.last_refusal = ""
         self.pub_schedule = self.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
         self.pub_eff = self.create_publisher(Float64MultiArray, T.EFFECTIVENESS, LATCHED)
-        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, COMMANDS)
+        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, EVERY_COMMAND)
         self.diag = Diagnostics(self, "fault_injector")
+        self.log = LogLimiter(self)
         self.create_subscription(Clock, T.CLOCK, self._on_clock, RELIABLE)
-        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, COMMANDS)
+        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, EVERY_COMMAND)
+        self.max_events = p["max_events"]
+        self._last_accepted = ""
+        self._refusals_since = 0
+        self._dirty = False  # the schedule changed since it was last published
+        self._next_publish = 0.0
         self.pub_schedule.publish(schedule_message(self.schedule.timeline))
+        self._batched = p["publish_period"] > 0
+        if self._batched:
+            self.create_timer(p["publish_period"], self._publish_schedule)
         self._publish_effectiveness()
         self.create_timer(p["diagnostics_period"], self._diagnostics_tick)
         self.get_logger().info(f"{len(self.schedule.events)} scheduled event(s)")
+
+    def _publish_schedule(self, force=False):
+        """Publish a changed schedule. A long schedule costs ms to encode (and the plant as much
+        to decode): keep that under ~5% of the time, so a burst of commands is answered at the rate
+        they can be parsed and the schedule follows in a few updates."""
+        now = time.monotonic()
+        if self._dirty and (force or now >= self._next_publish):
+            self._dirty = False
+            self.cursor.reset(self.schedule.timeline, self.now_ns)
+            self.pub_schedule.publish(schedule_message(self.schedule.timeline))
+            self._publish_effectiveness()
+            self._next_publish = now + 20.0 * (time.monotonic() - now)
 
     def _publish_effectiveness(self):
         b = self.cursor.state.rotor_effectiveness
@@ -68,6 +90,7 @@ class FaultInjectorNode(Node):
 
     def _on_clock(self, msg):
         self.now_ns = stamp_to_ns(msg.clock)
+        self._publish_schedule(force=True)  # a change still waiting goes out before time moves on
         self.cursor.advance(self.now_ns)
         if self.cursor.changed:
             self._publish_effectiveness()
@@ -97,30 +120,29 @@ class FaultInjectorNode(Node):
         except Exception as exc:  # noqa: BLE001 - nothing a user sends may stop the node
             self._refuse(text, f"fault command: {type(exc).__name__}: {exc}")
             return
+        if len(self.schedule) >= self.max_events:
+            self._refuse(text, f"schedule full ({self.max_events} events, parameter max_events)")
+            return
         self.schedule.add(event)
-        self.cursor.reset(self.schedule.timeline, self.now_ns)
-        self.pub_schedule.publish(schedule_message(self.schedule.timeline))
-        self._publish_effectiveness()
+        self._dirty = True  # the cursor and the topics follow in _publish_schedule: O(1) per command
+        if not self._batched:
+            self._publish_schedule()
         self.accepted += 1
         info = {"accepted": True, "reason": "", "command": event.to_dict(), "time": event.time}
         self.pub_result.publish(String(data=json.dumps(info)))
-        self.get_logger().info(f"fault command accepted: {event.to_dict()}")
-        self.diag.publish(
-            "ok", "fault command accepted", {"command": json.dumps(event.to_dict())}, stamp_ns=self.now_ns
-        )
+        self.log("info", f"fault command accepted: {json.dumps(event.to_dict())}")
+        self._last_accepted = json.dumps(event.to_dict())  # in the 1 Hz status (not one per command)
 
     def _refuse(self, text, reason):
         self.refused += 1
         self.last_refusal = reason
-        self.get_logger().warning(f"refused fault command: {reason}")
+        reason = printable(reason.removeprefix("fault command: "))
+        self.log("warning", f"refused fault command: {reason}")
+        shown = printable(text[:200]) if isinstance(text, str) else ""
         self.pub_result.publish(
-            String(
-                data=json.dumps(
-                    {"accepted": False, "reason": reason, "command": text[:200], "time": self.now_ns * 1e-9}
-                )
-            )
+            String(data=json.dumps({"accepted": False, "reason": reason, "command": shown, "time": self.now_ns * 1e-9}))
         )
-        self.diag.publish("warn", f"refused fault command: {reason}", stamp_ns=self.now_ns)
+        self._refusals_since += 1  # the 1 Hz status says how many and the last reason
 
     def _diagnostics_tick(self):
         values = self._state_values()
@@ -129,15 +151,21 @@ class FaultInjectorNode(Node):
                 "accepted": self.accepted,
                 "refused": self.refused,
                 "last_refusal": self.last_refusal,
+                "last_accepted": self._last_accepted,
+                "refused_since_last_status": self._refusals_since,
                 "scheduled_events": len(self.schedule.events),
             }
         )
+        message = "nominal" if self.cursor.state.nominal else "fault active"
+        if self._refusals_since:
+            message += f"; {self._refusals_since} fault command(s) refused, last: {self.last_refusal}"
         self.diag.publish(
-            "ok" if self.cursor.state.nominal else "warn",
-            "nominal" if self.cursor.state.nominal else "fault active",
+            "ok" if self.cursor.state.nominal and not self._refusals_since else "warn",
+            message,
             values,
             stamp_ns=self.now_ns,
         )
+        self._refusals_since = 0
 
 
 def main(args=None):

@@ -23,7 +23,7 @@ from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, ns_to_stamp, spin_nodes
+from .common import LATCHED, RELIABLE, Diagnostics, LogLimiter, ParameterTable, ns_to_stamp, spin_nodes
 from .conversions import (
     battery_message,
     euler_message,
@@ -90,6 +90,7 @@ class PlantNode(Node):
         self.pub_applied = self.create_publisher(Float64MultiArray, T.FAULT_APPLIED, LATCHED)
         self.pub_applied.publish(schedule_message(self.sim.timeline))
         self.diag = Diagnostics(self, "plant")
+        self.log = LogLimiter(self)
         self.pub_battery = self.create_publisher(BatteryState, T.BATTERY, RELIABLE) if self.input == "pwm" else None
         self.create_subscription(
             JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD, self._on_command, RELIABLE
@@ -167,7 +168,7 @@ class PlantNode(Node):
                 f"fault change requested for t={requested_ns * 1e-9:.6f} s arrived after that step; "
                 f"applied at t={applied_ns * 1e-9:.6f} s ({steps} step(s) late, recorded so on {T.FAULT_APPLIED})"
             )
-            self.get_logger().warning(msg)
+            self.log("warning", msg)
             self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
 
     def _on_recorder_ready(self, msg):

@@ -353,6 +353,25 @@ FAULT_INJECTOR = [
         read_only=True,
     ),
     Param("diagnostics_period", 1.0, "period of the /diagnostics status", "s", 0.01, 3600.0),
+    Param(
+        "max_events",
+        10000,
+        "fault events the schedule holds; a command beyond it is refused with 'schedule full'",
+        "",
+        1,
+        100000,
+        read_only=True,
+    ),
+    Param(
+        "publish_period",
+        0.01,
+        "the schedule is republished at most this often while commands arrive (a burst becomes one "
+        "update; every command is still answered at once)",
+        "s",
+        0.0,
+        1.0,
+        read_only=True,
+    ),
 ]
 
 QBALL_MAPPER = [
