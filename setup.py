@@ -30,7 +30,8 @@ setup(
     extras_require={
         # ROS 2 Jazzy from its PyPI wheels (real rclpy and Fast DDS), for machines without ROS.
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
-        "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10"],
+        # mcap: reads a killed recorder's MCAP (no footer) for `quadftc bag reindex`.
+        "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10", "mcap>=1.1"],
         "test": ["pytest>=7", "ruff>=0.6"],
         # colcon from PyPI, to build this package as a ROS workspace would (tested).
         "colcon": [

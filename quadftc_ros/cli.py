@@ -4,6 +4,7 @@ quadftc scenarios                     list the named scenarios
 quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
 quadftc reproduce [--out docs/reproduction.md]
 quadftc benchmark [--what core|ros|all]
+quadftc bag reindex PATH              rebuild a killed recorder's bag (metadata.yaml from the MCAP)
 """
 
 import argparse
@@ -11,6 +12,7 @@ import sys
 
 from .core.errors import QuadFTCError
 from .core.scenario import list_scenarios, load_scenario
+from .core.textio import printable
 from .jsonutil import dumps
 
 
@@ -48,8 +50,46 @@ def summary_line(result):
     )
 
 
+def _domain_id(text):
+    if text in ("auto", "env"):
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f"expected auto, env or a ROS domain ID 0..232, got {text!r}")
+    return value
+
+
+def _positive(text):
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+    return value
+
+
+def _writable_dir(path):
+    """--out must be a folder this user can write: say so now, not after the trial."""
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / ".quadftc-write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise QuadFTCError(f"--out {path}: cannot write there ({exc.strerror or exc})") from None
+
+
 def run_trial(args):
     scenario = load_scenario(args.scenario, _overrides(args))
+    if args.out:
+        _writable_dir(args.out)
     if args.engine == "offline":
         from .core.engine import run_offline
 
@@ -62,8 +102,14 @@ def run_trial(args):
     else:
         from .graph import run_ros_trial
 
+        domain = {"auto": "auto", "env": None}.get(args.domain_id, args.domain_id)
         result, run_dir = run_ros_trial(
-            scenario, composed=args.composed, out=args.out, record=not args.no_bag, timeout=args.timeout
+            scenario,
+            composed=args.composed,
+            out=args.out,
+            record=not args.no_bag,
+            timeout=args.timeout,
+            domain_id=domain,
         )
     if run_dir is not None:
         result["run_dir"] = str(run_dir)
@@ -109,12 +155,26 @@ def cmd_report(args):
         print(dumps(metrics))
         return 0
     for m in metrics:
+        if m.get("interrupted"):
+            print(
+                f"{m['label']} ({m['source']}): INTERRUPTED at step {m['steps']} "
+                f"(t={m['final_time']:.3f} s): {m['reason']}"
+            )
+            continue
         print(
             f"{m['label']} ({m['source']}): {m['steps']} steps to t={m['final_time']:.3f} s; final error "
             + final_errors_text(m, units=False)
             + (" DIVERGED" if m["diverged"] else "")
         )
     print(f"figures: {', '.join(str(p) for p in figs.values())}")
+    return 0
+
+
+def cmd_bag(args):
+    from .analysis.bagio import reindex
+
+    path, count = reindex(args.path)
+    print(f"rebuilt {path / 'metadata.yaml'}: {count} messages")
     return 0
 
 
@@ -179,7 +239,14 @@ def build_parser():
     t.add_argument("--no-bag", action="store_true", help="ros engine: do not record a bag")
     t.add_argument("--duration", type=float, help="override the scenario duration, s")
     t.add_argument("--control-rate", type=float, help="override the control rate, Hz")
-    t.add_argument("--timeout", type=float, default=600.0, help="ros engine: wall-clock limit, s")
+    t.add_argument("--timeout", type=_positive, default=600.0, help="ros engine: wall-clock limit, s")
+    t.add_argument(
+        "--domain-id",
+        type=_domain_id,
+        default="auto",
+        help="ros engine: ROS domain of the trial: auto (a free one of its own, the default: trials "
+        "on one domain would hear each other), env (ROS_DOMAIN_ID), or an ID 0..232",
+    )
     t.set_defaults(func=cmd_trial)
     pa = sub.add_parser("params", help="print a --params-file for the nodes that runs a scenario")
     pa.add_argument("scenario")
@@ -197,6 +264,11 @@ def build_parser():
     rp.add_argument("--out", default="report", help="folder for the overlay figures")
     rp.add_argument("--json", action="store_true", help="print the metrics as one JSON list")
     rp.set_defaults(func=cmd_report)
+    bg = sub.add_parser("bag", help="bag tools")
+    bgs = bg.add_subparsers(dest="bag_command", required=True)
+    ri = bgs.add_parser("reindex", help="rebuild a bag whose metadata.yaml is missing (a recorder that was killed)")
+    ri.add_argument("path", help="bag folder or run folder")
+    ri.set_defaults(func=cmd_bag)
     c = sub.add_parser("campaign", help="run a group of scenarios with a summary table and figures")
     c.add_argument("group", choices=("ch3", "ch4", "ch5", "ch6", "all", "flight", "frame"))
     c.add_argument("--engine", choices=("offline", "ros"), default="offline")
@@ -220,10 +292,14 @@ def main(argv=None):
     try:
         return args.func(args)
     except QuadFTCError as exc:
-        print(f"quadftc: error: {exc}", file=sys.stderr)
+        print(f"quadftc: error: {printable(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        print("quadftc: interrupted; the run folder's metrics.json says so (interrupted: true)", file=sys.stderr)
         return 130
+    except (RuntimeError, OSError) as exc:  # a trial that failed, timed out or could not write
+        print(f"quadftc: error: {printable(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -22,6 +22,47 @@ from .analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, write_r
 from .nodes.specs import scenario_parameters
 
 NODE_ORDER = ("recorder", "fault_injector", "controller", "qball_mapper", "plant")
+# Each trial gets a ROS domain of its own (two trials on one domain would hear each other's
+# topics). IDs 1..101 are the ones valid for every DDS on Linux without clashing with ephemeral
+# ports; a lock file held for the trial keeps two of this machine's trials off the same one.
+AUTO_DOMAINS = range(1, 102)
+
+
+class TrialTimeout(RuntimeError):
+    """The trial did not end within its wall-clock limit."""
+
+
+class DomainLease:
+    """A ROS domain for one trial: ``domain_id`` given, or the first free one of AUTO_DOMAINS
+    (free = no other trial of this package holds its lock file). ``release()`` when done."""
+
+    def __init__(self, domain_id=None):
+        import fcntl
+        import random
+
+        self._file = None
+        if domain_id is not None:
+            self.domain_id = int(domain_id)
+            return
+        lock_dir = Path(tempfile.gettempdir()) / "quadftc-domains"
+        lock_dir.mkdir(exist_ok=True)
+        ids = list(AUTO_DOMAINS)
+        random.Random(os.getpid()).shuffle(ids)  # trials started together try different ones first
+        for d in ids:
+            f = open(lock_dir / f"{d}.lock", "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            self._file, self.domain_id = f, d
+            return
+        raise RuntimeError(f"no free ROS domain among {AUTO_DOMAINS.start}..{AUTO_DOMAINS.stop - 1}")
+
+    def release(self):
+        if self._file is not None:
+            self._file.close()
+            self._file = None
 
 
 def _nested(flat):
@@ -64,12 +105,24 @@ def write_params_file(params, path):
     return path
 
 
-def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap", traces=None):
+def run_ros_trial(
+    scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap", traces=None, domain_id="auto"
+):
     """Run ``scenario`` on the node graph; return (result dict, run folder or None).
 
     ``traces``, if given, receives the trace read back from the bag for the run folder's
-    figures (so a caller that wants it too need not read the bag again).
+    figures (so a caller that wants it too need not read the bag again). ``domain_id``: 'auto'
+    (a free ROS domain of its own), None (the environment's ROS_DOMAIN_ID) or a number.
     """
+    lease = DomainLease(None if domain_id == "auto" else domain_id) if domain_id is not None else None
+    try:
+        return _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease)
+    finally:
+        if lease is not None:
+            lease.release()
+
+
+def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease):
     t0 = time.perf_counter()
     run_dir = new_run_dir(out, scenario.name) if out else None
     work = run_dir if run_dir else Path(tempfile.mkdtemp(prefix="quadftc-"))
@@ -78,10 +131,16 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
     params = node_parameters(scenario, resolved, bag, metrics, storage)
     params_file = write_params_file(params, work / "params.yaml")
-    if composed:
-        result = _run_composed(params_file, timeout)
-    else:
-        result = _run_processes(params_file, [n for n in NODE_ORDER if n in params], work, timeout)
+    domain = None if lease is None else lease.domain_id
+    try:
+        if composed:
+            result = _run_composed(params_file, timeout, domain)
+        else:
+            result = _run_processes(params_file, [n for n in NODE_ORDER if n in params], work, timeout, domain)
+    except KeyboardInterrupt:  # the nodes are stopped (bag closed); say so in the run folder
+        if run_dir:
+            record_interruption(run_dir, scenario, "interrupted (SIGINT)")
+        raise
     result = result or (json.loads(metrics.read_text()) if metrics.exists() else None)
     if result is None:
         raise RuntimeError(f"the trial produced no metrics (logs in {work})")
@@ -89,6 +148,7 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
         raise RuntimeError(f"trial failed: {result['error']} (logs in {work})")
     result["wall_time"] = time.perf_counter() - t0
     result["settings"]["engine"] = "ros-composed" if composed else "ros"
+    result["settings"]["ros_domain_id"] = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", 0))
     if run_dir:
         trace = finish_run_dir(run_dir, scenario, result)
         if traces is not None and trace is not None:
@@ -96,8 +156,36 @@ def run_ros_trial(scenario, composed=False, out=None, record=True, timeout=600.0
     return result, run_dir
 
 
-def _run_processes(params_file, node_names, work, timeout):
+def record_interruption(run_dir, scenario, reason):
+    """metrics.json for a trial that did not end: interrupted, the last step the bag holds, why.
+    No metrics are computed from a partial trace (they would read as the trial's)."""
+    from .analysis.bagio import BagError, read_trace
+    from .jsonutil import dumps
+
+    info = {"scenario": scenario.name, "interrupted": True, "reason": reason, "last_step": None, "last_time": None}
+    try:
+        trace, _ = read_trace(Path(run_dir) / "bag")
+        info["last_step"], info["last_time"] = len(trace) - 1, trace["t"][-1]
+    except (BagError, OSError) as exc:
+        info["bag"] = str(exc)
+    (Path(run_dir) / "metrics.json").write_text(dumps(info, indent=2))
+    return info
+
+
+def _last_error_line(log_path):
+    """The node's own 'error: ...' line (a refused parameter), if its log has one."""
+    try:
+        lines = Path(log_path).read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    errors = [ln for ln in lines if ln.startswith("error:") or "[ERROR]" in ln]
+    return errors[-1][:300] if errors else ""
+
+
+def _run_processes(params_file, node_names, work, timeout, domain=None):
     env = dict(os.environ)
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
     env.setdefault("ROS_LOG_DIR", str(work / "ros_log"))
     procs = {}
     logs = []
@@ -112,9 +200,14 @@ def _run_processes(params_file, node_names, work, timeout):
         while recorder.poll() is None:
             for name, p in procs.items():
                 if name != "recorder" and p.poll() is not None:
-                    raise RuntimeError(f"node {name} exited with code {p.returncode}; see {work / (name + '.log')}")
+                    said = _last_error_line(work / f"{name}.log")
+                    raise RuntimeError(
+                        f"node {name} exited with code {p.returncode}"
+                        + (f": {said}" if said else "")
+                        + f"; see {work / (name + '.log')}"
+                    )
             if time.monotonic() > deadline:
-                raise TimeoutError(f"trial did not finish within {timeout} s; logs in {work}")
+                raise TrialTimeout(f"trial did not finish within {timeout} s (--timeout); logs in {work}")
             time.sleep(0.05)
         if recorder.returncode != 0:
             raise RuntimeError(f"recorder exited with code {recorder.returncode}; see {work / 'recorder.log'}")
@@ -142,7 +235,7 @@ def stop_processes(procs, grace=5.0):
             p.wait()
 
 
-def _run_composed(params_file, timeout):
+def _run_composed(params_file, timeout, domain=None):
     import rclpy
     from .nodes.common import spin_nodes
     from .nodes.composed import graph_factories
@@ -153,6 +246,7 @@ def _run_composed(params_file, timeout):
         graph_factories(),
         ["--ros-args", "--params-file", str(params_file)],
         context=rclpy.Context(),
+        domain_id=domain,
         timeout=timeout,
         nodes=nodes,
     )
@@ -161,6 +255,6 @@ def _run_composed(params_file, timeout):
     recorder = nodes[0]
     if not recorder.done:
         if time.monotonic() - t0 >= timeout:
-            raise TimeoutError(f"trial did not finish within {timeout} s")
+            raise TrialTimeout(f"trial did not finish within {timeout} s (--timeout)")
         raise RuntimeError("the trial stopped before it finished")
     return recorder.result

@@ -33,13 +33,95 @@ class BagError(QuadFTCError):
     """A bag cannot be analysed; the message says why."""
 
 
-def find_bag(path):
-    """A bag folder from a bag folder or a run folder."""
+def offered_qos(latched):
+    """The QoS a topic is published with, so `ros2 bag play` offers the same (latched stays latched)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    zero = QosTime(0, 0)  # unspecified deadline, lifespan and lease: the rmw defaults
+    return Qos(
+        QosHistory.KEEP_LAST,
+        1 if latched else 10000,
+        QosReliability.RELIABLE,
+        QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        zero,
+        zero,
+        QosLiveliness.AUTOMATIC,
+        zero,
+        False,
+    )
+
+
+def find_bag(path, recover=True):
+    """A bag folder from a bag folder or a run folder. A folder with an MCAP file but no
+    metadata.yaml (its recorder was killed) is rebuilt first when ``recover``."""
     p = Path(path)
     for cand in (p, p / "bag"):
         if (cand / "metadata.yaml").is_file():
             return cand
+    for cand in (p, p / "bag"):
+        if recover and cand.is_dir() and list(cand.glob("*.mcap")):
+            reindex(cand)
+            return cand
     raise BagError(f"{path}: no rosbag2 bag here (no metadata.yaml in it or in {p / 'bag'})")
+
+
+def reindex(path):
+    """Rebuild a bag whose recorder died before writing metadata.yaml (and the MCAP's summary),
+    as `ros2 bag reindex` does: the MCAP's records are streamed (the mcap library reads a file
+    without its footer) into a complete bag in the same folder; the original file is kept beside
+    it as ``*.mcap.unindexed``. Returns (folder, messages recovered)."""
+    from mcap.exceptions import McapError
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    folder = Path(path)
+    if (folder / "bag").is_dir() and not list(folder.glob("*.mcap")):
+        folder = folder / "bag"
+    if (folder / "metadata.yaml").is_file():
+        raise BagError(f"{folder}: has a metadata.yaml already; nothing to rebuild")
+    sources = sorted(folder.glob("*.mcap"))
+    if not sources:
+        raise BagError(f"{folder}: no .mcap file to rebuild a bag from")
+    latched = {name for name, _, qos, *_ in T.TOPICS if qos == "latched"}
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    staging = folder.with_name(folder.name + ".reindexing")
+    if staging.exists():
+        raise BagError(f"{staging} exists (an earlier rebuild stopped halfway?); remove it and retry")
+    writer = Writer(staging, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    schemas, channels, count = {}, {}, 0
+    try:
+        for src in sources:
+            with open(src, "rb") as f:
+                try:
+                    for record in StreamReader(f, skip_magic=False).records:
+                        if isinstance(record, Schema):
+                            schemas[record.id] = record.name
+                        elif isinstance(record, Channel):
+                            msgtype = schemas.get(record.schema_id)
+                            if msgtype is None:
+                                continue
+                            channels[record.id] = writer.add_connection(
+                                record.topic,
+                                msgtype,
+                                typestore=typestore,
+                                offered_qos_profiles=[offered_qos(record.topic in latched)],
+                            )
+                        elif isinstance(record, Message) and record.channel_id in channels:
+                            writer.write(channels[record.channel_id], record.log_time, record.data)
+                            count += 1
+                except (McapError, EOFError, ValueError, OSError, KeyError) as exc:
+                    _ = exc  # the cut-off end of a killed recorder's file: keep what came before it
+    finally:
+        writer.close()
+    for src in sources:
+        src.rename(src.with_name(src.name + ".unindexed"))
+    for f in staging.iterdir():
+        f.rename(folder / f.name)
+    staging.rmdir()
+    return folder, count
 
 
 def topic_counts(path):
@@ -75,8 +157,11 @@ def read_trace(path):
         typestore = get_typestore(Stores.ROS2_JAZZY)
         asm = TraceAssembler()
         wanted = [c for c in reader.connections if c.topic in REQUIRED or c.topic in OPTIONAL]
-        for conn, _, raw in reader.messages(connections=wanted):
-            asm.feed(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype))
+        try:
+            for conn, _, raw in reader.messages(connections=wanted):
+                asm.feed(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype))
+        except Exception as exc:  # noqa: BLE001 - a corrupted chunk surfaces as any of several errors
+            raise BagError(f"{bag}: the bag is damaged ({type(exc).__name__}: {str(exc)[:200]})") from None
     finally:
         reader.close()
     status = asm.status or {}

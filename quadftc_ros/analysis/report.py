@@ -4,6 +4,7 @@ A run folder's scenario.yaml supplies the criterion and labels; a bare bag (e.g.
 `ros2 bag record`) is judged against its own final reference.
 """
 
+import json
 import math
 from pathlib import Path
 
@@ -34,6 +35,17 @@ def analyse(path):
         label = bag.name if bag.name != "bag" else bag.parent.name
     status = asm.status or {}
     fault = asm.first_fault_ns
+    info = {
+        "source": str(p),
+        "label": label,
+        "steps": max(0, len(trace) - 1),
+        "final_time": trace["t"][-1],
+        "topics": dict(sorted(asm.counts.items())),
+        "fault_time": None if fault is None else fault * 1e-9,
+    }
+    if status.get("state") not in ("finished", "diverged"):
+        # no final status: interrupted (or still running); a partial trace is not reported as the trial
+        return label, {"interrupted": True, "reason": _interruption(bag), **info}, series(trace)
     m = compute_metrics(
         trace,
         criterion_altitude=crit_alt,
@@ -43,17 +55,16 @@ def analyse(path):
         diverged=status.get("state") == "diverged",
         divergence_reason=status.get("reason"),
     )
-    m.update(
-        {
-            "source": str(p),
-            "label": label,
-            "steps": max(0, len(trace) - 1),
-            "final_time": trace["t"][-1],
-            "topics": dict(sorted(asm.counts.items())),
-            "fault_time": None if fault is None else fault * 1e-9,
-        }
-    )
+    m.update(info)
     return label, m, series(trace)
+
+
+def _interruption(bag):
+    """Why the bag has no final status: the run folder's metrics.json says, when it does."""
+    try:
+        return json.loads((bag.parent / "metrics.json").read_text())["reason"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return "no final trial status in the bag"
 
 
 def report(paths, out="report"):

@@ -141,6 +141,18 @@ class ParameterTable:
         return SetParametersResult(successful=True)
 
 
+def second_sources(node, topics):
+    """'N publishers on TOPIC' for each of ``topics`` that has more than one: a second plant,
+    controller or schedule source on the same graph (another trial on this ROS domain, or a
+    forger). Each of these topics has exactly one publisher in a trial."""
+    out = []
+    for topic in topics:
+        n = node.count_publishers(topic)
+        if n > 1:
+            out.append(f"{n} publishers on {topic}")
+    return out
+
+
 class LogLimiter:
     """At most ``per_second`` log lines per second through rclpy's logger (about 6 ms a line: it
     inspects the caller's source each time), the rest counted and reported in the next line, so a
@@ -201,14 +213,14 @@ def make_executor(context=None):
         return SingleThreadedExecutor(context=context)
 
 
-def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None):
+def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None, domain_id=None):
     """Init rclpy (in ``context``, default the global one), build the nodes, spin until shutdown,
     a node has finished its job (the recorder) or ``timeout`` s; clean up either way.
 
     ``nodes``, if given, collects the nodes built, for a caller that reads them afterwards.
     Returns the exit code: 0, or 2 when a start-up parameter was refused.
     """
-    rclpy.init(args=args, context=context)
+    rclpy.init(args=args, context=context, domain_id=domain_id)
     nodes = [] if nodes is None else nodes
     executor = make_executor(context)
     extra = {} if context is None else {"context": context}

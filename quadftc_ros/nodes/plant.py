@@ -23,7 +23,7 @@ from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, LogLimiter, ParameterTable, ns_to_stamp, spin_nodes
+from .common import LATCHED, RELIABLE, Diagnostics, LogLimiter, second_sources, ParameterTable, ns_to_stamp, spin_nodes
 from .conversions import (
     battery_message,
     euler_message,
@@ -108,6 +108,8 @@ class PlantNode(Node):
         self._running_wall = None
         self.done = False
         self._last_progress = time.monotonic()
+        self._last_resend = 0.0
+        self._stall_warned = False
         self._started_wall = time.monotonic()
         self._latest_cmd = None
         self._latest_cmd_wall = None
@@ -130,9 +132,9 @@ class PlantNode(Node):
     # -- publishing -------------------------------------------------------------------------
     def _status(self, phase, reason=None):
         self.phase = phase
-        info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns * 1e-9, "t_ns": self.sim.t_ns}
+        info = {"state": phase, "step": self.sim.step_index, "t": self.sim.t_ns / 1e9, "t_ns": self.sim.t_ns}
         if phase == "running":
-            self._running_wall = time.monotonic()
+            self._running_wall = self._running_wall or time.monotonic()
         elif self._running_wall is not None:
             info["wall_running"] = time.monotonic() - self._running_wall  # s of wall time spent stepping
         if reason:
@@ -194,8 +196,13 @@ class PlantNode(Node):
         if self.mode == "realtime":
             self._latest_cmd, self._latest_cmd_wall = values, time.monotonic()
             return
-        if self.phase != "running" or t_ns != self.sim.t_ns:
+        if self.phase not in ("running", "stalled") or t_ns != self.sim.t_ns:
             return  # a late duplicate of an earlier step
+        if self.phase == "stalled":
+            self._status("running", "commands resumed")
+            self.log("info", "rotor commands resumed: trial running again")
+            self.diag.publish("ok", "rotor commands resumed", stamp_ns=self.sim.t_ns)
+        self._stall_warned = False
         self._advance(values)
         self._last_progress = time.monotonic()
 
@@ -254,13 +261,32 @@ class PlantNode(Node):
             elif now - self._started_wall > self.get_parameter("start_timeout").value:
                 what = "no state subscriber" if self.pub_odom.get_subscription_count() == 0 else "no fault schedule"
                 self._finish("failed", f"start timeout: {what}")
-        elif (
-            self.phase == "running"
-            and not self._held
-            and now - self._last_progress > self.get_parameter("resend_period").value
-        ):
-            self._publish_state()  # a command went missing (or the controller restarted): ask again
-            self._last_progress = now
+        elif self.phase in ("running", "stalled") and not self._held:
+            silent = now - self._last_progress
+            if (
+                silent > self.get_parameter("resend_period").value
+                and now - self._last_resend > self.get_parameter("resend_period").value
+            ):
+                self._publish_state()  # a command went missing (or the controller restarted): ask again
+                self._last_resend = now
+            self._watch_stall(silent)
+
+    def _watch_stall(self, silent):
+        """A controller that went silent: WARN at half the stall timeout, then trial_status
+        'stalled' (ERROR), then the trial ends as failed; a command in between resumes it."""
+        limit = self.get_parameter("stall_timeout").value
+        if silent > 2 * limit:
+            self._finish("failed", f"stalled: no rotor command for {silent:.1f} s at step {self.sim.step_index}")
+        elif silent > limit and self.phase == "running":
+            reason = f"no rotor command for {silent:.1f} s at step {self.sim.step_index} (controller gone?)"
+            self._status("stalled", reason)
+            self.log("error", f"trial stalled: {reason}")
+            self.diag.publish("error", f"stalled: {reason}", stamp_ns=self.sim.t_ns)
+        elif silent > limit / 2 and not self._stall_warned:
+            self._stall_warned = True
+            msg = f"no rotor command for {silent:.1f} s at step {self.sim.step_index}; waiting for the controller"
+            self.log("warning", msg)
+            self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
 
     def _realtime_tick(self):
         if self.phase == "waiting":
@@ -290,6 +316,12 @@ class PlantNode(Node):
         self._advance(cmd)
 
     def _diagnostics_tick(self):
+        if self.phase in ("waiting", "running", "stalled"):
+            inputs = (T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD, T.FAULT_SCHEDULE)
+            extra = second_sources(self, (T.CLOCK, T.ODOM, T.TRIAL_STATUS, *inputs))
+            if extra:
+                self.get_logger().error(f"{'; '.join(extra)}: another trial or a forger shares this ROS graph")
+                self._finish("failed", f"{'; '.join(extra)} (another trial or a forger shares this ROS graph)")
         level = "warn" if self._failsafe_active else "ok"
         self.diag.publish(
             level,

@@ -19,12 +19,13 @@ from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
 
 from ..analysis.assemble import TraceAssembler
+from ..analysis.bagio import offered_qos
 from ..core.errors import DivergenceError
 from ..core.results import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
 from .. import topics as T
-from .common import LATCHED, RECORDING, RELIABLE, ParameterTable, spin_nodes
+from .common import LATCHED, RECORDING, RELIABLE, Diagnostics, ParameterTable, second_sources, spin_nodes
 from .specs import RECORDER
 
 RECORDED = {
@@ -59,6 +60,7 @@ PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, 
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical
 # path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
 # run folder's figures and `quadftc report` read in full.
+SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.ROTOR_CMD, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES}
@@ -92,7 +94,7 @@ class BagWriter:
         conn = self.connections.get(topic)
         if conn is None:
             conn = self.connections[topic] = self.writer.add_connection(
-                topic, typename, typestore=self.typestore, offered_qos_profiles=[_offered_qos(topic)]
+                topic, typename, typestore=self.typestore, offered_qos_profiles=[offered_qos(topic in LATCHED_TOPICS)]
             )
         self.writer.write(conn, int(t_ns), bytes(data))
         self.count += 1
@@ -138,6 +140,8 @@ class RecorderNode(Node):
         self._pub_progress = self.create_publisher(Int64, T.RECORDER_PROGRESS, RELIABLE)
         self._progress = Int64()
         self._states = 0
+        self.diag = Diagnostics(self, "recorder")
+        self._next_source_check = 0.0
         self._announced = False
         self.create_timer(0.05, self._check_done)
 
@@ -182,10 +186,42 @@ class RecorderNode(Node):
     def _on_status(self):
         st = self.assembler.status or {}
         if st.get("state") in ("finished", "diverged", "failed") and self._final is None:
+            problem = self._check_sources() or self._implausible(st)
+            if problem:
+                st = {"state": "failed", "reason": problem}
             self._final = st
             self._final_wall = time.monotonic()
 
+    def _check_sources(self):
+        """A trial has one plant, one controller and one fault injector; two trials sharing a ROS
+        domain (or a forged status) make a bag of both, so that fails the trial, loudly."""
+        extra = second_sources(self, SINGLE_SOURCE)
+        if not extra:
+            return None
+        problem = f"{'; '.join(extra)}: another trial or a forger shares this ROS graph; the bag mixes them"
+        self.get_logger().error(problem)
+        self.diag.publish("error", problem)
+        return problem
+
+    def _implausible(self, st):
+        """A 'finished' status must come at the scenario's last step and after its state arrived."""
+        if self.scenario is None or st.get("state") != "finished":
+            return None
+        steps = round(self.scenario.duration * self.scenario.control_rate)
+        if st.get("step") != steps:
+            problem = f"trial status 'finished' at step {st.get('step')!r}, but the scenario has {steps} steps: ignored"
+            self.get_logger().error(problem)
+            self.diag.publish("error", problem)
+            return problem
+        return None
+
     def _check_done(self):
+        if self._final is None and not self.done and time.monotonic() >= self._next_source_check:
+            self._next_source_check = time.monotonic() + 1.0
+            problem = self._check_sources()
+            if problem:
+                self._final = {"state": "failed", "reason": problem}
+                self._final_wall = time.monotonic()
         if not self._announced and all(self._subs[t].get_publisher_count() > 0 for t in self._needed):
             self._announced = True
             self._pub_ready.publish(String(data=json.dumps(self._needed)))
@@ -244,25 +280,6 @@ class RecorderNode(Node):
             self.bag.close()
             self.get_logger().info(f"bag closed: {self.bag.path} ({self.bag.count} messages)")
             self.bag = None
-
-
-def _offered_qos(topic):
-    """The QoS the topic is published with, so `ros2 bag play` offers the same (latched stays latched)."""
-    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-
-    latched = topic in LATCHED_TOPICS
-    zero = QosTime(0, 0)  # unspecified deadline, lifespan and lease: the rmw defaults
-    return Qos(
-        QosHistory.KEEP_LAST,
-        1 if latched else 10000,
-        QosReliability.RELIABLE,
-        QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-        zero,
-        zero,
-        QosLiveliness.AUTOMATIC,
-        zero,
-        False,
-    )
 
 
 def _peek_stamp(data):

@@ -239,6 +239,15 @@ PLANT = [
         "resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent", "s", 0.01, 60.0
     ),
     Param(
+        "stall_timeout",
+        10.0,
+        "lockstep: wall time without a rotor command after which the trial is 'stalled' (WARN at half "
+        "of it, ERROR and trial_status 'stalled' at it); it ends as failed after twice this",
+        "s",
+        0.1,
+        3600.0,
+    ),
+    Param(
         "min_recorders",
         0,
         "lockstep: wait until this many recorders subscribe to every output and "
