@@ -112,3 +112,202 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     assert checked == 4000
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["steps"] == 4000 and not math.isnan(metrics["final_error"]["z"])
+
+
+def _cli(*args, timeout=300, **kw):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "quadftc_ros.cli", *args], capture_output=True, text=True, timeout=timeout, **kw
+    )
+
+
+def _graph(tmp_path, launch_node, name="ch4_fault_free", duration=4.0, **plant):
+    sc = load_scenario(name, {"duration": duration})
+    resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
+    params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
+    params["plant"].update(plant)
+    pf = write_params_file(params, tmp_path / "params.yaml")
+    return {n: launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")}, pf
+
+
+def test_sigint_on_a_ros_trial_leaves_a_run_folder_that_says_it_was_interrupted(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "quadftc_ros.cli",
+            "trial",
+            "ch4_fault_free",
+            "--engine",
+            "ros",
+            "--out",
+            str(tmp_path),
+            "--duration",
+            "30",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    end = time.monotonic() + 120
+    while time.monotonic() < end and not list(tmp_path.glob("*/bag/*.mcap")):
+        time.sleep(0.2)
+    time.sleep(3.0)  # a few seconds of trial
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err
+    assert "interrupted" in err and "Traceback" not in err
+    (run,) = tmp_path.iterdir()
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["interrupted"] is True and m["reason"] == "interrupted (SIGINT)"
+    assert 0 < m["last_step"] < 30000 and m["last_time"] == pytest.approx(m["last_step"] * 1e-3)
+    r = _cli("report", str(run), "--out", str(tmp_path / "rep"))
+    assert r.returncode == 0 and f"INTERRUPTED at step {m['last_step']}" in r.stdout, r.stdout + r.stderr
+
+
+def test_a_killed_recorders_bag_is_rebuilt_by_the_reader_and_by_bag_reindex(tmp_path, launch_node, probe):
+    import os
+    import shutil
+    import signal
+
+    from nav_msgs.msg import Odometry
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.analysis.bagio import read_trace, topic_counts
+    from quadftc_ros.nodes.common import RELIABLE
+
+    nodes, _ = _graph(tmp_path, launch_node, duration=30.0)
+    newest = [0]
+    probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
+    assert probe.spin_until(lambda: newest[0] >= 8, 120)
+    os.killpg(nodes["recorder"].pid, signal.SIGKILL)
+    nodes["recorder"].wait(10)
+    bag = tmp_path / "bag"
+    assert not (bag / "metadata.yaml").exists() and list(bag.glob("*.mcap"))
+    copy = tmp_path / "copy"
+    shutil.copytree(bag, copy)
+    trace, asm = read_trace(bag)  # rebuilt on read
+    assert (bag / "metadata.yaml").is_file() and trace["t"][0] == 0.0 and len(trace) > 1000
+    assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
+    r = _cli("bag", "reindex", str(copy))
+    assert r.returncode == 0 and "rebuilt" in r.stdout, r.stderr
+    assert topic_counts(copy)[0] == topic_counts(bag)[0]
+    assert _cli("bag", "reindex", str(copy)).returncode == 2  # once is enough: it says so
+
+
+def test_trials_started_together_get_their_own_domains_and_do_not_cross_talk(tmp_path):
+    import subprocess
+    import sys
+
+    from quadftc_ros.core.engine import run_offline
+
+    def start(name, *extra):
+        return subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "quadftc_ros.cli",
+                "trial",
+                name,
+                "--engine",
+                "ros",
+                "--json",
+                "--duration",
+                "3",
+                *extra,
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+
+    import yaml
+
+    from quadftc_ros.core.scenario import find_scenario
+
+    data = yaml.safe_load(find_scenario("ch4_rotors_1234_loss50").read_text())
+    data["events"][0]["time"] = 1.0  # all four rotors at 50% from 1 s: a different result
+    data["name"] = "loss_at_1s"
+    (tmp_path / "loss.yaml").write_text(yaml.safe_dump(data))
+    names = (str(tmp_path / "loss.yaml"), "ch4_fault_free")
+    procs = [start(n) for n in names]
+    outs = [p.communicate(timeout=300) for p in procs]
+    for name, p, (out, err) in zip(names, procs, outs):
+        assert p.returncode == 0, err
+        ros = json.loads(out)
+        off, _ = run_offline(load_scenario(name, {"duration": 3.0}))
+        assert ros["final_error"]["z"] == pytest.approx(off["final_error"]["z"], abs=1e-9)
+    assert json.loads(outs[0][0])["settings"]["ros_domain_id"] != json.loads(outs[1][0])["settings"]["ros_domain_id"]
+    # told to share one domain: the trials hear each other, and fail loudly instead of mixing
+    procs = [start(n, "--domain-id", "88") for n in names]
+    outs = [p.communicate(timeout=300) for p in procs]
+    failed = [err for p, (_, err) in zip(procs, outs) if p.returncode != 0]
+    assert failed and all("shares this ROS graph" in err for err in failed), outs
+
+
+def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_node, probe):
+    from std_msgs.msg import Float64MultiArray, String
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.core.faults import FaultSchedule, timeline_to_rows
+    from quadftc_ros.nodes.common import LATCHED
+
+    nodes, _ = _graph(tmp_path, launch_node, duration=6.0)
+    rows = timeline_to_rows(FaultSchedule().timeline)
+    rows[1] = -1.0  # b1 = -1
+    forged = probe.node.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
+    status = probe.node.create_publisher(String, T.TRIAL_STATUS, LATCHED)
+    forged.publish(Float64MultiArray(data=rows))
+    status.publish(String(data=json.dumps({"state": "finished", "step": 3000, "t": 3.0, "t_ns": 3 * 10**9})))
+    assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert "error" in m and ("publishers on" in m["error"] or "ignored" in m["error"]), m
+    plant_log = (tmp_path / "plant.log").read_text()
+    assert "rotor effectiveness 1 must be in [0, 1], got -1.0" in plant_log or "publishers on" in plant_log
+    assert "ZeroDivisionError" not in plant_log and "Traceback" not in plant_log
+
+
+def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_same_reference(
+    tmp_path, launch_node, probe
+):
+    import os
+    import signal
+
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from std_msgs.msg import String
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.nodes.common import LATCHED, RELIABLE
+
+    nodes, pf = _graph(tmp_path, launch_node, duration=4.0, stall_timeout=4.0)
+    states, diags, refs = [], [], []
+    probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
+    probe.node.create_subscription(
+        DiagnosticArray, T.DIAGNOSTICS, lambda m: diags.extend((s.level, s.message) for s in m.status), RELIABLE
+    )
+    probe.node.create_subscription(
+        PoseStamped,
+        T.REFERENCE_ACTIVE,
+        lambda m: refs.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.pose.position.z)),
+        RELIABLE,
+    )
+    assert probe.spin_until(lambda: refs and refs[-1][0] > 1.0, 120)
+    os.killpg(nodes["controller"].pid, signal.SIGKILL)
+    assert probe.spin_until(lambda: states and states[-1]["state"] == "stalled", 30), states
+    assert any(lvl in (b"\x01", 1) for lvl, msg in diags if "no rotor command" in msg), diags
+    assert probe.spin_until(lambda: any(msg.startswith("stalled:") for _, msg in diags), 5)
+    n = len(refs)
+    launch_node("controller", pf)  # a new controller picks up where the plant is
+    assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
+    after = refs[n:]
+    assert after and all(z == pytest.approx(1.0 + 0.1 * t, abs=1e-9) for t, z in after)
+    assert after[0][0] > 1.0  # the ramp did not restart at t = 0
+    assert states[-1]["state"] == "finished"

@@ -301,8 +301,9 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
     end_ns = round(settings.duration * 1e9)
+    shortened = bool(overrides and overrides.get("duration") is not None)  # a shorter run of a file: allowed
     for i, e in enumerate(schedule.events):
-        if e.time_ns > end_ns:
+        if e.time_ns > end_ns and not shortened:
             raise ScenarioError(
                 source, f"events[{i}].time", f"{e.time:g} s is after the end of the trial ({settings.duration:g} s)"
             )

@@ -176,7 +176,14 @@ class LogLimiter:
         if self.suppressed:
             text = f"{text} ({self.suppressed} similar line(s) not logged)"
             self.suppressed = 0
-        getattr(self.logger, level)(printable(text))
+        text = printable(text)
+        # one call site per severity: rclpy refuses a second severity from the same line
+        if level == "error":
+            self.logger.error(text)
+        elif level == "warning":
+            self.logger.warning(text)
+        else:
+            self.logger.info(text)
 
 
 class Diagnostics:

@@ -86,6 +86,7 @@ class ControllerNode(Node):
         self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None
         self._t_origin = None
+        self._time_origin = p["time_origin"]
         self._last_t_ns = None
         self._last_out = None
         self._last_state_wall = None
@@ -174,7 +175,7 @@ class ControllerNode(Node):
             )
             return
         if self._t_origin is None:
-            self._t_origin = t_ns  # the thesis references start at the first state received
+            self._t_origin = t_ns if self._time_origin == "first_state" else 0
         try:
             state = state_from_odometry(msg, self._t_origin)
         except ValueError as exc:

@@ -317,8 +317,9 @@ class PlantNode(Node):
 
     def _diagnostics_tick(self):
         if self.phase in ("waiting", "running", "stalled"):
-            inputs = (T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD, T.FAULT_SCHEDULE)
-            extra = second_sources(self, (T.CLOCK, T.ODOM, T.TRIAL_STATUS, *inputs))
+            # Not the rotor command topic: a killed controller's publisher stays in the DDS graph until
+            # its lease expires (20 s), and a restarted controller must be able to take over.
+            extra = second_sources(self, (T.CLOCK, T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE))
             if extra:
                 self.get_logger().error(f"{'; '.join(extra)}: another trial or a forger shares this ROS graph")
                 self._finish("failed", f"{'; '.join(extra)} (another trial or a forger shares this ROS graph)")

@@ -60,7 +60,9 @@ PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, 
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical
 # path; of the adaptive estimates only the last is needed. Everything is in the bag, which the
 # run folder's figures and `quadftc report` read in full.
-SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.ROTOR_CMD, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
+# (not the rotor commands: a restarted controller takes over while the killed one's publisher
+# lingers in the DDS graph until its lease expires)
+SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES}

@@ -306,6 +306,15 @@ CONTROLLER = [
         choices=("thesis", "position", "topic"),
         read_only=True,
     ),
+    Param(
+        "time_origin",
+        "zero",
+        "t of the references: zero = the state's stamp (sim time from 0, so a restarted controller "
+        "continues the same ramp); first_state = time since the first state this node received "
+        "(for a vehicle whose odometry carries wall-clock stamps)",
+        choices=("zero", "first_state"),
+        read_only=True,
+    ),
     *ros_params(ThesisReference, "reference."),
     Param(
         "reference.waypoints",

@@ -278,3 +278,24 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     assert trace["t"][0] == 0.0
     assert trace["t"][-1] >= 9.99
     assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
+
+
+def test_report_on_a_corrupted_bag_says_it_is_damaged(run, tmp_path):
+    import shutil
+
+    bag = tmp_path / "bag"
+    shutil.copytree(Path(run[2]) / "bag", bag)
+    (mcap,) = bag.glob("*.mcap")
+    data = bytearray(mcap.read_bytes())
+    for i in range(len(data) // 3, len(data) // 3 + 4000):
+        data[i] = 0xFF  # a corrupted chunk
+    mcap.write_bytes(bytes(data))
+    with pytest.raises(BagError, match="damaged|cannot open"):
+        read_trace(bag)
+    cli = subprocess.run(
+        [sys.executable, "-m", "quadftc_ros.cli", "report", str(bag), "--out", str(tmp_path / "rep")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert cli.returncode == 2 and "Traceback" not in cli.stderr and "damaged" in cli.stderr, cli.stderr
