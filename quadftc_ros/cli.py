@@ -170,6 +170,13 @@ def cmd_report(args):
     return 0
 
 
+def cmd_policy(args):
+    from .security import policy_xml
+
+    print(policy_xml(), end="")
+    return 0
+
+
 def cmd_bag(args):
     from .analysis.bagio import reindex
 
@@ -264,6 +271,7 @@ def build_parser():
     rp.add_argument("--out", default="report", help="folder for the overlay figures")
     rp.add_argument("--json", action="store_true", help="print the metrics as one JSON list")
     rp.set_defaults(func=cmd_report)
+    sub.add_parser("policy", help="print the graph's SROS2 access-control policy (XML)").set_defaults(func=cmd_policy)
     bg = sub.add_parser("bag", help="bag tools")
     bgs = bg.add_subparsers(dest="bag_command", required=True)
     ri = bgs.add_parser("reindex", help="rebuild a bag whose metadata.yaml is missing (a recorder that was killed)")

@@ -229,3 +229,40 @@ TOPICS = [
         "node health: stale state, failsafe, refused commands, saturation",
     ),
 ]
+
+
+# Who subscribes to what (the publisher is the table's fourth column). With the table, this is the
+# graph's access-control policy (quadftc_ros/security.py); a test holds both to what the running
+# nodes really create. "recorder" records every topic of the table but the user's inputs' answers.
+SUBSCRIBERS = {
+    CLOCK: ("fault_injector",),
+    ODOM: ("controller", "recorder"),
+    ROTOR_THRUST: ("recorder",),
+    VEHICLE: ("controller", "recorder"),
+    ROTOR_CMD: ("plant", "qball_mapper", "recorder"),
+    CONTROL: ("recorder",),
+    REFERENCE: ("controller",),
+    REFERENCE_ACTIVE: ("recorder",),
+    SATURATION: ("recorder",),
+    LYAPUNOV: ("recorder",),
+    ESTIMATES: ("recorder",),
+    FAULT_COMMAND: ("fault_injector", "recorder"),
+    FAULT_RESULT: ("recorder",),
+    FAULT_SCHEDULE: ("plant", "recorder"),
+    FAULT_APPLIED: ("controller", "recorder"),
+    EFFECTIVENESS: ("recorder",),
+    TRIAL_STATUS: ("recorder",),
+    BATTERY: ("qball_mapper", "recorder"),
+    ROTOR_PWM: ("plant", "recorder"),
+    EQUIVALENT_EFFECTIVENESS: ("recorder",),
+    RECORDER_READY: ("plant",),
+    RECORDER_PROGRESS: ("plant",),
+    DIAGNOSTICS: ("recorder",),
+}
+NODE_NAMES = ("plant", "controller", "fault_injector", "qball_mapper", "recorder")
+
+
+def publishers_of(row):
+    """Node names that publish a TOPICS row's topic ('all nodes', 'plant (input=pwm)', 'user')."""
+    who = row[3].split(" (")[0]
+    return NODE_NAMES if who == "all nodes" else () if who == "user" else (who,)

@@ -39,10 +39,12 @@ def launch_node(tmp_path):
 
     procs, logs = [], []
 
-    def start(node, params_file):
-        log = open(tmp_path / f"{node}.log", "w")
+    def start(node, params_file, namespace=None):
+        log = open(tmp_path / (f"{namespace.strip('/')}_" if namespace else "") + f"{node}.log", "w")
         logs.append(log)
         cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
+        if namespace:
+            cmd += ["-r", f"__ns:={namespace}"]
         p = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
         procs.append(p)
         return p

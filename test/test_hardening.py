@@ -311,3 +311,37 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     assert after and all(z == pytest.approx(1.0 + 0.1 * t, abs=1e-9) for t, z in after)
     assert after[0][0] > 1.0  # the ramp did not restart at t = 0
     assert states[-1]["state"] == "finished"
+
+
+def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_node):
+    """Relative topic names: `-r __ns:=/uavN` moves a whole trial graph; two run side by side in
+    one ROS domain, each its own lockstep loop, bag and metrics, each agreeing with offline."""
+    import yaml
+
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import find_scenario
+
+    data = yaml.safe_load(find_scenario("ch4_rotors_1234_loss50").read_text())
+    data["events"][0]["time"] = 1.0
+    (tmp_path / "loss.yaml").write_text(yaml.safe_dump(data))
+    cases = {"/uav1": str(tmp_path / "loss.yaml"), "/uav2": "ch4_fault_free"}
+    recorders = {}
+    for ns, name in cases.items():
+        sc = load_scenario(name, {"duration": 3.0})
+        d = tmp_path / ns.strip("/")
+        d.mkdir()
+        resolved = write_resolved_scenario(sc, d / "scenario.yaml")
+        params = node_parameters(sc, resolved, d / "bag", d / "metrics.json")
+        pf = write_params_file({f"{ns}/{k}": v for k, v in params.items()}, d / "params.yaml")
+        recorders[ns] = launch_node("recorder", pf, ns)
+        for node in ("fault_injector", "controller", "plant"):
+            launch_node(node, pf, ns)
+    for ns, rec in recorders.items():
+        assert rec.wait(180) == 0, (tmp_path / f"{ns.strip('/')}_recorder.log").read_text()
+    for ns, name in cases.items():
+        ros = json.loads((tmp_path / ns.strip("/") / "metrics.json").read_text())
+        off, _ = run_offline(load_scenario(name, {"duration": 3.0}))
+        assert ros["steps"] == 3000 and ros["final_error"]["z"] == pytest.approx(off["final_error"]["z"], abs=1e-9)
+    z1 = json.loads((tmp_path / "uav1" / "metrics.json").read_text())["final_error"]["z"]
+    z2 = json.loads((tmp_path / "uav2" / "metrics.json").read_text())["final_error"]["z"]
+    assert z1 != pytest.approx(z2, abs=1e-3)  # two different trials, not one heard twice

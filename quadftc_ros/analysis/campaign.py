@@ -63,7 +63,8 @@ OVERLAYS = [
     (
         "ch5_fixed_vs_adaptive",
         "Ch. 5: 80% loss at 5 s, fixed gains 5 & 30 vs adaptive (Fig. 5-8)",
-        [("fixed gains 5 & 30", "ch5_fixed_loss80"), ("adaptive", "ch5_adaptive_loss80")],
+        # the thesis' styles: adaptive solid, fixed gains dotted
+        [("adaptive", "ch5_adaptive_loss80"), ("fixed gains 5 & 30", "ch5_fixed_loss80", "dotted")],
     ),
     (
         "ch5_adaptive_uncertainty",
@@ -206,7 +207,7 @@ def overlay_figures(series, fig_dir):
 
     made = {}
     for stem, title, runs in OVERLAYS:
-        avail = [(label, series[name]) for label, name in runs if name in series]
+        avail = [(label, series[name], *style) for label, name, *style in runs if name in series]
         if len(avail) < 2:
             continue
         faults = (

@@ -8,13 +8,22 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..core.frames import wrap_angle  # noqa: E402
+
 DEG = 180.0 / math.pi
 STYLES = [dict(lw=2.2, ls="-"), dict(lw=1.4, ls="-."), dict(lw=0.9, ls="-"), dict(lw=1.2, ls=":")]
+NAMED_STYLES = {"dotted": dict(lw=1.6, ls=":")}
+
+
+def _style(i, run):
+    """A run is (label, series) or (label, series, style name): a figure that copies one of the
+    thesis' says which line is which the way the thesis does."""
+    return NAMED_STYLES[run[2]] if len(run) > 2 else STYLES[i % len(STYLES)]
 
 
 def _fault_lines(ax, fault_times):
     for i, t in enumerate(fault_times or []):
-        ax.axvline(t, color="tab:red", lw=0.8, ls="--", label="fault onset" if i == 0 else None)
+        ax.axvline(t, color="tab:red", lw=0.8, ls="--", label="fault / uncertainty onset" if i == 0 else None)
 
 
 def _decimate(col, n):
@@ -46,15 +55,16 @@ def series(trace, points=3000):
     out["z_error"] = [r - z for r, z in zip(out["z_ref"], out["z"])]
     for ch in ("roll", "pitch", "yaw"):
         a, r = _decimate(trace[ch], points), _decimate(trace[ch + "_ref"], points)
-        out[ch + "_error_deg"] = [DEG * (rv - av) for av, rv in zip(a, r)]
+        # the short way round, as the metrics take it (an error of 359 deg is one of -1 deg)
+        out[ch + "_error_deg"] = [DEG * wrap_angle(rv - av) for av, rv in zip(a, r)]
     return out
 
 
 def altitude_figure(runs, path, fault_times=None, title=None):
     """runs: [(label, series)]. Altitude with reference, and altitude error."""
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    for i, (label, s) in enumerate(runs):
-        st = STYLES[i % len(STYLES)]
+    for i, (label, s, *_) in enumerate(runs):
+        st = _style(i, runs[i])
         a1.plot(s["t"], s["z"], label=label, **st)
         a2.plot(s["t"], s["z_error"], label=label, **st)
     a1.plot(runs[0][1]["t"], runs[0][1]["z_ref"], color="k", lw=0.8, ls="--", label="reference $z_r$")
@@ -75,8 +85,8 @@ def altitude_figure(runs, path, fault_times=None, title=None):
 def attitude_figure(runs, path, fault_times=None, title=None):
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
     for ax, ch in zip(axes, ("roll", "pitch", "yaw")):
-        for i, (label, s) in enumerate(runs):
-            ax.plot(s["t"], s[ch + "_error_deg"], label=label, **STYLES[i % len(STYLES)])
+        for i, (label, s, *_) in enumerate(runs):
+            ax.plot(s["t"], s[ch + "_error_deg"], label=label, **_style(i, runs[i]))
         _fault_lines(ax, fault_times)
         ax.set_ylabel(f"{ch} error [deg]")
         ax.grid(alpha=0.3)

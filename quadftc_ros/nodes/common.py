@@ -141,15 +141,23 @@ class ParameterTable:
         return SetParametersResult(successful=True)
 
 
+def rel(topic):
+    """A topic name relative to the node's namespace ('/quadftc/odom' -> 'quadftc/odom'), so
+    `--ros-args -r __ns:=/uav1` moves a whole trial graph to /uav1/... and several vehicles share
+    one ROS graph. /diagnostics stays global (the aggregator's topic); the topic table, the bags and
+    the analysis keep the canonical absolute names."""
+    return topic if topic == "/diagnostics" else topic.lstrip("/")
+
+
 def second_sources(node, topics):
     """'N publishers on TOPIC' for each of ``topics`` that has more than one: a second plant,
     controller or schedule source on the same graph (another trial on this ROS domain, or a
     forger). Each of these topics has exactly one publisher in a trial."""
     out = []
     for topic in topics:
-        n = node.count_publishers(topic)
+        n = node.count_publishers(rel(topic))
         if n > 1:
-            out.append(f"{n} publishers on {topic}")
+            out.append(f"{n} publishers on {node.resolve_topic_name(rel(topic))}")
     return out
 
 
@@ -193,6 +201,9 @@ class Diagnostics:
         self.node = node
         self.name = name
         self.pub = node.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        ns = node.get_namespace()
+        # several vehicles share the one /diagnostics topic: their statuses carry the namespace
+        self.status_name = f"quadftc: {name}" if ns == "/" else f"quadftc: {ns.strip('/')}/{name}"
 
     def publish(self, level, message, values=None, stamp_ns=None):
         arr = DiagnosticArray()
@@ -200,9 +211,7 @@ class Diagnostics:
             ns_to_stamp(stamp_ns, arr.header.stamp)
         else:
             arr.header.stamp = self.node.get_clock().now().to_msg()
-        st = DiagnosticStatus(
-            level=LEVELS[level], name=f"quadftc: {self.name}", message=message, hardware_id="quadftc_sim"
-        )
+        st = DiagnosticStatus(level=LEVELS[level], name=self.status_name, message=message, hardware_id="quadftc_sim")
         st.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
         arr.status = [st]
         self.pub.publish(arr)

@@ -21,7 +21,7 @@ from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, rel, spin_nodes, stamp_to_ns
 from .conversions import (
     labelled_array,
     pose_from_reference,
@@ -67,21 +67,21 @@ class ControllerNode(Node):
         self._hold = None  # topic mode: the hold reference used until one arrives
         self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
         self._build_reference(p)
-        self.pub_cmd = self.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
-        self.pub_u = self.create_publisher(WrenchStamped, T.CONTROL, RELIABLE)
-        self.pub_v = self.create_publisher(Float64, T.LYAPUNOV, RELIABLE)
-        self.pub_ref = self.create_publisher(PoseStamped, T.REFERENCE_ACTIVE, RELIABLE)
+        self.pub_cmd = self.create_publisher(JointState, rel(T.ROTOR_CMD), RELIABLE)
+        self.pub_u = self.create_publisher(WrenchStamped, rel(T.CONTROL), RELIABLE)
+        self.pub_v = self.create_publisher(Float64, rel(T.LYAPUNOV), RELIABLE)
+        self.pub_ref = self.create_publisher(PoseStamped, rel(T.REFERENCE_ACTIVE), RELIABLE)
         self.pub_sat = (
-            self.create_publisher(Float64MultiArray, T.SATURATION, RELIABLE) if self.geometry.limited else None
+            self.create_publisher(Float64MultiArray, rel(T.SATURATION), RELIABLE) if self.geometry.limited else None
         )
         self.pub_est = (
-            self.create_publisher(Float64MultiArray, T.ESTIMATES, RELIABLE) if self.kind == "adaptive" else None
+            self.create_publisher(Float64MultiArray, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
         )
         self.diag = Diagnostics(self, "controller")
-        self.create_subscription(Odometry, T.ODOM, self._on_state, RELIABLE)
-        self.create_subscription(PoseStamped, T.REFERENCE, self._on_reference, RELIABLE)
-        self.create_subscription(String, T.VEHICLE, self._on_vehicle, LATCHED)
-        self.create_subscription(Float64MultiArray, T.FAULT_APPLIED, self._on_schedule, LATCHED)
+        self.create_subscription(Odometry, rel(T.ODOM), self._on_state, RELIABLE)
+        self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
+        self.create_subscription(String, rel(T.VEHICLE), self._on_vehicle, LATCHED)
+        self.create_subscription(Float64MultiArray, rel(T.FAULT_APPLIED), self._on_schedule, LATCHED)
         self._timeline = None  # cursor on the fault schedule: its annunciated effectiveness reaches the allocator
         self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None

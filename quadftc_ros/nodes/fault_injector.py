@@ -18,7 +18,17 @@ from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
 from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
 from ..core.textio import TextError, load_yaml, printable
 from .. import topics as T
-from .common import EVERY_COMMAND, LATCHED, RELIABLE, Diagnostics, LogLimiter, ParameterTable, spin_nodes, stamp_to_ns
+from .common import (
+    EVERY_COMMAND,
+    LATCHED,
+    RELIABLE,
+    Diagnostics,
+    LogLimiter,
+    ParameterTable,
+    rel,
+    spin_nodes,
+    stamp_to_ns,
+)
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR
 
@@ -52,13 +62,13 @@ class FaultInjectorNode(Node):
         self.accepted = 0
         self.refused = 0
         self.last_refusal = ""
-        self.pub_schedule = self.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
-        self.pub_eff = self.create_publisher(Float64MultiArray, T.EFFECTIVENESS, LATCHED)
-        self.pub_result = self.create_publisher(String, T.FAULT_RESULT, EVERY_COMMAND)
+        self.pub_schedule = self.create_publisher(Float64MultiArray, rel(T.FAULT_SCHEDULE), LATCHED)
+        self.pub_eff = self.create_publisher(Float64MultiArray, rel(T.EFFECTIVENESS), LATCHED)
+        self.pub_result = self.create_publisher(String, rel(T.FAULT_RESULT), EVERY_COMMAND)
         self.diag = Diagnostics(self, "fault_injector")
         self.log = LogLimiter(self)
-        self.create_subscription(Clock, T.CLOCK, self._on_clock, RELIABLE)
-        self.create_subscription(String, T.FAULT_COMMAND, self._on_command, EVERY_COMMAND)
+        self.create_subscription(Clock, rel(T.CLOCK), self._on_clock, RELIABLE)
+        self.create_subscription(String, rel(T.FAULT_COMMAND), self._on_command, EVERY_COMMAND)
         self.max_events = p["max_events"]
         self._last_accepted = ""
         self._refusals_since = 0

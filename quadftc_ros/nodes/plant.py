@@ -23,7 +23,17 @@ from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, LogLimiter, second_sources, ParameterTable, ns_to_stamp, spin_nodes
+from .common import (
+    LATCHED,
+    RELIABLE,
+    Diagnostics,
+    LogLimiter,
+    ParameterTable,
+    ns_to_stamp,
+    rel,
+    second_sources,
+    spin_nodes,
+)
 from .conversions import (
     battery_message,
     euler_message,
@@ -80,29 +90,31 @@ class PlantNode(Node):
         self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
         self.have_schedule = not p["wait_for_fault_schedule"]
 
-        self.pub_clock = self.create_publisher(Clock, T.CLOCK, RELIABLE)
-        self.pub_odom = self.create_publisher(Odometry, T.ODOM, RELIABLE)
-        self.pub_euler = self.create_publisher(Vector3Stamped, T.EULER, RELIABLE)
-        self.pub_thrust = self.create_publisher(JointState, T.ROTOR_THRUST, RELIABLE)
-        self.pub_status = self.create_publisher(String, T.TRIAL_STATUS, LATCHED)
-        self.pub_vehicle = self.create_publisher(String, T.VEHICLE, LATCHED)
+        self.pub_clock = self.create_publisher(Clock, rel(T.CLOCK), RELIABLE)
+        self.pub_odom = self.create_publisher(Odometry, rel(T.ODOM), RELIABLE)
+        self.pub_euler = self.create_publisher(Vector3Stamped, rel(T.EULER), RELIABLE)
+        self.pub_thrust = self.create_publisher(JointState, rel(T.ROTOR_THRUST), RELIABLE)
+        self.pub_status = self.create_publisher(String, rel(T.TRIAL_STATUS), LATCHED)
+        self.pub_vehicle = self.create_publisher(String, rel(T.VEHICLE), LATCHED)
         self.pub_vehicle.publish(String(data=json.dumps(vehicle.geometry.describe())))
-        self.pub_applied = self.create_publisher(Float64MultiArray, T.FAULT_APPLIED, LATCHED)
+        self.pub_applied = self.create_publisher(Float64MultiArray, rel(T.FAULT_APPLIED), LATCHED)
         self.pub_applied.publish(schedule_message(self.sim.timeline))
         self.diag = Diagnostics(self, "plant")
         self.log = LogLimiter(self)
-        self.pub_battery = self.create_publisher(BatteryState, T.BATTERY, RELIABLE) if self.input == "pwm" else None
-        self.create_subscription(
-            JointState, T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD, self._on_command, RELIABLE
+        self.pub_battery = (
+            self.create_publisher(BatteryState, rel(T.BATTERY), RELIABLE) if self.input == "pwm" else None
         )
-        self.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, self._on_schedule, LATCHED)
+        self.create_subscription(
+            JointState, rel(T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD), self._on_command, RELIABLE
+        )
+        self.create_subscription(Float64MultiArray, rel(T.FAULT_SCHEDULE), self._on_schedule, LATCHED)
         self._recorders_ready = 0
         self._recorder_ns = 0  # newest state stamp the recorder reports having received
         # Read-only, so read once: this check runs every step (get_parameter is not cheap).
         self._window_ns = p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0 else None
         self._held = False
-        self.create_subscription(String, T.RECORDER_READY, self._on_recorder_ready, LATCHED)
-        self.create_subscription(Int64, T.RECORDER_PROGRESS, self._on_recorder_progress, RELIABLE)
+        self.create_subscription(String, rel(T.RECORDER_READY), self._on_recorder_ready, LATCHED)
+        self.create_subscription(Int64, rel(T.RECORDER_PROGRESS), self._on_recorder_progress, RELIABLE)
 
         self.phase = "waiting"
         self._running_wall = None

@@ -15,7 +15,7 @@ from std_msgs.msg import Float64MultiArray
 from ..core.geometry import preset
 from ..qball.motor import MotorParams, pwm_command
 from .. import topics as T
-from .common import RELIABLE, Diagnostics, ParameterTable, spin_nodes, stamp_to_ns
+from .common import RELIABLE, Diagnostics, ParameterTable, rel, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, rotor_message, rotor_values
 from .specs import QBALL_MAPPER, group
 
@@ -36,11 +36,11 @@ class QballMapperNode(Node):
         p = self.table.values()
         self.compensation = p["compensation"]  # kept here: it is read on every command
         self.motor = MotorParams(**group(p, "motor."))
-        self.pub_pwm = self.create_publisher(JointState, T.ROTOR_PWM, RELIABLE)
-        self.pub_eq = self.create_publisher(Float64MultiArray, T.EQUIVALENT_EFFECTIVENESS, RELIABLE)
+        self.pub_pwm = self.create_publisher(JointState, rel(T.ROTOR_PWM), RELIABLE)
+        self.pub_eq = self.create_publisher(Float64MultiArray, rel(T.EQUIVALENT_EFFECTIVENESS), RELIABLE)
         self.diag = Diagnostics(self, "qball_mapper")
-        self.create_subscription(JointState, T.ROTOR_CMD, self._on_command, RELIABLE)
-        self.create_subscription(BatteryState, T.BATTERY, self._on_battery, RELIABLE)
+        self.create_subscription(JointState, rel(T.ROTOR_CMD), self._on_command, RELIABLE)
+        self.create_subscription(BatteryState, rel(T.BATTERY), self._on_battery, RELIABLE)
         self._voltage = {}  # t_ns -> measured voltage
         self._pending = {}  # t_ns -> thrust command waiting for its battery reading
         self._saturated = False

@@ -25,7 +25,7 @@ from ..core.results import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
 from .. import topics as T
-from .common import LATCHED, RECORDING, RELIABLE, Diagnostics, ParameterTable, second_sources, spin_nodes
+from .common import LATCHED, RECORDING, RELIABLE, Diagnostics, ParameterTable, rel, second_sources, spin_nodes
 from .specs import RECORDER
 
 RECORDED = {
@@ -130,7 +130,7 @@ class RecorderNode(Node):
         self._subs = {}
         for topic, cls in RECORDED.items():
             qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
-            self._subs[topic] = self.create_subscription(cls, topic, self._callback(topic, cls), qos, raw=True)
+            self._subs[topic] = self.create_subscription(cls, rel(topic), self._callback(topic, cls), qos, raw=True)
         # Per-step topics this trial must have from its first step. The plant's and controller's
         # publishers see the recorder matched; this is the reader side of the same match.
         self._needed = list(PER_STEP)
@@ -138,8 +138,8 @@ class RecorderNode(Node):
             self._needed.append(T.ESTIMATES)
         if self.scenario is not None and self.scenario.qball is not None:
             self._needed += [T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS]
-        self._pub_ready = self.create_publisher(String, T.RECORDER_READY, LATCHED)
-        self._pub_progress = self.create_publisher(Int64, T.RECORDER_PROGRESS, RELIABLE)
+        self._pub_ready = self.create_publisher(String, rel(T.RECORDER_READY), LATCHED)
+        self._pub_progress = self.create_publisher(Int64, rel(T.RECORDER_PROGRESS), RELIABLE)
         self._progress = Int64()
         self._states = 0
         self.diag = Diagnostics(self, "recorder")

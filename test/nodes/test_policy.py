@@ -1,0 +1,67 @@
+"""The generated access-control policy against what the nodes really create: every topic a node
+publishes or subscribes in any shipped set-up is allowed to it, and every allowance is used."""
+
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from quadftc_ros.core.scenario import load_scenario
+from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
+from quadftc_ros.security import node_permissions, policy_xml
+
+pytestmark = pytest.mark.ros
+ROS_OWN = {"/rosout", "/parameter_events"}
+
+
+def created_topics(scenario_name, tmp_path):
+    import rclpy
+
+    from quadftc_ros.nodes.composed import graph_factories
+
+    sc = load_scenario(scenario_name)
+    resolved = write_resolved_scenario(sc, tmp_path / f"{scenario_name}.yaml")
+    params = node_parameters(sc, resolved, "", "")
+    pf = write_params_file(params, tmp_path / f"{scenario_name}.params.yaml")
+    ctx = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(pf)], context=ctx)
+    out = {}
+    nodes = []
+    try:
+        for factory in graph_factories():
+            node = factory(context=ctx)
+            if node is None:
+                continue
+            nodes.append(node)
+            out[node.get_name()] = (
+                {p.topic_name for p in node.publishers} - ROS_OWN,
+                {s.topic_name for s in node.subscriptions} - ROS_OWN,
+            )
+    finally:
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return out
+
+
+def test_the_policy_allows_exactly_what_the_nodes_use(tmp_path):
+    allowed = node_permissions()
+    used = {n: (set(), set()) for n in allowed}
+    for name in ("ch4_rotor_3_loss50", "ch5_adaptive_loss80", "ch6_battery_low", "flight_quad_x_rotor1_loss50"):
+        for node, (pub, sub) in created_topics(name, tmp_path).items():
+            assert pub <= set(allowed[node][0]), (name, node, pub - set(allowed[node][0]))
+            assert sub <= set(allowed[node][1]), (name, node, sub - set(allowed[node][1]))
+            used[node][0].update(pub)
+            used[node][1].update(sub)
+    for node, (pub, sub) in allowed.items():
+        assert set(pub) == used[node][0], (node, "publish allowed but never used", set(pub) - used[node][0])
+        assert set(sub) == used[node][1], (node, "subscribe allowed but never used", set(sub) - used[node][1])
+
+
+def test_the_policy_is_well_formed_sros2_xml():
+    root = ET.fromstring(policy_xml())
+    assert root.tag == "policy" and root.get("version") == "0.2.0"
+    enclaves = root.findall("./enclaves/enclave")
+    assert [e.get("path") for e in enclaves] == [f"/quadftc/{n}" for n in node_permissions()]
+    plant = root.find("./enclaves/enclave[@path='/quadftc/plant']/profiles/profile")
+    published = [t.text for t in plant.find("topics[@publish='ALLOW']")]
+    assert "quadftc/odom" in published and "quadftc/rotor_cmd" not in published
