@@ -40,7 +40,7 @@ def launch_node(tmp_path):
     procs, logs = [], []
 
     def start(node, params_file, namespace=None):
-        log = open(tmp_path / (f"{namespace.strip('/')}_" if namespace else "") + f"{node}.log", "w")
+        log = open(tmp_path / ((f"{namespace.strip('/')}_" if namespace else "") + f"{node}.log"), "w")
         logs.append(log)
         cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
         if namespace:

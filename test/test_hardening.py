@@ -332,7 +332,7 @@ def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_n
         d.mkdir()
         resolved = write_resolved_scenario(sc, d / "scenario.yaml")
         params = node_parameters(sc, resolved, d / "bag", d / "metrics.json")
-        pf = write_params_file({f"{ns}/{k}": v for k, v in params.items()}, d / "params.yaml")
+        pf = write_params_file({f"{ns.strip('/')}/{k}": v for k, v in params.items()}, d / "params.yaml")
         recorders[ns] = launch_node("recorder", pf, ns)
         for node in ("fault_injector", "controller", "plant"):
             launch_node(node, pf, ns)
@@ -345,3 +345,82 @@ def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_n
     z1 = json.loads((tmp_path / "uav1" / "metrics.json").read_text())["final_error"]["z"]
     z2 = json.loads((tmp_path / "uav2" / "metrics.json").read_text())["final_error"]["z"]
     assert z1 != pytest.approx(z2, abs=1e-3)  # two different trials, not one heard twice
+
+
+def hostile_commands(n, seed=11):
+    """n commands the parser refuses: wrong types, alias bombs, deep nesting, junk, huge strings."""
+    import random
+
+    from quadftc_ros.core.errors import FaultError
+    from quadftc_ros.core.faults import parse_fault_command
+
+    rng = random.Random(seed)
+    bomb = "a: &a [x,x,x,x,x,x,x,x,x]\n" + "".join(
+        f"{c}: &{c} [{','.join(['*' + p] * 9)}]\n" for p, c in zip("abcdefgh", "bcdefghi")
+    )
+    bad_values = [True, "0.5", None, [], {}, 1e308, -1, 0, 7, "\x1b[2J", [[1]]]
+    out = []
+    while len(out) < n:
+        form = rng.randrange(5)
+        if form == 0:
+            key = rng.choice(["effectiveness", "rotors", "time", "mass_scale", "annunciated", "\n[ERROR]"])
+            d = {"type": rng.choice(["rotor_loss", "uncertainty", "Rotor_Loss", 3]), key: rng.choice(bad_values)}
+            text = json.dumps(d)
+        elif form == 1:
+            text = bomb
+        elif form == 2:
+            text = "[" * rng.randrange(40, 3000)
+        elif form == 3:
+            text = "x" * rng.choice([5000, 100_000])
+        else:
+            text = "".join(chr(rng.randrange(1, 0x3000)) for _ in range(rng.randrange(1, 100)))
+        try:
+            parse_fault_command(text, now_ns=0)
+        except FaultError:
+            out.append(text)
+    out[1000:1011] = ["y" * 50_000_000] + ["z" * 1_000_000] * 10  # one 50 MB string, ten of 1 MB
+    return out[:n]
+
+
+def test_ten_thousand_hostile_commands_during_a_lockstep_trial_change_nothing(tmp_path, launch_node, probe):
+    from std_msgs.msg import String
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.graph import run_ros_trial
+    from quadftc_ros.nodes.common import EVERY_COMMAND
+
+    commands = hostile_commands(10_000)
+    nodes, _ = _graph(tmp_path, launch_node, name="ch4_rotor_3_loss50", duration=12.0)
+    answers = []
+    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
+    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
+    assert probe.spin_until(
+        lambda: pub.get_subscription_count() > 0 and probe.node.count_publishers(T.FAULT_RESULT), 60
+    )
+    from rclpy._rclpy_pybind11 import RCLError
+
+    retries = 0
+    for i, text in enumerate(commands):
+        while True:  # keep-all flow control: a publisher far ahead of the injector is held back
+            try:
+                pub.publish(String(data=text))
+                break
+            except RCLError:
+                retries += 1
+                probe.ex.spin_once(timeout_sec=0.05)
+        if i % 200 == 0:
+            probe.ex.spin_once(timeout_sec=0)
+    print(f"publish held back {retries} time(s)")
+    assert probe.spin_until(lambda: len(answers) >= len(commands), 300), f"{len(answers)} answers"
+    assert all(json.loads(a)["accepted"] is False and len(a) < 1000 for a in answers)
+    injector = nodes["fault_injector"]
+    assert injector.poll() is None  # alive
+    peak_kb = int(next(ln for ln in open(f"/proc/{injector.pid}/status") if ln.startswith("VmHWM")).split()[1])
+    print(f"fault_injector peak RSS after 10,000 hostile commands: {peak_kb / 1024:.0f} MB")
+    assert peak_kb < 400 * 1024
+    assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 300)
+    ros = json.loads((tmp_path / "metrics.json").read_text())
+    # the clean run: the same graph (composed, on a domain of its own), no commands
+    clean, _ = run_ros_trial(load_scenario("ch4_rotor_3_loss50", {"duration": 12.0}), composed=True)
+    assert ros["final_error"] == clean["final_error"] and ros["steps"] == clean["steps"]
+    assert ros["rms_error"] == clean["rms_error"] and ros["peak_error_after_fault"] == clean["peak_error_after_fault"]

@@ -43,9 +43,9 @@ def analyse(path):
         "topics": dict(sorted(asm.counts.items())),
         "fault_time": None if fault is None else fault * 1e-9,
     }
-    if status.get("state") not in ("finished", "diverged"):
-        # no final status: interrupted (or still running); a partial trace is not reported as the trial
-        return label, {"interrupted": True, "reason": _interruption(bag), **info}, series(trace)
+    reason = _interruption(bag, status)
+    if reason:  # a partial trace is not reported as if it were the trial
+        return label, {"interrupted": True, "reason": reason, **info}, series(trace)
     m = compute_metrics(
         trace,
         criterion_altitude=crit_alt,
@@ -59,12 +59,21 @@ def analyse(path):
     return label, m, series(trace)
 
 
-def _interruption(bag):
-    """Why the bag has no final status: the run folder's metrics.json says, when it does."""
+def _interruption(bag, status):
+    """Why the trial in the bag did not end, or None: the run folder's metrics.json says so
+    (interrupted: true), or the plant's last status is not a final one. A bag with no status at
+    all (a plain `ros2 bag record` of some other source) is judged as it is."""
     try:
-        return json.loads((bag.parent / "metrics.json").read_text())["reason"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return "no final trial status in the bag"
+        m = json.loads((bag.parent / "metrics.json").read_text())
+        if m.get("interrupted"):
+            return m.get("reason", "interrupted")
+    except (OSError, ValueError, AttributeError):
+        pass
+    if status and status.get("state") == "failed":
+        return f"the trial failed: {status.get('reason', 'no reason given')}"
+    if status and status.get("state") not in ("finished", "diverged"):
+        return f"the bag ends with the trial {status.get('state')!r} (no final status)"
+    return None
 
 
 def report(paths, out="report"):
