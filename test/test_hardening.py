@@ -424,3 +424,9 @@ def test_ten_thousand_hostile_commands_during_a_lockstep_trial_change_nothing(tm
     clean, _ = run_ros_trial(load_scenario("ch4_rotor_3_loss50", {"duration": 12.0}), composed=True)
     assert ros["final_error"] == clean["final_error"] and ros["steps"] == clean["steps"]
     assert ros["rms_error"] == clean["rms_error"] and ros["peak_error_after_fault"] == clean["peak_error_after_fault"]
+
+
+def test_a_trial_over_its_timeout_ends_with_a_message_not_a_traceback(tmp_path):
+    r = _cli("trial", "ch4_fault_free", "--engine", "ros", "--timeout", "1", "--out", str(tmp_path))
+    assert r.returncode == 1, r.stderr
+    assert "did not finish within 1.0 s (--timeout)" in r.stderr and "Traceback" not in r.stderr

@@ -141,6 +141,48 @@ class ParameterTable:
         return SetParametersResult(successful=True)
 
 
+_STEADY = None
+
+
+def steady_timer(node, period, callback):
+    """A timer on the steady clock: watchdogs and status keep running when a node is on
+    use_sim_time and /clock stops (a dead plant is exactly when they are needed)."""
+    global _STEADY
+    from rclpy.clock import Clock, ClockType
+
+    if _STEADY is None:
+        _STEADY = Clock(clock_type=ClockType.STEADY_TIME)
+    return node.create_timer(period, callback, clock=_STEADY)
+
+
+class Waiting:
+    """Says what a node waits for: one INFO line when it starts waiting, a WARN every ``every`` s
+    while it still does, and the reason in its 1 Hz status."""
+
+    def __init__(self, node, every=5.0):
+        self.node = node
+        self.every = every
+        self.what = None
+        self._since = None
+        self._said = None
+
+    def update(self, what):
+        """``what``: text of what is missing, or None when nothing is."""
+        now = time.monotonic()
+        if what is None:
+            if self.what is not None:
+                self.node.get_logger().info(f"no longer waiting (after {now - self._since:.1f} s)")
+            self.what = None
+            return
+        if self.what is None:
+            self._since = self._said = now
+            self.node.get_logger().info(f"waiting for {what}")
+        elif now - self._said >= self.every:
+            self._said = now
+            self.node.get_logger().warning(f"still waiting for {what} ({now - self._since:.0f} s)")
+        self.what = what
+
+
 def rel(topic):
     """A topic name relative to the node's namespace ('/quadftc/odom' -> 'quadftc/odom'), so
     `--ros-args -r __ns:=/uav1` moves a whole trial graph to /uav1/... and several vehicles share
@@ -234,7 +276,8 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
     a node has finished its job (the recorder) or ``timeout`` s; clean up either way.
 
     ``nodes``, if given, collects the nodes built, for a caller that reads them afterwards.
-    Returns the exit code: 0, or 2 when a start-up parameter was refused.
+    Returns the exit code: 0, 2 when a start-up parameter was refused, or a node's own
+    ``exit_code`` (the plant's start timeout: 1).
     """
     rclpy.init(args=args, context=context, domain_id=domain_id)
     nodes = [] if nodes is None else nodes
@@ -251,7 +294,7 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
             nodes.append(node)
             executor.add_node(node)
             if hasattr(node, "on_done"):
-                node.on_done = lambda: stop.set_result(True)
+                node.on_done = lambda: stop.done() or stop.set_result(True)
         # EventsExecutor's spin_until_future_complete never returned here without a timeout.
         while rclpy.ok(context=context) and not stop.done() and (deadline is None or time.monotonic() < deadline):
             executor.spin_until_future_complete(stop, timeout_sec=1.0)
@@ -261,6 +304,7 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:
+        code = max([code] + [getattr(n, "exit_code", 0) for n in nodes])
         for n in nodes:
             closer = getattr(n, "close", None)
             if closer:

@@ -21,7 +21,7 @@ from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, rel, spin_nodes, stamp_to_ns
+from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, Waiting, rel, spin_nodes, stamp_to_ns, steady_timer
 from .conversions import (
     labelled_array,
     pose_from_reference,
@@ -91,10 +91,12 @@ class ControllerNode(Node):
         self._last_out = None
         self._last_state_wall = None
         self._stale = False
+        self.waiting = Waiting(self)
+        self._status_said = 0.0
         self._msgs = {"u": WrenchStamped(), "ref": PoseStamped(), "v": Float64()}  # reused every step
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
-        self.create_timer(0.2, self._watch)
+        steady_timer(self, 0.2, self._watch)
 
     def _build_reference(self, p):
         if self.reference_mode == "position":
@@ -226,11 +228,32 @@ class ControllerNode(Node):
         if not all(math.isfinite(u) for u in out.u):
             self.diag.publish("error", "control is not finite", stamp_ns=t_ns)
 
+    def _waiting_for(self):
+        if self._last_state_wall is None:
+            return f"a state on {T.ODOM} (the plant)"
+        if self._wait_schedule and self._timeline is None:
+            return f"the fault schedule on {T.FAULT_APPLIED} (the plant)"
+        if not self._ready():
+            return f"{self._min_recorders} recorder(s) on every output (min_recorders)"
+        return None
+
     def _watch(self):
         now = time.monotonic()
         if self._mismatch and now - self._mismatch_said >= 1.0:  # an error that lasts is repeated at 1 Hz
             self._mismatch_said = now
             self.diag.publish("error", self._mismatch)
+        waiting = self._waiting_for()
+        self.waiting.update(waiting)
+        if now - self._status_said >= 1.0 and not self._mismatch:  # the 1 Hz status
+            self._status_said = now
+            if waiting:
+                self.diag.publish("ok", f"waiting for {waiting}")
+            elif self._stale:
+                self.diag.publish(
+                    "stale", f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
+                )
+            else:
+                self.diag.publish("ok", f"running, reference {self.reference_mode}", {"step_stamp_ns": self._last_t_ns})
         if self._last_state_wall is None:
             return
         stale = time.monotonic() - self._last_state_wall > self.get_parameter("state_timeout").value

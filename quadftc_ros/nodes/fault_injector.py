@@ -19,6 +19,7 @@ from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
 from ..core.textio import TextError, load_yaml, printable
 from .. import topics as T
 from .common import (
+    steady_timer,
     EVERY_COMMAND,
     LATCHED,
     RELIABLE,
@@ -77,9 +78,9 @@ class FaultInjectorNode(Node):
         self.pub_schedule.publish(schedule_message(self.schedule.timeline))
         self._batched = p["publish_period"] > 0
         if self._batched:
-            self.create_timer(p["publish_period"], self._publish_schedule)
+            steady_timer(self, p["publish_period"], self._publish_schedule)
         self._publish_effectiveness()
-        self.create_timer(p["diagnostics_period"], self._diagnostics_tick)
+        steady_timer(self, p["diagnostics_period"], self._diagnostics_tick)
         self.get_logger().info(f"{len(self.schedule.events)} scheduled event(s)")
 
     def _publish_schedule(self, force=False):

@@ -24,10 +24,12 @@ from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from .. import topics as T
 from .common import (
+    steady_timer,
     LATCHED,
     RELIABLE,
     Diagnostics,
     LogLimiter,
+    Waiting,
     ParameterTable,
     ns_to_stamp,
     rel,
@@ -61,6 +63,10 @@ def _check(values):
 class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__("plant", **kwargs)
+        if self.get_parameter("use_sim_time").value:
+            raise ValueError(
+                "parameter use_sim_time: the plant is the clock (it publishes /clock); it cannot run on sim time"
+            )
         self.table = ParameterTable(self, PLANT, extra_check=_check)
         p = self.table.values()
         self.model = p["model"]
@@ -117,6 +123,9 @@ class PlantNode(Node):
         self.create_subscription(Int64, rel(T.RECORDER_PROGRESS), self._on_recorder_progress, RELIABLE)
 
         self.phase = "waiting"
+        self.waiting = Waiting(self)
+        self.exit_code = 0
+        self.on_done = None  # set by spin_nodes: ends the process (start timeout)
         self._running_wall = None
         self.done = False
         self._last_progress = time.monotonic()
@@ -136,10 +145,10 @@ class PlantNode(Node):
         self._battery_msg = BatteryState()
         self._status("waiting")
         if self.mode == "lockstep":
-            self.create_timer(0.05, self._lockstep_watch)
+            steady_timer(self, 0.05, self._lockstep_watch)
         else:
-            self.create_timer(dt_ns * 1e-9, self._realtime_tick)
-        self.create_timer(1.0, self._diagnostics_tick)
+            steady_timer(self, dt_ns * 1e-9, self._realtime_tick)
+        steady_timer(self, 1.0, self._diagnostics_tick)
 
     # -- publishing -------------------------------------------------------------------------
     def _status(self, phase, reason=None):
@@ -267,12 +276,20 @@ class PlantNode(Node):
                 and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec)
             )
             if ready:
+                self.waiting.update(None)
                 self._status("running")
+                self.log("info", f"trial running ({self.steps or 'no limit'} steps, lockstep)")
                 self._publish_state()
                 self._last_progress = now
             elif now - self._started_wall > self.get_parameter("start_timeout").value:
-                what = "no state subscriber" if self.pub_odom.get_subscription_count() == 0 else "no fault schedule"
-                self._finish("failed", f"start timeout: {what}")
+                what = self._missing(rec)
+                self.get_logger().error(f"start timeout: still waiting for {what}")
+                self._finish("failed", f"start timeout: waiting for {what}")
+                self.exit_code = 1
+                if self.on_done is not None:
+                    self.on_done()  # a node that cannot start ends, non-zero
+            else:
+                self.waiting.update(self._missing(rec))
         elif self.phase in ("running", "stalled") and not self._held:
             silent = now - self._last_progress
             if (
@@ -282,6 +299,17 @@ class PlantNode(Node):
                 self._publish_state()  # a command went missing (or the controller restarted): ask again
                 self._last_resend = now
             self._watch_stall(silent)
+
+    def _missing(self, rec):
+        """What a waiting lockstep plant still needs, in words."""
+        out = []
+        if self.pub_odom.get_subscription_count() < 1 + rec:
+            out.append(f"a controller on {T.ODOM}")
+        if not self.have_schedule:
+            out.append(f"the fault schedule on {T.FAULT_SCHEDULE} (fault_injector)")
+        if self._recorders_ready < rec:
+            out.append(f"{rec} recorder(s) ready (min_recorders)")
+        return ", ".join(out) or "subscribers on every output"
 
     def _watch_stall(self, silent):
         """A controller that went silent: WARN at half the stall timeout, then trial_status
@@ -336,9 +364,12 @@ class PlantNode(Node):
                 self.get_logger().error(f"{'; '.join(extra)}: another trial or a forger shares this ROS graph")
                 self._finish("failed", f"{'; '.join(extra)} (another trial or a forger shares this ROS graph)")
         level = "warn" if self._failsafe_active else "ok"
+        reason = f"; waiting for {self.waiting.what}" if self.phase == "waiting" and self.waiting.what else ""
+        if self._failsafe_active:
+            reason += f"; failsafe '{self.get_parameter('failsafe').value}': rotor commands stale"
         self.diag.publish(
             level,
-            f"{self.phase}, mode {self.mode}",
+            f"{self.phase}, mode {self.mode}{reason}",
             {
                 "step": self.sim.step_index,
                 "sim_time": self.sim.t_ns * 1e-9,

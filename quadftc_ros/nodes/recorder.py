@@ -25,7 +25,18 @@ from ..core.results import trial_result
 from ..core.scenario import load_scenario
 from ..jsonutil import dumps
 from .. import topics as T
-from .common import LATCHED, RECORDING, RELIABLE, Diagnostics, ParameterTable, rel, second_sources, spin_nodes
+from .common import (
+    Waiting,
+    LATCHED,
+    RECORDING,
+    RELIABLE,
+    Diagnostics,
+    ParameterTable,
+    rel,
+    second_sources,
+    spin_nodes,
+    steady_timer,
+)
 from .specs import RECORDER
 
 RECORDED = {
@@ -143,9 +154,11 @@ class RecorderNode(Node):
         self._progress = Int64()
         self._states = 0
         self.diag = Diagnostics(self, "recorder")
+        self.waiting = Waiting(self)
         self._next_source_check = 0.0
+        steady_timer(self, 1.0, self._status_tick)
         self._announced = False
-        self.create_timer(0.05, self._check_done)
+        steady_timer(self, 0.05, self._check_done)
 
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
@@ -216,6 +229,18 @@ class RecorderNode(Node):
             self.diag.publish("error", problem)
             return problem
         return None
+
+    def _status_tick(self):
+        """The 1 Hz status: what it waits for, or how far the recording has got."""
+        missing = [t for t in self._needed if self._subs[t].get_publisher_count() == 0]
+        self.waiting.update(f"publishers on {', '.join(missing)}" if missing and not self._announced else None)
+        values = {"messages": sum(self._count.values()), "newest_state_ns": self._last_sim_ns}
+        if self._final is not None:
+            self.diag.publish("ok", f"trial {self._final.get('state')}: closing the bag", values)
+        elif missing and not self._announced:
+            self.diag.publish("ok", f"waiting for publishers on {', '.join(missing)}", values)
+        else:
+            self.diag.publish("ok", "recording", values)
 
     def _check_done(self):
         if self._final is None and not self.done and time.monotonic() >= self._next_source_check:
