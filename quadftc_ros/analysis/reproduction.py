@@ -173,11 +173,13 @@ def _full_battery(results):
     if not st:
         return ""
     final = 0.4 * (1 - st["steady_state_error_pct"] / 100) if st.get("steady_state_error_pct") is not None else None
-    if st.get("peak") is not None and st["peak"] > 0.4:
-        return f"The full battery overshoots (peak {fmt(st['peak'])} m), as in the thesis."
+    if final is None or st.get("peak") is None:
+        return ""
     return (
-        f"The full battery does not overshoot here: it settles at {fmt(final)} m "
-        f"(steady-state error {fmt(st['steady_state_error_pct'])}%), where the thesis reports overshoot."
+        f"The full battery climbs to {fmt(st['peak'])} m and settles at {fmt(final)} m (steady-state error "
+        f"{fmt(st['steady_state_error_pct'])}%): mostly an offset above the 0.4 m reference, with "
+        f"{fmt(st['peak'] - final)} m of transient over its own final value; the thesis describes a larger "
+        "overshoot and a long settling instead."
     )
 
 
@@ -245,11 +247,11 @@ def render(results, printed, steps, figs, engine, series=None):
     for g, ka, kb in (("1_3", 1, 3), ("5_30", 5, 30)):
         for p, s in ((50, 0.5), (80, 0.2)):
             th_z, heavy = _thesis(f"ch3_gains_{g}_uncertainty{p}")["z"], e_ss(s, ka, kb)
-            devs.append(100 * abs(th_z - heavy) / abs(heavy))
+            devs.append(100 * abs(th_z - heavy) / abs(th_z))
     close = sum(d <= 3.0 for d in devs)
     w(
-        f"  So the thesis' sign, and {close} of its four magnitudes within 3% (they differ by "
-        f"{', '.join(f'{d:.1f}%' for d in devs)} from the heavier-plant values), match a plant whose thrust "
+        f"  So the thesis' sign, and {close} of its four magnitudes within 3% (the heavier-plant values differ "
+        f"from the thesis' by {', '.join(f'{d:.1f}%' for d in devs)}), match a plant whose thrust "
         "per unit command is s times nominal — the opposite of the stated m' = s m. Eq. 3-14 as printed "
         "leaves the altitude untouched (last column), so neither reading of the text reproduces the table. "
         "The 80% case with ka = 5, kb = 30 (1.5369 m) matches no reading we found."
