@@ -250,6 +250,8 @@ class PlantNode(Node):
         return self.sim.t_ns - self._recorder_ns > self._window_ns
 
     def _on_recorder_progress(self, msg):
+        if not 0 <= msg.data <= self.sim.t_ns:
+            return  # a progress report from the future (or negative) is not one a recorder can make
         self._recorder_ns = msg.data
         if self._held and not self._ahead_of_recorder():
             self._held = False

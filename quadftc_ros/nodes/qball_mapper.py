@@ -8,6 +8,7 @@ give at the measured voltage over the thrust commanded): the thesis' view of bat
 partial actuator loss, read off directly.
 """
 
+import math
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray
@@ -27,6 +28,9 @@ def _check(p):
     if p["motor.pwm_min"] >= p["motor.pwm_max"]:
         return "motor.pwm_min must be below motor.pwm_max"
     return None
+
+
+VOLTAGE_MAX = 30.0  # V: far above any Qball pack, below anything absurd
 
 
 class QballMapperNode(Node):
@@ -54,6 +58,12 @@ class QballMapperNode(Node):
 
     def _on_battery(self, msg):
         t = stamp_to_ns(msg.header.stamp)
+        if not (math.isfinite(msg.voltage) and 0.0 < msg.voltage <= VOLTAGE_MAX):
+            # a reading no 3-cell pack gives (NaN, negative, a forger's): refused, not mapped with
+            reason = f"ignored battery reading: voltage must be in (0, {VOLTAGE_MAX}] V, got {msg.voltage!r}"
+            self.get_logger().warning(reason)
+            self.diag.publish("error", reason, stamp_ns=t)
+            return
         self._voltage[t] = msg.voltage
         if len(self._voltage) > KEEP:
             for old in sorted(self._voltage)[:-KEEP]:

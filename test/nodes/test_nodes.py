@@ -373,3 +373,19 @@ def test_mapper_compensation_can_be_switched_while_running(context):
         assert res.successful and node.compensation is True
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("voltage", [float("nan"), -11.0, 0.0, 1e6])
+def test_mapper_refuses_a_battery_reading_no_pack_gives(context, voltage):
+    from sensor_msgs.msg import BatteryState
+
+    from quadftc_ros.nodes.qball_mapper import QballMapperNode
+
+    node = QballMapperNode(context=context)
+    try:
+        node._on_battery(BatteryState(voltage=voltage))
+        assert node._voltage == {}  # not used to map a command
+        node._on_battery(BatteryState(voltage=11.1))
+        assert list(node._voltage.values()) == [pytest.approx(11.1)]
+    finally:
+        node.destroy_node()
