@@ -44,6 +44,9 @@ def final_errors_text(m, units=True):
 
 def summary_line(result):
     status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
+    partial = (result.get("ran") or {}).get("partial")
+    if partial:
+        status += f", PARTIAL RECORDING (steps 0..{partial['steps_missing'] - 1} missing)"
     return (
         f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
         f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s"

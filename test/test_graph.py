@@ -165,11 +165,26 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     assert probe.spin_until(lambda: len(results) >= 2, 10)
     assert results[0]["accepted"] is True
     assert results[1]["accepted"] is False and "1..4" in results[1]["reason"]
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
     launch_node("plant", params_file)
+    client = AsyncParameterClient(probe.node, "/controller")
+    assert client.wait_for_services(30)
+    done = client.set_parameters([Parameter("state_timeout", value=2.5)])
+    assert probe.spin_until(done.done, 30) and done.result().results[0].successful
     assert probe.spin_until(lambda: recorder.poll() is not None, 120)
     assert recorder.returncode == 0
     assert probe.spin_until(lambda: eff[-1] == [0.5] * 4, 5)
     metrics = json.loads((tmp_path / "metrics.json").read_text())
+    # what ran, beside the scenario's settings (no events there): the command at its applied step,
+    # the live parameter change, the sim time run
+    ran = metrics["ran"]
+    assert metrics["settings"]["events"] == [] and ran["duration"] == 5.0 and ran["partial"] is None
+    assert [(e["t"], e["rotor_effectiveness"]) for e in ran["fault_timeline"]] == [(0.0, [1.0] * 4), (2.0, [0.5] * 4)]
+    assert {"node": "/controller", "name": "state_timeout", "value": 2.5} in [
+        {k: c[k] for k in ("node", "name", "value")} for c in ran["parameter_changes"]
+    ]
     assert metrics["diverged"] is False and metrics["steps"] == 5000
     # All four rotors at 50% from 2 s: e_ss = g (1/b - 1) / (1 + ka kb) with ka=5, kb=30.
     assert metrics["final_error"]["z"] == pytest.approx(9.81 / 151, rel=0.01)
@@ -235,3 +250,30 @@ def test_a_diverging_trial_stops_at_the_same_step_in_both_engines():
     assert ros["divergence_reason"] == offline["divergence_reason"] == "attitude beyond 90 deg"
     assert ros["final_time"] == offline["final_time"]
     assert_agree(ros, offline)
+
+
+def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, launch_node, probe):
+    from nav_msgs.msg import Odometry
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.graph import node_parameters, write_resolved_scenario
+    from quadftc_ros.nodes.common import RELIABLE
+
+    sc = load_scenario("ch4_fault_free", {"duration": 6.0})
+    resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
+    params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
+    for node in ("plant", "controller"):
+        params[node]["min_recorders"] = 0  # started by hand without it: nothing waits for the recorder
+    pf = write_params_file(params, tmp_path / "params.yaml")
+    newest = [0]
+    probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
+    for node in ("fault_injector", "controller", "plant"):
+        launch_node(node, pf)
+    assert probe.spin_until(lambda: newest[0] >= 1, 60)
+    recorder = launch_node("recorder", pf)
+    assert probe.spin_until(lambda: recorder.poll() is not None, 120) and recorder.returncode == 0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    partial = m["ran"]["partial"]
+    assert partial is not None and partial["steps_missing"] >= 1000, m["ran"]
+    assert "joined after the trial started" in partial["reason"]
+    assert m["ran"]["steps"] == 6000 - partial["first_step_recorded"]

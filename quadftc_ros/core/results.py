@@ -5,7 +5,7 @@ from .metrics import compute_metrics
 
 
 def settings_of(scenario, engine):
-    """The settings a trial ran with, for its JSON."""
+    """The scenario's settings (as written; what changed while running is under ``ran``)."""
     g = scenario.gains
     gains = {k: list(v) if isinstance(v, tuple) else v for k, v in vars(g).items()}
     geo = scenario.vehicle.geometry
@@ -31,9 +31,35 @@ def settings_of(scenario, engine):
     }
 
 
-def trial_result(scenario, trace, engine, divergence, wall_time, fault_ns=None):
+def ran_of(trace, timeline, parameter_changes=(), partial=None):
+    """What actually ran, beside the scenario's settings: the sim time and steps run, the fault
+    timeline as applied (run-time commands included, at the step each took effect), parameter
+    changes made while running, and, for a recording that missed the start, what it missed."""
+    return {
+        "duration": trace["t"][-1] if len(trace) else 0.0,
+        "steps": max(0, len(trace) - 1),
+        "fault_timeline": [
+            {
+                "t": t_ns / 1e9,
+                "rotor_effectiveness": list(s.rotor_effectiveness),
+                "channel_effectiveness": list(s.channel_effectiveness),
+                "mass_scale": s.mass_scale,
+                "inertia_scale": s.inertia_scale,
+                "annunciated_effectiveness": list(s.known_effectiveness),
+            }
+            for t_ns, s in timeline
+        ],
+        "parameter_changes": list(parameter_changes),
+        "partial": partial,
+    }
+
+
+def trial_result(
+    scenario, trace, engine, divergence, wall_time, fault_ns=None, timeline=None, parameter_changes=(), partial=None
+):
     """The trial JSON. ``divergence``: a DivergenceError or None; ``fault_ns``: first fault actually
-    applied (default: the scenario's)."""
+    applied (default: the scenario's); ``timeline``: the fault timeline as applied (default: the
+    scenario's)."""
     fault = scenario.schedule.first_fault_ns if fault_ns is None else fault_ns
     m = compute_metrics(
         trace,
@@ -55,4 +81,7 @@ def trial_result(scenario, trace, engine, divergence, wall_time, fault_ns=None):
     )
     result["wall_time"] = wall_time
     result["settings"] = settings_of(scenario, engine)
+    result["ran"] = ran_of(
+        trace, scenario.schedule.timeline if timeline is None else timeline, parameter_changes, partial
+    )
     return result

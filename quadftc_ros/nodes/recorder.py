@@ -13,7 +13,9 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.qos import qos_profile_parameter_events as PARAMETER_EVENTS
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64, Float64MultiArray, Int64, String
@@ -155,6 +157,9 @@ class RecorderNode(Node):
         self._states = 0
         self.diag = Diagnostics(self, "recorder")
         self.waiting = Waiting(self)
+        self._first_state_ns = None
+        self._parameter_changes = []
+        self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, PARAMETER_EVENTS)
         self._next_source_check = 0.0
         steady_timer(self, 1.0, self._status_tick)
         self._announced = False
@@ -173,6 +178,8 @@ class RecorderNode(Node):
                 stamp = _peek_stamp(data)
                 self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             if stamped:
+                if self._first_state_ns is None:
+                    self._first_state_ns = stamp
                 self._last_sim_ns = stamp
                 self._states += 1
                 if self._states % PROGRESS_EVERY == 0:  # tell a lockstep plant how far we are
@@ -291,6 +298,9 @@ class RecorderNode(Node):
                     divergence,
                     time.perf_counter() - self._t0,
                     self.assembler.first_fault_ns,
+                    timeline=self.assembler.timeline,
+                    parameter_changes=self._parameter_changes,
+                    partial=self._partial(),
                 )
                 self.result["loop_wall_time"] = st.get("wall_running")
         elif st.get("state") == "failed":
@@ -301,6 +311,34 @@ class RecorderNode(Node):
         self.done = True
         if self.on_done is not None:
             self.on_done()
+
+    def _partial(self):
+        """None for a complete recording; else what a recorder that joined late missed."""
+        if not self._first_state_ns:
+            return None
+        dt = round(1e9 / self.scenario.control_rate)
+        missing = self._first_state_ns // dt
+        text = (
+            f"the recording starts at step {missing} (t = {self._first_state_ns / 1e9:.3f} s): the recorder "
+            "joined after the trial started; start it first and give the plant min_recorders:=1"
+        )
+        self.get_logger().warning(text)
+        self.diag.publish("warn", text)
+        return {"first_step_recorded": missing, "steps_missing": missing, "reason": text}
+
+    def _on_parameter_event(self, msg):
+        """Parameter changes made while the trial runs (gains set live, say), for the metrics."""
+        from rclpy.parameter import parameter_value_to_python
+
+        for p in msg.changed_parameters:
+            self._parameter_changes.append(
+                {
+                    "node": msg.node,
+                    "name": p.name,
+                    "value": parameter_value_to_python(p.value),
+                    "sim_time": self._last_sim_ns / 1e9,
+                }
+            )
 
     def close(self):
         if self.bag is not None:
