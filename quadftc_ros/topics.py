@@ -112,19 +112,21 @@ TOPICS = [
     ),
     (
         LYAPUNOV,
-        "std_msgs/msg/Float64",
+        "sensor_msgs/msg/JointState",
         "reliable",
         "controller",
         "per state message",
-        "value of the controller's Lyapunov function (tracking part for the adaptive law)",
+        "name ['V'], position = the controller's Lyapunov function (tracking part for the adaptive law), "
+        "stamped with the control step",
     ),
     (
         ESTIMATES,
-        "std_msgs/msg/Float64MultiArray",
+        "sensor_msgs/msg/JointState",
         "reliable",
         "controller (adaptive)",
         "per state message",
-        "alpha_hat for z, roll, pitch, yaw (estimates of 1/b*), dimensionless",
+        "names alpha_hat_z, _roll, _pitch, _yaw; position = the estimates of 1/b*, dimensionless, stamped "
+        "with the control step",
     ),
     (
         FAULT_COMMAND,

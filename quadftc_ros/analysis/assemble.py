@@ -71,7 +71,11 @@ class TraceAssembler:
         elif topic == T.ROTOR_THRUST:
             self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)
             self.n_rotors = self.n_rotors or len(msg.effort)
-        elif topic == T.LYAPUNOV and self._last_control_ns is not None:
+        elif topic == T.LYAPUNOV and hasattr(msg, "header"):  # stamped: its own step
+            self._row(_ns(msg.header.stamp))["v"] = msg.position[0]
+        elif topic == T.ESTIMATES and hasattr(msg, "header"):
+            self._row(_ns(msg.header.stamp))["est"] = tuple(msg.position)
+        elif topic == T.LYAPUNOV and self._last_control_ns is not None:  # bags of earlier versions
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
             self._row(self._last_control_ns)["est"] = tuple(msg.data)

@@ -15,10 +15,10 @@ REQUIRED = {
     T.CONTROL: "geometry_msgs/msg/WrenchStamped",
     T.REFERENCE_ACTIVE: "geometry_msgs/msg/PoseStamped",
     T.ROTOR_THRUST: "sensor_msgs/msg/JointState",
-    T.LYAPUNOV: "std_msgs/msg/Float64",
+    T.LYAPUNOV: "sensor_msgs/msg/JointState",
 }
 OPTIONAL = {
-    T.ESTIMATES: "std_msgs/msg/Float64MultiArray",
+    T.ESTIMATES: "sensor_msgs/msg/JointState",
     T.SATURATION: "std_msgs/msg/Float64MultiArray",
     T.FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",
     T.FAULT_APPLIED: "std_msgs/msg/Float64MultiArray",
@@ -27,6 +27,10 @@ OPTIONAL = {
     T.ROTOR_PWM: "sensor_msgs/msg/JointState",
     T.EQUIVALENT_EFFECTIVENESS: "std_msgs/msg/Float64MultiArray",
 }
+
+
+# Types these topics had in bags of earlier versions (headerless; aligned by arrival), still read.
+EARLIER = {T.LYAPUNOV: "std_msgs/msg/Float64", T.ESTIMATES: "std_msgs/msg/Float64MultiArray"}
 
 
 class BagError(QuadFTCError):
@@ -150,7 +154,7 @@ def read_trace(path):
         wrong = [
             f"{t} is {types[t]}, expected {ty}"
             for t, ty in {**REQUIRED, **OPTIONAL}.items()
-            if t in types and types[t] != ty
+            if t in types and types[t] != ty and types[t] != EARLIER.get(t)
         ]
         if wrong:
             raise BagError(f"{bag}: wrong message type: {'; '.join(wrong)}")

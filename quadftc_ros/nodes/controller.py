@@ -13,7 +13,7 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, String
 
 from ..core.controllers import build_controller
 from ..core.controllers.position import PositionController, PositionGains
@@ -23,7 +23,9 @@ from ..core.references import Reference, ThesisReference
 from .. import topics as T
 from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, Waiting, rel, spin_nodes, stamp_to_ns, steady_timer
 from .conversions import (
-    labelled_array,
+    ESTIMATE_NAMES,
+    LYAPUNOV_NAMES,
+    stamped_values,
     pose_from_reference,
     reference_from_pose,
     saturation_message,
@@ -69,13 +71,13 @@ class ControllerNode(Node):
         self._build_reference(p)
         self.pub_cmd = self.create_publisher(JointState, rel(T.ROTOR_CMD), RELIABLE)
         self.pub_u = self.create_publisher(WrenchStamped, rel(T.CONTROL), RELIABLE)
-        self.pub_v = self.create_publisher(Float64, rel(T.LYAPUNOV), RELIABLE)
+        self.pub_v = self.create_publisher(JointState, rel(T.LYAPUNOV), RELIABLE)
         self.pub_ref = self.create_publisher(PoseStamped, rel(T.REFERENCE_ACTIVE), RELIABLE)
         self.pub_sat = (
             self.create_publisher(Float64MultiArray, rel(T.SATURATION), RELIABLE) if self.geometry.limited else None
         )
         self.pub_est = (
-            self.create_publisher(Float64MultiArray, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
+            self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
         )
         self.diag = Diagnostics(self, "controller")
         self.create_subscription(Odometry, rel(T.ODOM), self._on_state, RELIABLE)
@@ -93,7 +95,7 @@ class ControllerNode(Node):
         self._stale = False
         self.waiting = Waiting(self)
         self._status_said = 0.0
-        self._msgs = {"u": WrenchStamped(), "ref": PoseStamped(), "v": Float64()}  # reused every step
+        self._msgs = {"u": WrenchStamped(), "ref": PoseStamped()}  # reused every step
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
         steady_timer(self, 0.2, self._watch)
@@ -221,10 +223,11 @@ class ControllerNode(Node):
         if self.pub_sat is not None:
             m["sat"] = saturation_message(t_ns, alloc, m.get("sat"))
             self.pub_sat.publish(m["sat"])
-        m["v"].data = out.lyapunov
+        m["v"] = stamped_values(t_ns, (out.lyapunov,), LYAPUNOV_NAMES, m.get("v"))
         self.pub_v.publish(m["v"])
         if self.pub_est is not None:
-            self.pub_est.publish(labelled_array(out.estimates, "alpha_hat z,roll,pitch,yaw"))
+            m["est"] = stamped_values(t_ns, out.estimates, ESTIMATE_NAMES, m.get("est"))
+            self.pub_est.publish(m["est"])
         if not all(math.isfinite(u) for u in out.u):
             self.diag.publish("error", "control is not finite", stamp_ns=t_ns)
 

@@ -57,6 +57,21 @@ def rotor_message(t_ns, thrust, names, msg=None):
     return msg
 
 
+def stamped_values(t_ns, values, names, msg=None):
+    """A stamped, named vector (JointState positions): the Lyapunov value and the adaptive
+    estimates carry the control step's stamp, so a bag's rows align by stamp, not by arrival."""
+    if msg is None:
+        msg = JointState()
+        msg.name = list(names)
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.position = [float(v) for v in values]
+    return msg
+
+
+LYAPUNOV_NAMES = ("V",)
+ESTIMATE_NAMES = ("alpha_hat_z", "alpha_hat_roll", "alpha_hat_pitch", "alpha_hat_yaw")
+
+
 def rotor_values(msg, names):
     """Thrust values (N) of a rotor JointState for rotors ``names``; ValueError when malformed."""
     if len(msg.effort) != len(names):

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_parameter_events as PARAMETER_EVENTS
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import BatteryState, JointState
-from std_msgs.msg import Float64, Float64MultiArray, Int64, String
+from std_msgs.msg import Float64MultiArray, Int64, String
 
 from ..analysis.assemble import TraceAssembler
 from ..analysis.bagio import offered_qos
@@ -48,8 +48,8 @@ RECORDED = {
     T.VEHICLE: String,
     T.CONTROL: WrenchStamped,
     T.REFERENCE_ACTIVE: PoseStamped,
-    T.LYAPUNOV: Float64,
-    T.ESTIMATES: Float64MultiArray,
+    T.LYAPUNOV: JointState,
+    T.ESTIMATES: JointState,
     T.SATURATION: Float64MultiArray,
     T.FAULT_COMMAND: String,
     T.FAULT_RESULT: String,
@@ -66,8 +66,18 @@ LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_ST
 PROGRESS_EVERY = 100  # states between two progress reports
 # Per-step topics with a header (their newest stamp shows how far each has arrived) and the
 # headerless ones, each published right after a stamped partner (so their counts catch up).
-HEADERED = {T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.BATTERY, T.ROTOR_PWM}
-PARTNER = {T.LYAPUNOV: T.CONTROL, T.ESTIMATES: T.CONTROL, T.EQUIVALENT_EFFECTIVENESS: T.ROTOR_PWM}
+HEADERED = {
+    T.ODOM,
+    T.ROTOR_THRUST,
+    T.ROTOR_CMD,
+    T.CONTROL,
+    T.REFERENCE_ACTIVE,
+    T.LYAPUNOV,
+    T.ESTIMATES,
+    T.BATTERY,
+    T.ROTOR_PWM,
+}
+PARTNER = {T.EQUIVALENT_EFFECTIVENESS: T.ROTOR_PWM}
 PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV)
 # The metrics are computed from these. Status and schedule are decoded as they come; state and
 # reference are kept serialized and decoded after the trial, off the lockstep loop's critical

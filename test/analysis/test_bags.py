@@ -299,3 +299,21 @@ def test_report_on_a_corrupted_bag_says_it_is_damaged(run, tmp_path):
         timeout=60,
     )
     assert cli.returncode == 2 and "Traceback" not in cli.stderr and "damaged" in cli.stderr, cli.stderr
+
+
+def test_lyapunov_values_carry_their_control_steps_stamp(run):
+    """Stamped, so a bag's rows align by stamp and not by arrival: one V per control step, at it."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    stamps = {T.CONTROL: [], T.LYAPUNOV: []}
+    with Reader(Path(run[2]) / "bag") as r:
+        conns = [c for c in r.connections if c.topic in stamps]
+        assert {c.topic: c.msgtype for c in conns}[T.LYAPUNOV] == "sensor_msgs/msg/JointState"
+        for c, _, raw in r.messages(connections=conns):
+            m = ts.deserialize_cdr(raw, c.msgtype)
+            stamps[c.topic].append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+            if c.topic == T.LYAPUNOV:
+                assert list(m.name) == ["V"] and len(m.position) == 1
+    assert sorted(stamps[T.LYAPUNOV]) == sorted(stamps[T.CONTROL]) and len(stamps[T.CONTROL]) == 12001
