@@ -1,26 +1,71 @@
-"""Start one trial of a named scenario on a full ROS 2 install.
+"""Start one trial of a scenario on a full ROS 2 install, record it into a run folder, and end.
 
     ros2 launch quadftc_ros trial.launch.py scenario:=ch4_rotor_1_loss50
+    ros2 launch quadftc_ros trial.launch.py scenario:=my.yaml out:=results composed:=true
+    ros2 launch quadftc_ros trial.launch.py scenario:=ch4_rotor_1_loss50 params_file:=/path/p.yaml
 
-It runs the four nodes with the thesis parameter files in config/ and the scenario's faults;
-`quadftc trial NAME --engine ros` does the same and also maps every scenario setting onto the
-parameters (use it when the scenario changes gains, rates or the vehicle).
+Every scenario setting is mapped onto the nodes' parameters (as `quadftc trial --engine ros` does);
+`params_file` (optional) is applied on top. The run folder `OUT/<scenario>-<time>/` gets the
+resolved scenario, the parameters, the bag, metrics.json and the figures. The plant waits for the
+recorder, so the bag is complete. The launch ends when the trial ends (the recorder exits after
+writing the metrics); a node that dies ends it too, with a message naming it.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 
+def _trial(context):
+    from quadftc_ros.analysis.rundir import new_run_dir, write_resolved_scenario
+    from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.graph import NODE_ORDER, node_parameters, write_params_file
+
+    name = LaunchConfiguration("scenario").perform(context)
+    extra = LaunchConfiguration("params_file").perform(context)
+    composed = LaunchConfiguration("composed").perform(context).lower() in ("true", "1", "yes")
+    scenario = load_scenario(name)
+    run_dir = new_run_dir(LaunchConfiguration("out").perform(context), scenario.name)
+    resolved = write_resolved_scenario(scenario, run_dir / "scenario.yaml")
+    params = node_parameters(scenario, resolved, run_dir / "bag", run_dir / "metrics.json")
+    params["recorder"]["figures"] = True
+    params_file = str(write_params_file(params, run_dir / "params.yaml"))
+    files = [params_file] + ([extra] if extra else [])
+    actions = [LogInfo(msg=f"quadftc trial {scenario.name}: run folder {run_dir}")]
+    if composed:
+        # no name: a name given to a process renames every node in it
+        nodes = [Node(package="quadftc_ros", executable="composed", parameters=files, output="screen")]
+        end_on = nodes[0]
+    else:
+        names = [n for n in NODE_ORDER if n in params]
+        nodes = [Node(package="quadftc_ros", executable=n, name=n, parameters=files, output="screen") for n in names]
+        end_on = nodes[names.index("recorder")]
+    actions += nodes
+    ended = []
+
+    def on_end(event, _ctx):
+        ended.append(True)
+        how = "trial ended" if event.returncode == 0 else f"recorder exited with code {event.returncode}"
+        return [LogInfo(msg=f"{how}; run folder {run_dir}"), EmitEvent(event=Shutdown(reason=how))]
+
+    def on_death(event, _ctx):
+        if ended:
+            return []  # the shutdown after the trial stops the others: nothing to say
+        ended.append(True)
+        why = f"node {event.action.name} exited with code {event.returncode} before the trial ended"
+        return [LogInfo(msg=f"{why}; see its output above"), EmitEvent(event=Shutdown(reason=why))]
+
+    actions.append(RegisterEventHandler(OnProcessExit(target_action=end_on, on_exit=on_end)))
+    for node in nodes:
+        if node is not end_on:
+            actions.append(RegisterEventHandler(OnProcessExit(target_action=node, on_exit=on_death)))
+    return actions
+
+
 def generate_launch_description():
-    share = get_package_share_directory("quadftc_ros")
-    params = os.path.join(share, "config", "thesis_defaults.yaml")
-    scenario = LaunchConfiguration("scenario")
-    bag = LaunchConfiguration("bag")
     return LaunchDescription(
         [
             DeclareLaunchArgument(
@@ -28,20 +73,13 @@ def generate_launch_description():
                 default_value="ch4_rotor_1_loss50",
                 description="scenario name (config/scenarios) or YAML file",
             ),
-            DeclareLaunchArgument("bag", default_value="", description="bag folder to record ('' = none)"),
-            Node(
-                package="quadftc_ros",
-                executable="recorder",
-                name="recorder",
-                parameters=[{"scenario": scenario, "output": bag}],
+            DeclareLaunchArgument("out", default_value="runs", description="folder the run folder is made in"),
+            DeclareLaunchArgument(
+                "params_file", default_value="", description="parameter file applied after the scenario's ('' = none)"
             ),
-            Node(
-                package="quadftc_ros",
-                executable="fault_injector",
-                name="fault_injector",
-                parameters=[params, {"scenario": scenario}],
+            DeclareLaunchArgument(
+                "composed", default_value="false", description="true: all nodes in one process (faster)"
             ),
-            Node(package="quadftc_ros", executable="controller", name="controller", parameters=[params]),
-            Node(package="quadftc_ros", executable="plant", name="plant", parameters=[params]),
+            OpaqueFunction(function=_trial),
         ]
     )

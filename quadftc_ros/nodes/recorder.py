@@ -137,6 +137,7 @@ class RecorderNode(Node):
         p = self.table.values()
         self.scenario = load_scenario(p["scenario"]) if p["scenario"] else None
         self.metrics_file = p["metrics_file"]
+        self._figures = p["figures"]
         self.assembler = TraceAssembler(required=TraceAssembler.METRICS)
         self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
@@ -318,9 +319,22 @@ class RecorderNode(Node):
         if self.metrics_file and self.result is not None:
             Path(self.metrics_file).write_text(dumps(self.result))
         self.close()
+        if self._figures and self.metrics_file and self.result is not None and "error" not in self.result:
+            self._draw_figures()
         self.done = True
         if self.on_done is not None:
             self.on_done()
+
+    def _draw_figures(self):
+        """The run folder's figures from its bag, as `quadftc trial --out` draws them."""
+        from ..analysis.rundir import finish_run_dir
+
+        run_dir = Path(self.metrics_file).parent
+        try:
+            finish_run_dir(run_dir, self.scenario, self.result)
+            self.get_logger().info(f"figures and metrics in {run_dir}")
+        except Exception as exc:  # noqa: BLE001 - the bag and the metrics are written; say what failed
+            self.get_logger().error(f"figures not drawn: {type(exc).__name__}: {exc}")
 
     def _partial(self):
         """None for a complete recording; else what a recorder that joined late missed."""

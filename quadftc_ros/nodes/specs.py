@@ -411,6 +411,12 @@ RECORDER = [
     Param("storage", "mcap", "rosbag2 storage plugin", choices=("mcap", "sqlite3"), read_only=True),
     Param("metrics_file", "", "write metrics JSON here when the trial finishes ('' = none)", read_only=True),
     Param("scenario", "", "scenario (name or file) the criteria and fault time come from", read_only=True),
+    Param(
+        "figures",
+        False,
+        "after the trial, draw the run folder's figures (the folder of metrics_file, whose bag is bag/) from the bag",
+        read_only=True,
+    ),
 ]
 
 NODES = {

@@ -1,0 +1,83 @@
+"""The README's ROS recipes with the real `ros2` and `ros2 launch` (jazzy ros2cli, launch,
+launch_ros built from their sources beside this repository, ../shared/ros2-tools), the package
+built into a colcon workspace as a ROS user would. Skipped, with the reason, where those sources
+are not there (a user's clone has no ../shared)."""
+
+import hashlib
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+TOOLS = Path(os.environ.get("ROS2_TOOLS_SRC", ROOT.parent / "shared" / "ros2-tools"))
+EXTRA = ["colcon-core", "colcon-ros", "colcon-python-setup-py", "colcon-package-information", "colcon-library-path",
+         "colcon-bash", "numpy", "matplotlib", "rosbags", "mcap", "PyYAML"]  # fmt: skip
+
+pytestmark = [
+    pytest.mark.ros,
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        not (TOOLS / "build.sh").is_file(), reason=f"{TOOLS} not here: the real ros2 CLI cannot be built"
+    ),
+]
+
+
+@pytest.fixture(scope="module")
+def ros2(tmp_path_factory):
+    """run(command, cwd) in a bash with the real ros2 tools and the colcon-built package sourced.
+    The tools are built once into a cache keyed by their source commits (about 90 s)."""
+    key = hashlib.sha1((TOOLS / "src" / "COMMITS").read_bytes() + " ".join(EXTRA).encode()).hexdigest()[:12]
+    venv = Path.home() / ".cache" / "quadftc_ros" / f"ros2-tools-{key}"
+    if not (venv / "ros2_tools_setup.bash").is_file():
+        r = subprocess.run(["bash", str(TOOLS / "build.sh"), str(venv)], capture_output=True, text=True, timeout=900)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+        r = subprocess.run([str(venv / "bin" / "pip"), "install", "-q", *EXTRA], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr[-3000:]
+    ws = tmp_path_factory.mktemp("ws")
+    (ws / "src").mkdir()
+    os.symlink(ROOT, ws / "src" / "quadftc_ros")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV", "PYTHON"))}
+    env["COLCON_HOME"] = str(ws / "colcon_home")
+    setup = f"source {venv}/ros2_tools_setup.bash"
+
+    def run(command, cwd, timeout=300):
+        script = f"set -e; {setup}; source {ws}/install/setup.bash; {command}"
+        return subprocess.run(["bash", "-c", script], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+
+    r = subprocess.run(
+        ["bash", "-c", f"set -e; {setup}; colcon build --base-paths src"],
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return run
+
+
+def test_ros2_launch_runs_a_trial_into_a_run_folder_and_ends_by_itself(ros2, tmp_path):
+    from quadftc_ros.core.scenario import find_scenario
+
+    data = yaml.safe_load(find_scenario("ch4_rotor_3_loss50").read_text())
+    data.update({"name": "short_loss", "duration": 4.0})
+    data["events"][0]["time"] = 2.0
+    (tmp_path / "short.yaml").write_text(yaml.safe_dump(data))
+    r = ros2(f"ros2 launch quadftc_ros trial.launch.py scenario:={tmp_path / 'short.yaml'}", tmp_path)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "trial ended; run folder" in r.stdout + r.stderr
+    (run,) = (tmp_path / "runs").iterdir()
+    for f in ("bag", "metrics.json", "scenario.yaml", "params.yaml", "altitude.png", "attitude_errors.png"):
+        assert (run / f).exists(), f
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["steps"] == 4000 and m["ran"]["partial"] is None and not m["diverged"]
+    assert [e["t"] for e in m["ran"]["fault_timeline"]] == [0.0, 2.0]
+
+
+def test_ros2_run_refuses_a_bad_gain_with_its_reason(ros2, tmp_path):
+    r = ros2("ros2 run quadftc_ros controller --ros-args -p lyapunov.ka_z:=-1.0 || echo EXIT=$?", tmp_path, 60)
+    assert "EXIT=2" in r.stdout and "lyapunov.ka_z" in r.stderr and "Traceback" not in r.stderr
