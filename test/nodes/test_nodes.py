@@ -356,11 +356,18 @@ def test_launch_file_is_valid_and_names_shipped_pieces():
 
     root = Path(__file__).resolve().parents[2]
     text = (root / "launch" / "trial.launch.py").read_text()
-    tree = ast.parse(text)  # launch_ros is not on these machines: check the file, not a launch
+    tree = ast.parse(text)  # launch_ros is not in this venv: check the file (test_ros2_cli.py launches it)
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
-    for exe in ("recorder", "fault_injector", "controller", "plant"):
-        assert f'executable="{exe}"' in text
-    assert (root / "config" / "thesis_defaults.yaml").is_file() and "thesis_defaults.yaml" in text
+    from quadftc_ros.graph import NODE_ORDER
+
+    setup = (root / "setup.py").read_text()
+    assert "NODE_ORDER" in text and 'executable="composed"' in text
+    for exe in (*NODE_ORDER, "composed"):  # every executable the launch file may start is installed
+        assert f'"{exe} = quadftc_ros.nodes.{exe}:main"' in setup, exe
+    for arg in ("scenario", "out", "params_file", "composed"):
+        assert f'DeclareLaunchArgument(\n                "{arg}"' in text or f'DeclareLaunchArgument("{arg}"' in text, (
+            arg
+        )
 
 
 def test_mapper_compensation_can_be_switched_while_running(context):
