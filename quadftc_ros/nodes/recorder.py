@@ -147,7 +147,8 @@ class RecorderNode(Node):
         self._last_sim_ns = 0
         self._deferred = []  # (topic, message class, serialized bytes), in arrival order
         self._newest = {}  # headered topic -> newest stamp received (a topic's messages arrive in order)
-        self._count = {}  # topic -> messages received
+        self._count = {}  # topic -> messages received (a re-sent step counted in ``resent`` instead)
+        self.resent = {}
         self._final = None
         self._final_wall = None
         self._t0 = time.perf_counter()
@@ -183,11 +184,16 @@ class RecorderNode(Node):
         headered = topic in HEADERED
 
         def on_message(data):
-            self._count[topic] = self._count.get(topic, 0) + 1
             stamp = None
             if headered:  # once per message
                 stamp = _peek_stamp(data)
+                if stamp == self._newest.get(topic):
+                    # the same step again: a lockstep plant re-sent its state after a silence (and the
+                    # controller its answer); one message per step and topic goes into the bag
+                    self.resent[topic] = self.resent.get(topic, 0) + 1
+                    return
                 self._newest[topic] = max(self._newest.get(topic, -1), stamp)
+            self._count[topic] = self._count.get(topic, 0) + 1
             if stamped:
                 if self._first_state_ns is None:
                     self._first_state_ns = stamp
@@ -367,7 +373,12 @@ class RecorderNode(Node):
     def close(self):
         if self.bag is not None:
             self.bag.close()
-            self.get_logger().info(f"bag closed: {self.bag.path} ({self.bag.count} messages)")
+            again = sum(self.resent.values())
+            self.get_logger().info(
+                f"bag closed: {self.bag.path} ({self.bag.count} messages"
+                + (f"; {again} re-sent step message(s) not written twice" if again else "")
+                + ")"
+            )
             self.bag = None
 
 
