@@ -144,7 +144,7 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
 
     from quadftc_ros import topics as T
     from quadftc_ros.graph import node_parameters, write_resolved_scenario
-    from quadftc_ros.nodes.common import COMMANDS, LATCHED
+    from quadftc_ros.nodes.common import EVERY_COMMAND, LATCHED
 
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})
     resolved = tmp_path / "scenario.yaml"
@@ -152,9 +152,9 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params_file = write_params_file(params, tmp_path / "params.yaml")
     results, eff = [], []
-    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
+    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND)
     probe.node.create_subscription(Float64MultiArray, T.EFFECTIVENESS, lambda m: eff.append(list(m.data)), LATCHED)
-    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
+    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     recorder = launch_node("recorder", params_file)
     for node in ("fault_injector", "controller"):
         launch_node(node, params_file)

@@ -12,20 +12,29 @@ from quadftc_ros.graph import node_parameters, write_params_file, write_resolved
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 
-def test_ten_thousand_commands_published_as_fast_as_rclpy_can_get_ten_thousand_answers(tmp_path, launch_node, probe):
+def command_channel(probe, timeout):
+    """(publisher on the fault command topic, list the raw answers arrive in), both keep-all as
+    the injector's, once the injector is matched both ways."""
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
     from quadftc_ros.nodes.common import EVERY_COMMAND
 
-    pf = write_params_file({"fault_injector": {"rotors": 4}}, tmp_path / "p.yaml")
-    launch_node("fault_injector", pf)
     answers = []
     probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
     pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     assert probe.spin_until(
-        lambda: pub.get_subscription_count() > 0 and probe.node.count_publishers(T.FAULT_RESULT), 30
+        lambda: pub.get_subscription_count() > 0 and probe.node.count_publishers(T.FAULT_RESULT), timeout
     )
+    return pub, answers
+
+
+def test_ten_thousand_commands_published_as_fast_as_rclpy_can_get_ten_thousand_answers(tmp_path, launch_node, probe):
+    from std_msgs.msg import String
+
+    pf = write_params_file({"fault_injector": {"rotors": 4}}, tmp_path / "p.yaml")
+    launch_node("fault_injector", pf)
+    pub, answers = command_channel(probe, 30)
     n = 10_000
     for i in range(n):  # valid, in the future, so every one is accepted: the schedule grows to n events
         pub.publish(
@@ -385,18 +394,11 @@ def hostile_commands(n, seed=11):
 def test_ten_thousand_hostile_commands_during_a_lockstep_trial_change_nothing(tmp_path, launch_node, probe):
     from std_msgs.msg import String
 
-    from quadftc_ros import topics as T
     from quadftc_ros.graph import run_ros_trial
-    from quadftc_ros.nodes.common import EVERY_COMMAND
 
     commands = hostile_commands(10_000)
     nodes, _ = _graph(tmp_path, launch_node, name="ch4_rotor_3_loss50", duration=12.0)
-    answers = []
-    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
-    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
-    assert probe.spin_until(
-        lambda: pub.get_subscription_count() > 0 and probe.node.count_publishers(T.FAULT_RESULT), 60
-    )
+    pub, answers = command_channel(probe, 60)
     from rclpy._rclpy_pybind11 import RCLError
 
     retries = 0

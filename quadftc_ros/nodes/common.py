@@ -1,6 +1,5 @@
 """Helpers shared by the nodes: parameter declaration from specs, QoS, executors, main()."""
 
-import os
 import sys
 import time
 
@@ -26,13 +25,6 @@ LATCHED = QoSProfile(
     depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    history=HistoryPolicy.KEEP_LAST,
-)
-# Commands arrive in bursts (scripts, fuzzers); keep enough that none is dropped unanswered.
-COMMANDS = QoSProfile(
-    depth=1000,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
 )
 # Fault commands and their answers: keep all, so a burst is held back by reliable flow control
@@ -261,8 +253,6 @@ class Diagnostics:
 
 def make_executor(context=None):
     """rclpy.experimental.EventsExecutor when available (several times faster), else the default."""
-    if os.environ.get("QUADFTC_EXECUTOR") == "single":
-        return SingleThreadedExecutor(context=context)
     try:
         from rclpy.experimental import EventsExecutor
 

@@ -47,12 +47,18 @@ def euler_message(t_ns, ps, frame_id="world", msg=None):
     return msg
 
 
-def rotor_message(t_ns, thrust, names, msg=None):
-    """JointState with one effort per rotor; ``names`` from the geometry (rotor_1..rotor_N)."""
+def _joint_state(t_ns, names, msg):
+    """``msg`` (reused every step) or a new JointState named ``names``, stamped ``t_ns``."""
     if msg is None:
         msg = JointState()
         msg.name = list(names)
     ns_to_stamp(t_ns, msg.header.stamp)
+    return msg
+
+
+def rotor_message(t_ns, thrust, names, msg=None):
+    """JointState with one effort per rotor; ``names`` from the geometry (rotor_1..rotor_N)."""
+    msg = _joint_state(t_ns, names, msg)
     msg.effort = [float(f) for f in thrust]
     return msg
 
@@ -60,10 +66,7 @@ def rotor_message(t_ns, thrust, names, msg=None):
 def stamped_values(t_ns, values, names, msg=None):
     """A stamped, named vector (JointState positions): the Lyapunov value and the adaptive
     estimates carry the control step's stamp, so a bag's rows align by stamp, not by arrival."""
-    if msg is None:
-        msg = JointState()
-        msg.name = list(names)
-    ns_to_stamp(t_ns, msg.header.stamp)
+    msg = _joint_state(t_ns, names, msg)
     msg.position = [float(v) for v in values]
     return msg
 

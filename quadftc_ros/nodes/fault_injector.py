@@ -90,8 +90,9 @@ class FaultInjectorNode(Node):
         now = time.monotonic()
         if self._dirty and (force or now >= self._next_publish):
             self._dirty = False
-            self.cursor.reset(self.schedule.timeline, self.now_ns)
-            self.pub_schedule.publish(schedule_message(self.schedule.timeline))
+            timeline = self.schedule.timeline
+            self.cursor.reset(timeline, self.now_ns)
+            self.pub_schedule.publish(schedule_message(timeline))
             self._publish_effectiveness()
             self._next_publish = now + 20.0 * (time.monotonic() - now)
 
@@ -141,8 +142,8 @@ class FaultInjectorNode(Node):
         self.accepted += 1
         info = {"accepted": True, "reason": "", "command": event.to_dict(), "time": event.time}
         self.pub_result.publish(String(data=json.dumps(info)))
-        self.log("info", f"fault command accepted: {json.dumps(event.to_dict())}")
         self._last_accepted = json.dumps(event.to_dict())  # in the 1 Hz status (not one per command)
+        self.log("info", f"fault command accepted: {self._last_accepted}")
 
     def _refuse(self, text, reason):
         self.refused += 1

@@ -13,7 +13,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from quadftc_ros import topics as T  # noqa: E402
-from quadftc_ros.nodes.common import COMMANDS, LATCHED, RELIABLE, make_executor  # noqa: E402
+from quadftc_ros.nodes.common import EVERY_COMMAND, LATCHED, RELIABLE, make_executor  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -183,9 +183,9 @@ def test_fault_injector_survives_1000_bad_commands(context):
     executor.add_node(inj)
     executor.add_node(probe)
     results, schedules = [], []
-    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), COMMANDS)
+    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND)
     probe.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, lambda m: schedules.append(list(m.data)), LATCHED)
-    pub = probe.create_publisher(String, T.FAULT_COMMAND, COMMANDS)
+    pub = probe.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     try:
         assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and schedules)
         before = (inj.schedule.timeline, inj.cursor.state)
