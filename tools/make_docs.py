@@ -14,10 +14,15 @@ from quadftc_ros.nodes.specs import NODES  # noqa: E402
 from quadftc_ros.topics import TOPICS  # noqa: E402
 
 
+def _cell(text):
+    """Text for a Markdown table cell: a '|' in it (choices 'a | b') would end the cell."""
+    return str(text).replace("|", "\\|")
+
+
 def topics_md():
     rows = ["| topic | type | QoS | publisher | rate | content and units |", "|---|---|---|---|---|---|"]
     for name, typ, qos, pub, rate, units in TOPICS:
-        rows.append(f"| `{name}` | `{typ}` | {qos} | {pub} | {rate} | {units} |")
+        rows.append(f"| `{name}` | `{typ}` | {qos} | {pub} | {rate} | {_cell(units)} |")
     return "\n".join(rows)
 
 
@@ -31,8 +36,8 @@ def params_md():
             default = p.default if p.default != "" else "''"
             ro = " (read-only at run time)" if p.read_only else ""
             out.append(
-                f"| `{p.name}` | {p.kind} | `{default}` | {p.units or '-'} | {p.range_text() or '-'} | "
-                f"{p.description}{ro} |"
+                f"| `{p.name}` | {p.kind} | `{default}` | {p.units or '-'} | {_cell(p.range_text() or '-')} | "
+                f"{_cell(p.description)}{ro} |"
             )
         out.append("")
     return "\n".join(out).rstrip()
