@@ -276,6 +276,6 @@ def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, laun
     partial = m["ran"]["partial"]
     assert partial is not None and partial["steps_missing"] >= 1000, m["ran"]
     assert "joined after the trial started" in partial["reason"]
-    # from the first step recorded to the end, less the first one or two whose controller outputs
-    # went out before the recorder's subscriptions to them had matched
-    assert 0 <= 6000 - partial["first_step_recorded"] - m["ran"]["steps"] <= 2, (partial, m["ran"]["steps"])
+    # the first step recorded is the first whose every topic arrived (the subscriptions match one
+    # by one): from it to the end
+    assert m["ran"]["steps"] == 6000 - partial["first_step_recorded"], (partial, m["ran"]["steps"])

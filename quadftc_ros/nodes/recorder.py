@@ -169,7 +169,6 @@ class RecorderNode(Node):
         self._states = 0
         self.diag = Diagnostics(self, "recorder")
         self.waiting = Waiting(self)
-        self._first_state_ns = None
         self._parameter_changes = []
         self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event, PARAMETER_EVENTS)
         self._next_source_check = 0.0
@@ -195,8 +194,6 @@ class RecorderNode(Node):
                 self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             self._count[topic] = self._count.get(topic, 0) + 1
             if stamped:
-                if self._first_state_ns is None:
-                    self._first_state_ns = stamp
                 self._last_sim_ns = stamp
                 self._states += 1
                 if self._states % PROGRESS_EVERY == 0:  # tell a lockstep plant how far we are
@@ -317,7 +314,7 @@ class RecorderNode(Node):
                     self.assembler.first_fault_ns,
                     timeline=self.assembler.timeline,
                     parameter_changes=self._parameter_changes,
-                    partial=self._partial(),
+                    partial=self._partial(trace),
                 )
                 self.result["loop_wall_time"] = st.get("wall_running")
         elif st.get("state") == "failed":
@@ -342,14 +339,15 @@ class RecorderNode(Node):
         except Exception as exc:  # noqa: BLE001 - the bag and the metrics are written; say what failed
             self.get_logger().error(f"figures not drawn: {type(exc).__name__}: {exc}")
 
-    def _partial(self):
-        """None for a complete recording; else what a recorder that joined late missed."""
-        if not self._first_state_ns:
+    def _partial(self, trace):
+        """None for a complete recording; else what a recorder that joined late missed: the steps
+        before the first one whose every topic it received (the trace's first row)."""
+        first_ns = round(trace["t"][0] * 1e9)
+        if first_ns == 0:
             return None
-        dt = round(1e9 / self.scenario.control_rate)
-        missing = self._first_state_ns // dt
+        missing = first_ns // round(1e9 / self.scenario.control_rate)
         text = (
-            f"the recording starts at step {missing} (t = {self._first_state_ns / 1e9:.3f} s): the recorder "
+            f"the recording starts at step {missing} (t = {first_ns / 1e9:.3f} s): the recorder "
             "joined after the trial started; start it first and give the plant min_recorders:=1"
         )
         self.get_logger().warning(text)
