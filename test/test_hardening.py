@@ -65,7 +65,7 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
 
     from quadftc_ros import topics as T
     from quadftc_ros.core.faults import state_at, timeline_from_rows
-    from quadftc_ros.nodes.common import EVERY_COMMAND, RELIABLE
+    from quadftc_ros.nodes.common import RELIABLE
 
     sc = load_scenario("ch4_fault_free", {"duration": 4.0})
     resolved = tmp_path / "scenario.yaml"
@@ -73,15 +73,13 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     pf = write_params_file(params, tmp_path / "params.yaml")
     now = [0]
-    answers = []
     probe.node.create_subscription(
         Odometry, T.ODOM, lambda m: now.__setitem__(0, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), RELIABLE
     )
-    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(json.loads(m.data)), EVERY_COMMAND)
-    pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     recorder = launch_node("recorder", pf)
     for node in ("fault_injector", "controller", "plant"):
         launch_node(node, pf)
+    pub, answers = command_channel(probe, 60)  # matched first: a command sent before is lost unanswered
     sent = 0
     k = 0
     while recorder.poll() is None and now[0] < 3_600_000_000:

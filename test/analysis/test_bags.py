@@ -262,11 +262,11 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     # Watch the trial's progress: wait until the plant is past 10 s of sim time, halt it (plant
     # first), wait until the recorder reports it has taken in what the plant sent by then, then
     # interrupt the recorder as a user's Ctrl-C would.
-    assert probe.spin_until(lambda: newest[0] >= 10, 90)
+    # (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms); the
+    # plant is halted once the recorder has them, so none is in flight when the plant exits
+    assert probe.spin_until(lambda: newest[0] >= 10 and recorded[0] >= 9_999_000_000, 90), (recorded, newest)
     os.killpg(plant.pid, signal.SIGINT)
     plant.wait(30)
-    # (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms)
-    assert probe.spin_until(lambda: recorded[0] >= 9_999_000_000, 30), (recorded, newest)
     os.killpg(recorder.pid, signal.SIGINT)
     recorder.wait(30)
     assert recorder.returncode == 0
