@@ -75,6 +75,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_quad_x_adaptive_channel_loss50", 6.0, True),
         ("flight_hexa_ppnnpn_rotor5_failure", 7.0, True),  # tumbles at 6.4 s: the same step in both
         ("flight_square_rotor2_loss60", 11.0, True),
+        ("flight_hexa_ppnnpn_rotor1_failure_descend", 9.0, True),  # the controller's failsafe, same step
     ],
 )
 def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path):

@@ -283,6 +283,40 @@ def flight():
             },
             None,
         )
+    name = "flight_hexa_ppnnpn_rotor1_failure_descend"
+    write(
+        name,
+        "Flight, hexa_ppnnpn, hover 2 m above the start, rotor 1 fails (0) at 5 s, annunciated; the "
+        "controller's failsafe (min_effectiveness 0.5) levels the vehicle and descends at 0.5 m/s to z = 0.5 m",
+        "flight",
+        {
+            "duration": 14.0,
+            "control_rate": 1000.0,
+            "physics_substeps": 2,
+            "model": "rigid_body",
+            "measurement": "odometry",
+            "vehicle": {"geometry": "hexa_ppnnpn", "arm_length": 0.305, "torque_ratio": 0.02},
+            "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
+            "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
+            "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 2.0]}]},
+            "controller": {
+                "type": "lyapunov",
+                "ka": [5.0, 15.0, 15.0, 15.0],
+                "kb": [30.0, 15.0, 15.0, 15.0],
+                "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0},
+                "failsafe": {
+                    "mode": "descend",
+                    "min_effectiveness": 0.5,
+                    "descent_rate": 0.5,
+                    "descent_accel": 1.0,
+                    "land_altitude": 0.5,
+                },
+            },
+            "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [1], "annunciated": True}],
+            "criterion": {"altitude": 0.5, "angle_deg": 10.0},
+        },
+        None,
+    )
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ import time
 
 from .allocation import Allocator
 from .controllers import build_controller
+from .controllers.failsafe import FailsafeStep
 from .controllers.position import PositionController
 from .errors import DivergenceError
 from .model import PlantState
@@ -65,12 +66,13 @@ class ControlStep:
         # the laws that take the allocator's saturation back (the position loop, the adaptive law)
         self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
 
-    def __call__(self, t, state, reference, known=None):
-        """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy)."""
+    def __call__(self, t, state, reference, known=None, controller=None):
+        """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy);
+        ``controller``: another law to run this step (the failsafe's attitude law)."""
         if known is not None and known is not self._known and known != self.allocator.effectiveness:
             self.allocator.set_effectiveness(known)
         self._known = known
-        out = self.controller.update(t, state, reference)
+        out = (controller or self.controller).update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
         if self._feedback:
             sat = alloc.any_saturated
@@ -99,6 +101,8 @@ def run_offline(scenario, trace=None):
     sp = build_plant(scenario)
     plant = sp.plant
     step = ControlStep(scenario_controller(scenario), geo)
+    if scenario.failsafe is not None and scenario.failsafe.enabled:
+        step = FailsafeStep(step, scenario.failsafe)
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     measure = VehicleState.measure_odometry if scenario.settings.measurement == "odometry" else VehicleState.measure

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .controllers import CONTROLLER_TYPES, CONTROLLERS
+from .controllers.failsafe import FailsafeSettings
 from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
 from .textio import TextError, load_yaml, quote
@@ -117,7 +118,9 @@ def register_section(name, parse):
     SECTIONS[name] = parse
 
 
-CONTROLLER_KEYS = {kind: {"type", "position", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()}
+CONTROLLER_KEYS = {
+    kind: {"type", "position", "failsafe", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()
+}
 THESIS_KEYS = {"source", "final_error", "note", "figure"}
 
 
@@ -225,6 +228,7 @@ class Scenario:
     thesis: object
     reference_mode: str = "thesis"
     position_gains: object = None  # PositionGains when reference_mode is 'position'
+    failsafe: object = None  # FailsafeSettings when the controller has a failsafe
     settings: TrialSettings = None
     initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
@@ -280,7 +284,18 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
         )
     gains_cls = CONTROLLERS[c["type"]][1]
-    args = {k: val for k, val in c.items() if k not in ("type", "position")}
+    args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe")}
+    failsafe = None
+    if "failsafe" in c:
+        fs = c["failsafe"]
+        if not isinstance(fs, dict) or set(fs) - set(defaults_of(FailsafeSettings)):
+            raise ScenarioError(
+                source,
+                "controller.failsafe",
+                f"expected a mapping with keys from {', '.join(defaults_of(FailsafeSettings))}",
+            )
+        _checked(source, (FailsafeSettings,), fs, "controller.failsafe.")
+        failsafe = _build(source, FailsafeSettings, fs, "controller.failsafe.")
     position_gains = None
     if mode == "position":
         pg = c.get("position") or {}
@@ -355,6 +370,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         thesis=thesis,
         reference_mode=mode,
         position_gains=position_gains,
+        failsafe=failsafe,
         settings=settings,
         initial=initial,
         raw=d,

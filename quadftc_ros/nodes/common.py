@@ -36,6 +36,14 @@ EVERY_COMMAND = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_ALL,
 )
+# A controller's state input: the newest state only. A controller that falls behind a realtime plant
+# then answers the state that is current, not a queue of old ones (lockstep has one state in flight).
+NEWEST = QoSProfile(
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # The recorder must not lose a message even when it falls behind a fast lockstep loop.
 RECORDING = QoSProfile(
     depth=100000,
@@ -269,13 +277,21 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
     Returns the exit code: 0, 2 when a start-up parameter was refused, or a node's own
     ``exit_code`` (the plant's start timeout: 1).
     """
-    rclpy.init(args=args, context=context, domain_id=domain_id)
+    stop = Future()  # completed by a node that has finished its job (the recorder), or by SIGINT / SIGTERM
+    restore = _stop_on_signals(stop) if context is None else None
+    if restore is not None:
+        # rclpy's own handler raises KeyboardInterrupt wherever the main thread is, often inside a
+        # timer callback (a FATAL "Exception in 'timers' callback" on Ctrl-C); ours only ends the spin.
+        from rclpy.signals import SignalHandlerOptions
+
+        rclpy.init(args=args, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    else:
+        rclpy.init(args=args, context=context, domain_id=domain_id)
     nodes = [] if nodes is None else nodes
     executor = make_executor(context)
     extra = {} if context is None else {"context": context}
     deadline = None if timeout is None else time.monotonic() + timeout
     code = 0
-    stop = Future()  # completed by a node that has finished its job (the recorder)
     try:
         for factory in node_factories:
             node = factory(**extra)
@@ -303,4 +319,32 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
             n.destroy_node()
         executor.shutdown()
         rclpy.try_shutdown(context=context)
+        if restore is not None:
+            restore()
     return code
+
+
+def _stop_on_signals(stop):
+    """SIGINT / SIGTERM complete ``stop`` (the spin ends and every node closes cleanly); a second
+    SIGINT raises KeyboardInterrupt as usual. Returns a function restoring the previous handlers,
+    or None off the main thread (signals can only be handled there)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = {}
+
+    def handler(signum, frame):
+        if stop.done():
+            raise KeyboardInterrupt
+        stop.set_result(signal.Signals(signum).name)
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        previous[sig] = signal.signal(sig, handler)
+
+    def restore():
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+    return restore

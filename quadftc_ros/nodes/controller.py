@@ -16,12 +16,24 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from ..core.controllers import build_controller
+from ..core.controllers.failsafe import FailsafeSettings, FailsafeStep
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
 from .. import topics as T
-from .common import LATCHED, RELIABLE, Diagnostics, ParameterTable, Waiting, rel, spin_nodes, stamp_to_ns, steady_timer
+from .common import (
+    LATCHED,
+    NEWEST,
+    RELIABLE,
+    Diagnostics,
+    ParameterTable,
+    Waiting,
+    rel,
+    spin_nodes,
+    stamp_to_ns,
+    steady_timer,
+)
 from .conversions import (
     ESTIMATE_NAMES,
     LYAPUNOV_NAMES,
@@ -63,6 +75,11 @@ class ControllerNode(Node):
                 self.vehicle, PositionGains(**from_ros(PositionGains, p, "position.")), self.law
             )
         self.step = ControlStep(self.law, self.geometry)
+        failsafe = FailsafeSettings(**from_ros(FailsafeSettings, p, "failsafe."))
+        if failsafe.enabled:  # read-only: the autopilot's failsafe is part of its configuration
+            self.step = FailsafeStep(self.step, failsafe)
+            steady_timer(self, 0.02, self._blind_tick)
+        self._failsafe_said = False
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._mismatch_said = 0.0
         self._refused_said = -1e9
@@ -80,7 +97,7 @@ class ControllerNode(Node):
             self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
         )
         self.diag = Diagnostics(self, "controller")
-        self.create_subscription(Odometry, rel(T.ODOM), self._on_state, RELIABLE)
+        self.create_subscription(Odometry, rel(T.ODOM), self._on_state, NEWEST)
         self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
         self.create_subscription(String, rel(T.VEHICLE), self._on_vehicle, LATCHED)
         self.create_subscription(Float64MultiArray, rel(T.FAULT_APPLIED), self._on_schedule, LATCHED)
@@ -92,6 +109,7 @@ class ControllerNode(Node):
         self._last_t_ns = None
         self._last_out = None
         self._last_state_wall = None
+        self._last_state = None
         self._stale = False
         self.waiting = Waiting(self)
         self._status_said = 0.0
@@ -202,9 +220,36 @@ class ControllerNode(Node):
             ref = self.reference(state.t)
         known = self._timeline.advance(t_ns).known_effectiveness if self._timeline else None
         out, alloc = self.step(state.t, state, ref, known)
+        self._last_state = state
+        if not self._failsafe_said and isinstance(self.step, FailsafeStep) and self.step.failsafe.engaged:
+            self._say_failsafe()
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)
+
+    def _failsafe_text(self):
+        fs = self.step.failsafe
+        s = fs.settings
+        return (
+            f"failsafe '{s.mode}' since t={fs.engaged_at:.3f} s: {fs.reason}; levelling and descending at "
+            f"{s.descent_rate:g} m/s to z = {s.land_altitude:g} m"
+        )
+
+    def _say_failsafe(self):
+        self._failsafe_said = True
+        self.get_logger().warning(self._failsafe_text())
+        self.diag.publish("warn", self._failsafe_text(), stamp_ns=self._last_t_ns)
+
+    def _blind_tick(self):
+        """Failsafe with a stale state: without a state to close the loop on, command zero moments
+        and blind_thrust x hover (a slowed fall rather than a descent at a rate), stamped with the
+        last state's time plus the wall time since, until states return."""
+        if not self._stale or self._mismatch or self._last_t_ns is None:
+            return
+        alloc = self.step.blind(self.vehicle.hover_thrust)
+        t_ns = self._last_t_ns + int((time.monotonic() - self._last_state_wall) * 1e9)
+        self._msgs["blind"] = rotor_message(t_ns, alloc.thrust, self.geometry.names, self._msgs.get("blind"))
+        self.pub_cmd.publish(self._msgs["blind"])
 
     def _refuse_state(self, reason):
         """A refused state: a warning at most every 2 s and an error on /diagnostics."""
@@ -251,6 +296,8 @@ class ControllerNode(Node):
             self._status_said = now
             if waiting:
                 self.diag.publish("ok", f"waiting for {waiting}")
+            elif self._failsafe_said:
+                self.diag.publish("warn", self._failsafe_text(), {"step_stamp_ns": self._last_t_ns})
             elif self._stale:
                 self.diag.publish(
                     "stale", f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
@@ -266,6 +313,13 @@ class ControllerNode(Node):
                 msg = f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
                 self.get_logger().warning(msg)
                 self.diag.publish("stale", msg)
+                fs = getattr(self.step, "failsafe", None)
+                if (
+                    fs is not None
+                    and self._last_state is not None
+                    and fs.engage(self._last_state.t, self._last_state, msg)
+                ):
+                    self._say_failsafe()
             else:
                 self.diag.publish("ok", "state resumed")
 

@@ -2,8 +2,10 @@
 
 lockstep: publishes the state at t_k, waits for the rotor command stamped t_k, advances one
 control period, repeats; a trial is then deterministic whatever the machine load.
-realtime: a wall-clock timer at the control rate steps with the newest command; if commands
-go stale the configured failsafe applies and /diagnostics says so.
+realtime: once the controller and the schedule are there, a wall-clock timer at the control rate
+steps with the newest command; if commands go stale the configured (ESC-like) failsafe applies;
+the 1 Hz /diagnostics status carries the loop's jitter, missed deadlines, real-time factor, command
+age and the failsafe's history.
 """
 
 import json
@@ -17,6 +19,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, Int64, String
 
+from ..core.looptiming import LoopTiming
 from ..core.model import PlantState
 from ..core.plant import Plant, SteppedPlant
 from ..qball.battery import BatteryParams
@@ -133,9 +136,12 @@ class PlantNode(Node):
         self._stall_warned = False
         self._started_wall = time.monotonic()
         self._latest_cmd = None
-        self._latest_cmd_wall = None
+        self._latest_cmd_ns = None  # stamp of the newest command: the state time it was computed for
         self._running_wall = None
         self._failsafe_active = False
+        self._fresh_since_ns = None  # sim time since which commands have been fresh (failsafe release)
+        self._failsafe_log = []  # [start s, end s or None, reason] of each engagement
+        self.timing = LoopTiming(dt_ns * 1e-9)
         self._clock_msg = Clock()
         self._msgs = (
             Odometry(),
@@ -144,9 +150,8 @@ class PlantNode(Node):
         )  # reused every step
         self._battery_msg = BatteryState()
         self._status("waiting")
-        if self.mode == "lockstep":
-            steady_timer(self, 0.05, self._lockstep_watch)
-        else:
+        steady_timer(self, 0.05, self._watch)
+        if self.mode == "realtime":
             steady_timer(self, dt_ns * 1e-9, self._realtime_tick)
         steady_timer(self, 1.0, self._diagnostics_tick)
 
@@ -215,7 +220,8 @@ class PlantNode(Node):
             self.diag.publish("warn", f"ignored rotor command: {exc}", stamp_ns=self.sim.t_ns)
             return
         if self.mode == "realtime":
-            self._latest_cmd, self._latest_cmd_wall = values, time.monotonic()
+            if self._latest_cmd_ns is None or t_ns >= self._latest_cmd_ns:  # the newest state's answer wins
+                self._latest_cmd, self._latest_cmd_ns = values, t_ns
             return
         if self.phase not in ("running", "stalled") or t_ns != self.sim.t_ns:
             return  # a late duplicate of an earlier step
@@ -265,34 +271,11 @@ class PlantNode(Node):
         self.get_logger().info(f"trial {phase} at t={self.sim.t_ns * 1e-9:.3f} s" + (f" ({reason})" if reason else ""))
 
     # -- timers -----------------------------------------------------------------------------
-    def _lockstep_watch(self):
+    def _watch(self):
         now = time.monotonic()
         if self.phase == "waiting":
-            rec = self.get_parameter("min_recorders").value
-            ready = (
-                self.have_schedule
-                and self._recorders_ready >= rec
-                and self.pub_odom.get_subscription_count() >= 1 + rec
-                and self.pub_thrust.get_subscription_count() >= rec
-                and self.pub_status.get_subscription_count() >= rec
-                and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec)
-            )
-            if ready:
-                self.waiting.update(None)
-                self._status("running")
-                self.log("info", f"trial running ({self.steps or 'no limit'} steps, lockstep)")
-                self._publish_state()
-                self._last_progress = now
-            elif now - self._started_wall > self.get_parameter("start_timeout").value:
-                what = self._missing(rec)
-                self.get_logger().error(f"start timeout: still waiting for {what}")
-                self._finish("failed", f"start timeout: waiting for {what}")
-                self.exit_code = 1
-                if self.on_done is not None:
-                    self.on_done()  # a node that cannot start ends, non-zero
-            else:
-                self.waiting.update(self._missing(rec))
-        elif self.phase in ("running", "stalled") and not self._held:
+            self._wait_to_start(now)
+        elif self.mode == "lockstep" and self.phase in ("running", "stalled") and not self._held:
             silent = now - self._last_progress
             if (
                 silent > self.get_parameter("resend_period").value
@@ -301,6 +284,33 @@ class PlantNode(Node):
                 self._publish_state()  # a command went missing (or the controller restarted): ask again
                 self._last_resend = now
             self._watch_stall(silent)
+
+    def _wait_to_start(self, now):
+        """Both modes start once the controller listens and the schedule is there (and the recorders)."""
+        rec = self.get_parameter("min_recorders").value
+        ready = (
+            self.have_schedule
+            and self._recorders_ready >= rec
+            and self.pub_odom.get_subscription_count() >= 1 + rec
+            and self.pub_thrust.get_subscription_count() >= rec
+            and self.pub_status.get_subscription_count() >= rec
+            and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec)
+        )
+        if ready:
+            self.waiting.update(None)
+            self._status("running")
+            self.log("info", f"trial running ({self.steps or 'no limit'} steps, {self.mode})")
+            self._publish_state()
+            self._last_progress = now
+        elif now - self._started_wall > self.get_parameter("start_timeout").value:
+            what = self._missing(rec)
+            self.get_logger().error(f"start timeout: still waiting for {what}")
+            self._finish("failed", f"start timeout: waiting for {what}")
+            self.exit_code = 1
+            if self.on_done is not None:
+                self.on_done()  # a node that cannot start ends, non-zero
+        else:
+            self.waiting.update(self._missing(rec))
 
     def _missing(self, rec):
         """What a waiting lockstep plant still needs, in words."""
@@ -331,18 +341,28 @@ class PlantNode(Node):
             self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
 
     def _realtime_tick(self):
-        if self.phase == "waiting":
-            self._status("running")
         if self.phase != "running":
             return
-        timeout = self.get_parameter("command_timeout").value
-        fresh = self._latest_cmd is not None and time.monotonic() - self._latest_cmd_wall <= timeout
-        if fresh:
-            cmd = self._latest_cmd
-            if self._failsafe_active:
+        now = time.monotonic()
+        timeout_ns = self.get_parameter("command_timeout").value * 1e9
+        # before the first command its age counts from the start: the controller's first answer is in flight
+        age_ns = self.sim.t_ns - (self._latest_cmd_ns or 0)
+        self.timing.tick(now, None if self._latest_cmd_ns is None else age_ns * 1e-9)
+        fresh = age_ns <= timeout_ns
+        if fresh and self._failsafe_active:
+            # release only after commands have been fresh for command_recovery (no chatter)
+            if self._fresh_since_ns is None:
+                self._fresh_since_ns = self.sim.t_ns
+            if self.sim.t_ns - self._fresh_since_ns >= self.get_parameter("command_recovery").value * 1e9:
                 self._failsafe_active = False
-                self.diag.publish("ok", "commands resumed", stamp_ns=self.sim.t_ns)
-        else:
+                self._failsafe_log[-1][1] = self.sim.t_ns * 1e-9
+                start = self._failsafe_log[-1][0]
+                msg = f"rotor commands fresh again: ESC failsafe released (engaged at t={start:.3f} s)"
+                self.log("info", msg)
+                self.diag.publish("ok", msg, stamp_ns=self.sim.t_ns)
+        elif not fresh:
+            self._fresh_since_ns = None
+        if self._latest_cmd is None or self._failsafe_active or not fresh:
             mode = self.get_parameter("failsafe").value
             if mode == "hold_last" and self._latest_cmd is not None:
                 cmd = self._latest_cmd
@@ -350,12 +370,31 @@ class PlantNode(Node):
                 cmd = (0.0,) * len(self.rotor_names)
             else:
                 cmd = self.vehicle.geometry.allocate((self.vehicle.hover_thrust, 0.0, 0.0, 0.0))
-            if not self._failsafe_active:
+            if not self._failsafe_active and not fresh:
                 self._failsafe_active = True
-                msg = f"rotor commands stale (> {timeout} s): failsafe '{mode}' applied"
-                self.get_logger().warning(msg)
+                why = (
+                    f"no rotor command in the first {age_ns * 1e-9:.3f} s"
+                    if self._latest_cmd_ns is None
+                    else f"newest rotor command is {age_ns * 1e-9:.3f} s old (command_timeout {timeout_ns * 1e-9:g} s)"
+                )
+                self._failsafe_log.append([self.sim.t_ns * 1e-9, None, why])
+                msg = f"ESC failsafe '{mode}' applied at t={self.sim.t_ns * 1e-9:.3f} s: {why}"
+                self.log("warning", msg)
                 self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
+        else:
+            cmd = self._latest_cmd
         self._advance(cmd)
+
+    def _failsafe_text(self):
+        """The ESC failsafe's state for the status: active and why, or the last engagement."""
+        if not self._failsafe_log:
+            return ""
+        start, end, why = self._failsafe_log[-1]
+        mode = self.get_parameter("failsafe").value
+        n = len(self._failsafe_log)
+        if self._failsafe_active:
+            return f"; ESC failsafe '{mode}' since t={start:.3f} s: {why} ({n} engagement(s))"
+        return f"; last ESC failsafe t={start:.3f}..{end:.3f} s: {why} ({n} engagement(s))"
 
     def _diagnostics_tick(self):
         if self.phase in ("waiting", "running", "stalled"):
@@ -365,21 +404,32 @@ class PlantNode(Node):
             if extra:
                 self.get_logger().error(f"{'; '.join(extra)}: another trial or a forger shares this ROS graph")
                 self._finish("failed", f"{'; '.join(extra)} (another trial or a forger shares this ROS graph)")
-        level = "warn" if self._failsafe_active else "ok"
+        values = {
+            "step": self.sim.step_index,
+            "sim_time": self.sim.t_ns / 1e9,
+            "saturated": self.sim.plant.saturated,
+            "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness),
+        }
+        level = "ok"
         reason = f"; waiting for {self.waiting.what}" if self.phase == "waiting" and self.waiting.what else ""
-        if self._failsafe_active:
-            reason += f"; failsafe '{self.get_parameter('failsafe').value}': rotor commands stale"
-        self.diag.publish(
-            level,
-            f"{self.phase}, mode {self.mode}{reason}",
-            {
-                "step": self.sim.step_index,
-                "sim_time": self.sim.t_ns * 1e-9,
-                "saturated": self.sim.plant.saturated,
-                "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness),
-            },
-            stamp_ns=self.sim.t_ns,
-        )
+        if self.mode == "realtime" and self.phase != "waiting":
+            t = self.timing.window(time.monotonic())
+            values.update({k: (round(v, 4) if isinstance(v, float) else v) for k, v in t.items()})
+            values["failsafe_engagements"] = len(self._failsafe_log)
+            if (
+                self.phase == "running"
+                and t["ticks"]
+                and t["missed_deadlines"] > 0.1 * (t["ticks"] + t["missed_deadlines"])
+            ):
+                level = "warn"
+                reason += (
+                    f"; the loop missed {t['missed_deadlines']} of {t['ticks'] + t['missed_deadlines']} deadlines in "
+                    f"the last second (real-time factor {t['real_time_factor']:.2f})"
+                )
+            reason += self._failsafe_text()
+            if self._failsafe_active:
+                level = "warn"
+        self.diag.publish(level, f"{self.phase}, mode {self.mode}{reason}", values, stamp_ns=self.sim.t_ns)
 
 
 def main(args=None):

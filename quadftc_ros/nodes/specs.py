@@ -9,6 +9,7 @@ values) and validate against them in their on-set callbacks; the README tables c
 """
 
 from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
+from ..core.controllers.failsafe import FailsafeSettings
 from ..core.controllers.position import PositionGains, Waypoint, WaypointReference
 from ..core.errors import QuadFTCError
 from ..core.geometry import GeometrySpec, PRESETS
@@ -227,14 +228,38 @@ PLANT = [
     ),
     *_vehicle("plant", drag=True),
     *ros_params(InitialConditions, "initial."),
-    Param("command_timeout", 0.05, "realtime: command age after which the failsafe applies", "s", 1e-4, 10.0),
+    Param(
+        "command_timeout",
+        0.05,
+        "realtime: the ESC failsafe applies when the newest rotor command was computed for a state older "
+        "than this (sim time since its stamp)",
+        "s",
+        1e-4,
+        10.0,
+    ),
+    Param(
+        "command_recovery",
+        0.05,
+        "realtime: commands must be fresh this long before the ESC failsafe releases (no chatter on a loaded machine)",
+        "s",
+        0.0,
+        10.0,
+    ),
     Param(
         "failsafe",
         "hover",
-        "realtime, commands stale: hover thrust, zero thrust, or hold the last command",
+        "realtime, commands stale (ESC-like, the motors' own behaviour; the controller's failsafe.* is the "
+        "autopilot's): hover thrust, zero thrust, or hold the last command",
         choices=("hover", "zero", "hold_last"),
     ),
-    Param("start_timeout", 30.0, "lockstep: wall time to wait for the controller and fault schedule", "s", 0.1, 600.0),
+    Param(
+        "start_timeout",
+        30.0,
+        "wall time to wait for the controller and the fault schedule (and min_recorders) before the trial starts",
+        "s",
+        0.1,
+        600.0,
+    ),
     Param(
         "resend_period", 0.5, "lockstep: wall time without a command after which the state is re-sent", "s", 0.01, 60.0
     ),
@@ -327,6 +352,7 @@ CONTROLLER = [
         read_only=True,
     ),
     *ros_params(PositionGains, "position."),
+    *ros_params(FailsafeSettings, "failsafe."),
     Param(
         "min_recorders",
         0,
@@ -475,6 +501,8 @@ def scenario_parameters(scenario):
         ctrl.update(ros_values(scenario.position_gains, "position."))
     else:
         ctrl.update(ros_values(scenario.reference, "reference."))
+    if scenario.failsafe is not None:
+        ctrl.update(ros_values(scenario.failsafe, "failsafe."))
     g = scenario.gains
     ctrl.update(ros_values(g, f"{scenario.controller_type}.", exclude=("alpha_min", "alpha_max")))
     if scenario.controller_type == "adaptive" and (g.alpha_min is not None or g.alpha_max is not None):

@@ -261,6 +261,7 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
             Parameter("failsafe", value=failsafe),
             Parameter("initial.attitude_deg", value=[0.0, 0.0, 0.0]),
             Parameter("initial.position", value=[0.0, 0.0, 5.0]),
+            Parameter("wait_for_fault_schedule", value=False),
         ],
     )
     probe, seen = _diagnostics_probe(context)
@@ -275,7 +276,13 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
         from diagnostic_msgs.msg import DiagnosticStatus
 
         assert status.level == DiagnosticStatus.WARN
-        assert f"failsafe '{failsafe}'" in status.message
+        assert (
+            f"ESC failsafe '{failsafe}' applied at t=0.055 s: no rotor command in the first 0.055 s" in status.message
+        )
+        assert spin_until(ex, lambda: any("ticks" in {kv.key for kv in s.values} for s in seen), timeout=5)
+        timing = next({kv.key: kv.value for kv in s.values} for s in seen if "ticks" in {kv.key for kv in s.values})
+        assert int(timing["failsafe_engagements"]) == 1
+        assert "ESC failsafe" in next(s.message for s in seen if "ticks" in {kv.key for kv in s.values})
         if falls:
             assert odom[-1] < 5.0 - 0.01
         else:
@@ -307,6 +314,48 @@ def test_controller_reports_a_stale_state(context):
         assert spin_until(ex, lambda: len(cmds) == 1)
         assert sum(cmds[0]) > 0  # an answer to the state
         assert spin_until(ex, lambda: any("state stale" in s.message for s in seen), timeout=5)
+    finally:
+        ex.shutdown()
+        ctl.destroy_node()
+        probe.destroy_node()
+
+
+def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(context):
+    """failsafe.mode descend, state stale: zero moments and blind_thrust x hover, stamped after the
+    last state; the 1 Hz status keeps the reason."""
+    from quadftc_ros.core.model import PlantState
+    from quadftc_ros.nodes.controller import ControllerNode
+    from quadftc_ros.nodes.conversions import odometry_from_state
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    ctl = ControllerNode(
+        context=context,
+        parameter_overrides=[
+            Parameter("state_timeout", value=0.3),
+            Parameter("failsafe.mode", value="descend"),
+            Parameter("failsafe.blind_thrust", value=0.8),
+        ],
+    )
+    probe, seen = _diagnostics_probe(context)
+    cmds = []
+    probe.create_subscription(JointState, T.ROTOR_CMD, cmds.append, RELIABLE)
+    pub = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
+    ex = make_executor(context)
+    ex.add_node(ctl)
+    ex.add_node(probe)
+    try:
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
+        pub.publish(odometry_from_state(2_000_000, PlantState.initial(position=(0.0, 0.0, 3.0))))
+        assert spin_until(ex, lambda: len(cmds) >= 5, timeout=5)
+        blind = cmds[-1]
+        stamp = blind.header.stamp.sec * 1_000_000_000 + blind.header.stamp.nanosec
+        assert stamp > 2_000_000 + 0.3e9  # the last state's time plus the wall time since
+        wrench = ctl.geometry.wrench(ctl.geometry.virtual(tuple(blind.effort)))
+        assert wrench[0] == pytest.approx(0.8 * ctl.vehicle.hover_thrust, rel=1e-9)
+        assert max(abs(m) for m in wrench[1:]) < 1e-9
+        msg = "failsafe 'descend' since t=0.002 s: state stale: no /quadftc/odom for more than 0.3 s"
+        assert spin_until(ex, lambda: sum(msg in s.message for s in seen) >= 2, timeout=5)  # said, then at 1 Hz
     finally:
         ex.shutdown()
         ctl.destroy_node()

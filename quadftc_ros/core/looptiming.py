@@ -1,0 +1,71 @@
+"""Timing of a periodic wall-clock loop (the realtime plant): jitter, missed deadlines, the real-time
+factor and the age of the commands it steps with. Plain Python, fed with timestamps, so a test can
+drive it with numbers whose answer is known.
+"""
+
+import math
+
+
+def _percentile(sorted_values, q):
+    if not sorted_values:
+        return math.nan
+    i = min(len(sorted_values) - 1, max(0, math.ceil(q * len(sorted_values)) - 1))
+    return sorted_values[i]
+
+
+class LoopTiming:
+    """Ticks of a loop with period ``period`` s. A tick ``interval`` s after the previous one has
+    jitter ``interval - period``; a timer that fell behind skips the periods it missed (rcl's timers
+    do), so a tick more than 1.5 periods after the previous one counts ``round(interval / period) - 1``
+    missed deadlines. ``window()`` reports and restarts the current window; totals run on."""
+
+    def __init__(self, period):
+        if not period > 0:
+            raise ValueError(f"period must be > 0 s, got {period}")
+        self.period = period
+        self.ticks = 0
+        self.missed = 0
+        self._last = None
+        self._reset(None)
+
+    def _reset(self, now):
+        self._w_start = now
+        self._w_jitter = []
+        self._w_missed = 0
+        self._w_ticks = 0
+        self._w_age = []
+
+    def tick(self, now, command_age=None):
+        """A tick at wall time ``now`` (s); ``command_age``: how old the command it used is, s."""
+        if self._w_start is None:
+            self._w_start = now
+        if self._last is not None:
+            interval = now - self._last
+            self._w_jitter.append(interval - self.period)
+            if interval > 1.5 * self.period:
+                n = round(interval / self.period) - 1
+                self.missed += n
+                self._w_missed += n
+        self._last = now
+        self.ticks += 1
+        self._w_ticks += 1
+        if command_age is not None:
+            self._w_age.append(command_age)
+
+    def window(self, now):
+        """Figures of the window since the last call, then a new window."""
+        wall = now - self._w_start if self._w_start is not None else 0.0
+        jitter = sorted(abs(j) for j in self._w_jitter)
+        age = sorted(self._w_age)
+        out = {
+            "ticks": self._w_ticks,
+            "missed_deadlines": self._w_missed,
+            "missed_deadlines_total": self.missed,
+            "jitter_p99_ms": _percentile(jitter, 0.99) * 1e3,
+            "jitter_max_ms": (jitter[-1] if jitter else math.nan) * 1e3,
+            "real_time_factor": self._w_ticks * self.period / wall if wall > 0 else math.nan,
+            "command_age_p50_ms": _percentile(age, 0.5) * 1e3,
+            "command_age_max_ms": (age[-1] if age else math.nan) * 1e3,
+        }
+        self._reset(now)
+        return out

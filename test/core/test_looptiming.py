@@ -1,0 +1,36 @@
+"""Loop timing from known tick times."""
+
+import pytest
+
+from quadftc_ros.core.looptiming import LoopTiming
+
+
+def test_a_regular_loop_has_no_jitter_and_a_real_time_factor_of_one():
+    lt = LoopTiming(0.001)
+    for k in range(1001):
+        lt.tick(k * 0.001, command_age=0.002)
+    w = lt.window(1.0)
+    assert w["ticks"] == 1001 and w["missed_deadlines"] == 0
+    assert w["jitter_max_ms"] == pytest.approx(0.0, abs=1e-9)
+    assert w["real_time_factor"] == pytest.approx(1.001)
+    assert w["command_age_p50_ms"] == pytest.approx(2.0) and w["command_age_max_ms"] == pytest.approx(2.0)
+
+
+def test_skipped_periods_count_as_missed_deadlines():
+    lt = LoopTiming(0.001)
+    times = [0.000, 0.001, 0.002, 0.0055, 0.0065, 0.0105]  # gaps of 3.5 and 4 periods
+    for t in times:
+        lt.tick(t)
+    w = lt.window(0.011)
+    assert w["missed_deadlines"] == 2 + 3  # round(3.5) - 1, round(4) - 1
+    assert w["jitter_max_ms"] == pytest.approx(3.0)
+    assert w["ticks"] + w["missed_deadlines"] == pytest.approx(0.011 / 0.001, abs=1)
+    assert w["real_time_factor"] == pytest.approx(6 * 0.001 / 0.011)
+    lt.tick(0.0115)
+    w2 = lt.window(0.012)
+    assert w2["ticks"] == 1 and w2["missed_deadlines"] == 0 and w2["missed_deadlines_total"] == 5
+
+
+def test_a_bad_period_is_refused():
+    with pytest.raises(ValueError, match="period"):
+        LoopTiming(0.0)
