@@ -260,7 +260,7 @@ def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, laun
     from quadftc_ros.graph import node_parameters, write_resolved_scenario
     from quadftc_ros.nodes.common import RELIABLE
 
-    sc = load_scenario("ch4_fault_free", {"duration": 6.0})
+    sc = load_scenario("ch4_fault_free", {"duration": 20.0})  # outlasts the late recorder's start-up
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     for node in ("plant", "controller"):
@@ -279,4 +279,4 @@ def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, laun
     assert "joined after the trial started" in partial["reason"]
     # the first step recorded is the first whose every topic arrived (the subscriptions match one
     # by one): from it to the end
-    assert m["ran"]["steps"] == 6000 - partial["first_step_recorded"], (partial, m["ran"]["steps"])
+    assert m["ran"]["steps"] == 20000 - partial["first_step_recorded"], (partial, m["ran"]["steps"])

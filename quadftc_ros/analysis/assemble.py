@@ -52,6 +52,12 @@ class TraceAssembler:
             r = self.rows[t_ns] = {}
         return r
 
+    def feed_odometry(self, t_ns, position, quaternion, linear, angular):
+        """An Odometry's numbers, read without building the message (the recorder's fast path);
+        the same row as ``feed(T.ODOM, msg)`` gives."""
+        self.counts[T.ODOM] = self.counts.get(T.ODOM, 0) + 1
+        self._row(t_ns)["state"] = VehicleState.from_odometry_values(t_ns * 1e-9, position, quaternion, linear, angular)
+
     def feed(self, topic, msg):
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if topic == T.ODOM:

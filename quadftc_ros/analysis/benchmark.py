@@ -1,8 +1,9 @@
 """Benchmarks that print figures (no pass/fail): the offline engine and the ROS graph.
 
 quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
-quadftc benchmark --what ros    30 s lockstep trial at 1 kHz in processes and composed, beside
-                                a bare three-hop message loop measured in the same run
+quadftc benchmark --what ros    30 s lockstep trial at 1 kHz, separate processes and composed,
+                                each with the bag on and off, beside a bare three-hop message
+                                loop measured in the same run
 """
 
 import os
@@ -109,22 +110,28 @@ def bare_loop_processes(n_steps=20000):
 
 
 def bench_ros():
+    import tempfile
+
     from ..graph import run_ros_trial
 
     sc = load_scenario("ch4_rotor_1_loss50")
     ceiling = bare_loop_processes()
     print(f"bare three-hop rclpy loop, 3 processes: {ceiling:,.0f} round trips/s")
     for composed in (False, True):
-        r, _ = run_ros_trial(sc, composed=composed)
-        # loop_wall_time: the plant's stepping phase; wall_time adds start-up, discovery and shut-down
-        loop = r.get("loop_wall_time") or r["wall_time"]
-        rate = r["steps"] / loop
-        label = "composed (1 process)" if composed else "separate processes (4)"
-        print(
-            f"lockstep 30 s trial at 1 kHz, {label}: {loop:.1f} s stepping ({r['wall_time']:.1f} s with start-up "
-            f"and shut-down), {rate:,.0f} steps/s, real-time factor {30.0 / loop:.2f} "
-            f"({30.0 / r['wall_time']:.2f} overall), {100 * rate / ceiling:.0f}% of the bare loop"
-        )
+        for bag in (True, False):
+            with tempfile.TemporaryDirectory() as out:
+                # the main job's path: a run folder with the bag (figures are drawn after the timing)
+                r, _ = run_ros_trial(sc, composed=composed, out=out if bag else None, record=bag)
+            # loop_wall_time: the plant's stepping phase; wall_time adds start-up, discovery, shut-down
+            # and the metrics
+            loop = r.get("loop_wall_time") or r["wall_time"]
+            rate = r["steps"] / loop
+            label = "composed (1 process)" if composed else "separate processes (4)"
+            print(
+                f"lockstep 30 s trial at 1 kHz, {label}, bag {'on' if bag else 'off'}: real-time factor "
+                f"{sc.duration / loop:.2f} stepping ({loop:.1f} s, {rate:,.0f} steps/s, {100 * rate / ceiling:.0f}% "
+                f"of the bare loop), {sc.duration / r['wall_time']:.2f} end to end ({r['wall_time']:.1f} s)"
+            )
 
 
 def main(what="all", jobs=1):

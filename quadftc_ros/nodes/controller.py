@@ -12,6 +12,7 @@ import time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
@@ -21,6 +22,7 @@ from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
+from ..core.state import VehicleState
 from .. import topics as T
 from .common import (
     LATCHED,
@@ -37,17 +39,16 @@ from .common import (
 from .conversions import (
     ESTIMATE_NAMES,
     LYAPUNOV_NAMES,
-    stamped_values,
     pose_from_reference,
     reference_from_pose,
     saturation_message,
     setpoint_from_pose,
     timeline_from_message,
     rotor_message,
-    state_from_odometry,
     wrench_message,
 )
 from .specs import CONTROLLER, build_vehicle, from_ros, gains_from, waypoints_from_param
+from . import wire
 
 
 def _check(p):
@@ -97,7 +98,7 @@ class ControllerNode(Node):
             self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
         )
         self.diag = Diagnostics(self, "controller")
-        self.create_subscription(Odometry, rel(T.ODOM), self._on_state, NEWEST)
+        self.create_subscription(Odometry, rel(T.ODOM), self._on_state, NEWEST, raw=True)
         self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
         self.create_subscription(String, rel(T.VEHICLE), self._on_vehicle, LATCHED)
         self.create_subscription(Float64MultiArray, rel(T.FAULT_APPLIED), self._on_schedule, LATCHED)
@@ -114,6 +115,10 @@ class ControllerNode(Node):
         self.waiting = Waiting(self)
         self._status_said = 0.0
         self._msgs = {"u": WrenchStamped(), "ref": PoseStamped()}  # reused every step
+        # the per-step JointStates packed into fixed layouts (wire.py), not converted field by field
+        self._cmd_out = wire.JointStateWriter(self.geometry.names)
+        self._v_out = wire.JointStateWriter(LYAPUNOV_NAMES, "position")
+        self._est_out = wire.JointStateWriter(ESTIMATE_NAMES, "position")
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
         steady_timer(self, 0.2, self._watch)
@@ -181,25 +186,45 @@ class ControllerNode(Node):
             )
         return self._outputs_ready
 
-    def _on_state(self, msg):
-        t_ns = stamp_to_ns(msg.header.stamp)
+    def _on_state(self, data):
+        try:
+            odom = wire.odometry(data)  # the numbers without building fourteen message objects
+            if odom is None:  # another encoding: rclpy decodes it
+                m = deserialize_message(data, Odometry)
+                p, o, tw = m.pose.pose, m.pose.pose.orientation, m.twist.twist
+                odom = (
+                    stamp_to_ns(m.header.stamp),
+                    m.header.frame_id,
+                    m.child_frame_id,
+                    (p.position.x, p.position.y, p.position.z),
+                    (o.x, o.y, o.z, o.w),
+                    (tw.linear.x, tw.linear.y, tw.linear.z),
+                    (tw.angular.x, tw.angular.y, tw.angular.z),
+                )
+        except Exception as exc:  # noqa: BLE001 - forged bytes on the topic must not end the controller
+            self._refuse_state(f"malformed odometry message ({type(exc).__name__})")
+            return
+        t_ns, frame_id, child_frame_id = odom[:3]
         self._last_state_wall = time.monotonic()
         if not self._ready() or self._mismatch or (self._wait_schedule and self._timeline is None):
             return  # the plant re-sends the state; answer once the recorder listens
         if t_ns == self._last_t_ns and self._last_out is not None:
             self._publish(*self._last_out)  # the plant asked again: same answer, no second update
             return
-        if msg.header.frame_id != self.frame_id or msg.child_frame_id != self.child_frame_id:
+        if frame_id != self.frame_id or child_frame_id != self.child_frame_id:
             # A twist in another frame (a world-frame one, say) would be read as body rates: refuse it.
             self._refuse_state(
-                f"odometry in frames ({msg.header.frame_id!r}, {msg.child_frame_id!r}), expected "
+                f"odometry in frames ({frame_id!r}, {child_frame_id!r}), expected "
                 f"({self.frame_id!r}, {self.child_frame_id!r}): pose in {self.frame_id}, twist in {self.child_frame_id}"
             )
             return
         if self._t_origin is None:
             self._t_origin = t_ns if self._time_origin == "first_state" else 0
+        if not all(math.isfinite(v) for part in odom[3:] for v in part):
+            self._refuse_state("odometry holds a non-finite value")
+            return
         try:
-            state = state_from_odometry(msg, self._t_origin)
+            state = VehicleState.from_odometry_values((t_ns - self._t_origin) * 1e-9, *odom[3:])
         except ValueError as exc:
             self._refuse_state(str(exc))
             return
@@ -261,18 +286,15 @@ class ControllerNode(Node):
 
     def _publish(self, t_ns, out, ref, alloc):
         m = self._msgs
-        m["cmd"] = rotor_message(t_ns, alloc.thrust, self.geometry.names, m.get("cmd"))
-        self.pub_cmd.publish(m["cmd"])
+        self.pub_cmd.publish(self._cmd_out.pack(t_ns, alloc.thrust))
         self.pub_u.publish(wrench_message(t_ns, self.geometry.wrench(out.u), msg=m["u"]))
         self.pub_ref.publish(pose_from_reference(t_ns, tracked(out, ref), msg=m["ref"]))
         if self.pub_sat is not None:
             m["sat"] = saturation_message(t_ns, alloc, m.get("sat"))
             self.pub_sat.publish(m["sat"])
-        m["v"] = stamped_values(t_ns, (out.lyapunov,), LYAPUNOV_NAMES, m.get("v"))
-        self.pub_v.publish(m["v"])
+        self.pub_v.publish(self._v_out.pack(t_ns, (out.lyapunov,)))
         if self.pub_est is not None:
-            m["est"] = stamped_values(t_ns, out.estimates, ESTIMATE_NAMES, m.get("est"))
-            self.pub_est.publish(m["est"])
+            self.pub_est.publish(self._est_out.pack(t_ns, out.estimates))
         if not all(math.isfinite(u) for u in out.u):
             self.diag.publish("error", "control is not finite", stamp_ns=t_ns)
 

@@ -77,11 +77,16 @@ ESTIMATE_NAMES = ("alpha_hat_z", "alpha_hat_roll", "alpha_hat_pitch", "alpha_hat
 
 def rotor_values(msg, names):
     """Thrust values (N) of a rotor JointState for rotors ``names``; ValueError when malformed."""
-    if len(msg.effort) != len(names):
-        raise ValueError(f"rotor command needs {len(names)} effort values (one per rotor), got {len(msg.effort)}")
-    if msg.name and list(msg.name) != list(names):
-        raise ValueError(f"rotor command names must be {list(names)}, got {list(msg.name)}")
-    values = tuple(float(v) for v in msg.effort)
+    return rotor_values_of(msg.effort, msg.name, names)
+
+
+def rotor_values_of(effort, given_names, names):
+    """rotor_values from a JointState's effort and names (decoded either way)."""
+    if len(effort) != len(names):
+        raise ValueError(f"rotor command needs {len(names)} effort values (one per rotor), got {len(effort)}")
+    if given_names and list(given_names) != list(names):
+        raise ValueError(f"rotor command names must be {list(names)}, got {list(given_names)}")
+    values = tuple(float(v) for v in effort)
     if not all(math.isfinite(v) for v in values):
         raise ValueError("rotor command holds a non-finite value")
     return values

@@ -10,6 +10,7 @@ import json
 import time
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
@@ -32,6 +33,7 @@ from .common import (
 )
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR
+from . import wire
 
 
 class FaultInjectorNode(Node):
@@ -68,7 +70,7 @@ class FaultInjectorNode(Node):
         self.pub_result = self.create_publisher(String, rel(T.FAULT_RESULT), EVERY_COMMAND)
         self.diag = Diagnostics(self, "fault_injector")
         self.log = LogLimiter(self)
-        self.create_subscription(Clock, rel(T.CLOCK), self._on_clock, RELIABLE)
+        self.create_subscription(Clock, rel(T.CLOCK), self._on_clock, RELIABLE, raw=True)
         self.create_subscription(String, rel(T.FAULT_COMMAND), self._on_command, EVERY_COMMAND)
         self.max_events = p["max_events"]
         self._last_accepted = ""
@@ -100,8 +102,14 @@ class FaultInjectorNode(Node):
         b = self.cursor.state.rotor_effectiveness
         self.pub_eff.publish(labelled_array(b, ",".join(f"b{i + 1}" for i in range(len(b)))))
 
-    def _on_clock(self, msg):
-        self.now_ns = stamp_to_ns(msg.clock)
+    def _on_clock(self, data):
+        try:  # raw: a Clock every control step, and only its stamp is needed
+            now_ns = wire.clock(data)
+            if now_ns is None:
+                now_ns = stamp_to_ns(deserialize_message(data, Clock).clock)
+        except Exception:  # noqa: BLE001 - forged bytes on /clock must not end the injector
+            return
+        self.now_ns = now_ns
         self._publish_schedule(force=True)  # a change still waiting goes out before time moves on
         self.cursor.advance(self.now_ns)
         if self.cursor.changed:

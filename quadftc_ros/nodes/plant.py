@@ -13,6 +13,7 @@ import math
 import time
 
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -21,6 +22,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 
 from ..core.looptiming import LoopTiming
 from ..core.model import PlantState
+from ..core.state import odometry_values
 from ..core.plant import Plant, SteppedPlant
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
@@ -42,13 +44,12 @@ from .common import (
 from .conversions import (
     battery_message,
     euler_message,
-    odometry_from_state,
-    rotor_message,
-    rotor_values,
+    rotor_values_of,
     schedule_message,
     timeline_from_message,
 )
 from .specs import PLANT, build_vehicle, group, waypoints_from_param
+from . import wire
 
 
 def _check(values):
@@ -113,9 +114,8 @@ class PlantNode(Node):
         self.pub_battery = (
             self.create_publisher(BatteryState, rel(T.BATTERY), RELIABLE) if self.input == "pwm" else None
         )
-        self.create_subscription(
-            JointState, rel(T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD), self._on_command, RELIABLE
-        )
+        self._cmd_topic = T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD
+        self._cmd_sub = self.create_subscription(JointState, rel(self._cmd_topic), self._on_command, RELIABLE, raw=True)
         self.create_subscription(Float64MultiArray, rel(T.FAULT_SCHEDULE), self._on_schedule, LATCHED)
         self._recorders_ready = 0
         self._recorder_ns = 0  # newest state stamp the recorder reports having received
@@ -143,11 +143,12 @@ class PlantNode(Node):
         self._failsafe_log = []  # [start s, end s or None, reason] of each engagement
         self.timing = LoopTiming(dt_ns * 1e-9)
         self._clock_msg = Clock()
-        self._msgs = (
-            Odometry(),
-            Vector3Stamped(),
-            rotor_message(0, (0.0,) * len(self.rotor_names), self.rotor_names),
-        )  # reused every step
+        # Per-step messages packed into fixed layouts (wire.py): rclpy's conversion of an Odometry
+        # costs more than the step's physics.
+        self._odom_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
+        self._thrust_out = wire.JointStateWriter(self.rotor_names)
+        self._euler_msg = Vector3Stamped()
+        self._euler_wanted = False  # /quadftc/euler is for plotting: published while someone listens
         self._battery_msg = BatteryState()
         self._status("waiting")
         steady_timer(self, 0.05, self._watch)
@@ -172,10 +173,10 @@ class PlantNode(Node):
         s = self.sim.plant.state
         ns_to_stamp(t_ns, self._clock_msg.clock)
         self.pub_clock.publish(self._clock_msg)
-        odom, euler, thrust = self._msgs
-        self.pub_odom.publish(odometry_from_state(t_ns, s, self.frame_id, self.child_frame_id, odom))
-        self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, euler))
-        self.pub_thrust.publish(rotor_message(t_ns, self.sim.plant.last_thrust, self.rotor_names, thrust))
+        self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
+        if self._euler_wanted:
+            self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, self._euler_msg))
+        self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.plant.last_thrust))
         if self.pub_battery is not None:
             self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))
 
@@ -202,17 +203,25 @@ class PlantNode(Node):
     def _on_recorder_ready(self, msg):
         self._recorders_ready += 1
 
-    def _on_command(self, msg):
-        t_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    def _on_command(self, data):
         try:
-            values = rotor_values(msg, self.rotor_names)
+            decoded = wire.joint_state(data)  # the numbers without building message objects
+            if decoded is None:  # another encoding: rclpy decodes it
+                msg = deserialize_message(data, JointState)
+                decoded = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg.name, msg.effort)
+        except Exception as exc:  # noqa: BLE001 - forged bytes on the topic must not end the plant
+            self.log("warning", f"ignored rotor command: malformed message ({type(exc).__name__})")
+            return
+        t_ns, names, effort = decoded
+        try:
+            values = rotor_values_of(effort, names, self.rotor_names)
         except ValueError as exc:
             if (
                 self.mode == "lockstep"
                 and self.phase == "running"
                 and t_ns == self.sim.t_ns
-                and len(msg.effort) == len(self.rotor_names)
-                and not all(map(math.isfinite, msg.effort))
+                and len(effort) == len(self.rotor_names)
+                and not all(map(math.isfinite, effort))
             ):
                 self._finish("diverged", "non-finite control")
                 return
@@ -290,6 +299,7 @@ class PlantNode(Node):
         rec = self.get_parameter("min_recorders").value
         ready = (
             self.have_schedule
+            and self._cmd_sub.get_publisher_count() >= 1  # the first answers are not lost to matching
             and self._recorders_ready >= rec
             and self.pub_odom.get_subscription_count() >= 1 + rec
             and self.pub_thrust.get_subscription_count() >= rec
@@ -317,6 +327,8 @@ class PlantNode(Node):
         out = []
         if self.pub_odom.get_subscription_count() < 1 + rec:
             out.append(f"a controller on {T.ODOM}")
+        elif self._cmd_sub.get_publisher_count() < 1:
+            out.append(f"a publisher on {self._cmd_topic}")
         if not self.have_schedule:
             out.append(f"the fault schedule on {T.FAULT_SCHEDULE} (fault_injector)")
         if self._recorders_ready < rec:
@@ -397,6 +409,7 @@ class PlantNode(Node):
         return f"; last ESC failsafe t={start:.3f}..{end:.3f} s: {why} ({n} engagement(s))"
 
     def _diagnostics_tick(self):
+        self._euler_wanted = self.pub_euler.get_subscription_count() > 0  # checked at 1 Hz, not every step
         if self.phase in ("waiting", "running", "stalled"):
             # Not the rotor command topic: a killed controller's publisher stays in the DDS graph until
             # its lease expires (20 s), and a restarted controller must be able to take over.

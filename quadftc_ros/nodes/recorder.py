@@ -40,6 +40,7 @@ from .common import (
     steady_timer,
 )
 from .specs import RECORDER
+from . import wire
 
 RECORDED = {
     T.ODOM: Odometry,
@@ -90,6 +91,25 @@ LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES}
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
+
+
+QBALL_TOPICS = (T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS)
+
+
+def recorded_topics(scenario):
+    """The topics a recorder subscribes to: with a scenario, only those its set-up has (no Qball
+    topics in a Ch. 4 graph, no adaptive estimates for a fixed-gain law, no saturation report
+    without rotor limits); without one, every topic the package has."""
+    if scenario is None:
+        return dict(RECORDED)
+    skip = set()
+    if scenario.qball is None:
+        skip.update(QBALL_TOPICS)
+    if scenario.controller_type != "adaptive":
+        skip.add(T.ESTIMATES)
+    if not scenario.vehicle.geometry.limited:
+        skip.add(T.SATURATION)
+    return {t: cls for t, cls in RECORDED.items() if t not in skip}
 
 
 def ros_type_name(cls):
@@ -153,7 +173,7 @@ class RecorderNode(Node):
         self._final_wall = None
         self._t0 = time.perf_counter()
         self._subs = {}
-        for topic, cls in RECORDED.items():
+        for topic, cls in recorded_topics(self.scenario).items():
             qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
             self._subs[topic] = self.create_subscription(cls, rel(topic), self._callback(topic, cls), qos, raw=True)
         # Per-step topics this trial must have from its first step. The plant's and controller's
@@ -162,7 +182,7 @@ class RecorderNode(Node):
         if self.scenario is not None and self.scenario.controller_type == "adaptive":
             self._needed.append(T.ESTIMATES)
         if self.scenario is not None and self.scenario.qball is not None:
-            self._needed += [T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS]
+            self._needed += list(QBALL_TOPICS)
         self._pub_ready = self.create_publisher(String, rel(T.RECORDER_READY), LATCHED)
         self._pub_progress = self.create_publisher(Int64, rel(T.RECORDER_PROGRESS), RELIABLE)
         self._progress = Int64()
@@ -214,7 +234,11 @@ class RecorderNode(Node):
 
     def _decode_deferred(self):
         for topic, cls, data in self._deferred:
-            self.assembler.feed(topic, deserialize_message(data, cls))
+            odom = wire.odometry(data) if topic == T.ODOM else None
+            if odom is not None:
+                self.assembler.feed_odometry(odom[0], *odom[3:])
+            else:
+                self.assembler.feed(topic, deserialize_message(data, cls))
         self._deferred.clear()
         for topic, (cls, data) in self._last.items():  # belongs to the last step's reference
             self.assembler.feed(topic, deserialize_message(data, cls))

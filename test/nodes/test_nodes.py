@@ -267,6 +267,9 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
     probe, seen = _diagnostics_probe(context)
     odom = []
     probe.create_subscription(Odometry, T.ODOM, lambda m: odom.append(m.pose.pose.position.z), RELIABLE)
+    from sensor_msgs.msg import JointState
+
+    probe.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)  # a controller that never answers
     ex = make_executor(context)
     ex.add_node(plant)
     ex.add_node(probe)

@@ -65,3 +65,19 @@ def test_the_policy_is_well_formed_sros2_xml():
     plant = root.find("./enclaves/enclave[@path='/quadftc/plant']/profiles/profile")
     published = [t.text for t in plant.find("topics[@publish='ALLOW']")]
     assert "quadftc/odom" in published and "quadftc/rotor_cmd" not in published
+
+
+def test_a_recorder_subscribes_only_to_the_topics_its_scenario_has(tmp_path):
+    """A plain Ch. 4 graph shows no Qball, adaptive or saturation topics (the recorder used to
+    subscribe to every topic the package has, so `ros2 topic list` listed them all)."""
+    qball = {"/quadftc/battery", "/quadftc/rotor_pwm", "/quadftc/equivalent_effectiveness"}
+    extra = qball | {"/quadftc/adaptive_estimates", "/quadftc/saturation"}
+    subs = {
+        name: created_topics(name, tmp_path)["recorder"][1]
+        for name in ("ch4_rotor_3_loss50", "ch5_adaptive_loss80", "ch6_battery_low", "flight_quad_x_rotor1_loss50")
+    }
+    assert not subs["ch4_rotor_3_loss50"] & extra
+    assert subs["ch5_adaptive_loss80"] & extra == {"/quadftc/adaptive_estimates"}
+    assert subs["ch6_battery_low"] & extra == qball
+    assert subs["flight_quad_x_rotor1_loss50"] & extra == {"/quadftc/saturation"}
+    assert "/quadftc/odom" in subs["ch4_rotor_3_loss50"]

@@ -1,0 +1,178 @@
+"""Readers of the serialized messages on the lockstep loop's hot path.
+
+rclpy turns every message it receives into Python objects: an Odometry is fourteen nested message
+objects, 100-190 us here, more than the physics and the control law of a step together. The plant
+and the controller need a dozen numbers of each message, so they subscribe raw and read the
+numbers straight from the CDR bytes (classic CDR, the encoding rmw_fastrtps uses for ROS types)
+with ``struct``. A message in any other encoding returns None and is deserialized by rclpy as usual.
+The tests check both paths give the same numbers for the same messages.
+"""
+
+import struct
+
+_CDR = {b"\x00\x00": ">", b"\x00\x01": "<"}  # encapsulation id -> byte order (CDR big / little endian)
+
+
+class _Reader:
+    """Sequential CDR reader; alignment is relative to the body, after the 4-byte encapsulation."""
+
+    __slots__ = ("data", "off", "order")
+
+    def __init__(self, data, order):
+        self.data, self.off, self.order = data, 4, order
+
+    def _align(self, n):
+        self.off += -(self.off - 4) % n
+
+    def u32(self):
+        self._align(4)
+        (v,) = struct.unpack_from(self.order + "I", self.data, self.off)
+        self.off += 4
+        return v
+
+    def stamp_ns(self):
+        self._align(4)
+        sec, nanosec = struct.unpack_from(self.order + "iI", self.data, self.off)
+        self.off += 8
+        return sec * 1_000_000_000 + nanosec
+
+    def string(self):
+        n = self.u32()  # length including the terminating NUL
+        s = bytes(self.data[self.off : self.off + max(n - 1, 0)]).decode("utf-8", "replace")
+        self.off += n
+        return s
+
+    def doubles(self, k):
+        if k == 0:
+            return ()
+        self._align(8)
+        v = struct.unpack_from(f"{self.order}{k}d", self.data, self.off)
+        self.off += 8 * k
+        return v
+
+    def double_seq(self):
+        return self.doubles(self.u32())
+
+    def string_seq(self):
+        return [self.string() for _ in range(self.u32())]
+
+
+def _reader(data):
+    order = _CDR.get(bytes(data[:2]))
+    return None if order is None else _Reader(data, order)
+
+
+def odometry(data):
+    """(stamp ns, frame_id, child_frame_id, position, quaternion x-y-z-w, linear, angular) of a
+    serialized nav_msgs/Odometry, or None when it is not in classic CDR. struct.error when short."""
+    r = _reader(data)
+    if r is None:
+        return None
+    t_ns = r.stamp_ns()
+    frame_id, child = r.string(), r.string()
+    pose = r.doubles(7)
+    r.doubles(36)  # pose covariance
+    twist = r.doubles(6)
+    return t_ns, frame_id, child, pose[:3], pose[3:], twist[:3], twist[3:]
+
+
+def joint_state(data):
+    """(stamp ns, names, effort) of a serialized sensor_msgs/JointState, or None (not classic CDR)."""
+    r = _reader(data)
+    if r is None:
+        return None
+    t_ns = r.stamp_ns()
+    r.string()  # frame_id
+    names = r.string_seq()
+    r.double_seq()  # position
+    r.double_seq()  # velocity
+    return t_ns, names, r.double_seq()
+
+
+def clock(data):
+    """Stamp ns of a serialized rosgraph_msgs/Clock, or None (not classic CDR)."""
+    r = _reader(data)
+    return None if r is None else r.stamp_ns()
+
+
+class _Template:
+    """A serialized message whose layout is fixed (frame ids, names and array lengths do not change
+    from step to step): each step packs the stamp and the numbers into a copy of it, in place of
+    rclpy's field-by-field conversion. Built from rclpy's own serialization of a sample."""
+
+    def __init__(self, sample, number_offset, count, size):
+        from rclpy.serialization import serialize_message
+
+        self._buf = bytearray(serialize_message(sample))
+        order = _CDR[bytes(self._buf[:2])]
+        self._stamp = struct.Struct(order + "iI")
+        self._numbers = struct.Struct(f"{order}{count}d")
+        self._offset = number_offset(_Reader(self._buf, order))
+        # rclpy's buffer can be longer than the message (spare capacity); the wire carries the message
+        del self._buf[size(_Reader(self._buf, order)) :]
+
+    def pack(self, t_ns, numbers):
+        sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+        self._stamp.pack_into(self._buf, 4, sec, nanosec)
+        self._numbers.pack_into(self._buf, self._offset, *numbers)
+        return bytes(self._buf)
+
+
+def _odometry_numbers(r):
+    r.stamp_ns()
+    r.string(), r.string()
+    r._align(8)
+    return r.off  # pose: 7 doubles, covariance 36, then the twist's 6 (contiguous, 8-aligned)
+
+
+class OdometryWriter:
+    """Serialized nav_msgs/Odometry with fixed frame ids and zero covariances."""
+
+    def __init__(self, frame_id, child_frame_id):
+        from nav_msgs.msg import Odometry
+
+        sample = Odometry()
+        sample.header.frame_id, sample.child_frame_id = frame_id, child_frame_id
+        self._pose = _Template(sample, _odometry_numbers, 7, lambda r: _odometry_numbers(r) + (7 + 36 + 6 + 36) * 8)
+        self._twist = struct.Struct(self._pose._numbers.format[0] + "6d")
+
+    def pack(self, t_ns, position, quaternion, linear, angular):
+        t = self._pose
+        self._twist.pack_into(t._buf, t._offset + 43 * 8, *linear, *angular)
+        return t.pack(t_ns, (*position, *quaternion))
+
+
+class JointStateWriter:
+    """Serialized sensor_msgs/JointState with fixed names and ``len(names)`` values in ``field``
+    (effort: rotor thrusts; position: the stamped scalar values), the other arrays empty."""
+
+    def __init__(self, names, field="effort"):
+        from sensor_msgs.msg import JointState
+
+        sample = JointState()
+        sample.name = list(names)
+        setattr(sample, field, [0.0] * len(names))
+        skip = ("position", "velocity", "effort").index(field)
+
+        def numbers(r):
+            r.stamp_ns()
+            r.string()
+            r.string_seq()
+            for _ in range(skip):
+                r.double_seq()
+            r.u32()
+            r._align(8)
+            return r.off
+
+        def size(r):
+            r.stamp_ns()
+            r.string()
+            r.string_seq()
+            for _ in range(3):
+                r.double_seq()
+            return r.off
+
+        self._t = _Template(sample, numbers, len(names), size)
+
+    def pack(self, t_ns, values):
+        return self._t.pack(t_ns, values)

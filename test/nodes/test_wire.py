@@ -1,0 +1,93 @@
+"""The hot-path readers and writers of serialized messages agree with rclpy (and rosbags) on
+every message they handle."""
+
+import random
+import struct
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from quadftc_ros.core.model import PlantState  # noqa: E402
+from quadftc_ros.core.state import odometry_values  # noqa: E402
+from quadftc_ros.nodes import wire  # noqa: E402
+from quadftc_ros.nodes.conversions import odometry_from_state, rotor_message, stamped_values  # noqa: E402
+
+pytestmark = pytest.mark.ros
+rng = random.Random(7)
+
+
+def _state():
+    u = rng.uniform
+    return PlantState.initial(
+        [u(-50, 50) for _ in range(3)],
+        [u(-5, 5) for _ in range(3)],
+        [u(-1, 1) for _ in range(3)],
+        [u(-3, 3) for _ in range(3)],
+    )
+
+
+@pytest.mark.parametrize("frames", [("world", "base_link"), ("w", "b"), ("odom_frame_x", "uav1/base_link_xy")])
+def test_odometry_read_and_written_as_rclpy_does(frames):
+    writer = wire.OdometryWriter(*frames)
+    for _ in range(100):
+        s, t_ns = _state(), rng.randrange(0, 2**40)
+        msg = odometry_from_state(t_ns, s, *frames)
+        msg.pose.covariance[0] = rng.random()  # covariances are skipped, wherever they are
+        got = wire.odometry(serialize_message(msg))
+        p, o, tw = msg.pose.pose, msg.pose.pose.orientation, msg.twist.twist
+        assert got == (
+            t_ns,
+            *frames,
+            (p.position.x, p.position.y, p.position.z),
+            (o.x, o.y, o.z, o.w),
+            (tw.linear.x, tw.linear.y, tw.linear.z),
+            (tw.angular.x, tw.angular.y, tw.angular.z),
+        )
+        packed = writer.pack(t_ns, *odometry_values(s))
+        assert deserialize_message(packed, Odometry) == odometry_from_state(t_ns, s, *frames)
+
+
+def test_joint_states_read_and_written_as_rclpy_does():
+    for n in range(1, 9):
+        names = [f"rotor_{k + 1}" for k in range(n)]
+        values = [rng.uniform(-10, 10) for _ in range(n)]
+        t_ns = rng.randrange(0, 2**40)
+        full = JointState(name=names, position=[1.0] * (n % 3), velocity=[2.0] * (n % 2), effort=values)
+        full.header.frame_id = "x" * n  # alignment after strings of every length
+        ns_to = full.header.stamp
+        ns_to.sec, ns_to.nanosec = divmod(t_ns, 1_000_000_000)
+        assert wire.joint_state(serialize_message(full)) == (t_ns, names, tuple(values))
+        assert deserialize_message(wire.JointStateWriter(names).pack(t_ns, values), JointState) == rotor_message(
+            t_ns, values, names
+        )
+        packed = wire.JointStateWriter(names, "position").pack(t_ns, values)
+        assert deserialize_message(packed, JointState) == stamped_values(t_ns, values, names)
+
+
+def test_packed_messages_are_exactly_as_long_as_their_content_so_bag_readers_take_them():
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    odom = wire.OdometryWriter("world", "base_link").pack(
+        5, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0, 1.0), (4.0, 5.0, 6.0), (7.0, 8.0, 9.0)
+    )
+    assert ts.deserialize_cdr(odom, "nav_msgs/msg/Odometry").twist.twist.angular.z == 9.0
+    js = wire.JointStateWriter(["V"], "position").pack(5, (3.5,))
+    assert list(ts.deserialize_cdr(js, "sensor_msgs/msg/JointState").position) == [3.5]
+
+
+def test_clock_and_what_is_not_classic_cdr():
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = 12, 345
+    data = serialize_message(msg)
+    assert wire.clock(data) == 12_000_000_345
+    other = b"\x00\x07" + data[2:]  # another encapsulation (XCDR2): left to rclpy
+    assert wire.clock(other) is None and wire.odometry(other) is None and wire.joint_state(other) is None
+    with pytest.raises(struct.error):
+        wire.odometry(serialize_message(Odometry())[:100])  # cut short: an error, never garbage numbers
