@@ -52,8 +52,8 @@ def _trial(context):
         return [LogInfo(msg=f"{how}; run folder {run_dir}"), EmitEvent(event=Shutdown(reason=how))]
 
     def on_death(event, _ctx):
-        if ended:
-            return []  # the shutdown after the trial stops the others: nothing to say
+        if ended or event.returncode == 0:
+            return []  # a node that ends with its trial (code 0), or the shutdown after it
         ended.append(True)
         why = f"node {event.action.name} exited with code {event.returncode} before the trial ended"
         return [LogInfo(msg=f"{why}; see its output above"), EmitEvent(event=Shutdown(reason=why))]

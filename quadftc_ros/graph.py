@@ -199,7 +199,8 @@ def _run_processes(params_file, node_names, work, timeout, domain=None):
         recorder = procs["recorder"]
         while recorder.poll() is None:
             for name, p in procs.items():
-                if name != "recorder" and p.poll() is not None:
+                # code 0: a node that ended with its trial (the recorder may still be writing)
+                if name != "recorder" and p.poll() is not None and p.returncode != 0:
                     said = _last_error_line(work / f"{name}.log")
                     raise RuntimeError(
                         f"node {name} exited with code {p.returncode}"

@@ -81,3 +81,61 @@ def test_ros2_launch_runs_a_trial_into_a_run_folder_and_ends_by_itself(ros2, tmp
 def test_ros2_run_refuses_a_bad_gain_with_its_reason(ros2, tmp_path):
     r = ros2("ros2 run quadftc_ros controller --ros-args -p lyapunov.ka_z:=-1.0 || echo EXIT=$?", tmp_path, 60)
     assert "EXIT=2" in r.stdout and "lyapunov.ka_z" in r.stderr and "Traceback" not in r.stderr
+
+
+def _readme_lines(first):
+    """The logical lines (continuations joined, trailing comments cut) of the README's bash block
+    that starts with ``first``."""
+    import re
+
+    blocks = re.findall(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    (block,) = [b for b in blocks if b.startswith(first)]
+    return [re.sub(r"\s+#.*$", "", ln).strip() for ln in block.replace("\\\n", " ").splitlines() if ln.strip()]
+
+
+def test_the_readme_by_hand_recipe_runs_verbatim_and_exits_by_itself(ros2, tmp_path):
+    """The four node lines of 'Running nodes', as written, recorder first: every node exits 0 by
+    itself after the trial, and run/ holds the whole bag, the metrics and the figures."""
+    lines = _readme_lines("CFG=")
+    nodes = [ln for ln in lines if ln.startswith("ros2 run quadftc_ros ")][:4]
+    names = [ln.split()[3] for ln in nodes]
+    assert names == ["recorder", "fault_injector", "controller", "plant"]
+    script = [lines[0]]
+    for ln, name in zip(nodes, names):
+        script += [f"{ln} > {name}.log 2>&1 &", f"pid_{name}=$!"]
+    script += [f"wait $pid_{n}; echo {n}=$?" for n in names]
+    r = ros2("\n".join(script), tmp_path, timeout=240)
+    logs = {n: (tmp_path / f"{n}.log").read_text() for n in names}
+    assert r.returncode == 0, r.stderr[-2000:] + str(logs)
+    for n in names:
+        assert f"{n}=0" in r.stdout, (n, r.stdout, logs[n][-2000:])
+    assert "state stale" not in logs["controller"]  # the trial's end is not a dead plant
+    run = tmp_path / "run"
+    for f in ("bag", "metrics.json", "altitude.png", "attitude_errors.png"):
+        assert (run / f).exists(), f
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["ran"]["partial"] is None and m["steps"] == 30000 and not m["diverged"]
+
+
+def test_the_readme_fault_lines_run_verbatim_and_are_all_accepted(ros2, tmp_path):
+    """The five `ros2 topic pub` lines of 'Fault commands', as written, to a fault injector started
+    with `ros2 run`: each is answered on /quadftc/fault_command_result, accepted."""
+    faults = _readme_lines("ros2 topic pub --once /quadftc/fault_command")
+    assert len(faults) == 5
+    script = [
+        "set -m",  # job control: background jobs get their own process group and take SIGINT
+        "ros2 run quadftc_ros fault_injector > injector.log 2>&1 &",
+        "inj=$!",
+        "ros2 topic echo --full-length /quadftc/fault_command_result std_msgs/msg/String > answers.txt &",
+        "echo_pid=$!",
+        "sleep 2",
+        *faults,
+        "sleep 2; kill -INT -- -$echo_pid -$inj; wait || true",
+    ]
+    r = ros2("\n".join(script), tmp_path, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    answers = [json.loads(d["data"]) for d in yaml.safe_load_all((tmp_path / "answers.txt").read_text()) if d]
+    assert [a["command"]["type"] for a in answers] == ["rotor_loss", "rotor_loss", "channel_loss", "uncertainty",
+                                                       "clear"], answers  # fmt: skip
+    assert all(a["accepted"] for a in answers), answers
+    assert answers[1]["command"]["time"] == 12.0

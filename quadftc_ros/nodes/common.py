@@ -183,6 +183,58 @@ class Waiting:
         self.what = what
 
 
+TRIAL_ENDED = ("finished", "diverged", "failed")
+
+
+class EndWithTrial:
+    """A node started alone (``ros2 run``) ends ``exit_after_trial`` s after the trial ends, so a
+    trial run by hand exits by itself; 0 keeps it running. The plant calls ``trial_ended`` itself;
+    the others learn it from the plant's latched trial status. ``ready``: a further condition (the
+    plant waits for its recorders to have caught up, at most 30 s more)."""
+
+    def __init__(self, node, watch_status=True, ready=None):
+        import json
+
+        from std_msgs.msg import String
+
+        from .. import topics as T
+
+        self.node, self._json, self._ready = node, json, ready
+        self._topic = rel(T.TRIAL_STATUS)
+        self._at = None
+        self.ended = False  # the trial has ended (a silent plant is then no news)
+        if watch_status:
+            node.create_subscription(String, rel(T.TRIAL_STATUS), self._on_status, LATCHED)
+        steady_timer(node, 0.1, self._tick)
+
+    def _on_status(self, msg):
+        try:
+            state = self._json.loads(msg.data).get("state")
+        except (ValueError, AttributeError):
+            return
+        if state in TRIAL_ENDED:
+            n = self.node.count_publishers(self._topic)
+            if n != 1:  # a second source (another trial, a forger): not the plant's word; the plant fails it
+                self.node.get_logger().warning(f"trial status '{state}' ignored: {n} publishers on it")
+                return
+            self.trial_ended()
+
+    def trial_ended(self):
+        self.ended = True
+        delay = self.node.get_parameter("exit_after_trial").value
+        if self._at is None and delay > 0:
+            self._at = time.monotonic() + delay
+
+    def _tick(self):
+        if self._at is None or self.node.on_trial_end is None or time.monotonic() < self._at:
+            return
+        if self._ready is not None and not self._ready() and time.monotonic() < self._at + 30.0:
+            return
+        self._at = float("inf")
+        self.node.get_logger().info("the trial has ended: exiting (exit_after_trial)")
+        self.node.on_trial_end()
+
+
 def rel(topic):
     """A topic name relative to the node's namespace ('/quadftc/odom' -> 'quadftc/odom'), so
     `--ros-args -r __ns:=/uav1` moves a whole trial graph to /uav1/... and several vehicles share
@@ -301,6 +353,10 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
             executor.add_node(node)
             if hasattr(node, "on_done"):
                 node.on_done = lambda: stop.done() or stop.set_result(True)
+            if hasattr(node, "on_trial_end") and len(node_factories) == 1:
+                # alone in its process (ros2 run): the process ends with the trial. Composed, the
+                # recorder's end is the process's end.
+                node.on_trial_end = lambda: stop.done() or stop.set_result(True)
         # EventsExecutor's spin_until_future_complete never returned here without a timeout.
         while rclpy.ok(context=context) and not stop.done() and (deadline is None or time.monotonic() < deadline):
             executor.spin_until_future_complete(stop, timeout_sec=1.0)

@@ -24,6 +24,7 @@ from ..core.faults import TimelineCursor
 from ..core.references import Reference, ThesisReference
 from ..core.state import VehicleState
 from .. import topics as T
+from .common import EndWithTrial
 from .common import (
     LATCHED,
     NEWEST,
@@ -122,6 +123,8 @@ class ControllerNode(Node):
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
         steady_timer(self, 0.2, self._watch)
+        self.on_trial_end = None  # set by spin_nodes when the controller is alone in its process
+        self.end = EndWithTrial(self)
 
     def _build_reference(self, p):
         if self.reference_mode == "position":
@@ -328,7 +331,9 @@ class ControllerNode(Node):
                 self.diag.publish("ok", f"running, reference {self.reference_mode}", {"step_stamp_ns": self._last_t_ns})
         if self._last_state_wall is None:
             return
-        stale = time.monotonic() - self._last_state_wall > self.get_parameter("state_timeout").value
+        stale = (
+            time.monotonic() - self._last_state_wall > self.get_parameter("state_timeout").value and not self.end.ended
+        )
         if stale != self._stale:
             self._stale = stale
             if stale:

@@ -23,8 +23,9 @@ from .common import (
     steady_timer,
     EVERY_COMMAND,
     LATCHED,
-    RELIABLE,
+    NEWEST,
     Diagnostics,
+    EndWithTrial,
     LogLimiter,
     ParameterTable,
     rel,
@@ -70,7 +71,8 @@ class FaultInjectorNode(Node):
         self.pub_result = self.create_publisher(String, rel(T.FAULT_RESULT), EVERY_COMMAND)
         self.diag = Diagnostics(self, "fault_injector")
         self.log = LogLimiter(self)
-        self.create_subscription(Clock, rel(T.CLOCK), self._on_clock, RELIABLE, raw=True)
+        # the newest clock only: a queue of 1 kHz clocks behind a busy injector made its 'now' seconds old
+        self.create_subscription(Clock, rel(T.CLOCK), self._on_clock, NEWEST, raw=True)
         self.create_subscription(String, rel(T.FAULT_COMMAND), self._on_command, EVERY_COMMAND)
         self.max_events = p["max_events"]
         self._last_accepted = ""
@@ -83,6 +85,8 @@ class FaultInjectorNode(Node):
             steady_timer(self, p["publish_period"], self._publish_schedule)
         self._publish_effectiveness()
         steady_timer(self, p["diagnostics_period"], self._diagnostics_tick)
+        self.on_trial_end = None  # set by spin_nodes when the injector is alone in its process
+        EndWithTrial(self)
         self.get_logger().info(f"{len(self.schedule.events)} scheduled event(s)")
 
     def _publish_schedule(self, force=False):

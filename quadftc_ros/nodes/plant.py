@@ -33,6 +33,7 @@ from .common import (
     LATCHED,
     RELIABLE,
     Diagnostics,
+    EndWithTrial,
     LogLimiter,
     Waiting,
     ParameterTable,
@@ -129,6 +130,8 @@ class PlantNode(Node):
         self.waiting = Waiting(self)
         self.exit_code = 0
         self.on_done = None  # set by spin_nodes: ends the process (start timeout)
+        self.on_trial_end = None  # set by spin_nodes when the plant is alone in its process
+        self.end = EndWithTrial(self, watch_status=False, ready=self._recorders_caught_up)
         self._running_wall = None
         self.done = False
         self._last_progress = time.monotonic()
@@ -171,14 +174,16 @@ class PlantNode(Node):
     def _publish_state(self):
         t_ns = self.sim.t_ns
         s = self.sim.plant.state
+        # the state first: the controller computes while the rest goes out (the Qball mapper pairs
+        # the battery reading with the command by stamp, so its order does not matter)
+        self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
         ns_to_stamp(t_ns, self._clock_msg.clock)
         self.pub_clock.publish(self._clock_msg)
-        self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
-        if self._euler_wanted:
-            self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, self._euler_msg))
         self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.plant.last_thrust))
         if self.pub_battery is not None:
             self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))
+        if self._euler_wanted:
+            self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, self._euler_msg))
 
     # -- inputs -----------------------------------------------------------------------------
     def _on_schedule(self, msg):
@@ -273,7 +278,13 @@ class PlantNode(Node):
             self._publish_state()
             self._last_progress = time.monotonic()
 
+    def _recorders_caught_up(self):
+        """The recorders have reported (every 100 states) progress up to the last hundred steps."""
+        rec = self.get_parameter("min_recorders").value
+        return rec == 0 or self.sim.t_ns - self._recorder_ns <= 100 * self.sim.dt_ns
+
     def _finish(self, phase, reason=None):
+        self.end.trial_ended()
         self._status(phase, reason)
         level = "ok" if phase == "finished" else "error"
         self.diag.publish(level, f"trial {phase}" + (f": {reason}" if reason else ""), stamp_ns=self.sim.t_ns)

@@ -16,7 +16,7 @@ from std_msgs.msg import Float64MultiArray
 from ..core.geometry import preset
 from ..qball.motor import MotorParams, pwm_command
 from .. import topics as T
-from .common import RELIABLE, Diagnostics, ParameterTable, rel, spin_nodes, stamp_to_ns
+from .common import RELIABLE, Diagnostics, EndWithTrial, ParameterTable, rel, spin_nodes, stamp_to_ns
 from .conversions import labelled_array, rotor_message, rotor_values
 from .specs import QBALL_MAPPER, group
 
@@ -43,6 +43,8 @@ class QballMapperNode(Node):
         self.pub_pwm = self.create_publisher(JointState, rel(T.ROTOR_PWM), RELIABLE)
         self.pub_eq = self.create_publisher(Float64MultiArray, rel(T.EQUIVALENT_EFFECTIVENESS), RELIABLE)
         self.diag = Diagnostics(self, "qball_mapper")
+        self.on_trial_end = None  # set by spin_nodes when the mapper is alone in its process
+        EndWithTrial(self)
         self.create_subscription(JointState, rel(T.ROTOR_CMD), self._on_command, RELIABLE)
         self.create_subscription(BatteryState, rel(T.BATTERY), self._on_battery, RELIABLE)
         self._voltage = {}  # t_ns -> measured voltage

@@ -42,6 +42,8 @@ from .common import (
 from .specs import RECORDER
 from . import wire
 
+# Not /quadftc/fault_command: its answers carry each command (a refusal quotes it, bounded), and a
+# second subscriber would let `ros2 topic pub --once` publish when matched to the recorder alone.
 RECORDED = {
     T.ODOM: Odometry,
     T.ROTOR_CMD: JointState,
@@ -52,7 +54,6 @@ RECORDED = {
     T.LYAPUNOV: JointState,
     T.ESTIMATES: JointState,
     T.SATURATION: Float64MultiArray,
-    T.FAULT_COMMAND: String,
     T.FAULT_RESULT: String,
     T.FAULT_SCHEDULE: Float64MultiArray,
     T.FAULT_APPLIED: Float64MultiArray,

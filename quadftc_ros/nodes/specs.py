@@ -196,8 +196,22 @@ def vehicle_parameters(vehicle, drag=True):
 MOTOR = ros_params(MotorParams, "motor.")
 BATTERY = ros_params(BatteryParams, "battery.")
 
+
 # --- the nodes ------------------------------------------------------------------------------------
+def _exit_after(what):
+    return Param(
+        "exit_after_trial",
+        3.0,
+        f"started alone (ros2 run): the process ends this long after {what} (0 = keep running)",
+        "s",
+        0.0,
+        3600.0,
+        read_only=True,
+    )
+
+
 PLANT = [
+    _exit_after("its trial ends and its recorders have the last step"),
     *ros_params(TrialSettings, exclude=("duration", "measurement")),
     Param(
         "mode",
@@ -309,6 +323,7 @@ PLANT = [
 
 _ADAPTIVE = CONTROLLERS["adaptive"][1]
 CONTROLLER = [
+    _exit_after("the plant's trial_status says the trial ended"),
     Param(
         "controller_type",
         "lyapunov",
@@ -385,6 +400,7 @@ CONTROLLER = [
 ]
 
 FAULT_INJECTOR = [
+    _exit_after("the plant's trial_status says the trial ended"),
     Param("scenario", "", "scenario name or YAML file whose events are applied ('' = none)", read_only=True),
     Param("events", "", "extra events as a YAML/JSON list, same format as a scenario's 'events'", read_only=True),
     Param(
@@ -419,6 +435,7 @@ FAULT_INJECTOR = [
 ]
 
 QBALL_MAPPER = [
+    _exit_after("the plant's trial_status says the trial ended"),
     Param("compensation", False, "scale PWM by nominal/measured voltage so thrust follows the command"),
     *MOTOR,
     Param(
