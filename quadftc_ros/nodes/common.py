@@ -141,18 +141,16 @@ class ParameterTable:
         return SetParametersResult(successful=True)
 
 
-_STEADY = None
-
-
 def steady_timer(node, period, callback):
     """A timer on the steady clock: watchdogs and status keep running when a node is on
-    use_sim_time and /clock stops (a dead plant is exactly when they are needed)."""
-    global _STEADY
+    use_sim_time and /clock stops (a dead plant is exactly when they are needed). One clock per
+    node (rclpy warns when one clock carries many timers, as it would in a composed graph)."""
     from rclpy.clock import Clock, ClockType
 
-    if _STEADY is None:
-        _STEADY = Clock(clock_type=ClockType.STEADY_TIME)
-    return node.create_timer(period, callback, clock=_STEADY)
+    clock = getattr(node, "_steady_clock", None)
+    if clock is None:
+        clock = node._steady_clock = Clock(clock_type=ClockType.STEADY_TIME)
+    return node.create_timer(period, callback, clock=clock)
 
 
 class Waiting:
