@@ -294,7 +294,8 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     from quadftc_ros import topics as T
     from quadftc_ros.nodes.common import LATCHED, RELIABLE
 
-    nodes, pf = _graph(tmp_path, launch_node, duration=4.0, stall_timeout=4.0)
+    # long enough that the kill at t > 1 s (as the probe sees it, behind the loop) lands mid-trial
+    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=4.0)
     states, diags, refs = [], [], []
     probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
     probe.node.create_subscription(

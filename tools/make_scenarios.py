@@ -249,6 +249,29 @@ def ch6():
             )
 
 
+def _hexa_failure(geometry, rotor, duration=20.0):
+    """Hover 2 m above the start on a hexarotor whose rotor ``rotor`` fails (0) at 5 s, annunciated."""
+    return {
+        "duration": duration,
+        "control_rate": 1000.0,
+        "physics_substeps": 2,
+        "model": "rigid_body",
+        "measurement": "odometry",
+        "vehicle": {"geometry": geometry, "arm_length": 0.305, "torque_ratio": 0.02},
+        "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
+        "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
+        "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 2.0]}]},
+        "controller": {
+            "type": "lyapunov",
+            "ka": [5.0, 15.0, 15.0, 15.0],
+            "kb": [30.0, 15.0, 15.0, 15.0],
+            "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0},
+        },
+        "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [rotor], "annunciated": True}],
+        "criterion": {"altitude": 2.0, "angle_deg": 10.0},
+    }
+
+
 def flight():
     """The hexarotors with one rotor failed (effectiveness 0) at 5 s, annunciated to the
     allocator. Which single losses a frame survives follows from its attainable set
@@ -256,65 +279,30 @@ def flight():
     not 5 or 6; the alternating hexa_x only on the edge (margin 0) for every rotor."""
     cases = [("hexa_ppnnpn", r) for r in range(1, 7)] + [("hexa_x", 1)]
     for geometry, rotor in cases:
-        name = f"flight_{geometry}_rotor{rotor}_failure"
         write(
-            name,
+            f"flight_{geometry}_rotor{rotor}_failure",
             f"Flight, {geometry}, hover 2 m above the start, rotor {rotor} fails (0) at 5 s, annunciated "
             "to the allocator; limits 0 .. 2.5 x hover, 30 ms lag",
             "flight",
-            {
-                "duration": 20.0,
-                "control_rate": 1000.0,
-                "physics_substeps": 2,
-                "model": "rigid_body",
-                "measurement": "odometry",
-                "vehicle": {"geometry": geometry, "arm_length": 0.305, "torque_ratio": 0.02},
-                "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
-                "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
-                "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 2.0]}]},
-                "controller": {
-                    "type": "lyapunov",
-                    "ka": [5.0, 15.0, 15.0, 15.0],
-                    "kb": [30.0, 15.0, 15.0, 15.0],
-                    "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0},
-                },
-                "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [rotor], "annunciated": True}],
-                "criterion": {"altitude": 2.0, "angle_deg": 10.0},
-            },
+            _hexa_failure(geometry, rotor),
             None,
         )
-    name = "flight_hexa_ppnnpn_rotor1_failure_descend"
+    # the same failure with the controller's failsafe: level, then down to 0.5 m
+    data = _hexa_failure("hexa_ppnnpn", 1, duration=14.0)
+    data["controller"]["failsafe"] = {
+        "mode": "descend",
+        "min_effectiveness": 0.5,
+        "descent_rate": 0.5,
+        "descent_accel": 1.0,
+        "land_altitude": 0.5,
+    }
+    data["criterion"] = {"altitude": 0.5, "angle_deg": 10.0}
     write(
-        name,
+        "flight_hexa_ppnnpn_rotor1_failure_descend",
         "Flight, hexa_ppnnpn, hover 2 m above the start, rotor 1 fails (0) at 5 s, annunciated; the "
         "controller's failsafe (min_effectiveness 0.5) levels the vehicle and descends at 0.5 m/s to z = 0.5 m",
         "flight",
-        {
-            "duration": 14.0,
-            "control_rate": 1000.0,
-            "physics_substeps": 2,
-            "model": "rigid_body",
-            "measurement": "odometry",
-            "vehicle": {"geometry": "hexa_ppnnpn", "arm_length": 0.305, "torque_ratio": 0.02},
-            "actuators": {"thrust_min": 0.0, "thrust_max": 2.5, "time_constant": 0.03},
-            "initial": {"attitude_deg": [0.0, 0.0, 0.0]},
-            "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 2.0]}]},
-            "controller": {
-                "type": "lyapunov",
-                "ka": [5.0, 15.0, 15.0, 15.0],
-                "kb": [30.0, 15.0, 15.0, 15.0],
-                "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0},
-                "failsafe": {
-                    "mode": "descend",
-                    "min_effectiveness": 0.5,
-                    "descent_rate": 0.5,
-                    "descent_accel": 1.0,
-                    "land_altitude": 0.5,
-                },
-            },
-            "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [1], "annunciated": True}],
-            "criterion": {"altitude": 0.5, "angle_deg": 10.0},
-        },
+        data,
         None,
     )
 

@@ -192,6 +192,14 @@ def _checked(source, classes, values, prefix="", count=None):
             raise ScenarioError(source, key, reason) from None
 
 
+def _subsection(source, cls, values, key):
+    """A mapping of ``cls``'s keys under ``key`` (controller.position, controller.failsafe), checked and built."""
+    if not isinstance(values, dict) or set(values) - set(defaults_of(cls)):
+        raise ScenarioError(source, key, f"expected a mapping with keys from {', '.join(defaults_of(cls))}")
+    _checked(source, (cls,), values, f"{key}.")
+    return _build(source, cls, values, f"{key}.")
+
+
 def _build(source, cls, values, prefix):
     """An instance of a spec'd section dataclass (its own checks too), errors with file and key."""
     try:
@@ -285,28 +293,10 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         )
     gains_cls = CONTROLLERS[c["type"]][1]
     args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe")}
-    failsafe = None
-    if "failsafe" in c:
-        fs = c["failsafe"]
-        if not isinstance(fs, dict) or set(fs) - set(defaults_of(FailsafeSettings)):
-            raise ScenarioError(
-                source,
-                "controller.failsafe",
-                f"expected a mapping with keys from {', '.join(defaults_of(FailsafeSettings))}",
-            )
-        _checked(source, (FailsafeSettings,), fs, "controller.failsafe.")
-        failsafe = _build(source, FailsafeSettings, fs, "controller.failsafe.")
+    failsafe = _subsection(source, FailsafeSettings, c["failsafe"], "controller.failsafe") if "failsafe" in c else None
     position_gains = None
     if mode == "position":
-        pg = c.get("position") or {}
-        if not isinstance(pg, dict) or set(pg) - set(defaults_of(PositionGains)):
-            raise ScenarioError(
-                source,
-                "controller.position",
-                f"expected a mapping with keys from {', '.join(defaults_of(PositionGains))}",
-            )
-        _checked(source, (PositionGains,), pg, "controller.position.")
-        position_gains = _build(source, PositionGains, pg, "controller.position.")
+        position_gains = _subsection(source, PositionGains, c.get("position") or {}, "controller.position")
     elif "position" in c:
         raise ScenarioError(source, "controller.position", "only with reference.mode: position")
     _checked(source, (gains_cls,), args, "controller.")
