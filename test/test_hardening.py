@@ -67,7 +67,8 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     from quadftc_ros.core.faults import state_at, timeline_from_rows
     from quadftc_ros.nodes.common import RELIABLE
 
-    sc = load_scenario("ch4_fault_free", {"duration": 8.0})  # long enough to send 40 at one per 20 ms
+    # long enough that the probe, matched after the graph started, still sends 40 at one per 20 ms
+    sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = tmp_path / "scenario.yaml"
     write_resolved_scenario(sc, resolved)
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
@@ -82,7 +83,7 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     pub, answers = command_channel(probe, 60)  # matched first: a command sent before is lost unanswered
     sent = 0
     k = 0
-    while recorder.poll() is None and now[0] < 7_600_000_000:
+    while recorder.poll() is None and now[0] < 19_600_000_000 and sent < 40:
         probe.spin_until(lambda: False, 0.02)
         if now[0] > 200_000_000 and sent < 40:
             b = 0.5 + 0.01 * (sent % 40)
@@ -116,9 +117,9 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
         for bi, c, f in zip(b, f_cmd, thrust[t + dt]):
             assert f == pytest.approx(bi * c, rel=1e-12, abs=1e-12), (t, b, f_cmd, thrust[t + dt])
         checked += 1
-    assert checked == 8000
+    assert checked == 20000
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert metrics["steps"] == 8000 and not math.isnan(metrics["final_error"]["z"])
+    assert metrics["steps"] == 20000 and not math.isnan(metrics["final_error"]["z"])
 
 
 def _cli(*args, timeout=300, **kw):

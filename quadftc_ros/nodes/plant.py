@@ -143,6 +143,7 @@ class PlantNode(Node):
         self._running_wall = None
         self._failsafe_active = False
         self._fresh_since_ns = None  # sim time since which commands have been fresh (failsafe release)
+        self._arming = 0  # realtime ticks before the first command
         self._failsafe_log = []  # [start s, end s or None, reason] of each engagement
         self.timing = LoopTiming(dt_ns * 1e-9)
         self._clock_msg = Clock()
@@ -366,11 +367,17 @@ class PlantNode(Node):
     def _realtime_tick(self):
         if self.phase != "running":
             return
+        if self._latest_cmd is None:
+            # armed but not flying: the clock starts with the controller's first answer (its first
+            # state can take a while on a loaded machine); the state is offered again meanwhile
+            self._arming += 1
+            if self._arming % 10 == 0:
+                self._publish_state()
+            return
         now = time.monotonic()
         timeout_ns = self.get_parameter("command_timeout").value * 1e9
-        # before the first command its age counts from the start: the controller's first answer is in flight
-        age_ns = self.sim.t_ns - (self._latest_cmd_ns or 0)
-        self.timing.tick(now, None if self._latest_cmd_ns is None else age_ns * 1e-9)
+        age_ns = self.sim.t_ns - self._latest_cmd_ns
+        self.timing.tick(now, age_ns * 1e-9)
         fresh = age_ns <= timeout_ns
         if fresh and self._failsafe_active:
             # release only after commands have been fresh for command_recovery (no chatter)
@@ -385,7 +392,7 @@ class PlantNode(Node):
                 self.diag.publish("ok", msg, stamp_ns=self.sim.t_ns)
         elif not fresh:
             self._fresh_since_ns = None
-        if self._latest_cmd is None or self._failsafe_active or not fresh:
+        if self._failsafe_active or not fresh:
             mode = self.get_parameter("failsafe").value
             if mode == "hold_last" and self._latest_cmd is not None:
                 cmd = self._latest_cmd
@@ -395,11 +402,7 @@ class PlantNode(Node):
                 cmd = self.vehicle.geometry.allocate((self.vehicle.hover_thrust, 0.0, 0.0, 0.0))
             if not self._failsafe_active and not fresh:
                 self._failsafe_active = True
-                why = (
-                    f"no rotor command in the first {age_ns * 1e-9:.3f} s"
-                    if self._latest_cmd_ns is None
-                    else f"newest rotor command is {age_ns * 1e-9:.3f} s old (command_timeout {timeout_ns * 1e-9:g} s)"
-                )
+                why = f"newest rotor command is {age_ns * 1e-9:.3f} s old (command_timeout {timeout_ns * 1e-9:g} s)"
                 self._failsafe_log.append([self.sim.t_ns * 1e-9, None, why])
                 msg = f"ESC failsafe '{mode}' applied at t={self.sim.t_ns * 1e-9:.3f} s: {why}"
                 self.log("warning", msg)

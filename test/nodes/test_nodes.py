@@ -269,18 +269,25 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
     probe.create_subscription(Odometry, T.ODOM, lambda m: odom.append(m.pose.pose.position.z), RELIABLE)
     from sensor_msgs.msg import JointState
 
-    probe.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)  # a controller that never answers
+    from quadftc_ros.nodes.conversions import rotor_message
+
+    cmd = probe.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)  # a controller that answers once
     ex = make_executor(context)
     ex.add_node(plant)
     ex.add_node(probe)
     try:
+        assert spin_until(ex, lambda: len(odom) > 0)  # armed: the state is offered, the clock waits
+        assert spin_until(ex, lambda: len(odom) > 3) and plant.sim.step_index == 0
+        hover = plant.vehicle.geometry.allocate((plant.vehicle.hover_thrust, 0.0, 0.0, 0.0))
+        cmd.publish(rotor_message(0, hover, plant.rotor_names))
         assert spin_until(ex, lambda: any("failsafe" in s.message for s in seen) and len(odom) > 60, timeout=20)
         status = next(s for s in seen if "failsafe" in s.message)
         from diagnostic_msgs.msg import DiagnosticStatus
 
         assert status.level == DiagnosticStatus.WARN
         assert (
-            f"ESC failsafe '{failsafe}' applied at t=0.055 s: no rotor command in the first 0.055 s" in status.message
+            f"ESC failsafe '{failsafe}' applied at t=0.055 s: newest rotor command is 0.055 s old "
+            "(command_timeout 0.05 s)" in status.message
         )
         assert spin_until(ex, lambda: any("ticks" in {kv.key for kv in s.values} for s in seen), timeout=5)
         timing = next({kv.key: kv.value for kv in s.values} for s in seen if "ticks" in {kv.key for kv in s.values})
