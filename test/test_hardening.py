@@ -136,6 +136,7 @@ def _graph(tmp_path, launch_node, name="ch4_fault_free", duration=4.0, **plant):
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params["plant"].update(plant)
+    params["fault_injector"]["exit_after_trial"] = 0.0  # kept alive: tests look at it after the trial
     pf = write_params_file(params, tmp_path / "params.yaml")
     return {n: launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")}, pf
 
@@ -277,6 +278,12 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert "error" in m and ("publishers on" in m["error"] or "ignored" in m["error"]), m
+    import signal
+    import time
+
+    time.sleep(2.0)  # the plant's own 1 Hz check of second sources
+    nodes["plant"].send_signal(signal.SIGINT)
+    nodes["plant"].wait(20)  # its log is buffered: read it once the plant has ended
     plant_log = (tmp_path / "plant.log").read_text()
     assert "rotor effectiveness 1 must be in [0, 1], got -1.0" in plant_log or "publishers on" in plant_log
     assert "ZeroDivisionError" not in plant_log and "Traceback" not in plant_log
