@@ -21,6 +21,7 @@ from ..core.controllers.failsafe import FailsafeSettings, FailsafeStep
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
+from ..core.frames import euler_to_quaternion
 from ..core.references import Reference, ThesisReference
 from ..core.state import VehicleState
 from .. import topics as T
@@ -40,13 +41,11 @@ from .common import (
 from .conversions import (
     ESTIMATE_NAMES,
     LYAPUNOV_NAMES,
-    pose_from_reference,
     reference_from_pose,
     saturation_message,
     setpoint_from_pose,
     timeline_from_message,
     rotor_message,
-    wrench_message,
 )
 from .specs import CONTROLLER, build_vehicle, from_ros, gains_from, waypoints_from_param
 from . import wire
@@ -115,10 +114,12 @@ class ControllerNode(Node):
         self._stale = False
         self.waiting = Waiting(self)
         self._status_said = 0.0
-        self._msgs = {"u": WrenchStamped(), "ref": PoseStamped()}  # reused every step
+        self._msgs = {}  # messages reused every step
         # the per-step JointStates packed into fixed layouts (wire.py), not converted field by field
         self._cmd_out = wire.JointStateWriter(self.geometry.names)
         self._v_out = wire.JointStateWriter(LYAPUNOV_NAMES, "position")
+        self._u_out = wire.StampedWriter(WrenchStamped, "base_link", 6)  # as wrench_message writes it
+        self._ref_out = wire.StampedWriter(PoseStamped, "world", 7)  # as pose_from_reference writes it
         self._est_out = wire.JointStateWriter(ESTIMATE_NAMES, "position")
         self._min_recorders = p["min_recorders"]
         self._outputs_ready = self._min_recorders == 0
@@ -290,8 +291,10 @@ class ControllerNode(Node):
     def _publish(self, t_ns, out, ref, alloc):
         m = self._msgs
         self.pub_cmd.publish(self._cmd_out.pack(t_ns, alloc.thrust))
-        self.pub_u.publish(wrench_message(t_ns, self.geometry.wrench(out.u), msg=m["u"]))
-        self.pub_ref.publish(pose_from_reference(t_ns, tracked(out, ref), msg=m["ref"]))
+        fz, mx, my, mz = self.geometry.wrench(out.u)
+        self.pub_u.publish(self._u_out.pack(t_ns, (0.0, 0.0, fz, mx, my, mz)))
+        x, y, z, roll, pitch, yaw = tracked(out, ref)
+        self.pub_ref.publish(self._ref_out.pack(t_ns, (x, y, z, *euler_to_quaternion(roll, pitch, yaw))))
         if self.pub_sat is not None:
             m["sat"] = saturation_message(t_ns, alloc, m.get("sat"))
             self.pub_sat.publish(m["sat"])

@@ -37,7 +37,6 @@ from .common import (
     LogLimiter,
     Waiting,
     ParameterTable,
-    ns_to_stamp,
     rel,
     second_sources,
     spin_nodes,
@@ -146,11 +145,11 @@ class PlantNode(Node):
         self._arming = 0  # realtime ticks before the first command
         self._failsafe_log = []  # [start s, end s or None, reason] of each engagement
         self.timing = LoopTiming(dt_ns * 1e-9)
-        self._clock_msg = Clock()
         # Per-step messages packed into fixed layouts (wire.py): rclpy's conversion of an Odometry
         # costs more than the step's physics.
         self._odom_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
         self._thrust_out = wire.JointStateWriter(self.rotor_names)
+        self._clock_out = wire.ClockWriter()
         self._euler_msg = Vector3Stamped()
         self._euler_wanted = False  # /quadftc/euler is for plotting: published while someone listens
         self._battery_msg = BatteryState()
@@ -178,8 +177,7 @@ class PlantNode(Node):
         # the state first: the controller computes while the rest goes out (the Qball mapper pairs
         # the battery reading with the command by stamp, so its order does not matter)
         self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
-        ns_to_stamp(t_ns, self._clock_msg.clock)
-        self.pub_clock.publish(self._clock_msg)
+        self.pub_clock.publish(self._clock_out.pack(t_ns))
         self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.plant.last_thrust))
         if self.pub_battery is not None:
             self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))

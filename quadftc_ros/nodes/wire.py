@@ -176,3 +176,35 @@ class JointStateWriter:
 
     def pack(self, t_ns, values):
         return self._t.pack(t_ns, values)
+
+
+class StampedWriter:
+    """Serialized message of a header with a fixed frame id followed by ``count`` doubles
+    (geometry_msgs WrenchStamped: force, torque; PoseStamped: position, orientation x-y-z-w)."""
+
+    def __init__(self, cls, frame_id, count):
+        sample = cls()
+        sample.header.frame_id = frame_id
+
+        def numbers(r):
+            r.stamp_ns()
+            r.string()
+            r._align(8)
+            return r.off
+
+        self._t = _Template(sample, numbers, count, lambda r: numbers(r) + 8 * count)
+
+    def pack(self, t_ns, values):
+        return self._t.pack(t_ns, values)
+
+
+class ClockWriter:
+    """Serialized rosgraph_msgs/Clock."""
+
+    def __init__(self):
+        from rosgraph_msgs.msg import Clock
+
+        self._t = _Template(Clock(), lambda r: 12, 0, lambda r: 12)
+
+    def pack(self, t_ns):
+        return self._t.pack(t_ns, ())

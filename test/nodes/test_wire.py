@@ -91,3 +91,29 @@ def test_clock_and_what_is_not_classic_cdr():
     assert wire.clock(other) is None and wire.odometry(other) is None and wire.joint_state(other) is None
     with pytest.raises(struct.error):
         wire.odometry(serialize_message(Odometry())[:100])  # cut short: an error, never garbage numbers
+
+
+def test_wrench_pose_and_clock_written_as_rclpy_does():
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+
+    from quadftc_ros.core.frames import euler_to_quaternion
+    from quadftc_ros.nodes.conversions import pose_from_reference, wrench_message
+
+    wrench = wire.StampedWriter(WrenchStamped, "base_link", 6)
+    pose = wire.StampedWriter(PoseStamped, "world", 7)
+    clock = wire.ClockWriter()
+    for _ in range(50):
+        t_ns = rng.randrange(0, 2**40)
+        w = tuple(rng.uniform(-20, 20) for _ in range(4))
+        assert deserialize_message(wrench.pack(t_ns, (0.0, 0.0, *w)), WrenchStamped) == wrench_message(t_ns, w)
+        ref = (float("nan"), rng.uniform(-5, 5), rng.uniform(-5, 5), *(rng.uniform(-1, 1) for _ in range(3)))
+        got = deserialize_message(pose.pack(t_ns, (*ref[:3], *euler_to_quaternion(*ref[3:]))), PoseStamped)
+        want = pose_from_reference(t_ns, ref)
+        assert got.header == want.header
+        assert (got.pose.orientation, got.pose.position.y, got.pose.position.z) == (
+            want.pose.orientation,
+            want.pose.position.y,
+            want.pose.position.z,
+        ) and got.pose.position.x != got.pose.position.x  # NaN x: the thesis reference has none
+        c = deserialize_message(clock.pack(t_ns), Clock)
+        assert c.clock.sec * 1_000_000_000 + c.clock.nanosec == t_ns
