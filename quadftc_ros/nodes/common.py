@@ -1,5 +1,6 @@
 """Helpers shared by the nodes: parameter declaration from specs, QoS, executors, main()."""
 
+import json
 import sys
 import time
 
@@ -10,7 +11,9 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
+from .. import topics as T
 from ..core.textio import printable
 
 # Reliable keep-last on the publisher side drops samples a slow subscriber has not acknowledged
@@ -191,23 +194,17 @@ class EndWithTrial:
     plant waits for its recorders to have caught up, at most 30 s more)."""
 
     def __init__(self, node, watch_status=True, ready=None):
-        import json
-
-        from std_msgs.msg import String
-
-        from .. import topics as T
-
-        self.node, self._json, self._ready = node, json, ready
+        self.node, self._ready = node, ready
         self._topic = rel(T.TRIAL_STATUS)
         self._at = None
         self.ended = False  # the trial has ended (a silent plant is then no news)
         if watch_status:
-            node.create_subscription(String, rel(T.TRIAL_STATUS), self._on_status, LATCHED)
+            node.create_subscription(String, self._topic, self._on_status, LATCHED)
         steady_timer(node, 0.1, self._tick)
 
     def _on_status(self, msg):
         try:
-            state = self._json.loads(msg.data).get("state")
+            state = json.loads(msg.data).get("state")
         except (ValueError, AttributeError):
             return
         if state in TRIAL_ENDED:

@@ -12,7 +12,6 @@ import time
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
@@ -25,8 +24,8 @@ from ..core.frames import euler_to_quaternion
 from ..core.references import Reference, ThesisReference
 from ..core.state import VehicleState
 from .. import topics as T
-from .common import EndWithTrial
 from .common import (
+    EndWithTrial,
     LATCHED,
     NEWEST,
     RELIABLE,
@@ -35,7 +34,6 @@ from .common import (
     Waiting,
     rel,
     spin_nodes,
-    stamp_to_ns,
     steady_timer,
 )
 from .conversions import (
@@ -192,19 +190,7 @@ class ControllerNode(Node):
 
     def _on_state(self, data):
         try:
-            odom = wire.odometry(data)  # the numbers without building fourteen message objects
-            if odom is None:  # another encoding: rclpy decodes it
-                m = deserialize_message(data, Odometry)
-                p, o, tw = m.pose.pose, m.pose.pose.orientation, m.twist.twist
-                odom = (
-                    stamp_to_ns(m.header.stamp),
-                    m.header.frame_id,
-                    m.child_frame_id,
-                    (p.position.x, p.position.y, p.position.z),
-                    (o.x, o.y, o.z, o.w),
-                    (tw.linear.x, tw.linear.y, tw.linear.z),
-                    (tw.angular.x, tw.angular.y, tw.angular.z),
-                )
+            odom = wire.decode_odometry(data)  # the numbers without building fourteen message objects
         except Exception as exc:  # noqa: BLE001 - forged bytes on the topic must not end the controller
             self._refuse_state(f"malformed odometry message ({type(exc).__name__})")
             return
@@ -313,6 +299,9 @@ class ControllerNode(Node):
             return f"{self._min_recorders} recorder(s) on every output (min_recorders)"
         return None
 
+    def _stale_text(self):
+        return f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
+
     def _watch(self):
         now = time.monotonic()
         if self._mismatch and now - self._mismatch_said >= 1.0:  # an error that lasts is repeated at 1 Hz
@@ -327,9 +316,7 @@ class ControllerNode(Node):
             elif self._failsafe_said:
                 self.diag.publish("warn", self._failsafe_text(), {"step_stamp_ns": self._last_t_ns})
             elif self._stale:
-                self.diag.publish(
-                    "stale", f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
-                )
+                self.diag.publish("stale", self._stale_text())
             else:
                 self.diag.publish("ok", f"running, reference {self.reference_mode}", {"step_stamp_ns": self._last_t_ns})
         if self._last_state_wall is None:
@@ -340,7 +327,7 @@ class ControllerNode(Node):
         if stale != self._stale:
             self._stale = stale
             if stale:
-                msg = f"state stale: no {T.ODOM} for more than {self.get_parameter('state_timeout').value} s"
+                msg = self._stale_text()
                 self.get_logger().warning(msg)
                 self.diag.publish("stale", msg)
                 fs = getattr(self.step, "failsafe", None)

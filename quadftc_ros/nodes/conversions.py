@@ -10,7 +10,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from ..core.faults import timeline_columns, timeline_from_rows, timeline_to_rows
 from ..core.frames import euler_to_quaternion, quaternion_to_euler
 from ..core.references import Reference
-from ..core.state import VehicleState, odometry_values
+from ..core.state import odometry_values
 from .common import ns_to_stamp
 
 
@@ -32,11 +32,6 @@ def odometry_from_state(t_ns, ps, frame_id="world", child_frame_id="base_link", 
     tw.linear.x, tw.linear.y, tw.linear.z = velocity
     tw.angular.x, tw.angular.y, tw.angular.z = rates
     return msg
-
-
-def state_from_odometry(msg, t_origin_ns=0):
-    """VehicleState from any nav_msgs/Odometry; ValueError on non-finite values."""
-    return VehicleState.from_odometry(msg, t_origin_ns)
 
 
 def euler_message(t_ns, ps, frame_id="world", msg=None):

@@ -10,7 +10,6 @@ import json
 import time
 
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
@@ -30,7 +29,6 @@ from .common import (
     ParameterTable,
     rel,
     spin_nodes,
-    stamp_to_ns,
 )
 from .conversions import labelled_array, schedule_message
 from .specs import FAULT_INJECTOR
@@ -108,9 +106,7 @@ class FaultInjectorNode(Node):
 
     def _on_clock(self, data):
         try:  # raw: a Clock every control step, and only its stamp is needed
-            now_ns = wire.clock(data)
-            if now_ns is None:
-                now_ns = stamp_to_ns(deserialize_message(data, Clock).clock)
+            now_ns = wire.decode_clock(data)
         except Exception:  # noqa: BLE001 - forged bytes on /clock must not end the injector
             return
         self.now_ns = now_ns

@@ -13,7 +13,6 @@ import math
 import time
 
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -139,8 +138,6 @@ class PlantNode(Node):
         self._started_wall = time.monotonic()
         self._latest_cmd = None
         self._latest_cmd_ns = None  # stamp of the newest command: the state time it was computed for
-        self._running_wall = None
-        self._failsafe_active = False
         self._fresh_since_ns = None  # sim time since which commands have been fresh (failsafe release)
         self._arming = 0  # realtime ticks before the first command
         self._failsafe_log = []  # [start s, end s or None, reason] of each engagement
@@ -209,14 +206,10 @@ class PlantNode(Node):
 
     def _on_command(self, data):
         try:
-            decoded = wire.joint_state(data)  # the numbers without building message objects
-            if decoded is None:  # another encoding: rclpy decodes it
-                msg = deserialize_message(data, JointState)
-                decoded = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg.name, msg.effort)
+            t_ns, names, effort = wire.decode_joint_state(data)  # the numbers without building message objects
         except Exception as exc:  # noqa: BLE001 - forged bytes on the topic must not end the plant
             self.log("warning", f"ignored rotor command: malformed message ({type(exc).__name__})")
             return
-        t_ns, names, effort = decoded
         try:
             values = rotor_values_of(effort, names, self.rotor_names)
         except ValueError as exc:
@@ -333,7 +326,7 @@ class PlantNode(Node):
             self.waiting.update(self._missing(rec))
 
     def _missing(self, rec):
-        """What a waiting lockstep plant still needs, in words."""
+        """What a waiting plant still needs, in words."""
         out = []
         if self.pub_odom.get_subscription_count() < 1 + rec:
             out.append(f"a controller on {T.ODOM}")
@@ -376,38 +369,37 @@ class PlantNode(Node):
         timeout_ns = self.get_parameter("command_timeout").value * 1e9
         age_ns = self.sim.t_ns - self._latest_cmd_ns
         self.timing.tick(now, age_ns * 1e-9)
-        fresh = age_ns <= timeout_ns
-        if fresh and self._failsafe_active:
-            # release only after commands have been fresh for command_recovery (no chatter)
-            if self._fresh_since_ns is None:
-                self._fresh_since_ns = self.sim.t_ns
-            if self.sim.t_ns - self._fresh_since_ns >= self.get_parameter("command_recovery").value * 1e9:
-                self._failsafe_active = False
-                self._failsafe_log[-1][1] = self.sim.t_ns * 1e-9
-                start = self._failsafe_log[-1][0]
-                msg = f"rotor commands fresh again: ESC failsafe released (engaged at t={start:.3f} s)"
-                self.log("info", msg)
-                self.diag.publish("ok", msg, stamp_ns=self.sim.t_ns)
-        elif not fresh:
+        mode = self.get_parameter("failsafe").value
+        if age_ns > timeout_ns:
             self._fresh_since_ns = None
-        if self._failsafe_active or not fresh:
-            mode = self.get_parameter("failsafe").value
-            if mode == "hold_last" and self._latest_cmd is not None:
-                cmd = self._latest_cmd
-            elif mode == "zero":
-                cmd = (0.0,) * len(self.rotor_names)
-            else:
-                cmd = self.vehicle.geometry.allocate((self.vehicle.hover_thrust, 0.0, 0.0, 0.0))
-            if not self._failsafe_active and not fresh:
-                self._failsafe_active = True
+            if not self._failsafe_active:
                 why = f"newest rotor command is {age_ns * 1e-9:.3f} s old (command_timeout {timeout_ns * 1e-9:g} s)"
                 self._failsafe_log.append([self.sim.t_ns * 1e-9, None, why])
                 msg = f"ESC failsafe '{mode}' applied at t={self.sim.t_ns * 1e-9:.3f} s: {why}"
                 self.log("warning", msg)
                 self.diag.publish("warn", msg, stamp_ns=self.sim.t_ns)
-        else:
+        elif self._failsafe_active:
+            # release only after commands have been fresh for command_recovery (no chatter)
+            if self._fresh_since_ns is None:
+                self._fresh_since_ns = self.sim.t_ns
+            if self.sim.t_ns - self._fresh_since_ns >= self.get_parameter("command_recovery").value * 1e9:
+                self._failsafe_log[-1][1] = self.sim.t_ns * 1e-9
+                start = self._failsafe_log[-1][0]
+                msg = f"rotor commands fresh again: ESC failsafe released (engaged at t={start:.3f} s)"
+                self.log("info", msg)
+                self.diag.publish("ok", msg, stamp_ns=self.sim.t_ns)
+        if not self._failsafe_active or mode == "hold_last":
             cmd = self._latest_cmd
+        elif mode == "zero":
+            cmd = (0.0,) * len(self.rotor_names)
+        else:
+            cmd = self.vehicle.geometry.allocate((self.vehicle.hover_thrust, 0.0, 0.0, 0.0))
         self._advance(cmd)
+
+    @property
+    def _failsafe_active(self):
+        """The ESC failsafe is on: its last engagement has no end yet."""
+        return bool(self._failsafe_log) and self._failsafe_log[-1][1] is None
 
     def _failsafe_text(self):
         """The ESC failsafe's state for the status: active and why, or the last engagement."""

@@ -179,11 +179,9 @@ class RecorderNode(Node):
             self._subs[topic] = self.create_subscription(cls, rel(topic), self._callback(topic, cls), qos, raw=True)
         # Per-step topics this trial must have from its first step. The plant's and controller's
         # publishers see the recorder matched; this is the reader side of the same match.
-        self._needed = list(PER_STEP)
-        if self.scenario is not None and self.scenario.controller_type == "adaptive":
-            self._needed.append(T.ESTIMATES)
-        if self.scenario is not None and self.scenario.qball is not None:
-            self._needed += list(QBALL_TOPICS)
+        # (without a scenario every topic is subscribed, but only those every trial has are required)
+        optional = (T.ESTIMATES, *QBALL_TOPICS) if self.scenario is not None else ()
+        self._needed = [*PER_STEP, *(t for t in optional if t in self._subs)]
         self._pub_ready = self.create_publisher(String, rel(T.RECORDER_READY), LATCHED)
         self._pub_progress = self.create_publisher(Int64, rel(T.RECORDER_PROGRESS), RELIABLE)
         self._progress = Int64()
@@ -235,8 +233,8 @@ class RecorderNode(Node):
 
     def _decode_deferred(self):
         for topic, cls, data in self._deferred:
-            odom = wire.odometry(data) if topic == T.ODOM else None
-            if odom is not None:
+            if topic == T.ODOM:
+                odom = wire.decode_odometry(data)
                 self.assembler.feed_odometry(odom[0], *odom[3:])
             else:
                 self.assembler.feed(topic, deserialize_message(data, cls))

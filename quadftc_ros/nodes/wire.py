@@ -95,6 +95,58 @@ def clock(data):
     return None if r is None else r.stamp_ns()
 
 
+# What the nodes call: the fast readers above, and rclpy's deserializer for any other encoding.
+# Bytes neither can read raise (forged bytes on a topic: the caller refuses the message).
+
+
+def _stamp_ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def decode_odometry(data):
+    """``odometry(data)``'s tuple, whatever the encoding."""
+    out = odometry(data)
+    if out is None:
+        from nav_msgs.msg import Odometry
+        from rclpy.serialization import deserialize_message
+
+        m = deserialize_message(data, Odometry)
+        p, o, tw = m.pose.pose, m.pose.pose.orientation, m.twist.twist
+        out = (
+            _stamp_ns(m.header.stamp),
+            m.header.frame_id,
+            m.child_frame_id,
+            (p.position.x, p.position.y, p.position.z),
+            (o.x, o.y, o.z, o.w),
+            (tw.linear.x, tw.linear.y, tw.linear.z),
+            (tw.angular.x, tw.angular.y, tw.angular.z),
+        )
+    return out
+
+
+def decode_joint_state(data):
+    """``joint_state(data)``'s tuple, whatever the encoding."""
+    out = joint_state(data)
+    if out is None:
+        from rclpy.serialization import deserialize_message
+        from sensor_msgs.msg import JointState
+
+        m = deserialize_message(data, JointState)
+        out = (_stamp_ns(m.header.stamp), list(m.name), tuple(m.effort))
+    return out
+
+
+def decode_clock(data):
+    """``clock(data)``, whatever the encoding."""
+    out = clock(data)
+    if out is None:
+        from rclpy.serialization import deserialize_message
+        from rosgraph_msgs.msg import Clock
+
+        out = _stamp_ns(deserialize_message(data, Clock).clock)
+    return out
+
+
 class _Template:
     """A serialized message whose layout is fixed (frame ids, names and array lengths do not change
     from step to step): each step packs the stamp and the numbers into a copy of it, in place of

@@ -303,26 +303,34 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
         probe.destroy_node()
 
 
-def test_controller_reports_a_stale_state(context):
-    from quadftc_ros.core.model import PlantState
-    from quadftc_ros.nodes.controller import ControllerNode
-    from quadftc_ros.nodes.conversions import odometry_from_state
+def _controller_rig(context, overrides):
+    """A controller with a probe that publishes odometry to it and collects its rotor commands and
+    /diagnostics: (controller, probe, diagnostics seen, commands, odometry publisher, executor)."""
     from nav_msgs.msg import Odometry
+    from quadftc_ros.nodes.controller import ControllerNode
     from sensor_msgs.msg import JointState
 
-    ctl = ControllerNode(context=context, parameter_overrides=[Parameter("state_timeout", value=0.3)])
+    ctl = ControllerNode(context=context, parameter_overrides=overrides)
     probe, seen = _diagnostics_probe(context)
     cmds = []
-    probe.create_subscription(JointState, T.ROTOR_CMD, lambda m: cmds.append(list(m.effort)), RELIABLE)
+    probe.create_subscription(JointState, T.ROTOR_CMD, cmds.append, RELIABLE)
     pub = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
     ex = make_executor(context)
     ex.add_node(ctl)
     ex.add_node(probe)
+    return ctl, probe, seen, cmds, pub, ex
+
+
+def test_controller_reports_a_stale_state(context):
+    from quadftc_ros.core.model import PlantState
+    from quadftc_ros.nodes.conversions import odometry_from_state
+
+    ctl, probe, seen, cmds, pub, ex = _controller_rig(context, [Parameter("state_timeout", value=0.3)])
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
         pub.publish(odometry_from_state(0, PlantState.initial(attitude=(0.5, 0.5, 0.5))))
         assert spin_until(ex, lambda: len(cmds) == 1)
-        assert sum(cmds[0]) > 0  # an answer to the state
+        assert sum(cmds[0].effort) > 0  # an answer to the state
         assert spin_until(ex, lambda: any("state stale" in s.message for s in seen), timeout=5)
     finally:
         ex.shutdown()
@@ -334,26 +342,16 @@ def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(
     """failsafe.mode descend, state stale: zero moments and blind_thrust x hover, stamped after the
     last state; the 1 Hz status keeps the reason."""
     from quadftc_ros.core.model import PlantState
-    from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state
-    from nav_msgs.msg import Odometry
-    from sensor_msgs.msg import JointState
 
-    ctl = ControllerNode(
-        context=context,
-        parameter_overrides=[
+    ctl, probe, seen, cmds, pub, ex = _controller_rig(
+        context,
+        [
             Parameter("state_timeout", value=0.3),
             Parameter("failsafe.mode", value="descend"),
             Parameter("failsafe.blind_thrust", value=0.8),
         ],
     )
-    probe, seen = _diagnostics_probe(context)
-    cmds = []
-    probe.create_subscription(JointState, T.ROTOR_CMD, cmds.append, RELIABLE)
-    pub = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
-    ex = make_executor(context)
-    ex.add_node(ctl)
-    ex.add_node(probe)
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
         pub.publish(odometry_from_state(2_000_000, PlantState.initial(position=(0.0, 0.0, 3.0))))

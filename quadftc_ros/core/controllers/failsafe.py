@@ -80,8 +80,10 @@ class Failsafe:
             return self.engage(
                 t, state, f"rotor {i + 1} effectiveness {known[i]:g} below min_effectiveness {s.min_effectiveness:g}"
             )
-        if s.max_tilt_deg < 180.0 and math.degrees(tilt(state.euler)) > s.max_tilt_deg:
-            return self.engage(t, state, f"tilt {math.degrees(tilt(state.euler)):.1f} deg above {s.max_tilt_deg:g} deg")
+        if s.max_tilt_deg < 180.0:
+            deg = math.degrees(tilt(state.euler))
+            if deg > s.max_tilt_deg:
+                return self.engage(t, state, f"tilt {deg:.1f} deg above {s.max_tilt_deg:g} deg")
         return None
 
     def engage(self, t, state, reason):
