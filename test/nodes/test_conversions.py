@@ -14,10 +14,10 @@ from quadftc_ros.nodes.conversions import (
     rotor_message,
     rotor_values,
     schedule_message,
-    state_from_odometry,
     timeline_from_message,
 )
 from quadftc_ros.core.references import Reference
+from quadftc_ros.core.state import VehicleState
 
 
 @pytest.mark.parametrize("model", ["simplified", "rigid_body"])
@@ -27,7 +27,7 @@ def test_odometry_round_trip(model):
     msg = odometry_from_state(12_345_000_000, ps)
     assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 345_000_000
     assert msg.header.frame_id == "world" and msg.child_frame_id == "base_link"
-    st = state_from_odometry(msg)
+    st = VehicleState.from_odometry(msg)
     assert st.t == pytest.approx(12.345)
     assert st.position == pytest.approx(s[0:3], abs=1e-12)
     assert st.velocity == pytest.approx(s[3:6], abs=1e-12)
@@ -49,7 +49,7 @@ def test_non_finite_odometry_is_refused():
     msg = odometry_from_state(0, PlantState.initial())
     msg.pose.pose.position.z = math.nan
     with pytest.raises(ValueError, match="non-finite"):
-        state_from_odometry(msg)
+        VehicleState.from_odometry(msg)
 
 
 def test_rotor_message_validation():
