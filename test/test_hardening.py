@@ -29,6 +29,22 @@ def command_channel(probe, timeout):
     return pub, answers
 
 
+def publish_held_back(probe, pub, msg):
+    """Publish on a keep-all topic; when Fast DDS's flow control holds the writer back longer than
+    its blocking time (a publisher far ahead of the injector), spin and try again. Returns the
+    number of retries."""
+    from rclpy._rclpy_pybind11 import RCLError
+
+    retries = 0
+    while True:
+        try:
+            pub.publish(msg)
+            return retries
+        except RCLError:
+            retries += 1
+            probe.ex.spin_once(timeout_sec=0.05)
+
+
 def test_ten_thousand_commands_published_as_fast_as_rclpy_can_get_ten_thousand_answers(tmp_path, launch_node, probe):
     from std_msgs.msg import String
 
@@ -36,15 +52,13 @@ def test_ten_thousand_commands_published_as_fast_as_rclpy_can_get_ten_thousand_a
     launch_node("fault_injector", pf)
     pub, answers = command_channel(probe, 30)
     n = 10_000
+    retries = 0
     for i in range(n):  # valid, in the future, so every one is accepted: the schedule grows to n events
-        pub.publish(
-            String(
-                data=f'{{"type": "rotor_loss", "rotors": [{1 + i % 4}], "effectiveness": 0.5, '
-                f'"time": {100 + i * 0.001:.3f}}}'
-            )
-        )
+        text = f'{{"type": "rotor_loss", "rotors": [{1 + i % 4}], "effectiveness": 0.5, "time": {100 + i * 0.001:.3f}}}'
+        retries += publish_held_back(probe, pub, String(data=text))
         if i % 500 == 0:
             probe.ex.spin_once(timeout_sec=0)
+    print(f"publish held back {retries} time(s)")
     assert probe.spin_until(lambda: len(answers) >= n, 120), f"{len(answers)} answers of {n}"
     results = [json.loads(a) for a in answers]
     assert len(results) == n and all(r["accepted"] for r in results)
@@ -268,11 +282,15 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     from quadftc_ros.core.faults import FaultSchedule, timeline_to_rows
     from quadftc_ros.nodes.common import LATCHED
 
-    nodes, _ = _graph(tmp_path, launch_node, duration=6.0)
+    # Long enough that the trial cannot end before the graph has discovered the forger (a 6 s trial
+    # once finished, on a fast machine, before the probe's publishers were matched).
+    nodes, _ = _graph(tmp_path, launch_node, duration=20.0)
     rows = timeline_to_rows(FaultSchedule().timeline)
     rows[1] = -1.0  # b1 = -1
     forged = probe.node.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
     status = probe.node.create_publisher(String, T.TRIAL_STATUS, LATCHED)
+    # matched by the plant and controller (schedule), by the controller, injector and recorder (status)
+    assert probe.spin_until(lambda: forged.get_subscription_count() >= 2 and status.get_subscription_count() >= 3, 60)
     forged.publish(Float64MultiArray(data=rows))
     status.publish(String(data=json.dumps({"state": "finished", "step": 3000, "t": 3.0, "t_ns": 3 * 10**9})))
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
@@ -318,7 +336,10 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     assert probe.spin_until(lambda: refs and refs[-1][0] > 1.0, 120)
     os.killpg(nodes["controller"].pid, signal.SIGKILL)
     assert probe.spin_until(lambda: states and states[-1]["state"] == "stalled", 30), states
-    assert any(lvl in (b"\x01", 1) for lvl, msg in diags if "no rotor command" in msg), diags
+    # the WARN before the stall: the one-off line or the 1 Hz status, whichever the probe has taken
+    assert probe.spin_until(lambda: any(lvl in (b"\x01", 1) for lvl, msg in diags if "no rotor command" in msg), 5), [
+        d for d in diags if d[1] not in ("nominal", "recording")
+    ]
     assert probe.spin_until(lambda: any(msg.startswith("stalled:") for _, msg in diags), 5)
     n = len(refs)
     launch_node("controller", pf)  # a new controller picks up where the plant is
@@ -406,17 +427,9 @@ def test_ten_thousand_hostile_commands_during_a_lockstep_trial_change_nothing(tm
     commands = hostile_commands(10_000)
     nodes, _ = _graph(tmp_path, launch_node, name="ch4_rotor_3_loss50", duration=12.0)
     pub, answers = command_channel(probe, 60)
-    from rclpy._rclpy_pybind11 import RCLError
-
     retries = 0
     for i, text in enumerate(commands):
-        while True:  # keep-all flow control: a publisher far ahead of the injector is held back
-            try:
-                pub.publish(String(data=text))
-                break
-            except RCLError:
-                retries += 1
-                probe.ex.spin_once(timeout_sec=0.05)
+        retries += publish_held_back(probe, pub, String(data=text))
         if i % 200 == 0:
             probe.ex.spin_once(timeout_sec=0)
     print(f"publish held back {retries} time(s)")

@@ -429,6 +429,12 @@ class PlantNode(Node):
         }
         level = "ok"
         reason = f"; waiting for {self.waiting.what}" if self.phase == "waiting" and self.waiting.what else ""
+        if self.mode == "lockstep" and self.phase in ("running", "stalled") and not self._held:
+            # the status holds a silent controller for as long as it lasts, not only the one-off WARN
+            silent = time.monotonic() - self._last_progress
+            if silent > self.get_parameter("stall_timeout").value / 2:
+                level = "error" if self.phase == "stalled" else "warn"
+                reason += f"; no rotor command for {silent:.1f} s at step {self.sim.step_index}"
         if self.mode == "realtime" and self.phase != "waiting":
             t = self.timing.window(time.monotonic())
             values.update({k: (round(v, 4) if isinstance(v, float) else v) for k, v in t.items()})
