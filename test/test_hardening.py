@@ -400,8 +400,9 @@ def hostile_commands(n, seed=11):
     while len(out) < n:
         form = rng.randrange(5)
         if form == 0:
-            key = rng.choice(["effectiveness", "rotors", "time", "mass_scale", "annunciated", "\n[ERROR]"])
-            d = {"type": rng.choice(["rotor_loss", "uncertainty", "Rotor_Loss", 3]), key: rng.choice(bad_values)}
+            key = rng.choice(["effectiveness", "rotors", "time", "mass_scale", "annunciated", "\n[ERROR]", "duty"])
+            kinds = ["rotor_loss", "uncertainty", "Rotor_Loss", 3, "rotor_stuck", "rotor_float", "intermittent"]
+            d = {"type": rng.choice(kinds), key: rng.choice(bad_values)}
             text = json.dumps(d)
         elif form == 1:
             text = bomb

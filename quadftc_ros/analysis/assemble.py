@@ -10,6 +10,7 @@ before them (the controller publishes them together, in that order, over reliabl
 
 import json
 import math
+import re
 
 from ..core.errors import FaultError
 from ..core.faults import FaultState, state_at, timeline_from_rows
@@ -19,7 +20,6 @@ from ..core.trace import Trace
 from .. import topics as T
 
 NAN4 = (math.nan,) * 4
-SCHEDULE_FIXED_COLUMNS = 7  # t_ns, b*1..b*4, mass_scale, inertia_scale: the rest, 2 per rotor
 
 
 def _ns(stamp):
@@ -100,8 +100,9 @@ class TraceAssembler:
             if topic == T.FAULT_SCHEDULE and self.applied:
                 return  # what the plant applied is the truth; the request only for bags without it
             try:
-                n = (msg.layout.dim[1].size - SCHEDULE_FIXED_COLUMNS) // 2
-                self.timeline = timeline_from_rows(msg.data, n)
+                cols = msg.layout.dim[1].size
+                n = sum(1 for name in msg.layout.dim[1].label.split(",") if re.fullmatch(r"k\d+", name))
+                self.timeline = timeline_from_rows(msg.data, n, cols)
                 self.n_rotors = self.n_rotors or n
                 self.applied = self.applied or topic == T.FAULT_APPLIED
             except (FaultError, IndexError):

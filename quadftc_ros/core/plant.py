@@ -5,7 +5,7 @@ period at a time. Used unchanged by the offline engine and by the ROS plant node
 import math
 
 from .errors import DivergenceError
-from .faults import FaultState, TimelineCursor, merge_late
+from .faults import FLOAT, HELD, STUCK, FaultState, TimelineCursor, merge_late, unit_random
 from .model import PITCH, RATES_KIND, ROLL, VZ, Z, Dynamics, PlantState, rk4_step
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
@@ -22,6 +22,12 @@ class Plant:
     substeps        RK4 steps per control period
     powertrain      None: commands are thrusts; else PWM duties through battery and motors
                     (the Qball-X4, injected by the caller; it replaces limits and lag)
+
+    A stuck or floating rotor (FaultState.modes) delivers its fault's thrust whatever it is
+    commanded, after limits, lag and powertrain (which go on following the command underneath,
+    so a rotor that recovers resumes from its command). A rotor stuck at HELD keeps the thrust it
+    delivered over the physics step before it stuck; a floating one draws a new thrust each
+    control step ``step_k`` from its seed.
     """
 
     def __init__(
@@ -53,6 +59,8 @@ class Plant:
         self._rotor_thrust = [0.0] * geo.count  # lagged rotors' thrust state, N
         self.last_thrust = (0.0,) * geo.count
         self.saturated = False
+        self._overrides = None  # ((rotor index, mode, p1, p2, p3), ...) of stuck and floating rotors
+        self.step_k = 0  # the control step being taken (a floating rotor's draw)
         self.ground = bool(ground)  # z >= 0: the vehicle rests on the floor until it lifts off
         self.powertrain = powertrain
 
@@ -65,7 +73,28 @@ class Plant:
             self._dyn = Dynamics(
                 self.params, self.model, fault.mass_scale, fault.inertia_scale, self.uncertainty_reading
             )
+        if fault.modes != self.fault.modes:
+            old = self.fault.modes or ()
+            out = []
+            for i, m in enumerate(fault.modes or ()):
+                if m[0] == STUCK:
+                    if m[1] != HELD:
+                        out.append((i, STUCK, m[1], 0.0, 0.0))
+                    elif i < len(old) and old[i] == m:  # still stuck: keeps the thrust it latched
+                        out.append(next(o for o in self._overrides if o[0] == i))
+                    else:
+                        out.append((i, STUCK, self.last_thrust[i], 0.0, 0.0))
+                elif m[0] == FLOAT:
+                    out.append((i, FLOAT, *m[1:]))
+            self._overrides = tuple(out) or None
         self.fault = fault
+
+    def _override(self, f):
+        """The delivered thrusts with the stuck and floating rotors' own."""
+        f = list(f)
+        for i, mode, p1, p2, p3 in self._overrides:
+            f[i] = p1 if mode == STUCK else p1 + (p2 - p1) * unit_random(p3, i, self.step_k)
+        return tuple(f)
 
     def limit(self, commands):
         """Commands clipped to each rotor's limits; ``saturated`` says whether any was."""
@@ -98,12 +127,17 @@ class Plant:
         pt = self.powertrain
         geo = self.geometry
         target = None if pt else self.limit(commands)
+        ov = self._overrides
         f = None if (pt or self._tau) else self.fault.applied_thrust(target, geo)
+        if ov and f is not None:
+            f = self._override(f)
         for _ in range(self.substeps):
             if pt:
                 f = self.fault.applied_thrust(pt.thrust(commands, h), geo)
             elif self._tau:
                 f = self.fault.applied_thrust(self._lagged(target, h), geo)
+            if ov and (pt or self._tau):
+                f = self._override(f)
             s = rk4_step(self._dyn, s, f, h)
             if self.ground and s[Z] < 0.0:
                 s[Z] = 0.0
@@ -178,5 +212,6 @@ class SteppedPlant:
 
     def advance(self, commands):
         self.plant.set_fault(self.fault_now())
+        self.plant.step_k = self.step_index
         self.plant.step(commands, self.dt_ns * 1e-9, (self.step_index + 1) * self.dt_ns * 1e-9)
         self.step_index += 1

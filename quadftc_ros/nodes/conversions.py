@@ -7,7 +7,7 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..core.faults import timeline_columns, timeline_from_rows, timeline_to_rows
+from ..core.faults import timeline_columns, timeline_from_rows, timeline_labels, timeline_to_rows
 from ..core.frames import euler_to_quaternion, quaternion_to_euler
 from ..core.references import Reference
 from ..core.state import odometry_values
@@ -177,18 +177,16 @@ def schedule_message(timeline):
     msg = Float64MultiArray()
     msg.layout.dim = [
         MultiArrayDimension(label="entries", size=len(timeline), stride=len(timeline) * cols),
-        MultiArrayDimension(
-            label="t_ns,"
-            + ",".join(f"b{i + 1}" for i in range(n))
-            + ",c1,c2,c3,c4,mass_scale,inertia_scale,"
-            + ",".join(f"k{i + 1}" for i in range(n)),
-            size=cols,
-            stride=cols,
-        ),
+        MultiArrayDimension(label=",".join(timeline_labels(n)), size=cols, stride=cols),
     ]
     msg.data = timeline_to_rows(timeline)
     return msg
 
 
+def schedule_columns(msg):
+    """The row length a schedule message's layout states, or None."""
+    return msg.layout.dim[1].size if len(msg.layout.dim) > 1 else None
+
+
 def timeline_from_message(msg, n_rotors):
-    return timeline_from_rows(msg.data, n_rotors)
+    return timeline_from_rows(msg.data, n_rotors, schedule_columns(msg))

@@ -140,7 +140,7 @@ class FaultInjectorNode(Node):
         except Exception as exc:  # noqa: BLE001 - nothing a user sends may stop the node
             self._refuse(text, f"fault command: {type(exc).__name__}: {exc}")
             return
-        if len(self.schedule) >= self.max_events:
+        if len(self.schedule) + FaultSchedule.size(event) > self.max_events:  # intermittent: its switches count
             self._refuse(text, f"schedule full ({self.max_events} events, parameter max_events)")
             return
         self.schedule.add(event)

@@ -78,7 +78,10 @@ def test_ten_thousand_seeded_hostile_commands_are_each_answered_briefly():
     rng = random.Random(7)
     values = [True, None, "0.5", "", [], {}, [[1]], 1e308, -0.0, 0, 5, 0.5, "\x1b[2J", "∞", 2**70]
     keys = ["type", "time", "rotors", "channels", "effectiveness", "mass_scale", "annunciated", "\n", "type "]
+    keys += ["thrust", "low", "high", "seed", "duration", "fault", "period", "duty", "until"]
     kinds = ["rotor_loss", "rotor_failure", "channel_loss", "uncertainty", "clear", "Rotor_Loss", 3]
+    kinds += ["rotor_stuck", "rotor_float", "rotor_degradation", "intermittent"]
+    values += [{"type": "rotor_stuck", "rotors": [1]}, {"type": "intermittent"}, {"type": "rotor_loss", "time": 1}]
     answered = accepted = 0
     for _ in range(10_000):
         form = rng.randrange(4)

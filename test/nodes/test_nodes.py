@@ -145,7 +145,7 @@ def test_bad_startup_parameters_refuse_to_start(context):
 
 def random_command(rng):
     """Malformed or out-of-range fault commands of many shapes."""
-    kind = rng.randrange(9)
+    kind = rng.randrange(11)
     if kind == 0:
         return "".join(chr(rng.randrange(1, 0x250)) for _ in range(rng.randrange(0, 60)))
     if kind == 1:
@@ -166,6 +166,15 @@ def random_command(rng):
         return json.dumps({"type": "clear", "time": rng.choice([-5, "soon", [1]])})
     if kind == 7:
         return json.dumps([rng.random() for _ in range(rng.randrange(5))])
+    if kind == 8:
+        return json.dumps(
+            {"type": "rotor_float", "rotors": [1], "low": rng.choice([-1, 2, "x"]), "high": rng.choice([1, None, 1e9])}
+        )
+    if kind == 9:
+        inner = rng.choice([{"type": "clear"}, {"type": "rotor_stuck", "rotors": [7]}, "x", None])
+        return json.dumps(
+            {"type": "intermittent", "fault": inner, "period": 1, "duty": rng.choice([0, 1, 2]), "until": 5}
+        )
     return "{" * rng.randrange(1, 50)
 
 
