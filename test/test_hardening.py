@@ -136,6 +136,76 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     assert metrics["steps"] == 20000 and not math.isnan(metrics["final_error"]["z"])
 
 
+def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedule_says(tmp_path, launch_node, probe):
+    """A stuck rotor, a ramp, an intermittent loss and a clear sent during a lockstep trial: at
+    every step the bag records, a stuck rotor delivers one thrust and the others b(t_k) x their
+    command, with b(t_k) from the applied schedule (ramps evaluated), the thesis vehicle having
+    no limits and no lag."""
+    from nav_msgs.msg import Odometry
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    from std_msgs.msg import String
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.core.faults import STUCK, entry_at, state_at, timeline_from_rows
+    from quadftc_ros.nodes.common import RELIABLE
+
+    nodes, _ = _graph(tmp_path, launch_node, duration=12.0)
+    now = [0]
+    probe.node.create_subscription(
+        Odometry, T.ODOM, lambda m: now.__setitem__(0, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), RELIABLE
+    )
+    pub, answers = command_channel(probe, 60)
+    assert probe.spin_until(lambda: now[0] > 1_000_000_000, 60)
+    t = round(now[0] * 1e-9 + 1.0, 3)  # ahead of the plant, which the probe sees late
+    commands = [
+        {"type": "rotor_stuck", "rotors": [2], "time": t},  # at the thrust it had then
+        {"type": "rotor_degradation", "rotors": [4], "effectiveness": 0.5, "duration": 1.0, "time": t + 0.2},
+        {
+            "type": "intermittent",
+            "fault": {"type": "rotor_loss", "rotors": [1], "effectiveness": 0.6},
+            "period": 0.5,
+            "duty": 0.4,
+            "until": t + 3.0,
+            "time": t + 0.1,
+        },
+        {"type": "clear", "time": t + 4.0},
+    ]
+    for c in commands:
+        publish_held_back(probe, pub, String(data=json.dumps(c)))
+    assert probe.spin_until(lambda: len(answers) >= 4, 30)
+    assert all(json.loads(a)["accepted"] for a in answers), answers
+    assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    cmd, thrust, applied = {}, {}, None
+    with Reader(tmp_path / "bag") as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic in (T.ROTOR_CMD, T.ROTOR_THRUST):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                (cmd if conn.topic == T.ROTOR_CMD else thrust)[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = (
+                    m.effort
+                )
+            elif conn.topic == T.FAULT_APPLIED:
+                applied = timeline_from_rows(store.deserialize_cdr(raw, conn.msgtype).data, 4)
+    assert applied is not None and len(applied) > 8  # stuck, ramp, 6 intermittent switches, clear
+    dt, stuck, ramp_steps, checked = 1_000_000, [], 0, 0
+    for t_ns, f_cmd in cmd.items():
+        if t_ns + dt not in thrust:
+            continue
+        entry, state = entry_at(applied, t_ns), state_at(applied, t_ns)
+        for i, (c, f) in enumerate(zip(f_cmd, thrust[t_ns + dt])):
+            if entry.modes and entry.modes[i][0] == STUCK:
+                stuck.append(f)
+            else:
+                assert f == pytest.approx(state.rotor_effectiveness[i] * c, rel=1e-12, abs=1e-12), (t_ns, i)
+        ramp_steps += 0.5 < state.rotor_effectiveness[3] < 1.0
+        checked += 1
+    assert checked == 12000
+    assert len(stuck) == 4000 and len(set(stuck)) == 1 and stuck[0] > 1.0  # 4 s at the thrust it had
+    assert ramp_steps == 999  # the ramp's 1 s, its last step at 0.5
+
+
 def _cli(*args, timeout=300, **kw):
     import subprocess
     import sys

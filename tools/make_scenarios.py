@@ -307,7 +307,80 @@ def flight():
     )
 
 
+def _quad_x(events, duration=20.0):
+    """Hover 2 m above the start on the quad x of flight_quad_x_rotor1_loss50 (Table 3-1 mass and
+    inertia, arm 0.305 m, thrust 0 .. 2.5 x hover, 30 ms lag)."""
+    data = _hexa_failure("quad_x", 1, duration)
+    data["actuators"]["thrust_max"] = 3.75
+    data["events"] = events
+    return data
+
+
+def fault_kinds():
+    """The fault kinds the thesis left for future work (Sec. 7.3), each on a vehicle it can
+    survive on, silent unless said: what a passive controller does against them."""
+    interm = {"type": "intermittent", "period": 1.0, "until": 15.0}
+    quad = [
+        (
+            "flight_quad_x_rotor1_stuck",
+            "rotor 1 stuck at the thrust it had at 5 s (silent)",
+            [{"time": 5.0, "type": "rotor_stuck", "rotors": [1]}],
+        ),
+        (
+            "flight_quad_x_rotor1_degradation50",
+            "rotor 1 degrading linearly from 5 s to 50% at 10 s (silent)",
+            [{"time": 5.0, "type": "rotor_degradation", "rotors": [1], "effectiveness": 0.5, "duration": 5.0}],
+        ),
+        (
+            "flight_quad_x_rotor1_intermittent_failure",
+            "rotor 1 failing for 0.1 s of every second from 5 s to 15 s (silent)",
+            [{"time": 5.0, **interm, "duty": 0.1, "fault": {"type": "rotor_failure", "rotors": [1]}}],
+        ),
+    ]
+    for name, what, events in quad:
+        write(name, f"Flight, quad_x, hover 2 m above the start, {what}", "flight", _quad_x(events), None)
+    hexa = [
+        (
+            "flight_hexa_ppnnpn_rotor1_stuck",
+            "rotor 1 stuck at the thrust it had at 5 s (silent)",
+            [{"time": 5.0, "type": "rotor_stuck", "rotors": [1]}],
+        ),
+        (
+            "flight_hexa_ppnnpn_rotor1_float",
+            "rotor 1 floating from 5 s, a seeded random 0 .. 1 N each step, annunciated",
+            [
+                {
+                    "time": 5.0,
+                    "type": "rotor_float",
+                    "rotors": [1],
+                    "low": 0.0,
+                    "high": 1.0,
+                    "seed": 1,
+                    "annunciated": True,
+                }
+            ],
+        ),
+        (
+            "flight_hexa_ppnnpn_rotor1_intermittent_failure",
+            "rotor 1 failing for half of every second from 5 s to 15 s, annunciated",
+            [
+                {
+                    "time": 5.0,
+                    **interm,
+                    "duty": 0.5,
+                    "fault": {"type": "rotor_failure", "rotors": [1], "annunciated": True},
+                }
+            ],
+        ),
+    ]
+    for name, what, events in hexa:
+        data = _hexa_failure("hexa_ppnnpn", 1)
+        data["events"] = events
+        write(name, f"Flight, hexa_ppnnpn, hover 2 m above the start, {what}", "flight", data, None)
+
+
 if __name__ == "__main__":
     main()
     ch6()
     flight()
+    fault_kinds()
