@@ -150,9 +150,12 @@ TOPICS = [
         "latched",
         "fault_injector",
         "on change",
-        "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, k1..kN]: the fault state from "
-        "time t on (the plant applies b, b*, the scales); k = the rotor effectiveness annunciated to the "
-        "controller (1 where faults are silent), which its allocator uses from time t on",
+        "rows [t (integer ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, k1..kN, then per rotor its mode "
+        "(0 normal, 1 stuck, 2 float) and 3 parameters (stuck thrust N or -1 = held; float low N, high N, "
+        "seed), then per rotor its ramp (start ns, end ns, from b, annunciated; 0 0 1 0 = none)]: the fault "
+        "state from time t on (the plant applies b, b*, the scales, modes and ramps); k = the rotor "
+        "effectiveness annunciated to the controller (1 where faults are silent), which its allocator uses "
+        "from time t on; the layout label names every column",
     ),
     (
         FAULT_APPLIED,

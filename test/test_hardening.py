@@ -68,17 +68,37 @@ def test_ten_thousand_commands_published_as_fast_as_rclpy_can_get_ten_thousand_a
     assert "schedule full (10000 events" in json.loads(answers[-1])["reason"]
 
 
+def commands_thrust_applied(bag):
+    """From a trial's bag: rotor commands and delivered thrusts by stamp (ns), and the fault
+    timeline the plant applied (None if it published none)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.core.faults import timeline_from_rows
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    cmd, thrust, applied = {}, {}, None
+    with Reader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic in (T.ROTOR_CMD, T.ROTOR_THRUST):
+                m = store.deserialize_cdr(raw, conn.msgtype)
+                t = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                (cmd if conn.topic == T.ROTOR_CMD else thrust)[t] = m.effort
+            elif conn.topic == T.FAULT_APPLIED:
+                applied = timeline_from_rows(store.deserialize_cdr(raw, conn.msgtype).data, 4)
+    return cmd, thrust, applied
+
+
 def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp_path, launch_node, probe):
     """Commands for times the plant has already passed, for now, and for later, during a lockstep
     trial: delivered thrust / commanded thrust is, at every step, the effectiveness of the applied
     schedule in the bag (thesis vehicle: no limits, no lag, so F_i = b_i F_cmd,i exactly)."""
     from nav_msgs.msg import Odometry
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import state_at, timeline_from_rows
+    from quadftc_ros.core.faults import state_at
     from quadftc_ros.nodes.common import RELIABLE
 
     # long enough that the probe, matched after the graph started, still sends 40 at one per 20 ms
@@ -111,16 +131,7 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     assert probe.spin_until(lambda: recorder.poll() is not None, 120) and recorder.returncode == 0
     assert sent == 40 and probe.spin_until(lambda: len(answers) >= 40, 5)
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    cmd, thrust, applied = {}, {}, None
-    with Reader(tmp_path / "bag") as reader:
-        for conn, _, raw in reader.messages():
-            if conn.topic in (T.ROTOR_CMD, T.ROTOR_THRUST):
-                m = store.deserialize_cdr(raw, conn.msgtype)
-                t = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-                (cmd if conn.topic == T.ROTOR_CMD else thrust)[t] = m.effort
-            elif conn.topic == T.FAULT_APPLIED:
-                applied = timeline_from_rows(store.deserialize_cdr(raw, conn.msgtype).data, 4)
+    cmd, thrust, applied = commands_thrust_applied(tmp_path / "bag")
     assert applied is not None and len(applied) > 10  # the commands reached the plant
     dt = 1_000_000
     checked = 0
@@ -142,12 +153,10 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
     command, with b(t_k) from the applied schedule (ramps evaluated), the thesis vehicle having
     no limits and no lag."""
     from nav_msgs.msg import Odometry
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import STUCK, entry_at, state_at, timeline_from_rows
+    from quadftc_ros.core.faults import STUCK, entry_at, state_at
     from quadftc_ros.nodes.common import RELIABLE
 
     nodes, _ = _graph(tmp_path, launch_node, duration=12.0)
@@ -177,17 +186,7 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
     assert all(json.loads(a)["accepted"] for a in answers), answers
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    cmd, thrust, applied = {}, {}, None
-    with Reader(tmp_path / "bag") as reader:
-        for conn, _, raw in reader.messages():
-            if conn.topic in (T.ROTOR_CMD, T.ROTOR_THRUST):
-                m = store.deserialize_cdr(raw, conn.msgtype)
-                (cmd if conn.topic == T.ROTOR_CMD else thrust)[m.header.stamp.sec * 10**9 + m.header.stamp.nanosec] = (
-                    m.effort
-                )
-            elif conn.topic == T.FAULT_APPLIED:
-                applied = timeline_from_rows(store.deserialize_cdr(raw, conn.msgtype).data, 4)
+    cmd, thrust, applied = commands_thrust_applied(tmp_path / "bag")
     assert applied is not None and len(applied) > 8  # stuck, ramp, 6 intermittent switches, clear
     dt, stuck, ramp_steps, checked = 1_000_000, [], 0, 0
     for t_ns, f_cmd in cmd.items():

@@ -1,6 +1,7 @@
 """The trial JSON: metrics, counts and the settings a trial ran with; the same for every engine
 (the recorder node builds it from the bag's trace, the offline engine from its own)."""
 
+from .faults import FLOAT, HELD, STUCK
 from .metrics import compute_metrics
 
 
@@ -31,6 +32,29 @@ def settings_of(scenario, engine):
     }
 
 
+def _modes_and_ramps(state):
+    """A timeline entry's stuck/floating rotors and ramps, in words and units (only when there are any)."""
+    out = {}
+    if state.modes:
+        names = {STUCK: "stuck", FLOAT: "float"}
+        out["rotor_modes"] = {
+            str(i + 1): (
+                {"mode": "stuck", "thrust": "held" if p1 == HELD else p1}
+                if mode == STUCK
+                else {"mode": names[mode], "low": p1, "high": p2, "seed": int(p3)}
+            )
+            for i, (mode, p1, p2, p3) in enumerate(state.modes)
+            if mode in names
+        }
+    if state.ramps:
+        out["ramps"] = {
+            str(i + 1): {"start": r[0] / 1e9, "end": r[1] / 1e9, "from": r[2], "to": state.rotor_effectiveness[i]}
+            for i, r in enumerate(state.ramps)
+            if r is not None
+        }
+    return out
+
+
 def ran_of(trace, timeline, parameter_changes=(), partial=None):
     """What actually ran, beside the scenario's settings: the sim time and steps run, the fault
     timeline as applied (run-time commands included, at the step each took effect), parameter
@@ -46,6 +70,7 @@ def ran_of(trace, timeline, parameter_changes=(), partial=None):
                 "mass_scale": s.mass_scale,
                 "inertia_scale": s.inertia_scale,
                 "annunciated_effectiveness": list(s.known_effectiveness),
+                **_modes_and_ramps(s),
             }
             for t_ns, s in timeline
         ],
