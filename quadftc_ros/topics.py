@@ -6,6 +6,7 @@ last 10000; 'latched' = reliable, transient local, keep last 1 (late joiners get
 
 CLOCK = "/clock"
 ODOM = "/quadftc/odom"
+GROUND_TRUTH = "/quadftc/ground_truth"
 EULER = "/quadftc/euler"
 ROTOR_CMD = "/quadftc/rotor_cmd"
 ROTOR_THRUST = "/quadftc/rotor_thrust"
@@ -56,6 +57,15 @@ TOPICS = [
         "plant",
         "every control step",
         "effort = thrust each rotor actually produced over the last step, N; names rotor_1..rotor_N",
+    ),
+    (
+        GROUND_TRUTH,
+        "nav_msgs/msg/Odometry",
+        "reliable",
+        "plant (with a sensor model)",
+        "every control step",
+        "the true state, as /quadftc/odom carries it, when a sensor model puts noise or sensor faults on "
+        "/quadftc/odom (what the controller sees); the metrics are computed from it",
     ),
     (
         VEHICLE,
@@ -242,6 +252,7 @@ TOPICS = [
 SUBSCRIBERS = {
     CLOCK: ("fault_injector",),
     ODOM: ("controller", "recorder"),
+    GROUND_TRUTH: ("recorder",),
     ROTOR_THRUST: ("recorder",),
     VEHICLE: ("controller", "recorder"),
     ROTOR_CMD: ("plant", "qball_mapper", "recorder"),

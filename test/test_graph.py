@@ -95,6 +95,30 @@ def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path)
         assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
 
 
+def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_the_bag_keeps_the_truth(tmp_path):
+    """A seeded sensor (white noise and bias walks) with a bias, a dropout and a drift during a
+    rotor loss: the controller node sees the same noisy /quadftc/odom the offline controller
+    does, and the recorder computes the metrics from /quadftc/ground_truth."""
+    from quadftc_ros.analysis.bagio import read_trace
+
+    sensor = {"seed": 3, "position_noise": 0.005, "velocity_noise": 0.01, "attitude_noise_deg": 0.1}
+    sensor.update(rates_noise_dps=0.5, position_walk=0.001, rates_walk_dps=0.05)
+    events = [
+        {"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5},
+        {"time": 5.5, "type": "sensor_bias", "channels": ["x"], "value": 0.05},
+        {"time": 5.8, "type": "sensor_dropout", "channels": ["vz", "p"], "duration": 0.1},
+        {"time": 6.0, "type": "sensor_drift", "channels": ["yaw"], "rate": 0.01},
+    ]
+    sc = load_scenario("flight_quad_x_rotor1_loss50", {"duration": 6.5, "sensor": sensor, "events": events})
+    offline, otrace = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, composed=False, out=tmp_path, record=True)
+    assert_agree(ros, offline)
+    for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
+        assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+    trace, _ = read_trace(run_dir)
+    assert max(abs(a - b) for a, b in zip(trace["x"], otrace["x"])) < 1e-12  # the true x, not the measured one
+
+
 def test_leaving_the_position_box_ends_both_engines_on_the_same_step(tmp_path):
     """hexa_x with a silent rotor failure drifts away; the plant (the judge, in both engines) stops
     the trial when it is 50 m from its setpoint."""

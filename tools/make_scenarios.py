@@ -377,6 +377,30 @@ def fault_kinds():
         data = _hexa_failure("hexa_ppnnpn", 1)
         data["events"] = events
         write(name, f"Flight, hexa_ppnnpn, hover 2 m above the start, {what}", "flight", data, None)
+    # measurement noise of a motion-capture-aided estimate (position 2 mm, attitude 0.05 deg, rates
+    # 0.3 deg/s, slow bias walks), the same silent 50% loss
+    data = _quad_x([{"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}])
+    data["sensor"] = NOISE
+    write(
+        "flight_quad_x_noisy_rotor1_loss50",
+        "Flight, quad_x, hover 2 m above the start, measurement noise on (seed 1), rotor 1 at 50% from 5 s (silent)",
+        "flight",
+        data,
+        None,
+    )
+
+
+NOISE = {
+    "seed": 1,
+    "position_noise": 0.002,
+    "velocity_noise": 0.01,
+    "attitude_noise_deg": 0.05,
+    "rates_noise_dps": 0.3,
+    "position_walk": 0.0005,
+    "velocity_walk": 0.001,
+    "attitude_walk_deg": 0.01,
+    "rates_walk_dps": 0.01,
+}
 
 
 if __name__ == "__main__":

@@ -52,17 +52,20 @@ class TraceAssembler:
             r = self.rows[t_ns] = {}
         return r
 
-    def feed_odometry(self, t_ns, position, quaternion, linear, angular):
+    def feed_odometry(self, t_ns, position, quaternion, linear, angular, topic=T.ODOM):
         """An Odometry's numbers, read without building the message (the recorder's fast path);
-        the same row as ``feed(T.ODOM, msg)`` gives."""
-        self.counts[T.ODOM] = self.counts.get(T.ODOM, 0) + 1
-        self._row(t_ns)["state"] = VehicleState.from_odometry_values(t_ns * 1e-9, position, quaternion, linear, angular)
+        the same row as ``feed(topic, msg)`` gives."""
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        state = VehicleState.from_odometry_values(t_ns * 1e-9, position, quaternion, linear, angular)
+        self._row(t_ns)["state" if topic == T.ODOM else "truth"] = state
 
     def feed(self, topic, msg):
         self.counts[topic] = self.counts.get(topic, 0) + 1
-        if topic == T.ODOM:
-            # a diverging state is kept; t is not used (rows are keyed by the stamp)
-            self._row(_ns(msg.header.stamp))["state"] = VehicleState.from_odometry(msg, require_finite=False)
+        if topic in (T.ODOM, T.GROUND_TRUTH):
+            # a diverging state is kept; t is not used (rows are keyed by the stamp). With a sensor
+            # model /quadftc/odom is the measurement and the ground truth is the state of the trace.
+            state = VehicleState.from_odometry(msg, require_finite=False)
+            self._row(_ns(msg.header.stamp))["state" if topic == T.ODOM else "truth"] = state
         elif topic == T.CONTROL:
             t = _ns(msg.header.stamp)
             w = msg.wrench
@@ -133,7 +136,7 @@ class TraceAssembler:
                 continue
             tr.append(
                 t_ns * 1e-9,
-                r["state"],
+                r.get("truth", r["state"]),
                 r["ref"],
                 r.get("u", NAN4),
                 r.get("f", (math.nan,) * n),

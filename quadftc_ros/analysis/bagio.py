@@ -18,6 +18,7 @@ REQUIRED = {
     T.LYAPUNOV: "sensor_msgs/msg/JointState",
 }
 OPTIONAL = {
+    T.GROUND_TRUTH: "nav_msgs/msg/Odometry",  # with a sensor model: the true state (odom is the measurement)
     T.ESTIMATES: "sensor_msgs/msg/JointState",
     T.SATURATION: "std_msgs/msg/Float64MultiArray",
     T.FAULT_SCHEDULE: "std_msgs/msg/Float64MultiArray",

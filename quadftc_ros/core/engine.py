@@ -21,6 +21,7 @@ from .errors import DivergenceError
 from .model import PlantState
 from .plant import POSITION_BOX, Plant, SteppedPlant
 from .results import trial_result
+from .sensors import Sensor
 from .state import VehicleState
 from .trace import NAN, Trace
 
@@ -106,13 +107,16 @@ def run_offline(scenario, trace=None):
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     measure = VehicleState.measure_odometry if scenario.settings.measurement == "odometry" else VehicleState.measure
+    sensor = Sensor(scenario.sensor, scenario.dt_ns * 1e-9) if scenario.sensor is not None else None
     n = scenario.steps
     divergence = None
     for k in range(n + 1):
         t = sp.t_ns * 1e-9
-        meas = measure(t, plant.state)
-        ref = reference(t)
         fault = sp.fault_now()
+        truth = meas = measure(t, plant.state)  # the trace keeps the true state
+        if sensor is not None:  # what the controller sees: the sensor's Odometry numbers
+            meas = VehicleState.from_odometry_values(t, *sensor.measure(k, sp.t_ns, plant.state, fault))
+        ref = reference(t)
         out, alloc = step(t, meas, ref, fault.known_effectiveness)  # also at the last step, as the ROS controller
         command = alloc.thrust
         extra = {}
@@ -120,7 +124,7 @@ def run_offline(scenario, trace=None):
             command, extra = command_map(command, plant.powertrain.measured_voltage)
         trace.append(
             t,
-            meas,
+            truth,
             tracked(out, ref),
             geo.wrench(out.u),
             plant.last_thrust,

@@ -38,6 +38,10 @@ EVENT_TYPES = (
     "rotor_float",
     "rotor_degradation",
     "intermittent",
+    "sensor_bias",
+    "sensor_drift",
+    "sensor_freeze",
+    "sensor_dropout",
     "channel_loss",
     "uncertainty",
     "clear",
@@ -45,6 +49,13 @@ EVENT_TYPES = (
 ROTOR_KINDS = ("rotor_loss", "rotor_failure", "rotor_stuck", "rotor_float", "rotor_degradation")
 INTERMITTENT_KINDS = ("rotor_loss", "rotor_failure", "rotor_stuck", "rotor_float")
 RESTORE = "_restore"  # the off switch of an intermittent fault (internal: never parsed)
+SENSOR_KINDS = ("sensor_bias", "sensor_drift", "sensor_freeze", "sensor_dropout")
+SENSOR_RESTORE = "_sensor_restore"  # the end of a dropout (internal)
+# the odometry channels a sensor fault acts on (core/sensors.py): position (world, m), velocity
+# (body, m/s), ZYX angles (rad), body rates (rad/s)
+SENSOR_CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
+SENSOR_OK, SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE = 0, 1, 2, 3
+SENSOR_VALUE_MAX = 1000.0  # a bias (m, m/s, rad, rad/s) or drift rate (per s) beyond this is a typo
 NORMAL, STUCK, FLOAT = 0, 1, 2  # rotor modes
 HELD = -1.0  # a stuck rotor's thrust: the thrust it delivered when it stuck
 THRUST_MAX = 1000.0  # N; a stuck or floating thrust beyond this is a typo
@@ -76,6 +87,9 @@ class FaultState:
     ramps                  per rotor (start_ns, end_ns, from_b, annunciated) or None: b_i goes
                            linearly from from_b at start to the b_i above at end (a degradation).
                            None: no ramps
+    sensors                per odometry channel (SENSOR_CHANNELS) (mode, value, start_ns): a bias of
+                           value, a drift of value per second since start, or a frozen output. None:
+                           a healthy sensor
     """
 
     rotor_effectiveness: tuple = NOMINAL4
@@ -85,6 +99,7 @@ class FaultState:
     known_effectiveness: tuple = None
     modes: tuple = None
     ramps: tuple = None
+    sensors: tuple = None
 
     def __post_init__(self):
         if self.known_effectiveness is None:
@@ -94,6 +109,8 @@ class FaultState:
             object.__setattr__(self, "modes", None)
         if self.ramps is not None and all(r is None for r in self.ramps):
             object.__setattr__(self, "ramps", None)
+        if self.sensors is not None and all(s[0] == SENSOR_OK for s in self.sensors):
+            object.__setattr__(self, "sensors", None)
 
     def at(self, t_ns):
         """The state in force at ``t_ns`` of this entry: ramps evaluated (a ramp's b_i is exactly
@@ -148,6 +165,7 @@ class FaultState:
             *self.known_effectiveness,
             *(float(x) for m in modes for x in m),
             *(float(x) for r in ramps for x in (r or (0, 0, 1.0, 0))),
+            *(float(x) for s in (self.sensors or ((SENSOR_OK, 0.0, 0),) * 12) for x in s),
         ]
 
     @classmethod
@@ -155,15 +173,18 @@ class FaultState:
         """From ``to_row``'s numbers; rows of the older layout (no modes or ramps) are read too."""
         row = [float(x) for x in row]
         n = n_rotors
-        if len(row) not in (2 * n + 6, STATE_COLUMNS_PER_ROTOR * n + 6):
-            raise FaultError(
-                f"fault state row: expected {STATE_COLUMNS_PER_ROTOR * n + 6} values for {n} rotors, got {len(row)}"
-            )
-        modes = ramps = None
+        full = STATE_COLUMNS_PER_ROTOR * n + 6 + STATE_SENSOR_COLUMNS
+        if len(row) not in (2 * n + 6, full):
+            raise FaultError(f"fault state row: expected {full} values for {n} rotors, got {len(row)}")
+        modes = ramps = sensors = None
         if len(row) > 2 * n + 6:
+            s = row[10 * n + 6 :]
+            sensors = tuple(
+                (int(s[3 * c]) if s[3 * c] in (0, 1, 2, 3) else -1, s[3 * c + 1], s[3 * c + 2]) for c in range(12)
+            )
             m = row[2 * n + 6 : 6 * n + 6]
             modes = tuple((int(m[4 * i]) if m[4 * i] in (0, 1, 2) else -1, *m[4 * i + 1 : 4 * i + 4]) for i in range(n))
-            r = row[6 * n + 6 :]
+            r = row[6 * n + 6 : 10 * n + 6]
             ramps = tuple(
                 None
                 if r[4 * i] == r[4 * i + 1] == 0
@@ -174,7 +195,14 @@ class FaultState:
                 if ramps[i] is not None and (ramps[i][0] != r[4 * i] or ramps[i][1] != r[4 * i + 1]):
                     raise FaultError(f"fault state: ramp {i + 1} times must be whole nanoseconds")
         state = cls(
-            tuple(row[0:n]), tuple(row[n : n + 4]), row[n + 4], row[n + 5], tuple(row[n + 6 : 2 * n + 6]), modes, ramps
+            tuple(row[0:n]),
+            tuple(row[n : n + 4]),
+            row[n + 4],
+            row[n + 5],
+            tuple(row[n + 6 : 2 * n + 6]),
+            modes,
+            ramps,
+            sensors,
         )
         state.check()
         return state
@@ -206,9 +234,21 @@ class FaultState:
         for i, r in enumerate(self.ramps or ()):
             if r is not None and not (0 <= r[0] < r[1] and 0.0 <= r[2] <= 1.0 and r[3] in (0, 1)):
                 raise FaultError(f"fault state: rotor {i + 1} ramp {r!r} is not a valid degradation ramp")
+        for c, (mode, value, start) in enumerate(self.sensors or ()):
+            if not (
+                mode in (SENSOR_OK, SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE)
+                and math.isfinite(value)
+                and abs(value) <= SENSOR_VALUE_MAX
+                and start == int(start)
+                and 0 <= start < 2.0**53
+            ):
+                raise FaultError(
+                    f"fault state: sensor channel {SENSOR_CHANNELS[c]} {(mode, value, start)!r} is not valid"
+                )
 
 
 STATE_COLUMNS_PER_ROTOR = 10  # b_i, k_i, mode and its 3 parameters, ramp start, end, from, annunciated
+STATE_SENSOR_COLUMNS = 36  # per odometry channel: sensor fault mode, value, start ns
 
 
 def unit_random(seed, rotor, step):
@@ -288,6 +328,10 @@ _ALLOWED = {
     "rotor_float": {"type", "time", "rotors", "low", "high", "seed", "annunciated"},
     "rotor_degradation": {"type", "time", "rotors", "effectiveness", "duration", "annunciated"},
     "intermittent": {"type", "time", "fault", "period", "duty", "until", "seed"},
+    "sensor_bias": {"type", "time", "channels", "value"},
+    "sensor_drift": {"type", "time", "channels", "rate"},
+    "sensor_freeze": {"type", "time", "channels"},
+    "sensor_dropout": {"type", "time", "channels", "duration"},
     "channel_loss": {"type", "time", "channels", "effectiveness"},
     "uncertainty": {"type", "time", "mass_scale", "inertia_scale"},
     "clear": {"type", "time"},
@@ -345,6 +389,17 @@ class FaultEvent:
                 mass_scale=state.mass_scale if self.mass_scale is None else self.mass_scale,
                 inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale,
             )
+        if self.kind in SENSOR_KINDS or self.kind == SENSOR_RESTORE:
+            sensors = list(state.sensors or ((SENSOR_OK, 0.0, 0),) * len(SENSOR_CHANNELS))
+            mode = {
+                "sensor_bias": SENSOR_BIAS,
+                "sensor_drift": SENSOR_DRIFT,
+                "sensor_freeze": SENSOR_FREEZE,
+                "sensor_dropout": SENSOR_FREEZE,  # nothing new arrives: the last value repeats
+            }.get(self.kind, SENSOR_OK)
+            for c, v in zip(self.targets, self.values):
+                sensors[c] = (mode, v if mode in (SENSOR_BIAS, SENSOR_DRIFT) else 0.0, self.time_ns if mode else 0)
+            return replace(state, sensors=tuple(sensors))
         if self.kind == "channel_loss":
             eff = list(state.channel_effectiveness)
             for i, v in zip(self.targets, self.values):
@@ -383,7 +438,11 @@ class FaultEvent:
         )
 
     def expand(self):
-        """The primitive changes this event makes: itself, or an intermittent fault's switches."""
+        """The primitive changes this event makes: itself, a dropout's start and end, or an
+        intermittent fault's switches."""
+        if self.kind == "sensor_dropout":
+            end = FaultEvent(self.time_ns + self.duration_ns, SENSOR_RESTORE, self.targets, (0.0,) * len(self.targets))
+            return [self, end]
         if self.kind != "intermittent":
             return [self]
         out, t, on = [], self.time_ns, True
@@ -426,6 +485,14 @@ class FaultEvent:
             d.update(fault=inner, period=self.period_ns * 1e-9, duty=self.duty, until=self.until_ns * 1e-9)
             if self.seed is not None:
                 d["seed"] = self.seed
+        elif self.kind in SENSOR_KINDS:
+            d["channels"] = [SENSOR_CHANNELS[c] for c in self.targets]
+            if self.kind in ("sensor_bias", "sensor_drift"):
+                d["value" if self.kind == "sensor_bias" else "rate"] = (
+                    list(self.values) if len(set(self.values)) > 1 else self.values[0]
+                )
+            if self.kind == "sensor_dropout":
+                d["duration"] = self.duration_ns * 1e-9
         elif self.kind == "uncertainty":
             if self.mass_scale is not None:
                 d["mass_scale"] = self.mass_scale
@@ -462,6 +529,8 @@ class FaultEvent:
             raise FaultError(f"{where}: 'annunciated' must be true or false, got {quote(annunciated)}")
         if kind == "intermittent":
             return cls._intermittent(d, where, time_ns, n_rotors)
+        if kind in SENSOR_KINDS:
+            return cls._sensor(kind, d, where, time_ns)
         if kind in ROTOR_KINDS and kind != "rotor_loss":
             if "rotors" not in d:
                 raise FaultError(f"{where}: 'rotors' is required for {kind}")
@@ -521,6 +590,39 @@ class FaultEvent:
             js = _scale(d["inertia_scale"], "inertia_scale", where) if "inertia_scale" in d else None
             return cls(time_ns, kind, mass_scale=ms, inertia_scale=js)
         return cls(time_ns, kind)
+
+    @classmethod
+    def _sensor(cls, kind, d, where, time_ns):
+        names = d.get("channels")
+        if not isinstance(names, (list, tuple)) or not names:
+            raise FaultError(
+                f"{where}: 'channels' must be a non-empty list of {', '.join(SENSOR_CHANNELS)}, got {quote(names)}"
+            )
+        targets = []
+        for c in names:
+            if not isinstance(c, str) or c not in SENSOR_CHANNELS:
+                raise FaultError(
+                    f"{where}: 'channels' entries must be one of {', '.join(SENSOR_CHANNELS)}, got {quote(c)}"
+                )
+            if SENSOR_CHANNELS.index(c) in targets:
+                raise FaultError(f"{where}: 'channels' lists {c} twice")
+            targets.append(SENSOR_CHANNELS.index(c))
+        targets = tuple(targets)
+        key = {"sensor_bias": "value", "sensor_drift": "rate"}.get(kind)
+        values, duration_ns = (0.0,) * len(targets), 0
+        if key:
+            if key not in d:
+                units = "m, m/s, rad or rad/s" + ("" if key == "value" else ", per s")
+                raise FaultError(f"{where}: '{key}' is required for {kind} ({units})")
+            m = SENSOR_VALUE_MAX
+            values = _per_target(d[key], key, targets, where, lambda v: _number(v, key, where, -m, m))
+        if kind == "sensor_dropout":
+            if "duration" not in d:
+                raise FaultError(f"{where}: 'duration' is required for {kind}")
+            duration_ns = seconds_to_ns(_number(d["duration"], "duration", where, 0, TIME_MAX, low_open=True))
+            if duration_ns < 1:
+                raise FaultError(f"{where}: 'duration' must be at least 1 ns")
+        return cls(time_ns, kind, targets, values, duration_ns=duration_ns)
 
     @classmethod
     def _intermittent(cls, d, where, time_ns, n_rotors):
@@ -683,8 +785,9 @@ def _entry_at(times, t_ns):
 def timeline_columns(n_rotors):
     """Numbers per timeline row: t (ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, the
     annunciated k1..kN, then per rotor its mode and 3 parameters, then per rotor its ramp (start
-    ns, end ns, from, annunciated)."""
-    return STATE_COLUMNS_PER_ROTOR * n_rotors + 7
+    ns, end ns, from, annunciated), then per odometry channel its sensor fault (mode, value,
+    start ns)."""
+    return STATE_COLUMNS_PER_ROTOR * n_rotors + 7 + STATE_SENSOR_COLUMNS
 
 
 def timeline_labels(n_rotors):
@@ -694,6 +797,7 @@ def timeline_labels(n_rotors):
         ["t_ns", *(f"b{i}" for i in r), "c1", "c2", "c3", "c4", "mass_scale", "inertia_scale", *(f"k{i}" for i in r)]
         + [f"{name}{i}" for i in r for name in ("mode", "p1_", "p2_", "p3_")]
         + [f"{name}{i}" for i in r for name in ("ramp_start", "ramp_end", "ramp_from", "ramp_ann")]
+        + [f"sensor_{c}_{name}" for c in SENSOR_CHANNELS for name in ("mode", "value", "start")]
     )
 
 

@@ -16,7 +16,8 @@ from .controllers.failsafe import FailsafeSettings
 from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
 from .textio import TextError, load_yaml, quote
-from .faults import FaultSchedule
+from .faults import SENSOR_KINDS, FaultSchedule
+from .sensors import SensorSettings
 from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .model import MODELS, UNCERTAINTY_READINGS
 from .params import VehicleParams
@@ -105,7 +106,7 @@ DEFAULTS["vehicle"]["rotors"] = None
 DEFAULTS["reference"].update({"mode": "thesis", "waypoints": None})
 REFERENCE_MODES = ("thesis", "position")
 WAYPOINT_KEYS = set(defaults_of(Waypoint))
-DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None})
+DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None, "sensor": None})
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
 RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
 
@@ -237,6 +238,7 @@ class Scenario:
     reference_mode: str = "thesis"
     position_gains: object = None  # PositionGains when reference_mode is 'position'
     failsafe: object = None  # FailsafeSettings when the controller has a failsafe
+    sensor: object = None  # SensorSettings: the measurement has noise and may have sensor faults
     settings: TrialSettings = None
     initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
@@ -305,6 +307,12 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         schedule = FaultSchedule.from_dicts(d["events"], n_rotors=vehicle.geometry.count)
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
+    sensor = _subsection(source, SensorSettings, d["sensor"], "sensor") if d["sensor"] is not None else None
+    for i, e in enumerate(schedule.events):
+        if e.kind in SENSOR_KINDS and sensor is None:
+            raise ScenarioError(
+                source, f"events[{i}].type", f"{e.kind} needs a 'sensor' section (it may have zero noise)"
+            )
     end_ns = round(settings.duration * 1e9)
     shortened = bool(overrides and overrides.get("duration") is not None)  # a shorter run of a file: allowed
     for i, e in enumerate(schedule.events):
@@ -361,6 +369,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         reference_mode=mode,
         position_gains=position_gains,
         failsafe=failsafe,
+        sensor=sensor,
         settings=settings,
         initial=initial,
         raw=d,

@@ -20,6 +20,7 @@ from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, Int64, String
 
 from ..core.looptiming import LoopTiming
+from ..core.sensors import Sensor, SensorSettings
 from ..core.model import PlantState
 from ..core.state import odometry_values
 from ..core.plant import Plant, SteppedPlant
@@ -47,7 +48,7 @@ from .conversions import (
     schedule_message,
     timeline_from_message,
 )
-from .specs import PLANT, build_vehicle, group, waypoints_from_param
+from .specs import PLANT, build_vehicle, from_ros, group, waypoints_from_param
 from . import wire
 
 
@@ -145,6 +146,14 @@ class PlantNode(Node):
         # Per-step messages packed into fixed layouts (wire.py): rclpy's conversion of an Odometry
         # costs more than the step's physics.
         self._odom_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
+        # with a sensor model /quadftc/odom carries the measurement (as /odom on a robot) and the
+        # true state goes out on /quadftc/ground_truth
+        self.sensor = None
+        if p["sensor.enabled"]:
+            self.sensor = Sensor(SensorSettings(**from_ros(SensorSettings, p, "sensor.")), dt_ns * 1e-9)
+            self.pub_truth = self.create_publisher(Odometry, rel(T.GROUND_TRUTH), RELIABLE)
+            self._truth_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
+        self._sensor_fault_said = False
         self._thrust_out = wire.JointStateWriter(self.rotor_names)
         self._clock_out = wire.ClockWriter()
         self._euler_msg = Vector3Stamped()
@@ -173,7 +182,15 @@ class PlantNode(Node):
         s = self.sim.plant.state
         # the state first: the controller computes while the rest goes out (the Qball mapper pairs
         # the battery reading with the command by stamp, so its order does not matter)
-        self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
+        if self.sensor is None:
+            self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
+            if not self._sensor_fault_said and self.sim.fault_now().sensors is not None:
+                self._sensor_fault_said = True
+                self.log("error", "sensor faults ignored: this plant has no sensor model (parameter sensor.enabled)")
+        else:
+            measured = self.sensor.measure(self.sim.step_index, t_ns, s, self.sim.fault_now())
+            self.pub_odom.publish(self._odom_out.pack(t_ns, *measured))
+            self.pub_truth.publish(self._truth_out.pack(t_ns, *odometry_values(s)))
         self.pub_clock.publish(self._clock_out.pack(t_ns))
         self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.plant.last_thrust))
         if self.pub_battery is not None:

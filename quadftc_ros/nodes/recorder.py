@@ -46,6 +46,7 @@ from . import wire
 # second subscriber would let `ros2 topic pub --once` publish when matched to the recorder alone.
 RECORDED = {
     T.ODOM: Odometry,
+    T.GROUND_TRUTH: Odometry,
     T.ROTOR_CMD: JointState,
     T.ROTOR_THRUST: JointState,
     T.VEHICLE: String,
@@ -70,6 +71,7 @@ PROGRESS_EVERY = 100  # states between two progress reports
 # headerless ones, each published right after a stamped partner (so their counts catch up).
 HEADERED = {
     T.ODOM,
+    T.GROUND_TRUTH,
     T.ROTOR_THRUST,
     T.ROTOR_CMD,
     T.CONTROL,
@@ -89,7 +91,7 @@ PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, 
 # lingers in the DDS graph until its lease expires)
 SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
-DEFERRED = {T.ODOM, T.REFERENCE_ACTIVE}
+DEFERRED = {T.ODOM, T.GROUND_TRUTH, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES}
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
 
@@ -110,6 +112,8 @@ def recorded_topics(scenario):
         skip.add(T.ESTIMATES)
     if not scenario.vehicle.geometry.limited:
         skip.add(T.SATURATION)
+    if scenario.sensor is None:
+        skip.add(T.GROUND_TRUTH)
     return {t: cls for t, cls in RECORDED.items() if t not in skip}
 
 
@@ -180,7 +184,7 @@ class RecorderNode(Node):
         # Per-step topics this trial must have from its first step. The plant's and controller's
         # publishers see the recorder matched; this is the reader side of the same match.
         # (without a scenario every topic is subscribed, but only those every trial has are required)
-        optional = (T.ESTIMATES, *QBALL_TOPICS) if self.scenario is not None else ()
+        optional = (T.ESTIMATES, T.GROUND_TRUTH, *QBALL_TOPICS) if self.scenario is not None else ()
         self._needed = [*PER_STEP, *(t for t in optional if t in self._subs)]
         self._pub_ready = self.create_publisher(String, rel(T.RECORDER_READY), LATCHED)
         self._pub_progress = self.create_publisher(Int64, rel(T.RECORDER_PROGRESS), RELIABLE)
@@ -198,7 +202,7 @@ class RecorderNode(Node):
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
         live, deferred, last_only = topic in LIVE, topic in DEFERRED, topic in LAST_ONLY
-        stamped = cls is Odometry  # bag time: sim time of the newest state (cheap to peek at)
+        stamped = topic == T.ODOM  # bag time: sim time of the newest state (cheap to peek at)
         headered = topic in HEADERED
 
         def on_message(data):
@@ -233,9 +237,9 @@ class RecorderNode(Node):
 
     def _decode_deferred(self):
         for topic, cls, data in self._deferred:
-            if topic == T.ODOM:
+            if topic in (T.ODOM, T.GROUND_TRUTH):
                 odom = wire.decode_odometry(data)
-                self.assembler.feed_odometry(odom[0], *odom[3:])
+                self.assembler.feed_odometry(odom[0], *odom[3:], topic=topic)
             else:
                 self.assembler.feed(topic, deserialize_message(data, cls))
         self._deferred.clear()

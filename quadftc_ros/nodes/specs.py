@@ -18,6 +18,7 @@ from ..core.plant import POSITION_BOX
 from ..core.paramspec import CHANNELS, Param, params_of
 from ..core.references import ThesisReference
 from ..core.scenario import InitialConditions, TrialSettings, vehicle_from_sections
+from ..core.sensors import SensorSettings
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 
@@ -242,6 +243,14 @@ PLANT = [
     ),
     *_vehicle("plant", drag=True),
     *ros_params(InitialConditions, "initial."),
+    Param(
+        "sensor.enabled",
+        False,
+        "a sensor model: /quadftc/odom carries the measurement (noise below, sensor faults of the "
+        "schedule) and /quadftc/ground_truth the true state",
+        read_only=True,
+    ),
+    *(q.renamed(q.name, read_only=True) for q in ros_params(SensorSettings, "sensor.")),
     Param(
         "command_timeout",
         0.05,
@@ -520,6 +529,9 @@ def scenario_parameters(scenario):
         ctrl.update(ros_values(scenario.reference, "reference."))
     if scenario.failsafe is not None:
         ctrl.update(ros_values(scenario.failsafe, "failsafe."))
+    if scenario.sensor is not None:
+        plant["sensor.enabled"] = True
+        plant.update(ros_values(scenario.sensor, "sensor."))
     g = scenario.gains
     ctrl.update(ros_values(g, f"{scenario.controller_type}.", exclude=("alpha_min", "alpha_max")))
     if scenario.controller_type == "adaptive" and (g.alpha_min is not None or g.alpha_max is not None):
