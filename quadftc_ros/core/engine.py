@@ -21,6 +21,7 @@ from .errors import DivergenceError
 from .model import PlantState
 from .plant import POSITION_BOX, Plant, SteppedPlant
 from .results import trial_result
+from .detection import FaultDetector
 from .sensors import Sensor
 from .state import VehicleState
 from .trace import NAN, Trace
@@ -82,6 +83,24 @@ class ControlStep:
         return out, alloc
 
 
+def allocator_belief(fault_source, fault, detector):
+    """The rotor effectiveness the allocator is told of: the annunciated faults, the detector's
+    beliefs, or nothing (None: healthy)."""
+    if fault_source == "annunciated":
+        return fault.known_effectiveness
+    if fault_source == "detector":
+        return detector.believed_effectiveness()
+    return None
+
+
+def detection_result(detector):
+    """The detector's findings for the trial JSON."""
+    return {
+        "detections": [d.to_dict() for d in detector.detections],
+        "final_estimate": list(detector.estimate),
+    }
+
+
 def tracked(out, ref):
     """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
     if out.reference is not None:
@@ -108,6 +127,10 @@ def run_offline(scenario, trace=None):
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     measure = VehicleState.measure_odometry if scenario.settings.measurement == "odometry" else VehicleState.measure
     sensor = Sensor(scenario.sensor, scenario.dt_ns * 1e-9) if scenario.sensor is not None else None
+    detector = None
+    if scenario.detector is not None:
+        detector = FaultDetector(scenario.vehicle, scenario.dt_ns * 1e-9, scenario.detector)
+    command = None
     n = scenario.steps
     divergence = None
     for k in range(n + 1):
@@ -117,8 +140,10 @@ def run_offline(scenario, trace=None):
         if sensor is not None:  # what the controller sees: the sensor's Odometry numbers
             meas = VehicleState.from_odometry_values(t, *sensor.measure(k, sp.t_ns, plant.state, fault))
         ref = reference(t)
-        out, alloc = step(t, meas, ref, fault.known_effectiveness)  # also at the last step, as the ROS controller
-        command = alloc.thrust
+        if detector is not None:  # from what the controller has: the measurement and its last command
+            detector.update(t, meas, command)
+        out, alloc = step(t, meas, ref, allocator_belief(scenario.fault_source, fault, detector))
+        command = alloc.thrust  # also at the last step, as the ROS controller
         extra = {}
         if command_map is not None:
             command, extra = command_map(command, plant.powertrain.measured_voltage)
@@ -139,4 +164,7 @@ def run_offline(scenario, trace=None):
             break
         if k < n:
             sp.advance(command)
-    return trial_result(scenario, trace, "offline", divergence, time.perf_counter() - t0), trace
+    result = trial_result(scenario, trace, "offline", divergence, time.perf_counter() - t0)
+    if detector is not None:
+        result["detection"] = detection_result(detector)
+    return result, trace

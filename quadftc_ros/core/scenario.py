@@ -17,6 +17,7 @@ from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
 from .textio import TextError, load_yaml, quote
 from .faults import SENSOR_KINDS, FaultSchedule
+from .detection import DetectorSettings
 from .sensors import SensorSettings
 from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .model import MODELS, UNCERTAINTY_READINGS
@@ -106,7 +107,10 @@ DEFAULTS["vehicle"]["rotors"] = None
 DEFAULTS["reference"].update({"mode": "thesis", "waypoints": None})
 REFERENCE_MODES = ("thesis", "position")
 WAYPOINT_KEYS = set(defaults_of(Waypoint))
-DEFAULTS.update({"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None, "sensor": None})
+DEFAULTS.update(
+    {"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None, "sensor": None, "detector": None}
+)
+FAULT_SOURCES = ("none", "annunciated", "detector")
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
 RENAMED = {"vehicle.yaw_moment_arm": "vehicle.torque_ratio (the rotors' k_m/k_f, m)"}
 
@@ -120,7 +124,8 @@ def register_section(name, parse):
 
 
 CONTROLLER_KEYS = {
-    kind: {"type", "position", "failsafe", *defaults_of(gains)} for kind, (_, gains) in CONTROLLERS.items()
+    kind: {"type", "position", "failsafe", "fault_source", *defaults_of(gains)}
+    for kind, (_, gains) in CONTROLLERS.items()
 }
 THESIS_KEYS = {"source", "final_error", "note", "figure"}
 
@@ -239,6 +244,8 @@ class Scenario:
     position_gains: object = None  # PositionGains when reference_mode is 'position'
     failsafe: object = None  # FailsafeSettings when the controller has a failsafe
     sensor: object = None  # SensorSettings: the measurement has noise and may have sensor faults
+    detector: object = None  # DetectorSettings: the fault detector runs (monitoring, or for the allocator)
+    fault_source: str = "annunciated"  # what the controller's allocator is told: none, annunciated, detector
     settings: TrialSettings = None
     initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
@@ -294,7 +301,12 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
         )
     gains_cls = CONTROLLERS[c["type"]][1]
-    args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe")}
+    args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe", "fault_source")}
+    fault_source = c.get("fault_source", "annunciated")
+    if fault_source not in FAULT_SOURCES:
+        raise ScenarioError(
+            source, "controller.fault_source", f"expected one of {', '.join(FAULT_SOURCES)}, got {quote(fault_source)}"
+        )
     failsafe = _subsection(source, FailsafeSettings, c["failsafe"], "controller.failsafe") if "failsafe" in c else None
     position_gains = None
     if mode == "position":
@@ -308,6 +320,9 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     except FaultError as exc:
         raise ScenarioError(source, "events", str(exc)) from None
     sensor = _subsection(source, SensorSettings, d["sensor"], "sensor") if d["sensor"] is not None else None
+    detector = _subsection(source, DetectorSettings, d["detector"], "detector") if d["detector"] is not None else None
+    if fault_source == "detector" and detector is None:
+        detector = DetectorSettings()
     for i, e in enumerate(schedule.events):
         if e.kind in SENSOR_KINDS and sensor is None:
             raise ScenarioError(
@@ -370,6 +385,8 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         position_gains=position_gains,
         failsafe=failsafe,
         sensor=sensor,
+        detector=detector,
+        fault_source=fault_source,
         settings=settings,
         initial=initial,
         raw=d,
