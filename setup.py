@@ -52,6 +52,7 @@ setup(
             "fault_injector = quadftc_ros.nodes.fault_injector:main",
             "recorder = quadftc_ros.nodes.recorder:main",
             "qball_mapper = quadftc_ros.nodes.qball_mapper:main",
+            "fault_detector = quadftc_ros.nodes.fault_detector:main",
             "composed = quadftc_ros.nodes.composed:main",
             "quadftc = quadftc_ros.cli:main",
         ],

@@ -21,7 +21,7 @@ import yaml
 from .analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, write_resolved_scenario
 from .nodes.specs import scenario_parameters
 
-NODE_ORDER = ("recorder", "fault_injector", "controller", "qball_mapper", "plant")
+NODE_ORDER = ("recorder", "fault_detector", "fault_injector", "controller", "qball_mapper", "plant")
 # Each trial gets a ROS domain of its own (two trials on one domain would hear each other's
 # topics). IDs 1..101 are the ones valid for every DDS on Linux without clashing with ephemeral
 # ports; a lock file held for the trial keeps two of this machine's trials off the same one.
@@ -85,6 +85,9 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     if "qball_mapper" in params:
         params["qball_mapper"]["min_recorders"] = 1
     params["fault_injector"]["scenario"] = str(scenario_file)
+    if "fault_detector" in params:  # it must see every step too: the plant waits for it as for the recorder
+        params["fault_detector"]["min_subscribers"] = 1
+        params["plant"]["wait_for_detector"] = True
     params["recorder"] = {
         "output": str(bag_path),
         "metrics_file": str(metrics_file),

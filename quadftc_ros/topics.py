@@ -20,6 +20,8 @@ FAULT_RESULT = "/quadftc/fault_command_result"
 FAULT_SCHEDULE = "/quadftc/fault_schedule"
 FAULT_APPLIED = "/quadftc/fault_applied"
 EFFECTIVENESS = "/quadftc/actuator_effectiveness"
+EFFECTIVENESS_ESTIMATE = "/quadftc/effectiveness_estimate"
+FAULT_DETECTION = "/quadftc/fault_detection"
 TRIAL_STATUS = "/quadftc/trial_status"
 RECORDER_READY = "/quadftc/recorder_ready"
 RECORDER_PROGRESS = "/quadftc/recorder_progress"
@@ -218,13 +220,29 @@ TOPICS = [
         "thrust the duties give at the measured voltage / thrust commanded, per rotor (battery sag as partial loss)",
     ),
     (
+        EFFECTIVENESS_ESTIMATE,
+        "std_msgs/msg/Float64MultiArray",
+        "reliable",
+        "fault_detector",
+        "every publish_every steps and at each detection",
+        "estimated rotor effectiveness b1..bN, dimensionless (core/detection.py)",
+    ),
+    (
+        FAULT_DETECTION,
+        "std_msgs/msg/String",
+        "latched",
+        "fault_detector",
+        "at start and at each detection",
+        "JSON list of the detections so far: rotor (1..N), kind (loss or failure), time (s), estimate",
+    ),
+    (
         RECORDER_READY,
         "std_msgs/msg/String",
         "latched",
-        "recorder",
+        "recorder, fault_detector",
         "once",
-        "JSON list of the per-step topics whose publishers the recorder has matched; a lockstep plant "
-        "with min_recorders > 0 starts only after it",
+        "JSON list of the per-step topics whose publishers the recorder (or the fault detector) has matched; "
+        "a lockstep plant with min_recorders > 0 starts only after that many",
     ),
     (
         RECORDER_PROGRESS,
@@ -251,11 +269,11 @@ TOPICS = [
 # nodes really create. "recorder" records every topic of the table but the user's inputs' answers.
 SUBSCRIBERS = {
     CLOCK: ("fault_injector",),
-    ODOM: ("controller", "recorder"),
+    ODOM: ("controller", "recorder", "fault_detector"),
     GROUND_TRUTH: ("recorder",),
     ROTOR_THRUST: ("recorder",),
     VEHICLE: ("controller", "recorder"),
-    ROTOR_CMD: ("plant", "qball_mapper", "recorder"),
+    ROTOR_CMD: ("plant", "qball_mapper", "recorder", "fault_detector"),
     CONTROL: ("recorder",),
     REFERENCE: ("controller",),
     REFERENCE_ACTIVE: ("recorder",),
@@ -267,7 +285,9 @@ SUBSCRIBERS = {
     FAULT_SCHEDULE: ("plant", "recorder"),
     FAULT_APPLIED: ("controller", "recorder"),
     EFFECTIVENESS: ("recorder",),
-    TRIAL_STATUS: ("controller", "fault_injector", "qball_mapper", "recorder"),  # they end with the trial
+    EFFECTIVENESS_ESTIMATE: ("recorder",),
+    FAULT_DETECTION: ("recorder",),
+    TRIAL_STATUS: ("controller", "fault_injector", "qball_mapper", "recorder", "fault_detector"),  # they end with it
     BATTERY: ("qball_mapper", "recorder"),
     ROTOR_PWM: ("plant", "recorder"),
     EQUIVALENT_EFFECTIVENESS: ("recorder",),
@@ -275,10 +295,10 @@ SUBSCRIBERS = {
     RECORDER_PROGRESS: ("plant",),
     DIAGNOSTICS: ("recorder",),
 }
-NODE_NAMES = ("plant", "controller", "fault_injector", "qball_mapper", "recorder")
+NODE_NAMES = ("plant", "controller", "fault_injector", "qball_mapper", "recorder", "fault_detector")
 
 
 def publishers_of(row):
     """Node names that publish a TOPICS row's topic ('all nodes', 'plant (input=pwm)', 'user')."""
     who = row[3].split(" (")[0]
-    return NODE_NAMES if who == "all nodes" else () if who == "user" else (who,)
+    return NODE_NAMES if who == "all nodes" else () if who == "user" else tuple(who.split(", "))

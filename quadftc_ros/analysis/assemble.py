@@ -42,6 +42,8 @@ class TraceAssembler:
         self.timeline = None
         self.applied = False  # the timeline came from the plant (fault_applied), not the request
         self.status = None
+        self.detections = None  # the fault_detector's list, when it ran
+        self.estimate = None  # its last published effectiveness estimate
         self.counts = {}
         self._last_control_ns = None
         self._last_pwm_ns = None
@@ -110,6 +112,13 @@ class TraceAssembler:
                 self.applied = self.applied or topic == T.FAULT_APPLIED
             except (FaultError, IndexError):
                 pass  # a malformed schedule (the plant ignored it too)
+        elif topic == T.FAULT_DETECTION:
+            try:
+                self.detections = json.loads(msg.data)
+            except ValueError:
+                pass
+        elif topic == T.EFFECTIVENESS_ESTIMATE:
+            self.estimate = list(msg.data)
         elif topic == T.TRIAL_STATUS:
             try:
                 self.status = json.loads(msg.data)

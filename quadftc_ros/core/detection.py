@@ -74,11 +74,13 @@ class FaultDetector:
     sees at t, ``command`` the rotor thrusts it commanded at the previous step (None at the
     first). ``estimate`` (b_1..b_N) and ``detections`` follow."""
 
-    def __init__(self, vehicle, dt, settings=DetectorSettings()):
+    def __init__(self, vehicle, settings=DetectorSettings()):
+        """The step length comes from the states' times (the ROS controller knows no control
+        rate), so both engines, stepping the same times, compute the same coefficients."""
         geo = vehicle.geometry
         self.settings = settings
         self.n = n = geo.count
-        self.dt = dt
+        self.dt = None
         self.m, self.g = vehicle.mass, vehicle.gravity
         self.J = vehicle.inertia
         # wrench of a unit force on each rotor: (thrust, Mx, My, Mz) columns
@@ -88,8 +90,7 @@ class FaultDetector:
         self._B = [[cols[i][row] * self._scale[row] for i in range(n)] for row in range(4)]
         self._lo, self._hi = geo.thrust_limits()
         self._tau = [r.time_constant for r in geo.rotors]
-        self._a = math.exp(-dt / settings.filter_time)
-        self._lam = math.exp(-dt / settings.forgetting_time)
+        self._t_prev = None
         self._prior = settings.prior_weight
         self.estimate = [1.0] * n
         rho = max(self._prior, 1e-9)  # the information starts as the prior alone: b = 1
@@ -117,7 +118,7 @@ class FaultDetector:
                 c = hi
             tau = self._tau[i]
             if tau:
-                c = c + (self._f[i] - c) * math.exp(-self.dt / tau)
+                c = c + (self._f[i] - c) * self._lag[i]
             out.append(c)
         self._f = out
         return out
@@ -137,13 +138,18 @@ class FaultDetector:
             (J[0] - J[2]) * w[2] * w[0],
             (J[1] - J[0]) * w[0] * w[1],
         )
-        a = self._a
         if self._vf is None:  # start the filters at the first sample: no transient
             self._vf, self._wf = list(v), list(w)
             self._gf = self.g * zb[2]
             self._gyro_f = list(gyro)
-        if command is None:  # the first step: nothing commanded yet
+        if command is None or self._t_prev is None or t <= self._t_prev:  # nothing commanded yet
+            self._t_prev = t if self._t_prev is None or t > self._t_prev else self._t_prev
             return self.estimate
+        dt = self.dt = t - self._t_prev
+        self._t_prev = t
+        self._a = a = math.exp(-dt / s.filter_time)
+        self._lam = math.exp(-dt / s.forgetting_time)
+        self._lag = [math.exp(-dt / tau) if tau else 0.0 for tau in self._tau]
         f = self._healthy_thrust(command)
         if self._ff is None:
             self._ff = list(f)

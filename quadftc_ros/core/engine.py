@@ -129,7 +129,7 @@ def run_offline(scenario, trace=None):
     sensor = Sensor(scenario.sensor, scenario.dt_ns * 1e-9) if scenario.sensor is not None else None
     detector = None
     if scenario.detector is not None:
-        detector = FaultDetector(scenario.vehicle, scenario.dt_ns * 1e-9, scenario.detector)
+        detector = FaultDetector(scenario.vehicle, scenario.detector)
     command = None
     n = scenario.steps
     divergence = None

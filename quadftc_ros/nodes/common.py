@@ -30,6 +30,12 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
     history=HistoryPolicy.KEEP_LAST,
 )
+LATCHED_MANY = QoSProfile(  # a latched topic with several publishers, each of whose last message counts
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+)
 # Fault commands and their answers: keep all, so a burst is held back by reliable flow control
 # instead of dropped, and every command that reaches the wire is answered (a deep keep-last queue
 # costs Fast DDS more per message the deeper it is: depth 100,000 took 1.8 ms a command).

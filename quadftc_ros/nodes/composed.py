@@ -1,5 +1,6 @@
 """composed: plant, controller, fault_injector and recorder (and the qball_mapper when the
-parameters configure one) in one process on one executor, sharing one --params-file.
+parameters configure one, the fault_detector when the recorder's scenario has a detector) in one
+process on one executor, sharing one --params-file.
 
     ros2 run quadftc_ros composed --ros-args --params-file config/thesis_defaults.yaml
 
@@ -8,6 +9,7 @@ The process exits when the recorder has closed the trial (the plant's duration e
 
 from .controller import ControllerNode
 from .common import spin_nodes
+from .fault_detector import FaultDetectorNode
 from .fault_injector import FaultInjectorNode
 from .plant import PlantNode
 from .qball_mapper import QballMapperNode
@@ -23,10 +25,18 @@ def graph_factories():
         built["plant"] = PlantNode(**kw)
         return built["plant"]
 
+    def recorder(**kw):
+        built["recorder"] = RecorderNode(**kw)
+        return built["recorder"]
+
     def mapper(**kw):
         return QballMapperNode(**kw) if built["plant"].input == "pwm" else None
 
-    return [RecorderNode, FaultInjectorNode, ControllerNode, plant, mapper]
+    def detector(**kw):
+        sc = built["recorder"].scenario
+        return FaultDetectorNode(**kw) if sc is not None and sc.detector is not None else None
+
+    return [recorder, detector, FaultInjectorNode, ControllerNode, plant, mapper]
 
 
 def main(args=None):

@@ -18,6 +18,7 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.controllers import build_controller
 from ..core.controllers.failsafe import FailsafeSettings, FailsafeStep
 from ..core.controllers.position import PositionController, PositionGains
+from ..core.detection import DetectorSettings, FaultDetector
 from ..core.engine import ControlStep, tracked
 from ..core.faults import TimelineCursor
 from ..core.frames import euler_to_quaternion
@@ -74,6 +75,12 @@ class ControllerNode(Node):
                 self.vehicle, PositionGains(**from_ros(PositionGains, p, "position.")), self.law
             )
         self.step = ControlStep(self.law, self.geometry)
+        self.fault_source = p["fault_source"]
+        self.detector = None  # active FTC: the allocator is told what this detector believes
+        if self.fault_source == "detector":
+            self.detector = FaultDetector(self.vehicle, DetectorSettings(**from_ros(DetectorSettings, p, "detector.")))
+        self._last_cmd = None
+        self._detections_said = 0
         failsafe = FailsafeSettings(**from_ros(FailsafeSettings, p, "failsafe."))
         if failsafe.enabled:  # read-only: the autopilot's failsafe is part of its configuration
             self.step = FailsafeStep(self.step, failsafe)
@@ -233,14 +240,33 @@ class ControllerNode(Node):
             ref = self._topic_reference  # a setpoint from /quadftc/reference overrides the waypoints
         else:
             ref = self.reference(state.t)
-        known = self._timeline.advance(t_ns).known_effectiveness if self._timeline else None
+        if self.detector is not None:
+            self.detector.update(state.t, state, self._last_cmd)
+            known = self.detector.believed_effectiveness()
+            if len(self.detector.detections) > self._detections_said:
+                self._say_detections(t_ns)
+        elif self.fault_source == "annunciated" and self._timeline:
+            known = self._timeline.advance(t_ns).known_effectiveness
+        else:
+            known = None
         out, alloc = self.step(state.t, state, ref, known)
+        self._last_cmd = alloc.thrust
         self._last_state = state
         if not self._failsafe_said and isinstance(self.step, FailsafeStep) and self.step.failsafe.engaged:
             self._say_failsafe()
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)
+
+    def _say_detections(self, t_ns):
+        for d in self.detector.detections[self._detections_said :]:
+            text = (
+                f"fault detected: rotor {d.rotor} ({d.kind}, estimated effectiveness {d.estimate:.2f}) at "
+                f"t={d.time:.3f} s; the allocator now uses {list(self.detector.believed_effectiveness())}"
+            )
+            self.get_logger().warning(text)
+            self.diag.publish("warn", text, stamp_ns=t_ns)
+        self._detections_said = len(self.detector.detections)
 
     def _failsafe_text(self):
         fs = self.step.failsafe

@@ -31,6 +31,7 @@ from .. import topics as T
 from .common import (
     steady_timer,
     LATCHED,
+    LATCHED_MANY,
     RELIABLE,
     Diagnostics,
     EndWithTrial,
@@ -122,7 +123,8 @@ class PlantNode(Node):
         # Read-only, so read once: this check runs every step (get_parameter is not cheap).
         self._window_ns = p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0 else None
         self._held = False
-        self.create_subscription(String, rel(T.RECORDER_READY), self._on_recorder_ready, LATCHED)
+        # several announce (the recorder, the fault detector): a reader keeping one would lose all but the last
+        self.create_subscription(String, rel(T.RECORDER_READY), self._on_recorder_ready, LATCHED_MANY)
         self.create_subscription(Int64, rel(T.RECORDER_PROGRESS), self._on_recorder_progress, RELIABLE)
 
         self.phase = "waiting"
@@ -317,11 +319,12 @@ class PlantNode(Node):
     def _wait_to_start(self, now):
         """Both modes start once the controller listens and the schedule is there (and the recorders)."""
         rec = self.get_parameter("min_recorders").value
+        det = 1 if self.get_parameter("wait_for_detector").value else 0  # it must see every step too
         ready = (
             self.have_schedule
             and self._cmd_sub.get_publisher_count() >= 1  # the first answers are not lost to matching
-            and self._recorders_ready >= rec
-            and self.pub_odom.get_subscription_count() >= 1 + rec
+            and self._recorders_ready >= rec + det
+            and self.pub_odom.get_subscription_count() >= 1 + rec + det
             and self.pub_thrust.get_subscription_count() >= rec
             and self.pub_status.get_subscription_count() >= rec
             and (self.pub_battery is None or self.pub_battery.get_subscription_count() >= 1 + rec)
@@ -351,8 +354,9 @@ class PlantNode(Node):
             out.append(f"a publisher on {self._cmd_topic}")
         if not self.have_schedule:
             out.append(f"the fault schedule on {T.FAULT_SCHEDULE} (fault_injector)")
-        if self._recorders_ready < rec:
-            out.append(f"{rec} recorder(s) ready (min_recorders)")
+        det = 1 if self.get_parameter("wait_for_detector").value else 0
+        if self._recorders_ready < rec + det:
+            out.append(f"{rec} recorder(s) ready (min_recorders)" + (" and the fault_detector" if det else ""))
         return ", ".join(out) or "subscribers on every output"
 
     def _watch_stall(self, silent):

@@ -59,13 +59,15 @@ RECORDED = {
     T.FAULT_SCHEDULE: Float64MultiArray,
     T.FAULT_APPLIED: Float64MultiArray,
     T.EFFECTIVENESS: Float64MultiArray,
+    T.EFFECTIVENESS_ESTIMATE: Float64MultiArray,
+    T.FAULT_DETECTION: String,
     T.TRIAL_STATUS: String,
     T.DIAGNOSTICS: DiagnosticArray,
     T.BATTERY: BatteryState,
     T.ROTOR_PWM: JointState,
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
 }
-LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE}
+LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE, T.FAULT_DETECTION}
 PROGRESS_EVERY = 100  # states between two progress reports
 # Per-step topics with a header (their newest stamp shows how far each has arrived) and the
 # headerless ones, each published right after a stamped partner (so their counts catch up).
@@ -92,7 +94,7 @@ PER_STEP = (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, 
 SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.GROUND_TRUTH, T.REFERENCE_ACTIVE}
-LAST_ONLY = {T.ESTIMATES}
+LAST_ONLY = {T.ESTIMATES, T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION}
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
 
 
@@ -114,6 +116,8 @@ def recorded_topics(scenario):
         skip.add(T.SATURATION)
     if scenario.sensor is None:
         skip.add(T.GROUND_TRUTH)
+    if scenario.detector is None:
+        skip.update((T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION))
     return {t: cls for t, cls in RECORDED.items() if t not in skip}
 
 
@@ -344,6 +348,11 @@ class RecorderNode(Node):
                     partial=self._partial(trace),
                 )
                 self.result["loop_wall_time"] = st.get("wall_running")
+                if self.assembler.detections is not None:  # the fault_detector node's findings
+                    self.result["detection"] = {
+                        "detections": self.assembler.detections,
+                        "last_estimate": self.assembler.estimate,
+                    }
         elif st.get("state") == "failed":
             self.result = {"error": st.get("reason", "trial failed")}
         if self.metrics_file and self.result is not None:

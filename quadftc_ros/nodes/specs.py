@@ -18,6 +18,8 @@ from ..core.plant import POSITION_BOX
 from ..core.paramspec import CHANNELS, Param, params_of
 from ..core.references import ThesisReference
 from ..core.scenario import InitialConditions, TrialSettings, vehicle_from_sections
+from ..core.detection import DetectorSettings
+from ..core.scenario import FAULT_SOURCES
 from ..core.sensors import SensorSettings
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
@@ -83,6 +85,9 @@ def from_ros(cls, values, prefix=""):
 
 
 # --- the vehicle: the scenario's 'vehicle' and 'actuators' keys ----------------------------------
+DETECTOR_PARAMS = [q.renamed(q.name, read_only=True) for q in ros_params(DetectorSettings, "detector.")]
+
+
 def _vehicle(who, drag):
     return [
         *ros_params(VehicleParams, "vehicle.", exclude=() if drag else ("drag",), describe=f"{who}: "),
@@ -244,6 +249,13 @@ PLANT = [
     *_vehicle("plant", drag=True),
     *ros_params(InitialConditions, "initial."),
     Param(
+        "wait_for_detector",
+        False,
+        "lockstep: start only once a fault_detector has announced itself on /quadftc/recorder_ready "
+        "(it then sees every step, as the recorder does)",
+        read_only=True,
+    ),
+    Param(
         "sensor.enabled",
         False,
         "a sensor model: /quadftc/odom carries the measurement (noise below, sensor faults of the "
@@ -378,6 +390,15 @@ CONTROLLER = [
     *ros_params(PositionGains, "position."),
     *ros_params(FailsafeSettings, "failsafe."),
     Param(
+        "fault_source",
+        "annunciated",
+        "what the allocator is told of rotor faults: none; annunciated (the schedule's annunciated faults); "
+        "detector (the controller's own fault detector, detector.*, the same as the fault_detector node's)",
+        choices=FAULT_SOURCES,
+        read_only=True,
+    ),
+    *DETECTOR_PARAMS,
+    Param(
         "min_recorders",
         0,
         "answer states only once every output has this many subscribers besides "
@@ -458,6 +479,31 @@ QBALL_MAPPER = [
     ),
 ]
 
+FAULT_DETECTOR = [
+    _exit_after("the plant's trial_status says the trial ended"),
+    *_vehicle("nominal (detector model)", drag=False),
+    *DETECTOR_PARAMS,
+    Param(
+        "publish_every",
+        20,
+        "publish the estimates every this many steps (and at each detection)",
+        "",
+        1,
+        1000000,
+        read_only=True,
+    ),
+    Param(
+        "min_subscribers",
+        0,
+        "announce readiness on /quadftc/recorder_ready once /quadftc/odom and /quadftc/rotor_cmd have "
+        "publishers and its outputs this many subscribers (a lockstep plant then counts it as a recorder)",
+        "",
+        0,
+        100,
+        read_only=True,
+    ),
+]
+
 RECORDER = [
     Param("output", "", "bag folder to write ('' = keep the trace in memory only)", read_only=True),
     Param("storage", "mcap", "rosbag2 storage plugin", choices=("mcap", "sqlite3"), read_only=True),
@@ -529,6 +575,9 @@ def scenario_parameters(scenario):
         ctrl.update(ros_values(scenario.reference, "reference."))
     if scenario.failsafe is not None:
         ctrl.update(ros_values(scenario.failsafe, "failsafe."))
+    ctrl["fault_source"] = scenario.fault_source
+    if scenario.detector is not None:
+        ctrl.update(ros_values(scenario.detector, "detector."))
     if scenario.sensor is not None:
         plant["sensor.enabled"] = True
         plant.update(ros_values(scenario.sensor, "sensor."))
@@ -539,6 +588,11 @@ def scenario_parameters(scenario):
         ctrl["adaptive.alpha_min"] = g.alpha_min if g.alpha_min is not None else GAIN_LOW
         ctrl["adaptive.alpha_max"] = g.alpha_max if g.alpha_max is not None else GAIN_HIGH
     out = {"plant": plant, "controller": ctrl, "fault_injector": {"scenario": scenario.source}}
+    if scenario.detector is not None:
+        out["fault_detector"] = {
+            **vehicle_parameters(scenario.vehicle, drag=False),
+            **ros_values(scenario.detector, "detector."),
+        }
     if scenario.qball is not None:
         q = scenario.qball
         motor = {f"motor.{k}": float(v) for k, v in vars(q.motor).items()}
