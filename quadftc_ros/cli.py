@@ -75,6 +75,16 @@ def _positive(text):
     return value
 
 
+def _runs(text):
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number of runs, got {text!r}") from None
+    if not 1 <= n <= 100000:
+        raise argparse.ArgumentTypeError(f"runs must be in 1..100000, got {n}")
+    return n
+
+
 def _writable_dir(path):
     """--out must be a folder this user can write: say so now, not after the trial."""
     from pathlib import Path
@@ -230,6 +240,21 @@ def cmd_attainable(args):
     return 0
 
 
+def cmd_detect(args):
+    from .analysis.detection import detector_campaign, summary_table
+
+    _, summary = detector_campaign(runs=args.runs, jobs=args.jobs)
+    print(summary_table(summary))
+    return 0
+
+
+def cmd_compare(args):
+    from .analysis.detection import comparison, comparison_table
+
+    print(comparison_table(comparison(jobs=args.jobs)))
+    return 0
+
+
 def cmd_benchmark(args):
     from .analysis.benchmark import main as bench
 
@@ -291,6 +316,16 @@ def build_parser():
     at.add_argument("--mass", type=float, default=0.612, help="vehicle mass, kg")
     at.add_argument("--thrust-max-factor", type=float, default=2.5, help="rotor thrust limit / hover share")
     at.set_defaults(func=cmd_attainable)
+    dc = sub.add_parser(
+        "detect",
+        help="the fault detector's campaign: seeded noisy runs per rotor and loss, delay / isolation / false alarms",
+    )
+    dc.add_argument("--runs", type=_runs, default=200, help="runs per case (8 fault cases and fault free)")
+    dc.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    dc.set_defaults(func=cmd_detect)
+    cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
+    cp.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    cp.set_defaults(func=cmd_compare)
     b = sub.add_parser("benchmark", help="print speed figures")
     b.add_argument("--what", choices=("core", "ros", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)

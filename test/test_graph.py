@@ -119,6 +119,23 @@ def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_
     assert max(abs(a - b) for a, b in zip(trace["x"], otrace["x"])) < 1e-12  # the true x, not the measured one
 
 
+def test_the_detector_node_and_the_active_controller_agree_with_the_offline_engine(tmp_path):
+    """A silent 50% loss on the noisy quad_x, the controller taking its own detector's beliefs
+    (fault_source: detector) and the fault_detector node watching: the node's detections are the
+    offline engine's to the last bit, and so is the flight."""
+    sc = load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 6.0})
+    ctrl = dict(sc.raw["controller"], fault_source="detector")
+    sc = load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 6.0, "controller": ctrl, "detector": {}})
+    offline, _ = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, composed=False, out=tmp_path, record=True)
+    assert_agree(ros, offline)
+    assert ros["position"] == offline["position"]
+    assert ros["detection"]["detections"] == offline["detection"]["detections"]
+    assert ros["detection"]["detections"][0]["rotor"] == 1
+    log = (run_dir / "controller.log").read_text()
+    assert "fault detected: rotor 1 (loss" in log
+
+
 def test_leaving_the_position_box_ends_both_engines_on_the_same_step(tmp_path):
     """hexa_x with a silent rotor failure drifts away; the plant (the judge, in both engines) stops
     the trial when it is 50 m from its setpoint."""

@@ -118,10 +118,10 @@ def test_the_readme_by_hand_recipe_runs_verbatim_and_exits_by_itself(ros2, tmp_p
 
 
 def test_the_readme_fault_lines_run_verbatim_and_are_all_accepted(ros2, tmp_path):
-    """The five `ros2 topic pub` lines of 'Fault commands', as written, to a fault injector started
+    """The seven `ros2 topic pub` lines of 'Fault commands', as written, to a fault injector started
     with `ros2 run`: each is answered on /quadftc/fault_command_result, accepted."""
     faults = _readme_lines("ros2 topic pub --once /quadftc/fault_command")
-    assert len(faults) == 5
+    assert len(faults) == 7
     script = [
         "set -m",  # job control: background jobs get their own process group and take SIGINT
         "ros2 run quadftc_ros fault_injector > injector.log 2>&1 &",
@@ -135,7 +135,7 @@ def test_the_readme_fault_lines_run_verbatim_and_are_all_accepted(ros2, tmp_path
     r = ros2("\n".join(script), tmp_path, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
     answers = [json.loads(d["data"]) for d in yaml.safe_load_all((tmp_path / "answers.txt").read_text()) if d]
-    assert [a["command"]["type"] for a in answers] == ["rotor_loss", "rotor_loss", "channel_loss", "uncertainty",
-                                                       "clear"], answers  # fmt: skip
+    kinds = ["rotor_loss", "rotor_loss", "channel_loss", "uncertainty", "rotor_stuck", "intermittent", "clear"]
+    assert [a["command"]["type"] for a in answers] == kinds, answers
     assert all(a["accepted"] for a in answers), answers
     assert answers[1]["command"]["time"] == 12.0

@@ -137,3 +137,105 @@ def summary_table(summary):
                 f"{s['isolated']:.1%} | {s['missed']:.1%} | {s['alarm_before_fault']:.1%} before the fault |"
             )
     return "\n".join(lines)
+
+
+# --- passive / adaptive / active on the same faults ------------------------------------------------
+ADAPTIVE = {  # the flight tuning of flight_quad_x_adaptive_channel_loss50
+    "type": "adaptive",
+    "c1": [2.0, 15.0, 15.0, 15.0],
+    "c2": [4.0, 15.0, 15.0, 15.0],
+    "gamma": [0.5, 0.0005, 0.0005, 0.0005],
+    "alpha_initial": [1.0, 1.0, 1.0, 1.0],
+    "alpha_min": 0.5,
+    "alpha_max": 5.0,
+    "freeze_on_saturation": True,
+}
+SCHEMES = ("passive", "adaptive", "active")
+VEHICLES = {"quad_x": BASE, "hexa_ppnnpn": "flight_hexa_ppnnpn_rotor1_failure"}
+RECOVERED = 0.1  # m: recovered once the position error stays below this
+SURVIVED = 1.0  # m: survived = not diverged and within this of the setpoint at the end
+
+
+def comparison_faults():
+    """(label, events) of the comparison: rotor 1 silent at 5 s."""
+    r = {"time": 5.0, "rotors": [1]}
+    faults = [
+        (f"{int(round(100 * (1 - e)))}% loss", [{**r, "type": "rotor_loss", "effectiveness": e}])
+        for e in (0.7, 0.5, 0.2)
+    ]
+    faults.append(("failure (100%)", [{**r, "type": "rotor_failure"}]))
+    faults.append(("stuck at its thrust", [{**r, "type": "rotor_stuck"}]))
+    faults.append(("float 0..1 N", [{**r, "type": "rotor_float", "low": 0.0, "high": 1.0, "seed": 1}]))
+    inner = {"type": "rotor_failure", "rotors": [1]}
+    faults.append(
+        (
+            "intermittent failure",
+            [{"time": 5.0, "type": "intermittent", "fault": inner, "period": 1.0, "duty": 0.5, "until": 15.0}],
+        )
+    )
+    return faults
+
+
+def _compare_one(case):
+    vehicle, label, events, scheme = case
+    base = load_scenario(VEHICLES[vehicle])
+    ctrl = dict(base.raw["controller"])
+    position = ctrl.get("position")
+    if scheme == "adaptive":
+        ctrl = dict(ADAPTIVE, position=position)
+    ctrl["fault_source"] = "detector" if scheme == "active" else "none"
+    over = {"duration": 20.0, "events": events, "controller": ctrl, "sensor": dict(load_scenario(BASE).raw["sensor"])}
+    if scheme == "active":
+        over["detector"] = {}
+    sc = load_scenario(VEHICLES[vehicle], over)
+    result, trace = run_offline(sc)
+    pos = result["position"]
+    err = [
+        math.dist(
+            (trace["x"][k], trace["y"][k], trace["z"][k]), (trace["x_ref"][k], trace["y_ref"][k], trace["z_ref"][k])
+        )
+        for k in range(len(trace))
+    ]
+    k0 = int(5.0 * sc.control_rate)
+    recover = None
+    if not result["diverged"] and len(err) > k0:
+        last_bad = max((k for k in range(k0, len(err)) if err[k] >= RECOVERED), default=None)
+        if last_bad is None:
+            recover = 0.0
+        elif last_bad < len(err) - 1:
+            recover = (last_bad + 1) / sc.control_rate - 5.0
+    survived = not result["diverged"] and pos["final_error_m"] < SURVIVED
+    return {
+        "vehicle": vehicle,
+        "fault": label,
+        "scheme": scheme,
+        "survived": survived,
+        "diverged": result["diverged"],
+        "peak_error_m": pos["peak_error_after_fault_m"],
+        "final_error_m": pos["final_error_m"],
+        "peak_tilt_deg": pos["peak_tilt_deg"],
+        "recover_s": recover,
+        "detections": (result.get("detection") or {}).get("detections"),
+    }
+
+
+def comparison(jobs=2):
+    cases = [(v, label, ev, s) for v in VEHICLES for label, ev in comparison_faults() for s in SCHEMES]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(_compare_one, cases))
+
+
+def comparison_table(rows):
+    lines = [
+        "| vehicle | fault (rotor 1, silent, 5 s) | scheme | survived | peak position error | at 20 s | peak tilt "
+        "| recovered (< 0.1 m) after |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        surv = "yes" if r["survived"] else ("no: diverged" if r["diverged"] else "no")
+        rec = "-" if r["recover_s"] is None else f"{r['recover_s']:.2f} s"
+        peak = "-" if r["diverged"] else f"{r['peak_error_m']:.3f} m"
+        final = "-" if r["diverged"] else f"{r['final_error_m']:.3f} m"
+        tilt = f"{r['peak_tilt_deg']:.1f} deg"
+        lines.append(f"| {r['vehicle']} | {r['fault']} | {r['scheme']} | {surv} | {peak} | {final} | {tilt} | {rec} |")
+    return "\n".join(lines)

@@ -28,7 +28,11 @@ follows the ratio of delivered to commanded thrust.
 
 The decision: rotor i is declared faulty once its estimate has stayed below ``threshold`` for
 ``persistence`` seconds; the detection names the rotor with the lowest estimate (isolation), the
-time, and the kind (failure below ``failure_below``, else loss). Detections latch.
+time, and the kind (failure below ``failure_below``, else loss). Detections latch. Once
+``max_faults`` rotors are declared (1: the single-fault assumption), the regression keeps only
+their effectiveness as unknowns, the others held at 1: on a hexarotor the full estimate spreads a
+failure over the failed rotor's neighbours (six unknowns, four equations: rotor 1 failed reads
+0.37, its neighbours 0.7), the reduced one does not.
 """
 
 import math
@@ -50,6 +54,15 @@ class DetectorSettings:
     threshold: float = spec(0.8, "a rotor whose estimated effectiveness stays below this is faulty", "", 0.0, 1.0)
     persistence: float = spec(0.03, "how long the estimate must stay below the threshold", "s", 0.0, 10.0)
     failure_below: float = spec(0.25, "a detected rotor below this is reported as a failure, else a loss", "", 0.0, 1.0)
+    max_faults: int = spec(
+        1,
+        "rotors that may be declared faulty (1: the single-fault assumption); once that many are, only "
+        "their effectiveness is estimated, the others held at 1",
+        "",
+        1,
+        16,
+        integer=True,
+    )
     settle_time: float = spec(
         0.5, "no decision before this much time after the start (the filters and the estimate settle)", "s", 0.0, 100.0
     )
@@ -91,6 +104,7 @@ class FaultDetector:
         self._lo, self._hi = geo.thrust_limits()
         self._tau = [r.time_constant for r in geo.rotors]
         self._t_prev = None
+        self._Ar = self._cr = None  # the reduced regression, once max_faults rotors are declared
         self._prior = settings.prior_weight
         self.estimate = [1.0] * n
         rho = max(self._prior, 1e-9)  # the information starts as the prior alone: b = 1
@@ -167,9 +181,14 @@ class FaultDetector:
             J[1] * dw[1] + self._gyro_f[1],
             J[2] * dw[2] + self._gyro_f[2],
         )
-        self._rls(y)
-        if t - self.t0 >= s.settle_time:
-            self._decide(t)
+        if len(self.faulty) >= s.max_faults:
+            self._reduced(y)
+        else:
+            self._rls(y)
+            if t - self.t0 >= s.settle_time:
+                self._decide(t)
+        if self.faulty:
+            self._reclassify(t)
         return self.estimate
 
     def _rls(self, y):
@@ -188,6 +207,22 @@ class FaultDetector:
             c[i] = lam * c[i] + sum(phis[r][i] * ys[r] for r in range(4)) + rho
         self.estimate = solve(A, c)
 
+    def _reduced(self, y):
+        """Least squares in the declared rotors' effectiveness alone, the others at 1."""
+        n, lam, rho = self.n, self._lam, self._prior
+        F = sorted(self.faulty)
+        if self._Ar is None:  # start from the full estimate's values, weighted as the prior
+            self._Ar = [[rho if a == b else 0.0 for b in range(len(F))] for a in range(len(F))]
+            self._cr = [rho * self.estimate[i] for i in F]
+        phis = [[self._B[r][i] * self._ff[i] for i in range(n)] for r in range(4)]
+        res = [y[r] * self._scale[r] - sum(phis[r][j] for j in range(n) if j not in self.faulty) for r in range(4)]
+        for a, i in enumerate(F):
+            for b, j in enumerate(F):
+                self._Ar[a][b] = lam * self._Ar[a][b] + sum(phis[r][i] * phis[r][j] for r in range(4))
+            self._cr[a] = lam * self._cr[a] + sum(phis[r][i] * res[r] for r in range(4))
+        x = solve(self._Ar, self._cr)
+        self.estimate = [x[F.index(i)] if i in self.faulty else 1.0 for i in range(n)]
+
     def _decide(self, t):
         """Declare, isolate and classify (a loss whose estimate later falls below failure_below
         is reported again as a failure)."""
@@ -205,7 +240,10 @@ class FaultDetector:
             self.faulty.add(i)
             b = self.estimate[i]
             self.detections.append(Detection(i + 1, t, "failure" if b < s.failure_below else "loss", b))
-        for i in self.faulty:
+
+    def _reclassify(self, t):
+        s = self.settings
+        for i in sorted(self.faulty):
             b = self.estimate[i]
             last = next(d for d in reversed(self.detections) if d.rotor == i + 1)
             if last.kind == "loss" and b < s.failure_below:
