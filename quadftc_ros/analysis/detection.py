@@ -228,12 +228,19 @@ def comparison(jobs=2):
 def comparison_table(rows):
     lines = [
         "| vehicle | fault (rotor 1, silent, 5 s) | scheme | survived | peak position error | at 20 s | peak tilt "
-        "| recovered (< 0.1 m) after |",
+        "| back within 0.1 m after |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         surv = "yes" if r["survived"] else ("no: diverged" if r["diverged"] else "no")
-        rec = "-" if r["recover_s"] is None else f"{r['recover_s']:.2f} s"
+        if r["diverged"]:
+            rec = "-"
+        elif r["recover_s"] is None:
+            rec = "not by 20 s"
+        elif r["recover_s"] == 0.0:
+            rec = "never left it"
+        else:
+            rec = f"{r['recover_s']:.2f} s"
         peak = "-" if r["diverged"] else f"{r['peak_error_m']:.3f} m"
         final = "-" if r["diverged"] else f"{r['final_error_m']:.3f} m"
         tilt = f"{r['peak_tilt_deg']:.1f} deg"

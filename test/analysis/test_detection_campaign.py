@@ -1,0 +1,41 @@
+"""The detector campaign's bookkeeping: delays, isolation, misses and false alarms counted as
+defined, on rows whose answers are known; and one real run of each kind."""
+
+import pytest
+
+from quadftc_ros.analysis import detection as D
+
+
+def row(kind, rotor, eff, fault_time, det_rotor=None, det_time=None):
+    first = None if det_rotor is None else {"rotor": det_rotor, "time": det_time, "kind": "loss", "estimate": 0.7}
+    return {"kind": kind, "rotor": rotor, "effectiveness": eff, "seed": 0, "fault_time": fault_time, "first": first}
+
+
+def test_summary_counts_delays_isolation_misses_and_false_alarms_as_defined():
+    rows = [
+        row("fault", 1, 0.5, 1.0, 1, 1.1),  # 100 ms, right rotor
+        row("fault", 1, 0.5, 1.0, 1, 1.3),  # 300 ms
+        row("fault", 1, 0.5, 1.0, 2, 1.2),  # 200 ms, wrong rotor
+        row("fault", 1, 0.5, 1.0),  # missed
+        row("fault", 1, 0.5, 1.5, 1, 1.2),  # an alarm before the fault
+        row("fault", 1, 0.5, 1.0, 1, 1.0 + D.WINDOW + 0.01),  # after the window: missed
+        row("free", 0, 1.0, None),
+        row("free", 0, 1.0, None, 3, 0.9),
+    ]
+    s = {x["case"]: x for x in D.summarise(rows)}
+    r1 = s["rotor 1 at 50%"]
+    assert r1["runs"] == 6
+    assert r1["delay_median_ms"] == pytest.approx(200.0)
+    assert r1["delay_p95_ms"] == pytest.approx(290.0)  # linear between 200 and 300 at 0.95 of 2 gaps
+    assert r1["isolated"] == pytest.approx(2 / 6) and r1["missed"] == pytest.approx(2 / 6)
+    assert r1["alarm_before_fault"] == pytest.approx(1 / 6)
+    assert s["fault free"]["false_alarms"] == 0.5
+    table = D.summary_table(D.summarise(rows))
+    assert "| rotor 1 at 50% | 6 | 200 ms | 290 ms | 33.3% | 33.3% | 16.7% before the fault |" in table
+
+
+@pytest.mark.slow
+def test_one_campaign_run_of_each_kind_detects_the_fault_and_stays_quiet_without_one():
+    fault = D._one(("fault", 2, 0.0, 3))
+    assert fault["first"]["rotor"] == 2 and 0 < fault["first"]["time"] - fault["fault_time"] < D.WINDOW
+    assert D._one(("free", 0, 1.0, 3))["first"] is None
