@@ -358,8 +358,7 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     rows[1] = -1.0  # b1 = -1
     forged = probe.node.create_publisher(Float64MultiArray, T.FAULT_SCHEDULE, LATCHED)
     status = probe.node.create_publisher(String, T.TRIAL_STATUS, LATCHED)
-    # matched by the plant and controller (schedule), by the controller, injector and recorder (status)
-    assert probe.spin_until(lambda: forged.get_subscription_count() >= 2 and status.get_subscription_count() >= 3, 60)
+    # latched: delivered whenever the graph matches them (the plant then fails the trial as forged)
     forged.publish(Float64MultiArray(data=rows))
     status.publish(String(data=json.dumps({"state": "finished", "step": 3000, "t": 3.0, "t_ns": 3 * 10**9})))
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)

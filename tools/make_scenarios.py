@@ -5,6 +5,7 @@ Tables 4-11 and 4-12 restate 4-3..4-9). Run from the repository root:
     python tools/make_scenarios.py
 """
 
+import copy
 from pathlib import Path
 
 import yaml
@@ -384,6 +385,18 @@ def fault_kinds():
     write(
         "flight_quad_x_noisy_rotor1_loss50",
         "Flight, quad_x, hover 2 m above the start, measurement noise on (seed 1), rotor 1 at 50% from 5 s (silent)",
+        "flight",
+        data,
+        None,
+    )
+    # the same with active FTC: the fault detector's beliefs reach the allocator
+    data = copy.deepcopy(data)
+    data["controller"]["fault_source"] = "detector"
+    data["detector"] = {"threshold": 0.8, "persistence": 0.03, "max_faults": 1}
+    write(
+        "flight_quad_x_noisy_rotor1_loss50_active",
+        "Flight, quad_x, hover 2 m above the start, noise on, rotor 1 at 50% from 5 s (silent); active FTC: the "
+        "fault detector isolates it and the allocator redistributes",
         "flight",
         data,
         None,
