@@ -120,7 +120,7 @@ def test_the_readme_by_hand_recipe_runs_verbatim_and_exits_by_itself(ros2, tmp_p
 def test_the_readme_fault_lines_run_verbatim_and_are_all_accepted(ros2, tmp_path):
     """The seven `ros2 topic pub` lines of 'Fault commands', as written, to a fault injector started
     with `ros2 run`: each is answered on /quadftc/fault_command_result, accepted."""
-    faults = _readme_lines("ros2 topic pub --once /quadftc/fault_command")
+    faults = _readme_lines("ros2 topic pub --once --keep-alive 1 /quadftc/fault_command")
     assert len(faults) == 7
     script = [
         "set -m",  # job control: background jobs get their own process group and take SIGINT
