@@ -144,10 +144,12 @@ def cmd_params(args):
     from .graph import params_file_text
 
     scenario = load_scenario(args.scenario, _overrides(args))
-    from .nodes.specs import scenario_parameters
+    from .nodes.specs import detector_parameters, scenario_parameters
 
     params = scenario_parameters(scenario)
     params["fault_injector"]["scenario"] = args.scenario
+    if "fault_detector" not in params:  # a fault_detector started by hand models this vehicle too
+        params["fault_detector"] = detector_parameters(scenario)
     print(params_file_text(params), end="")
     return 0
 

@@ -47,3 +47,18 @@ def test_out_on_a_file_or_an_unwritable_folder_is_refused_before_the_trial(tmp_p
 def test_bad_option_values_are_refused_by_the_parser(args):
     r = cli("trial", "ch4_fault_free", "--engine", "ros", *args)
     assert r.returncode == 2 and "Traceback" not in r.stderr and "error: argument" in r.stderr
+
+
+def test_params_files_carry_a_fault_detector_that_models_the_scenarios_vehicle():
+    """`quadftc params` for a scenario without a detector still gives the fault_detector node
+    the scenario's vehicle (a detector started by hand on the thesis defaults would model the
+    wrong frame); the detect command refuses a bad run count."""
+    import yaml
+
+    r = cli("params", "flight_quad_x_rotor1_loss50")
+    assert r.returncode == 0, r.stderr
+    doc = yaml.safe_load(r.stdout)
+    det = doc["/fault_detector"]["ros__parameters"]
+    assert det["vehicle"]["geometry"] == "quad_x" and det["detector"]["threshold"] == 0.8
+    r = cli("detect", "--runs", "0")
+    assert r.returncode == 2 and "runs must be in 1..100000" in r.stderr

@@ -551,6 +551,14 @@ def waypoints_from_param(values):
     return WaypointReference([Waypoint(v[i], tuple(v[i + 1 : i + 4]), v[i + 4]) for i in range(0, len(v), 5)])
 
 
+def detector_parameters(scenario):
+    """The fault_detector's parameters for ``scenario``'s vehicle (and its detector settings)."""
+    return {
+        **vehicle_parameters(scenario.vehicle, drag=False),
+        **ros_values(scenario.detector or DetectorSettings(), "detector."),
+    }
+
+
 def scenario_parameters(scenario):
     """Per-node parameter values that make the nodes run ``scenario`` (for --params-file)."""
     plant = {
@@ -589,10 +597,7 @@ def scenario_parameters(scenario):
         ctrl["adaptive.alpha_max"] = g.alpha_max if g.alpha_max is not None else GAIN_HIGH
     out = {"plant": plant, "controller": ctrl, "fault_injector": {"scenario": scenario.source}}
     if scenario.detector is not None:
-        out["fault_detector"] = {
-            **vehicle_parameters(scenario.vehicle, drag=False),
-            **ros_values(scenario.detector, "detector."),
-        }
+        out["fault_detector"] = detector_parameters(scenario)
     if scenario.qball is not None:
         q = scenario.qball
         motor = {f"motor.{k}": float(v) for k, v in vars(q.motor).items()}
