@@ -389,7 +389,7 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     from quadftc_ros.nodes.common import LATCHED, RELIABLE
 
     # long enough that the kill at t > 1 s (as the probe sees it, behind the loop) lands mid-trial
-    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=4.0)
+    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=5.0)
     states, diags, refs = [], [], []
     probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
     probe.node.create_subscription(
@@ -404,13 +404,15 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     assert probe.spin_until(lambda: refs and refs[-1][0] > 1.0, 120)
     os.killpg(nodes["controller"].pid, signal.SIGKILL)
     assert probe.spin_until(lambda: states and states[-1]["state"] == "stalled", 30), states
+    n = len(refs)
+    # at once: the plant fails the trial after twice the stall timeout, and a controller takes
+    # seconds to start on a loaded machine
+    launch_node("controller", pf)  # a new controller picks up where the plant is
     # the WARN before the stall: the one-off line or the 1 Hz status, whichever the probe has taken
     assert probe.spin_until(lambda: any(lvl in (b"\x01", 1) for lvl, msg in diags if "no rotor command" in msg), 5), [
         d for d in diags if d[1] not in ("nominal", "recording")
     ]
     assert probe.spin_until(lambda: any(msg.startswith("stalled:") for _, msg in diags), 5)
-    n = len(refs)
-    launch_node("controller", pf)  # a new controller picks up where the plant is
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
     after = refs[n:]
     assert after and all(z == pytest.approx(1.0 + 0.1 * t, abs=1e-9) for t, z in after)
