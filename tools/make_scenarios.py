@@ -321,7 +321,7 @@ def fault_kinds():
     """The fault kinds the thesis left for future work (Sec. 7.3), each on a vehicle it can
     survive on, silent unless said: what a passive controller does against them."""
     interm = {"type": "intermittent", "period": 1.0, "until": 15.0}
-    quad = [
+    cases = [
         (
             "flight_quad_x_rotor1_stuck",
             "rotor 1 stuck at the thrust it had at 5 s (silent)",
@@ -337,10 +337,6 @@ def fault_kinds():
             "rotor 1 failing for 0.1 s of every second from 5 s to 15 s (silent)",
             [{"time": 5.0, **interm, "duty": 0.1, "fault": {"type": "rotor_failure", "rotors": [1]}}],
         ),
-    ]
-    for name, what, events in quad:
-        write(name, f"Flight, quad_x, hover 2 m above the start, {what}", "flight", _quad_x(events), None)
-    hexa = [
         (
             "flight_hexa_ppnnpn_rotor1_stuck",
             "rotor 1 stuck at the thrust it had at 5 s (silent)",
@@ -374,10 +370,10 @@ def fault_kinds():
             ],
         ),
     ]
-    for name, what, events in hexa:
-        data = _hexa_failure("hexa_ppnnpn", 1)
-        data["events"] = events
-        write(name, f"Flight, hexa_ppnnpn, hover 2 m above the start, {what}", "flight", data, None)
+    for name, what, events in cases:
+        geometry = "quad_x" if name.startswith("flight_quad_x") else "hexa_ppnnpn"
+        data = _quad_x(events) if geometry == "quad_x" else {**_hexa_failure(geometry, 1), "events": events}
+        write(name, f"Flight, {geometry}, hover 2 m above the start, {what}", "flight", data, None)
     # measurement noise of a motion-capture-aided estimate (position 2 mm, attitude 0.05 deg, rates
     # 0.3 deg/s, slow bias walks), the same silent 50% loss
     data = _quad_x([{"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}])

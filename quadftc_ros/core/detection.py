@@ -93,7 +93,6 @@ class FaultDetector:
         geo = vehicle.geometry
         self.settings = settings
         self.n = n = geo.count
-        self.dt = None
         self.m, self.g = vehicle.mass, vehicle.gravity
         self.J = vehicle.inertia
         # wrench of a unit force on each rotor: (thrust, Mx, My, Mz) columns
@@ -157,11 +156,11 @@ class FaultDetector:
             self._gf = self.g * zb[2]
             self._gyro_f = list(gyro)
         if command is None or self._t_prev is None or t <= self._t_prev:  # nothing commanded yet
-            self._t_prev = t if self._t_prev is None or t > self._t_prev else self._t_prev
+            self._t_prev = t if self._t_prev is None else max(self._t_prev, t)
             return self.estimate
-        dt = self.dt = t - self._t_prev
+        dt = t - self._t_prev
         self._t_prev = t
-        self._a = a = math.exp(-dt / s.filter_time)
+        a = math.exp(-dt / s.filter_time)
         self._lam = math.exp(-dt / s.forgetting_time)
         self._lag = [math.exp(-dt / tau) if tau else 0.0 for tau in self._tau]
         f = self._healthy_thrust(command)
@@ -191,9 +190,13 @@ class FaultDetector:
             self._reclassify(t)
         return self.estimate
 
+    def _regressors(self):
+        """The four normalised rows of the regression (thrust, three moments) at this step."""
+        return [[self._B[r][i] * self._ff[i] for i in range(self.n)] for r in range(4)]
+
     def _rls(self, y):
         n, A, c, lam, rho = self.n, self._A, self._c, self._lam, self._prior
-        phis = [[self._B[r][i] * self._ff[i] for i in range(n)] for r in range(4)]
+        phis = self._regressors()
         ys = [y[r] * self._scale[r] for r in range(4)]
         for i in range(n):
             Ai = A[i]
@@ -214,7 +217,7 @@ class FaultDetector:
         if self._Ar is None:  # start from the full estimate's values, weighted as the prior
             self._Ar = [[rho if a == b else 0.0 for b in range(len(F))] for a in range(len(F))]
             self._cr = [rho * self.estimate[i] for i in F]
-        phis = [[self._B[r][i] * self._ff[i] for i in range(n)] for r in range(4)]
+        phis = self._regressors()
         res = [y[r] * self._scale[r] - sum(phis[r][j] for j in range(n) if j not in self.faulty) for r in range(4)]
         for a, i in enumerate(F):
             for b, j in enumerate(F):
@@ -224,8 +227,7 @@ class FaultDetector:
         self.estimate = [x[F.index(i)] if i in self.faulty else 1.0 for i in range(n)]
 
     def _decide(self, t):
-        """Declare, isolate and classify (a loss whose estimate later falls below failure_below
-        is reported again as a failure)."""
+        """Declare, isolate and classify a new fault."""
         s = self.settings
         for i, bi in enumerate(self.estimate):
             if bi < s.threshold:
@@ -242,6 +244,7 @@ class FaultDetector:
             self.detections.append(Detection(i + 1, t, "failure" if b < s.failure_below else "loss", b))
 
     def _reclassify(self, t):
+        """A declared loss whose estimate falls below failure_below is reported again, as a failure."""
         s = self.settings
         for i in sorted(self.faulty):
             b = self.estimate[i]

@@ -84,10 +84,11 @@ class ControlStep:
 
 
 def allocator_belief(fault_source, fault, detector):
-    """The rotor effectiveness the allocator is told of: the annunciated faults, the detector's
-    beliefs, or nothing (None: healthy)."""
+    """The rotor effectiveness the allocator is told of: the annunciated faults (of ``fault``, None
+    before a schedule is known), the detector's beliefs, or nothing (None: healthy). The offline
+    engine and the controller node both decide here."""
     if fault_source == "annunciated":
-        return fault.known_effectiveness
+        return None if fault is None else fault.known_effectiveness
     if fault_source == "detector":
         return detector.believed_effectiveness()
     return None

@@ -268,15 +268,6 @@ def _is_number(v):
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _effectiveness(value, where):
-    if not _is_number(value):
-        raise FaultError(f"{where}: 'effectiveness' must be a number in (0, 1], got {quote(value)}")
-    v = float(value)
-    if not math.isfinite(v) or not 0.0 < v <= 1.0:
-        raise FaultError(f"{where}: 'effectiveness' must be in (0, 1], got {quote(value)}")
-    return v
-
-
 def _indices(value, key, where, high=4):
     if not isinstance(value, (list, tuple)) or not value:
         raise FaultError(f"{where}: '{key}' must be a non-empty list of integers 1..{high}, got {quote(value)}")
@@ -304,19 +295,19 @@ def _scale(value, key, where):
 def _number(value, key, where, low, high, low_open=False):
     """A finite number in [low, high] (or (low, high]), else a FaultError naming ``key``."""
     interval = f"{'(' if low_open else '['}{low:g}, {high:g}]"
-    if not _is_number(value) or not math.isfinite(value):
+    if not _is_number(value):
         raise FaultError(f"{where}: '{key}' must be a number in {interval}, got {quote(value)}")
     v = float(value)
-    if not (low < v if low_open else low <= v) or not v <= high:
+    if not math.isfinite(v) or not (low < v if low_open else low <= v) or not v <= high:
         raise FaultError(f"{where}: '{key}' must be in {interval}, got {quote(value)}")
     return v
 
 
-def _per_target(value, key, targets, where, check):
+def _per_target(value, key, targets, where, check, what="rotors"):
     """One value for every target, or a list with one per target, each through ``check``."""
     if isinstance(value, (list, tuple)):
         if len(value) != len(targets):
-            raise FaultError(f"{where}: '{key}' has {len(value)} values for {len(targets)} rotors")
+            raise FaultError(f"{where}: '{key}' has {len(value)} values for {len(targets)} {what}")
         return tuple(check(v) for v in value)
     return (check(value),) * len(targets)
 
@@ -575,13 +566,14 @@ class FaultEvent:
             if "effectiveness" not in d:
                 raise FaultError(f"{where}: 'effectiveness' is required for {kind}")
             targets = _indices(d[key], key, where, n_rotors if kind == "rotor_loss" else 4)
-            eff = d["effectiveness"]
-            if isinstance(eff, (list, tuple)):
-                if len(eff) != len(targets):
-                    raise FaultError(f"{where}: 'effectiveness' has {len(eff)} values for {len(targets)} {key}")
-                values = tuple(_effectiveness(v, where) for v in eff)
-            else:
-                values = (_effectiveness(eff, where),) * len(targets)
+            values = _per_target(
+                d["effectiveness"],
+                "effectiveness",
+                targets,
+                where,
+                lambda v: _number(v, "effectiveness", where, 0, 1, low_open=True),
+                what=key,
+            )
             return cls(time_ns, kind, targets, values, annunciated=annunciated)
         if kind == "uncertainty":
             if "mass_scale" not in d and "inertia_scale" not in d:

@@ -16,11 +16,9 @@ import math
 import random
 from dataclasses import dataclass
 
-from .faults import SENSOR_BIAS, SENSOR_CHANNELS, SENSOR_DRIFT, SENSOR_FREEZE
+from .faults import SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE
 from .frames import euler_to_quaternion, world_to_body
 from .paramspec import check, spec
-
-CHANNEL_NAMES = SENSOR_CHANNELS
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from ..core.controllers import build_controller
 from ..core.controllers.failsafe import FailsafeSettings, FailsafeStep
 from ..core.controllers.position import PositionController, PositionGains
 from ..core.detection import DetectorSettings, FaultDetector
-from ..core.engine import ControlStep, tracked
+from ..core.engine import ControlStep, allocator_belief, tracked
 from ..core.faults import TimelineCursor
 from ..core.frames import euler_to_quaternion
 from ..core.references import Reference, ThesisReference
@@ -242,13 +242,10 @@ class ControllerNode(Node):
             ref = self.reference(state.t)
         if self.detector is not None:
             self.detector.update(state.t, state, self._last_cmd)
-            known = self.detector.believed_effectiveness()
             if len(self.detector.detections) > self._detections_said:
                 self._say_detections(t_ns)
-        elif self.fault_source == "annunciated" and self._timeline:
-            known = self._timeline.advance(t_ns).known_effectiveness
-        else:
-            known = None
+        fault = self._timeline.advance(t_ns) if self._timeline else None
+        known = allocator_belief(self.fault_source, fault, self.detector)
         out, alloc = self.step(state.t, state, ref, known)
         self._last_cmd = alloc.thrust
         self._last_state = state

@@ -123,6 +123,7 @@ class PlantNode(Node):
         # Read-only, so read once: this check runs every step (get_parameter is not cheap).
         self._window_ns = p["recorder_window"] * dt_ns if self.mode == "lockstep" and p["min_recorders"] > 0 else None
         self._held = False
+        self._detector_waited = 1 if p["wait_for_detector"] else 0  # read-only: it must see every step too
         # several announce (the recorder, the fault detector): a reader keeping one would lose all but the last
         self.create_subscription(String, rel(T.RECORDER_READY), self._on_recorder_ready, LATCHED_MANY)
         self.create_subscription(Int64, rel(T.RECORDER_PROGRESS), self._on_recorder_progress, RELIABLE)
@@ -319,7 +320,7 @@ class PlantNode(Node):
     def _wait_to_start(self, now):
         """Both modes start once the controller listens and the schedule is there (and the recorders)."""
         rec = self.get_parameter("min_recorders").value
-        det = 1 if self.get_parameter("wait_for_detector").value else 0  # it must see every step too
+        det = self._detector_waited
         ready = (
             self.have_schedule
             and self._cmd_sub.get_publisher_count() >= 1  # the first answers are not lost to matching
@@ -354,7 +355,7 @@ class PlantNode(Node):
             out.append(f"a publisher on {self._cmd_topic}")
         if not self.have_schedule:
             out.append(f"the fault schedule on {T.FAULT_SCHEDULE} (fault_injector)")
-        det = 1 if self.get_parameter("wait_for_detector").value else 0
+        det = self._detector_waited
         if self._recorders_ready < rec + det:
             out.append(f"{rec} recorder(s) ready (min_recorders)" + (" and the fault_detector" if det else ""))
         return ", ".join(out) or "subscribers on every output"
