@@ -286,7 +286,11 @@ class RecorderNode(Node):
         """The 1 Hz status: what it waits for, or how far the recording has got."""
         missing = [t for t in self._needed if self._subs[t].get_publisher_count() == 0]
         self.waiting.update(f"publishers on {', '.join(missing)}" if missing and not self._announced else None)
-        values = {"messages": sum(self._count.values()), "newest_state_ns": self._last_sim_ns}
+        values = {
+            "messages": sum(self._count.values()),
+            "step_messages": sum(self._count.get(t, 0) for t in PER_STEP),  # still moving: steps in flight
+            "newest_state_ns": self._last_sim_ns,
+        }
         if self._final is not None:
             self.diag.publish("ok", f"trial {self._final.get('state')}: closing the bag", values)
         elif missing and not self._announced:

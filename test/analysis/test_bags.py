@@ -245,6 +245,7 @@ def test_bag_missing_a_topic_is_named(tmp_path):
 
 def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from nav_msgs.msg import Odometry
     from std_msgs.msg import Int64
 
@@ -258,15 +259,25 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     newest, recorded = [0], [0]
     probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
     probe.node.create_subscription(Int64, T.RECORDER_PROGRESS, lambda m: recorded.__setitem__(0, m.data), RELIABLE)
+    taken = []  # the recorder's 1 Hz count of the per-step messages it has taken in
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name == "quadftc: recorder":
+                taken.extend(int(kv.value) for kv in s.values if kv.key == "step_messages")
+
+    probe.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, on_diag, RELIABLE)
     recorder, *_, plant = [launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")]
-    # Watch the trial's progress: wait until the plant is past 10 s of sim time, halt it (plant
-    # first), wait until the recorder reports it has taken in what the plant sent by then, then
-    # interrupt the recorder as a user's Ctrl-C would.
-    # (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms); the
-    # plant is halted once the recorder has them, so none is in flight when the plant exits
+    # Watch the trial's progress: wait until the recorder has taken in the states up to 10 s of sim
+    # time (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms),
+    # halt the plant, wait until the recorder has taken in what was still in flight (the
+    # controller's last answers and the plant's thrusts can queue behind the states: its count of
+    # per-step messages is the same in two statuses), then interrupt the recorder as a user's Ctrl-C would.
     assert probe.spin_until(lambda: newest[0] >= 10 and recorded[0] >= 9_999_000_000, 90), (recorded, newest)
     os.killpg(plant.pid, signal.SIGINT)
     plant.wait(30)
+    taken.clear()
+    assert probe.spin_until(lambda: len(taken) >= 2 and taken[-1] == taken[-2], 30), taken
     os.killpg(recorder.pid, signal.SIGINT)
     recorder.wait(30)
     assert recorder.returncode == 0
