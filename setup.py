@@ -33,6 +33,8 @@ setup(
         # mcap: reads a killed recorder's MCAP (no footer) for `quadftc bag reindex`.
         "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10", "mcap>=1.1"],
         "test": ["pytest>=7", "ruff>=0.6"],
+        # the batch engine (numba), Monte Carlo studies (Parquet) and Dask for more than one machine
+        "batch": ["numpy>=1.23", "numba>=0.59", "pyarrow>=14", "dask[distributed]>=2024.1"],
         # colcon from PyPI, to build this package as a ROS workspace would (tested).
         "colcon": [
             "colcon-core",

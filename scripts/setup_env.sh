@@ -11,7 +11,7 @@ fi
 stamp="$venv/.quadftc-installed"
 if [ ! -f "$stamp" ] || [ "$root/setup.py" -nt "$stamp" ]; then
   "$venv/bin/python" -m pip install -q --upgrade pip >&2
-  "$venv/bin/python" -m pip install -q -e "$root[ros,analysis,test,colcon]" >&2
+  "$venv/bin/python" -m pip install -q -e "$root[ros,analysis,test,colcon,batch]" >&2
   touch "$stamp"
 fi
 echo "$venv"

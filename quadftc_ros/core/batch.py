@@ -1,0 +1,262 @@
+"""The batch engine: many trials at once, one compiled loop per member, members on every core.
+
+``run_batch(scenarios)`` runs each scenario as the single-trial engine (core/engine.py) would and
+returns, per member, the trial's metrics (the keys of its result JSON that describe the run:
+final, RMS and peak errors, settling, overshoot, position metrics, divergence, steps, estimates)
+and the final state. Same equations, same step order, same zero-order hold and RK4: the tests
+hold the two engines to 1e-9 on every scenario the batch engine takes.
+
+What it takes: the thesis' controllers (Lyapunov, adaptive) and the position loop around either,
+every model and geometry, rotor limits and lag, rotor losses and failures, channel losses and
+mass/inertia uncertainty at any time (intermittent losses and failures included: they are
+switches), annunciated or silent. What it refuses, naming the scenario and the reason
+(``BatchUnsupported``), rather than run something else: the Qball-X4 powertrain, measurement
+noise and sensor faults, stuck and floating rotors, degradation ramps, the fault detector and the
+controller failsafe. Those run in the single-trial engine.
+
+The compiled loop (core/batch_kernel.py) needs numba (the ``batch`` extra); the single-trial engine
+never imports it. Members whose trial diverges stop at that step, as in the single-trial engine,
+and are reported as diverged; they do not stop the batch.
+"""
+
+import math
+
+from .allocation import Allocator
+from .errors import ParameterError
+from .model import Dynamics, PlantState
+from .plant import ATTITUDE_LIMIT, POSITION_BOX
+
+CHANNELS = ("z", "roll", "pitch", "yaw")
+
+
+class BatchUnsupported(ParameterError):
+    """A scenario the batch engine does not run (yet); the message names the scenario and what."""
+
+
+def unsupported(scenario):
+    """Why the batch engine cannot run ``scenario`` (a sentence), or None."""
+    if scenario.qball is not None:
+        return "the Qball-X4 powertrain (battery, PWM) is not vectorised"
+    if scenario.sensor is not None:
+        return "measurement noise and sensor faults are not vectorised"
+    if scenario.detector is not None or scenario.fault_source == "detector":
+        return "the fault detector is not vectorised"
+    if scenario.failsafe is not None and scenario.failsafe.enabled:
+        return "the controller failsafe is not vectorised"
+    if scenario.controller_type not in ("lyapunov", "adaptive"):
+        return f"controller {scenario.controller_type!r} is not vectorised"
+    if scenario.settings.measurement not in ("exact", "odometry"):
+        return f"measurement {scenario.settings.measurement!r} is not vectorised"
+    for _, f in scenario.schedule.timeline:
+        if f.modes and any(m[0] != 0 for m in f.modes):
+            return "stuck and floating rotors are not vectorised"
+        if f.ramps and any(r is not None for r in f.ramps):
+            return "degradation ramps are not vectorised"
+        if f.sensors:
+            return "sensor faults are not vectorised"
+    if scenario.vehicle.geometry.count > 12:
+        return "more than 12 rotors"
+    return None
+
+
+def check_supported(scenarios):
+    for sc in scenarios:
+        why = unsupported(sc)
+        if why:
+            raise BatchUnsupported(f"scenario {sc.name!r}: the batch engine cannot run it: {why}")
+
+
+def _kernel():
+    try:
+        from . import batch_kernel
+    except ImportError as exc:  # numba missing
+        raise BatchUnsupported(
+            f"the batch engine needs numba ({exc}); install the package's 'batch' extra: pip install -e '.[batch]'"
+        ) from None
+    return batch_kernel
+
+
+class _Group:
+    """The arrays of the members that share a rotor count (the compiled loop's shapes)."""
+
+    def __init__(self, scenarios, record):
+        import numpy as np
+
+        K = _kernel()
+        self.scenarios = scenarios
+        m = len(scenarios)
+        n = scenarios[0].vehicle.geometry.count
+        S = max(len(sc.schedule.timeline) for sc in scenarios)
+        W = max(len(sc.reference.waypoints) if sc.reference_mode == "position" else 1 for sc in scenarios)
+        steps_max = max(sc.steps for sc in scenarios)
+        self.ip = np.zeros((m, K.NI), np.int64)
+        self.fp = np.full((m, K.NF), np.nan)
+        self.kd = np.zeros((m, 6))
+        self.unit = np.zeros((m, 4, n))
+        self.galloc = np.zeros((m, n, 4))
+        self.lat = np.zeros((m, 2, n))
+        self.lo = np.full((m, n), -math.inf)
+        self.hi = np.full((m, n), math.inf)
+        self.tau = np.zeros((m, n))
+        self.wp = np.zeros((m, W, 5))
+        self.seg_ns = np.zeros((m, S), np.int64)
+        self.seg_b = np.ones((m, S, n))
+        self.seg_c = np.ones((m, S, 4))
+        self.seg_dyn = np.zeros((m, S, 7))
+        self.seg_m = np.zeros((m, S, n, 4))
+        self.seg_known = np.ones((m, S, n))
+        self.seg_flags = np.zeros((m, S, 2), np.int64)
+        self.out = np.full((m, K.NO), np.nan)
+        self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
+        for j, sc in enumerate(scenarios):
+            self._fill(j, sc, record, K)
+
+    def _fill(self, j, sc, record, K):
+        ip, fp = self.ip[j], self.fp[j]
+        p = sc.vehicle
+        geo = p.geometry
+        ip[K.I_MODEL] = ("simplified", "full", "rigid_body").index(sc.model)
+        ip[K.I_CTRL] = ("lyapunov", "adaptive").index(sc.controller_type)
+        ip[K.I_POS] = sc.reference_mode == "position"
+        ip[K.I_ADAPTIVE_INNER] = sc.controller_type == "adaptive"
+        ip[K.I_MEAS] = sc.settings.measurement == "odometry"
+        ip[K.I_STEPS] = sc.steps
+        ip[K.I_SUB] = sc.physics_substeps
+        ip[K.I_GROUND] = bool(sc.ground)
+        ip[K.I_LIMITED] = geo.limited
+        ip[K.I_LAGGED] = geo.lagged
+        ip[K.I_LATERAL] = geo.has_lateral_force
+        ip[K.I_NSEG] = len(sc.schedule.timeline)
+        ip[K.I_DT_NS] = sc.dt_ns
+        ip[K.I_RECORD] = bool(record)
+        fp[K.F_MASS], fp[K.F_G] = p.mass, p.gravity
+        fp[K.F_JX : K.F_JX + 3] = p.inertia
+        fp[K.F_SX : K.F_SX + 3] = geo.scales
+        g = sc.gains
+        if sc.controller_type == "lyapunov":
+            fp[K.F_KA : K.F_KA + 4], fp[K.F_KB : K.F_KB + 4] = g.ka, g.kb
+        else:
+            fp[K.F_C1 : K.F_C1 + 4], fp[K.F_C2 : K.F_C2 + 4] = g.c1, g.c2
+            fp[K.F_GAMMA : K.F_GAMMA + 4], fp[K.F_ALPHA0 : K.F_ALPHA0 + 4] = g.gamma, g.alpha_initial
+            fp[K.F_AMIN] = math.nan if g.alpha_min is None else g.alpha_min
+            fp[K.F_AMAX] = math.nan if g.alpha_max is None else g.alpha_max
+            ip[K.I_FREEZE] = bool(g.freeze_on_saturation)
+        if sc.reference_mode == "position":
+            pg = sc.position_gains
+            fp[K.F_KP], fp[K.F_KDP], fp[K.F_KI] = pg.kp, pg.kd, pg.ki
+            fp[K.F_IMAX], fp[K.F_IBAND], fp[K.F_CLIMB] = pg.i_max, pg.i_band, pg.climb_accel_max
+            fp[K.F_TANTILT] = math.tan(math.radians(pg.tilt_max_deg))  # as the position loop computes it
+            sps = sc.reference._setpoints
+            ip[K.I_NWP] = len(sps)
+            for i, (t0, s) in enumerate(sps):
+                self.wp[j, i] = (t0, *s.position, s.yaw)
+        else:
+            r = sc.reference
+            fp[K.F_ALT0], fp[K.F_ALTRATE] = r.altitude_initial, r.altitude_rate
+            fp[K.F_ATT : K.F_ATT + 3] = r.attitude
+        s0 = PlantState.initial(
+            sc.initial_position, sc.initial_velocity, sc.initial_attitude, sc.initial_rates, sc.model
+        )
+        fp[K.F_INIT : K.F_INIT + 12] = s0.to_vector()
+        first = sc.schedule.first_fault_ns
+        fp[K.F_FAULT_T] = math.nan if first is None else first * 1e-9
+        frac = sc.criterion_fraction
+        fp[K.F_BAND] = frac * sc.criterion_altitude
+        fp[K.F_BAND + 1 : K.F_BAND + 4] = frac * sc.criterion_angle_deg
+        fp[K.F_BOX] = POSITION_BOX
+        fp[K.F_ATT_LIMIT] = ATTITUDE_LIMIT
+        if sc.model != "simplified":
+            self.kd[j] = p.drag
+        self.unit[j] = geo.unit
+        self.galloc[j] = geo.allocation
+        self.lat[j] = geo.lateral
+        lo, hi = geo.thrust_limits()
+        self.lo[j] = [-math.inf if x is None else x for x in lo]
+        self.hi[j] = [math.inf if x is None else x for x in hi]
+        if geo.lagged:
+            self.tau[j] = [r.time_constant for r in geo.rotors]
+        alloc = Allocator(geo)
+        for q, (t_ns, f) in enumerate(sc.schedule.timeline):
+            self.seg_ns[j, q] = t_ns
+            self.seg_b[j, q] = f.rotor_effectiveness
+            self.seg_c[j, q] = f.channel_effectiveness
+            d = Dynamics(p, sc.model, f.mass_scale, f.inertia_scale, sc.uncertainty_reading)
+            self.seg_dyn[j, q] = (d.m, d.jx, d.jy, d.jz, d.cx, d.cy, d.cz)
+            # the allocator as the control step leaves it (engine.ControlStep, allocator_belief)
+            known = f.known_effectiveness if sc.fault_source == "annunciated" else None
+            if known is not None and tuple(known) != alloc.effectiveness:
+                alloc.set_effectiveness(known)
+            self.seg_m[j, q] = alloc._m
+            self.seg_known[j, q] = alloc.effectiveness
+            self.seg_flags[j, q] = (alloc._yaw, alloc._plain)
+
+    def run(self):
+        K = _kernel()
+        K.run_members(
+            self.ip, self.fp, self.kd, self.unit, self.galloc, self.lat, self.lo, self.hi, self.tau, self.wp,
+            self.seg_ns, self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags,
+            self.out, self.rec,
+        )  # fmt: skip
+
+
+def _num(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def member_result(scenario, o):
+    """The metrics of one member, in the single-trial engine's result keys."""
+    K = _kernel()
+    diverged = bool(o[K.O_DIVERGED])
+    reason = int(o[K.O_REASON])
+    bands = {"z": scenario.criterion_fraction * scenario.criterion_altitude}
+    for ch in CHANNELS[1:]:
+        bands[ch] = scenario.criterion_fraction * scenario.criterion_angle_deg
+    final = {ch: _num(o[K.O_FINAL_ERR + i]) for i, ch in enumerate(CHANNELS)}
+    position = None
+    if scenario.reference_mode == "position":
+        position = {
+            "final_error_m": _num(o[K.O_POS_FINAL]),
+            "peak_error_after_fault_m": _num(o[K.O_POS_PEAK]),
+            "peak_tilt_deg": _num(o[K.O_TILT]),
+        }
+    return {
+        "scenario": scenario.name,
+        "final_error": final,
+        "meets_5pct": {ch: bool(not diverged and final[ch] is not None and abs(final[ch]) < bands[ch]) for ch in final},
+        "overshoot": {ch: _num(o[K.O_OVERSHOOT + i]) for i, ch in enumerate(CHANNELS)},
+        "settling_time": {ch: _num(o[K.O_SETTLE + i]) for i, ch in enumerate(CHANNELS)},
+        "rms_error": {ch: _num(o[K.O_RMS + i]) for i, ch in enumerate(CHANNELS)},
+        "peak_error_after_fault": {ch: _num(o[K.O_PEAK + i]) for i, ch in enumerate(CHANNELS)},
+        "position": position,
+        "diverged": diverged,
+        "divergence_reason": K.REASONS[reason].format(box=POSITION_BOX) if diverged else None,
+        "steps": int(o[K.O_STEPS]),
+        "final_time": float(o[K.O_FINAL_T]),
+        "final_estimates": [float(x) for x in o[K.O_EST : K.O_EST + 4]]
+        if scenario.controller_type == "adaptive"
+        else None,
+        "final_state": [float(x) for x in o[K.O_STATE : K.O_STATE + 12]],
+    }
+
+
+def run_batch(scenarios, record=False):
+    """Run every scenario; a list of member results (``member_result``) in the given order. With
+    ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
+    droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
+    single-trial engine's trace has them."""
+    scenarios = list(scenarios)
+    check_supported(scenarios)
+    results = [None] * len(scenarios)
+    records = [None] * len(scenarios)
+    by_count = {}
+    for i, sc in enumerate(scenarios):
+        by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
+    for idx in by_count.values():
+        grp = _Group([scenarios[i] for i in idx], record)
+        grp.run()
+        for jj, i in enumerate(idx):
+            results[i] = member_result(scenarios[i], grp.out[jj])
+            if record:
+                records[i] = grp.rec[jj, : results[i]["steps"] + 1].copy()
+    return (results, records) if record else results

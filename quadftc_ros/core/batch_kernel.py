@@ -1,0 +1,776 @@
+"""The batch engine's compiled step loop: one member's whole trial per call, members in parallel.
+
+This is the single-trial engine's arithmetic written out over flat arrays (core/engine.py, plant.py,
+model.py, allocation.py, controllers/, state.py, frames.py), in the same order of operations, so
+that both engines agree to rounding (the batch tests hold them to 1e-9). numba compiles it on
+first use and caches the machine code next to this file (or in NUMBA_CACHE_DIR); the single-trial
+engine never imports it.
+
+Layouts (the column indices below are the contract with core/batch.py, which fills the arrays):
+    ip   int64   [member, I_*]      switches and counts
+    fp   float64 [member, F_*]      vehicle, gains, reference, initial state, criteria
+    geometry     unit [m, 4, n] (B_u), galloc [m, n, 4] (its pseudo-inverse), lat [m, 2, n],
+                 lo, hi, tau [m, n]  (limits as +-inf when absent)
+    waypoints    wp [m, K, 5]        (time s, x, y, z m, yaw rad), sorted, I_NWP used
+    segments     the fault timeline: seg_ns [m, S] start (ns), seg_b [m, S, n] rotor effectiveness,
+                 seg_c [m, S, 4] channel effectiveness, seg_dyn [m, S, 7] (mass, Jx, Jy, Jz and the
+                 gyroscopic cx, cy, cz of the plant's Dynamics), seg_m [m, S, n, 4] the allocator's
+                 matrix, seg_known [m, S, n] its effectiveness, seg_flags [m, S, 2] (yaw kept, plain)
+    out  float64 [member, O_*]      results (see O_* below)
+    rec  float64 [member, steps + 1, 18] per-step state (12) and tracked reference (6) when
+                 I_RECORD, else a [member, 1, 18] placeholder
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# ip columns
+I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
+I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD, I_HAS_FAULT, I_ADAPTIVE_INNER, I_NONE_SOURCE = range(10, 18)
+NI = 18
+# fp columns
+F_MASS, F_G, F_JX, F_JY, F_JZ, F_SX, F_SY, F_SZ = range(8)
+F_KA, F_KB, F_C1, F_C2, F_GAMMA, F_ALPHA0 = 8, 12, 16, 20, 24, 28
+F_AMIN, F_AMAX, F_KP, F_KDP, F_KI, F_IMAX, F_IBAND, F_TANTILT, F_CLIMB = range(32, 41)
+F_ALT0, F_ALTRATE, F_ATT = 41, 42, 43  # F_ATT .. +3
+F_INIT = 46  # 12 values
+F_FAULT_T, F_BAND, F_BOX, F_ATT_LIMIT = 58, 59, 63, 64  # F_BAND .. +4
+NF = 65
+# out columns
+O_DIVERGED, O_REASON, O_STEPS, O_FINAL_T = range(4)
+O_FINAL_ERR, O_RMS, O_PEAK, O_OVERSHOOT, O_SETTLE = 4, 8, 12, 16, 20  # 4 channels each
+O_POS_FINAL, O_POS_PEAK, O_TILT, O_EST, O_STATE = 24, 25, 26, 27, 31  # O_EST .. +4, O_STATE .. +12
+NO = 43
+# divergence reasons (O_REASON)
+REASONS = ("", "non-finite state", "attitude beyond 90 deg", "position error beyond {box:g} m", "non-finite control")
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+DEG = 180.0 / math.pi
+EPS = 1e-12
+INF = math.inf
+
+
+@njit(cache=True, inline="always")
+def _wrap(a):
+    if -PI < a <= PI:
+        return a
+    w = np.fmod(a + PI, TWO_PI)  # C fmod, as math.fmod
+    if w <= 0.0:
+        w += TWO_PI
+    return w - PI
+
+
+@njit(cache=True)
+def _clip1(s):
+    # Python's max(-1.0, min(1.0, s))
+    m = s if s < 1.0 else 1.0
+    return m if m > -1.0 else -1.0
+
+
+@njit(cache=True)
+def _quat(roll, pitch, yaw):
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return (
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+        cr * cp * cy + sr * sp * sy,
+    )
+
+
+@njit(cache=True)
+def _euler(x, y, z, w):
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(_clip1(2 * (w * y - z * x)))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+@njit(cache=True)
+def _euler_rates(roll, pitch, p, q, r):
+    sf, cf = math.sin(roll), math.cos(roll)
+    ct, tt = math.cos(pitch), math.tan(pitch)
+    return p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct
+
+
+@njit(cache=True)
+def _body_rates(roll, pitch, droll, dpitch, dyaw):
+    sf, cf = math.sin(roll), math.cos(roll)
+    st, ct = math.sin(pitch), math.cos(pitch)
+    return droll - st * dyaw, cf * dpitch + sf * ct * dyaw, -sf * dpitch + cf * ct * dyaw
+
+
+@njit(cache=True)
+def _rotation(roll, pitch, yaw, r):
+    cf, sf = math.cos(roll), math.sin(roll)
+    ct, st = math.cos(pitch), math.sin(pitch)
+    cp, sp = math.cos(yaw), math.sin(yaw)
+    r[0, 0], r[0, 1], r[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
+    r[1, 0], r[1, 1], r[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
+    r[2, 0], r[2, 1], r[2, 2] = -st, ct * sf, ct * cf
+
+
+@njit(cache=True)
+def _measure(s, body_kind, odometry, m, rot):
+    """VehicleState.measure / measure_odometry of the plant vector s into m (12: position,
+    velocity, euler, euler rates)."""
+    roll, pitch, yaw = s[6], s[7], s[8]
+    for i in range(6):
+        m[i] = s[i]
+    if odometry:
+        qx, qy, qz, qw = _quat(roll, pitch, yaw)
+        _rotation(roll, pitch, yaw, rot)
+        bv0 = rot[0, 0] * s[3] + rot[1, 0] * s[4] + rot[2, 0] * s[5]
+        bv1 = rot[0, 1] * s[3] + rot[1, 1] * s[4] + rot[2, 1] * s[5]
+        bv2 = rot[0, 2] * s[3] + rot[1, 2] * s[4] + rot[2, 2] * s[5]
+        if body_kind:
+            p, q, r = s[9], s[10], s[11]
+        else:
+            p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
+        a0, a1, a2 = _euler(qx, qy, qz, qw)
+        _rotation(a0, a1, a2, rot)
+        for i in range(3):
+            m[3 + i] = rot[i, 0] * bv0 + rot[i, 1] * bv1 + rot[i, 2] * bv2
+        m[6], m[7], m[8] = a0, a1, a2
+        m[9], m[10], m[11] = _euler_rates(a0, a1, p, q, r)
+        return
+    canonical = abs(pitch) <= PI / 2 and -PI < roll <= PI and -PI < yaw <= PI
+    if canonical:
+        m[6], m[7], m[8] = roll, pitch, yaw
+        if body_kind:
+            m[9], m[10], m[11] = _euler_rates(roll, pitch, s[9], s[10], s[11])
+        else:
+            m[9], m[10], m[11] = s[9], s[10], s[11]
+        return
+    qx, qy, qz, qw = _quat(roll, pitch, yaw)
+    a0, a1, a2 = _euler(qx, qy, qz, qw)
+    if body_kind:
+        p, q, r = s[9], s[10], s[11]
+    else:
+        p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
+    m[6], m[7], m[8] = a0, a1, a2
+    m[9], m[10], m[11] = _euler_rates(a0, a1, p, q, r)
+
+
+@njit(cache=True)
+def _sparse_row(mat, k, f):
+    # a row of a geometry matrix times f over its non-zero terms in column order (Geometry._compile)
+    acc = 0.0
+    first = True
+    for i in range(mat.shape[1]):
+        c = mat[k, i]
+        if c == 0.0:
+            continue
+        v = c * f[i] if (c != 1.0 and c != -1.0) else (f[i] if c == 1.0 else -f[i])
+        if first:
+            acc = v
+            first = False
+        elif c == -1.0:
+            acc = acc - f[i]
+        else:
+            acc = acc + v
+    return acc
+
+
+@njit(cache=True)
+def _sparse_col(mat, k, u):
+    # Geometry._allocate: row k of the n x 4 allocation over its non-zero terms
+    acc = 0.0
+    first = True
+    for i in range(4):
+        c = mat[k, i]
+        if c == 0.0:
+            continue
+        v = c * u[i] if (c != 1.0 and c != -1.0) else (u[i] if c == 1.0 else -u[i])
+        if first:
+            acc = v
+            first = False
+        elif c == -1.0:
+            acc = acc - u[i]
+        else:
+            acc = acc + v
+    return acc
+
+
+@njit(cache=True)
+def _deriv(s, f, out, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid):
+    thrust = _sparse_row(unit, 0, f)
+    ux = _sparse_row(unit, 1, f)
+    uy = _sparse_row(unit, 2, f)
+    uz = _sparse_row(unit, 3, f)
+    vx, vy, vz = s[3], s[4], s[5]
+    roll, pitch, yaw = s[6], s[7], s[8]
+    w1, w2, w3 = s[9], s[10], s[11]
+    cf, sf = math.cos(roll), math.sin(roll)
+    ct, st = math.cos(pitch), math.sin(pitch)
+    cp, sp = math.cos(yaw), math.sin(yaw)
+    m = dyn[0]
+    jx, jy, jz, cx, cy, cz = dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6]
+    tm = thrust / m
+    ax = tm * (cp * st * cf + sp * sf) - kd[0] * vx / m
+    ay = tm * (sp * st * cf - cp * sf) - kd[1] * vy / m
+    az = tm * ct * cf - kd[2] * vz / m - g
+    if lateral:
+        bx = 0.0
+        by = 0.0
+        for i in range(f.shape[0]):
+            bx += lat[0, i] * f[i]
+            by += lat[1, i] * f[i]
+        bx = bx / m
+        by = by / m
+        ax += cp * ct * bx + (cp * st * sf - sp * cf) * by
+        ay += sp * ct * bx + (sp * st * sf + cp * cf) * by
+        az += -st * bx + ct * sf * by
+    mx = ux * sx
+    my = uy * sy
+    mz = uz * sz
+    out[0], out[1], out[2], out[3], out[4], out[5] = vx, vy, vz, ax, ay, az
+    if rigid:
+        p, q, r = w1, w2, w3
+        out[9] = (mx - kd[3] * p - q * r * cx) / jx
+        out[10] = (my - kd[4] * q - p * r * cy) / jy
+        out[11] = (mz - kd[5] * r - p * q * cz) / jz
+        tt = st / ct
+        out[6] = p + sf * tt * q + cf * tt * r
+        out[7] = cf * q - sf * r
+        out[8] = (sf * q + cf * r) / ct
+        return
+    out[6], out[7], out[8] = w1, w2, w3
+    out[9] = (mx - kd[3] * w1 - w2 * w3 * cx) / jx
+    out[10] = (my - kd[4] * w2 - w1 * w3 * cy) / jy
+    out[11] = (mz - kd[5] * w3 - w2 * w1 * cz) / jz
+
+
+@njit(cache=True)
+def _rk4(s, f, h, k1, k2, k3, k4, tmp, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid):
+    _deriv(s, f, k1, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid)
+    for i in range(12):
+        tmp[i] = s[i] + 0.5 * h * k1[i]
+    _deriv(tmp, f, k2, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid)
+    for i in range(12):
+        tmp[i] = s[i] + 0.5 * h * k2[i]
+    _deriv(tmp, f, k3, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid)
+    for i in range(12):
+        tmp[i] = s[i] + h * k3[i]
+    _deriv(tmp, f, k4, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid)
+    h6 = h / 6.0
+    for i in range(12):
+        s[i] = s[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def _apply(mat, u0, u1, u2, u3, out):
+    # Allocator._apply: sum(c * x for c, x in zip(row, u)) of a dense n x 4 matrix
+    for i in range(mat.shape[0]):
+        out[i] = 0.0 + mat[i, 0] * u0 + mat[i, 1] * u1 + mat[i, 2] * u2 + mat[i, 3] * u3
+
+
+@njit(cache=True)
+def _shift(f, d, lo, hi, out):
+    """Allocator._shifted: False when no shift along d fits."""
+    kmin, kmax = -INF, INF
+    for i in range(f.shape[0]):
+        x, di = f[i], d[i]
+        if abs(di) < EPS:
+            if not (lo[i] - EPS <= x <= hi[i] + EPS):
+                return False
+            continue
+        a, b = (lo[i] - x) / di, (hi[i] - x) / di
+        if a > b:
+            a, b = b, a
+        if a > kmin:
+            kmin = a
+        if b < kmax:
+            kmax = b
+    if kmin > kmax:
+        return False
+    k = kmin if kmin > 0.0 else 0.0
+    if kmax < k:
+        k = kmax
+    for i in range(f.shape[0]):
+        out[i] = f[i] + k * d[i]
+    return True
+
+
+@njit(cache=True)
+def _fits(f, lo, hi):
+    for i in range(f.shape[0]):
+        if not (lo[i] - EPS <= f[i] <= hi[i] + EPS):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _allocate(u, mat, galloc, yaw_kept, plain, known, lo, hi, out, w):
+    """Allocator.allocate into out (rotor thrust commands); returns whether a rotor is saturated.
+    ``w``: scratch [6, n]."""
+    n = out.shape[0]
+    if plain:
+        for i in range(n):
+            out[i] = _sparse_col(galloc, i, u)
+        return False
+    d, base, rp, yw, f, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
+    _apply(mat, 1.0, 0.0, 0.0, 0.0, d)
+    _apply(mat, u[0], 0.0, 0.0, 0.0, base)
+    _apply(mat, 0.0, u[1], u[2], 0.0, rp)
+    if yaw_kept:
+        _apply(mat, 0.0, 0.0, 0.0, u[3], yw)
+    else:
+        for i in range(n):
+            yw[i] = 0.0
+    for i in range(n):
+        tmp[i] = base[i] + 1.0 * rp[i]
+    if not _shift(tmp, d, lo, hi, f):
+        lo_s, hi_s = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            for i in range(n):
+                tmp[i] = base[i] + mid * rp[i]
+            if _shift(tmp, d, lo, hi, f):
+                lo_s = mid
+            else:
+                hi_s = mid
+        for i in range(n):
+            tmp[i] = base[i] + lo_s * rp[i]
+        if not _shift(tmp, d, lo, hi, f):
+            for i in range(n):
+                f[i] = tmp[i]
+    for i in range(n):
+        tmp[i] = f[i] + yw[i]
+    s_yaw = 1.0
+    if not _fits(tmp, lo, hi):
+        lo_s, hi_s = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            for i in range(n):
+                tmp[i] = f[i] + mid * yw[i]
+            if _fits(tmp, lo, hi):
+                lo_s = mid
+            else:
+                hi_s = mid
+        s_yaw = lo_s
+    sat = False
+    for i in range(n):
+        x = f[i] + s_yaw * yw[i]
+        c = x if not (lo[i] > x) else lo[i]
+        c = c if not (c > hi[i]) else hi[i]
+        out[i] = c
+        if known[i] > 0.0 and (c <= lo[i] + 1e-9 or c >= hi[i] - 1e-9):
+            sat = True
+    return sat
+
+
+@njit(cache=True)
+def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
+    """FaultState.applied_thrust: the rotor forces the plant produces for commanded forces."""
+    n = cmd.shape[0]
+    if c[0] != 1.0 or c[1] != 1.0 or c[2] != 1.0 or c[3] != 1.0:
+        u0 = _sparse_row(unit, 0, cmd)
+        u1 = _sparse_row(unit, 1, cmd)
+        u2 = _sparse_row(unit, 2, cmd)
+        u3 = _sparse_row(unit, 3, cmd)
+        if n == 4:
+            cu[0], cu[1], cu[2], cu[3] = c[0] * u0, c[1] * u1, c[2] * u2, c[3] * u3
+            for i in range(n):
+                tmp[i] = _sparse_col(galloc, i, cu)
+        else:  # scale the wrench, keep the null-space part of the command
+            cu[0], cu[1], cu[2], cu[3] = (c[0] - 1.0) * u0, (c[1] - 1.0) * u1, (c[2] - 1.0) * u2, (c[3] - 1.0) * u3
+            for i in range(n):
+                tmp[i] = cmd[i] + _sparse_col(galloc, i, cu)
+        for i in range(n):
+            out[i] = b[i] * tmp[i]
+        return
+    for i in range(n):
+        out[i] = b[i] * cmd[i]
+
+
+@njit(cache=True)
+def _run_member(
+    j,
+    ip,
+    fp,
+    kd,
+    unit,
+    galloc,
+    lat,
+    lo,
+    hi,
+    tau,
+    wp,
+    seg_ns,
+    seg_b,
+    seg_c,
+    seg_dyn,
+    seg_m,
+    seg_known,
+    seg_flags,
+    out,
+    rec,
+):
+    n = unit.shape[2]
+    model, ctrl, pos_mode, odometry = ip[j, I_MODEL], ip[j, I_CTRL], ip[j, I_POS], ip[j, I_MEAS]
+    steps, substeps, ground, limited, lagged = (
+        ip[j, I_STEPS],
+        ip[j, I_SUB],
+        ip[j, I_GROUND],
+        ip[j, I_LIMITED],
+        ip[j, I_LAGGED],
+    )
+    lateral, nseg, nwp, freeze, dt_ns, record = (
+        ip[j, I_LATERAL],
+        ip[j, I_NSEG],
+        ip[j, I_NWP],
+        ip[j, I_FREEZE],
+        ip[j, I_DT_NS],
+        ip[j, I_RECORD],
+    )
+    adaptive_inner = ip[j, I_ADAPTIVE_INNER]
+    rigid = model == 2
+    body_kind = model == 2
+    U = unit[j]
+    GA = galloc[j]
+    LT = lat[j]
+    LO, HI, TAU = lo[j], hi[j], tau[j]
+    mass, g = fp[j, F_MASS], fp[j, F_G]
+    jx, jy, jz = fp[j, F_JX], fp[j, F_JY], fp[j, F_JZ]
+    sx, sy, sz = fp[j, F_SX], fp[j, F_SY], fp[j, F_SZ]
+    KD = kd[j]
+    fault_t, box, att_limit = fp[j, F_FAULT_T], fp[j, F_BOX], fp[j, F_ATT_LIMIT]
+    # state
+    s = np.empty(12)
+    for i in range(12):
+        s[i] = fp[j, F_INIT + i]
+    meas = np.empty(12)
+    rot = np.empty((3, 3))
+    k1, k2, k3, k4, tmp = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
+    rotor_f = np.zeros(n)  # lagged rotors' thrust state
+    last_thrust = np.zeros(n)
+    target = np.empty(n)
+    lagged_t = np.empty(n)
+    fbuf = np.empty(n)
+    tmpn = np.empty(n)
+    cmd = np.empty(n)
+    w = np.empty((6, n))
+    u = np.empty(4)
+    ref = np.empty(6)  # tracked (x, y, z, roll, pitch, yaw)
+    # controller state
+    alpha = np.empty(4)
+    alpha_dot = np.zeros(4)
+    for i in range(4):
+        alpha[i] = fp[j, F_ALPHA0 + i]
+    a_tlast = -1.0
+    a_has_t = False
+    integral = np.zeros(3)
+    p_has_t = False
+    p_tlast = 0.0
+    origin = np.empty(3)
+    have_origin = False
+    saturated = False
+    plant_origin = np.empty(3)
+    for i in range(3):
+        plant_origin[i] = s[i]
+    # metrics
+    e0 = np.empty(4)
+    e = np.empty(4)
+    omax = np.empty(4)
+    rms_s = np.zeros(4)
+    rms_n = np.zeros(4)
+    peak = np.full(4, np.nan)
+    last_out = np.full(4, -1.0)  # time of the last step outside the band (-1: none)
+    bands = np.empty(4)
+    for i in range(4):
+        bands[i] = fp[j, F_BAND + i]
+    pos_final = np.nan
+    pos_peak = np.nan
+    tilt_peak = np.nan
+    vv = np.empty(4)
+    cu = np.empty(4)
+    spx = spy = spz = spyaw = 0.0
+    tx = ty = tz = pthrust = 0.0
+    seg = 0
+    reason = 0
+    t = 0.0
+    k = 0
+    for k in range(steps + 1):
+        t_ns = k * dt_ns
+        t = t_ns * 1e-9
+        while seg + 1 < nseg and seg_ns[j, seg + 1] <= t_ns:
+            seg += 1
+        _measure(s, body_kind, odometry, meas, rot)
+        # reference
+        if pos_mode:
+            q = 0
+            for i in range(nwp):
+                if wp[j, i, 0] <= t + 1e-12:
+                    q = i
+                else:
+                    break
+            spx, spy, spz, spyaw = wp[j, q, 1], wp[j, q, 2], wp[j, q, 3], wp[j, q, 4]
+        # --- controller ---
+        if pos_mode:
+            if not have_origin:
+                origin[0], origin[1], origin[2] = meas[0], meas[1], meas[2]
+                have_origin = True
+            tx, ty, tz = origin[0] + spx, origin[1] + spy, origin[2] + spz
+            ex, ey, ez = tx - meas[0], ty - meas[1], tz - meas[2]
+            evx, evy, evz = 0.0 - meas[3], 0.0 - meas[4], 0.0 - meas[5]
+            ki = fp[j, F_KI]
+            if p_has_t and t > p_tlast and not saturated and ki > 0.0:
+                dtp = t - p_tlast
+                imax, iband = fp[j, F_IMAX], fp[j, F_IBAND]
+                ee = (ex, ey, ez)
+                for i in range(3):
+                    if abs(ee[i]) <= iband:
+                        v = integral[i] + ee[i] * dtp
+                        v = v if not (-imax > v) else -imax
+                        integral[i] = v if not (v > imax) else imax
+            p_has_t = True
+            p_tlast = t
+            kp, kdp = fp[j, F_KP], fp[j, F_KDP]
+            ax_ = kp * ex + kdp * evx + ki * integral[0] + 0.0
+            ay_ = kp * ey + kdp * evy + ki * integral[1] + 0.0
+            az_ = kp * ez + kdp * evz + ki * integral[2] + 0.0
+            climb = fp[j, F_CLIMB]
+            az_ = az_ if not (-climb > az_) else -climb
+            az_ = az_ if not (az_ > climb) else climb
+            fz = mass * (az_ + g)
+            if fz < 0.1 * mass * g:
+                fz = 0.1 * mass * g
+            h_max = fz * fp[j, F_TANTILT]
+            fx, fy = mass * ax_, mass * ay_
+            hh = math.hypot(fx, fy)
+            if hh > h_max:
+                fx, fy = fx * h_max / hh, fy * h_max / hh
+            cyr, syr = math.cos(spyaw), math.sin(spyaw)
+            f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+            fxb, fyb = cyr * fx + syr * fy, -syr * fx + cyr * fy
+            roll_d = math.asin(_clip1(-fyb / f_norm))
+            pitch_d = math.atan2(fxb, fz)
+            cr, sr, cpi, spi = math.cos(meas[6]), math.sin(meas[6]), math.cos(meas[7]), math.sin(meas[7])
+            cyw, syw = math.cos(meas[8]), math.sin(meas[8])
+            bz0, bz1, bz2 = cyw * spi * cr + syw * sr, syw * spi * cr - cyw * sr, cpi * cr
+            pthrust = fx * bz0 + fy * bz1 + fz * bz2
+            pthrust = pthrust if pthrust > 0.0 else 0.0  # Python's max(0.0, x)
+            if adaptive_inner:
+                rv0, rv1, rv2, rv3 = tz, roll_d, pitch_d, spyaw
+                rr0 = 0.0
+            else:
+                rv0, rv1, rv2, rv3 = meas[2], roll_d, pitch_d, spyaw
+                rr0 = meas[5]
+            ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = tx, ty, tz, roll_d, pitch_d, spyaw
+        else:
+            rv0 = fp[j, F_ALT0] + fp[j, F_ALTRATE] * t
+            rv1, rv2, rv3 = fp[j, F_ATT], fp[j, F_ATT + 1], fp[j, F_ATT + 2]
+            rr0 = fp[j, F_ALTRATE]
+            ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = np.nan, np.nan, rv0, rv1, rv2, rv3
+        rv = (rv0, rv1, rv2, rv3)
+        rr = (rr0, 0.0, 0.0, 0.0)
+        x4 = (meas[2], meas[6], meas[7], meas[8])
+        dx4 = (meas[5], meas[9], meas[10], meas[11])
+        roll, pitch = meas[6], meas[7]
+        droll, dpitch, dyaw = meas[9], meas[10], meas[11]
+        if ctrl == 0:  # LyapunovController
+            for i in range(4):
+                ka, kb = fp[j, F_KA + i], fp[j, F_KB + i]
+                z1 = rv[i] - x4[i]
+                if i:
+                    z1 = _wrap(z1)
+                z2 = rr[i] + ka * z1 - dx4[i]
+                vv[i] = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+            u[0] = mass / (math.cos(pitch) * math.cos(roll)) * (vv[0] + g)
+            u[1] = ((jz - jy) * dpitch * dyaw + jx * vv[1]) / sx
+            u[2] = ((jx - jz) * droll * dyaw + jy * vv[2]) / sy
+            u[3] = ((jy - jx) * dpitch * droll + jz * vv[3]) / sz
+        else:  # AdaptiveController
+            if saturated and freeze:
+                a_tlast = t
+                a_has_t = True
+            else:
+                if a_has_t and t > a_tlast:
+                    dta = t - a_tlast
+                    amin, amax = fp[j, F_AMIN], fp[j, F_AMAX]
+                    for i in range(4):
+                        a = alpha[i] + dta * alpha_dot[i]
+                        if not math.isnan(amin) and a < amin:
+                            a = amin
+                        if not math.isnan(amax) and a > amax:
+                            a = amax
+                        alpha[i] = a
+                a_tlast = t
+                a_has_t = True
+            cc = math.cos(pitch) * math.cos(roll)
+            gain = (cc / mass, sx / jx, sy / jy, sz / jz)
+            drift = (
+                -g,
+                -dpitch * dyaw * (jz - jy) / jx,
+                -droll * dyaw * (jx - jz) / jy,
+                -dpitch * droll * (jy - jx) / jz,
+            )
+            for i in range(4):
+                c1, c2 = fp[j, F_C1 + i], fp[j, F_C2 + i]
+                y1 = x4[i] - rv[i]
+                if i:
+                    y1 = _wrap(y1)
+                e_rate = dx4[i] - rr[i]
+                y2 = e_rate + c1 * y1
+                dbeta = -c1 * e_rate
+                uc = (-c2 * y2 - y1 + dbeta + 0.0 - drift[i]) / gain[i]
+                u[i] = alpha[i] * uc
+                alpha_dot[i] = -fp[j, F_GAMMA + i] * gain[i] * uc * y2
+        if pos_mode:
+            if not adaptive_inner:
+                u[0] = pthrust
+            else:
+                pass  # the adaptive law's own altitude channel gives the thrust
+        # --- allocation (the segment's allocator) ---
+        saturated = _allocate(
+            u, seg_m[j, seg], GA, seg_flags[j, seg, 0], seg_flags[j, seg, 1], seg_known[j, seg], LO, HI, cmd, w
+        )
+        # --- the trace row's metrics (true state = the measurement: no sensor model here) ---
+        for i in range(4):
+            if i == 0:
+                e[0] = ref[2] - meas[2]
+            else:
+                e[i] = DEG * _wrap(ref[2 + i] - meas[5 + i])
+            if k == 0:
+                e0[i] = e[i]
+                omax[i] = -(1.0 if e[i] >= 0 else -1.0) * e[i]
+            else:
+                ov = -(1.0 if e0[i] >= 0 else -1.0) * e[i]
+                if ov > omax[i]:
+                    omax[i] = ov
+            if math.isfinite(e[i]):
+                rms_s[i] += e[i] * e[i]
+                rms_n[i] += 1.0
+                if fault_t == fault_t and t >= fault_t - 1e-12:
+                    if math.isnan(peak[i]) or abs(e[i]) > peak[i]:
+                        peak[i] = abs(e[i])
+            if not abs(e[i]) < bands[i]:
+                last_out[i] = t
+        if pos_mode:
+            dxp, dyp, dzp = meas[0] - ref[0], meas[1] - ref[1], meas[2] - ref[2]
+            dist = math.sqrt(dxp * dxp + dyp * dyp + dzp * dzp)
+            pos_final = dist
+            if fault_t != fault_t or t >= fault_t - 1e-12:
+                if math.isnan(pos_peak) or dist > pos_peak:
+                    pos_peak = dist
+            tilt = math.acos(_clip1(math.cos(meas[6]) * math.cos(meas[7]))) * DEG
+            if math.isnan(tilt_peak) or tilt > tilt_peak:
+                tilt_peak = tilt
+        if record:
+            for i in range(12):
+                rec[j, k, i] = meas[i]
+            for i in range(6):
+                rec[j, k, 12 + i] = ref[i]
+        # --- divergence: the plant's, then the controller's ---
+        tot = 0.0
+        for i in range(12):
+            tot += s[i]
+        if not math.isfinite(tot):
+            reason = 1
+        elif abs(s[6]) > att_limit or abs(s[7]) > att_limit:
+            reason = 2
+        elif pos_mode:
+            bx_, by_, bz_ = (
+                plant_origin[0] + spx - s[0],
+                plant_origin[1] + spy - s[1],
+                plant_origin[2] + spz - s[2],
+            )
+            if not math.sqrt(bx_ * bx_ + by_ * by_ + bz_ * bz_) <= box:
+                reason = 3
+        if reason == 0 and not math.isfinite(u[0] + u[1] + u[2] + u[3]):
+            reason = 4
+        if reason:
+            break
+        if k == steps:
+            break
+        # --- advance the plant one control period under the segment's fault ---
+        dyn = seg_dyn[j, seg]
+        b = seg_b[j, seg]
+        cch = seg_c[j, seg]
+        if limited:
+            for i in range(n):
+                c = cmd[i]
+                if c < LO[i]:
+                    c = LO[i]
+                elif c > HI[i]:
+                    c = HI[i]
+                target[i] = c
+        else:
+            for i in range(n):
+                target[i] = cmd[i]
+        dt = dt_ns * 1e-9
+        h = dt / substeps
+        if not lagged:
+            _applied(target, b, cch, U, GA, fbuf, tmpn, cu)
+        for _ in range(substeps):
+            if lagged:
+                for i in range(n):
+                    x = target[i]
+                    rotor_f[i] = x if TAU[i] == 0.0 else x + (rotor_f[i] - x) * math.exp(-h / TAU[i])
+                    lagged_t[i] = rotor_f[i]
+                _applied(lagged_t, b, cch, U, GA, fbuf, tmpn, cu)
+            _rk4(s, fbuf, h, k1, k2, k3, k4, tmp, U, LT, lateral, dyn, KD, sx, sy, sz, g, rigid)
+            if ground and s[2] < 0.0:
+                s[2] = 0.0
+                s[5] = s[5] if s[5] > 0.0 else 0.0
+        for i in range(n):
+            last_thrust[i] = fbuf[i]
+    o = out[j]
+    diverged = reason != 0
+    o[O_DIVERGED] = 1.0 if diverged else 0.0
+    o[O_REASON] = reason
+    o[O_STEPS] = k
+    o[O_FINAL_T] = t
+    for i in range(4):
+        o[O_FINAL_ERR + i] = e[i]
+        o[O_RMS + i] = math.sqrt(rms_s[i] / rms_n[i]) if rms_n[i] > 0 and not diverged else np.nan
+        o[O_PEAK + i] = peak[i]
+        ov = omax[i] if omax[i] > 0.0 else 0.0
+        o[O_OVERSHOOT + i] = np.nan if diverged else ov
+        if not diverged and abs(e[i]) < bands[i]:
+            o[O_SETTLE + i] = 0.0 if last_out[i] < 0.0 else last_out[i]
+        else:
+            o[O_SETTLE + i] = np.nan
+        o[O_EST + i] = alpha[i] if ctrl == 1 else np.nan
+    o[O_POS_FINAL] = pos_final
+    o[O_POS_PEAK] = pos_peak
+    o[O_TILT] = tilt_peak
+    for i in range(12):
+        o[O_STATE + i] = s[i]
+
+
+@njit(cache=True, parallel=True)
+def run_members(
+    ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec
+):
+    for j in prange(ip.shape[0]):
+        _run_member(
+            j,
+            ip,
+            fp,
+            kd,
+            unit,
+            galloc,
+            lat,
+            lo,
+            hi,
+            tau,
+            wp,
+            seg_ns,
+            seg_b,
+            seg_c,
+            seg_dyn,
+            seg_m,
+            seg_known,
+            seg_flags,
+            out,
+            rec,
+        )
