@@ -288,8 +288,10 @@ class RecorderNode(Node):
         self.waiting.update(f"publishers on {', '.join(missing)}" if missing and not self._announced else None)
         values = {
             "messages": sum(self._count.values()),
-            "step_messages": sum(self._count.get(t, 0) for t in PER_STEP),  # still moving: steps in flight
             "newest_state_ns": self._last_sim_ns,
+            # every per-step topic is in the bag up to this step (topics arrive at their own pace:
+            # under load the controller's can be behind the plant's by seconds of sim time)
+            "recorded_through_ns": min((self._newest.get(t, -1) for t in PER_STEP), default=-1),
         }
         if self._final is not None:
             self.diag.publish("ok", f"trial {self._final.get('state')}: closing the bag", values)

@@ -246,8 +246,6 @@ def test_bag_missing_a_topic_is_named(tmp_path):
 def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
     from diagnostic_msgs.msg import DiagnosticArray
-    from nav_msgs.msg import Odometry
-    from std_msgs.msg import Int64
 
     from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
     from quadftc_ros.nodes.common import RELIABLE
@@ -256,28 +254,20 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     pf = write_params_file(params, tmp_path / "params.yaml")
-    newest, recorded = [0], [0]
-    probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
-    probe.node.create_subscription(Int64, T.RECORDER_PROGRESS, lambda m: recorded.__setitem__(0, m.data), RELIABLE)
-    taken = []  # the recorder's 1 Hz count of the per-step messages it has taken in
+    through = [-1]  # the recorder's 1 Hz status: every per-step topic is in the bag up to this step
 
     def on_diag(msg):
-        for s in msg.status:
-            if s.name == "quadftc: recorder":
-                taken.extend(int(kv.value) for kv in s.values if kv.key == "step_messages")
+        for st in msg.status:
+            if st.name == "quadftc: recorder":
+                through.extend(int(kv.value) for kv in st.values if kv.key == "recorded_through_ns")
 
     probe.node.create_subscription(DiagnosticArray, T.DIAGNOSTICS, on_diag, RELIABLE)
-    recorder, *_, plant = [launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")]
-    # Watch the trial's progress: wait until the recorder has taken in the states up to 10 s of sim
-    # time (progress comes every 100 states: 9.999 s is the report for states 0 .. 10 s - 1 ms),
-    # halt the plant, wait until the recorder has taken in what was still in flight (the
-    # controller's last answers and the plant's thrusts can queue behind the states: its count of
-    # per-step messages is the same in two statuses), then interrupt the recorder as a user's Ctrl-C would.
-    assert probe.spin_until(lambda: newest[0] >= 10 and recorded[0] >= 9_999_000_000, 90), (recorded, newest)
-    os.killpg(plant.pid, signal.SIGINT)
-    plant.wait(30)
-    taken.clear()
-    assert probe.spin_until(lambda: len(taken) >= 2 and taken[-1] == taken[-2], 30), taken
+    recorder, *_ = [launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")]
+    # Interrupt the recorder of the running trial, as a user's Ctrl-C would, once it says every
+    # per-step topic is in the bag up to 10 s of sim time. (Not the plant or the controller first:
+    # a process that exits drops the samples its writers still hold, and under load the recorder
+    # is seconds behind on the controller's topics.)
+    assert probe.spin_until(lambda: through[-1] >= 10_000_000_000, 90), through[-5:]
     os.killpg(recorder.pid, signal.SIGINT)
     recorder.wait(30)
     assert recorder.returncode == 0
@@ -287,7 +277,7 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     assert 10000 <= n < 20001  # the first half, not the whole trial
     trace, _ = read_trace(tmp_path / "bag")
     assert trace["t"][0] == 0.0
-    assert trace["t"][-1] >= 9.99
+    assert trace["t"][-1] >= 10.0
     assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
 
 
