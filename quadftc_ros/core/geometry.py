@@ -322,6 +322,12 @@ def preset(name, arm_length=None, km=None, thrust_min=None, thrust_max=None, tim
         _per_rotor("thrust_max", thrust_max, n),
         _per_rotor("time_constant", time_constant, n),
     )
+    key = (name, arm, k, tuple(lo), tuple(hi), tuple(tc))
+    try:
+        if key in _PRESETS_BUILT:  # a Geometry is immutable: one per preset and arguments (a study
+            return _PRESETS_BUILT[key]  # parses thousands of scenarios of one vehicle)
+    except TypeError:  # an unhashable argument: the rotors will refuse it below
+        key = None
     rotors = []
     for i, (angle, spin) in enumerate(zip(spec["angles"], spec["spins"])):
         a = math.radians(angle)
@@ -332,7 +338,14 @@ def preset(name, arm_length=None, km=None, thrust_min=None, thrust_max=None, tim
             raise ParameterError(f"geometry rotor {i + 1}: {exc}") from None
     g = Geometry(tuple(rotors), name)
     object.__setattr__(g, "preset_args", (arm, k))  # (arm length, |k_m/k_f|) it was built with
+    if key is not None:
+        if len(_PRESETS_BUILT) >= 256:
+            _PRESETS_BUILT.clear()
+        _PRESETS_BUILT[key] = g
     return g
+
+
+_PRESETS_BUILT = {}
 
 
 def custom(positions, directions=None, km=None, axes=None, thrust_min=None, thrust_max=None, time_constant=0.0):

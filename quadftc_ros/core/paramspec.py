@@ -137,7 +137,18 @@ def spec(default, description, units="", low=None, high=None, live=False, **shap
 
 
 def params_of(cls, prefix=""):
-    """The Param of every spec'd field of dataclass ``cls``, named ``prefix + field``."""
+    """The Param of every spec'd field of dataclass ``cls``, named ``prefix + field`` (a new list;
+    the Params, frozen, are built once per class and prefix: a study parses thousands of scenarios)."""
+    key = (cls, prefix)
+    if key not in _PARAMS:
+        _PARAMS[key] = tuple(_params_of(cls, prefix))
+    return list(_PARAMS[key])
+
+
+_PARAMS = {}
+
+
+def _params_of(cls, prefix):
     out = []
     for f in fields(cls):
         meta = f.metadata.get("param")
