@@ -89,10 +89,23 @@ def probe():
     p.close()
 
 
+def single_trial_entry(name):
+    """The single-trial engine's result of a shipped scenario (for the batch engine's agreement test)."""
+    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.scenario import load_scenario
+
+    result, _ = run_offline(load_scenario(name))
+    result.pop("wall_time")
+    return name, result
+
+
 def pytest_collection_modifyitems(session, config, items):
     """When the golden test is selected, start its 39 offline trials now in one background worker:
-    they then overlap the rest of the suite instead of adding to it."""
-    if not any(item.nodeid.startswith("test/core/test_golden.py") for item in items):
+    they then overlap the rest of the suite instead of adding to it. The batch engine's agreement
+    test adds the other shipped scenarios it runs to the same worker."""
+    golden = any(item.nodeid.startswith("test/core/test_golden.py") for item in items)
+    batch = any(item.nodeid.startswith("test/core/test_batch.py::test_batch_agrees") for item in items)
+    if not golden and not batch:
         return
     from concurrent.futures import ProcessPoolExecutor
 
@@ -103,7 +116,14 @@ def pytest_collection_modifyitems(session, config, items):
         sys.path.pop(0)
     pool = ProcessPoolExecutor(1)
     config._golden_pool = pool
-    config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}
+    if golden:
+        config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}
+    if batch:
+        from quadftc_ros.core.batch import unsupported
+        from quadftc_ros.core.scenario import list_scenarios, load_scenario
+
+        others = [n for n in list_scenarios() if n not in thesis_names() and unsupported(load_scenario(n)) is None]
+        config._single_trial_pending = {name: pool.submit(single_trial_entry, name) for name in others}
 
 
 def pytest_unconfigure(config):

@@ -20,6 +20,7 @@ and are reported as diverged; they do not stop the batch.
 """
 
 import math
+import os
 
 from .allocation import Allocator
 from .errors import ParameterError
@@ -190,9 +191,25 @@ class _Group:
             self.seg_known[j, q] = alloc.effectiveness
             self.seg_flags[j, q] = (alloc._yaw, alloc._plain)
 
-    def run(self):
+    def run(self, threads=None):
+        from concurrent.futures import ThreadPoolExecutor
+
         K = _kernel()
-        K.run_members(
+        m = len(self.scenarios)
+        threads = max(1, min(threads or os.cpu_count() or 1, m))
+        # interleaved slices would balance better, but members of a study are alike; contiguous
+        # slices keep each thread's memory apart
+        cuts = [round(i * m / threads) for i in range(threads + 1)]
+        with ThreadPoolExecutor(threads) as pool:
+            futures = [pool.submit(self._slice, K, a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
+            for f in futures:
+                f.result()
+
+    def _slice(self, K, first, last):
+        K.run_members(first, last, *self._arrays())
+
+    def _arrays(self):
+        return (
             self.ip, self.fp, self.kd, self.unit, self.galloc, self.lat, self.lo, self.hi, self.tau, self.wp,
             self.seg_ns, self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags,
             self.out, self.rec,

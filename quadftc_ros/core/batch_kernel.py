@@ -24,7 +24,7 @@ Layouts (the column indices below are the contract with core/batch.py, which fil
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 # ip columns
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
@@ -747,30 +747,34 @@ def _run_member(
         o[O_STATE + i] = s[i]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def run_members(
-    ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec
+    first,
+    last,
+    ip,
+    fp,
+    kd,
+    unit,
+    galloc,
+    lat,
+    lo,
+    hi,
+    tau,
+    wp,
+    seg_ns,
+    seg_b,
+    seg_c,
+    seg_dyn,
+    seg_m,
+    seg_known,
+    seg_flags,
+    out,
+    rec,
 ):
-    for j in prange(ip.shape[0]):
+    """Members first .. last - 1. Without the GIL: core/batch.py runs slices in threads, one per
+    core (cheaper to compile than numba's parallel loops, and as fast here)."""
+    for j in range(first, last):
         _run_member(
-            j,
-            ip,
-            fp,
-            kd,
-            unit,
-            galloc,
-            lat,
-            lo,
-            hi,
-            tau,
-            wp,
-            seg_ns,
-            seg_b,
-            seg_c,
-            seg_dyn,
-            seg_m,
-            seg_known,
-            seg_flags,
-            out,
-            rec,
-        )
+            j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known,
+            seg_flags, out, rec,
+        )  # fmt: skip

@@ -1,0 +1,201 @@
+"""The batch engine against the single-trial engine: same scenario, same numbers (to 1e-9), on
+every shipped scenario it runs, step by step on short trials with faults, and a clear refusal of
+what it does not run."""
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
+
+from quadftc_ros.core.batch import BatchUnsupported, run_batch, unsupported  # noqa: E402
+from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN = json.loads((ROOT / "test" / "golden" / "thesis_scenarios.json").read_text())
+TOL = 1e-9
+COMPARED = (
+    "final_error",
+    "rms_error",
+    "peak_error_after_fault",
+    "overshoot",
+    "settling_time",
+    "meets_5pct",
+    "position",
+    "diverged",
+    "divergence_reason",
+    "steps",
+    "final_time",
+    "final_estimates",
+)
+TRACE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
+TRACE += ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")
+
+
+def differences(a, b, path=""):
+    """Where two result values differ: floats by more than TOL (relative above 1), the rest at all."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b)) for d in differences(a.get(k), b.get(k), f"{path}.{k}")]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{path}[{i}]")]
+    if isinstance(a, float) and isinstance(b, float) and not isinstance(a, bool):
+        return [] if abs(a - b) <= TOL * max(1.0, abs(a)) else [f"{path}: {a!r} != {b!r}"]
+    return [] if a == b else [f"{path}: {a!r} != {b!r}"]
+
+
+def supported_names():
+    return [n for n in list_scenarios() if unsupported(load_scenario(n)) is None]
+
+
+def test_what_the_batch_engine_runs_and_refuses():
+    names = set(supported_names())
+    thesis = {n for n in list_scenarios() if n[:4] in ("ch3_", "ch4_", "ch5_")}
+    flight = {n for n in list_scenarios() if n.startswith("flight_")}
+    assert thesis <= names  # Ch. 3-5: all of them
+    assert not any(n.startswith("ch6_") for n in names)  # the Qball-X4 powertrain
+    refused = sorted(flight - names)
+    assert refused == [
+        "flight_hexa_ppnnpn_rotor1_failure_descend",
+        "flight_hexa_ppnnpn_rotor1_float",
+        "flight_hexa_ppnnpn_rotor1_stuck",
+        "flight_quad_x_noisy_rotor1_loss50",
+        "flight_quad_x_noisy_rotor1_loss50_active",
+        "flight_quad_x_rotor1_degradation50",
+        "flight_quad_x_rotor1_stuck",
+    ]
+
+
+@pytest.mark.parametrize(
+    "name, reason",
+    [
+        ("ch6_battery_low", "the Qball-X4 powertrain"),
+        ("flight_quad_x_noisy_rotor1_loss50", "measurement noise"),
+        ("flight_quad_x_noisy_rotor1_loss50_active", "measurement noise"),
+        ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
+        ("flight_quad_x_rotor1_stuck", "stuck and floating rotors"),
+        ("flight_hexa_ppnnpn_rotor1_float", "stuck and floating rotors"),
+        ("flight_quad_x_rotor1_degradation50", "degradation ramps"),
+    ],
+)
+def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
+    ok = load_scenario("ch4_fault_free", {"duration": 0.01})
+    with pytest.raises(BatchUnsupported) as exc:
+        run_batch([ok, load_scenario(name)])  # one unsupported member refuses the batch, before it runs
+    assert f"scenario {name!r}" in str(exc.value) and reason in str(exc.value)
+
+
+def short(name, duration, events=None, **over):
+    return load_scenario(name, {"duration": duration, "events": events, **over})
+
+
+SHORT = [
+    # (scenario, duration s, events moved into the short trial, other overrides)
+    ("ch3_gains_1_3_uncertainty50", 0.6, [{"time": 0.2, "type": "uncertainty", "mass_scale": 0.5}], {}),
+    ("ch4_rotors_14_loss80", 0.8, [{"time": 0.3, "type": "rotor_loss", "rotors": [1, 4], "effectiveness": 0.2}], {}),
+    (
+        "ch4_rotor_1_loss50",
+        0.5,
+        [{"time": 0.1, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}],
+        {"model": "full"},
+    ),
+    (
+        "ch5_adaptive_loss80_uncertainty50",
+        0.3,
+        [
+            {"time": 0.1, "type": "channel_loss", "channels": [1, 2, 3, 4], "effectiveness": 0.2},
+            {"time": 0.1, "type": "uncertainty", "mass_scale": 0.5, "inertia_scale": 0.5},
+        ],
+        {},
+    ),
+    ("frame_hexa_x_fault_free", 0.4, None, {"model": "rigid_body"}),
+    ("flight_hexa_ppnnpn_rotor1_failure", 1.5, [{"time": 0.6, "type": "rotor_failure", "rotors": [1]}], {}),
+    (
+        "flight_quad_x_rotor1_loss50",
+        1.5,
+        [{"time": 0.5, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5, "annunciated": False}],
+        {},
+    ),
+    (
+        "flight_quad_x_rotor1_intermittent_failure",
+        1.5,
+        [
+            {
+                "time": 0.4,
+                "type": "intermittent",
+                "period": 0.2,
+                "duty": 0.3,
+                "until": 1.2,
+                "fault": {"type": "rotor_failure", "rotors": [1]},
+            }
+        ],
+        {},
+    ),
+    (
+        "flight_quad_x_adaptive_channel_loss50",
+        1.0,
+        [{"time": 0.3, "type": "channel_loss", "channels": [1], "effectiveness": 0.5}],
+        {},
+    ),
+]
+
+
+@pytest.mark.slow
+def test_batch_follows_the_single_trial_trace_step_by_step():
+    """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
+    failures, silent faults, intermittent failures, uncertainty) recorded at every step."""
+    scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
+    results, records = run_batch(scenarios, record=True)
+    worst = 0.0
+    for sc, res, rec in zip(scenarios, results, records):
+        single, trace = run_offline(sc)
+        assert rec.shape == (len(trace), len(TRACE)), sc.name
+        for c, name in enumerate(TRACE):
+            for k, (a, b) in enumerate(zip(trace[name], rec[:, c])):
+                if math.isnan(a):
+                    assert math.isnan(b), (sc.name, name, k)
+                    continue
+                d = abs(a - b)
+                worst = max(worst, d / max(1.0, abs(a)))
+                assert d <= TOL * max(1.0, abs(a)), (sc.name, name, k, a, b)
+        assert differences({k: single[k] for k in COMPARED}, {k: res[k] for k in COMPARED}) == [], sc.name
+    print(f"largest relative difference over {sum(len(r) for r in records)} recorded steps: {worst:.3g}")
+
+
+@pytest.mark.slow
+def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_runs(request):
+    """All of them in one mixed batch, at full length: the thesis' against the golden file (the
+    single-trial engine's results, bit for bit, as the golden test holds), the rest against the
+    single-trial engine run beside the suite (conftest)."""
+    names = supported_names()
+    results = dict(zip(names, run_batch([load_scenario(n) for n in names])))
+    pending = getattr(request.config, "_single_trial_pending", None) or {}
+    problems = []
+    for name, res in results.items():
+        if name in GOLDEN:
+            ref = GOLDEN[name]
+            problems += differences(ref, {k: res[k] for k in ref}, name)
+        else:
+            ref = pending[name].result()[1] if name in pending else run_offline(load_scenario(name))[0]
+            problems += differences({k: ref[k] for k in COMPARED}, {k: res[k] for k in COMPARED}, name)
+    assert problems == []
+    diverged = [n for n, r in results.items() if r["diverged"]]
+    assert "ch4_rotor_1_loss80" in diverged and "flight_quad_x_rotor1_loss50" not in diverged
+
+
+def test_a_diverging_member_stops_alone():
+    """ch4_rotor_1_loss80 leaves 90 deg of attitude on the step the golden file has (11.068 s);
+    its neighbours run to the end."""
+    scenarios = [
+        load_scenario(n, {"duration": 12.0}) for n in ("ch4_fault_free", "ch4_rotor_1_loss80", "ch4_rotor_1_loss50")
+    ]
+    a, b, c = run_batch(scenarios)
+    assert (
+        b["diverged"]
+        and b["divergence_reason"] == "attitude beyond 90 deg"
+        and b["steps"] == GOLDEN["ch4_rotor_1_loss80"]["steps"]
+    )
+    assert not a["diverged"] and not c["diverged"] and a["steps"] == c["steps"] == 12000
+    assert b["rms_error"]["z"] is None and b["final_error"]["z"] is not None
