@@ -23,6 +23,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
         ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
         ("share/" + PACKAGE + "/config/scenarios", glob("config/scenarios/*.yaml")),
+        ("share/" + PACKAGE + "/config/studies", glob("config/studies/*.yaml")),
         ("share/" + PACKAGE + "/launch", glob("launch/*.py")),
     ],
     python_requires=">=3.10",

@@ -3,7 +3,8 @@
 quadftc scenarios                     list the named scenarios
 quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
 quadftc reproduce [--out docs/reproduction.md]
-quadftc benchmark [--what core|ros|all]
+quadftc study SPEC.yaml [--out DIR] [--resume] [--scheduler tcp://HOST:PORT]
+quadftc benchmark [--what core|ros|batch|all]
 quadftc bag reindex PATH              rebuild a killed recorder's bag (metadata.yaml from the MCAP)
 """
 
@@ -257,6 +258,21 @@ def cmd_compare(args):
     return 0
 
 
+def cmd_study(args):
+    from .analysis.study import run_study, summary_text
+
+    try:
+        summary = run_study(
+            args.spec, out=args.out, resume=args.resume, scheduler=args.scheduler, figures=not args.no_figures
+        )
+    except KeyboardInterrupt:
+        again = f"quadftc study {args.spec}" + (f" --out {args.out}" if args.out else "") + " --resume"
+        print(f"quadftc: interrupted; the finished chunks are kept: {again} continues", file=sys.stderr)
+        return 130
+    print(summary_text(summary))
+    return 0
+
+
 def cmd_benchmark(args):
     from .analysis.benchmark import main as bench
 
@@ -328,6 +344,13 @@ def build_parser():
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
     cp.add_argument("--jobs", type=int, default=2, help="parallel processes")
     cp.set_defaults(func=cmd_compare)
+    st = sub.add_parser("study", help="a seeded Monte Carlo study from a spec file, on the batch engine")
+    st.add_argument("spec", help="the study spec (YAML; see config/studies/)")
+    st.add_argument("--out", help="the study folder (default studies/NAME)")
+    st.add_argument("--resume", action="store_true", help="continue a study folder: only missing chunks run")
+    st.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:PORT (default: this machine's cores)")
+    st.add_argument("--no-figures", action="store_true")
+    st.set_defaults(func=cmd_study)
     b = sub.add_parser("benchmark", help="print speed figures")
     b.add_argument("--what", choices=("core", "ros", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)

@@ -1,0 +1,207 @@
+"""Monte Carlo studies: seeded draws, the study folder (Parquet, CSV, figures, summary), bit-for-bit
+repeats, resuming after Ctrl-C, a real Dask cluster, and specs refused with file, key and reason."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip("numba", reason="studies run on the batch engine: the package's 'batch' extra")
+pytest.importorskip("pyarrow")
+
+from quadftc_ros.analysis.study import Spec, boundary, load_spec, parse_key, run_study  # noqa: E402
+from quadftc_ros.cli import main  # noqa: E402
+from quadftc_ros.core.engine import run_offline  # noqa: E402
+
+SPEC = {
+    "name": "tiny",
+    "base": "flight_quad_x_rotor1_loss50",
+    "set": {
+        "duration": 1.5,
+        "events": [
+            {"time": 0.0, "type": "uncertainty", "mass_scale": 1.0},
+            {"time": 0.5, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5},
+        ],
+    },
+    "members": 24,
+    "seed": 7,
+    "vary": {
+        "events[1].rotors": {"choice": [[1], [2], [3], [4]]},
+        "events[1].effectiveness": {"uniform": [0.0, 1.0]},
+        "events[0].mass_scale": {"grid": [0.9, 1.1]},
+    },
+    "survival": {"max_final_position_error_m": 0.3},
+    "chunk_size": 8,
+}
+
+
+def write_spec(tmp_path, spec=None, name="spec.yaml", **changes):
+    data = json.loads(json.dumps(spec or SPEC))
+    data.update(changes)
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data, sort_keys=False))
+    return p
+
+
+def test_keys_draws_and_grids():
+    assert parse_key("events[1].rotors") == ["events", 1, "rotors"]
+    assert parse_key("controller.ka[2]") == ["controller", "ka", 2]
+    assert parse_key("a..b") is None and parse_key("[0]") is None and parse_key("a[x]") is None
+    spec = Spec(json.loads(json.dumps(SPEC)), "<test>")
+    draws = [spec.values(i) for i in range(spec.members)]
+    assert draws == [spec.values(i) for i in range(spec.members)]  # member i: its own seeded stream
+    assert all(v[0] in ([1], [2], [3], [4]) and 0.0 <= v[1] < 1.0 for v in draws)
+    assert [v[2] for v in draws[:4]] == [0.9, 1.1, 0.9, 1.1]  # the grid cycles, one value per member
+    other = Spec({**json.loads(json.dumps(SPEC)), "seed": 8}, "<test>")
+    assert [other.values(i) for i in range(4)] != draws[:4]
+    sc = spec.scenario(3)
+    assert sc.name == "tiny_0000003" and sc.duration == 1.5
+    f = sc.schedule.timeline[-1][1]
+    assert f.mass_scale == draws[3][2]
+    assert f.rotor_effectiveness[draws[3][0][0] - 1] == draws[3][1]
+
+
+def test_boundary_interpolates_the_50pct_crossing():
+    assert boundary([(0.1, 0.0, 5), (0.3, 0.25, 5), (0.5, 0.75, 5), (0.7, 1.0, 5)]) == pytest.approx(0.4)
+    assert boundary([(0.1, 1.0, 5), (0.3, 1.0, 5)]) is None
+
+
+@pytest.mark.parametrize(
+    "changes, key, reason",
+    [
+        ({"members": 0}, "members", "expected an integer in 1..10000000"),
+        ({"colour": 1}, "colour", "unknown key"),
+        ({"vary": {"events[1].effectivenes": {"uniform": [0, 1]}}}, "vary.events[1].effectivenes", "no such key"),
+        ({"vary": {"controller.kz": {"uniform": [0, 1]}}}, "vary.controller.kz", "no such key"),
+        ({"vary": {"events[1].effectiveness": {"beta": [1, 2]}}}, "vary.events[1].effectiveness", "expected one of"),
+        ({"vary": {"events[1].effectiveness": {"uniform": [0.5, 0.5]}}}, "uniform", "empty range"),
+        ({"vary": {"events[1].time": {"normal": [1.0, 0.0]}}}, "normal", "std must be positive"),
+        ({"vary": {"events[1].rotors": {"choice": []}}}, "choice", "non-empty list"),
+        ({"vary": {"events[0].mass_scale": {"grid": {"from": 1, "to": 2, "count": 0}}}}, "grid.count", ">= 1"),
+        ({"vary": {"events[1].effectiveness": {"uniform": [0.5, 2.0]}}}, "vary.events[1].effectiveness", "must be in (0, 1]"),
+        ({"vary": {}}, "vary", "expected a mapping"),
+        ({"survival": {"max_fun": 1}}, "survival.max_fun", "unknown bound"),
+        ({"base": "ch6_battery_low"}, "base", "Qball-X4"),
+        ({"base": "no_such_scenario"}, "base", "unknown scenario"),
+    ],
+)
+def test_bad_specs_exit_2_naming_the_file_the_key_and_the_reason(tmp_path, capsys, changes, key, reason):
+    p = write_spec(tmp_path, **changes)
+    assert main(["study", str(p), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and key in err and reason in err, err
+    assert not (tmp_path / "out" / "members.parquet").exists()
+
+
+def test_an_unreachable_scheduler_exits_2(tmp_path, capsys):
+    p = write_spec(tmp_path)
+    assert main(["study", str(p), "--out", str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+    err = capsys.readouterr().err
+    assert "tcp://127.0.0.1:9" in err and "cannot reach the Dask scheduler" in err
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    d = tmp_path_factory.mktemp("study")
+    spec = write_spec(d)
+    summary = run_study(spec, out=d / "a", stream=open(os.devnull, "w"))
+    return spec, d / "a", summary
+
+
+@pytest.mark.slow
+def test_a_study_folder_has_one_row_per_member_and_matches_the_single_trial_engine(tiny_study):
+    import pyarrow.parquet as pq
+
+    spec_path, folder, summary = tiny_study
+    for f in ("spec.yaml", "study.json", "members.parquet", "members.csv", "summary.json"):
+        assert (folder / f).is_file(), f
+    assert sorted(p.name for p in (folder / "figures").iterdir()) == [
+        "errors.png",
+        "survival.png",
+        "survival_heatmap.png",
+    ]
+    rows = pq.read_table(folder / "members.parquet").to_pylist()
+    assert [r["member"] for r in rows] == list(range(24))
+    assert json.loads((folder / "study.json").read_text())["state"] == "finished"
+    assert summary["members"] == 24 and summary["survived"] == sum(r["survived"] for r in rows)
+    spec = load_spec(spec_path)
+    for i in (0, 5, 23):  # a member is the single-trial engine's trial of its scenario
+        res, _ = run_offline(spec.scenario(i))
+        r = rows[i]
+        assert r["events[1].effectiveness"] == spec.values(i)[1]
+        assert abs(r["final_position_error_m"] - res["position"]["final_error_m"]) <= 1e-9
+        assert abs(r["peak_tilt_deg"] - res["position"]["peak_tilt_deg"]) <= 1e-9
+        assert r["survived"] == (not res["diverged"] and res["position"]["final_error_m"] <= 0.3)
+    csv_lines = (folder / "members.csv").read_text().splitlines()
+    assert len(csv_lines) == 25 and csv_lines[0].startswith("member,events[1].rotors,")
+
+
+@pytest.mark.slow
+def test_the_same_study_twice_gives_identical_parquet_and_a_folder_is_not_overwritten(tiny_study, tmp_path, capsys):
+    spec_path, folder, _ = tiny_study
+    run_study(spec_path, out=tmp_path / "b", stream=open(os.devnull, "w"))
+    assert (tmp_path / "b" / "members.parquet").read_bytes() == (folder / "members.parquet").read_bytes()
+    assert (tmp_path / "b" / "members.csv").read_bytes() == (folder / "members.csv").read_bytes()
+    assert main(["study", str(spec_path), "--out", str(tmp_path / "b")]) == 2
+    assert "--resume continues it" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_ctrl_c_leaves_a_folder_that_resume_completes_bit_for_bit(tiny_study, tmp_path):
+    """A real SIGINT to `quadftc study` once its first chunk is written; --resume runs only what is
+    missing and gives the uninterrupted study's Parquet file."""
+    spec_path, folder, _ = tiny_study
+    slow = write_spec(tmp_path, name="slow.yaml", members=240, chunk_size=8)
+    full = tmp_path / "full"
+    run_study(slow, out=full, stream=open(os.devnull, "w"), figures=False)
+    out = tmp_path / "cut"
+    cmd = [sys.executable, "-m", "quadftc_ros.cli", "study", str(slow), "--out", str(out), "--no-figures"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while not list((out / "chunks").glob("*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert b"--resume continues" in err
+    done = sorted((out / "chunks").glob("*.parquet"))
+    assert 1 <= len(done) < 30 and not (out / "members.parquet").exists()
+    assert json.loads((out / "study.json").read_text())["state"] == "interrupted"
+    summary = run_study(slow, out=out, resume=True, stream=open(os.devnull, "w"), figures=False)
+    assert summary["members_run_now"] == 240 - 8 * len(done)
+    assert (out / "members.parquet").read_bytes() == (full / "members.parquet").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_real_dask_cluster_gives_the_single_process_result(tiny_study, tmp_path):
+    """distributed.LocalCluster with 2 worker processes: chunks go to the workers and come back as
+    they finish; the files are those of the single-process study."""
+    distributed = pytest.importorskip("distributed")
+    spec_path, folder, _ = tiny_study
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=50
+    ) as cluster:
+        summary = run_study(spec_path, out=tmp_path / "dask", scheduler=cluster.scheduler_address,
+                            stream=open(os.devnull, "w"))  # fmt: skip
+    assert summary["members"] == 24
+    assert (tmp_path / "dask" / "members.parquet").read_bytes() == (folder / "members.parquet").read_bytes()
+
+
+def test_the_shipped_study_spec_is_valid():
+    root = Path(__file__).resolve().parents[2]
+    spec = load_spec(root / "config" / "studies" / "quad_x_single_rotor_loss.yaml")
+    assert spec.members == 10000 and spec.base_name == "flight_quad_x_rotor1_loss50"
+    assert [k for k, _, _ in spec.vary] == [
+        "events[1].rotors",
+        "events[1].effectiveness",
+        "events[1].time",
+        "events[0].mass_scale",
+    ]
+    assert not math.isnan(spec.values(9999)[1])
