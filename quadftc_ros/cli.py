@@ -352,7 +352,7 @@ def build_parser():
     st.add_argument("--no-figures", action="store_true")
     st.set_defaults(func=cmd_study)
     b = sub.add_parser("benchmark", help="print speed figures")
-    b.add_argument("--what", choices=("core", "ros", "all"), default="all")
+    b.add_argument("--what", choices=("core", "ros", "batch", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)
     b.set_defaults(func=cmd_benchmark)
     return p

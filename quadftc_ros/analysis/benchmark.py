@@ -4,6 +4,10 @@ quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-
 quadftc benchmark --what ros    30 s lockstep trial at 1 kHz, separate processes and composed,
                                 each with the bag on and off, beside a bare three-hop message
                                 loop measured in the same run
+quadftc benchmark --what batch  the batch engine: start-up (compiled code cached, and compiling
+                                from scratch), throughput at N = 10,000 for the fixed-gain thesis
+                                vehicle with rotor limits, the adaptive law and the position
+                                loop, memory per member, the Ch. 3-5 catalogue
 """
 
 import os
@@ -134,10 +138,83 @@ def bench_ros():
             )
 
 
+def _startup(cache_dir=None):
+    """Wall time of a fresh process that imports the batch engine and runs a one-step member."""
+    code = (
+        "import time; t0 = time.perf_counter()\n"
+        "from quadftc_ros.core.batch import run_batch\n"
+        "from quadftc_ros.core.scenario import load_scenario\n"
+        "run_batch([load_scenario('ch4_fault_free', {'duration': 0.001})])\n"
+        "print(time.perf_counter() - t0)"
+    )
+    env = dict(os.environ)
+    if cache_dir:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1]), time.perf_counter() - t0
+
+
+def batch_cases():
+    """(label, scenario) of the throughput figures: 2 s trials at 1 kHz."""
+    thesis = load_scenario("ch4_rotor_1_loss50", {"duration": 2.0})
+    share = thesis.vehicle.mass * thesis.vehicle.gravity / thesis.vehicle.geometry.count
+    limited = load_scenario(
+        "ch4_rotor_1_loss50", {"duration": 2.0, "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}}
+    )
+    return [
+        ("fixed-gain thesis vehicle, rotor limits 0 .. 2.5 x hover share (ch4_rotor_1_loss50)", limited),
+        ("adaptive law, quad_x flight vehicle (flight_quad_x_adaptive_channel_loss50)",
+         load_scenario("flight_quad_x_adaptive_channel_loss50", {"duration": 2.0})),
+        ("position loop, quad_x flight vehicle, lag, 2 physics substeps (flight_quad_x_rotor1_loss50)",
+         load_scenario("flight_quad_x_rotor1_loss50", {"duration": 2.0})),
+    ]  # fmt: skip
+
+
+def bench_batch(members=10_000, compile_from_scratch=True):
+    import tempfile
+
+    from ..core.batch import _Group, run_batch
+
+    warm, whole = _startup()
+    print(
+        f"batch engine start-up, compiled code cached: {warm:.2f} s (import + load + one member), "
+        f"{whole:.2f} s as a whole process"
+    )
+    if compile_from_scratch:
+        with tempfile.TemporaryDirectory() as d:
+            cold, _ = _startup(d)
+        print(
+            f"batch engine start-up compiling from scratch (an empty cache): {cold:.1f} s, once per machine and version"
+        )
+    for label, sc in batch_cases():
+        t0 = time.perf_counter()
+        grp = _Group([sc] * members, False)
+        plan = time.perf_counter() - t0
+        per_member = sum(a.nbytes for a in grp._arrays()) / members
+        t0 = time.perf_counter()
+        grp.run()
+        dt = time.perf_counter() - t0
+        print(
+            f"{label}: N = {members:,}, {sc.duration:g} s at {sc.control_rate:g} Hz: {members * sc.duration / dt:,.0f} "
+            f"vehicle-sim-seconds per wall-second ({1e9 * dt / (members * sc.steps):.0f} ns per vehicle-step on "
+            f"{os.cpu_count()} threads); plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member"
+        )
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
+    t0 = time.perf_counter()
+    scenarios = [load_scenario(n) for n in names]
+    results = run_batch(scenarios)
+    total = time.perf_counter() - t0
+    steps = sum(r["steps"] for r in results)
+    print(f"Ch. 3-5 catalogue on the batch engine: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall")
+
+
 def main(what="all", jobs=1):
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if what in ("core", "all"):
         bench_core(jobs)
+    if what in ("batch", "all"):
+        bench_batch()
     if what in ("ros", "all"):
         bench_ros()
     return 0

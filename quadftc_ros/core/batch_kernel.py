@@ -161,42 +161,19 @@ def _measure(s, body_kind, odometry, m, rot):
 
 @njit(cache=True)
 def _sparse_row(mat, k, f):
-    # a row of a geometry matrix times f over its non-zero terms in column order (Geometry._compile)
+    """Row k of a geometry matrix times f. Geometry._compile sums the non-zero terms in column
+    order; the dense sum in the same order gives the same bits for finite values (a zero term adds
+    +-0, a +-1 coefficient multiplies exactly) without a branch per term."""
     acc = 0.0
-    first = True
     for i in range(mat.shape[1]):
-        c = mat[k, i]
-        if c == 0.0:
-            continue
-        v = c * f[i] if (c != 1.0 and c != -1.0) else (f[i] if c == 1.0 else -f[i])
-        if first:
-            acc = v
-            first = False
-        elif c == -1.0:
-            acc = acc - f[i]
-        else:
-            acc = acc + v
+        acc += mat[k, i] * f[i]
     return acc
 
 
 @njit(cache=True)
 def _sparse_col(mat, k, u):
-    # Geometry._allocate: row k of the n x 4 allocation over its non-zero terms
-    acc = 0.0
-    first = True
-    for i in range(4):
-        c = mat[k, i]
-        if c == 0.0:
-            continue
-        v = c * u[i] if (c != 1.0 and c != -1.0) else (u[i] if c == 1.0 else -u[i])
-        if first:
-            acc = v
-            first = False
-        elif c == -1.0:
-            acc = acc - u[i]
-        else:
-            acc = acc + v
-    return acc
+    # Geometry._allocate: row k of the n x 4 allocation times u (as _sparse_row)
+    return 0.0 + mat[k, 0] * u[0] + mat[k, 1] * u[1] + mat[k, 2] * u[2] + mat[k, 3] * u[3]
 
 
 @njit(cache=True)
