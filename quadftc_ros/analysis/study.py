@@ -627,7 +627,7 @@ def study_figures(spec, cols, folder):
         ax.set_xlabel(over[0])
         ax.set_ylabel("survived, %")
         ax.set_ylim(-2, 102)
-        ax.set_title(f"{spec.name}: survival ({len(cols['member'])} members)")
+        ax.set_title(f"{spec.name}: survival ({len(cols['member'])} members)", fontsize=10)
         ax.legend(fontsize=8)
         fig.tight_layout()
         p = folder / "survival.png"
@@ -669,7 +669,7 @@ def study_figures(spec, cols, folder):
         fig.colorbar(im, ax=ax, label="survived, %")
         ax.set_xlabel(kx)
         ax.set_ylabel(ky)
-        ax.set_title(f"{spec.name}: survival over {kx} x {ky}")
+        ax.set_title(f"{spec.name}: survival over {kx} x {ky}", fontsize=9)
         fig.tight_layout()
         p = folder / "survival_heatmap.png"
         fig.savefig(p, dpi=110)

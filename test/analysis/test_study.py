@@ -85,7 +85,11 @@ def test_boundary_interpolates_the_50pct_crossing():
         ({"vary": {"events[1].time": {"normal": [1.0, 0.0]}}}, "normal", "std must be positive"),
         ({"vary": {"events[1].rotors": {"choice": []}}}, "choice", "non-empty list"),
         ({"vary": {"events[0].mass_scale": {"grid": {"from": 1, "to": 2, "count": 0}}}}, "grid.count", ">= 1"),
-        ({"vary": {"events[1].effectiveness": {"uniform": [0.5, 2.0]}}}, "vary.events[1].effectiveness", "must be in (0, 1]"),
+        (
+            {"vary": {"events[1].effectiveness": {"uniform": [0.5, 2.0]}}},
+            "vary.events[1].effectiveness",
+            "must be in (0, 1]",
+        ),
         ({"vary": {}}, "vary", "expected a mapping"),
         ({"survival": {"max_fun": 1}}, "survival.max_fun", "unknown bound"),
         ({"base": "ch6_battery_low"}, "base", "Qball-X4"),

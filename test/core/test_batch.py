@@ -199,3 +199,28 @@ def test_a_diverging_member_stops_alone():
     )
     assert not a["diverged"] and not c["diverged"] and a["steps"] == c["steps"] == 12000
     assert b["rms_error"]["z"] is None and b["final_error"]["z"] is not None
+
+
+@pytest.mark.parametrize("mass_scale", [0.85, 1.0, 1.15])
+def test_a_single_rotor_loss_on_quad_x_is_survivable_exactly_above_the_attainable_limit(mass_scale):
+    """quad_x: a zero-roll/pitch moment needs the diagonal pairs equal and zero yaw needs the two
+    spin pairs equal, so every rotor must give W m_s / 4; rotor 1 at effectiveness b needs W m_s /
+    (4 b) within its limit of 2.5 x W / 4: b >= 0.4 m_s. Below, the vehicle cannot hover and falls;
+    above, position hold recovers."""
+    limit = 0.4 * mass_scale
+    scenarios = [
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {
+                "duration": 8.0,
+                "events": [
+                    {"time": 0.0, "type": "uncertainty", "mass_scale": mass_scale},
+                    {"time": 2.0, "type": "rotor_loss", "rotors": [1], "effectiveness": b},
+                ],
+            },
+        )
+        for b in (limit - 0.03, limit + 0.05)
+    ]
+    below, above = run_batch(scenarios)
+    assert below["position"]["final_error_m"] > 2.0  # falling: it cannot hold its altitude
+    assert above["position"]["final_error_m"] < 1.0 and above["position"]["peak_tilt_deg"] < 15.0
