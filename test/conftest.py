@@ -116,14 +116,14 @@ def pytest_collection_modifyitems(session, config, items):
         sys.path.pop(0)
     pool = ProcessPoolExecutor(1)
     config._golden_pool = pool
-    if golden:
-        config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}
-    if batch:
+    if batch:  # first: test/core/test_batch.py runs before test_golden.py
         from quadftc_ros.core.batch import unsupported
         from quadftc_ros.core.scenario import list_scenarios, load_scenario
 
         others = [n for n in list_scenarios() if n not in thesis_names() and unsupported(load_scenario(n)) is None]
         config._single_trial_pending = {name: pool.submit(single_trial_entry, name) for name in others}
+    if golden:
+        config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}
 
 
 def pytest_unconfigure(config):

@@ -369,28 +369,7 @@ def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
 
 
 @njit(cache=True)
-def _run_member(
-    j,
-    ip,
-    fp,
-    kd,
-    unit,
-    galloc,
-    lat,
-    lo,
-    hi,
-    tau,
-    wp,
-    seg_ns,
-    seg_b,
-    seg_c,
-    seg_dyn,
-    seg_m,
-    seg_known,
-    seg_flags,
-    out,
-    rec,
-):
+def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec):  # noqa: E501  # fmt: skip
     n = unit.shape[2]
     model, ctrl, pos_mode, odometry = ip[j, I_MODEL], ip[j, I_CTRL], ip[j, I_POS], ip[j, I_MEAS]
     steps, substeps, ground, limited, lagged = (
@@ -725,29 +704,7 @@ def _run_member(
 
 
 @njit(cache=True, nogil=True)
-def run_members(
-    first,
-    last,
-    ip,
-    fp,
-    kd,
-    unit,
-    galloc,
-    lat,
-    lo,
-    hi,
-    tau,
-    wp,
-    seg_ns,
-    seg_b,
-    seg_c,
-    seg_dyn,
-    seg_m,
-    seg_known,
-    seg_flags,
-    out,
-    rec,
-):
+def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec):  # noqa: E501  # fmt: skip
     """Members first .. last - 1. Without the GIL: core/batch.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
