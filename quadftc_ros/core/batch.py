@@ -7,12 +7,12 @@ and the final state. Same equations, same step order, same zero-order hold and R
 hold the two engines to 1e-9 on every scenario the batch engine takes.
 
 What it takes: the thesis' controllers (Lyapunov, adaptive) and the position loop around either,
-every model and geometry, rotor limits and lag, rotor losses and failures, channel losses and
-mass/inertia uncertainty at any time (intermittent losses and failures included: they are
-switches), annunciated or silent. What it refuses, naming the scenario and the reason
+every model and geometry, rotor limits and lag, rotor losses and failures, stuck and floating
+rotors, channel losses and mass/inertia uncertainty at any time (intermittent faults included:
+they are switches), annunciated or silent. What it refuses, naming the scenario and the reason
 (``BatchUnsupported``), rather than run something else: the Qball-X4 powertrain, measurement
-noise and sensor faults, stuck and floating rotors, degradation ramps, the fault detector and the
-controller failsafe. Those run in the single-trial engine.
+noise and sensor faults, degradation ramps, the fault detector and the controller failsafe. Those
+run in the single-trial engine.
 
 The compiled loop (core/batch_kernel.py) needs numba (the ``batch`` extra); the single-trial engine
 never imports it. Members whose trial diverges stop at that step, as in the single-trial engine,
@@ -49,8 +49,6 @@ def unsupported(scenario):
     if scenario.settings.measurement not in ("exact", "odometry"):
         return f"measurement {scenario.settings.measurement!r} is not vectorised"
     for _, f in scenario.schedule.timeline:
-        if f.modes and any(m[0] != 0 for m in f.modes):
-            return "stuck and floating rotors are not vectorised"
         if f.ramps and any(r is not None for r in f.ramps):
             return "degradation ramps are not vectorised"
         if f.sensors:
@@ -107,6 +105,7 @@ class _Group:
         self.seg_m = np.zeros((m, S, n, 4))
         self.seg_known = np.ones((m, S, n))
         self.seg_flags = np.zeros((m, S, 2), np.int64)
+        self.seg_mode = np.zeros((m, S, n, 4))
         self.out = np.full((m, K.NO), np.nan)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
         for j, sc in enumerate(scenarios):
@@ -190,6 +189,8 @@ class _Group:
             self.seg_m[j, q] = alloc._m
             self.seg_known[j, q] = alloc.effectiveness
             self.seg_flags[j, q] = (alloc._yaw, alloc._plain)
+            if f.modes:
+                self.seg_mode[j, q] = [[float(x) for x in mode] for mode in f.modes]
 
     def run(self, threads=None):
         from concurrent.futures import ThreadPoolExecutor
@@ -212,7 +213,7 @@ class _Group:
         return (
             self.ip, self.fp, self.kd, self.unit, self.galloc, self.lat, self.lo, self.hi, self.tau, self.wp,
             self.seg_ns, self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags,
-            self.out, self.rec,
+            self.seg_mode, self.out, self.rec,
         )  # fmt: skip
 
 

@@ -15,7 +15,9 @@ Layouts (the column indices below are the contract with core/batch.py, which fil
     segments     the fault timeline: seg_ns [m, S] start (ns), seg_b [m, S, n] rotor effectiveness,
                  seg_c [m, S, 4] channel effectiveness, seg_dyn [m, S, 7] (mass, Jx, Jy, Jz and the
                  gyroscopic cx, cy, cz of the plant's Dynamics), seg_m [m, S, n, 4] the allocator's
-                 matrix, seg_known [m, S, n] its effectiveness, seg_flags [m, S, 2] (yaw kept, plain)
+                 matrix, seg_known [m, S, n] its effectiveness, seg_flags [m, S, 2] (yaw kept, plain),
+                 seg_mode [m, S, n, 4] each rotor's mode (FaultState.modes: normal 0, stuck 1,
+                 float 2, and its three numbers)
     out  float64 [member, O_*]      results (see O_* below)
     rec  float64 [member, steps + 1, 18] per-step state (12) and tracked reference (6) when
                  I_RECORD, else a [member, 1, 18] placeholder
@@ -51,6 +53,7 @@ TWO_PI = 2.0 * math.pi
 DEG = 180.0 / math.pi
 EPS = 1e-12
 INF = math.inf
+HELD = -1.0  # faults.HELD: a stuck rotor keeps the thrust it delivered when it stuck
 
 
 @njit(cache=True, inline="always")
@@ -345,6 +348,64 @@ def _allocate(u, mat, galloc, yaw_kept, plain, known, lo, hi, out, w):
 
 
 @njit(cache=True)
+def _unit_random(seed, rotor, step):
+    """faults.unit_random: splitmix64 of (seed, rotor, step) in wrapping uint64 arithmetic (the
+    Python version masks its big integers to 64 bits: the same bits)."""
+    c1, c2, c3 = np.uint64(0x9E3779B97F4A7C15), np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+    z = np.uint64(seed) * c1 + np.uint64(rotor) * c2 + np.uint64(step) * c3
+    for _ in range(2):
+        z = (z ^ (z >> np.uint64(30))) * c2
+        z = (z ^ (z >> np.uint64(27))) * c3
+        z = z ^ (z >> np.uint64(31))
+    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _modes_applied(new, old, first, ov, last_thrust):
+    """Plant.set_fault's overrides when the rotor modes change from ``old`` to ``new`` ([n, 4]):
+    ov[i] = (mode, p1, p2, p3); a rotor stuck at HELD latches the thrust it delivered last, unless
+    it was stuck the same way before (it keeps what it latched)."""
+    n = new.shape[0]
+    same = not first
+    if same:
+        for i in range(n):
+            for c in range(4):
+                if new[i, c] != old[i, c]:
+                    same = False
+    if same:
+        return
+    for i in range(n):
+        mode = new[i, 0]
+        if mode == 1.0:
+            if new[i, 1] != HELD:
+                ov[i, 0], ov[i, 1] = 1.0, new[i, 1]
+            elif (
+                not first
+                and old[i, 0] == new[i, 0]
+                and old[i, 1] == new[i, 1]
+                and old[i, 2] == new[i, 2]
+                and old[i, 3] == new[i, 3]
+            ):
+                pass  # still stuck: keeps the thrust it latched
+            else:
+                ov[i, 0], ov[i, 1] = 1.0, last_thrust[i]
+        elif mode == 2.0:
+            ov[i, 0], ov[i, 1], ov[i, 2], ov[i, 3] = 2.0, new[i, 1], new[i, 2], new[i, 3]
+        else:
+            ov[i, 0] = 0.0
+
+
+@njit(cache=True)
+def _override(f, ov, step):
+    """Plant._override: stuck and floating rotors deliver their own thrust."""
+    for i in range(f.shape[0]):
+        if ov[i, 0] == 1.0:
+            f[i] = ov[i, 1]
+        elif ov[i, 0] == 2.0:
+            f[i] = ov[i, 1] + (ov[i, 2] - ov[i, 1]) * _unit_random(ov[i, 3], i, step)
+
+
+@njit(cache=True)
 def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
     """FaultState.applied_thrust: the rotor forces the plant produces for commanded forces."""
     n = cmd.shape[0]
@@ -369,7 +430,7 @@ def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
 
 
 @njit(cache=True)
-def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec):  # noqa: E501  # fmt: skip
+def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, out, rec):  # noqa: E501  # fmt: skip
     n = unit.shape[2]
     model, ctrl, pos_mode, odometry = ip[j, I_MODEL], ip[j, I_CTRL], ip[j, I_POS], ip[j, I_MEAS]
     steps, substeps, ground, limited, lagged = (
@@ -448,6 +509,15 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
     tilt_peak = np.nan
     vv = np.empty(4)
     cu = np.empty(4)
+    ovr = np.zeros((n, 4))  # the plant's stuck / floating rotor overrides
+    has_modes = False
+    for q in range(nseg):
+        for i in range(n):
+            if seg_mode[j, q, i, 0] != 0.0:
+                has_modes = True
+    applied_seg = 0
+    if has_modes:  # the plant applies the first entry when it is built (nothing delivered yet)
+        _modes_applied(seg_mode[j, 0], seg_mode[j, 0], True, ovr, last_thrust)
     spx = spy = spz = spyaw = 0.0
     tx = ty = tz = pthrust = 0.0
     seg = 0
@@ -648,6 +718,9 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         if k == steps:
             break
         # --- advance the plant one control period under the segment's fault ---
+        if has_modes and seg != applied_seg:
+            _modes_applied(seg_mode[j, seg], seg_mode[j, applied_seg], False, ovr, last_thrust)
+        applied_seg = seg
         dyn = seg_dyn[j, seg]
         b = seg_b[j, seg]
         cch = seg_c[j, seg]
@@ -666,6 +739,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         h = dt / substeps
         if not lagged:
             _applied(target, b, cch, U, GA, fbuf, tmpn, cu)
+            if has_modes:
+                _override(fbuf, ovr, k)
         for _ in range(substeps):
             if lagged:
                 for i in range(n):
@@ -673,6 +748,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                     rotor_f[i] = x if TAU[i] == 0.0 else x + (rotor_f[i] - x) * math.exp(-h / TAU[i])
                     lagged_t[i] = rotor_f[i]
                 _applied(lagged_t, b, cch, U, GA, fbuf, tmpn, cu)
+                if has_modes:
+                    _override(fbuf, ovr, k)
             _rk4(s, fbuf, h, k1, k2, k3, k4, tmp, U, LT, lateral, dyn, KD, sx, sy, sz, g, rigid)
             if ground and s[2] < 0.0:
                 s[2] = 0.0
@@ -704,11 +781,11 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
 
 
 @njit(cache=True, nogil=True)
-def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out, rec):  # noqa: E501  # fmt: skip
+def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, out, rec):  # noqa: E501  # fmt: skip
     """Members first .. last - 1. Without the GIL: core/batch.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
         _run_member(
             j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known,
-            seg_flags, out, rec,
+            seg_flags, seg_mode, out, rec,
         )  # fmt: skip

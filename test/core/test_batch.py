@@ -59,12 +59,9 @@ def test_what_the_batch_engine_runs_and_refuses():
     refused = sorted(flight - names)
     assert refused == [
         "flight_hexa_ppnnpn_rotor1_failure_descend",
-        "flight_hexa_ppnnpn_rotor1_float",
-        "flight_hexa_ppnnpn_rotor1_stuck",
         "flight_quad_x_noisy_rotor1_loss50",
         "flight_quad_x_noisy_rotor1_loss50_active",
         "flight_quad_x_rotor1_degradation50",
-        "flight_quad_x_rotor1_stuck",
     ]
 
 
@@ -75,8 +72,6 @@ def test_what_the_batch_engine_runs_and_refuses():
         ("flight_quad_x_noisy_rotor1_loss50", "measurement noise"),
         ("flight_quad_x_noisy_rotor1_loss50_active", "measurement noise"),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
-        ("flight_quad_x_rotor1_stuck", "stuck and floating rotors"),
-        ("flight_hexa_ppnnpn_rotor1_float", "stuck and floating rotors"),
         ("flight_quad_x_rotor1_degradation50", "degradation ramps"),
     ],
 )
@@ -133,6 +128,29 @@ SHORT = [
         ],
         {},
     ),
+    ("flight_quad_x_rotor1_stuck", 1.2, [{"time": 0.5, "type": "rotor_stuck", "rotors": [1]}], {}),
+    (
+        "flight_hexa_ppnnpn_rotor1_float",
+        1.2,
+        [{"time": 0.4, "type": "rotor_float", "rotors": [2], "low": 0.5, "high": 2.0, "seed": 11}],
+        {},
+    ),
+    (
+        "flight_hexa_ppnnpn_rotor1_stuck",
+        1.5,
+        [
+            {
+                "time": 0.3,
+                "type": "intermittent",
+                "period": 0.3,
+                "duty": 0.5,
+                "until": 1.2,
+                "fault": {"type": "rotor_stuck", "rotors": [3], "thrust": 1.0},
+            },
+            {"time": 0.5, "type": "rotor_stuck", "rotors": [1]},
+        ],
+        {},
+    ),
     (
         "flight_quad_x_adaptive_channel_loss50",
         1.0,
@@ -145,7 +163,8 @@ SHORT = [
 @pytest.mark.slow
 def test_batch_follows_the_single_trial_trace_step_by_step():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
-    failures, silent faults, intermittent failures, uncertainty) recorded at every step."""
+    failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
+    intermittent), a floating rotor, uncertainty) recorded at every step."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     worst = 0.0
