@@ -24,10 +24,9 @@ import os
 
 from .allocation import Allocator
 from .errors import ParameterError
+from .metrics import CHANNELS, settling_bands
 from .model import Dynamics, PlantState
 from .plant import ATTITUDE_LIMIT, POSITION_BOX
-
-CHANNELS = ("z", "roll", "pitch", "yaw")
 
 
 class BatchUnsupported(ParameterError):
@@ -118,7 +117,6 @@ class _Group:
         ip[K.I_MODEL] = ("simplified", "full", "rigid_body").index(sc.model)
         ip[K.I_CTRL] = ("lyapunov", "adaptive").index(sc.controller_type)
         ip[K.I_POS] = sc.reference_mode == "position"
-        ip[K.I_ADAPTIVE_INNER] = sc.controller_type == "adaptive"
         ip[K.I_MEAS] = sc.settings.measurement == "odometry"
         ip[K.I_STEPS] = sc.steps
         ip[K.I_SUB] = sc.physics_substeps
@@ -160,13 +158,9 @@ class _Group:
         fp[K.F_INIT : K.F_INIT + 12] = s0.to_vector()
         first = sc.schedule.first_fault_ns
         fp[K.F_FAULT_T] = math.nan if first is None else first * 1e-9
-        frac = sc.criterion_fraction
-        fp[K.F_BAND] = frac * sc.criterion_altitude
-        fp[K.F_BAND + 1 : K.F_BAND + 4] = frac * sc.criterion_angle_deg
+        fp[K.F_BAND : K.F_BAND + 4] = list(_bands(sc).values())
         fp[K.F_BOX] = POSITION_BOX
         fp[K.F_ATT_LIMIT] = ATTITUDE_LIMIT
-        if sc.model != "simplified":
-            self.kd[j] = p.drag
         self.unit[j] = geo.unit
         self.galloc[j] = geo.allocation
         self.lat[j] = geo.lateral
@@ -182,6 +176,7 @@ class _Group:
             self.seg_c[j, q] = f.channel_effectiveness
             d = Dynamics(p, sc.model, f.mass_scale, f.inertia_scale, sc.uncertainty_reading)
             self.seg_dyn[j, q] = (d.m, d.jx, d.jy, d.jz, d.cx, d.cy, d.cz)
+            self.kd[j] = d.kd  # the model's drag (none in the simplified one), the same in every entry
             # the allocator as the control step leaves it (engine.ControlStep, allocator_belief)
             known = f.known_effectiveness if sc.fault_source == "annunciated" else None
             if known is not None and tuple(known) != alloc.effectiveness:
@@ -217,6 +212,10 @@ class _Group:
         )  # fmt: skip
 
 
+def _bands(scenario):
+    return settling_bands(scenario.criterion_fraction, scenario.criterion_altitude, scenario.criterion_angle_deg)
+
+
 def _num(x):
     x = float(x)
     return x if math.isfinite(x) else None
@@ -227,9 +226,7 @@ def member_result(scenario, o):
     K = _kernel()
     diverged = bool(o[K.O_DIVERGED])
     reason = int(o[K.O_REASON])
-    bands = {"z": scenario.criterion_fraction * scenario.criterion_altitude}
-    for ch in CHANNELS[1:]:
-        bands[ch] = scenario.criterion_fraction * scenario.criterion_angle_deg
+    bands = _bands(scenario)
     final = {ch: _num(o[K.O_FINAL_ERR + i]) for i, ch in enumerate(CHANNELS)}
     position = None
     if scenario.reference_mode == "position":

@@ -28,10 +28,12 @@ import math
 import numpy as np
 from numba import njit
 
+from . import frames
+
 # ip columns
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
-I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD, I_HAS_FAULT, I_ADAPTIVE_INNER, I_NONE_SOURCE = range(10, 18)
-NI = 18
+I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD = range(10, 15)
+NI = 15
 # fp columns
 F_MASS, F_G, F_JX, F_JY, F_JZ, F_SX, F_SY, F_SZ = range(8)
 F_KA, F_KB, F_C1, F_C2, F_GAMMA, F_ALPHA0 = 8, 12, 16, 20, 24, 28
@@ -74,20 +76,9 @@ def _clip1(s):
 
 
 @njit(cache=True)
-def _quat(roll, pitch, yaw):
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
-
-
-@njit(cache=True)
 def _euler(x, y, z, w):
+    # frames.quaternion_to_euler without its check (a plant state is never degenerate: a non-finite
+    # one ends the trial as diverged)
     n = math.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / n, y / n, z / n, w / n
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
@@ -96,32 +87,17 @@ def _euler(x, y, z, w):
     return roll, pitch, yaw
 
 
-@njit(cache=True)
-def _euler_rates(roll, pitch, p, q, r):
-    sf, cf = math.sin(roll), math.cos(roll)
-    ct, tt = math.cos(pitch), math.tan(pitch)
-    return p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct
+# The frame maps are frames.py's own functions, compiled as they are (the same arithmetic by
+# construction). quaternion_to_euler and wrap_angle are not: numba compiles neither a formatted
+# exception nor math.fmod, so _euler and _wrap above restate them.
+_quat = njit(cache=True)(frames.euler_to_quaternion)
+_euler_rates = njit(cache=True)(frames.euler_rates_from_body_rates)
+_body_rates = njit(cache=True)(frames.body_rates_from_euler_rates)
+_rotation = njit(cache=True)(frames.rotation_body_to_world)
 
 
 @njit(cache=True)
-def _body_rates(roll, pitch, droll, dpitch, dyaw):
-    sf, cf = math.sin(roll), math.cos(roll)
-    st, ct = math.sin(pitch), math.cos(pitch)
-    return droll - st * dyaw, cf * dpitch + sf * ct * dyaw, -sf * dpitch + cf * ct * dyaw
-
-
-@njit(cache=True)
-def _rotation(roll, pitch, yaw, r):
-    cf, sf = math.cos(roll), math.sin(roll)
-    ct, st = math.cos(pitch), math.sin(pitch)
-    cp, sp = math.cos(yaw), math.sin(yaw)
-    r[0, 0], r[0, 1], r[0, 2] = cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf
-    r[1, 0], r[1, 1], r[1, 2] = sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf
-    r[2, 0], r[2, 1], r[2, 2] = -st, ct * sf, ct * cf
-
-
-@njit(cache=True)
-def _measure(s, body_kind, odometry, m, rot):
+def _measure(s, rigid, odometry, m):
     """VehicleState.measure / measure_odometry of the plant vector s into m (12: position,
     velocity, euler, euler rates)."""
     roll, pitch, yaw = s[6], s[7], s[8]
@@ -129,32 +105,33 @@ def _measure(s, body_kind, odometry, m, rot):
         m[i] = s[i]
     if odometry:
         qx, qy, qz, qw = _quat(roll, pitch, yaw)
-        _rotation(roll, pitch, yaw, rot)
-        bv0 = rot[0, 0] * s[3] + rot[1, 0] * s[4] + rot[2, 0] * s[5]
-        bv1 = rot[0, 1] * s[3] + rot[1, 1] * s[4] + rot[2, 1] * s[5]
-        bv2 = rot[0, 2] * s[3] + rot[1, 2] * s[4] + rot[2, 2] * s[5]
-        if body_kind:
+        rot = _rotation(roll, pitch, yaw)  # world_to_body of the velocity
+        bv0 = rot[0][0] * s[3] + rot[1][0] * s[4] + rot[2][0] * s[5]
+        bv1 = rot[0][1] * s[3] + rot[1][1] * s[4] + rot[2][1] * s[5]
+        bv2 = rot[0][2] * s[3] + rot[1][2] * s[4] + rot[2][2] * s[5]
+        if rigid:
             p, q, r = s[9], s[10], s[11]
         else:
             p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
         a0, a1, a2 = _euler(qx, qy, qz, qw)
-        _rotation(a0, a1, a2, rot)
-        for i in range(3):
-            m[3 + i] = rot[i, 0] * bv0 + rot[i, 1] * bv1 + rot[i, 2] * bv2
+        rot = _rotation(a0, a1, a2)  # body_to_world at the decoded angles
+        m[3] = rot[0][0] * bv0 + rot[0][1] * bv1 + rot[0][2] * bv2
+        m[4] = rot[1][0] * bv0 + rot[1][1] * bv1 + rot[1][2] * bv2
+        m[5] = rot[2][0] * bv0 + rot[2][1] * bv1 + rot[2][2] * bv2
         m[6], m[7], m[8] = a0, a1, a2
         m[9], m[10], m[11] = _euler_rates(a0, a1, p, q, r)
         return
     canonical = abs(pitch) <= PI / 2 and -PI < roll <= PI and -PI < yaw <= PI
     if canonical:
         m[6], m[7], m[8] = roll, pitch, yaw
-        if body_kind:
+        if rigid:
             m[9], m[10], m[11] = _euler_rates(roll, pitch, s[9], s[10], s[11])
         else:
             m[9], m[10], m[11] = s[9], s[10], s[11]
         return
     qx, qy, qz, qw = _quat(roll, pitch, yaw)
     a0, a1, a2 = _euler(qx, qy, qz, qw)
-    if body_kind:
+    if rigid:
         p, q, r = s[9], s[10], s[11]
     else:
         p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
@@ -163,8 +140,8 @@ def _measure(s, body_kind, odometry, m, rot):
 
 
 @njit(cache=True)
-def _sparse_row(mat, k, f):
-    """Row k of a geometry matrix times f. Geometry._compile sums the non-zero terms in column
+def _times_row(mat, k, f):
+    """Row k of a geometry matrix times f (Geometry.virtual). Geometry._compile sums the non-zero terms in column
     order; the dense sum in the same order gives the same bits for finite values (a zero term adds
     +-0, a +-1 coefficient multiplies exactly) without a branch per term."""
     acc = 0.0
@@ -174,17 +151,17 @@ def _sparse_row(mat, k, f):
 
 
 @njit(cache=True)
-def _sparse_col(mat, k, u):
-    # Geometry._allocate: row k of the n x 4 allocation times u (as _sparse_row)
+def _alloc_row(mat, k, u):
+    # Geometry._allocate: row k of the n x 4 allocation times u (as _times_row)
     return 0.0 + mat[k, 0] * u[0] + mat[k, 1] * u[1] + mat[k, 2] * u[2] + mat[k, 3] * u[3]
 
 
 @njit(cache=True)
 def _deriv(s, f, out, unit, lat, lateral, dyn, kd, sx, sy, sz, g, rigid):
-    thrust = _sparse_row(unit, 0, f)
-    ux = _sparse_row(unit, 1, f)
-    uy = _sparse_row(unit, 2, f)
-    uz = _sparse_row(unit, 3, f)
+    thrust = _times_row(unit, 0, f)
+    ux = _times_row(unit, 1, f)
+    uy = _times_row(unit, 2, f)
+    uz = _times_row(unit, 3, f)
     vx, vy, vz = s[3], s[4], s[5]
     roll, pitch, yaw = s[6], s[7], s[8]
     w1, w2, w3 = s[9], s[10], s[11]
@@ -294,7 +271,7 @@ def _allocate(u, mat, galloc, yaw_kept, plain, known, lo, hi, out, w):
     n = out.shape[0]
     if plain:
         for i in range(n):
-            out[i] = _sparse_col(galloc, i, u)
+            out[i] = _alloc_row(galloc, i, u)
         return False
     d, base, rp, yw, f, tmp = w[0], w[1], w[2], w[3], w[4], w[5]
     _apply(mat, 1.0, 0.0, 0.0, 0.0, d)
@@ -410,18 +387,18 @@ def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
     """FaultState.applied_thrust: the rotor forces the plant produces for commanded forces."""
     n = cmd.shape[0]
     if c[0] != 1.0 or c[1] != 1.0 or c[2] != 1.0 or c[3] != 1.0:
-        u0 = _sparse_row(unit, 0, cmd)
-        u1 = _sparse_row(unit, 1, cmd)
-        u2 = _sparse_row(unit, 2, cmd)
-        u3 = _sparse_row(unit, 3, cmd)
+        u0 = _times_row(unit, 0, cmd)
+        u1 = _times_row(unit, 1, cmd)
+        u2 = _times_row(unit, 2, cmd)
+        u3 = _times_row(unit, 3, cmd)
         if n == 4:
             cu[0], cu[1], cu[2], cu[3] = c[0] * u0, c[1] * u1, c[2] * u2, c[3] * u3
             for i in range(n):
-                tmp[i] = _sparse_col(galloc, i, cu)
+                tmp[i] = _alloc_row(galloc, i, cu)
         else:  # scale the wrench, keep the null-space part of the command
             cu[0], cu[1], cu[2], cu[3] = (c[0] - 1.0) * u0, (c[1] - 1.0) * u1, (c[2] - 1.0) * u2, (c[3] - 1.0) * u3
             for i in range(n):
-                tmp[i] = cmd[i] + _sparse_col(galloc, i, cu)
+                tmp[i] = cmd[i] + _alloc_row(galloc, i, cu)
         for i in range(n):
             out[i] = b[i] * tmp[i]
         return
@@ -448,9 +425,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         ip[j, I_DT_NS],
         ip[j, I_RECORD],
     )
-    adaptive_inner = ip[j, I_ADAPTIVE_INNER]
-    rigid = model == 2
-    body_kind = model == 2
+    rigid = model == 2  # the rigid body: body rates in the state, Eq. 2-14 / 2-17
     U = unit[j]
     GA = galloc[j]
     LT = lat[j]
@@ -460,17 +435,20 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
     sx, sy, sz = fp[j, F_SX], fp[j, F_SY], fp[j, F_SZ]
     KD = kd[j]
     fault_t, box, att_limit = fp[j, F_FAULT_T], fp[j, F_BOX], fp[j, F_ATT_LIMIT]
+    h = dt_ns * 1e-9 / substeps  # the physics step (Plant.step: dt / substeps)
+    decay = np.zeros(n)  # a lagged rotor's exp(-h / tau) over a physics step (Plant._lagged)
+    for i in range(n):
+        if TAU[i] != 0.0:
+            decay[i] = math.exp(-h / TAU[i])
     # state
     s = np.empty(12)
     for i in range(12):
         s[i] = fp[j, F_INIT + i]
     meas = np.empty(12)
-    rot = np.empty((3, 3))
     k1, k2, k3, k4, tmp = np.empty(12), np.empty(12), np.empty(12), np.empty(12), np.empty(12)
     rotor_f = np.zeros(n)  # lagged rotors' thrust state
     last_thrust = np.zeros(n)
     target = np.empty(n)
-    lagged_t = np.empty(n)
     fbuf = np.empty(n)
     tmpn = np.empty(n)
     cmd = np.empty(n)
@@ -529,7 +507,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         t = t_ns * 1e-9
         while seg + 1 < nseg and seg_ns[j, seg + 1] <= t_ns:
             seg += 1
-        _measure(s, body_kind, odometry, meas, rot)
+        _measure(s, rigid, odometry, meas)
         # reference
         if pos_mode:
             q = 0
@@ -584,7 +562,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             bz0, bz1, bz2 = cyw * spi * cr + syw * sr, syw * spi * cr - cyw * sr, cpi * cr
             pthrust = fx * bz0 + fy * bz1 + fz * bz2
             pthrust = pthrust if pthrust > 0.0 else 0.0  # Python's max(0.0, x)
-            if adaptive_inner:
+            if ctrl == 1:  # the adaptive law keeps its own altitude channel
                 rv0, rv1, rv2, rv3 = tz, roll_d, pitch_d, spyaw
                 rr0 = 0.0
             else:
@@ -650,11 +628,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 uc = (-c2 * y2 - y1 + dbeta + 0.0 - drift[i]) / gain[i]
                 u[i] = alpha[i] * uc
                 alpha_dot[i] = -fp[j, F_GAMMA + i] * gain[i] * uc * y2
-        if pos_mode:
-            if not adaptive_inner:
-                u[0] = pthrust
-            else:
-                pass  # the adaptive law's own altitude channel gives the thrust
+        if pos_mode and ctrl == 0:  # (under the adaptive law its own altitude channel gives the thrust)
+            u[0] = pthrust
         # --- allocation (the segment's allocator) ---
         saturated = _allocate(
             u, seg_m[j, seg], GA, seg_flags[j, seg, 0], seg_flags[j, seg, 1], seg_known[j, seg], LO, HI, cmd, w
@@ -735,8 +710,6 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         else:
             for i in range(n):
                 target[i] = cmd[i]
-        dt = dt_ns * 1e-9
-        h = dt / substeps
         if not lagged:
             _applied(target, b, cch, U, GA, fbuf, tmpn, cu)
             if has_modes:
@@ -745,9 +718,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             if lagged:
                 for i in range(n):
                     x = target[i]
-                    rotor_f[i] = x if TAU[i] == 0.0 else x + (rotor_f[i] - x) * math.exp(-h / TAU[i])
-                    lagged_t[i] = rotor_f[i]
-                _applied(lagged_t, b, cch, U, GA, fbuf, tmpn, cu)
+                    rotor_f[i] = x if TAU[i] == 0.0 else x + (rotor_f[i] - x) * decay[i]
+                _applied(rotor_f, b, cch, U, GA, fbuf, tmpn, cu)
                 if has_modes:
                     _override(fbuf, ovr, k)
             _rk4(s, fbuf, h, k1, k2, k3, k4, tmp, U, LT, lateral, dyn, KD, sx, sy, sz, g, rigid)

@@ -28,6 +28,14 @@ def channel_errors(trace, ch):
     return [k * wrap_angle(rv - av) for av, rv in zip(trace[a], trace[r])]
 
 
+def settling_bands(fraction, criterion_altitude, criterion_angle_deg):
+    """{channel: band} of the 5% criterion: m for z, deg for the angles."""
+    bands = {"z": fraction * criterion_altitude}
+    for ch in CHANNELS[1:]:
+        bands[ch] = fraction * criterion_angle_deg
+    return bands
+
+
 def compute_metrics(
     trace,
     *,
@@ -48,9 +56,7 @@ def compute_metrics(
         "rms_error": {},
         "peak_error_after_fault": {},
     }
-    bands = {"z": fraction * criterion_altitude}
-    for ch in CHANNELS[1:]:
-        bands[ch] = fraction * criterion_angle_deg
+    bands = settling_bands(fraction, criterion_altitude, criterion_angle_deg)
     for ch in CHANNELS:
         e = channel_errors(trace, ch)
         final = e[-1] if e else float("nan")
