@@ -53,6 +53,7 @@ import time
 from pathlib import Path
 
 from ..core.errors import QuadFTCError, ScenarioError
+from ..core.metrics import CHANNELS
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
 SURVIVAL = {
@@ -64,7 +65,6 @@ SURVIVAL = {
 }
 SPEC_KEYS = {"name", "description", "base", "set", "members", "seed", "vary", "survival", "figures", "chunk_size"}
 FIGURE_KEYS = {"survival_over", "heatmap", "bins"}
-CHANNELS = ("z", "roll", "pitch", "yaw")
 METRIC_COLUMNS = (
     "survived",
     "diverged",
@@ -125,6 +125,14 @@ def _number(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def _integer(source, key, value, low, high=None):
+    """``value`` when it is an integer in low..high (high None: no upper bound), else StudyError."""
+    if not isinstance(value, int) or isinstance(value, bool) or value < low or (high is not None and value > high):
+        want = f"an integer >= {low}" if high is None else f"an integer in {low}..{high}"
+        raise StudyError(source, key, f"expected {want}, got {value!r}")
+    return value
+
+
 class Distribution:
     def __init__(self, source, key, spec):
         where = f"vary.{key}"
@@ -149,9 +157,7 @@ class Distribution:
             if isinstance(args, dict):
                 if set(args) != {"from", "to", "count"} or not (_number(args["from"]) and _number(args["to"])):
                     raise StudyError(source, f"{where}.grid", "expected {from: number, to: number, count: integer}")
-                n = args["count"]
-                if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-                    raise StudyError(source, f"{where}.grid.count", f"expected an integer >= 1, got {n!r}")
+                n = _integer(source, f"{where}.grid.count", args["count"], 1)
                 a, b = float(args["from"]), float(args["to"])
                 args = [a + (b - a) * i / (n - 1) for i in range(n)] if n > 1 else [a]
             if not isinstance(args, list) or not args:
@@ -182,18 +188,9 @@ class Spec:
         self.name = str(raw.get("name") or Path(self.path).stem)
         if not re.fullmatch(r"[A-Za-z0-9_.-]+", self.name):
             raise StudyError(src, "name", "letters, digits, '_', '-' and '.' only")
-        n = raw["members"]
-        if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= 10_000_000:
-            raise StudyError(src, "members", f"expected an integer in 1..10000000, got {n!r}")
-        self.members = n
-        seed = raw.get("seed", 0)
-        if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-            raise StudyError(src, "seed", f"expected an integer >= 0, got {seed!r}")
-        self.seed = seed
-        chunk = raw.get("chunk_size", 2000)
-        if not isinstance(chunk, int) or isinstance(chunk, bool) or not 1 <= chunk <= 100_000:
-            raise StudyError(src, "chunk_size", f"expected an integer in 1..100000, got {chunk!r}")
-        self.chunk_size = chunk
+        self.members = _integer(src, "members", raw["members"], 1, 10_000_000)
+        self.seed = _integer(src, "seed", raw.get("seed", 0), 0)
+        self.chunk_size = _integer(src, "chunk_size", raw.get("chunk_size", 2000), 1, 100_000)
         try:
             base = load_scenario(raw["base"])
         except (QuadFTCError, OSError) as exc:
@@ -233,6 +230,7 @@ class Spec:
             if k in figs and not (isinstance(figs[k], list) and len(figs[k]) == 2 and set(figs[k]) <= set(names)):
                 raise StudyError(src, f"figures.{k}", f"expected two of the varied keys ({', '.join(names)})")
         self.figures = figs
+        self.bins = _integer(src, "figures.bins", figs.get("bins", 10), 1, 1000)
         # every member is a scenario of the base: the first must parse and be one the batch engine
         # runs, and so must each distribution's extremes (a value out of range, a type the key does
         # not take: said now, not in the middle of the study)
@@ -369,11 +367,15 @@ def _metrics_row(res, survival):
 
 
 def run_chunk(raw, path, first, last):
-    """Members first .. last - 1 of the spec ``raw`` (from ``path``): a dict of columns. The unit
-    of work of a study, locally or on a Dask worker."""
+    """Members first .. last - 1 of the spec ``raw`` (from ``path``), checked again where it runs:
+    the unit of work a Dask worker gets."""
+    return _run_members(Spec(raw, path), first, last)
+
+
+def _run_members(spec, first, last):
+    """(first, last, a dict of columns) for members first .. last - 1 of ``spec``."""
     from ..core.batch import run_batch
 
-    spec = Spec(raw, path)
     values = [spec.values(i) for i in range(first, last)]
     results = run_batch([spec.scenario(i, v) for i, v in zip(range(first, last), values)])
     cols = {"member": list(range(first, last))}
@@ -399,12 +401,6 @@ def _versions():
         except metadata.PackageNotFoundError:
             out[pkg] = None
     return out
-
-
-def _table(cols):
-    import pyarrow as pa
-
-    return pa.table(cols)
 
 
 def _write_atomic_parquet(table, path):
@@ -472,7 +468,9 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
     t0 = time.perf_counter()
 
     def finished(a, b, cols):
-        _write_atomic_parquet(_table(cols), _chunk_path(folder, a, b))
+        import pyarrow as pa
+
+        _write_atomic_parquet(pa.table(cols), _chunk_path(folder, a, b))
         progress.add(b - a)
 
     try:
@@ -480,7 +478,7 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
             _run_on_dask(spec, todo, scheduler, finished)
         else:
             for a, b in todo:
-                finished(*run_chunk(spec.raw, spec.path, a, b))
+                finished(*_run_members(spec, a, b))
     except KeyboardInterrupt:
         progress.close()
         info["state"] = "interrupted"
@@ -534,7 +532,7 @@ def _finish(spec, folder, figures):
             w.writerow([repr(v) if isinstance(v, float) else v for v in row])
     summary = summarise(spec, cols)
     if figures:
-        summary["figures"] = study_figures(spec, cols, folder / "figures")
+        summary["figures"] = study_figures(spec, cols, folder / "figures", summary.get("survival_over"))
     return summary
 
 
@@ -560,7 +558,7 @@ def _default_figures(spec):
     return over, heat
 
 
-def survival_curves(spec, cols, x_key, group_key, bins):
+def survival_curves(cols, x_key, group_key, bins):
     """Survival rate per bin of x_key, per value of group_key: {group: [(x_centre, rate, n)]}."""
     xs = cols[x_key]
     edges, idx = _bins(xs, bins)
@@ -602,29 +600,31 @@ def summarise(spec, cols):
     }
     over, _ = _default_figures(spec)
     if over and over[0]:
-        curves = survival_curves(spec, cols, over[0], over[1], int(spec.figures.get("bins", 10)))
+        curves = survival_curves(cols, over[0], over[1], spec.bins)
         out["survival_over"] = {"x": over[0], "group": over[1], "curves": curves}
         out["boundary_50pct"] = {g: boundary(c) for g, c in curves.items()}
     return out
 
 
-def study_figures(spec, cols, folder):
+def study_figures(spec, cols, folder, survival_over=None):
+    """The figures into ``folder``; ``survival_over``: the summary's curves (computed once)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     folder.mkdir(parents=True, exist_ok=True)
-    bins = int(spec.figures.get("bins", 10))
+    bins = spec.bins
     written = []
-    over, heat = _default_figures(spec)
-    if over and over[0]:
+    _, heat = _default_figures(spec)
+    if survival_over:
+        x_key, group_key = survival_over["x"], survival_over["group"]
         fig, ax = plt.subplots(figsize=(7, 4))
-        for g, curve in survival_curves(spec, cols, over[0], over[1], bins).items():
+        for g, curve in survival_over["curves"].items():
             pts = [(x, r) for x, r, _ in curve if r is not None]
-            ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], marker="o", label=f"{over[1]} = {g}")
+            ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], marker="o", label=f"{group_key} = {g}")
         ax.axhline(50, color="grey", lw=0.8, ls="--")
-        ax.set_xlabel(over[0])
+        ax.set_xlabel(x_key)
         ax.set_ylabel("survived, %")
         ax.set_ylim(-2, 102)
         ax.set_title(f"{spec.name}: survival ({len(cols['member'])} members)", fontsize=10)
