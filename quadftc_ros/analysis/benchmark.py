@@ -164,6 +164,7 @@ def batch_cases():
     )
     return [
         ("fixed-gain thesis vehicle, rotor limits 0 .. 2.5 x hover share (ch4_rotor_1_loss50)", limited),
+        ("adaptive law, thesis vehicle (ch5_adaptive_loss80)", load_scenario("ch5_adaptive_loss80", {"duration": 2.0})),
         ("adaptive law, quad_x flight vehicle (flight_quad_x_adaptive_channel_loss50)",
          load_scenario("flight_quad_x_adaptive_channel_loss50", {"duration": 2.0})),
         ("position loop, quad_x flight vehicle, lag, 2 physics substeps (flight_quad_x_rotor1_loss50)",
@@ -187,18 +188,33 @@ def bench_batch(members=10_000, compile_from_scratch=True):
         print(
             f"batch engine start-up compiling from scratch (an empty cache): {cold:.1f} s, once per machine and version"
         )
+    from ..core.batch_lanes import LANES, NR, STRIDE
+
+    threads = os.cpu_count()
     for label, sc in batch_cases():
         t0 = time.perf_counter()
         grp = _Group([sc] * members, False)
         plan = time.perf_counter() - t0
         per_member = sum(a.nbytes for a in grp._arrays()) / members
-        t0 = time.perf_counter()
-        grp.run()
-        dt = time.perf_counter() - t0
+        in_lanes = bool(grp.lane_blocks())
+        # the one-by-one loop beside the lanes with fewer members, for time
+        runs = [("in SIMD lanes", True, members), ("one by one", False, 2_000)] if in_lanes else []
+        for how, lanes, n in runs or [("one by one (not a lanes member)", False, members)]:
+            g = grp if n == members else _Group([sc] * n, False)
+            times = []
+            for _ in range(3):  # the machine's speed varies from run to run: best and worst of 3
+                t0 = time.perf_counter()
+                g.run(lanes=lanes)
+                times.append(time.perf_counter() - t0)
+            print(
+                f"{label}: N = {n:,} {how}, {sc.duration:g} s at {sc.control_rate:g} Hz: "
+                f"{n * sc.duration / min(times):,.0f} vehicle-sim-seconds per wall-second (worst of 3: "
+                f"{n * sc.duration / max(times):,.0f}; {1e9 * min(times) * threads / (n * sc.steps):.0f} ns per "
+                f"vehicle-step and core on {threads} threads)"
+            )
         print(
-            f"{label}: N = {members:,}, {sc.duration:g} s at {sc.control_rate:g} Hz: {members * sc.duration / dt:,.0f} "
-            f"vehicle-sim-seconds per wall-second ({1e9 * dt / (members * sc.steps):.0f} ns per vehicle-step on "
-            f"{os.cpu_count()} threads); plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member"
+            f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays "
+            f"(+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while its block runs)"
         )
     names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
     t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""The batch engine: many trials at once, one compiled loop per member, members on every core.
+"""The batch engine: many trials at once, compiled, on every core.
 
 ``run_batch(scenarios)`` runs each scenario as the single-trial engine (core/engine.py) would and
 returns, per member, the trial's metrics (the keys of its result JSON that describe the run:
@@ -14,9 +14,13 @@ they are switches), annunciated or silent. What it refuses, naming the scenario 
 noise and sensor faults, degradation ramps, the fault detector and the controller failsafe. Those
 run in the single-trial engine.
 
-The compiled loop (core/batch_kernel.py) needs numba (the ``batch`` extra); the single-trial engine
-never imports it. Members whose trial diverges stop at that step, as in the single-trial engine,
-and are reported as diverged; they do not stop the batch.
+Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
+imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
+member allows it (four rotors, no lag, exact measurement, attitude/altitude reference, no stuck or
+floating rotor, nothing recorded): it agrees with the single-trial engine to rounding. Every other
+member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
+engine's arithmetic; ``lanes=False`` runs every member there. Members whose trial diverges stop at
+that step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
 """
 
 import math
@@ -187,22 +191,75 @@ class _Group:
             if f.modes:
                 self.seg_mode[j, q] = [[float(x) for x in mode] for mode in f.modes]
 
-    def run(self, threads=None):
+    def lane_blocks(self):
+        """The members that run in vectorised lanes (core/batch_lanes.py), as blocks of at most
+        LANES alike in controller, model, steps, dt and substeps; the rest run one by one."""
+        import numpy as np
+
+        from . import batch_lanes as L
+
+        K = _kernel()
+        ip = self.ip
+        if self.unit.shape[2] != 4:
+            return []
+        ok = (
+            (ip[:, K.I_POS] == 0)
+            & (ip[:, K.I_MEAS] == 0)
+            & (ip[:, K.I_LAGGED] == 0)
+            & (ip[:, K.I_LATERAL] == 0)
+            & (ip[:, K.I_RECORD] == 0)
+            & ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
+        )
+        keys = {}
+        for j in np.flatnonzero(ok):
+            key = (ip[j, K.I_CTRL], ip[j, K.I_MODEL] == 2, ip[j, K.I_STEPS], ip[j, K.I_SUB], ip[j, K.I_DT_NS])
+            keys.setdefault(key, []).append(j)
+        return [
+            np.array(members[a : a + L.LANES], np.int64)
+            for members in keys.values()
+            for a in range(0, len(members), L.LANES)
+        ]
+
+    def run(self, threads=None, lanes=True):
+        """Run every member. ``lanes``: the members the lanes take run there (agreeing with the
+        one-by-one loop to rounding); False runs all of them one by one (bit for bit the
+        single-trial engine's arithmetic)."""
         from concurrent.futures import ThreadPoolExecutor
+
+        import numpy as np
 
         K = _kernel()
         m = len(self.scenarios)
+        blocks = self.lane_blocks() if lanes else []
+        self.in_lanes = sum(len(b) for b in blocks)
+        rest = np.ones(m, bool)
+        for b in blocks:
+            rest[b] = False
+        # contiguous runs of the members left for the one-by-one loop, cut so that each thread
+        # gets its share (members of a study are alike; contiguous slices keep memory apart)
         threads = max(1, min(threads or os.cpu_count() or 1, m))
-        # interleaved slices would balance better, but members of a study are alike; contiguous
-        # slices keep each thread's memory apart
-        cuts = [round(i * m / threads) for i in range(threads + 1)]
+        left = np.flatnonzero(rest)
+        runs = []
+        for part in np.array_split(left, threads) if len(left) else []:
+            if len(part):
+                cuts = np.flatnonzero(np.diff(part) != 1) + 1
+                runs += [(int(r[0]), int(r[-1]) + 1) for r in np.split(part, cuts)]
         with ThreadPoolExecutor(threads) as pool:
-            futures = [pool.submit(self._slice, K, a, b) for a, b in zip(cuts, cuts[1:]) if b > a]
+            futures = [pool.submit(self._slice, K, a, b) for a, b in runs]
+            futures += [pool.submit(self._block, b) for b in blocks]
             for f in futures:
                 f.result()
 
     def _slice(self, K, first, last):
         K.run_members(first, last, *self._arrays())
+
+    def _block(self, idx):
+        from . import batch_lanes as L
+
+        L.run_block(
+            idx, self.ip, self.fp, self.kd, self.unit, self.galloc, self.lo, self.hi, self.seg_ns, self.seg_b,
+            self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags, self.out,
+        )  # fmt: skip
 
     def _arrays(self):
         return (
@@ -255,11 +312,12 @@ def member_result(scenario, o):
     }
 
 
-def run_batch(scenarios, record=False):
+def run_batch(scenarios, record=False, lanes=True):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
     droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
-    single-trial engine's trace has them."""
+    single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes
+    (False: every member one by one, bit for bit)."""
     scenarios = list(scenarios)
     check_supported(scenarios)
     results = [None] * len(scenarios)
@@ -269,7 +327,7 @@ def run_batch(scenarios, record=False):
         by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
     for idx in by_count.values():
         grp = _Group([scenarios[i] for i in idx], record)
-        grp.run()
+        grp.run(lanes=lanes)
         for jj, i in enumerate(idx):
             results[i] = member_result(scenarios[i], grp.out[jj])
             if record:

@@ -184,12 +184,14 @@ def test_batch_follows_the_single_trial_trace_step_by_step():
 
 
 @pytest.mark.slow
-def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_runs(request):
+@pytest.mark.parametrize("lanes", [True, False], ids=["lanes", "one-by-one"])
+def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_runs(request, lanes):
     """All of them in one mixed batch, at full length: the thesis' against the golden file (the
     single-trial engine's results, bit for bit, as the golden test holds), the rest against the
-    single-trial engine run beside the suite (conftest)."""
+    single-trial engine run beside the suite (conftest); with the quadrotors that can in SIMD lanes
+    (core/batch_lanes.py), and with every member one by one."""
     names = supported_names()
-    results = dict(zip(names, run_batch([load_scenario(n) for n in names])))
+    results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes)))
     pending = getattr(request.config, "_single_trial_pending", None) or {}
     problems = []
     for name, res in results.items():

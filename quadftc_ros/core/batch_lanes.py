@@ -1,0 +1,697 @@
+"""The batch engine's vectorised lanes: 128 quadrotors stepped side by side, four to a SIMD register.
+
+core/batch_kernel.py runs one member's whole trial per call, in the single-trial engine's order of
+operations, and agrees with it bit for bit; its cost is scalar: 24 libm sin/cos per RK4 step and a
+branch per operation. Here the members of a block are lanes: every state variable, constant and
+intermediate is a row of one block array, ``W[row * STRIDE + lane]``, and each stage of a step is
+one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
+
+- sin and cos as polynomials (``sincos``: Cody-Waite reduction by pi/2, Taylor series to r^15 and
+  r^16 on |r| <= pi/4, within 2.3e-16 of libm's), computed once per step for the measured attitude
+  and shared by the controller and the first RK4 stage;
+- nothing in a loop that can leave it: ``error_model="numpy"`` (a division by zero gives inf, not an
+  exception), selects instead of branches, no libm call;
+- fused multiply-adds (``fastmath={"contract"}``, nothing looser), and reciprocals of the constant
+  divisors (mass, inertia, scales, allocator columns) taken once per fault segment;
+- one block array with compile-time row offsets, so LLVM can prove rows apart without a runtime
+  check per pair, and a row stride off multiples of 4 KiB, where rows alias in the cache
+  (measured: 20 ns against 13 ns per model evaluation and lane).
+
+So the lanes agree with the single-trial engine to rounding, not bit for bit: 7.3e-13 over every
+shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
+tumbles amplifies a difference in the last bit, so that figure is what was measured, not a bound.
+
+What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
+canonical ranges (the measurement's quaternion round trip) and an allocation where no collective
+shift fits the roll/pitch part (the allocator's bisection). Saturation otherwise runs in lanes: the
+shift, and the largest fitting yaw fraction, which is the bisection's to its last halving.
+
+What runs in lanes (core/batch.py forms the blocks; the other members run in batch_kernel): four
+rotors without lag or lateral force, the exact measurement, the attitude/altitude reference (no
+position loop), the Lyapunov and adaptive laws, the three models, rotor limits, and fault timelines
+of losses, failures, channel losses and mass/inertia changes, annunciated or not; no stuck or
+floating rotors, no recorded trace.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import batch_kernel as K
+
+LANES = 128
+STRIDE = LANES + 24  # rows do not meet at multiples of 4 KiB
+
+# Rows of the block array (first row, and how many after it); LAYOUT lists them, and a test holds
+# them apart. R_: computed each step; P_: a member's constants; G_: its fault segment's; A_: the
+# adaptive law's state; M_: the metrics accumulated.
+R_S, R_TMP, R_ACC, R_MEAS = 0, 12, 24, 36  # plant state, RK4 stage state, RK4's k1 + 2 k2 + 2 k3 + k4, measurement
+R_TRIG, R_CTRIG = 48, 54  # sin, cos of the state's roll, pitch, yaw (6); cos of the measured roll, pitch (2)
+R_U, R_CMD, R_WRENCH, R_FLAG = 56, 60, 64, 68  # virtual controls, rotor commands, produced wrench; lane flag
+P_MASS, P_G, P_JX, P_JY, P_JZ, P_SX, P_SY, P_SZ = range(69, 77)  # the controller's vehicle (fp's order)
+P_INV_S = 77  # 1 / s_x, s_y, s_z
+P_KA, P_KB, P_C1, P_C2, P_GAMMA, P_AMIN, P_AMAX, P_FREEZE = 80, 84, 88, 92, 96, 100, 101, 102
+P_ALT0, P_ALTRATE, P_ATT = 103, 104, 105  # the reference
+P_FAULT_T, P_BAND, P_ATT_LIMIT = 108, 109, 113  # first fault time, 5% bands, divergence limit
+P_LO, P_HI, P_LIMITED, P_GROUND = 114, 118, 122, 123  # rotor limits
+P_UNIT, P_GA, P_KD = 124, 140, 156  # unit [4 x 4] and allocation [4 x 4] row-major, drag (6)
+G_DYN, G_INV, G_B, G_C, G_CPLAIN = 162, 169, 173, 177, 181  # Dynamics (7), 1/m 1/J (4), b, c, c all 1
+G_M, G_INV_D, G_INV_M3, G_KNOWN, G_YAW, G_PLAIN = 182, 198, 202, 206, 210, 211  # the allocator as left
+A_ALPHA, A_DOT, A_SAT = 212, 216, 220  # estimates, their rates, the last allocation saturated
+M_E, M_E0, M_OMAX, M_RMS_S, M_RMS_N, M_PEAK, M_LAST_OUT = 221, 225, 229, 233, 237, 241, 245  # 4 each
+NR = 249
+LAYOUT = {
+    "R_S": (R_S, 12), "R_TMP": (R_TMP, 12), "R_ACC": (R_ACC, 12), "R_MEAS": (R_MEAS, 12),
+    "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
+    "R_WRENCH": (R_WRENCH, 4), "R_FLAG": (R_FLAG, 1), "P_VEHICLE": (P_MASS, 8), "P_INV_S": (P_INV_S, 3),
+    "P_KA": (P_KA, 4), "P_KB": (P_KB, 4), "P_C1": (P_C1, 4), "P_C2": (P_C2, 4), "P_GAMMA": (P_GAMMA, 4),
+    "P_AMIN": (P_AMIN, 1), "P_AMAX": (P_AMAX, 1), "P_FREEZE": (P_FREEZE, 1), "P_ALT0": (P_ALT0, 1),
+    "P_ALTRATE": (P_ALTRATE, 1), "P_ATT": (P_ATT, 3), "P_FAULT_T": (P_FAULT_T, 1), "P_BAND": (P_BAND, 4),
+    "P_ATT_LIMIT": (P_ATT_LIMIT, 1), "P_LO": (P_LO, 4), "P_HI": (P_HI, 4), "P_LIMITED": (P_LIMITED, 1),
+    "P_GROUND": (P_GROUND, 1), "P_UNIT": (P_UNIT, 16), "P_GA": (P_GA, 16), "P_KD": (P_KD, 6),
+    "G_DYN": (G_DYN, 7), "G_INV": (G_INV, 4), "G_B": (G_B, 4), "G_C": (G_C, 4), "G_CPLAIN": (G_CPLAIN, 1),
+    "G_M": (G_M, 16), "G_INV_D": (G_INV_D, 4), "G_INV_M3": (G_INV_M3, 4), "G_KNOWN": (G_KNOWN, 4),
+    "G_YAW": (G_YAW, 1), "G_PLAIN": (G_PLAIN, 1), "A_ALPHA": (A_ALPHA, 4), "A_DOT": (A_DOT, 4),
+    "A_SAT": (A_SAT, 1), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4), "M_RMS_S": (M_RMS_S, 4),
+    "M_RMS_N": (M_RMS_N, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
+}  # fmt: skip
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+INV_TWO_PI = 1.0 / TWO_PI
+HALF_PI = 0.5 * math.pi
+INV_HALF_PI = 2.0 / math.pi
+DEG = 180.0 / math.pi
+EPS = 1e-12
+INF = math.inf
+NEVER = np.iinfo(np.int64).max
+
+
+def _split_half_pi():
+    """pi/2 as hi + lo: hi keeps 26 significant bits, so k * hi is exact for |k| < 2**26, and lo
+    is the rest of pi/2 (from 60 digits of pi)."""
+    from decimal import Decimal, getcontext
+
+    getcontext().prec = 60
+    pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+    bits = np.array([math.pi / 2]).view(np.uint64)[0] & np.uint64(0xFFFFFFFFF8000000)
+    hi = float(np.array([bits], np.uint64).view(np.float64)[0])
+    return hi, float(pi / 2 - Decimal(hi))
+
+
+HALF_PI_HI, HALF_PI_LO = _split_half_pi()
+# Taylor coefficients: |r| <= pi/4 leaves a remainder below 5e-17 (sin, to r^15) and 2e-18 (cos, to r^16)
+S1, S2, S3, S4, S5, S6, S7 = ((-1.0) ** n / math.factorial(2 * n + 1) for n in range(1, 8))
+C1, C2, C3, C4, C5, C6, C7, C8 = ((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def sincos(x):
+    """(sin x, cos x) without libm, branch-free (selects), for SIMD lanes."""
+    k = np.floor(x * INV_HALF_PI + 0.5)
+    r = (x - k * HALF_PI_HI) - k * HALF_PI_LO
+    z = r * r
+    sp = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * S7))))))
+    cp = 1.0 + z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8)))))))
+    q = k - 4.0 * np.floor(k * 0.25)  # the quadrant, 0 .. 3, kept in floats (AVX2 has no double -> int64)
+    odd = (q == 1.0) | (q == 3.0)
+    s = cp if odd else sp
+    c = sp if odd else cp
+    s = -s if q >= 2.0 else s
+    c = -c if (q == 1.0) | (q == 2.0) else c
+    return s, c
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _wrap(a):
+    """wrap_angle: a when it lies in (-pi, pi], else the same angle there."""
+    w = a + PI
+    w = w - TWO_PI * np.floor(w * INV_TWO_PI)
+    w = w + TWO_PI if w <= 0.0 else w
+    return a if (-PI < a) & (a <= PI) else w - PI
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _finite(x):
+    return x - x == 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _measure(W, rigid):
+    """The exact measurement where the attitude is canonical; flags the lanes that are not."""
+    for j in range(LANES):
+        roll, pitch, yaw = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
+        for i in range(9):
+            W[(R_MEAS + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j]
+        w1, w2, w3 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
+        # the attitude's sines and cosines, for the controller and the step's first RK4 stage
+        sf, cf = sincos(roll)
+        st, ct = sincos(pitch)
+        sp, cp = sincos(yaw)
+        W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
+        W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
+        W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
+        W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = cf, ct
+        if rigid:  # frames.euler_rates_from_body_rates
+            tt = st / ct
+            w1, w2, w3 = w1 + sf * tt * w2 + cf * tt * w3, cf * w2 - sf * w3, (sf * w2 + cf * w3) / ct
+        W[(R_MEAS + 9) * STRIDE + j] = w1
+        W[(R_MEAS + 10) * STRIDE + j] = w2
+        W[(R_MEAS + 11) * STRIDE + j] = w3
+        canonical = (abs(pitch) <= HALF_PI) & (-PI < roll) & (roll <= PI) & (-PI < yaw) & (yaw <= PI)
+        W[R_FLAG * STRIDE + j] = 0.0 if canonical else 1.0
+
+
+@njit(cache=True)
+def _measure_scalar(W, alive, rigid, s, m):
+    for j in range(LANES):
+        if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
+            for i in range(12):
+                s[i] = W[(R_S + i) * STRIDE + j]
+            K._measure(s, rigid, False, m)
+            for i in range(12):
+                W[(R_MEAS + i) * STRIDE + j] = m[i]
+            W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _lyapunov(W, t):
+    """LyapunovController on the attitude/altitude reference (Eq. 3-13 .. 3-24)."""
+    for j in range(LANES):
+        roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
+        droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
+        rate = W[P_ALTRATE * STRIDE + j]
+        ka, kb = W[P_KA * STRIDE + j], W[P_KB * STRIDE + j]
+        z1 = W[P_ALT0 * STRIDE + j] + rate * t - W[(R_MEAS + 2) * STRIDE + j]
+        W[M_E * STRIDE + j] = z1  # the tracking errors are the metrics' (altitude m, angles deg)
+        z2 = rate + ka * z1 - W[(R_MEAS + 5) * STRIDE + j]
+        v0 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+        ka, kb = W[(P_KA + 1) * STRIDE + j], W[(P_KB + 1) * STRIDE + j]
+        z1 = _wrap(W[P_ATT * STRIDE + j] - roll)
+        W[(M_E + 1) * STRIDE + j] = DEG * z1
+        z2 = 0.0 + ka * z1 - droll
+        v1 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+        ka, kb = W[(P_KA + 2) * STRIDE + j], W[(P_KB + 2) * STRIDE + j]
+        z1 = _wrap(W[(P_ATT + 1) * STRIDE + j] - pitch)
+        W[(M_E + 2) * STRIDE + j] = DEG * z1
+        z2 = 0.0 + ka * z1 - dpitch
+        v2 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+        ka, kb = W[(P_KA + 3) * STRIDE + j], W[(P_KB + 3) * STRIDE + j]
+        z1 = _wrap(W[(P_ATT + 2) * STRIDE + j] - W[(R_MEAS + 8) * STRIDE + j])
+        W[(M_E + 3) * STRIDE + j] = DEG * z1
+        z2 = 0.0 + ka * z1 - dyaw
+        v3 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+        jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
+        cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        W[R_U * STRIDE + j] = W[P_MASS * STRIDE + j] / (cp * cr) * (v0 + W[P_G * STRIDE + j])
+        W[(R_U + 1) * STRIDE + j] = ((jz - jy) * dpitch * dyaw + jx * v1) * W[P_INV_S * STRIDE + j]
+        W[(R_U + 2) * STRIDE + j] = ((jx - jz) * droll * dyaw + jy * v2) * W[(P_INV_S + 1) * STRIDE + j]
+        W[(R_U + 3) * STRIDE + j] = ((jy - jx) * dpitch * droll + jz * v3) * W[(P_INV_S + 2) * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _adaptive(W, t, dt, update):
+    """AdaptiveController (Ch. 5): the estimates step by the last rates (unless frozen while the
+    allocation saturated), then the control and the new rates."""
+    for j in range(LANES):
+        roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
+        droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
+        frozen = (W[A_SAT * STRIDE + j] != 0.0) & (W[P_FREEZE * STRIDE + j] != 0.0)
+        step = update & (not frozen)
+        amin, amax = W[P_AMIN * STRIDE + j], W[P_AMAX * STRIDE + j]
+        for i in range(4):
+            a = W[(A_ALPHA + i) * STRIDE + j] + dt * W[(A_DOT + i) * STRIDE + j]
+            a = amin if a < amin else a  # a NaN bound (none) compares false
+            a = amax if a > amax else a
+            W[(A_ALPHA + i) * STRIDE + j] = a if step else W[(A_ALPHA + i) * STRIDE + j]
+        mass, g = W[P_MASS * STRIDE + j], W[P_G * STRIDE + j]
+        jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
+        cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        rate = W[P_ALTRATE * STRIDE + j]
+        for i in range(4):
+            if i == 0:
+                gain, drift = cp * cr / mass, -g
+                y1 = W[(R_MEAS + 2) * STRIDE + j] - (W[P_ALT0 * STRIDE + j] + rate * t)
+                e_rate = W[(R_MEAS + 5) * STRIDE + j] - rate
+            elif i == 1:
+                gain, drift = W[P_SX * STRIDE + j] / jx, -dpitch * dyaw * (jz - jy) / jx
+                y1 = _wrap(roll - W[P_ATT * STRIDE + j])
+                e_rate = droll - 0.0
+            elif i == 2:
+                gain, drift = W[P_SY * STRIDE + j] / jy, -droll * dyaw * (jx - jz) / jy
+                y1 = _wrap(pitch - W[(P_ATT + 1) * STRIDE + j])
+                e_rate = dpitch - 0.0
+            else:
+                gain, drift = W[P_SZ * STRIDE + j] / jz, -dpitch * droll * (jy - jx) / jz
+                y1 = _wrap(W[(R_MEAS + 8) * STRIDE + j] - W[(P_ATT + 2) * STRIDE + j])
+                e_rate = dyaw - 0.0
+            c1 = W[(P_C1 + i) * STRIDE + j]
+            y2 = e_rate + c1 * y1
+            dbeta = -c1 * e_rate
+            uc = (-W[(P_C2 + i) * STRIDE + j] * y2 - y1 + dbeta + 0.0 - drift) / gain
+            W[(R_U + i) * STRIDE + j] = W[(A_ALPHA + i) * STRIDE + j] * uc
+            W[(A_DOT + i) * STRIDE + j] = -W[(P_GAMMA + i) * STRIDE + j] * gain * uc * y2
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _allocate(W, any_plain):
+    """Allocator.allocate where a shift along the collective direction fits the roll/pitch part
+    (the common case, saturated or not); flags the lanes where none does (the scalar path's
+    bisection). The yaw part's largest fitting fraction is the bisection's: its 40 halvings of
+    [0, 1] keep the largest multiple of 2**-40 that fits, which is that of the closed-form bound."""
+    for j in range(LANES):
+        u0, u1, u2, u3 = (
+            W[R_U * STRIDE + j],
+            W[(R_U + 1) * STRIDE + j],
+            W[(R_U + 2) * STRIDE + j],
+            W[(R_U + 3) * STRIDE + j],
+        )
+        plain = any_plain and W[G_PLAIN * STRIDE + j] != 0.0
+        yaw = W[G_YAW * STRIDE + j] != 0.0
+        # the shift interval of x = base + rp along d (Allocator._shift_interval)
+        ok = True
+        kmin, kmax = -INF, INF
+        for i in range(4):
+            d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
+            x = (0.0 + W[(G_M + 4 * i) * STRIDE + j] * u0) + 1.0 * (
+                0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2
+            )
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            flat = abs(d) < EPS
+            ok = ok & ((not flat) | ((lo - EPS <= x) & (x <= hi + EPS)))
+            a, b = (lo - x) * W[(G_INV_D + i) * STRIDE + j], (hi - x) * W[(G_INV_D + i) * STRIDE + j]
+            a, b = (b, a) if a > b else (a, b)
+            kmin = a if (not flat) & (a > kmin) else kmin
+            kmax = b if (not flat) & (b < kmax) else kmax
+        ok = ok & (kmin <= kmax)
+        k = kmin if kmin > 0.0 else 0.0
+        k = kmax if kmax < k else k
+        # the yaw part: all of it if it fits, else the largest fraction that does
+        inv_u3 = 1.0 / u3
+        s_yaw = INF
+        fits = True
+        for i in range(4):
+            m0 = W[(G_M + 4 * i) * STRIDE + j]
+            f = (
+                (0.0 + m0 * u0)
+                + 1.0 * (0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2)
+            ) + k * (0.0 + m0 * 1.0)  # noqa: E501
+            yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
+            lo, hi = W[(P_LO + i) * STRIDE + j] - EPS, W[(P_HI + i) * STRIDE + j] + EPS
+            y = f + yw
+            fits = fits & (lo <= y) & (y <= hi)
+            inv = W[(G_INV_M3 + i) * STRIDE + j] * inv_u3  # 1 / yw
+            bound = (hi - f) * inv if yw > 0.0 else ((lo - f) * inv if yw < 0.0 else INF)
+            s_yaw = bound if bound < s_yaw else s_yaw
+        s_yaw = 1.0 if fits else min(max(np.floor(s_yaw * 1099511627776.0), 0.0), 1099511627775.0) / 1099511627776.0
+        sat = False
+        for i in range(4):
+            m0 = W[(G_M + 4 * i) * STRIDE + j]
+            f = (
+                (0.0 + m0 * u0)
+                + 1.0 * (0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2)
+            ) + k * (0.0 + m0 * 1.0)  # noqa: E501
+            yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            y = f + s_yaw * yw
+            c = lo if lo > y else y
+            c = hi if c > hi else c
+            near = (c <= lo + 1e-9) | (c >= hi - 1e-9)
+            sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & near)
+            if any_plain:  # (a block without plain allocators skips this)
+                free = 0.0 + W[(P_GA + 4 * i) * STRIDE + j] * u0 + W[(P_GA + 4 * i + 1) * STRIDE + j] * u1
+                free = free + W[(P_GA + 4 * i + 2) * STRIDE + j] * u2 + W[(P_GA + 4 * i + 3) * STRIDE + j] * u3
+                c = free if plain else c
+            W[(R_CMD + i) * STRIDE + j] = c
+        W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
+        W[R_FLAG * STRIDE + j] = 0.0 if plain | ok else 1.0
+
+
+@njit(cache=True)
+def _allocate_scalar(W, alive, u, mat, ga, known, lo, hi, cmd, work):
+    for j in range(LANES):
+        if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
+            for i in range(4):
+                u[i] = W[(R_U + i) * STRIDE + j]
+                known[i] = W[(G_KNOWN + i) * STRIDE + j]
+                lo[i], hi[i] = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+                for c in range(4):
+                    mat[i, c] = W[(G_M + 4 * i + c) * STRIDE + j]
+                    ga[i, c] = W[(P_GA + 4 * i + c) * STRIDE + j]
+            sat = K._allocate(u, mat, ga, W[G_YAW * STRIDE + j] != 0.0, False, known, lo, hi, cmd, work)
+            for i in range(4):
+                W[(R_CMD + i) * STRIDE + j] = cmd[i]
+            W[A_SAT * STRIDE + j] = 1.0 if sat else 0.0
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _metrics(W, t, first, errors):
+    """The trace row's metrics (compute_metrics online): errors (unless the controller left them,
+    ``errors``), overshoot, RMS, peak after the first fault, the last time outside the 5% band."""
+    for j in range(LANES):
+        fault_t = W[P_FAULT_T * STRIDE + j]
+        after = (fault_t == fault_t) & (t >= fault_t - 1e-12)
+        for i in range(4):
+            if errors:
+                e = W[(M_E + i) * STRIDE + j]
+            elif i == 0:
+                e = W[(P_ALT0) * STRIDE + j] + W[P_ALTRATE * STRIDE + j] * t - W[(R_MEAS + 2) * STRIDE + j]
+            else:
+                e = DEG * _wrap(W[(P_ATT + i - 1) * STRIDE + j] - W[(R_MEAS + 5 + i) * STRIDE + j])
+            W[(M_E + i) * STRIDE + j] = e
+            e0 = e if first else W[(M_E0 + i) * STRIDE + j]
+            W[(M_E0 + i) * STRIDE + j] = e0
+            ov = -(1.0 if e0 >= 0 else -1.0) * e
+            om = W[(M_OMAX + i) * STRIDE + j]
+            W[(M_OMAX + i) * STRIDE + j] = ov if first | (ov > om) else om
+            fin = _finite(e)
+            W[(M_RMS_S + i) * STRIDE + j] += e * e if fin else 0.0
+            W[(M_RMS_N + i) * STRIDE + j] += 1.0 if fin else 0.0
+            pk = W[(M_PEAK + i) * STRIDE + j]
+            W[(M_PEAK + i) * STRIDE + j] = abs(e) if fin & after & ((pk != pk) | (abs(e) > pk)) else pk
+            outside = not (abs(e) < W[(P_BAND + i) * STRIDE + j])
+            W[(M_LAST_OUT + i) * STRIDE + j] = t if outside else W[(M_LAST_OUT + i) * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _divergence(W):
+    """The plant's divergence test, then the controller's: the reason (batch_kernel.REASONS) in
+    R_FLAG, 0 when none."""
+    for j in range(LANES):
+        tot = 0.0
+        for i in range(12):
+            tot += W[(R_S + i) * STRIDE + j]
+        lim = W[P_ATT_LIMIT * STRIDE + j]
+        tilted = (abs(W[(R_S + 6) * STRIDE + j]) > lim) | (abs(W[(R_S + 7) * STRIDE + j]) > lim)
+        us = W[R_U * STRIDE + j] + W[(R_U + 1) * STRIDE + j] + W[(R_U + 2) * STRIDE + j] + W[(R_U + 3) * STRIDE + j]
+        reason = 4.0 if not _finite(us) else 0.0
+        reason = 2.0 if tilted else reason
+        W[R_FLAG * STRIDE + j] = 1.0 if not _finite(tot) else reason
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _forces(W, any_channel):
+    """Rotor limits, then FaultState.applied_thrust (rotor effectiveness; a channel loss scales
+    the wrench through the allocation)."""
+    for j in range(LANES):
+        limited = W[P_LIMITED * STRIDE + j] != 0.0
+        f0 = f1 = f2 = f3 = 0.0
+        for i in range(4):
+            c = W[(R_CMD + i) * STRIDE + j]
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            x = lo if c < lo else c
+            x = hi if c > hi else x
+            x = x if limited else c
+            if i == 0:
+                f0 = x
+            elif i == 1:
+                f1 = x
+            elif i == 2:
+                f2 = x
+            else:
+                f3 = x
+        w0 = 0.0 + W[P_UNIT * STRIDE + j] * f0 + W[(P_UNIT + 1) * STRIDE + j] * f1
+        w0 = w0 + W[(P_UNIT + 2) * STRIDE + j] * f2 + W[(P_UNIT + 3) * STRIDE + j] * f3
+        w1 = 0.0 + W[(P_UNIT + 4) * STRIDE + j] * f0 + W[(P_UNIT + 5) * STRIDE + j] * f1
+        w1 = w1 + W[(P_UNIT + 6) * STRIDE + j] * f2 + W[(P_UNIT + 7) * STRIDE + j] * f3
+        w2 = 0.0 + W[(P_UNIT + 8) * STRIDE + j] * f0 + W[(P_UNIT + 9) * STRIDE + j] * f1
+        w2 = w2 + W[(P_UNIT + 10) * STRIDE + j] * f2 + W[(P_UNIT + 11) * STRIDE + j] * f3
+        w3 = 0.0 + W[(P_UNIT + 12) * STRIDE + j] * f0 + W[(P_UNIT + 13) * STRIDE + j] * f1
+        w3 = w3 + W[(P_UNIT + 14) * STRIDE + j] * f2 + W[(P_UNIT + 15) * STRIDE + j] * f3
+        c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
+        c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
+        plain = W[G_CPLAIN * STRIDE + j] != 0.0
+        for i in range(4):
+            x = f0 if i == 0 else (f1 if i == 1 else (f2 if i == 2 else f3))
+            if any_channel:  # (a block without channel losses skips this)
+                scaled = 0.0 + W[(P_GA + 4 * i) * STRIDE + j] * c0 + W[(P_GA + 4 * i + 1) * STRIDE + j] * c1
+                scaled = scaled + W[(P_GA + 4 * i + 2) * STRIDE + j] * c2 + W[(P_GA + 4 * i + 3) * STRIDE + j] * c3
+                x = x if plain else scaled
+            x = W[(G_B + i) * STRIDE + j] * x
+            if i == 0:
+                f0 = x
+            elif i == 1:
+                f1 = x
+            elif i == 2:
+                f2 = x
+            else:
+                f3 = x
+        # the wrench they give (Geometry.virtual): thrust, and the moments s_x u2, s_y u3, s_z u4
+        thrust = 0.0 + W[P_UNIT * STRIDE + j] * f0 + W[(P_UNIT + 1) * STRIDE + j] * f1
+        thrust = thrust + W[(P_UNIT + 2) * STRIDE + j] * f2 + W[(P_UNIT + 3) * STRIDE + j] * f3
+        ux = 0.0 + W[(P_UNIT + 4) * STRIDE + j] * f0 + W[(P_UNIT + 5) * STRIDE + j] * f1
+        ux = ux + W[(P_UNIT + 6) * STRIDE + j] * f2 + W[(P_UNIT + 7) * STRIDE + j] * f3
+        uy = 0.0 + W[(P_UNIT + 8) * STRIDE + j] * f0 + W[(P_UNIT + 9) * STRIDE + j] * f1
+        uy = uy + W[(P_UNIT + 10) * STRIDE + j] * f2 + W[(P_UNIT + 11) * STRIDE + j] * f3
+        uz = 0.0 + W[(P_UNIT + 12) * STRIDE + j] * f0 + W[(P_UNIT + 13) * STRIDE + j] * f1
+        uz = uz + W[(P_UNIT + 14) * STRIDE + j] * f2 + W[(P_UNIT + 15) * STRIDE + j] * f3
+        W[R_WRENCH * STRIDE + j] = thrust
+        W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
+        W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
+        W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _stage(W, src, stage, h, rigid, drag, fresh):
+    """One RK4 stage: the model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body)
+    at the rows src .. src+11 under the wrench in R_WRENCH, folded into the step as it is computed
+    (the sum k1 + 2 k2 + 2 k3 + k4 in that order in R_ACC, the next stage's state in R_TMP, and at
+    the fourth stage the new state), so that no stage derivative is stored."""
+    for j in range(LANES):
+        thrust, mx = W[R_WRENCH * STRIDE + j], W[(R_WRENCH + 1) * STRIDE + j]
+        my, mz = W[(R_WRENCH + 2) * STRIDE + j], W[(R_WRENCH + 3) * STRIDE + j]
+        vx, vy, vz = W[(src + 3) * STRIDE + j], W[(src + 4) * STRIDE + j], W[(src + 5) * STRIDE + j]
+        if fresh:  # the state the measurement saw: its trigonometry is at hand
+            sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
+            st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
+            sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
+        else:
+            sf, cf = sincos(W[(src + 6) * STRIDE + j])
+            st, ct = sincos(W[(src + 7) * STRIDE + j])
+            sp, cp = sincos(W[(src + 8) * STRIDE + j])
+        w1, w2, w3 = W[(src + 9) * STRIDE + j], W[(src + 10) * STRIDE + j], W[(src + 11) * STRIDE + j]
+        im = W[G_INV * STRIDE + j]  # 1 / m, 1 / Jx, 1 / Jy, 1 / Jz of the segment's Dynamics
+        ijx, ijy, ijz = W[(G_INV + 1) * STRIDE + j], W[(G_INV + 2) * STRIDE + j], W[(G_INV + 3) * STRIDE + j]
+        cx, cy, cz = W[(G_DYN + 4) * STRIDE + j], W[(G_DYN + 5) * STRIDE + j], W[(G_DYN + 6) * STRIDE + j]
+        tm = thrust * im
+        d0, d1, d2 = vx, vy, vz
+        d3 = tm * (cp * st * cf + sp * sf)
+        d4 = tm * (sp * st * cf - cp * sf)
+        d5 = tm * ct * cf - W[P_G * STRIDE + j]
+        d9 = (mx - w2 * w3 * cx) * ijx
+        d10 = (my - w1 * w3 * cy) * ijy
+        d11 = (mz - w1 * w2 * cz) * ijz
+        if drag:  # the full model's (the simplified model has none)
+            d3 = tm * (cp * st * cf + sp * sf) - W[P_KD * STRIDE + j] * vx * im
+            d4 = tm * (sp * st * cf - cp * sf) - W[(P_KD + 1) * STRIDE + j] * vy * im
+            d5 = tm * ct * cf - W[(P_KD + 2) * STRIDE + j] * vz * im - W[P_G * STRIDE + j]
+            d9 = (mx - W[(P_KD + 3) * STRIDE + j] * w1 - w2 * w3 * cx) * ijx
+            d10 = (my - W[(P_KD + 4) * STRIDE + j] * w2 - w1 * w3 * cy) * ijy
+            d11 = (mz - W[(P_KD + 5) * STRIDE + j] * w3 - w1 * w2 * cz) * ijz
+        if rigid:  # body rates in the state: the angles move by Eq. 2-17
+            ic = 1.0 / ct
+            d6, d7, d8 = w1 + (sf * w2 + cf * w3) * st * ic, cf * w2 - sf * w3, (sf * w2 + cf * w3) * ic
+        else:
+            d6, d7, d8 = w1, w2, w3
+        for i in range(12):
+            d = (d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11)[i]
+            if stage == 1:
+                acc = d
+            elif stage == 4:
+                acc = W[(R_ACC + i) * STRIDE + j] + d
+            else:
+                acc = W[(R_ACC + i) * STRIDE + j] + 2.0 * d
+            if stage == 4:
+                W[(R_S + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j] + h * acc
+            else:
+                W[(R_ACC + i) * STRIDE + j] = acc
+                W[(R_TMP + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j] + h * d
+
+
+@njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _rk4(W, h, rigid, drag, fresh):
+    """One RK4 step of the plant; ``fresh``: the state is the one _measure saw (its first step)."""
+    if fresh:
+        _stage(W, R_S, 1, 0.5 * h, rigid, drag, True)
+    else:
+        _stage(W, R_S, 1, 0.5 * h, rigid, drag, False)
+    _stage(W, R_TMP, 2, 0.5 * h, rigid, drag, False)
+    _stage(W, R_TMP, 3, h, rigid, drag, False)
+    _stage(W, R_TMP, 4, h / 6.0, rigid, drag, False)
+    for j in range(LANES):  # the ground: no sinking, no downward speed
+        z, vz = W[(R_S + 2) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
+        hit = (W[P_GROUND * STRIDE + j] != 0.0) & (z < 0.0)
+        W[(R_S + 2) * STRIDE + j] = 0.0 if hit else z
+        W[(R_S + 5) * STRIDE + j] = (vz if vz > 0.0 else 0.0) if hit else vz
+
+
+@njit(cache=True)
+def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags):
+    for i in range(7):
+        W[(G_DYN + i) * STRIDE + j] = seg_dyn[mm, q, i]
+    for i in range(4):
+        W[(G_INV + i) * STRIDE + j] = 1.0 / seg_dyn[mm, q, i]
+    plain = True
+    for i in range(4):
+        W[(G_B + i) * STRIDE + j] = seg_b[mm, q, i]
+        W[(G_C + i) * STRIDE + j] = seg_c[mm, q, i]
+        plain = plain and seg_c[mm, q, i] == 1.0
+        W[(G_KNOWN + i) * STRIDE + j] = seg_known[mm, q, i]
+        for c in range(4):
+            W[(G_M + 4 * i + c) * STRIDE + j] = seg_m[mm, q, i, c]
+        W[(G_INV_D + i) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
+        W[(G_INV_M3 + i) * STRIDE + j] = 1.0 / seg_m[mm, q, i, 3]
+    W[G_CPLAIN * STRIDE + j] = 1.0 if plain else 0.0
+    W[G_YAW * STRIDE + j] = seg_flags[mm, q, 0]
+    W[G_PLAIN * STRIDE + j] = seg_flags[mm, q, 1]
+
+
+@njit(cache=True)
+def _kinds(W):
+    """Whether any lane has a plain allocator (no limits), and whether any has a channel loss: the
+    passes skip what no lane needs."""
+    plain = channels = False
+    for j in range(LANES):
+        plain = plain or W[G_PLAIN * STRIDE + j] != 0.0
+        channels = channels or W[G_CPLAIN * STRIDE + j] == 0.0
+    return plain, channels
+
+
+@njit(cache=True)
+def _finish(W, j, o, k, t, reason, adaptive):
+    """The member's results, as batch_kernel writes them at the end of a trial."""
+    diverged = reason != 0
+    o[K.O_DIVERGED] = 1.0 if diverged else 0.0
+    o[K.O_REASON] = reason
+    o[K.O_STEPS] = k
+    o[K.O_FINAL_T] = t
+    for i in range(4):
+        e = W[(M_E + i) * STRIDE + j]
+        n = W[(M_RMS_N + i) * STRIDE + j]
+        band = W[(P_BAND + i) * STRIDE + j]
+        last_out = W[(M_LAST_OUT + i) * STRIDE + j]
+        omax = W[(M_OMAX + i) * STRIDE + j]
+        o[K.O_FINAL_ERR + i] = e
+        o[K.O_RMS + i] = math.sqrt(W[(M_RMS_S + i) * STRIDE + j] / n) if n > 0 and not diverged else np.nan
+        o[K.O_PEAK + i] = W[(M_PEAK + i) * STRIDE + j]
+        o[K.O_OVERSHOOT + i] = np.nan if diverged else (omax if omax > 0.0 else 0.0)
+        if not diverged and abs(e) < band:
+            o[K.O_SETTLE + i] = 0.0 if last_out < 0.0 else last_out
+        else:
+            o[K.O_SETTLE + i] = np.nan
+        o[K.O_EST + i] = W[(A_ALPHA + i) * STRIDE + j] if adaptive else np.nan
+    o[K.O_POS_FINAL] = np.nan
+    o[K.O_POS_PEAK] = np.nan
+    o[K.O_TILT] = np.nan
+    for i in range(12):
+        o[K.O_STATE + i] = W[(R_S + i) * STRIDE + j]
+
+
+@njit(cache=True, nogil=True)
+def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out):  # noqa: E501  # fmt: skip
+    """Members idx (at most LANES, alike in controller, model, steps, dt and substeps: core/batch.py
+    forms the blocks) side by side. Lanes past len(idx) repeat its last member and write nothing."""
+    count = idx.shape[0]
+    W = np.zeros(NR * STRIDE)
+    alive = np.zeros(LANES, np.bool_)
+    seg = np.zeros(LANES, np.int64)
+    first = idx[0]
+    steps, substeps, dt_ns = ip[first, K.I_STEPS], ip[first, K.I_SUB], ip[first, K.I_DT_NS]
+    adaptive = ip[first, K.I_CTRL] == 1
+    rigid = ip[first, K.I_MODEL] == 2
+    drag = False
+    for j in range(count):
+        for i in range(6):
+            drag = drag or kd[idx[j], i] != 0.0
+    for j in range(LANES):
+        mm = idx[j if j < count else count - 1]
+        alive[j] = j < count
+        f = fp[mm]
+        for i in range(12):
+            W[(R_S + i) * STRIDE + j] = f[K.F_INIT + i]
+        for i in range(8):
+            W[(P_MASS + i) * STRIDE + j] = f[K.F_MASS + i]  # mass, g, J, scales: the same order
+        for i in range(4):
+            W[(P_KA + i) * STRIDE + j] = f[K.F_KA + i]
+            W[(P_KB + i) * STRIDE + j] = f[K.F_KB + i]
+            W[(P_C1 + i) * STRIDE + j] = f[K.F_C1 + i]
+            W[(P_C2 + i) * STRIDE + j] = f[K.F_C2 + i]
+            W[(P_GAMMA + i) * STRIDE + j] = f[K.F_GAMMA + i]
+            W[(A_ALPHA + i) * STRIDE + j] = f[K.F_ALPHA0 + i]
+            W[(P_BAND + i) * STRIDE + j] = f[K.F_BAND + i]
+            W[(P_LO + i) * STRIDE + j] = lo[mm, i]
+            W[(P_HI + i) * STRIDE + j] = hi[mm, i]
+            W[(M_LAST_OUT + i) * STRIDE + j] = -1.0
+            W[(M_PEAK + i) * STRIDE + j] = np.nan
+            for c in range(4):
+                W[(P_UNIT + 4 * i + c) * STRIDE + j] = unit[mm, i, c]
+                W[(P_GA + 4 * i + c) * STRIDE + j] = galloc[mm, i, c]
+        W[P_AMIN * STRIDE + j] = f[K.F_AMIN]
+        W[P_AMAX * STRIDE + j] = f[K.F_AMAX]
+        W[P_ALT0 * STRIDE + j] = f[K.F_ALT0]
+        W[P_ALTRATE * STRIDE + j] = f[K.F_ALTRATE]
+        for i in range(3):
+            W[(P_ATT + i) * STRIDE + j] = f[K.F_ATT + i]
+        W[P_FAULT_T * STRIDE + j] = f[K.F_FAULT_T]
+        W[P_ATT_LIMIT * STRIDE + j] = f[K.F_ATT_LIMIT]
+        for i in range(6):
+            W[(P_KD + i) * STRIDE + j] = kd[mm, i]
+        for i in range(3):
+            W[(P_INV_S + i) * STRIDE + j] = 1.0 / f[K.F_SX + i]
+        W[P_FREEZE * STRIDE + j] = ip[mm, K.I_FREEZE]
+        W[P_GROUND * STRIDE + j] = ip[mm, K.I_GROUND]
+        W[P_LIMITED * STRIDE + j] = ip[mm, K.I_LIMITED]
+        _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags)
+    # scratch for the scalar paths
+    s12, m12 = np.empty(12), np.empty(12)
+    u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    mat, ga, work = np.empty((4, 4)), np.empty((4, 4)), np.empty((6, 4))
+    h = dt_ns * 1e-9 / substeps
+    left = count
+    t_prev = 0.0
+    next_ns = 0  # the next time a lane's fault segment ends
+    plain = channels = True
+    for k in range(steps + 1):
+        t_ns = k * dt_ns
+        t = t_ns * 1e-9
+        if t_ns >= next_ns:
+            next_ns = NEVER
+            for j in range(count):
+                mm = idx[j]
+                q = seg[j]
+                moved = False
+                while q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] <= t_ns:
+                    q += 1
+                    moved = True
+                if moved:
+                    seg[j] = q
+                    _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags)
+                if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
+                    next_ns = seg_ns[mm, q + 1]
+            plain, channels = _kinds(W)
+        _measure(W, rigid)
+        _measure_scalar(W, alive, rigid, s12, m12)
+        if adaptive:
+            _adaptive(W, t, t - t_prev, k > 0)
+        else:
+            _lyapunov(W, t)
+        t_prev = t
+        _allocate(W, plain)
+        _allocate_scalar(W, alive, u4, mat, ga, kn4, lo4, hi4, cmd4, work)
+        _metrics(W, t, k == 0, not adaptive)
+        _divergence(W)
+        for j in range(count):
+            if alive[j]:
+                reason = int(W[R_FLAG * STRIDE + j])
+                if reason or k == steps:
+                    _finish(W, j, out[idx[j]], k, t, reason, adaptive)
+                    alive[j] = False
+                    left -= 1
+                    for i in range(12):  # a resting vehicle from here on: no NaN in the lane
+                        W[(R_S + i) * STRIDE + j] = 0.0
+        if left == 0:
+            break
+        _forces(W, channels)
+        for sub in range(substeps):
+            _rk4(W, h, rigid, drag, sub == 0)

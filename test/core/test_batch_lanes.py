@@ -1,0 +1,315 @@
+"""The batch engine's SIMD lanes (core/batch_lanes.py) against its one-by-one loop (batch_kernel.py,
+the single-trial engine's arithmetic bit for bit): their sine and cosine, each pass that has a
+scalar counterpart, and whole trials on every path a member can take in lanes."""
+
+import math
+import re
+from pathlib import Path
+
+import pytest
+
+np = pytest.importorskip("numpy")
+pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
+
+from numba import njit  # noqa: E402
+
+from quadftc_ros.core import batch_kernel as K  # noqa: E402
+from quadftc_ros.core import batch_lanes as L  # noqa: E402
+from quadftc_ros.core.allocation import Allocator  # noqa: E402
+from quadftc_ros.core.batch import _Group, member_result, run_batch  # noqa: E402
+from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.core.frames import wrap_angle  # noqa: E402
+from quadftc_ros.core.geometry import preset  # noqa: E402
+from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
+
+from test_batch import COMPARED, differences  # noqa: E402  (test/core is on the path)
+
+S = L.STRIDE
+
+
+@njit
+def _sincos_all(xs, out):
+    for i in range(xs.shape[0]):
+        out[0, i], out[1, i] = L.sincos(xs[i])
+
+
+@njit
+def _wrap_all(xs, out):
+    for i in range(xs.shape[0]):
+        out[i] = L._wrap(xs[i])
+
+
+def row(W, r):
+    return W[r * S : r * S + L.LANES]
+
+
+def test_sincos_is_libm_to_the_last_bit_or_two():
+    rng = np.random.default_rng(7)
+    xs = np.concatenate(
+        [
+            rng.uniform(-4.0, 4.0, 200_000),
+            rng.uniform(-1e5, 1e5, 50_000),
+            np.arange(-64, 65) * (math.pi / 4),  # quadrant edges
+            [0.0, -0.0, 1e-300, -1e-300, 5e-324, math.pi, -math.pi, 1e5],
+        ]
+    )
+    out = np.empty((2, xs.size))
+    _sincos_all(xs, out)
+    assert np.max(np.abs(out[0] - np.sin(xs))) <= 2.5e-16
+    assert np.max(np.abs(out[1] - np.cos(xs))) <= 2.5e-16
+    bad = np.array([math.inf, -math.inf, math.nan])
+    out = np.empty((2, 3))
+    _sincos_all(bad, out)
+    assert np.isnan(out).all()  # as libm: no finite answer for a non-finite angle
+
+
+def test_wrap_is_wrap_angle():
+    rng = np.random.default_rng(3)
+    xs = np.concatenate([rng.uniform(-50.0, 50.0, 20_000), [math.pi, -math.pi, 3 * math.pi, -3 * math.pi, 0.0]])
+    out = np.empty(xs.size)
+    _wrap_all(xs, out)
+    ref = np.array([wrap_angle(x) for x in xs])
+    inside = (-math.pi < xs) & (xs <= math.pi)
+    assert (out[inside] == xs[inside]).all()  # untouched where it is already in range, as wrap_angle
+    assert np.max(np.abs(out - ref)) <= 1e-13
+    assert ((-math.pi < out) & (out <= math.pi)).all()
+
+
+def test_the_block_rows_lie_apart():
+    rows = sorted(L.LAYOUT.values())
+    for (a, n), (b, _) in zip(rows, rows[1:]):
+        assert a + n <= b, (a, n, b)
+    assert rows[-1][0] + rows[-1][1] == L.NR
+    # every row constant of the module is in the layout (the vehicle's 8 as one entry)
+    src = Path(L.__file__).read_text()
+    names = set(re.findall(r"\b([RPGAM]_[A-Z0-9_]+)\b", src)) - {"P_MASS", "P_G", "P_JX", "P_JY", "P_JZ"}
+    names -= {"P_SX", "P_SY", "P_SZ", "P_VEHICLE"}
+    assert names <= set(L.LAYOUT), names - set(L.LAYOUT)
+    assert (S * 8) % 4096 and (2 * S * 8) % 4096  # no two neighbouring rows 4 KiB apart
+
+
+def _allocator_lanes(rng, geometry_names):
+    """A block of random allocation problems: each lane an allocator (of a random geometry, with
+    and without limits, some with a rotor believed weaker) and a random virtual control."""
+    W = np.zeros(L.NR * S)
+    lanes = []
+    share = 0.65 * 9.81 / 4
+    for j in range(L.LANES):
+        name = geometry_names[j % len(geometry_names)]
+        if j % 5:  # limited (a fifth without limits: the plain allocator)
+            geo = preset(name, thrust_min=0.0 if j % 3 else -0.2 * share, thrust_max=share * rng.uniform(1.2, 3.0))
+        else:
+            geo = preset(name)
+        alloc = Allocator(geo)
+        if j % 4 == 1:
+            known = [1.0] * 4
+            known[rng.integers(4)] = rng.uniform(0.2, 0.9)
+            alloc.set_effectiveness(known)
+        spread = 0.3 if j % 6 else 3.0  # every sixth: roll/pitch moments no shift can fit
+        u = (4 * share * rng.uniform(0.2, 2.0), *rng.normal(0.0, spread, 3) * share)
+        lo, hi_ = geo.thrust_limits()
+        lo = [-math.inf if x is None else x for x in lo]
+        hi_ = [math.inf if x is None else x for x in hi_]
+        m = np.array(alloc._m)
+        for i in range(4):
+            W[(L.R_U + i) * S + j] = u[i]
+            W[(L.P_LO + i) * S + j], W[(L.P_HI + i) * S + j] = lo[i], hi_[i]
+            W[(L.G_KNOWN + i) * S + j] = alloc.effectiveness[i]
+            W[(L.G_INV_D + i) * S + j] = 1.0 / m[i, 0]
+            W[(L.G_INV_M3 + i) * S + j] = 1.0 / m[i, 3]
+            for c in range(4):
+                W[(L.G_M + 4 * i + c) * S + j] = m[i, c]
+                W[(L.P_GA + 4 * i + c) * S + j] = geo.allocation[i][c]
+        W[L.G_YAW * S + j] = alloc._yaw
+        W[L.G_PLAIN * S + j] = alloc._plain
+        lanes.append((u, m, np.array(geo.allocation), alloc, np.array(lo), np.array(hi_)))
+    return W, lanes
+
+
+def test_the_allocation_in_lanes_is_the_allocators():
+    """Saturated and not, shifted, with the yaw part cut to a fraction: the lanes' answer is the
+    scalar allocator's; where no shift fits (its bisection), the lane is flagged and the scalar
+    path gives the allocator's answer exactly."""
+    rng = np.random.default_rng(11)
+    W, lanes = _allocator_lanes(rng, ["thesis_plus", "quad_x"])
+    L._allocate(W, True)
+    flagged = row(W, L.R_FLAG).copy()
+    cmd, work = np.empty(4), np.empty((6, 4))
+    cut = shifted = 0
+    for j, (u, m, ga, alloc, lo, hi) in enumerate(lanes):
+        sat = K._allocate(np.array(u, float), m, ga, alloc._yaw, alloc._plain, np.array(alloc.effectiveness), lo, hi,
+                          cmd, work)  # fmt: skip
+        got = np.array([W[(L.R_CMD + i) * S + j] for i in range(4)])
+        if flagged[j]:
+            tmp = np.empty(4)
+            base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
+            assert not K._shift(base_rp, m[:, 0].copy(), lo, hi, tmp), j  # flagged only where no shift fits
+            continue
+        assert np.max(np.abs(got - cmd)) <= 1e-12 * max(1.0, np.max(np.abs(cmd))), (j, got, cmd)
+        assert bool(W[L.A_SAT * S + j]) == sat, j
+        base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
+        shifted += not alloc._plain and not ((lo <= base_rp) & (base_rp <= hi)).all()
+        cut += not alloc._plain and not np.allclose(got, np.clip(base_rp + 0 * m[:, 0] + m[:, 3] * u[3], lo, hi))
+    assert flagged.sum() >= 3 and shifted >= 10 and cut >= 10, (flagged.sum(), shifted, cut)  # every path was taken
+    alive = np.ones(L.LANES, np.bool_)
+    L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty((4, 4)), np.empty(4), np.empty(4),
+                       np.empty(4), np.empty(4), np.empty((6, 4)))  # fmt: skip
+    for j, (u, m, ga, alloc, lo, hi) in enumerate(lanes):
+        if flagged[j]:
+            K._allocate(np.array(u, float), m, ga, alloc._yaw, False, np.array(alloc.effectiveness), lo, hi, cmd, work)
+            assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == list(cmd), j
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_the_measurement_in_lanes_is_the_plants(rigid):
+    """Canonical attitudes in lanes, the others (yaw past 180 deg, roll past 180 deg) flagged and
+    measured by the scalar path: each lane's measurement is batch_kernel's."""
+    rng = np.random.default_rng(5)
+    W = np.zeros(L.NR * S)
+    states = rng.normal(0.0, 1.0, (L.LANES, 12))
+    states[:, 6:9] = rng.uniform(-1.2, 1.2, (L.LANES, 3))
+    states[::7, 8] = 3.6  # yaw past pi
+    states[3::11, 6] = -3.3  # roll past -pi
+    for j in range(L.LANES):
+        for i in range(12):
+            W[(L.R_S + i) * S + j] = states[j, i]
+    L._measure(W, rigid)
+    flagged = row(W, L.R_FLAG).copy()
+    outside = (np.abs(states[:, 7]) > math.pi / 2) | (np.abs(states[:, 6]) > math.pi) | (np.abs(states[:, 8]) > math.pi)
+    assert (flagged != 0).tolist() == outside.tolist() and outside.sum() >= 20
+    L._measure_scalar(W, np.ones(L.LANES, np.bool_), rigid, np.empty(12), np.empty(12))
+    m = np.empty(12)
+    for j in range(L.LANES):
+        K._measure(states[j].copy(), rigid, False, m)
+        got = np.array([W[(L.R_MEAS + i) * S + j] for i in range(12)])
+        assert np.max(np.abs(got - m)) <= 1e-13 * max(1.0, np.max(np.abs(m))), j
+        assert W[L.R_CTRIG * S + j] == pytest.approx(math.cos(m[6]), abs=3e-16)
+        assert W[(L.R_CTRIG + 1) * S + j] == pytest.approx(math.cos(m[7]), abs=3e-16)
+
+
+# ch5's gains, with the estimates frozen while the allocation saturates (see the last test for why)
+ADAPTIVE = {"type": "adaptive", "c1": [302.0, 416.0, 408.0, 390.0], "c2": [18.0, 14.0, 15.0, 12.8],
+            "gamma": [0.01, 0.015, 0.0146, 0.013], "alpha_initial": [1.0, 1.0, 1.0, 1.0]}  # fmt: skip
+ADAPTIVE_FROZEN = {**ADAPTIVE, "freeze_on_saturation": True}
+
+
+def _variants():
+    """Members that take every path of the lanes."""
+    share = 0.65 * 9.81 / 4  # the thesis vehicle's hover share per rotor
+    limited = {"actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}}
+    loss = [{"time": 0.4, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}]
+    return [
+        load_scenario("ch4_rotor_1_loss50", {"duration": 1.0, "events": loss, **limited}),  # shift, yaw cut
+        load_scenario(
+            "ch4_rotor_1_loss50", {"duration": 1.0, "events": loss, "actuators": {"thrust_max": 1.2 * share}}
+        ),
+        load_scenario("ch4_rotor_1_loss50", {"duration": 0.8, "events": loss, "model": "rigid_body"}),
+        load_scenario("ch4_rotor_1_loss50", {"duration": 0.8, "events": loss, "model": "full", "physics_substeps": 3}),
+        load_scenario(
+            "ch4_fault_free",
+            {
+                "duration": 0.6,
+                "ground": True,
+                "initial": {"position": [0, 0, 0.05]},
+                "reference": {"altitude_initial": -0.5, "altitude_rate": 0.0},
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "ch5_adaptive_loss80_uncertainty50",
+            {
+                "duration": 0.9,
+                **limited,
+                "controller": ADAPTIVE_FROZEN,
+                "events": [
+                    {"time": 0.2, "type": "channel_loss", "channels": [1, 2, 3, 4], "effectiveness": 0.3},
+                    {"time": 0.5, "type": "uncertainty", "mass_scale": 0.6, "inertia_scale": 1.4},
+                ],
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "ch4_rotors_14_loss80",
+            {
+                "duration": 0.7,
+                "events": [
+                    {"time": 0.0, "type": "rotor_loss", "rotors": [1, 4], "effectiveness": 0.2, "annunciated": False},
+                    {"time": 0.3, "type": "rotor_failure", "rotors": [2]},
+                ],
+            },
+        ),  # fmt: skip
+        load_scenario("frame_quad_x_fault_free", {"duration": 0.5, **limited}),
+    ]
+
+
+@pytest.mark.slow
+def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
+    """Limits (shifted, yaw cut, and tight ones), three models, substeps, the ground, channel
+    losses and mass changes mid-trial, silent and failed rotors, a quad_x frame; several blocks
+    (more members than lanes, of different lengths) and a part-filled one."""
+    variants = _variants()
+    # a full block and a part-filled one of the first kind, part-filled ones of the others
+    scenarios = [variants[0]] * (L.LANES + 12) + [v for v in variants[1:] for _ in range(9)]
+    grp = _Group(scenarios, False)
+    blocks = grp.lane_blocks()
+    assert sum(len(b) for b in blocks) == len(scenarios) and max(len(b) for b in blocks) == L.LANES
+    lanes = _Group(scenarios, False)
+    lanes.run(lanes=True)
+    grp.run(lanes=False)
+    assert lanes.in_lanes == len(scenarios) and grp.in_lanes == 0
+    problems = []
+    for j, sc in enumerate(scenarios):
+        a, b = member_result(sc, lanes.out[j]), member_result(sc, grp.out[j])
+        problems += differences({k: b[k] for k in COMPARED}, {k: a[k] for k in COMPARED}, f"{sc.name}[{j}]")
+        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    assert problems == []
+    # and against the single-trial engine itself, for each kind once
+    for sc in variants:
+        single, _ = run_offline(sc)
+        res = member_result(sc, lanes.out[scenarios.index(sc)])
+        assert differences({k: single[k] for k in COMPARED}, {k: res[k] for k in COMPARED}) == [], sc.name
+
+
+@pytest.mark.slow
+def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5", "frame_quad", "frame_custom"))]
+    grp = _Group([load_scenario(n) for n in names], False)
+    assert sum(len(b) for b in grp.lane_blocks()) == len(names)
+
+
+def test_what_stays_one_by_one():
+    """The lanes do not take a position loop, odometry, lag, stuck or floating rotors, six rotors
+    or a recorded trace; those members run one by one, in the same batch."""
+    base = {"duration": 0.05}
+    quad = [
+        load_scenario("flight_quad_x_rotor1_loss50", base),  # position loop, lag
+        load_scenario("ch4_fault_free", {**base, "measurement": "odometry"}),
+        load_scenario("flight_quad_x_rotor1_stuck", base),
+        load_scenario("ch4_fault_free", base),  # this one does
+    ]
+    grp = _Group(quad, False)
+    assert [b.tolist() for b in grp.lane_blocks()] == [[3]]
+    assert _Group(quad, True).lane_blocks() == []  # recording: the trace comes from the one-by-one loop
+    assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks() == []
+    results, records = run_batch(quad, record=True)
+    assert [r["steps"] for r in results] == [50] * 4 and all(len(r) == 51 for r in records)
+
+
+@pytest.mark.slow
+def test_an_adaptive_law_adapting_through_saturation_is_too_ill_conditioned_to_compare():
+    """Why the lanes are compared where the trial is well-conditioned: the adaptive law with rotor
+    limits and no freeze winds its estimates up while saturated, and a change of 1e-15 in the
+    initial roll moves the one-by-one loop's own final pitch error by more than 1e-6 relative in
+    0.9 s. Rounding (lanes against one by one) does the same; frozen, both agree to 1e-9."""
+    share = 0.65 * 9.81 / 4
+    over = {"duration": 0.9, "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}, "events": []}
+    spread = {}
+    for name, ctrl in (("adapting", ADAPTIVE), ("frozen", ADAPTIVE_FROZEN)):
+        sc = load_scenario("ch5_adaptive_loss80_uncertainty50", {**over, "controller": ctrl})
+        a, b, lanes = _Group([sc], False), _Group([sc], False), _Group([sc], False)
+        b.fp[0, K.F_INIT + 6] *= 1.0 + 1e-15
+        a.run(lanes=False)
+        b.run(lanes=False)
+        lanes.run(lanes=True)
+        pa, pb, pl = (member_result(sc, g.out[0])["final_error"]["pitch"] for g in (a, b, lanes))
+        spread[name] = (abs(pb - pa) / abs(pa), abs(pl - pa) / abs(pa))
+    assert spread["adapting"][0] > 1e-6 and spread["adapting"][1] > 1e-6
+    assert spread["frozen"][0] < 1e-9 and spread["frozen"][1] < 1e-9
