@@ -78,6 +78,9 @@ def _kernel():
     return batch_kernel
 
 
+MIN_BLOCK = 16  # members in a block of lanes worth running there (see _Group.lane_blocks)
+
+
 class _Group:
     """The arrays of the members that share a rotor count (the compiled loop's shapes)."""
 
@@ -191,9 +194,11 @@ class _Group:
             if f.modes:
                 self.seg_mode[j, q] = [[float(x) for x in mode] for mode in f.modes]
 
-    def lane_blocks(self):
+    def lane_blocks(self, min_block=None):
         """The members that run in vectorised lanes (core/batch_lanes.py), as blocks of at most
-        LANES alike in controller, model, steps, dt and substeps; the rest run one by one."""
+        LANES alike in controller, model, steps, dt and substeps; the rest run one by one. A block
+        costs its LANES lanes whatever it holds, and a lane about a twelfth of a member run one by
+        one: blocks of fewer than ``min_block`` (MIN_BLOCK) members run one by one too."""
         import numpy as np
 
         from . import batch_lanes as L
@@ -214,13 +219,11 @@ class _Group:
         for j in np.flatnonzero(ok):
             key = (ip[j, K.I_CTRL], ip[j, K.I_MODEL] == 2, ip[j, K.I_STEPS], ip[j, K.I_SUB], ip[j, K.I_DT_NS])
             keys.setdefault(key, []).append(j)
-        return [
-            np.array(members[a : a + L.LANES], np.int64)
-            for members in keys.values()
-            for a in range(0, len(members), L.LANES)
-        ]
+        blocks = [members[a : a + L.LANES] for members in keys.values() for a in range(0, len(members), L.LANES)]
+        least = MIN_BLOCK if min_block is None else min_block
+        return [np.array(b, np.int64) for b in blocks if len(b) >= least]
 
-    def run(self, threads=None, lanes=True):
+    def run(self, threads=None, lanes=True, min_block=None):
         """Run every member. ``lanes``: the members the lanes take run there (agreeing with the
         one-by-one loop to rounding); False runs all of them one by one (bit for bit the
         single-trial engine's arithmetic)."""
@@ -230,7 +233,7 @@ class _Group:
 
         K = _kernel()
         m = len(self.scenarios)
-        blocks = self.lane_blocks() if lanes else []
+        blocks = self.lane_blocks(min_block) if lanes else []
         self.in_lanes = sum(len(b) for b in blocks)
         rest = np.ones(m, bool)
         for b in blocks:
@@ -312,12 +315,13 @@ def member_result(scenario, o):
     }
 
 
-def run_batch(scenarios, record=False, lanes=True):
+def run_batch(scenarios, record=False, lanes=True, min_block=None):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
     droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
-    single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes
-    (False: every member one by one, bit for bit)."""
+    single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes,
+    in blocks of at least ``min_block`` alike (default MIN_BLOCK; False: every member one by one,
+    bit for bit)."""
     scenarios = list(scenarios)
     check_supported(scenarios)
     results = [None] * len(scenarios)
@@ -327,7 +331,7 @@ def run_batch(scenarios, record=False, lanes=True):
         by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
     for idx in by_count.values():
         grp = _Group([scenarios[i] for i in idx], record)
-        grp.run(lanes=lanes)
+        grp.run(lanes=lanes, min_block=min_block)
         for jj, i in enumerate(idx):
             results[i] = member_result(scenarios[i], grp.out[jj])
             if record:

@@ -191,7 +191,8 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_
     single-trial engine run beside the suite (conftest); with the quadrotors that can in SIMD lanes
     (core/batch_lanes.py), and with every member one by one."""
     names = supported_names()
-    results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes)))
+    # min_block=1: every quadrotor the lanes take runs there, though alone in its block
+    results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes, min_block=1)))
     pending = getattr(request.config, "_single_trial_pending", None) or {}
     problems = []
     for name, res in results.items():

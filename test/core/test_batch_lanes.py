@@ -16,7 +16,7 @@ from numba import njit  # noqa: E402
 from quadftc_ros.core import batch_kernel as K  # noqa: E402
 from quadftc_ros.core import batch_lanes as L  # noqa: E402
 from quadftc_ros.core.allocation import Allocator  # noqa: E402
-from quadftc_ros.core.batch import _Group, member_result, run_batch  # noqa: E402
+from quadftc_ros.core.batch import MIN_BLOCK, _Group, member_result, run_batch  # noqa: E402
 from quadftc_ros.core.engine import run_offline  # noqa: E402
 from quadftc_ros.core.frames import wrap_angle  # noqa: E402
 from quadftc_ros.core.geometry import preset  # noqa: E402
@@ -247,7 +247,7 @@ def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
     (more members than lanes, of different lengths) and a part-filled one."""
     variants = _variants()
     # a full block and a part-filled one of the first kind, part-filled ones of the others
-    scenarios = [variants[0]] * (L.LANES + 12) + [v for v in variants[1:] for _ in range(9)]
+    scenarios = [variants[0]] * (L.LANES + 20) + [v for v in variants[1:] for _ in range(MIN_BLOCK)]
     grp = _Group(scenarios, False)
     blocks = grp.lane_blocks()
     assert sum(len(b) for b in blocks) == len(scenarios) and max(len(b) for b in blocks) == L.LANES
@@ -272,7 +272,8 @@ def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
 def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
     names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5", "frame_quad", "frame_custom"))]
     grp = _Group([load_scenario(n) for n in names], False)
-    assert sum(len(b) for b in grp.lane_blocks()) == len(names)
+    assert sum(len(b) for b in grp.lane_blocks(min_block=1)) == len(names)
+    assert sum(len(b) for b in grp.lane_blocks()) < len(names)  # most are alone in their block
 
 
 def test_what_stays_one_by_one():
@@ -286,9 +287,12 @@ def test_what_stays_one_by_one():
         load_scenario("ch4_fault_free", base),  # this one does
     ]
     grp = _Group(quad, False)
-    assert [b.tolist() for b in grp.lane_blocks()] == [[3]]
-    assert _Group(quad, True).lane_blocks() == []  # recording: the trace comes from the one-by-one loop
-    assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks() == []
+    assert [b.tolist() for b in grp.lane_blocks(min_block=1)] == [[3]]
+    assert grp.lane_blocks() == []  # alone in its block: cheaper one by one
+    many = _Group(quad[:3] + quad[3:] * MIN_BLOCK, False)
+    assert [b.tolist() for b in many.lane_blocks()] == [list(range(3, 3 + MIN_BLOCK))]
+    assert _Group(quad, True).lane_blocks(min_block=1) == []  # recording: the trace comes from the one-by-one loop
+    assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks(min_block=1) == []
     results, records = run_batch(quad, record=True)
     assert [r["steps"] for r in results] == [50] * 4 and all(len(r) == 51 for r in records)
 
@@ -308,7 +312,7 @@ def test_an_adaptive_law_adapting_through_saturation_is_too_ill_conditioned_to_c
         b.fp[0, K.F_INIT + 6] *= 1.0 + 1e-15
         a.run(lanes=False)
         b.run(lanes=False)
-        lanes.run(lanes=True)
+        lanes.run(lanes=True, min_block=1)
         pa, pb, pl = (member_result(sc, g.out[0])["final_error"]["pitch"] for g in (a, b, lanes))
         spread[name] = (abs(pb - pa) / abs(pa), abs(pl - pa) / abs(pa))
     assert spread["adapting"][0] > 1e-6 and spread["adapting"][1] > 1e-6
