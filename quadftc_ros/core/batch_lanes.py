@@ -81,11 +81,13 @@ PI = math.pi
 TWO_PI = 2.0 * math.pi
 INV_TWO_PI = 1.0 / TWO_PI
 HALF_PI = 0.5 * math.pi
+QUARTER_PI = 0.25 * math.pi
 INV_HALF_PI = 2.0 / math.pi
 DEG = 180.0 / math.pi
 EPS = 1e-12
 INF = math.inf
 NEVER = np.iinfo(np.int64).max
+TRIG_MEASURED, TRIG_SMALL, TRIG_ANY = 0, 1, 2  # where a stage's sines and cosines come from
 
 
 def _split_half_pi():
@@ -124,6 +126,26 @@ def sincos(x):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def sincos_small(x):
+    """sincos for |x| < pi/4, where its reduction does nothing (k = 0): the same bits, without it."""
+    z = x * x
+    s = x + x * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * S7))))))
+    c = 1.0 + z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8)))))))
+    return s, c
+
+
+@njit(cache=True)
+def _small(W, src):
+    """Whether every lane's roll, pitch and yaw in rows src+6 .. src+8 lie within pi/4 (sincos_small
+    serves them all)."""
+    for i in range(6, 9):
+        for j in range(LANES):
+            if not abs(W[(src + i) * STRIDE + j]) < QUARTER_PI:
+                return False
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _wrap(a):
     """wrap_angle: a when it lies in (-pi, pi], else the same angle there."""
     w = a + PI
@@ -138,7 +160,7 @@ def _finite(x):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _measure(W, rigid):
+def _measure(W, rigid, small):
     """The exact measurement where the attitude is canonical; flags the lanes that are not."""
     for j in range(LANES):
         roll, pitch, yaw = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
@@ -146,9 +168,14 @@ def _measure(W, rigid):
             W[(R_MEAS + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j]
         w1, w2, w3 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
         # the attitude's sines and cosines, for the controller and the step's first RK4 stage
-        sf, cf = sincos(roll)
-        st, ct = sincos(pitch)
-        sp, cp = sincos(yaw)
+        if small:
+            sf, cf = sincos_small(roll)
+            st, ct = sincos_small(pitch)
+            sp, cp = sincos_small(yaw)
+        else:
+            sf, cf = sincos(roll)
+            st, ct = sincos(pitch)
+            sp, cp = sincos(yaw)
         W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
         W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
         W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
@@ -453,7 +480,7 @@ def _forces(W, any_channel):
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
-def _stage(W, src, stage, h, rigid, drag, fresh):
+def _stage(W, src, stage, h, rigid, drag, trig):
     """One RK4 stage: the model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body)
     at the rows src .. src+11 under the wrench in R_WRENCH, folded into the step as it is computed
     (the sum k1 + 2 k2 + 2 k3 + k4 in that order in R_ACC, the next stage's state in R_TMP, and at
@@ -462,10 +489,14 @@ def _stage(W, src, stage, h, rigid, drag, fresh):
         thrust, mx = W[R_WRENCH * STRIDE + j], W[(R_WRENCH + 1) * STRIDE + j]
         my, mz = W[(R_WRENCH + 2) * STRIDE + j], W[(R_WRENCH + 3) * STRIDE + j]
         vx, vy, vz = W[(src + 3) * STRIDE + j], W[(src + 4) * STRIDE + j], W[(src + 5) * STRIDE + j]
-        if fresh:  # the state the measurement saw: its trigonometry is at hand
+        if trig == TRIG_MEASURED:  # the state the measurement saw: its trigonometry is at hand
             sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
             st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
             sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
+        elif trig == TRIG_SMALL:
+            sf, cf = sincos_small(W[(src + 6) * STRIDE + j])
+            st, ct = sincos_small(W[(src + 7) * STRIDE + j])
+            sp, cp = sincos_small(W[(src + 8) * STRIDE + j])
         else:
             sf, cf = sincos(W[(src + 6) * STRIDE + j])
             st, ct = sincos(W[(src + 7) * STRIDE + j])
@@ -511,14 +542,15 @@ def _stage(W, src, stage, h, rigid, drag, fresh):
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _rk4(W, h, rigid, drag, fresh):
-    """One RK4 step of the plant; ``fresh``: the state is the one _measure saw (its first step)."""
+    """One RK4 step of the plant; ``fresh``: the state is the one _measure saw (its first step).
+    Each stage takes the cheaper sine and cosine when every lane's attitude allows."""
     if fresh:
-        _stage(W, R_S, 1, 0.5 * h, rigid, drag, True)
+        _stage(W, R_S, 1, 0.5 * h, rigid, drag, TRIG_MEASURED)
     else:
-        _stage(W, R_S, 1, 0.5 * h, rigid, drag, False)
-    _stage(W, R_TMP, 2, 0.5 * h, rigid, drag, False)
-    _stage(W, R_TMP, 3, h, rigid, drag, False)
-    _stage(W, R_TMP, 4, h / 6.0, rigid, drag, False)
+        _stage(W, R_S, 1, 0.5 * h, rigid, drag, TRIG_SMALL if _small(W, R_S) else TRIG_ANY)
+    _stage(W, R_TMP, 2, 0.5 * h, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
+    _stage(W, R_TMP, 3, h, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
+    _stage(W, R_TMP, 4, h / 6.0, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
     for j in range(LANES):  # the ground: no sinking, no downward speed
         z, vz = W[(R_S + 2) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
         hit = (W[P_GROUND * STRIDE + j] != 0.0) & (z < 0.0)
@@ -670,7 +702,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
                 if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
-        _measure(W, rigid)
+        _measure(W, rigid, _small(W, R_S))
         _measure_scalar(W, alive, rigid, s12, m12)
         if adaptive:
             _adaptive(W, t, t - t_prev, k > 0)
