@@ -139,12 +139,15 @@ def bench_ros():
 
 
 def _startup(cache_dir=None):
-    """Wall time of a fresh process that imports the batch engine and runs a one-step member."""
+    """Wall time of a fresh process that imports the batch engine and runs one-step members: a
+    block of lanes and one member one by one (both loops compiled, or loaded from the cache)."""
     code = (
         "import time; t0 = time.perf_counter()\n"
-        "from quadftc_ros.core.batch import run_batch\n"
+        "from quadftc_ros.core.batch import MIN_BLOCK, run_batch\n"
         "from quadftc_ros.core.scenario import load_scenario\n"
-        "run_batch([load_scenario('ch4_fault_free', {'duration': 0.001})])\n"
+        "one = {'duration': 0.001}\n"
+        "lanes = [load_scenario('ch4_fault_free', one)] * MIN_BLOCK\n"
+        "run_batch(lanes + [load_scenario('flight_quad_x_rotor1_loss50', one)])\n"
         "print(time.perf_counter() - t0)"
     )
     env = dict(os.environ)
@@ -179,7 +182,8 @@ def bench_batch(members=10_000, compile_from_scratch=True):
 
     warm, whole = _startup()
     print(
-        f"batch engine start-up, compiled code cached: {warm:.2f} s (import + load + one member), "
+        f"batch engine start-up, compiled code cached: {warm:.2f} s (import + load + a block of lanes and one member "
+        "one by one), "
         f"{whole:.2f} s as a whole process"
     )
     if compile_from_scratch:
@@ -212,10 +216,8 @@ def bench_batch(members=10_000, compile_from_scratch=True):
                 f"{n * sc.duration / max(times):,.0f}; {1e9 * min(times) * threads / (n * sc.steps):.0f} ns per "
                 f"vehicle-step and core on {threads} threads)"
             )
-        print(
-            f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays "
-            f"(+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while its block runs)"
-        )
+        block = f" (+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while it runs)" if in_lanes else ""
+        print(f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays{block}")
     names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
     t0 = time.perf_counter()
     scenarios = [load_scenario(n) for n in names]

@@ -34,6 +34,12 @@ def _sincos_all(xs, out):
 
 
 @njit
+def _sincos_small_all(xs, out):
+    for i in range(xs.shape[0]):
+        out[0, i], out[1, i] = L.sincos_small(xs[i])
+
+
+@njit
 def _wrap_all(xs, out):
     for i in range(xs.shape[0]):
         out[i] = L._wrap(xs[i])
@@ -57,6 +63,11 @@ def test_sincos_is_libm_to_the_last_bit_or_two():
     _sincos_all(xs, out)
     assert np.max(np.abs(out[0] - np.sin(xs))) <= 2.5e-16
     assert np.max(np.abs(out[1] - np.cos(xs))) <= 2.5e-16
+    small = xs[np.abs(xs) < math.pi / 4]
+    same = np.empty((2, small.size))
+    _sincos_small_all(small, same)
+    _sincos_all(small, out[:, : small.size])
+    assert (same == out[:, : small.size]).all()  # within pi/4 the reduction does nothing: the same bits
     bad = np.array([math.inf, -math.inf, math.nan])
     out = np.empty((2, 3))
     _sincos_all(bad, out)
@@ -173,7 +184,8 @@ def test_the_measurement_in_lanes_is_the_plants(rigid):
     for j in range(L.LANES):
         for i in range(12):
             W[(L.R_S + i) * S + j] = states[j, i]
-    L._measure(W, rigid)
+    assert not L._small(W, L.R_S)
+    L._measure(W, rigid, False)
     flagged = row(W, L.R_FLAG).copy()
     outside = (np.abs(states[:, 7]) > math.pi / 2) | (np.abs(states[:, 6]) > math.pi) | (np.abs(states[:, 8]) > math.pi)
     assert (flagged != 0).tolist() == outside.tolist() and outside.sum() >= 20
@@ -237,14 +249,18 @@ def _variants():
             },
         ),  # fmt: skip
         load_scenario("frame_quad_x_fault_free", {"duration": 0.5, **limited}),
+        # diverges at 0.674 s, tumbling through a non-canonical attitude (the scalar measurement)
+        load_scenario(
+            "ch4_fault_free", {"duration": 1.0, "events": [{"time": 0.1, "type": "rotor_failure", "rotors": [1]}]}
+        ),
     ]
 
 
 @pytest.mark.slow
 def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
-    """Limits (shifted, yaw cut, and tight ones), three models, substeps, the ground, channel
-    losses and mass changes mid-trial, silent and failed rotors, a quad_x frame; several blocks
-    (more members than lanes, of different lengths) and a part-filled one."""
+    """Limits (shifted, yaw cut, and bisected), three models, substeps, the ground, channel
+    losses and mass changes mid-trial, silent and failed rotors, a quad_x frame, a member that
+    diverges through a non-canonical attitude; a full block and part-filled ones."""
     variants = _variants()
     # a full block and a part-filled one of the first kind, part-filled ones of the others
     scenarios = [variants[0]] * (L.LANES + 20) + [v for v in variants[1:] for _ in range(MIN_BLOCK)]
