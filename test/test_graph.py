@@ -200,13 +200,15 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params_file = write_params_file(params, tmp_path / "params.yaml")
     results, eff = [], []
-    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND)
+    answers = probe.node.create_subscription(
+        String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND
+    )
     probe.node.create_subscription(Float64MultiArray, T.EFFECTIVENESS, lambda m: eff.append(list(m.data)), LATCHED)
     pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     recorder = launch_node("recorder", params_file)
     for node in ("fault_injector", "controller"):
         launch_node(node, params_file)
-    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and eff, 30)
+    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and answers.get_publisher_count() > 0 and eff, 30)
     assert eff[-1] == [1.0, 1.0, 1.0, 1.0]
     pub.publish(String(data="{type: rotor_loss, rotors: [1, 2, 3, 4], effectiveness: 0.5, time: 2.0}"))
     pub.publish(String(data='{"type": "rotor_loss", "rotors": [9], "effectiveness": 0.5}'))

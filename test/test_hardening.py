@@ -14,18 +14,18 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 def command_channel(probe, timeout):
     """(publisher on the fault command topic, list the raw answers arrive in), both keep-all as
-    the injector's, once the injector is matched both ways."""
+    the injector's, once the injector is matched both ways: our publisher to its subscription, and
+    its answer publisher to our subscription (the answers are volatile: the graph knowing of the
+    publisher is not enough, an answer sent before the match is lost)."""
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
     from quadftc_ros.nodes.common import EVERY_COMMAND
 
     answers = []
-    probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
+    sub = probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
     pub = probe.node.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
-    assert probe.spin_until(
-        lambda: pub.get_subscription_count() > 0 and probe.node.count_publishers(T.FAULT_RESULT), timeout
-    )
+    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, timeout)
     return pub, answers
 
 

@@ -192,11 +192,15 @@ def test_fault_injector_survives_1000_bad_commands(context):
     executor.add_node(inj)
     executor.add_node(probe)
     results, schedules = [], []
-    probe.create_subscription(String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND)
+    answers = probe.create_subscription(
+        String, T.FAULT_RESULT, lambda m: results.append(json.loads(m.data)), EVERY_COMMAND
+    )
     probe.create_subscription(Float64MultiArray, T.FAULT_SCHEDULE, lambda m: schedules.append(list(m.data)), LATCHED)
     pub = probe.create_publisher(String, T.FAULT_COMMAND, EVERY_COMMAND)
     try:
-        assert spin_until(executor, lambda: pub.get_subscription_count() > 0 and schedules)
+        assert spin_until(
+            executor, lambda: pub.get_subscription_count() > 0 and answers.get_publisher_count() > 0 and schedules
+        )
         before = (inj.schedule.timeline, inj.cursor.state)
         rng = random.Random(7)
         n = 1000
@@ -322,11 +326,13 @@ def _controller_rig(context, overrides):
     ctl = ControllerNode(context=context, parameter_overrides=overrides)
     probe, seen = _diagnostics_probe(context)
     cmds = []
-    probe.create_subscription(JointState, T.ROTOR_CMD, cmds.append, RELIABLE)
+    sub = probe.create_subscription(JointState, T.ROTOR_CMD, cmds.append, RELIABLE)
     pub = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
     ex = make_executor(context)
     ex.add_node(ctl)
     ex.add_node(probe)
+    # matched both ways (a volatile command sent before its subscription matches is lost)
+    assert spin_until(ex, lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0)
     return ctl, probe, seen, cmds, pub, ex
 
 
@@ -390,14 +396,23 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
     ctl = ControllerNode(context=context, parameter_overrides=[Parameter("reference_mode", value="topic")])
     probe = rclpy.create_node("ref_probe", context=context)
     active = []
-    probe.create_subscription(PoseStamped, T.REFERENCE_ACTIVE, lambda m: active.append(m.pose.position.z), RELIABLE)
+    sub = probe.create_subscription(
+        PoseStamped, T.REFERENCE_ACTIVE, lambda m: active.append(m.pose.position.z), RELIABLE
+    )
     pub_ref = probe.create_publisher(PoseStamped, T.REFERENCE, RELIABLE)
     pub_odom = probe.create_publisher(Odometry, T.ODOM, RELIABLE)
     ex = make_executor(context)
     ex.add_node(ctl)
     ex.add_node(probe)
     try:
-        assert spin_until(ex, lambda: pub_odom.get_subscription_count() > 0 and pub_ref.get_subscription_count() > 0)
+        assert spin_until(
+            ex,
+            lambda: (
+                pub_odom.get_subscription_count() > 0
+                and pub_ref.get_subscription_count() > 0
+                and sub.get_publisher_count() > 0
+            ),
+        )
         pub_odom.publish(odometry_from_state(0, PlantState.initial(position=(0.0, 0.0, 1.25))))
         assert spin_until(ex, lambda: len(active) == 1)  # no reference yet: hold where it is, answered
         assert active[0] == pytest.approx(1.25)
