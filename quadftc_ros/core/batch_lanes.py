@@ -281,6 +281,13 @@ def _adaptive(W, t, dt, update):
             W[(A_DOT + i) * STRIDE + j] = -W[(P_GAMMA + i) * STRIDE + j] * gain * uc * y2
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _base_rp(W, j, i, u0, u1, u2):
+    """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
+    m = G_M + 4 * i
+    return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 1) * STRIDE + j] * u1 + W[(m + 2) * STRIDE + j] * u2)
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _allocate(W, any_plain):
     """Allocator.allocate where a shift along the collective direction fits the roll/pitch part
@@ -301,9 +308,7 @@ def _allocate(W, any_plain):
         kmin, kmax = -INF, INF
         for i in range(4):
             d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
-            x = (0.0 + W[(G_M + 4 * i) * STRIDE + j] * u0) + 1.0 * (
-                0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2
-            )
+            x = _base_rp(W, j, i, u0, u1, u2)
             lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
             flat = abs(d) < EPS
             ok = ok & ((not flat) | ((lo - EPS <= x) & (x <= hi + EPS)))
@@ -319,11 +324,7 @@ def _allocate(W, any_plain):
         s_yaw = INF
         fits = True
         for i in range(4):
-            m0 = W[(G_M + 4 * i) * STRIDE + j]
-            f = (
-                (0.0 + m0 * u0)
-                + 1.0 * (0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2)
-            ) + k * (0.0 + m0 * 1.0)  # noqa: E501
+            f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
             yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
             lo, hi = W[(P_LO + i) * STRIDE + j] - EPS, W[(P_HI + i) * STRIDE + j] + EPS
             y = f + yw
@@ -334,11 +335,7 @@ def _allocate(W, any_plain):
         s_yaw = 1.0 if fits else min(max(np.floor(s_yaw * 1099511627776.0), 0.0), 1099511627775.0) / 1099511627776.0
         sat = False
         for i in range(4):
-            m0 = W[(G_M + 4 * i) * STRIDE + j]
-            f = (
-                (0.0 + m0 * u0)
-                + 1.0 * (0.0 + W[(G_M + 4 * i + 1) * STRIDE + j] * u1 + W[(G_M + 4 * i + 2) * STRIDE + j] * u2)
-            ) + k * (0.0 + m0 * 1.0)  # noqa: E501
+            f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
             yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
             lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
             y = f + s_yaw * yw
@@ -417,62 +414,62 @@ def _divergence(W):
         W[R_FLAG * STRIDE + j] = 1.0 if not _finite(tot) else reason
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _unit_row(W, j, row, f0, f1, f2, f3):
+    acc = 0.0 + W[row * STRIDE + j] * f0 + W[(row + 1) * STRIDE + j] * f1
+    return acc + W[(row + 2) * STRIDE + j] * f2 + W[(row + 3) * STRIDE + j] * f3
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _virtual(W, j, f0, f1, f2, f3):
+    """Geometry.virtual of lane j's rotor forces: (thrust, u2, u3, u4), each row summed in column order."""
+    return (
+        _unit_row(W, j, P_UNIT, f0, f1, f2, f3),
+        _unit_row(W, j, P_UNIT + 4, f0, f1, f2, f3),
+        _unit_row(W, j, P_UNIT + 8, f0, f1, f2, f3),
+        _unit_row(W, j, P_UNIT + 12, f0, f1, f2, f3),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _target(W, j, i, limited):
+    """Rotor i's command within its limits (Plant: limits before the fault)."""
+    c = W[(R_CMD + i) * STRIDE + j]
+    lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+    x = lo if c < lo else c
+    x = hi if c > hi else x
+    return x if limited else c
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
+    """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
+    allocation's row i of the scaled wrench (c0 .. c3)."""
+    if any_channel:  # (a block without channel losses skips this)
+        g = P_GA + 4 * i
+        scaled = 0.0 + W[g * STRIDE + j] * c0 + W[(g + 1) * STRIDE + j] * c1
+        scaled = scaled + W[(g + 2) * STRIDE + j] * c2 + W[(g + 3) * STRIDE + j] * c3
+        x = x if plain else scaled
+    return W[(G_B + i) * STRIDE + j] * x
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _forces(W, any_channel):
-    """Rotor limits, then FaultState.applied_thrust (rotor effectiveness; a channel loss scales
-    the wrench through the allocation)."""
+    """Rotor limits, then the fault (FaultState.applied_thrust), then the wrench the rotors give:
+    thrust and the moments s_x u2, s_y u3, s_z u4, in R_WRENCH for every RK4 stage of the step."""
     for j in range(LANES):
         limited = W[P_LIMITED * STRIDE + j] != 0.0
-        f0 = f1 = f2 = f3 = 0.0
-        for i in range(4):
-            c = W[(R_CMD + i) * STRIDE + j]
-            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
-            x = lo if c < lo else c
-            x = hi if c > hi else x
-            x = x if limited else c
-            if i == 0:
-                f0 = x
-            elif i == 1:
-                f1 = x
-            elif i == 2:
-                f2 = x
-            else:
-                f3 = x
-        w0 = 0.0 + W[P_UNIT * STRIDE + j] * f0 + W[(P_UNIT + 1) * STRIDE + j] * f1
-        w0 = w0 + W[(P_UNIT + 2) * STRIDE + j] * f2 + W[(P_UNIT + 3) * STRIDE + j] * f3
-        w1 = 0.0 + W[(P_UNIT + 4) * STRIDE + j] * f0 + W[(P_UNIT + 5) * STRIDE + j] * f1
-        w1 = w1 + W[(P_UNIT + 6) * STRIDE + j] * f2 + W[(P_UNIT + 7) * STRIDE + j] * f3
-        w2 = 0.0 + W[(P_UNIT + 8) * STRIDE + j] * f0 + W[(P_UNIT + 9) * STRIDE + j] * f1
-        w2 = w2 + W[(P_UNIT + 10) * STRIDE + j] * f2 + W[(P_UNIT + 11) * STRIDE + j] * f3
-        w3 = 0.0 + W[(P_UNIT + 12) * STRIDE + j] * f0 + W[(P_UNIT + 13) * STRIDE + j] * f1
-        w3 = w3 + W[(P_UNIT + 14) * STRIDE + j] * f2 + W[(P_UNIT + 15) * STRIDE + j] * f3
+        f0, f1 = _target(W, j, 0, limited), _target(W, j, 1, limited)
+        f2, f3 = _target(W, j, 2, limited), _target(W, j, 3, limited)
+        w0, w1, w2, w3 = _virtual(W, j, f0, f1, f2, f3)
         c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
         c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
         plain = W[G_CPLAIN * STRIDE + j] != 0.0
-        for i in range(4):
-            x = f0 if i == 0 else (f1 if i == 1 else (f2 if i == 2 else f3))
-            if any_channel:  # (a block without channel losses skips this)
-                scaled = 0.0 + W[(P_GA + 4 * i) * STRIDE + j] * c0 + W[(P_GA + 4 * i + 1) * STRIDE + j] * c1
-                scaled = scaled + W[(P_GA + 4 * i + 2) * STRIDE + j] * c2 + W[(P_GA + 4 * i + 3) * STRIDE + j] * c3
-                x = x if plain else scaled
-            x = W[(G_B + i) * STRIDE + j] * x
-            if i == 0:
-                f0 = x
-            elif i == 1:
-                f1 = x
-            elif i == 2:
-                f2 = x
-            else:
-                f3 = x
-        # the wrench they give (Geometry.virtual): thrust, and the moments s_x u2, s_y u3, s_z u4
-        thrust = 0.0 + W[P_UNIT * STRIDE + j] * f0 + W[(P_UNIT + 1) * STRIDE + j] * f1
-        thrust = thrust + W[(P_UNIT + 2) * STRIDE + j] * f2 + W[(P_UNIT + 3) * STRIDE + j] * f3
-        ux = 0.0 + W[(P_UNIT + 4) * STRIDE + j] * f0 + W[(P_UNIT + 5) * STRIDE + j] * f1
-        ux = ux + W[(P_UNIT + 6) * STRIDE + j] * f2 + W[(P_UNIT + 7) * STRIDE + j] * f3
-        uy = 0.0 + W[(P_UNIT + 8) * STRIDE + j] * f0 + W[(P_UNIT + 9) * STRIDE + j] * f1
-        uy = uy + W[(P_UNIT + 10) * STRIDE + j] * f2 + W[(P_UNIT + 11) * STRIDE + j] * f3
-        uz = 0.0 + W[(P_UNIT + 12) * STRIDE + j] * f0 + W[(P_UNIT + 13) * STRIDE + j] * f1
-        uz = uz + W[(P_UNIT + 14) * STRIDE + j] * f2 + W[(P_UNIT + 15) * STRIDE + j] * f3
+        p0 = _produced(W, j, 0, f0, plain, any_channel, c0, c1, c2, c3)
+        p1 = _produced(W, j, 1, f1, plain, any_channel, c0, c1, c2, c3)
+        p2 = _produced(W, j, 2, f2, plain, any_channel, c0, c1, c2, c3)
+        p3 = _produced(W, j, 3, f3, plain, any_channel, c0, c1, c2, c3)
+        thrust, ux, uy, uz = _virtual(W, j, p0, p1, p2, p3)
         W[R_WRENCH * STRIDE + j] = thrust
         W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
         W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
