@@ -133,6 +133,13 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
     metrics = work / "metrics.json"
     resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
     params = node_parameters(scenario, resolved, bag, metrics, storage)
+    if not composed:
+        # The nodes stay up until the recorder has closed the bag, and are stopped then: a process
+        # that exits drops the samples its DDS writers still hold, and under load the recorder is
+        # seconds of sim time behind the controller and the plant when the trial ends.
+        for node, values in params.items():
+            if node != "recorder":
+                values["exit_after_trial"] = 0.0
     params_file = write_params_file(params, work / "params.yaml")
     domain = None if lease is None else lease.domain_id
     try:
