@@ -22,7 +22,7 @@ from launch_ros.actions import Node
 def _trial(context):
     from quadftc_ros.analysis.rundir import new_run_dir, write_resolved_scenario
     from quadftc_ros.core.scenario import load_scenario
-    from quadftc_ros.graph import NODE_ORDER, node_parameters, write_params_file
+    from quadftc_ros.graph import NODE_ORDER, node_parameters, stay_up_for_the_recorder, write_params_file
 
     name = LaunchConfiguration("scenario").perform(context)
     extra = LaunchConfiguration("params_file").perform(context)
@@ -32,6 +32,8 @@ def _trial(context):
     resolved = write_resolved_scenario(scenario, run_dir / "scenario.yaml")
     params = node_parameters(scenario, resolved, run_dir / "bag", run_dir / "metrics.json")
     params["recorder"]["figures"] = True
+    if not composed:
+        stay_up_for_the_recorder(params)  # the shutdown when the recorder exits stops them
     params_file = str(write_params_file(params, run_dir / "params.yaml"))
     files = [params_file] + ([extra] if extra else [])
     actions = [LogInfo(msg=f"quadftc trial {scenario.name}: run folder {run_dir}")]

@@ -47,7 +47,12 @@ def summary_line(result):
     status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
     partial = (result.get("ran") or {}).get("partial")
     if partial:
-        status += f", PARTIAL RECORDING (steps 0..{partial['steps_missing'] - 1} missing)"
+        gaps = []
+        if partial.get("steps_missing"):
+            gaps.append(f"steps 0..{partial['steps_missing'] - 1}")
+        if partial.get("steps_missing_at_end"):
+            gaps.append(f"the last {partial['steps_missing_at_end']} step(s)")
+        status += f", PARTIAL RECORDING ({' and '.join(gaps)} missing)"
     return (
         f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
         f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s"

@@ -97,6 +97,18 @@ def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", stora
     return params
 
 
+def stay_up_for_the_recorder(params):
+    """Separate processes: every node but the recorder stays up after the trial (exit_after_trial
+    0) until whoever runs the graph stops it, once the recorder has closed the bag. A process that
+    exits drops the samples its DDS writers still hold, and under load the recorder is seconds of
+    sim time behind the controller and the plant when the trial ends (a bag that lost its last 285
+    steps so was seen)."""
+    for node, values in params.items():
+        if node != "recorder":
+            values["exit_after_trial"] = 0.0
+    return params
+
+
 def params_file_text(params):
     """A ROS 2 parameter file, keyed by node name, for ``--ros-args --params-file``."""
     doc = {f"/{node}": {"ros__parameters": _nested(values)} for node, values in params.items()}
@@ -134,12 +146,7 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
     resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
     params = node_parameters(scenario, resolved, bag, metrics, storage)
     if not composed:
-        # The nodes stay up until the recorder has closed the bag, and are stopped then: a process
-        # that exits drops the samples its DDS writers still hold, and under load the recorder is
-        # seconds of sim time behind the controller and the plant when the trial ends.
-        for node, values in params.items():
-            if node != "recorder":
-                values["exit_after_trial"] = 0.0
+        stay_up_for_the_recorder(params)
     params_file = write_params_file(params, work / "params.yaml")
     domain = None if lease is None else lease.domain_id
     try:

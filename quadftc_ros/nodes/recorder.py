@@ -382,19 +382,38 @@ class RecorderNode(Node):
             self.get_logger().error(f"figures not drawn: {type(exc).__name__}: {exc}")
 
     def _partial(self, trace):
-        """None for a complete recording; else what a recorder that joined late missed: the steps
-        before the first one whose every topic it received (the trace's first row)."""
-        first_ns = round(trace["t"][0] * 1e9)
-        if first_ns == 0:
+        """None for a complete recording; else what it misses: the steps before the first one whose
+        every topic arrived (a recorder that joined late), and those after the last one when the
+        trial ended later (a node that exited before its last messages were delivered)."""
+        dt_ns = round(1e9 / self.scenario.control_rate)
+        first_ns, last_ns = round(trace["t"][0] * 1e9), round(trace["t"][-1] * 1e9)
+        end_ns = (self._final or {}).get("t_ns")
+        missing = first_ns // dt_ns
+        missing_end = max(0, (end_ns - last_ns) // dt_ns) if isinstance(end_ns, int) else 0
+        if not missing and not missing_end:
             return None
-        missing = first_ns // round(1e9 / self.scenario.control_rate)
-        text = (
-            f"the recording starts at step {missing} (t = {first_ns / 1e9:.3f} s): the recorder "
-            "joined after the trial started; start it first and give the plant min_recorders:=1"
-        )
+        said = []
+        if missing:
+            said.append(
+                f"the recording starts at step {missing} (t = {first_ns / 1e9:.3f} s): the recorder "
+                "joined after the trial started; start it first and give the plant min_recorders:=1"
+            )
+        if missing_end:
+            said.append(
+                f"the recording ends at step {last_ns // dt_ns} (t = {last_ns / 1e9:.3f} s), {missing_end} "
+                f"step(s) before the trial did: a node exited before its last messages arrived; keep the "
+                "nodes up until the recorder is done (exit_after_trial:=0.0)"
+            )
+        text = "; ".join(said)
         self.get_logger().warning(text)
         self.diag.publish("warn", text)
-        return {"first_step_recorded": missing, "steps_missing": missing, "reason": text}
+        return {
+            "first_step_recorded": missing,
+            "steps_missing": missing,
+            "last_step_recorded": last_ns // dt_ns,
+            "steps_missing_at_end": missing_end,
+            "reason": text,
+        }
 
     def _on_parameter_event(self, msg):
         """Parameter changes made while the trial runs (gains set live, say), for the metrics."""

@@ -477,3 +477,36 @@ def test_mapper_refuses_a_battery_reading_no_pack_gives(context, voltage):
         assert list(node._voltage.values()) == [pytest.approx(11.1)]
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize(
+    "first_s, last_s, end_ns, head, tail",
+    [
+        (0.0, 3.0, 3_000_000_000, 0, 0),  # complete
+        (0.5, 3.0, 3_000_000_000, 500, 0),  # joined late
+        (0.0, 2.715, 3_000_000_000, 0, 285),  # a node exited with the last 285 steps undelivered
+        (0.2, 2.9, 3_000_000_000, 200, 100),
+    ],
+)
+def test_the_recorder_says_which_steps_its_recording_misses(first_s, last_s, end_ns, head, tail):
+    """At the start (a recorder that joined late) and at the end (the trial ended later than the
+    last step that arrived): both in ran.partial, neither read as the trial's own end."""
+    from types import SimpleNamespace
+
+    from quadftc_ros.nodes.recorder import RecorderNode
+
+    said = []
+    fake = SimpleNamespace(
+        scenario=SimpleNamespace(control_rate=1000.0),
+        _final={"state": "finished", "t_ns": end_ns},
+        get_logger=lambda: SimpleNamespace(warning=said.append),
+        diag=SimpleNamespace(publish=lambda level, text: said.append(text)),
+    )
+    partial = RecorderNode._partial(fake, {"t": [first_s, last_s]})
+    if not head and not tail:
+        assert partial is None and said == []
+        return
+    assert partial["steps_missing"] == head and partial["steps_missing_at_end"] == tail
+    assert partial["last_step_recorded"] == round(last_s * 1000)
+    assert ("joined after the trial started" in partial["reason"]) == bool(head)
+    assert ("exit_after_trial:=0.0" in partial["reason"]) == bool(tail)
