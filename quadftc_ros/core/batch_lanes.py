@@ -717,8 +717,13 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
                     _finish(W, j, out[idx[j]], k, t, reason, adaptive)
                     alive[j] = False
                     left -= 1
-                    for i in range(12):  # a resting vehicle from here on: no NaN in the lane
+                    # a level vehicle at rest from here on: no NaN left in the lane to keep the
+                    # block's stages off the cheap trigonometry (_small) or flag it (_measure)
+                    for i in range(12):
                         W[(R_S + i) * STRIDE + j] = 0.0
+                    for i in range(4):
+                        W[(A_ALPHA + i) * STRIDE + j] = 1.0
+                        W[(A_DOT + i) * STRIDE + j] = 0.0
         if left == 0:
             break
         _forces(W, channels)
