@@ -243,7 +243,7 @@ class _Group:
         threads = max(1, min(threads or os.cpu_count() or 1, m))
         left = np.flatnonzero(rest)
         runs = []
-        for part in np.array_split(left, threads) if len(left) else []:
+        for part in np.array_split(left, threads):
             if len(part):
                 cuts = np.flatnonzero(np.diff(part) != 1) + 1
                 runs += [(int(r[0]), int(r[-1]) + 1) for r in np.split(part, cuts)]

@@ -202,6 +202,15 @@ def _measure_scalar(W, alive, rigid, s, m):
             W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
 
 
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _backstep(W, j, i, z1, ref_rate, rate):
+    """Channel i's virtual control (LyapunovController): z2 = dr + ka z1 - dx, v = (1 - ka^2) z1
+    + (ka + kb) z2."""
+    ka, kb = W[(P_KA + i) * STRIDE + j], W[(P_KB + i) * STRIDE + j]
+    z2 = ref_rate + ka * z1 - rate
+    return 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+
+
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _lyapunov(W, t):
     """LyapunovController on the attitude/altitude reference (Eq. 3-13 .. 3-24)."""
@@ -209,26 +218,19 @@ def _lyapunov(W, t):
         roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
         droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
         rate = W[P_ALTRATE * STRIDE + j]
-        ka, kb = W[P_KA * STRIDE + j], W[P_KB * STRIDE + j]
+        # each channel's tracking error is also the metrics' (altitude m, angles deg)
         z1 = W[P_ALT0 * STRIDE + j] + rate * t - W[(R_MEAS + 2) * STRIDE + j]
-        W[M_E * STRIDE + j] = z1  # the tracking errors are the metrics' (altitude m, angles deg)
-        z2 = rate + ka * z1 - W[(R_MEAS + 5) * STRIDE + j]
-        v0 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
-        ka, kb = W[(P_KA + 1) * STRIDE + j], W[(P_KB + 1) * STRIDE + j]
+        W[M_E * STRIDE + j] = z1
+        v0 = _backstep(W, j, 0, z1, rate, W[(R_MEAS + 5) * STRIDE + j])
         z1 = _wrap(W[P_ATT * STRIDE + j] - roll)
         W[(M_E + 1) * STRIDE + j] = DEG * z1
-        z2 = 0.0 + ka * z1 - droll
-        v1 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
-        ka, kb = W[(P_KA + 2) * STRIDE + j], W[(P_KB + 2) * STRIDE + j]
+        v1 = _backstep(W, j, 1, z1, 0.0, droll)
         z1 = _wrap(W[(P_ATT + 1) * STRIDE + j] - pitch)
         W[(M_E + 2) * STRIDE + j] = DEG * z1
-        z2 = 0.0 + ka * z1 - dpitch
-        v2 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
-        ka, kb = W[(P_KA + 3) * STRIDE + j], W[(P_KB + 3) * STRIDE + j]
+        v2 = _backstep(W, j, 2, z1, 0.0, dpitch)
         z1 = _wrap(W[(P_ATT + 2) * STRIDE + j] - W[(R_MEAS + 8) * STRIDE + j])
         W[(M_E + 3) * STRIDE + j] = DEG * z1
-        z2 = 0.0 + ka * z1 - dyaw
-        v3 = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+        v3 = _backstep(W, j, 3, z1, 0.0, dyaw)
         jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
         cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
         W[R_U * STRIDE + j] = W[P_MASS * STRIDE + j] / (cp * cr) * (v0 + W[P_G * STRIDE + j])
@@ -282,10 +284,25 @@ def _adaptive(W, t, dt, update):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _row_times(W, j, row, a0, a1, a2, a3):
+    """Lane j's row of a 4-column matrix in the block (rows row .. row+3 hold its columns) times
+    (a0, a1, a2, a3), summed from 0.0 in column order as Geometry and Allocator do."""
+    acc = 0.0 + W[row * STRIDE + j] * a0 + W[(row + 1) * STRIDE + j] * a1
+    return acc + W[(row + 2) * STRIDE + j] * a2 + W[(row + 3) * STRIDE + j] * a3
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _base_rp(W, j, i, u0, u1, u2):
     """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
     m = G_M + 4 * i
     return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 1) * STRIDE + j] * u1 + W[(m + 2) * STRIDE + j] * u2)
+
+
+@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+def _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw):
+    """Rotor i's roll/pitch part shifted by k along the collective direction, and its yaw part."""
+    f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
+    return f, (0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0)
 
 
 @njit(cache=True, error_model="numpy", fastmath={"contract"})
@@ -324,8 +341,7 @@ def _allocate(W, any_plain):
         s_yaw = INF
         fits = True
         for i in range(4):
-            f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
-            yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
+            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
             lo, hi = W[(P_LO + i) * STRIDE + j] - EPS, W[(P_HI + i) * STRIDE + j] + EPS
             y = f + yw
             fits = fits & (lo <= y) & (y <= hi)
@@ -335,8 +351,7 @@ def _allocate(W, any_plain):
         s_yaw = 1.0 if fits else min(max(np.floor(s_yaw * 1099511627776.0), 0.0), 1099511627775.0) / 1099511627776.0
         sat = False
         for i in range(4):
-            f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
-            yw = 0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0
+            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
             lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
             y = f + s_yaw * yw
             c = lo if lo > y else y
@@ -344,9 +359,7 @@ def _allocate(W, any_plain):
             near = (c <= lo + 1e-9) | (c >= hi - 1e-9)
             sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & near)
             if any_plain:  # (a block without plain allocators skips this)
-                free = 0.0 + W[(P_GA + 4 * i) * STRIDE + j] * u0 + W[(P_GA + 4 * i + 1) * STRIDE + j] * u1
-                free = free + W[(P_GA + 4 * i + 2) * STRIDE + j] * u2 + W[(P_GA + 4 * i + 3) * STRIDE + j] * u3
-                c = free if plain else c
+                c = _row_times(W, j, P_GA + 4 * i, u0, u1, u2, u3) if plain else c
             W[(R_CMD + i) * STRIDE + j] = c
         W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
         W[R_FLAG * STRIDE + j] = 0.0 if plain | ok else 1.0
@@ -415,19 +428,13 @@ def _divergence(W):
 
 
 @njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
-def _unit_row(W, j, row, f0, f1, f2, f3):
-    acc = 0.0 + W[row * STRIDE + j] * f0 + W[(row + 1) * STRIDE + j] * f1
-    return acc + W[(row + 2) * STRIDE + j] * f2 + W[(row + 3) * STRIDE + j] * f3
-
-
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
 def _virtual(W, j, f0, f1, f2, f3):
     """Geometry.virtual of lane j's rotor forces: (thrust, u2, u3, u4), each row summed in column order."""
     return (
-        _unit_row(W, j, P_UNIT, f0, f1, f2, f3),
-        _unit_row(W, j, P_UNIT + 4, f0, f1, f2, f3),
-        _unit_row(W, j, P_UNIT + 8, f0, f1, f2, f3),
-        _unit_row(W, j, P_UNIT + 12, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 4, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 8, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 12, f0, f1, f2, f3),
     )
 
 
@@ -446,10 +453,7 @@ def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
     """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
     allocation's row i of the scaled wrench (c0 .. c3)."""
     if any_channel:  # (a block without channel losses skips this)
-        g = P_GA + 4 * i
-        scaled = 0.0 + W[g * STRIDE + j] * c0 + W[(g + 1) * STRIDE + j] * c1
-        scaled = scaled + W[(g + 2) * STRIDE + j] * c2 + W[(g + 3) * STRIDE + j] * c3
-        x = x if plain else scaled
+        x = x if plain else _row_times(W, j, P_GA + 4 * i, c0, c1, c2, c3)
     return W[(G_B + i) * STRIDE + j] * x
 
 
