@@ -11,13 +11,16 @@ one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
   and shared by the controller and the first RK4 stage;
 - nothing in a loop that can leave it: ``error_model="numpy"`` (a division by zero gives inf, not an
   exception), selects instead of branches, no libm call;
-- fused multiply-adds (``fastmath={"contract"}``, nothing looser), and reciprocals of the constant
-  divisors (mass, inertia, scales, allocator columns) taken once per fault segment;
+- reciprocals of the constant divisors (mass, inertia, scales, allocator columns), taken once per
+  fault segment. No fastmath, not even ``contract``: with fused multiply-adds allowed, LLVM fused
+  differently when it compiled than in the code numba loaded from its cache (results 1e-16 apart,
+  so a study would not give the same numbers twice); strict IEEE arithmetic gives the same bits
+  either way, at about the same speed;
 - one block array with compile-time row offsets, so LLVM can prove rows apart without a runtime
   check per pair, and a row stride off multiples of 4 KiB, where rows alias in the cache
   (measured: 20 ns against 13 ns per model evaluation and lane).
 
-So the lanes agree with the single-trial engine to rounding, not bit for bit: 7.3e-13 over every
+So the lanes agree with the single-trial engine to rounding, not bit for bit: 2.1e-13 over every
 shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
 tumbles amplifies a difference in the last bit, so that figure is what was measured, not a bound.
 
@@ -108,7 +111,7 @@ S1, S2, S3, S4, S5, S6, S7 = ((-1.0) ** n / math.factorial(2 * n + 1) for n in r
 C1, C2, C3, C4, C5, C6, C7, C8 = ((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def sincos(x):
     """(sin x, cos x) without libm, branch-free (selects), for SIMD lanes."""
     k = np.floor(x * INV_HALF_PI + 0.5)
@@ -125,7 +128,7 @@ def sincos(x):
     return s, c
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def sincos_small(x):
     """sincos for |x| < pi/4, where its reduction does nothing (k = 0): the same bits, without it."""
     z = x * x
@@ -145,7 +148,7 @@ def _small(W, src):
     return True
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _wrap(a):
     """wrap_angle: a when it lies in (-pi, pi], else the same angle there."""
     w = a + PI
@@ -154,12 +157,12 @@ def _wrap(a):
     return a if (-PI < a) & (a <= PI) else w - PI
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _finite(x):
     return x - x == 0.0
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _measure(W, rigid, small):
     """The exact measurement where the attitude is canonical; flags the lanes that are not."""
     for j in range(LANES):
@@ -202,7 +205,7 @@ def _measure_scalar(W, alive, rigid, s, m):
             W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _backstep(W, j, i, z1, ref_rate, rate):
     """Channel i's virtual control (LyapunovController): z2 = dr + ka z1 - dx, v = (1 - ka^2) z1
     + (ka + kb) z2."""
@@ -211,7 +214,7 @@ def _backstep(W, j, i, z1, ref_rate, rate):
     return 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _lyapunov(W, t):
     """LyapunovController on the attitude/altitude reference (Eq. 3-13 .. 3-24)."""
     for j in range(LANES):
@@ -239,7 +242,7 @@ def _lyapunov(W, t):
         W[(R_U + 3) * STRIDE + j] = ((jy - jx) * dpitch * droll + jz * v3) * W[(P_INV_S + 2) * STRIDE + j]
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _adaptive(W, t, dt, update):
     """AdaptiveController (Ch. 5): the estimates step by the last rates (unless frozen while the
     allocation saturated), then the control and the new rates."""
@@ -283,7 +286,7 @@ def _adaptive(W, t, dt, update):
             W[(A_DOT + i) * STRIDE + j] = -W[(P_GAMMA + i) * STRIDE + j] * gain * uc * y2
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _row_times(W, j, row, a0, a1, a2, a3):
     """Lane j's row of a 4-column matrix in the block (rows row .. row+3 hold its columns) times
     (a0, a1, a2, a3), summed from 0.0 in column order as Geometry and Allocator do."""
@@ -291,21 +294,21 @@ def _row_times(W, j, row, a0, a1, a2, a3):
     return acc + W[(row + 2) * STRIDE + j] * a2 + W[(row + 3) * STRIDE + j] * a3
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _base_rp(W, j, i, u0, u1, u2):
     """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
     m = G_M + 4 * i
     return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 1) * STRIDE + j] * u1 + W[(m + 2) * STRIDE + j] * u2)
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw):
     """Rotor i's roll/pitch part shifted by k along the collective direction, and its yaw part."""
     f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
     return f, (0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0)
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _allocate(W, any_plain):
     """Allocator.allocate where a shift along the collective direction fits the roll/pitch part
     (the common case, saturated or not); flags the lanes where none does (the scalar path's
@@ -382,7 +385,7 @@ def _allocate_scalar(W, alive, u, mat, ga, known, lo, hi, cmd, work):
             W[A_SAT * STRIDE + j] = 1.0 if sat else 0.0
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _metrics(W, t, first, errors):
     """The trace row's metrics (compute_metrics online): errors (unless the controller left them,
     ``errors``), overshoot, RMS, peak after the first fault, the last time outside the 5% band."""
@@ -411,7 +414,7 @@ def _metrics(W, t, first, errors):
             W[(M_LAST_OUT + i) * STRIDE + j] = t if outside else W[(M_LAST_OUT + i) * STRIDE + j]
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _divergence(W):
     """The plant's divergence test, then the controller's: the reason (batch_kernel.REASONS) in
     R_FLAG, 0 when none."""
@@ -427,7 +430,7 @@ def _divergence(W):
         W[R_FLAG * STRIDE + j] = 1.0 if not _finite(tot) else reason
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _virtual(W, j, f0, f1, f2, f3):
     """Geometry.virtual of lane j's rotor forces: (thrust, u2, u3, u4), each row summed in column order."""
     return (
@@ -438,7 +441,7 @@ def _virtual(W, j, f0, f1, f2, f3):
     )
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _target(W, j, i, limited):
     """Rotor i's command within its limits (Plant: limits before the fault)."""
     c = W[(R_CMD + i) * STRIDE + j]
@@ -448,7 +451,7 @@ def _target(W, j, i, limited):
     return x if limited else c
 
 
-@njit(cache=True, inline="always", error_model="numpy", fastmath={"contract"})
+@njit(cache=True, inline="always", error_model="numpy")
 def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
     """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
     allocation's row i of the scaled wrench (c0 .. c3)."""
@@ -457,7 +460,7 @@ def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
     return W[(G_B + i) * STRIDE + j] * x
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _forces(W, any_channel):
     """Rotor limits, then the fault (FaultState.applied_thrust), then the wrench the rotors give:
     thrust and the moments s_x u2, s_y u3, s_z u4, in R_WRENCH for every RK4 stage of the step."""
@@ -480,7 +483,7 @@ def _forces(W, any_channel):
         W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _stage(W, src, stage, h, rigid, drag, trig):
     """One RK4 stage: the model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body)
     at the rows src .. src+11 under the wrench in R_WRENCH, folded into the step as it is computed
@@ -541,7 +544,7 @@ def _stage(W, src, stage, h, rigid, drag, trig):
                 W[(R_TMP + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j] + h * d
 
 
-@njit(cache=True, error_model="numpy", fastmath={"contract"})
+@njit(cache=True, error_model="numpy")
 def _rk4(W, h, rigid, drag, fresh):
     """One RK4 step of the plant; ``fresh``: the state is the one _measure saw (its first step).
     Each stage takes the cheaper sine and cosine when every lane's attitude allows."""

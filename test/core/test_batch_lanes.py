@@ -333,3 +333,36 @@ def test_an_adaptive_law_adapting_through_saturation_is_too_ill_conditioned_to_c
         spread[name] = (abs(pb - pa) / abs(pa), abs(pl - pa) / abs(pa))
     assert spread["adapting"][0] > 1e-6 and spread["adapting"][1] > 1e-6
     assert spread["frozen"][0] < 1e-9 and spread["frozen"][1] < 1e-9
+
+
+REPRO = """
+import hashlib, sys
+sys.path.insert(0, sys.argv[1])
+from test_batch_lanes import _variants
+from quadftc_ros.core.batch import _Group
+g = _Group(_variants(), False)
+g.run(lanes=True, min_block=1)
+assert g.in_lanes == len(g.scenarios)
+print(hashlib.sha256(g.out.tobytes()).hexdigest())
+"""
+
+
+@pytest.mark.slow
+def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_path):
+    """A study run twice must give the same numbers: once compiling the lanes (an empty numba cache)
+    and once loading what that run cached. (With fused multiply-adds allowed they did not: LLVM
+    fused differently in the two.)"""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    here = str(Path(__file__).parent)
+    digests = [
+        subprocess.run([sys.executable, "-c", REPRO, here], env=env, capture_output=True, text=True, check=True)
+        .stdout.strip()
+        .splitlines()[-1]
+        for _ in range(2)
+    ]
+    assert any((tmp_path / "cache").rglob("*.nbi"))  # the first run did cache what it compiled
+    assert digests[0] == digests[1]
