@@ -16,8 +16,9 @@ run in the single-trial engine.
 
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
-member allows it (four rotors, no lag, exact measurement, attitude/altitude reference, no stuck or
-floating rotor, nothing recorded): it agrees with the single-trial engine to rounding. Every other
+member allows it (four rotors, no lateral force, no stuck or floating rotor, nothing recorded: the
+thesis vehicles, the frames and the quad_x flight vehicle with its position loop, odometry and
+lag): it agrees with the single-trial engine to rounding. Every other
 member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
 engine's arithmetic; ``lanes=False`` runs every member there. Members whose trial diverges stop at
 that step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
@@ -196,7 +197,8 @@ class _Group:
 
     def lane_blocks(self, min_block=None):
         """The members that run in vectorised lanes (core/batch_lanes.py), as blocks of at most
-        LANES alike in controller, model, steps, dt and substeps; the rest run one by one. A block
+        LANES alike in controller, model, steps, dt, substeps, position loop and lag; the rest run
+        one by one. A block
         costs its LANES lanes whatever it holds, and a lane about a twelfth of a member run one by
         one: blocks of fewer than ``min_block`` (MIN_BLOCK) members run one by one too."""
         import numpy as np
@@ -207,17 +209,11 @@ class _Group:
         ip = self.ip
         if self.unit.shape[2] != 4:
             return []
-        ok = (
-            (ip[:, K.I_POS] == 0)
-            & (ip[:, K.I_MEAS] == 0)
-            & (ip[:, K.I_LAGGED] == 0)
-            & (ip[:, K.I_LATERAL] == 0)
-            & (ip[:, K.I_RECORD] == 0)
-            & ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
-        )
+        ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         keys = {}
         for j in np.flatnonzero(ok):
             key = (ip[j, K.I_CTRL], ip[j, K.I_MODEL] == 2, ip[j, K.I_STEPS], ip[j, K.I_SUB], ip[j, K.I_DT_NS])
+            key += (ip[j, K.I_POS], ip[j, K.I_LAGGED])
             keys.setdefault(key, []).append(j)
         blocks = [members[a : a + L.LANES] for members in keys.values() for a in range(0, len(members), L.LANES)]
         least = MIN_BLOCK if min_block is None else min_block
@@ -260,8 +256,8 @@ class _Group:
         from . import batch_lanes as L
 
         L.run_block(
-            idx, self.ip, self.fp, self.kd, self.unit, self.galloc, self.lo, self.hi, self.seg_ns, self.seg_b,
-            self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags, self.out,
+            idx, self.ip, self.fp, self.kd, self.unit, self.galloc, self.lo, self.hi, self.tau, self.wp, self.seg_ns,
+            self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags, self.out,
         )  # fmt: skip
 
     def _arrays(self):

@@ -8,7 +8,9 @@ one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
 
 - sin and cos as polynomials (``sincos``: Cody-Waite reduction by pi/2, Taylor series to r^15 and
   r^16 on |r| <= pi/4, within 2.3e-16 of libm's), computed once per step for the measured attitude
-  and shared by the controller and the first RK4 stage;
+  and shared by the controller and the first RK4 stage; the position loop's atan2, asin and acos
+  likewise (``atan2``: atan of the nearest eighth plus a Taylor series to t^13 on |t| <= 1/16,
+  within 2 units in the last place of libm's);
 - nothing in a loop that can leave it: ``error_model="numpy"`` (a division by zero gives inf, not an
   exception), selects instead of branches, no libm call;
 - reciprocals of the constant divisors (mass, inertia, scales, allocator columns), taken once per
@@ -20,20 +22,27 @@ one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
   check per pair, and a row stride off multiples of 4 KiB, where rows alias in the cache
   (measured: 20 ns against 13 ns per model evaluation and lane).
 
-So the lanes agree with the single-trial engine to rounding, not bit for bit: 2.1e-13 over every
+So the lanes agree with the single-trial engine to rounding, not bit for bit: 4.5e-13 over every
 shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
 tumbles amplifies a difference in the last bit, so that figure is what was measured, not a bound.
+The odometry measurement's round trip (Euler angles to a quaternion and back, the velocity to the
+body frame and back) is the identity wherever the attitude is canonical, and the lanes take it as
+that; its arithmetic in the one-by-one loop differs from the identity by rounding.
 
 What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
-canonical ranges (the measurement's quaternion round trip) and an allocation where no collective
-shift fits the roll/pitch part (the allocator's bisection). Saturation otherwise runs in lanes: the
-shift, and the largest fitting yaw fraction, which is the bisection's to its last halving.
+canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
+where no collective shift fits the roll/pitch part (the allocator's bisection). Saturation otherwise
+runs in lanes: the shift, and the largest fitting yaw fraction, which is the bisection's to its
+last halving.
 
 What runs in lanes (core/batch.py forms the blocks; the other members run in batch_kernel): four
-rotors without lag or lateral force, the exact measurement, the attitude/altitude reference (no
-position loop), the Lyapunov and adaptive laws, the three models, rotor limits, and fault timelines
-of losses, failures, channel losses and mass/inertia changes, annunciated or not; no stuck or
-floating rotors, no recorded trace.
+rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
+reference and the position loop (waypoints, PID with its integral held while saturated, tilt and
+climb limits), the Lyapunov and adaptive laws, the three models, rotor limits and lag, and fault
+timelines of losses, failures, channel losses and mass/inertia changes, annunciated or not; no
+stuck or floating rotors, no recorded trace. The flight vehicle's passes (position loop, lag) run
+only in blocks that need them, and come last in the block array: the thesis vehicles' lanes run as
+they did.
 """
 
 import math
@@ -55,7 +64,7 @@ R_U, R_CMD, R_WRENCH, R_FLAG = 56, 60, 64, 68  # virtual controls, rotor command
 P_MASS, P_G, P_JX, P_JY, P_JZ, P_SX, P_SY, P_SZ = range(69, 77)  # the controller's vehicle (fp's order)
 P_INV_S = 77  # 1 / s_x, s_y, s_z
 P_KA, P_KB, P_C1, P_C2, P_GAMMA, P_AMIN, P_AMAX, P_FREEZE = 80, 84, 88, 92, 96, 100, 101, 102
-P_ALT0, P_ALTRATE, P_ATT = 103, 104, 105  # the reference
+P_ALT0, P_ALTRATE, P_ATT = 103, 104, 105  # the attitude/altitude reference
 P_FAULT_T, P_BAND, P_ATT_LIMIT = 108, 109, 113  # first fault time, 5% bands, divergence limit
 P_LO, P_HI, P_LIMITED, P_GROUND = 114, 118, 122, 123  # rotor limits
 P_UNIT, P_GA, P_KD = 124, 140, 156  # unit [4 x 4] and allocation [4 x 4] row-major, drag (6)
@@ -63,21 +72,35 @@ G_DYN, G_INV, G_B, G_C, G_CPLAIN = 162, 169, 173, 177, 181  # Dynamics (7), 1/m 
 G_M, G_INV_D, G_INV_M3, G_KNOWN, G_YAW, G_PLAIN = 182, 198, 202, 206, 210, 211  # the allocator as left
 A_ALPHA, A_DOT, A_SAT = 212, 216, 220  # estimates, their rates, the last allocation saturated
 M_E, M_E0, M_OMAX, M_RMS_S, M_RMS_N, M_PEAK, M_LAST_OUT = 221, 225, 229, 233, 237, 241, 245  # 4 each
-NR = 249
+# The position loop's, the lag's and the odometry's rows come last, so that the rows the RK4 stages
+# touch keep offsets none of which is a multiple of 64 rows (4 KiB at this stride) from another's:
+# where they were, the stages ran 14% slower (4 KiB aliasing between their loads and stores).
+R_REF, R_ALT_RATE, R_PTHRUST = 249, 255, 256  # tracked x, y, z, roll, pitch, yaw; altitude rate; loop thrust
+R_STRIG, R_ROTOR, R_WP = 257, 261, 265  # sin of the measured roll, pitch, yaw and cos yaw; lagged thrust;
+# the waypoint (x, y, z, yaw, cos yaw, sin yaw)
+P_POS, P_ORIGIN, P_BOX, P_ODOM = 271, 278, 281, 282  # position gains (kp kd ki i_max i_band tan_tilt climb), start
+P_DECAY, P_TAU0 = 283, 287  # a lagged rotor's exp(-h / tau) per physics step; whether it has no lag
+A_INT, M_POS = 291, 294  # the position integral; final and peak position error, peak tilt
+NR = 297
 LAYOUT = {
     "R_S": (R_S, 12), "R_TMP": (R_TMP, 12), "R_ACC": (R_ACC, 12), "R_MEAS": (R_MEAS, 12),
-    "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
-    "R_WRENCH": (R_WRENCH, 4), "R_FLAG": (R_FLAG, 1), "P_VEHICLE": (P_MASS, 8), "P_INV_S": (P_INV_S, 3),
+    "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
+    "R_WRENCH": (R_WRENCH, 4), "R_FLAG": (R_FLAG, 1), "R_REF": (R_REF, 6), "R_ALT_RATE": (R_ALT_RATE, 1),
+    "R_PTHRUST": (R_PTHRUST, 1), "R_ROTOR": (R_ROTOR, 4), "R_WP": (R_WP, 6),
+    "P_VEHICLE": (P_MASS, 8), "P_INV_S": (P_INV_S, 3),
     "P_KA": (P_KA, 4), "P_KB": (P_KB, 4), "P_C1": (P_C1, 4), "P_C2": (P_C2, 4), "P_GAMMA": (P_GAMMA, 4),
     "P_AMIN": (P_AMIN, 1), "P_AMAX": (P_AMAX, 1), "P_FREEZE": (P_FREEZE, 1), "P_ALT0": (P_ALT0, 1),
     "P_ALTRATE": (P_ALTRATE, 1), "P_ATT": (P_ATT, 3), "P_FAULT_T": (P_FAULT_T, 1), "P_BAND": (P_BAND, 4),
     "P_ATT_LIMIT": (P_ATT_LIMIT, 1), "P_LO": (P_LO, 4), "P_HI": (P_HI, 4), "P_LIMITED": (P_LIMITED, 1),
     "P_GROUND": (P_GROUND, 1), "P_UNIT": (P_UNIT, 16), "P_GA": (P_GA, 16), "P_KD": (P_KD, 6),
+    "P_POS": (P_POS, 7), "P_ORIGIN": (P_ORIGIN, 3), "P_BOX": (P_BOX, 1), "P_ODOM": (P_ODOM, 1),
+    "P_DECAY": (P_DECAY, 4), "P_TAU0": (P_TAU0, 4),
     "G_DYN": (G_DYN, 7), "G_INV": (G_INV, 4), "G_B": (G_B, 4), "G_C": (G_C, 4), "G_CPLAIN": (G_CPLAIN, 1),
     "G_M": (G_M, 16), "G_INV_D": (G_INV_D, 4), "G_INV_M3": (G_INV_M3, 4), "G_KNOWN": (G_KNOWN, 4),
     "G_YAW": (G_YAW, 1), "G_PLAIN": (G_PLAIN, 1), "A_ALPHA": (A_ALPHA, 4), "A_DOT": (A_DOT, 4),
-    "A_SAT": (A_SAT, 1), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4), "M_RMS_S": (M_RMS_S, 4),
-    "M_RMS_N": (M_RMS_N, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
+    "A_SAT": (A_SAT, 1), "A_INT": (A_INT, 3), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4),
+    "M_RMS_S": (M_RMS_S, 4), "M_RMS_N": (M_RMS_N, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
+    "M_POS": (M_POS, 3),
 }  # fmt: skip
 
 PI = math.pi
@@ -93,22 +116,28 @@ NEVER = np.iinfo(np.int64).max
 TRIG_MEASURED, TRIG_SMALL, TRIG_ANY = 0, 1, 2  # where a stage's sines and cosines come from
 
 
-def _split_half_pi():
-    """pi/2 as hi + lo: hi keeps 26 significant bits, so k * hi is exact for |k| < 2**26, and lo
-    is the rest of pi/2 (from 60 digits of pi)."""
-    from decimal import Decimal, getcontext
+def _pi_parts():
+    """pi/2 as hi + lo, hi with 26 significant bits (k * hi is exact for |k| < 2**26: the sine's
+    reduction); and what the doubles pi and pi/2 lack of their values (the arctangent's
+    reflections). From 60 digits of pi."""
+    from decimal import Decimal, localcontext
 
-    getcontext().prec = 60
-    pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
-    bits = np.array([math.pi / 2]).view(np.uint64)[0] & np.uint64(0xFFFFFFFFF8000000)
-    hi = float(np.array([bits], np.uint64).view(np.float64)[0])
-    return hi, float(pi / 2 - Decimal(hi))
+    with localcontext() as ctx:
+        ctx.prec = 60
+        pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+        bits = np.array([math.pi / 2]).view(np.uint64)[0] & np.uint64(0xFFFFFFFFF8000000)
+        hi = float(np.array([bits], np.uint64).view(np.float64)[0])
+        return hi, float(pi / 2 - Decimal(hi)), float(pi - Decimal(PI)), float(pi / 2 - Decimal(HALF_PI))
 
 
-HALF_PI_HI, HALF_PI_LO = _split_half_pi()
+HALF_PI_HI, HALF_PI_LO, PI_REST, HALF_PI_REST = _pi_parts()
 # Taylor coefficients: |r| <= pi/4 leaves a remainder below 5e-17 (sin, to r^15) and 2e-18 (cos, to r^16)
 S1, S2, S3, S4, S5, S6, S7 = ((-1.0) ** n / math.factorial(2 * n + 1) for n in range(1, 8))
 C1, C2, C3, C4, C5, C6, C7, C8 = ((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))
+# arctangent: atan(k/8) for the nearest k = 0 .. 8 plus the Taylor series of the rest, whose
+# argument |t| <= 1/16 leaves a remainder below 1e-18 relative after t^13
+A1, A2, A3, A4, A5, A6 = ((-1.0) ** n / (2 * n + 1) for n in range(1, 7))
+T1, T2, T3, T4, T5, T6, T7, T8 = (math.atan(k / 8.0) for k in range(1, 9))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -135,6 +164,60 @@ def sincos_small(x):
     s = x + x * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * S7))))))
     c = 1.0 + z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8)))))))
     return s, c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _atan01(r):
+    """atan r for 0 <= r <= 1: atan(k/8) + atan((r - k/8) / (1 + r k/8)), k the nearest eighth."""
+    k = np.floor(8.0 * r + 0.5)
+    c = 0.125 * k
+    t = (r - c) / (1.0 + r * c)
+    z = t * t
+    p = t + t * z * (A1 + z * (A2 + z * (A3 + z * (A4 + z * (A5 + z * A6)))))
+    a = 0.0
+    a = T1 if k == 1.0 else a
+    a = T2 if k == 2.0 else a
+    a = T3 if k == 3.0 else a
+    a = T4 if k == 4.0 else a
+    a = T5 if k == 5.0 else a
+    a = T6 if k == 6.0 else a
+    a = T7 if k == 7.0 else a
+    a = T8 if k == 8.0 else a
+    return a + p
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def atan2(y, x):
+    """math.atan2 without libm, branch-free (within 2 units in the last place of it): the smaller
+    of |x|, |y| over the larger, reflected into its octant."""
+    ax, ay = abs(x), abs(y)
+    swap = ay > ax
+    r = (ax if swap else ay) / (ay if swap else ax)
+    r = 0.0 if (ax == 0.0) & (ay == 0.0) else r
+    a = _atan01(r)
+    a = (HALF_PI - a) + HALF_PI_REST if swap else a
+    a = (PI - a) + PI_REST if x < 0.0 else a
+    return math.copysign(a, y)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def asin(s):
+    """math.asin for |s| <= 1, as atan2(s, sqrt(1 - s^2)) with 1 - s^2 = (1 - s)(1 + s) (exact
+    near |s| = 1, where the square loses the difference)."""
+    return atan2(s, math.sqrt((1.0 - s) * (1.0 + s)))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def acos(c):
+    """math.acos for |c| <= 1, as atan2(sqrt(1 - c^2), c)."""
+    return atan2(math.sqrt((1.0 - c) * (1.0 + c)), c)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _clip1(s):
+    # Python's max(-1.0, min(1.0, s)) (batch_kernel._clip1)
+    m = s if s < 1.0 else 1.0
+    return m if m > -1.0 else -1.0
 
 
 @njit(cache=True)
@@ -164,7 +247,10 @@ def _finite(x):
 
 @njit(cache=True, error_model="numpy")
 def _measure(W, rigid, small):
-    """The exact measurement where the attitude is canonical; flags the lanes that are not."""
+    """The measurement where the attitude is canonical; flags the lanes where it is not. Exact or
+    odometry alike: the odometry's round trip (Euler angles to a quaternion and back, the velocity
+    to the body frame and back) is the identity there, and the one-by-one loop's arithmetic of it
+    differs from the identity by rounding (the batch tests hold the two to 1e-9)."""
     for j in range(LANES):
         roll, pitch, yaw = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
         for i in range(9):
@@ -182,7 +268,9 @@ def _measure(W, rigid, small):
         W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
         W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
         W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
-        W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = cf, ct
+        W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = cf, ct  # the measured attitude's (the state's)
+        W[R_STRIG * STRIDE + j], W[(R_STRIG + 1) * STRIDE + j] = sf, st  # (the position loop's)
+        W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j] = sp, cp
         if rigid:  # frames.euler_rates_from_body_rates
             tt = st / ct
             w1, w2, w3 = w1 + sf * tt * w2 + cf * tt * w3, cf * w2 - sf * w3, (sf * w2 + cf * w3) / ct
@@ -199,10 +287,12 @@ def _measure_scalar(W, alive, rigid, s, m):
         if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
             for i in range(12):
                 s[i] = W[(R_S + i) * STRIDE + j]
-            K._measure(s, rigid, False, m)
+            K._measure(s, rigid, W[P_ODOM * STRIDE + j] != 0.0, m)
             for i in range(12):
                 W[(R_MEAS + i) * STRIDE + j] = m[i]
             W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
+            W[R_STRIG * STRIDE + j], W[(R_STRIG + 1) * STRIDE + j] = math.sin(m[6]), math.sin(m[7])
+            W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j] = math.sin(m[8]), math.cos(m[8])
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -215,37 +305,114 @@ def _backstep(W, j, i, z1, ref_rate, rate):
 
 
 @njit(cache=True, error_model="numpy")
-def _lyapunov(W, t):
-    """LyapunovController on the attitude/altitude reference (Eq. 3-13 .. 3-24)."""
+def _reference(W, t):
+    """The attitude/altitude reference (references.py): the tracked altitude at t (its rate, the
+    attitude and no x, y are the block's from the start)."""
+    for j in range(LANES):
+        W[(R_REF + 2) * STRIDE + j] = W[P_ALT0 * STRIDE + j] + W[P_ALTRATE * STRIDE + j] * t
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _integrated(v, e, dt, imax, iband, on):
+    """The position loop's integral of an axis: v + e dt within +-i_max, where |e| <= i_band."""
+    x = v + e * dt
+    x = -imax if -imax > x else x
+    x = imax if x > imax else x
+    return x if on & (abs(e) <= iband) else v
+
+
+@njit(cache=True, error_model="numpy")
+def _position(W, dt, update):
+    """PositionController (controllers/position.py): the waypoint relative to where the trial
+    started, a PID on the position error (the integral held while the last allocation saturated),
+    the force it asks for within the tilt and climb limits, and from it the attitude reference and
+    the collective thrust."""
+    for j in range(LANES):
+        tx = W[P_ORIGIN * STRIDE + j] + W[R_WP * STRIDE + j]
+        ty = W[(P_ORIGIN + 1) * STRIDE + j] + W[(R_WP + 1) * STRIDE + j]
+        tz = W[(P_ORIGIN + 2) * STRIDE + j] + W[(R_WP + 2) * STRIDE + j]
+        ex, ey, ez = tx - W[R_MEAS * STRIDE + j], ty - W[(R_MEAS + 1) * STRIDE + j], tz - W[(R_MEAS + 2) * STRIDE + j]
+        evx, evy = 0.0 - W[(R_MEAS + 3) * STRIDE + j], 0.0 - W[(R_MEAS + 4) * STRIDE + j]
+        evz = 0.0 - W[(R_MEAS + 5) * STRIDE + j]
+        kp, kdp, ki = W[P_POS * STRIDE + j], W[(P_POS + 1) * STRIDE + j], W[(P_POS + 2) * STRIDE + j]
+        imax, iband = W[(P_POS + 3) * STRIDE + j], W[(P_POS + 4) * STRIDE + j]
+        on = update & (W[A_SAT * STRIDE + j] == 0.0) & (ki > 0.0)
+        i0 = _integrated(W[A_INT * STRIDE + j], ex, dt, imax, iband, on)
+        i1 = _integrated(W[(A_INT + 1) * STRIDE + j], ey, dt, imax, iband, on)
+        i2 = _integrated(W[(A_INT + 2) * STRIDE + j], ez, dt, imax, iband, on)
+        W[A_INT * STRIDE + j], W[(A_INT + 1) * STRIDE + j], W[(A_INT + 2) * STRIDE + j] = i0, i1, i2
+        ax = kp * ex + kdp * evx + ki * i0 + 0.0
+        ay = kp * ey + kdp * evy + ki * i1 + 0.0
+        az = kp * ez + kdp * evz + ki * i2 + 0.0
+        climb = W[(P_POS + 6) * STRIDE + j]
+        az = -climb if -climb > az else az
+        az = climb if az > climb else az
+        mass, g = W[P_MASS * STRIDE + j], W[P_G * STRIDE + j]
+        fz = mass * (az + g)
+        least = 0.1 * mass * g
+        fz = least if fz < least else fz
+        h_max = fz * W[(P_POS + 5) * STRIDE + j]
+        fx, fy = mass * ax, mass * ay
+        hh = math.sqrt(fx * fx + fy * fy)  # (math.hypot there: the same to rounding)
+        over = hh > h_max
+        fx, fy = (fx * h_max / hh if over else fx), (fy * h_max / hh if over else fy)
+        cyr, syr = W[(R_WP + 4) * STRIDE + j], W[(R_WP + 5) * STRIDE + j]
+        f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fxb, fyb = cyr * fx + syr * fy, -syr * fx + cyr * fy
+        sr, cr = W[R_STRIG * STRIDE + j], W[R_CTRIG * STRIDE + j]
+        spi, cpi = W[(R_STRIG + 1) * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        syw, cyw = W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j]
+        thrust = fx * (cyw * spi * cr + syw * sr) + fy * (syw * spi * cr - cyw * sr) + fz * (cpi * cr)
+        W[R_PTHRUST * STRIDE + j] = thrust if thrust > 0.0 else 0.0
+        W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j], W[(R_REF + 2) * STRIDE + j] = tx, ty, tz
+        W[(R_REF + 3) * STRIDE + j] = asin(_clip1(-fyb / f_norm))
+        W[(R_REF + 4) * STRIDE + j] = atan2(fxb, fz)
+        W[(R_REF + 5) * STRIDE + j] = W[(R_WP + 3) * STRIDE + j]
+        W[R_ALT_RATE * STRIDE + j] = 0.0  # (the adaptive law's altitude channel tracks z_ref at rest)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _backstep(W, j, i, z1, ref_rate, rate):
+    """Channel i's virtual control (LyapunovController): z2 = dr + ka z1 - dx, v = (1 - ka^2) z1
+    + (ka + kb) z2."""
+    ka, kb = W[(P_KA + i) * STRIDE + j], W[(P_KB + i) * STRIDE + j]
+    z2 = ref_rate + ka * z1 - rate
+    return 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+
+
+@njit(cache=True, error_model="numpy")
+def _lyapunov(W, pos):
+    """LyapunovController (Eq. 3-13 .. 3-24) on the tracked reference; under the position loop
+    (``pos``) the collective thrust is the loop's."""
     for j in range(LANES):
         roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
         droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
-        rate = W[P_ALTRATE * STRIDE + j]
         # each channel's tracking error is also the metrics' (altitude m, angles deg)
-        z1 = W[P_ALT0 * STRIDE + j] + rate * t - W[(R_MEAS + 2) * STRIDE + j]
+        z1 = W[(R_REF + 2) * STRIDE + j] - W[(R_MEAS + 2) * STRIDE + j]
         W[M_E * STRIDE + j] = z1
-        v0 = _backstep(W, j, 0, z1, rate, W[(R_MEAS + 5) * STRIDE + j])
-        z1 = _wrap(W[P_ATT * STRIDE + j] - roll)
+        v0 = _backstep(W, j, 0, z1, W[R_ALT_RATE * STRIDE + j], W[(R_MEAS + 5) * STRIDE + j])
+        z1 = _wrap(W[(R_REF + 3) * STRIDE + j] - roll)
         W[(M_E + 1) * STRIDE + j] = DEG * z1
         v1 = _backstep(W, j, 1, z1, 0.0, droll)
-        z1 = _wrap(W[(P_ATT + 1) * STRIDE + j] - pitch)
+        z1 = _wrap(W[(R_REF + 4) * STRIDE + j] - pitch)
         W[(M_E + 2) * STRIDE + j] = DEG * z1
         v2 = _backstep(W, j, 2, z1, 0.0, dpitch)
-        z1 = _wrap(W[(P_ATT + 2) * STRIDE + j] - W[(R_MEAS + 8) * STRIDE + j])
+        z1 = _wrap(W[(R_REF + 5) * STRIDE + j] - W[(R_MEAS + 8) * STRIDE + j])
         W[(M_E + 3) * STRIDE + j] = DEG * z1
         v3 = _backstep(W, j, 3, z1, 0.0, dyaw)
         jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
         cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
-        W[R_U * STRIDE + j] = W[P_MASS * STRIDE + j] / (cp * cr) * (v0 + W[P_G * STRIDE + j])
+        u0 = W[P_MASS * STRIDE + j] / (cp * cr) * (v0 + W[P_G * STRIDE + j])
+        W[R_U * STRIDE + j] = W[R_PTHRUST * STRIDE + j] if pos else u0
         W[(R_U + 1) * STRIDE + j] = ((jz - jy) * dpitch * dyaw + jx * v1) * W[P_INV_S * STRIDE + j]
         W[(R_U + 2) * STRIDE + j] = ((jx - jz) * droll * dyaw + jy * v2) * W[(P_INV_S + 1) * STRIDE + j]
         W[(R_U + 3) * STRIDE + j] = ((jy - jx) * dpitch * droll + jz * v3) * W[(P_INV_S + 2) * STRIDE + j]
 
 
 @njit(cache=True, error_model="numpy")
-def _adaptive(W, t, dt, update):
-    """AdaptiveController (Ch. 5): the estimates step by the last rates (unless frozen while the
-    allocation saturated), then the control and the new rates."""
+def _adaptive(W, dt, update):
+    """AdaptiveController (Ch. 5) on the tracked reference: the estimates step by the last rates
+    (unless frozen while the allocation saturated), then the control and the new rates."""
     for j in range(LANES):
         roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
         droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
@@ -260,23 +427,22 @@ def _adaptive(W, t, dt, update):
         mass, g = W[P_MASS * STRIDE + j], W[P_G * STRIDE + j]
         jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
         cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
-        rate = W[P_ALTRATE * STRIDE + j]
         for i in range(4):
             if i == 0:
                 gain, drift = cp * cr / mass, -g
-                y1 = W[(R_MEAS + 2) * STRIDE + j] - (W[P_ALT0 * STRIDE + j] + rate * t)
-                e_rate = W[(R_MEAS + 5) * STRIDE + j] - rate
+                y1 = W[(R_MEAS + 2) * STRIDE + j] - W[(R_REF + 2) * STRIDE + j]
+                e_rate = W[(R_MEAS + 5) * STRIDE + j] - W[R_ALT_RATE * STRIDE + j]
             elif i == 1:
                 gain, drift = W[P_SX * STRIDE + j] / jx, -dpitch * dyaw * (jz - jy) / jx
-                y1 = _wrap(roll - W[P_ATT * STRIDE + j])
+                y1 = _wrap(roll - W[(R_REF + 3) * STRIDE + j])
                 e_rate = droll - 0.0
             elif i == 2:
                 gain, drift = W[P_SY * STRIDE + j] / jy, -droll * dyaw * (jx - jz) / jy
-                y1 = _wrap(pitch - W[(P_ATT + 1) * STRIDE + j])
+                y1 = _wrap(pitch - W[(R_REF + 4) * STRIDE + j])
                 e_rate = dpitch - 0.0
             else:
                 gain, drift = W[P_SZ * STRIDE + j] / jz, -dpitch * droll * (jy - jx) / jz
-                y1 = _wrap(W[(R_MEAS + 8) * STRIDE + j] - W[(P_ATT + 2) * STRIDE + j])
+                y1 = _wrap(W[(R_MEAS + 8) * STRIDE + j] - W[(R_REF + 5) * STRIDE + j])
                 e_rate = dyaw - 0.0
             c1 = W[(P_C1 + i) * STRIDE + j]
             y2 = e_rate + c1 * y1
@@ -396,9 +562,9 @@ def _metrics(W, t, first, errors):
             if errors:
                 e = W[(M_E + i) * STRIDE + j]
             elif i == 0:
-                e = W[(P_ALT0) * STRIDE + j] + W[P_ALTRATE * STRIDE + j] * t - W[(R_MEAS + 2) * STRIDE + j]
+                e = W[(R_REF + 2) * STRIDE + j] - W[(R_MEAS + 2) * STRIDE + j]
             else:
-                e = DEG * _wrap(W[(P_ATT + i - 1) * STRIDE + j] - W[(R_MEAS + 5 + i) * STRIDE + j])
+                e = DEG * _wrap(W[(R_REF + 2 + i) * STRIDE + j] - W[(R_MEAS + 5 + i) * STRIDE + j])
             W[(M_E + i) * STRIDE + j] = e
             e0 = e if first else W[(M_E0 + i) * STRIDE + j]
             W[(M_E0 + i) * STRIDE + j] = e0
@@ -415,6 +581,25 @@ def _metrics(W, t, first, errors):
 
 
 @njit(cache=True, error_model="numpy")
+def _position_metrics(W, t):
+    """Under the position loop: the position error (final, and peak after the first fault or over
+    the whole trial without one) and the peak tilt."""
+    for j in range(LANES):
+        fault_t = W[P_FAULT_T * STRIDE + j]
+        dx = W[R_MEAS * STRIDE + j] - W[R_REF * STRIDE + j]
+        dy = W[(R_MEAS + 1) * STRIDE + j] - W[(R_REF + 1) * STRIDE + j]
+        dz = W[(R_MEAS + 2) * STRIDE + j] - W[(R_REF + 2) * STRIDE + j]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        W[M_POS * STRIDE + j] = dist
+        pk = W[(M_POS + 1) * STRIDE + j]
+        counts = (fault_t != fault_t) | (t >= fault_t - 1e-12)
+        W[(M_POS + 1) * STRIDE + j] = dist if counts & ((pk != pk) | (dist > pk)) else pk
+        tilt = acos(_clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
+        pk = W[(M_POS + 2) * STRIDE + j]
+        W[(M_POS + 2) * STRIDE + j] = tilt if (pk != pk) | (tilt > pk) else pk
+
+
+@njit(cache=True, error_model="numpy")
 def _divergence(W):
     """The plant's divergence test, then the controller's: the reason (batch_kernel.REASONS) in
     R_FLAG, 0 when none."""
@@ -428,6 +613,19 @@ def _divergence(W):
         reason = 4.0 if not _finite(us) else 0.0
         reason = 2.0 if tilted else reason
         W[R_FLAG * STRIDE + j] = 1.0 if not _finite(tot) else reason
+
+
+@njit(cache=True, error_model="numpy")
+def _left_the_box(W):
+    """Under the position loop the plant also stops a vehicle farther than the box from its
+    waypoint: reason 3, after the non-finite state (1) and the attitude (2), before the control (4)."""
+    for j in range(LANES):
+        bx = W[P_ORIGIN * STRIDE + j] + W[R_WP * STRIDE + j] - W[R_S * STRIDE + j]
+        by = W[(P_ORIGIN + 1) * STRIDE + j] + W[(R_WP + 1) * STRIDE + j] - W[(R_S + 1) * STRIDE + j]
+        bz = W[(P_ORIGIN + 2) * STRIDE + j] + W[(R_WP + 2) * STRIDE + j] - W[(R_S + 2) * STRIDE + j]
+        out = not math.sqrt(bx * bx + by * by + bz * bz) <= W[P_BOX * STRIDE + j]
+        reason = W[R_FLAG * STRIDE + j]
+        W[R_FLAG * STRIDE + j] = 3.0 if out & ((reason == 0.0) | (reason == 4.0)) else reason
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -452,6 +650,15 @@ def _target(W, j, i, limited):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _lagging(W, j, i, x):
+    """The thrust a lagged rotor has reached one physics step on towards x (Plant._lagged)."""
+    f = x + (W[(R_ROTOR + i) * STRIDE + j] - x) * W[(P_DECAY + i) * STRIDE + j]
+    f = x if W[(P_TAU0 + i) * STRIDE + j] != 0.0 else f
+    W[(R_ROTOR + i) * STRIDE + j] = f
+    return f
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
     """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
     allocation's row i of the scaled wrench (c0 .. c3)."""
@@ -460,27 +667,44 @@ def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
     return W[(G_B + i) * STRIDE + j] * x
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _wrench(W, j, f0, f1, f2, f3, any_channel):
+    """The fault (FaultState.applied_thrust) on rotor forces f0 .. f3, then the wrench the rotors
+    give: thrust and the moments s_x u2, s_y u3, s_z u4, into R_WRENCH."""
+    w0, w1, w2, w3 = _virtual(W, j, f0, f1, f2, f3)
+    c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
+    c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
+    plain = W[G_CPLAIN * STRIDE + j] != 0.0
+    p0 = _produced(W, j, 0, f0, plain, any_channel, c0, c1, c2, c3)
+    p1 = _produced(W, j, 1, f1, plain, any_channel, c0, c1, c2, c3)
+    p2 = _produced(W, j, 2, f2, plain, any_channel, c0, c1, c2, c3)
+    p3 = _produced(W, j, 3, f3, plain, any_channel, c0, c1, c2, c3)
+    thrust, ux, uy, uz = _virtual(W, j, p0, p1, p2, p3)
+    W[R_WRENCH * STRIDE + j] = thrust
+    W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
+    W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
+    W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
+
+
 @njit(cache=True, error_model="numpy")
 def _forces(W, any_channel):
-    """Rotor limits, then the fault (FaultState.applied_thrust), then the wrench the rotors give:
-    thrust and the moments s_x u2, s_y u3, s_z u4, in R_WRENCH for every RK4 stage of the step."""
+    """Rotor limits, then the fault and the wrench (_wrench), for every RK4 stage of the step."""
     for j in range(LANES):
         limited = W[P_LIMITED * STRIDE + j] != 0.0
         f0, f1 = _target(W, j, 0, limited), _target(W, j, 1, limited)
         f2, f3 = _target(W, j, 2, limited), _target(W, j, 3, limited)
-        w0, w1, w2, w3 = _virtual(W, j, f0, f1, f2, f3)
-        c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
-        c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
-        plain = W[G_CPLAIN * STRIDE + j] != 0.0
-        p0 = _produced(W, j, 0, f0, plain, any_channel, c0, c1, c2, c3)
-        p1 = _produced(W, j, 1, f1, plain, any_channel, c0, c1, c2, c3)
-        p2 = _produced(W, j, 2, f2, plain, any_channel, c0, c1, c2, c3)
-        p3 = _produced(W, j, 3, f3, plain, any_channel, c0, c1, c2, c3)
-        thrust, ux, uy, uz = _virtual(W, j, p0, p1, p2, p3)
-        W[R_WRENCH * STRIDE + j] = thrust
-        W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
-        W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
-        W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
+        _wrench(W, j, f0, f1, f2, f3, any_channel)
+
+
+@njit(cache=True, error_model="numpy")
+def _forces_lagged(W, any_channel):
+    """_forces where the rotors lag: once per physics step, each rotor a step on towards its
+    target. (A pass of its own: a flag in _forces' loop would cost the thesis vehicles' lanes.)"""
+    for j in range(LANES):
+        limited = W[P_LIMITED * STRIDE + j] != 0.0
+        f0, f1 = _lagging(W, j, 0, _target(W, j, 0, limited)), _lagging(W, j, 1, _target(W, j, 1, limited))
+        f2, f3 = _lagging(W, j, 2, _target(W, j, 2, limited)), _lagging(W, j, 3, _target(W, j, 3, limited))
+        _wrench(W, j, f0, f1, f2, f3, any_channel)
 
 
 @njit(cache=True, error_model="numpy")
@@ -595,7 +819,7 @@ def _kinds(W):
 
 
 @njit(cache=True)
-def _finish(W, j, o, k, t, reason, adaptive):
+def _finish(W, j, o, k, t, reason, adaptive, pos):
     """The member's results, as batch_kernel writes them at the end of a trial."""
     diverged = reason != 0
     o[K.O_DIVERGED] = 1.0 if diverged else 0.0
@@ -617,17 +841,26 @@ def _finish(W, j, o, k, t, reason, adaptive):
         else:
             o[K.O_SETTLE + i] = np.nan
         o[K.O_EST + i] = W[(A_ALPHA + i) * STRIDE + j] if adaptive else np.nan
-    o[K.O_POS_FINAL] = np.nan
-    o[K.O_POS_PEAK] = np.nan
-    o[K.O_TILT] = np.nan
+    o[K.O_POS_FINAL] = W[M_POS * STRIDE + j] if pos else np.nan
+    o[K.O_POS_PEAK] = W[(M_POS + 1) * STRIDE + j] if pos else np.nan
+    o[K.O_TILT] = W[(M_POS + 2) * STRIDE + j] if pos else np.nan
     for i in range(12):
         o[K.O_STATE + i] = W[(R_S + i) * STRIDE + j]
 
 
+@njit(cache=True)
+def _load_waypoint(W, j, mm, q, wp):
+    for i in range(4):
+        W[(R_WP + i) * STRIDE + j] = wp[mm, q, 1 + i]
+    W[(R_WP + 4) * STRIDE + j] = math.cos(wp[mm, q, 4])  # libm's, as the position loop's
+    W[(R_WP + 5) * STRIDE + j] = math.sin(wp[mm, q, 4])
+
+
 @njit(cache=True, nogil=True)
-def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out):  # noqa: E501  # fmt: skip
-    """Members idx (at most LANES, alike in controller, model, steps, dt and substeps: core/batch.py
-    forms the blocks) side by side. Lanes past len(idx) repeat its last member and write nothing."""
+def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out):  # noqa: E501  # fmt: skip
+    """Members idx (at most LANES, alike in controller, model, steps, dt, substeps, position loop
+    and lag: core/batch.py forms the blocks) side by side. Lanes past len(idx) repeat its last
+    member and write nothing."""
     count = idx.shape[0]
     W = np.zeros(NR * STRIDE)
     alive = np.zeros(LANES, np.bool_)
@@ -636,6 +869,9 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
     steps, substeps, dt_ns = ip[first, K.I_STEPS], ip[first, K.I_SUB], ip[first, K.I_DT_NS]
     adaptive = ip[first, K.I_CTRL] == 1
     rigid = ip[first, K.I_MODEL] == 2
+    pos = ip[first, K.I_POS] != 0
+    lagged = ip[first, K.I_LAGGED] != 0
+    h = dt_ns * 1e-9 / substeps
     drag = False
     for j in range(count):
         for i in range(6):
@@ -678,15 +914,33 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
         W[P_FREEZE * STRIDE + j] = ip[mm, K.I_FREEZE]
         W[P_GROUND * STRIDE + j] = ip[mm, K.I_GROUND]
         W[P_LIMITED * STRIDE + j] = ip[mm, K.I_LIMITED]
+        W[P_ODOM * STRIDE + j] = ip[mm, K.I_MEAS]
+        for i in range(7):
+            W[(P_POS + i) * STRIDE + j] = f[K.F_KP + i]  # kp kd ki i_max i_band tan_tilt climb: fp's order
+        for i in range(3):
+            W[(P_ORIGIN + i) * STRIDE + j] = f[K.F_INIT + i]  # (the loop's origin: its first measurement)
+            W[(M_POS + i) * STRIDE + j] = np.nan
+        W[P_BOX * STRIDE + j] = f[K.F_BOX]
+        for i in range(4):
+            W[(P_TAU0 + i) * STRIDE + j] = 1.0 if tau[mm, i] == 0.0 else 0.0
+            W[(P_DECAY + i) * STRIDE + j] = math.exp(-h / tau[mm, i]) if tau[mm, i] != 0.0 else 0.0
+        if pos:
+            _load_waypoint(W, j, mm, 0, wp)
+        else:  # what _reference leaves as it is
+            W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j] = np.nan, np.nan
+            for i in range(3):
+                W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATT + i]
+            W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTRATE]
         _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags)
     # scratch for the scalar paths
     s12, m12 = np.empty(12), np.empty(12)
     u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     mat, ga, work = np.empty((4, 4)), np.empty((4, 4)), np.empty((6, 4))
-    h = dt_ns * 1e-9 / substeps
     left = count
     t_prev = 0.0
     next_ns = 0  # the next time a lane's fault segment ends
+    wq = np.zeros(LANES, np.int64)
+    next_wp = -INF  # the next time a lane's waypoint changes
     plain = channels = True
     for k in range(steps + 1):
         t_ns = k * dt_ns
@@ -706,22 +960,43 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
                 if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
+        if pos and t + 1e-12 >= next_wp:
+            next_wp = INF
+            for j in range(count):
+                mm = idx[j]
+                q = wq[j]
+                moved = False
+                while q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] <= t + 1e-12:
+                    q += 1
+                    moved = True
+                if moved:
+                    wq[j] = q
+                    _load_waypoint(W, j, mm, q, wp)
+                if q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] < next_wp:
+                    next_wp = wp[mm, q + 1, 0]
         _measure(W, rigid, _small(W, R_S))
         _measure_scalar(W, alive, rigid, s12, m12)
-        if adaptive:
-            _adaptive(W, t, t - t_prev, k > 0)
+        if pos:
+            _position(W, t - t_prev, k > 0)
         else:
-            _lyapunov(W, t)
+            _reference(W, t)
+        if adaptive:
+            _adaptive(W, t - t_prev, k > 0)
+        else:
+            _lyapunov(W, pos)
         t_prev = t
         _allocate(W, plain)
         _allocate_scalar(W, alive, u4, mat, ga, kn4, lo4, hi4, cmd4, work)
         _metrics(W, t, k == 0, not adaptive)
         _divergence(W)
+        if pos:
+            _position_metrics(W, t)
+            _left_the_box(W)
         for j in range(count):
             if alive[j]:
                 reason = int(W[R_FLAG * STRIDE + j])
                 if reason or k == steps:
-                    _finish(W, j, out[idx[j]], k, t, reason, adaptive)
+                    _finish(W, j, out[idx[j]], k, t, reason, adaptive, pos)
                     alive[j] = False
                     left -= 1
                     # a level vehicle at rest from here on: no NaN left in the lane to keep the
@@ -731,8 +1006,14 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, seg_ns, seg_b, seg_c, seg_d
                     for i in range(4):
                         W[(A_ALPHA + i) * STRIDE + j] = 1.0
                         W[(A_DOT + i) * STRIDE + j] = 0.0
+                        W[(R_ROTOR + i) * STRIDE + j] = 0.0
+                    for i in range(3):
+                        W[(A_INT + i) * STRIDE + j] = 0.0
         if left == 0:
             break
-        _forces(W, channels)
+        if not lagged:
+            _forces(W, channels)
         for sub in range(substeps):
+            if lagged:  # the rotors move on towards their targets each physics step
+                _forces_lagged(W, channels)
             _rk4(W, h, rigid, drag, sub == 0)

@@ -39,6 +39,14 @@ def _sincos_small_all(xs, out):
         out[0, i], out[1, i] = L.sincos_small(xs[i])
 
 
+@njit(error_model="numpy")  # as in the lanes: 0/0 is NaN there, not an exception
+def _inverse_all(ys, xs, out):
+    for i in range(xs.shape[0]):
+        out[0, i] = L.atan2(ys[i], xs[i])
+        c = max(-1.0, min(1.0, xs[i]))
+        out[1, i], out[2, i] = L.asin(c), L.acos(c)
+
+
 @njit
 def _wrap_all(xs, out):
     for i in range(xs.shape[0]):
@@ -72,6 +80,28 @@ def test_sincos_is_libm_to_the_last_bit_or_two():
     out = np.empty((2, 3))
     _sincos_all(bad, out)
     assert np.isnan(out).all()  # as libm: no finite answer for a non-finite angle
+
+
+def test_atan2_asin_acos_are_libm_to_two_or_three_units_in_the_last_place():
+    rng = np.random.default_rng(11)
+    n = 200_000
+    scale = rng.choice([1e-9, 1e-3, 1.0, 1e3], (2, n))
+    ys, xs = rng.normal(size=n) * scale[0], rng.normal(size=n) * scale[1]
+    edges = [(0.0, 0.0), (-0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, 1.0), (-1.0, -1.0), (1.0, -1.0)]
+    ys = np.concatenate([ys, [y for y, _ in edges], np.zeros(7)])
+    xs = np.concatenate([xs, [x for _, x in edges], [1.0, -1.0, 0.5, -0.5, 1 - 1e-16, 1e-300, 0.7071067811865476]])
+    out = np.empty((3, xs.size))
+    _inverse_all(ys, xs, out)
+
+    def ulps(got, ref):
+        return np.max(np.abs(got - ref) / np.spacing(np.maximum(np.abs(ref), 1e-300)))
+
+    ref = np.arctan2(ys, xs)
+    assert ulps(out[0], ref) <= 2.0
+    assert (np.signbit(out[0]) == np.signbit(ref)).all()  # signed zeros and the reflections' signs too
+    c = np.clip(xs, -1.0, 1.0)
+    assert ulps(out[1], np.arcsin(c)) <= 3.0
+    assert ulps(out[2], np.arccos(c)) <= 2.0
 
 
 def test_wrap_is_wrap_angle():
@@ -171,10 +201,12 @@ def test_the_allocation_in_lanes_is_the_allocators():
             assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == list(cmd), j
 
 
+@pytest.mark.parametrize("odometry", [False, True])
 @pytest.mark.parametrize("rigid", [False, True])
-def test_the_measurement_in_lanes_is_the_plants(rigid):
+def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
     """Canonical attitudes in lanes, the others (yaw past 180 deg, roll past 180 deg) flagged and
-    measured by the scalar path: each lane's measurement is batch_kernel's."""
+    measured by the scalar path: each lane's measurement is batch_kernel's, the exact one or the
+    odometry's round trip (the identity where the attitude is canonical, to rounding)."""
     rng = np.random.default_rng(5)
     W = np.zeros(L.NR * S)
     states = rng.normal(0.0, 1.0, (L.LANES, 12))
@@ -184,6 +216,7 @@ def test_the_measurement_in_lanes_is_the_plants(rigid):
     for j in range(L.LANES):
         for i in range(12):
             W[(L.R_S + i) * S + j] = states[j, i]
+        W[L.P_ODOM * S + j] = odometry
     assert not L._small(W, L.R_S)
     L._measure(W, rigid, False)
     flagged = row(W, L.R_FLAG).copy()
@@ -192,11 +225,13 @@ def test_the_measurement_in_lanes_is_the_plants(rigid):
     L._measure_scalar(W, np.ones(L.LANES, np.bool_), rigid, np.empty(12), np.empty(12))
     m = np.empty(12)
     for j in range(L.LANES):
-        K._measure(states[j].copy(), rigid, False, m)
+        K._measure(states[j].copy(), rigid, odometry, m)
         got = np.array([W[(L.R_MEAS + i) * S + j] for i in range(12)])
         assert np.max(np.abs(got - m)) <= 1e-13 * max(1.0, np.max(np.abs(m))), j
-        assert W[L.R_CTRIG * S + j] == pytest.approx(math.cos(m[6]), abs=3e-16)
-        assert W[(L.R_CTRIG + 1) * S + j] == pytest.approx(math.cos(m[7]), abs=3e-16)
+        # the measured attitude's sines and cosines, for the controllers
+        trig = [W[(L.R_CTRIG + i) * S + j] for i in range(2)] + [W[(L.R_STRIG + i) * S + j] for i in range(4)]
+        want = [math.cos(m[6]), math.cos(m[7]), math.sin(m[6]), math.sin(m[7]), math.sin(m[8]), math.cos(m[8])]
+        assert trig == pytest.approx(want, abs=1e-15)
 
 
 # ch5's gains, with the estimates frozen while the allocation saturates (see the last test for why)
@@ -253,7 +288,63 @@ def _variants():
         load_scenario(
             "ch4_fault_free", {"duration": 1.0, "events": [{"time": 0.1, "type": "rotor_failure", "rotors": [1]}]}
         ),
+        # the flight vehicle: position loop, odometry, lag, 2 physics substeps; waypoints that move
+        # and turn (the tilt limit acts), an annunciated loss under way
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {
+                "duration": 1.0,
+                "reference": {"mode": "position", "waypoints": WAYPOINTS},
+                "events": [
+                    {"time": 0.5, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5, "annunciated": True}
+                ],
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "flight_quad_x_adaptive_channel_loss50",
+            {
+                "duration": 0.8,
+                "reference": {"mode": "position", "waypoints": WAYPOINTS},
+                "events": [{"time": 0.3, "type": "channel_loss", "channels": [1, 2, 3, 4], "effectiveness": 0.5}],
+            },
+        ),  # fmt: skip
+        # the exact measurement and no lag, one physics step, a mass change
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {
+                "duration": 0.6,
+                "measurement": "exact",
+                "physics_substeps": 1,
+                "actuators": {"thrust_min": 0.0, "thrust_max": 3.75},
+                "events": [{"time": 0.2, "type": "uncertainty", "mass_scale": 1.2}],
+            },
+        ),  # fmt: skip
+        # leaves the box around its waypoint at once (60 m away)
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {"duration": 0.2, "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [60, 0, 2]}]}},
+        ),
+        # turned to 178 deg, a failed rotor: the vehicle spins about its yaw axis, turn after turn
+        # (the scalar odometry, its yaw past 180 deg), and holds its position
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {
+                "duration": 3.0,
+                "reference": {
+                    "mode": "position",
+                    "waypoints": [{"time": 0.0, "position": [0, 0, 2], "yaw_deg": 178.0}],
+                },
+                "events": [{"time": 0.8, "type": "rotor_failure", "rotors": [1]}],
+            },
+        ),  # fmt: skip
     ]
+
+
+WAYPOINTS = [
+    {"time": 0.0, "position": [0.0, 0.0, 2.0]},
+    {"time": 0.25, "position": [1.0, -0.5, 2.5], "yaw_deg": 30.0},
+    {"time": 0.6, "position": [0.0, 0.3, 1.5], "yaw_deg": -20.0},
+]
 
 
 @pytest.mark.slow
@@ -293,20 +384,20 @@ def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
 
 
 def test_what_stays_one_by_one():
-    """The lanes do not take a position loop, odometry, lag, stuck or floating rotors, six rotors
-    or a recorded trace; those members run one by one, in the same batch."""
+    """The lanes do not take stuck or floating rotors, six rotors or a recorded trace; those members
+    run one by one, in the same batch. Blocks are alike in the position loop and the lag too."""
     base = {"duration": 0.05}
     quad = [
-        load_scenario("flight_quad_x_rotor1_loss50", base),  # position loop, lag
-        load_scenario("ch4_fault_free", {**base, "measurement": "odometry"}),
         load_scenario("flight_quad_x_rotor1_stuck", base),
-        load_scenario("ch4_fault_free", base),  # this one does
+        load_scenario("flight_quad_x_rotor1_loss50", base),  # position loop, lag, odometry: lanes
+        load_scenario("ch4_fault_free", {**base, "measurement": "odometry"}),  # lanes
+        load_scenario("ch4_fault_free", base),  # lanes, the same block as the one before
     ]
     grp = _Group(quad, False)
-    assert [b.tolist() for b in grp.lane_blocks(min_block=1)] == [[3]]
-    assert grp.lane_blocks() == []  # alone in its block: cheaper one by one
-    many = _Group(quad[:3] + quad[3:] * MIN_BLOCK, False)
-    assert [b.tolist() for b in many.lane_blocks()] == [list(range(3, 3 + MIN_BLOCK))]
+    assert sorted(b.tolist() for b in grp.lane_blocks(min_block=1)) == [[1], [2, 3]]
+    assert grp.lane_blocks() == []  # alone in their blocks: cheaper one by one
+    many = _Group(quad[:2] + quad[3:] * MIN_BLOCK, False)
+    assert [b.tolist() for b in many.lane_blocks()] == [list(range(2, 2 + MIN_BLOCK))]
     assert _Group(quad, True).lane_blocks(min_block=1) == []  # recording: the trace comes from the one-by-one loop
     assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks(min_block=1) == []
     results, records = run_batch(quad, record=True)
