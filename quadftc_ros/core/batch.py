@@ -9,10 +9,11 @@ hold the two engines to 1e-9 on every scenario the batch engine takes.
 What it takes: the thesis' controllers (Lyapunov, adaptive) and the position loop around either,
 every model and geometry, rotor limits and lag, rotor losses and failures, stuck and floating
 rotors, channel losses and mass/inertia uncertainty at any time (intermittent faults included:
-they are switches), annunciated or silent. What it refuses, naming the scenario and the reason
-(``BatchUnsupported``), rather than run something else: the Qball-X4 powertrain, measurement
-noise and sensor faults, degradation ramps, the fault detector and the controller failsafe. Those
-run in the single-trial engine.
+they are switches), annunciated or silent, and silent degradation ramps (evaluated at each step's
+time, as FaultState.at). What it refuses, naming the scenario and the reason (``BatchUnsupported``),
+rather than run something else: the Qball-X4 powertrain, measurement noise and sensor faults,
+annunciated degradation ramps (the allocator would be rebuilt every step), the fault detector and
+the controller failsafe. Those run in the single-trial engine.
 
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
@@ -53,8 +54,9 @@ def unsupported(scenario):
     if scenario.settings.measurement not in ("exact", "odometry"):
         return f"measurement {scenario.settings.measurement!r} is not vectorised"
     for _, f in scenario.schedule.timeline:
-        if f.ramps and any(r is not None for r in f.ramps):
-            return "degradation ramps are not vectorised"
+        ramps = [r for r in f.ramps or () if r is not None]
+        if scenario.fault_source == "annunciated" and any(r[3] for r in ramps):
+            return "annunciated degradation ramps are not vectorised (the allocator would change every step)"
         if f.sensors:
             return "sensor faults are not vectorised"
     if scenario.vehicle.geometry.count > 12:
@@ -113,6 +115,8 @@ class _Group:
         self.seg_known = np.ones((m, S, n))
         self.seg_flags = np.zeros((m, S, 2), np.int64)
         self.seg_mode = np.zeros((m, S, n, 4))
+        self.seg_ramp = np.zeros((m, S, n, 3))
+        self.seg_ramp[:, :, :, 1] = -1.0  # no ramp
         self.out = np.full((m, K.NO), np.nan)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
         for j, sc in enumerate(scenarios):
@@ -194,6 +198,9 @@ class _Group:
             self.seg_flags[j, q] = (alloc._yaw, alloc._plain)
             if f.modes:
                 self.seg_mode[j, q] = [[float(x) for x in mode] for mode in f.modes]
+            for i, r in enumerate(f.ramps or ()):
+                if r is not None:
+                    self.seg_ramp[j, q, i] = (float(r[0]), float(r[1]), r[2])
 
     def lane_blocks(self, min_block=None):
         """The members that run in vectorised lanes (core/batch_lanes.py), as blocks of at most
@@ -257,14 +264,14 @@ class _Group:
 
         L.run_block(
             idx, self.ip, self.fp, self.kd, self.unit, self.galloc, self.lo, self.hi, self.tau, self.wp, self.seg_ns,
-            self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags, self.out,
+            self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags, self.seg_ramp, self.out,
         )  # fmt: skip
 
     def _arrays(self):
         return (
             self.ip, self.fp, self.kd, self.unit, self.galloc, self.lat, self.lo, self.hi, self.tau, self.wp,
             self.seg_ns, self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags,
-            self.seg_mode, self.out, self.rec,
+            self.seg_mode, self.seg_ramp, self.out, self.rec,
         )  # fmt: skip
 
 

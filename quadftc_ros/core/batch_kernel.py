@@ -17,7 +17,9 @@ Layouts (the column indices below are the contract with core/batch.py, which fil
                  gyroscopic cx, cy, cz of the plant's Dynamics), seg_m [m, S, n, 4] the allocator's
                  matrix, seg_known [m, S, n] its effectiveness, seg_flags [m, S, 2] (yaw kept, plain),
                  seg_mode [m, S, n, 4] each rotor's mode (FaultState.modes: normal 0, stuck 1,
-                 float 2, and its three numbers)
+                 float 2, and its three numbers), seg_ramp [m, S, n, 3] each rotor's degradation
+                 ramp (start ns, end ns, effectiveness at its start; end -1: none), to the
+                 effectiveness in seg_b
     out  float64 [member, O_*]      results (see O_* below)
     rec  float64 [member, steps + 1, 18] per-step state (12) and tracked reference (6) when
                  I_RECORD, else a [member, 1, 18] placeholder
@@ -407,7 +409,7 @@ def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
 
 
 @njit(cache=True)
-def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, out, rec):  # noqa: E501  # fmt: skip
+def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, out, rec):  # noqa: E501  # fmt: skip
     n = unit.shape[2]
     model, ctrl, pos_mode, odometry = ip[j, I_MODEL], ip[j, I_CTRL], ip[j, I_POS], ip[j, I_MEAS]
     steps, substeps, ground, limited, lagged = (
@@ -493,6 +495,12 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         for i in range(n):
             if seg_mode[j, q, i, 0] != 0.0:
                 has_modes = True
+    has_ramps = False
+    for q in range(nseg):
+        for i in range(n):
+            if seg_ramp[j, q, i, 1] >= 0.0:
+                has_ramps = True
+    b_now = np.empty(n)
     applied_seg = 0
     if has_modes:  # the plant applies the first entry when it is built (nothing delivered yet)
         _modes_applied(seg_mode[j, 0], seg_mode[j, 0], True, ovr, last_thrust)
@@ -698,6 +706,16 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         applied_seg = seg
         dyn = seg_dyn[j, seg]
         b = seg_b[j, seg]
+        if has_ramps:  # FaultState.at: a ramp under way at the step's time
+            for i in range(n):
+                start, end, b0 = seg_ramp[j, seg, i, 0], seg_ramp[j, seg, i, 1], seg_ramp[j, seg, i, 2]
+                if end >= 0.0 and t_ns < end:
+                    x = (t_ns - start) / (end - start)  # (whole nanoseconds: exact as Python's ints)
+                    x = x if x > 0.0 else 0.0  # max(0.0, x)
+                    b_now[i] = b0 + (b[i] - b0) * x
+                else:
+                    b_now[i] = b[i]
+            b = b_now
         cch = seg_c[j, seg]
         if limited:
             for i in range(n):
@@ -753,11 +771,11 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
 
 
 @njit(cache=True, nogil=True)
-def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, out, rec):  # noqa: E501  # fmt: skip
+def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, out, rec):  # noqa: E501  # fmt: skip
     """Members first .. last - 1. Without the GIL: core/batch.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
         _run_member(
             j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known,
-            seg_flags, seg_mode, out, rec,
+            seg_flags, seg_mode, seg_ramp, out, rec,
         )  # fmt: skip

@@ -81,7 +81,8 @@ R_STRIG, R_ROTOR, R_WP = 257, 261, 265  # sin of the measured roll, pitch, yaw a
 P_POS, P_ORIGIN, P_BOX, P_ODOM = 271, 278, 281, 282  # position gains (kp kd ki i_max i_band tan_tilt climb), start
 P_DECAY, P_TAU0 = 283, 287  # a lagged rotor's exp(-h / tau) per physics step; whether it has no lag
 A_INT, M_POS = 291, 294  # the position integral; final and peak position error, peak tilt
-NR = 297
+G_RAMP = 297  # the segment's degradation ramps: start ns (4), end ns (4, -1: none), from (4), to (4)
+NR = 313
 LAYOUT = {
     "R_S": (R_S, 12), "R_TMP": (R_TMP, 12), "R_ACC": (R_ACC, 12), "R_MEAS": (R_MEAS, 12),
     "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
@@ -100,7 +101,7 @@ LAYOUT = {
     "G_YAW": (G_YAW, 1), "G_PLAIN": (G_PLAIN, 1), "A_ALPHA": (A_ALPHA, 4), "A_DOT": (A_DOT, 4),
     "A_SAT": (A_SAT, 1), "A_INT": (A_INT, 3), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4),
     "M_RMS_S": (M_RMS_S, 4), "M_RMS_N": (M_RMS_N, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
-    "M_POS": (M_POS, 3),
+    "M_POS": (M_POS, 3), "G_RAMP": (G_RAMP, 16),
 }  # fmt: skip
 
 PI = math.pi
@@ -786,8 +787,21 @@ def _rk4(W, h, rigid, drag, fresh):
         W[(R_S + 5) * STRIDE + j] = (vz if vz > 0.0 else 0.0) if hit else vz
 
 
+@njit(cache=True, error_model="numpy")
+def _ramps(W, t_ns):
+    """FaultState.at: each rotor's effectiveness at the step's time where a degradation ramp is
+    under way (from its start value to its target, linearly), its target otherwise."""
+    for j in range(LANES):
+        for i in range(4):
+            start, end = W[(G_RAMP + i) * STRIDE + j], W[(G_RAMP + 4 + i) * STRIDE + j]
+            b0, target = W[(G_RAMP + 8 + i) * STRIDE + j], W[(G_RAMP + 12 + i) * STRIDE + j]
+            x = (t_ns - start) / (end - start)  # (whole nanoseconds, exact in doubles)
+            x = x if x > 0.0 else 0.0
+            W[(G_B + i) * STRIDE + j] = b0 + (target - b0) * x if t_ns < end else target
+
+
 @njit(cache=True)
-def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags):
+def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp):
     for i in range(7):
         W[(G_DYN + i) * STRIDE + j] = seg_dyn[mm, q, i]
     for i in range(4):
@@ -802,6 +816,9 @@ def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flag
             W[(G_M + 4 * i + c) * STRIDE + j] = seg_m[mm, q, i, c]
         W[(G_INV_D + i) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
         W[(G_INV_M3 + i) * STRIDE + j] = 1.0 / seg_m[mm, q, i, 3]
+        for c in range(3):
+            W[(G_RAMP + 4 * c + i) * STRIDE + j] = seg_ramp[mm, q, i, c]
+        W[(G_RAMP + 12 + i) * STRIDE + j] = seg_b[mm, q, i]
     W[G_CPLAIN * STRIDE + j] = 1.0 if plain else 0.0
     W[G_YAW * STRIDE + j] = seg_flags[mm, q, 0]
     W[G_PLAIN * STRIDE + j] = seg_flags[mm, q, 1]
@@ -857,7 +874,7 @@ def _load_waypoint(W, j, mm, q, wp):
 
 
 @njit(cache=True, nogil=True)
-def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, out):  # noqa: E501  # fmt: skip
+def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501  # fmt: skip
     """Members idx (at most LANES, alike in controller, model, steps, dt, substeps, position loop
     and lag: core/batch.py forms the blocks) side by side. Lanes past len(idx) repeat its last
     member and write nothing."""
@@ -931,7 +948,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
             for i in range(3):
                 W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATT + i]
             W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTRATE]
-        _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags)
+        _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
     # scratch for the scalar paths
     s12, m12 = np.empty(12), np.empty(12)
     u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
@@ -942,6 +959,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
     wq = np.zeros(LANES, np.int64)
     next_wp = -INF  # the next time a lane's waypoint changes
     plain = channels = True
+    ramp_end = -1.0
     for k in range(steps + 1):
         t_ns = k * dt_ns
         t = t_ns * 1e-9
@@ -956,10 +974,14 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
                     moved = True
                 if moved:
                     seg[j] = q
-                    _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags)
+                    _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
                 if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
+            ramp_end = -1.0
+            for j in range(count):
+                for i in range(4):
+                    ramp_end = max(ramp_end, W[(G_RAMP + 4 + i) * STRIDE + j])
         if pos and t + 1e-12 >= next_wp:
             next_wp = INF
             for j in range(count):
@@ -1011,6 +1033,8 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
                         W[(A_INT + i) * STRIDE + j] = 0.0
         if left == 0:
             break
+        if t_ns <= ramp_end:  # a lane's ramp under way (and at its end, where it leaves the target)
+            _ramps(W, t_ns)
         if not lagged:
             _forces(W, channels)
         for sub in range(substeps):

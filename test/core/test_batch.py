@@ -61,7 +61,6 @@ def test_what_the_batch_engine_runs_and_refuses():
         "flight_hexa_ppnnpn_rotor1_failure_descend",
         "flight_quad_x_noisy_rotor1_loss50",
         "flight_quad_x_noisy_rotor1_loss50_active",
-        "flight_quad_x_rotor1_degradation50",
     ]
 
 
@@ -72,7 +71,6 @@ def test_what_the_batch_engine_runs_and_refuses():
         ("flight_quad_x_noisy_rotor1_loss50", "measurement noise"),
         ("flight_quad_x_noisy_rotor1_loss50_active", "measurement noise"),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
-        ("flight_quad_x_rotor1_degradation50", "degradation ramps"),
     ],
 )
 def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
@@ -80,6 +78,32 @@ def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
     with pytest.raises(BatchUnsupported) as exc:
         run_batch([ok, load_scenario(name)])  # one unsupported member refuses the batch, before it runs
     assert f"scenario {name!r}" in str(exc.value) and reason in str(exc.value)
+
+
+FLIGHT_LYAPUNOV = {"type": "lyapunov", "ka": [5.0, 15.0, 15.0, 15.0], "kb": [30.0, 15.0, 15.0, 15.0],
+                   "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0}}  # fmt: skip
+
+
+def test_batch_refuses_an_annunciated_ramp_and_runs_a_silent_one():
+    """A silent ramp changes what the plant produces, step by step; an annunciated one would also
+    rebuild the allocator every step, which the compiled loops do not."""
+    ramp = {"time": 0.01, "type": "rotor_degradation", "rotors": [1], "effectiveness": 0.5, "duration": 0.02}
+    told = load_scenario(
+        "flight_quad_x_rotor1_degradation50", {"duration": 0.05, "events": [{**ramp, "annunciated": True}]}
+    )
+    with pytest.raises(BatchUnsupported, match="annunciated degradation ramps"):
+        run_batch([told])
+    # under another fault source nothing is told to the allocator: then it runs
+    untold = load_scenario(
+        "flight_quad_x_rotor1_degradation50",
+        {
+            "duration": 0.05,
+            "events": [{**ramp, "annunciated": True}],
+            "controller": {**FLIGHT_LYAPUNOV, "fault_source": "none"},
+        },
+    )
+    assert unsupported(untold) is None
+    assert unsupported(load_scenario("flight_quad_x_rotor1_degradation50")) is None
 
 
 def short(name, duration, events=None, **over):
@@ -155,6 +179,15 @@ SHORT = [
         "flight_quad_x_adaptive_channel_loss50",
         1.0,
         [{"time": 0.3, "type": "channel_loss", "channels": [1], "effectiveness": 0.5}],
+        {},
+    ),
+    (  # a second ramp starting while the first is under way, on the rotor it ramps too
+        "flight_quad_x_rotor1_degradation50",
+        1.2,
+        [
+            {"time": 0.2, "type": "rotor_degradation", "rotors": [1], "effectiveness": 0.4, "duration": 0.6},
+            {"time": 0.5, "type": "rotor_degradation", "rotors": [1, 3], "effectiveness": 0.7, "duration": 0.4},
+        ],
         {},
     ),
 ]

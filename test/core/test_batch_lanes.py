@@ -319,6 +319,27 @@ def _variants():
                 "events": [{"time": 0.2, "type": "uncertainty", "mass_scale": 1.2}],
             },
         ),  # fmt: skip
+        # silent degradation ramps, the second starting while the first is under way
+        load_scenario(
+            "flight_quad_x_rotor1_degradation50",
+            {
+                "duration": 1.0,
+                "events": [
+                    {"time": 0.2, "type": "rotor_degradation", "rotors": [1], "effectiveness": 0.4, "duration": 0.5},
+                    {"time": 0.4, "type": "rotor_degradation", "rotors": [1, 3], "effectiveness": 0.7, "duration": 0.3},
+                ],
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "ch4_rotor_1_loss50",
+            {
+                "duration": 0.8,
+                **limited,
+                "events": [
+                    {"time": 0.1, "type": "rotor_degradation", "rotors": [2], "effectiveness": 0.3, "duration": 0.4}
+                ],
+            },
+        ),  # fmt: skip
         # leaves the box around its waypoint at once (60 m away)
         load_scenario(
             "flight_quad_x_rotor1_loss50",
