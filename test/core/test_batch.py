@@ -197,7 +197,8 @@ SHORT = [
 def test_batch_follows_the_single_trial_trace_step_by_step():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
-    intermittent), a floating rotor, uncertainty) recorded at every step."""
+    intermittent), a floating rotor, uncertainty, overlapping degradation ramps) recorded at every
+    step."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     worst = 0.0
