@@ -41,7 +41,6 @@ state), ``chunks/`` (one Parquet file per finished chunk, written whole or not a
 ``summary.json`` and ``figures/``. ``--resume`` runs only the chunks that are missing.
 """
 
-import copy
 import csv
 import hashlib
 import json
@@ -53,6 +52,7 @@ import time
 from pathlib import Path
 
 from ..core.errors import QuadFTCError, ScenarioError
+from ..core.textio import copy_data
 from ..core.metrics import CHANNELS
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
@@ -202,7 +202,7 @@ class Spec:
             raise StudyError(src, "set", "expected a mapping of scenario keys to values")
         for key, value in fixed.items():
             self._path(key, data, "set")
-            _set(data, parse_key(key), copy.deepcopy(value))
+            _set(data, parse_key(key), copy_data(value))
         self.base = data
         vary = raw["vary"]
         if not isinstance(vary, dict) or not vary:
@@ -241,8 +241,8 @@ class Spec:
             else:
                 extremes = d.args[:50] if d.kind in ("choice", "grid") else (d.args[0],)
             for v in extremes:
-                data = copy.deepcopy(self.base)
-                _set(data, parts, copy.deepcopy(v))
+                data = copy_data(self.base)
+                _set(data, parts, copy_data(v))
                 try:
                     self._parse(data, "a check")
                 except StudyError as exc:
@@ -282,14 +282,14 @@ class Spec:
             elif d.kind == "normal":
                 out.append(float(rng.normal(*d.args)))
             elif d.kind == "choice":
-                out.append(copy.deepcopy(d.args[int(rng.integers(len(d.args)))]))
+                out.append(copy_data(d.args[int(rng.integers(len(d.args)))]))
             else:
                 stride //= len(d.args)
-                out.append(copy.deepcopy(d.args[(i // stride) % len(d.args)]))
+                out.append(copy_data(d.args[(i // stride) % len(d.args)]))
         return out
 
     def scenario(self, i, values=None):
-        data = copy.deepcopy(self.base)
+        data = copy_data(self.base)
         for (_, parts, _), v in zip(self.vary, values if values is not None else self.values(i)):
             _set(data, parts, v)
         data["name"] = f"{self.name}_{i:07d}"

@@ -4,7 +4,6 @@ faults, duration, rates). Every thesis simulation ships as one under config/scen
 Unknown keys and bad values are refused with ScenarioError(file, key, reason).
 """
 
-import copy
 import math
 import os
 import sys
@@ -15,7 +14,7 @@ from .controllers import CONTROLLER_TYPES, CONTROLLERS
 from .controllers.failsafe import FailsafeSettings
 from .controllers.position import PositionGains, Waypoint, WaypointReference
 from .errors import FaultError, ParameterError, ScenarioError
-from .textio import TextError, load_yaml, quote
+from .textio import TextError, copy_data, load_yaml, quote
 from .faults import SENSOR_KINDS, FaultSchedule
 from .detection import DetectorSettings
 from .sensors import SensorSettings
@@ -173,7 +172,7 @@ def find_scenario(name_or_path):
 def _merge(defaults, data, source, prefix=""):
     if not isinstance(data, dict):
         raise ScenarioError(source, prefix.rstrip(".") or "scenario", "expected a mapping")
-    out = copy.deepcopy(defaults)
+    out = copy_data(defaults)
     for key, value in data.items():
         if prefix + str(key) in RENAMED:
             raise ScenarioError(source, prefix + str(key), f"renamed: use {RENAMED[prefix + str(key)]}")
@@ -260,7 +259,7 @@ class Scenario:
 
     def to_dict(self):
         """The scenario as resolved (defaults filled in), as plain data."""
-        return copy.deepcopy(self.raw)
+        return copy_data(self.raw)
 
 
 def parse_scenario(data, source="<scenario>", overrides=None):

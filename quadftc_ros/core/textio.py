@@ -10,6 +10,7 @@ parameter strings. No rclpy here.
   cannot forge a log line.
 """
 
+import copy
 import json
 import re
 import reprlib
@@ -24,6 +25,19 @@ _repr.maxstring = 80
 _repr.maxother = 80
 _repr.maxlist = _repr.maxtuple = _repr.maxdict = _repr.maxset = 6
 _repr.maxlevel = 3
+
+
+def copy_data(x):
+    """A copy of plain data (mappings, lists, scalars, as parsed here): what copy.deepcopy gives
+    for it, at a fraction of the cost (no memo: parsed data shares no parts, anchors and aliases
+    being refused). Anything else is deep-copied."""
+    if isinstance(x, dict):
+        return {k: copy_data(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [copy_data(v) for v in x]
+    if x is None or isinstance(x, (str, int, float, bool)):
+        return x
+    return copy.deepcopy(x)
 
 
 def quote(value, limit=100):
