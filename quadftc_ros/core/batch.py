@@ -9,15 +9,17 @@ hold the two engines to 1e-9 on every scenario the batch engine takes.
 What it takes: the thesis' controllers (Lyapunov, adaptive) and the position loop around either,
 every model and geometry, rotor limits and lag, rotor losses and failures, stuck and floating
 rotors, channel losses and mass/inertia uncertainty at any time (intermittent faults included:
-they are switches), annunciated or silent, and silent degradation ramps (evaluated at each step's
-time, as FaultState.at). What it refuses, naming the scenario and the reason (``BatchUnsupported``),
-rather than run something else: the Qball-X4 powertrain, measurement noise and sensor faults,
-annunciated degradation ramps (the allocator would be rebuilt every step), the fault detector and
-the controller failsafe. Those run in the single-trial engine.
+they are switches), annunciated or silent, silent degradation ramps (evaluated at each step's
+time, as FaultState.at), and the sensor: seeded measurement noise (Python's random.Random, bit for
+bit) and sensor faults, what the controller sees, while the metrics keep the true state. What it
+refuses, naming the scenario and the reason (``BatchUnsupported``), rather than run something
+else: the Qball-X4 powertrain, annunciated degradation ramps (the allocator would be rebuilt every
+step), the fault detector and the controller failsafe. Those run in the single-trial engine.
 
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
-member allows it (four rotors, no lateral force, no stuck or floating rotor, nothing recorded: the
+member allows it (four rotors, no lateral force, no stuck or floating rotor, no sensor model,
+nothing recorded: the
 thesis vehicles, the frames and the quad_x flight vehicle with its position loop, odometry and
 lag): it agrees with the single-trial engine to rounding. Every other
 member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
@@ -43,8 +45,6 @@ def unsupported(scenario):
     """Why the batch engine cannot run ``scenario`` (a sentence), or None."""
     if scenario.qball is not None:
         return "the Qball-X4 powertrain (battery, PWM) is not vectorised"
-    if scenario.sensor is not None:
-        return "measurement noise and sensor faults are not vectorised"
     if scenario.detector is not None or scenario.fault_source == "detector":
         return "the fault detector is not vectorised"
     if scenario.failsafe is not None and scenario.failsafe.enabled:
@@ -57,8 +57,6 @@ def unsupported(scenario):
         ramps = [r for r in f.ramps or () if r is not None]
         if scenario.fault_source == "annunciated" and any(r[3] for r in ramps):
             return "annunciated degradation ramps are not vectorised (the allocator would change every step)"
-        if f.sensors:
-            return "sensor faults are not vectorised"
     if scenario.vehicle.geometry.count > 12:
         return "more than 12 rotors"
     return None
@@ -117,6 +115,7 @@ class _Group:
         self.seg_mode = np.zeros((m, S, n, 4))
         self.seg_ramp = np.zeros((m, S, n, 3))
         self.seg_ramp[:, :, :, 1] = -1.0  # no ramp
+        self.seg_sensor = np.zeros((m, S, 12, 3))
         self.out = np.full((m, K.NO), np.nan)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
         for j, sc in enumerate(scenarios):
@@ -139,6 +138,10 @@ class _Group:
         ip[K.I_NSEG] = len(sc.schedule.timeline)
         ip[K.I_DT_NS] = sc.dt_ns
         ip[K.I_RECORD] = bool(record)
+        if sc.sensor is not None:  # the Sensor: its seed, and its sigmas per control step
+            ip[K.I_SENSOR], ip[K.I_SEED] = 1, sc.sensor.seed
+            white, walk = sc.sensor.per_channel(sc.dt_ns * 1e-9)
+            fp[K.F_WHITE : K.F_WHITE + 12], fp[K.F_WALK : K.F_WALK + 12] = white, walk
         fp[K.F_MASS], fp[K.F_G] = p.mass, p.gravity
         fp[K.F_JX : K.F_JX + 3] = p.inertia
         fp[K.F_SX : K.F_SX + 3] = geo.scales
@@ -198,6 +201,8 @@ class _Group:
             self.seg_flags[j, q] = (alloc._yaw, alloc._plain)
             if f.modes:
                 self.seg_mode[j, q] = [[float(x) for x in mode] for mode in f.modes]
+            for c, entry in enumerate(f.sensors or ()):
+                self.seg_sensor[j, q, c] = (float(entry[0]), float(entry[1]), float(entry[2]))
             for i, r in enumerate(f.ramps or ()):
                 if r is not None:
                     self.seg_ramp[j, q, i] = (float(r[0]), float(r[1]), r[2])
@@ -216,7 +221,8 @@ class _Group:
         ip = self.ip
         if self.unit.shape[2] != 4:
             return []
-        ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
+        ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & (ip[:, K.I_SENSOR] == 0)
+        ok &= ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         keys = {}
         for j in np.flatnonzero(ok):
             key = (ip[j, K.I_CTRL], ip[j, K.I_MODEL] == 2, ip[j, K.I_STEPS], ip[j, K.I_SUB], ip[j, K.I_DT_NS])
@@ -271,7 +277,7 @@ class _Group:
         return (
             self.ip, self.fp, self.kd, self.unit, self.galloc, self.lat, self.lo, self.hi, self.tau, self.wp,
             self.seg_ns, self.seg_b, self.seg_c, self.seg_dyn, self.seg_m, self.seg_known, self.seg_flags,
-            self.seg_mode, self.seg_ramp, self.out, self.rec,
+            self.seg_mode, self.seg_ramp, self.seg_sensor, self.out, self.rec,
         )  # fmt: skip
 
 

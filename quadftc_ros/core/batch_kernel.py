@@ -1,7 +1,8 @@
 """The batch engine's compiled step loop: one member's whole trial per call, members in parallel.
 
 This is the single-trial engine's arithmetic written out over flat arrays (core/engine.py, plant.py,
-model.py, allocation.py, controllers/, state.py, frames.py), in the same order of operations, so
+model.py, allocation.py, controllers/, state.py, frames.py, sensors.py with Python's own Mersenne
+Twister and gauss), in the same order of operations, so
 that both engines agree to rounding (the batch tests hold them to 1e-9). numba compiles it on
 first use and caches the machine code next to this file (or in NUMBA_CACHE_DIR); the single-trial
 engine never imports it.
@@ -19,7 +20,9 @@ Layouts (the column indices below are the contract with core/batch.py, which fil
                  seg_mode [m, S, n, 4] each rotor's mode (FaultState.modes: normal 0, stuck 1,
                  float 2, and its three numbers), seg_ramp [m, S, n, 3] each rotor's degradation
                  ramp (start ns, end ns, effectiveness at its start; end -1: none), to the
-                 effectiveness in seg_b
+                 effectiveness in seg_b; seg_sensor [m, S, 12, 3] each odometry channel's sensor
+                 fault (mode, value, start ns: FaultState.sensors) and seg_sensed [m, S] whether
+                 the entry has any
     out  float64 [member, O_*]      results (see O_* below)
     rec  float64 [member, steps + 1, 18] per-step state (12) and tracked reference (6) when
                  I_RECORD, else a [member, 1, 18] placeholder
@@ -34,8 +37,8 @@ from . import frames
 
 # ip columns
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
-I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD = range(10, 15)
-NI = 15
+I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD, I_SENSOR, I_SEED = range(10, 17)
+NI = 17
 # fp columns
 F_MASS, F_G, F_JX, F_JY, F_JZ, F_SX, F_SY, F_SZ = range(8)
 F_KA, F_KB, F_C1, F_C2, F_GAMMA, F_ALPHA0 = 8, 12, 16, 20, 24, 28
@@ -43,7 +46,8 @@ F_AMIN, F_AMAX, F_KP, F_KDP, F_KI, F_IMAX, F_IBAND, F_TANTILT, F_CLIMB = range(3
 F_ALT0, F_ALTRATE, F_ATT = 41, 42, 43  # F_ATT .. +3
 F_INIT = 46  # 12 values
 F_FAULT_T, F_BAND, F_BOX, F_ATT_LIMIT = 58, 59, 63, 64  # F_BAND .. +4
-NF = 65
+F_WHITE, F_WALK = 65, 77  # the sensor's white noise and walk step sigmas per channel (Sensor, 12 each)
+NF = 89
 # out columns
 O_DIVERGED, O_REASON, O_STEPS, O_FINAL_T = range(4)
 O_FINAL_ERR, O_RMS, O_PEAK, O_OVERSHOOT, O_SETTLE = 4, 8, 12, 16, 20  # 4 channels each
@@ -139,6 +143,130 @@ def _measure(s, rigid, odometry, m):
         p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
     m[6], m[7], m[8] = a0, a1, a2
     m[9], m[10], m[11] = _euler_rates(a0, a1, p, q, r)
+
+
+# -- the sensor's noise: Python's random.Random, bit for bit (MT19937, its seeding, random, gauss) --
+
+MASK32 = 0xFFFFFFFF
+
+
+@njit(cache=True)
+def _mt_seed(mt, st, seed):
+    """random.Random(seed) for 0 <= seed < 2**32 (one key word): init_by_array([seed]). ``st``:
+    [index, has a cached gauss (0/1)]."""
+    mt[0] = 19650218
+    for i in range(1, 624):
+        mt[i] = (1812433253 * (mt[i - 1] ^ (mt[i - 1] >> 30)) + i) & MASK32
+    i = 1
+    for _ in range(624):
+        mt[i] = ((mt[i] ^ (((mt[i - 1] ^ (mt[i - 1] >> 30)) * 1664525) & MASK32)) + seed) & MASK32
+        i += 1
+        if i >= 624:
+            mt[0] = mt[623]
+            i = 1
+    for _ in range(623):
+        mt[i] = ((mt[i] ^ (((mt[i - 1] ^ (mt[i - 1] >> 30)) * 1566083941) & MASK32)) - i) & MASK32
+        i += 1
+        if i >= 624:
+            mt[0] = mt[623]
+            i = 1
+    mt[0] = 0x80000000
+    st[0] = 624
+    st[1] = 0
+
+
+@njit(cache=True)
+def _mt_next(mt, st):
+    """The next 32-bit output (genrand_uint32)."""
+    if st[0] >= 624:
+        for k in range(624):
+            y = (mt[k] & 0x80000000) | (mt[(k + 1) % 624] & 0x7FFFFFFF)
+            mt[k] = mt[(k + 397) % 624] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
+        st[0] = 0
+    y = mt[st[0]]
+    st[0] += 1
+    y ^= y >> 11
+    y ^= (y << 7) & 0x9D2C5680
+    y ^= (y << 15) & 0xEFC60000
+    y ^= y >> 18
+    return y
+
+
+@njit(cache=True)
+def _random(mt, st):
+    # Random.random: 53 bits from two outputs
+    a = _mt_next(mt, st) >> 5
+    b = _mt_next(mt, st) >> 6
+    return (a * 67108864.0 + b) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True)
+def _gauss(mt, st, cached):
+    """Random.gauss(0.0, 1.0): Box-Muller, the second value kept for the next call (cached[0])."""
+    if st[1]:
+        st[1] = 0
+        z = cached[0]
+    else:
+        x2pi = _random(mt, st) * TWO_PI
+        g2rad = math.sqrt(-2.0 * math.log(1.0 - _random(mt, st)))
+        z = math.cos(x2pi) * g2rad
+        cached[0] = math.sin(x2pi) * g2rad
+        st[1] = 1
+    return 0.0 + z * 1.0
+
+
+@njit(cache=True)
+def _sense(s, rigid, t_ns, white, walk, sensors, sensed, mt, st, cached, bias, last, frozen, held, m):
+    """Sensor.measure then VehicleState.from_odometry_values: what the controller sees of the plant
+    vector s, into m. The walk's draws, then the white noise's, channel by channel; then the
+    entry's sensor faults (``sensors`` [12, 3], ``sensed``: any); ``last`` the channels reported
+    the step before (``held[0]``: whether there was one), ``frozen`` [12, 2] the frozen ones."""
+    for c in range(12):
+        if walk[c] != 0.0:
+            bias[c] += walk[c] * _gauss(mt, st, cached)
+    roll, pitch, yaw = s[6], s[7], s[8]
+    rot = _rotation(roll, pitch, yaw)  # world_to_body of the velocity
+    bv0 = rot[0][0] * s[3] + rot[1][0] * s[4] + rot[2][0] * s[5]
+    bv1 = rot[0][1] * s[3] + rot[1][1] * s[4] + rot[2][1] * s[5]
+    bv2 = rot[0][2] * s[3] + rot[1][2] * s[4] + rot[2][2] * s[5]
+    if rigid:
+        p, q, r = s[9], s[10], s[11]
+    else:
+        p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
+    true = (s[0], s[1], s[2], bv0, bv1, bv2, roll, pitch, yaw, p, q, r)
+    out = np.empty(12)
+    for c in range(12):
+        x = white[c] * _gauss(mt, st, cached) if white[c] != 0.0 else 0.0
+        out[c] = true[c] + bias[c] + x
+    if sensed:
+        for c in range(12):
+            mode, value, start = sensors[c, 0], sensors[c, 1], sensors[c, 2]
+            if mode == 1.0:  # bias
+                out[c] += value
+            elif mode == 2.0:  # drift
+                out[c] += value * (t_ns - start) * 1e-9
+            elif mode == 3.0:  # frozen: the value of the step it froze on
+                if frozen[c, 0] == 0.0:
+                    frozen[c, 0] = 1.0
+                    frozen[c, 1] = last[c] if held[0] else out[c]
+                out[c] = frozen[c, 1]
+            if mode != 3.0:
+                frozen[c, 0] = 0.0
+    else:
+        for c in range(12):
+            frozen[c, 0] = 0.0
+    for c in range(12):
+        last[c] = out[c]
+    held[0] = True
+    qx, qy, qz, qw = _quat(out[6], out[7], out[8])
+    a0, a1, a2 = _euler(qx, qy, qz, qw)
+    rot = _rotation(a0, a1, a2)  # body_to_world at the decoded angles
+    m[0], m[1], m[2] = out[0], out[1], out[2]
+    m[3] = rot[0][0] * out[3] + rot[0][1] * out[4] + rot[0][2] * out[5]
+    m[4] = rot[1][0] * out[3] + rot[1][1] * out[4] + rot[1][2] * out[5]
+    m[5] = rot[2][0] * out[3] + rot[2][1] * out[4] + rot[2][2] * out[5]
+    m[6], m[7], m[8] = a0, a1, a2
+    m[9], m[10], m[11] = _euler_rates(a0, a1, out[9], out[10], out[11])
 
 
 @njit(cache=True)
@@ -409,7 +537,7 @@ def _applied(cmd, b, c, unit, galloc, out, tmp, cu):
 
 
 @njit(cache=True)
-def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, out, rec):  # noqa: E501  # fmt: skip
+def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, seg_sensor, out, rec):  # noqa: E501  # fmt: skip
     n = unit.shape[2]
     model, ctrl, pos_mode, odometry = ip[j, I_MODEL], ip[j, I_CTRL], ip[j, I_POS], ip[j, I_MEAS]
     steps, substeps, ground, limited, lagged = (
@@ -495,6 +623,18 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         for i in range(n):
             if seg_mode[j, q, i, 0] != 0.0:
                 has_modes = True
+    sensor = ip[j, I_SENSOR] != 0  # the Sensor's state: its generator, walk bias, the last report
+    white, walk = fp[j, F_WHITE : F_WHITE + 12], fp[j, F_WALK : F_WALK + 12]
+    mt = np.zeros(624, np.int64)
+    mt_st = np.zeros(2, np.int64)
+    cached = np.zeros(1)
+    if sensor:
+        _mt_seed(mt, mt_st, ip[j, I_SEED])
+    bias = np.zeros(12)
+    last_out12 = np.zeros(12)
+    frozen = np.zeros((12, 2))
+    held = np.zeros(1, np.bool_)
+    sensed_m = np.empty(12)
     has_ramps = False
     for q in range(nseg):
         for i in range(n):
@@ -515,7 +655,30 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         t = t_ns * 1e-9
         while seg + 1 < nseg and seg_ns[j, seg + 1] <= t_ns:
             seg += 1
-        _measure(s, rigid, odometry, meas)
+        _measure(s, rigid, odometry, meas)  # the true state, which the trace and the metrics keep
+        cm = meas  # what the controller sees
+        if sensor:
+            sensed = False
+            for c in range(12):
+                sensed = sensed or seg_sensor[j, seg, c, 0] != 0.0
+            _sense(
+                s,
+                rigid,
+                t_ns,
+                white,
+                walk,
+                seg_sensor[j, seg],
+                sensed,
+                mt,
+                mt_st,
+                cached,
+                bias,
+                last_out12,
+                frozen,
+                held,
+                sensed_m,
+            )
+            cm = sensed_m
         # reference
         if pos_mode:
             q = 0
@@ -528,11 +691,11 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         # --- controller ---
         if pos_mode:
             if not have_origin:
-                origin[0], origin[1], origin[2] = meas[0], meas[1], meas[2]
+                origin[0], origin[1], origin[2] = cm[0], cm[1], cm[2]
                 have_origin = True
             tx, ty, tz = origin[0] + spx, origin[1] + spy, origin[2] + spz
-            ex, ey, ez = tx - meas[0], ty - meas[1], tz - meas[2]
-            evx, evy, evz = 0.0 - meas[3], 0.0 - meas[4], 0.0 - meas[5]
+            ex, ey, ez = tx - cm[0], ty - cm[1], tz - cm[2]
+            evx, evy, evz = 0.0 - cm[3], 0.0 - cm[4], 0.0 - cm[5]
             ki = fp[j, F_KI]
             if p_has_t and t > p_tlast and not saturated and ki > 0.0:
                 dtp = t - p_tlast
@@ -565,8 +728,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             fxb, fyb = cyr * fx + syr * fy, -syr * fx + cyr * fy
             roll_d = math.asin(_clip1(-fyb / f_norm))
             pitch_d = math.atan2(fxb, fz)
-            cr, sr, cpi, spi = math.cos(meas[6]), math.sin(meas[6]), math.cos(meas[7]), math.sin(meas[7])
-            cyw, syw = math.cos(meas[8]), math.sin(meas[8])
+            cr, sr, cpi, spi = math.cos(cm[6]), math.sin(cm[6]), math.cos(cm[7]), math.sin(cm[7])
+            cyw, syw = math.cos(cm[8]), math.sin(cm[8])
             bz0, bz1, bz2 = cyw * spi * cr + syw * sr, syw * spi * cr - cyw * sr, cpi * cr
             pthrust = fx * bz0 + fy * bz1 + fz * bz2
             pthrust = pthrust if pthrust > 0.0 else 0.0  # Python's max(0.0, x)
@@ -574,8 +737,8 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 rv0, rv1, rv2, rv3 = tz, roll_d, pitch_d, spyaw
                 rr0 = 0.0
             else:
-                rv0, rv1, rv2, rv3 = meas[2], roll_d, pitch_d, spyaw
-                rr0 = meas[5]
+                rv0, rv1, rv2, rv3 = cm[2], roll_d, pitch_d, spyaw
+                rr0 = cm[5]
             ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = tx, ty, tz, roll_d, pitch_d, spyaw
         else:
             rv0 = fp[j, F_ALT0] + fp[j, F_ALTRATE] * t
@@ -584,10 +747,10 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = np.nan, np.nan, rv0, rv1, rv2, rv3
         rv = (rv0, rv1, rv2, rv3)
         rr = (rr0, 0.0, 0.0, 0.0)
-        x4 = (meas[2], meas[6], meas[7], meas[8])
-        dx4 = (meas[5], meas[9], meas[10], meas[11])
-        roll, pitch = meas[6], meas[7]
-        droll, dpitch, dyaw = meas[9], meas[10], meas[11]
+        x4 = (cm[2], cm[6], cm[7], cm[8])
+        dx4 = (cm[5], cm[9], cm[10], cm[11])
+        roll, pitch = cm[6], cm[7]
+        droll, dpitch, dyaw = cm[9], cm[10], cm[11]
         if ctrl == 0:  # LyapunovController
             for i in range(4):
                 ka, kb = fp[j, F_KA + i], fp[j, F_KB + i]
@@ -771,11 +934,11 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
 
 
 @njit(cache=True, nogil=True)
-def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, out, rec):  # noqa: E501  # fmt: skip
+def run_members(first, last, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_mode, seg_ramp, seg_sensor, out, rec):  # noqa: E501  # fmt: skip
     """Members first .. last - 1. Without the GIL: core/batch.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
         _run_member(
             j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known,
-            seg_flags, seg_mode, seg_ramp, out, rec,
+            seg_flags, seg_mode, seg_ramp, seg_sensor, out, rec,
         )  # fmt: skip

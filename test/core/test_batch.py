@@ -4,6 +4,7 @@ what it does not run."""
 
 import json
 import math
+import random
 from pathlib import Path
 
 import pytest
@@ -59,7 +60,6 @@ def test_what_the_batch_engine_runs_and_refuses():
     refused = sorted(flight - names)
     assert refused == [
         "flight_hexa_ppnnpn_rotor1_failure_descend",
-        "flight_quad_x_noisy_rotor1_loss50",
         "flight_quad_x_noisy_rotor1_loss50_active",
     ]
 
@@ -68,8 +68,7 @@ def test_what_the_batch_engine_runs_and_refuses():
     "name, reason",
     [
         ("ch6_battery_low", "the Qball-X4 powertrain"),
-        ("flight_quad_x_noisy_rotor1_loss50", "measurement noise"),
-        ("flight_quad_x_noisy_rotor1_loss50_active", "measurement noise"),
+        ("flight_quad_x_noisy_rotor1_loss50_active", "the fault detector"),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
     ],
 )
@@ -104,6 +103,28 @@ def test_batch_refuses_an_annunciated_ramp_and_runs_a_silent_one():
     )
     assert unsupported(untold) is None
     assert unsupported(load_scenario("flight_quad_x_rotor1_degradation50")) is None
+
+
+def test_the_sensor_noise_is_pythons_random_gauss_bit_for_bit():
+    """The compiled loop draws the sensor's noise from its own Mersenne Twister: seeded as
+    random.Random(seed), its gauss the same numbers, the cached second value included."""
+    import numpy as np
+    from numba import njit
+
+    from quadftc_ros.core import batch_kernel as K
+
+    @njit
+    def draws(seed, n, out):
+        mt, st, cached = np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1)
+        K._mt_seed(mt, st, seed)
+        for i in range(n):
+            out[i] = K._gauss(mt, st, cached)
+
+    for seed in (0, 1, 12345, 2**31 - 1):
+        out = np.empty(1500)  # past the first 624-word twist, twice
+        draws(seed, out.size, out)
+        rng = random.Random(seed)
+        assert out.tolist() == [rng.gauss(0.0, 1.0) for _ in range(out.size)], seed
 
 
 def short(name, duration, events=None, **over):
@@ -181,6 +202,18 @@ SHORT = [
         [{"time": 0.3, "type": "channel_loss", "channels": [1], "effectiveness": 0.5}],
         {},
     ),
+    (  # measurement noise (white and walk, seeded) and the four sensor faults, some overlapping
+        "flight_quad_x_noisy_rotor1_loss50",
+        1.2,
+        [
+            {"time": 0.1, "type": "sensor_bias", "channels": ["x", "roll"], "value": [0.05, 0.02]},
+            {"time": 0.3, "type": "sensor_drift", "channels": ["vz", "yaw"], "rate": [0.5, 0.1]},
+            {"time": 0.5, "type": "sensor_freeze", "channels": ["p"]},
+            {"time": 0.6, "type": "sensor_dropout", "channels": ["y", "q"], "duration": 0.2},
+            {"time": 0.7, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.6},
+        ],
+        {},
+    ),
     (  # a second ramp starting while the first is under way, on the rotor it ramps too
         "flight_quad_x_rotor1_degradation50",
         1.2,
@@ -197,8 +230,8 @@ SHORT = [
 def test_batch_follows_the_single_trial_trace_step_by_step():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
-    intermittent), a floating rotor, uncertainty, overlapping degradation ramps) recorded at every
-    step."""
+    intermittent), a floating rotor, uncertainty, overlapping degradation ramps, measurement noise
+    and sensor faults) recorded at every step."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     worst = 0.0
