@@ -218,13 +218,13 @@ def bench_batch(members=10_000, compile_from_scratch=True):
             )
         block = f" (+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while it runs)" if in_lanes else ""
         print(f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays{block}")
-    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5", "ch6"))]
     t0 = time.perf_counter()
     scenarios = [load_scenario(n) for n in names]
     results = run_batch(scenarios)
     total = time.perf_counter() - t0
     steps = sum(r["steps"] for r in results)
-    print(f"Ch. 3-5 catalogue on the batch engine: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall")
+    print(f"Ch. 3-6 catalogue on the batch engine: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall")
 
 
 def main(what="all", jobs=1):

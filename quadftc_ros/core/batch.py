@@ -11,15 +11,17 @@ every model and geometry, rotor limits and lag, rotor losses and failures, stuck
 rotors, channel losses and mass/inertia uncertainty at any time (intermittent faults included:
 they are switches), annunciated or silent, silent degradation ramps (evaluated at each step's
 time, as FaultState.at), and the sensor: seeded measurement noise (Python's random.Random, bit for
-bit) and sensor faults, what the controller sees, while the metrics keep the true state. What it
-refuses, naming the scenario and the reason (``BatchUnsupported``), rather than run something
-else: the Qball-X4 powertrain, annunciated degradation ramps (the allocator would be rebuilt every
-step), the fault detector and the controller failsafe. Those run in the single-trial engine.
+bit) and sensor faults, what the controller sees, while the metrics keep the true state; and the
+Qball-X4 powertrain (PWM duties from the mapper's step, the battery's sag, ripple and noisy
+measured voltage, the voltage-dependent rotor lag: Ch. 6). What it refuses, naming the scenario
+and the reason (``BatchUnsupported``), rather than run something else: annunciated degradation
+ramps (the allocator would be rebuilt every step), the fault detector and the controller
+failsafe. Those run in the single-trial engine.
 
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
-member allows it (four rotors, no lateral force, no stuck or floating rotor, no sensor model,
-nothing recorded: the
+member allows it (four rotors, no lateral force, no stuck or floating rotor, no sensor model, no
+Qball-X4 powertrain, nothing recorded: the
 thesis vehicles, the frames and the quad_x flight vehicle with its position loop, odometry and
 lag): it agrees with the single-trial engine to rounding. Every other
 member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
@@ -43,8 +45,6 @@ class BatchUnsupported(ParameterError):
 
 def unsupported(scenario):
     """Why the batch engine cannot run ``scenario`` (a sentence), or None."""
-    if scenario.qball is not None:
-        return "the Qball-X4 powertrain (battery, PWM) is not vectorised"
     if scenario.detector is not None or scenario.fault_source == "detector":
         return "the fault detector is not vectorised"
     if scenario.failsafe is not None and scenario.failsafe.enabled:
@@ -138,6 +138,14 @@ class _Group:
         ip[K.I_NSEG] = len(sc.schedule.timeline)
         ip[K.I_DT_NS] = sc.dt_ns
         ip[K.I_RECORD] = bool(record)
+        if sc.qball is not None:  # the Qball-X4: battery and motors (qball/)
+            bat, mot = sc.qball.battery, sc.qball.motor
+            ip[K.I_QBALL], ip[K.I_QSEED], ip[K.I_COMP] = 1, bat.seed, bool(sc.qball.compensation)
+            fp[K.F_CELLS], fp[K.F_RES], fp[K.F_CAP], fp[K.F_SOC] = bat.cells, bat.resistance, bat.capacity_as, bat.soc
+            fp[K.F_VNOISE], fp[K.F_RIPPLE], fp[K.F_RIPPLE_F] = bat.noise_std, bat.ripple_amplitude, bat.ripple_frequency
+            fp[K.F_KGAIN], fp[K.F_BW], fp[K.F_VNOM] = mot.gain, mot.bandwidth, mot.nominal_voltage
+            fp[K.F_VEXP], fp[K.F_PWM_MIN], fp[K.F_PWM_MAX] = mot.voltage_exponent, mot.pwm_min, mot.pwm_max
+            fp[K.F_CURRENT] = mot.current_coeff
         if sc.sensor is not None:  # the Sensor: its seed, and its sigmas per control step
             ip[K.I_SENSOR], ip[K.I_SEED] = 1, sc.sensor.seed
             white, walk = sc.sensor.per_channel(sc.dt_ns * 1e-9)
@@ -221,7 +229,7 @@ class _Group:
         ip = self.ip
         if self.unit.shape[2] != 4:
             return []
-        ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & (ip[:, K.I_SENSOR] == 0)
+        ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & (ip[:, K.I_SENSOR] == 0) & (ip[:, K.I_QBALL] == 0)
         ok &= ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         keys = {}
         for j in np.flatnonzero(ok):

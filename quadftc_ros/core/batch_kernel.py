@@ -2,7 +2,8 @@
 
 This is the single-trial engine's arithmetic written out over flat arrays (core/engine.py, plant.py,
 model.py, allocation.py, controllers/, state.py, frames.py, sensors.py with Python's own Mersenne
-Twister and gauss), in the same order of operations, so
+Twister and gauss, the Qball-X4's qball/battery.py, motor.py and powertrain.py), in the same order
+of operations, so
 that both engines agree to rounding (the batch tests hold them to 1e-9). numba compiles it on
 first use and caches the machine code next to this file (or in NUMBA_CACHE_DIR); the single-trial
 engine never imports it.
@@ -38,7 +39,8 @@ from . import frames
 # ip columns
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
 I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD, I_SENSOR, I_SEED = range(10, 17)
-NI = 17
+I_QBALL, I_QSEED, I_COMP = range(17, 20)  # the Qball-X4 powertrain; its battery's noise seed; compensation
+NI = 20
 # fp columns
 F_MASS, F_G, F_JX, F_JY, F_JZ, F_SX, F_SY, F_SZ = range(8)
 F_KA, F_KB, F_C1, F_C2, F_GAMMA, F_ALPHA0 = 8, 12, 16, 20, 24, 28
@@ -47,7 +49,11 @@ F_ALT0, F_ALTRATE, F_ATT = 41, 42, 43  # F_ATT .. +3
 F_INIT = 46  # 12 values
 F_FAULT_T, F_BAND, F_BOX, F_ATT_LIMIT = 58, 59, 63, 64  # F_BAND .. +4
 F_WHITE, F_WALK = 65, 77  # the sensor's white noise and walk step sigmas per channel (Sensor, 12 each)
-NF = 89
+# the Qball-X4 (qball/): battery cells, resistance, capacity (A s), initial charge, noise, ripple
+# amplitude and frequency; motor gain, bandwidth, nominal voltage, exponent, PWM range, current
+F_CELLS, F_RES, F_CAP, F_SOC, F_VNOISE, F_RIPPLE, F_RIPPLE_F = range(89, 96)
+F_KGAIN, F_BW, F_VNOM, F_VEXP, F_PWM_MIN, F_PWM_MAX, F_CURRENT = range(96, 103)
+NF = 103
 # out columns
 O_DIVERGED, O_REASON, O_STEPS, O_FINAL_T = range(4)
 O_FINAL_ERR, O_RMS, O_PEAK, O_OVERSHOOT, O_SETTLE = 4, 8, 12, 16, 20  # 4 channels each
@@ -267,6 +273,86 @@ def _sense(s, rigid, t_ns, white, walk, sensors, sensed, mt, st, cached, bias, l
     m[5] = rot[2][0] * out[3] + rot[2][1] * out[4] + rot[2][2] * out[5]
     m[6], m[7], m[8] = a0, a1, a2
     m[9], m[10], m[11] = _euler_rates(a0, a1, out[9], out[10], out[11])
+
+
+# -- the Qball-X4 powertrain (qball/battery.py, motor.py, powertrain.py), in their arithmetic --
+
+OCV_SOC = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)  # battery.OCV_SOC, OCV_CELL
+OCV_CELL = (3.00, 3.45, 3.68, 3.73, 3.77, 3.80, 3.84, 3.88, 3.93, 3.98, 4.07, 4.20)
+
+
+@njit(cache=True)
+def _cell_ocv(soc):
+    soc = soc if soc > 0.0 else 0.0  # min(1.0, max(0.0, soc))
+    soc = soc if soc < 1.0 else 1.0
+    i = 0
+    while i < 12 and OCV_SOC[i] < soc:  # bisect_left
+        i += 1
+    if i == 0:
+        return OCV_CELL[0]
+    s0, s1 = OCV_SOC[i - 1], OCV_SOC[i]
+    v0, v1 = OCV_CELL[i - 1], OCV_CELL[i]
+    return v0 + (v1 - v0) * (soc - s0) / (s1 - s0)
+
+
+@njit(cache=True)
+def _battery_step(q, bat, t, current, dt):
+    """Battery.step: the terminal voltage at t under ``current``, then the charge drawn over dt.
+    bat: [soc, voltage]."""
+    ripple = q[F_RIPPLE] * math.sin(TWO_PI * q[F_RIPPLE_F] * t)
+    v = q[F_CELLS] * _cell_ocv(bat[0]) - current * q[F_RES] + ripple
+    bat[1] = v if v > 0.0 else 0.0
+    s = bat[0] - current * dt / q[F_CAP]
+    bat[0] = s if s > 0.0 else 0.0
+
+
+@njit(cache=True)
+def _battery_measure(q, bat, mt, st, cached):
+    sigma = q[F_VNOISE]
+    if sigma != 0.0:  # Random.gauss(0.0, sigma)
+        return bat[1] + (0.0 + _gauss(mt, st, cached) * sigma)
+    return bat[1] + 0.0
+
+
+@njit(cache=True)
+def _gain_at(q, voltage):
+    v = voltage if voltage > 0.0 else 0.0  # max(voltage, 0.0)
+    return q[F_KGAIN] * (v / q[F_VNOM]) ** q[F_VEXP]
+
+
+@njit(cache=True)
+def _to_pwm(q, thrust, voltage, out):
+    """motor.thrust_to_pwm: the duty per rotor (the mapper's step)."""
+    k = _gain_at(q, voltage)
+    for i in range(thrust.shape[0]):
+        u = thrust[i] / k if k > 0 else q[F_PWM_MAX]
+        if u < q[F_PWM_MIN]:
+            u = q[F_PWM_MIN]
+        elif u > q[F_PWM_MAX]:
+            u = q[F_PWM_MAX]
+        out[i] = u
+
+
+@njit(cache=True)
+def _rotors_advance(q, duty, voltage, h, thrust):
+    """Rotors.advance: each rotor's thrust a physics step on towards K(V) x its duty."""
+    k = _gain_at(q, voltage)
+    a = math.exp(-q[F_BW] * h)
+    for i in range(thrust.shape[0]):
+        u = duty[i] if not (q[F_PWM_MIN] > duty[i]) else q[F_PWM_MIN]  # min(max(u, lo), hi)
+        u = u if not (q[F_PWM_MAX] < u) else q[F_PWM_MAX]
+        ft = k * u
+        thrust[i] = ft + (thrust[i] - ft) * a
+
+
+@njit(cache=True)
+def _rotors_current(q, thrust):
+    c = q[F_CURRENT]
+    tot = 0.0
+    for i in range(thrust.shape[0]):
+        f = thrust[i] if not (0.0 > thrust[i]) else 0.0  # max(f, 0.0)
+        tot += c * f**1.5
+    return tot
 
 
 @njit(cache=True)
@@ -635,6 +721,19 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
     frozen = np.zeros((12, 2))
     held = np.zeros(1, np.bool_)
     sensed_m = np.empty(12)
+    qball = ip[j, I_QBALL] != 0  # the Qball-X4 powertrain (Powertrain.__init__)
+    qp = fp[j]
+    q_mt, q_st, q_cached = np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1)
+    bat = np.zeros(2)  # state of charge, terminal voltage
+    q_thrust = np.zeros(n)
+    duty = np.zeros(n)
+    measured_v = 0.0
+    if qball:
+        _mt_seed(q_mt, q_st, ip[j, I_QSEED])
+        bat[0] = qp[F_SOC]
+        bat[1] = qp[F_CELLS] * _cell_ocv(bat[0])
+        _battery_step(qp, bat, 0.0, 0.0, 0.0)
+        measured_v = _battery_measure(qp, bat, q_mt, q_st, q_cached)
     has_ramps = False
     for q in range(nseg):
         for i in range(n):
@@ -891,12 +990,19 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         else:
             for i in range(n):
                 target[i] = cmd[i]
-        if not lagged:
+        if qball:  # the mapper's step: PWM duties for the commands, at the measured voltage or V_nom
+            _to_pwm(qp, cmd, measured_v if ip[j, I_COMP] else qp[F_VNOM], duty)
+        elif not lagged:
             _applied(target, b, cch, U, GA, fbuf, tmpn, cu)
             if has_modes:
                 _override(fbuf, ovr, k)
         for _ in range(substeps):
-            if lagged:
+            if qball:  # the rotors follow the duties under the battery's true terminal voltage
+                _rotors_advance(qp, duty, bat[1], h, q_thrust)
+                _applied(q_thrust, b, cch, U, GA, fbuf, tmpn, cu)
+                if has_modes:
+                    _override(fbuf, ovr, k)
+            elif lagged:
                 for i in range(n):
                     x = target[i]
                     rotor_f[i] = x if TAU[i] == 0.0 else x + (rotor_f[i] - x) * decay[i]
@@ -907,6 +1013,9 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             if ground and s[2] < 0.0:
                 s[2] = 0.0
                 s[5] = s[5] if s[5] > 0.0 else 0.0
+        if qball:  # Powertrain.end_step: the battery discharged by the current drawn, its voltage measured
+            _battery_step(qp, bat, (k + 1) * dt_ns * 1e-9, _rotors_current(qp, q_thrust), dt_ns * 1e-9)
+            measured_v = _battery_measure(qp, bat, q_mt, q_st, q_cached)
         for i in range(n):
             last_thrust[i] = fbuf[i]
     o = out[j]

@@ -56,7 +56,7 @@ def test_what_the_batch_engine_runs_and_refuses():
     thesis = {n for n in list_scenarios() if n[:4] in ("ch3_", "ch4_", "ch5_")}
     flight = {n for n in list_scenarios() if n.startswith("flight_")}
     assert thesis <= names  # Ch. 3-5: all of them
-    assert not any(n.startswith("ch6_") for n in names)  # the Qball-X4 powertrain
+    assert {n for n in list_scenarios() if n.startswith("ch6_")} <= names  # the Qball-X4 powertrain too
     refused = sorted(flight - names)
     assert refused == [
         "flight_hexa_ppnnpn_rotor1_failure_descend",
@@ -67,7 +67,6 @@ def test_what_the_batch_engine_runs_and_refuses():
 @pytest.mark.parametrize(
     "name, reason",
     [
-        ("ch6_battery_low", "the Qball-X4 powertrain"),
         ("flight_quad_x_noisy_rotor1_loss50_active", "the fault detector"),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
     ],
@@ -202,6 +201,13 @@ SHORT = [
         [{"time": 0.3, "type": "channel_loss", "channels": [1], "effectiveness": 0.5}],
         {},
     ),
+    (  # the Qball-X4: PWM through the battery (its measured voltage noisy, compensated), a rotor loss
+        "ch6_battery_low_compensated",
+        1.0,
+        [{"time": 0.3, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.7}],
+        {},
+    ),
+    ("ch6_battery_full", 0.8, None, {}),  # its ripple, uncompensated
     (  # measurement noise (white and walk, seeded) and the four sensor faults, some overlapping
         "flight_quad_x_noisy_rotor1_loss50",
         1.2,
@@ -231,7 +237,7 @@ def test_batch_follows_the_single_trial_trace_step_by_step():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, measurement noise
-    and sensor faults) recorded at every step."""
+    and sensor faults, the Qball-X4 powertrain) recorded at every step."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     worst = 0.0

@@ -405,8 +405,9 @@ def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
 
 
 def test_what_stays_one_by_one():
-    """The lanes do not take stuck or floating rotors, six rotors, measurement noise or a recorded
-    trace; those members run one by one, in the same batch. Blocks are alike in the position loop and the lag too."""
+    """The lanes do not take stuck or floating rotors, six rotors, measurement noise, the Qball-X4
+    powertrain or a recorded trace; those members run one by one, in the same batch. Blocks are
+    alike in the position loop and the lag too."""
     base = {"duration": 0.05}
     quad = [
         load_scenario("flight_quad_x_rotor1_stuck", base),
@@ -423,6 +424,8 @@ def test_what_stays_one_by_one():
     assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks(min_block=1) == []
     noisy = load_scenario("flight_quad_x_noisy_rotor1_loss50", base)  # the sensor's noise: one by one
     assert _Group([noisy] * MIN_BLOCK, False).lane_blocks(min_block=1) == []
+    qball = load_scenario("ch6_battery_low", base)  # the Qball-X4 powertrain: one by one
+    assert _Group([qball] * MIN_BLOCK, False).lane_blocks(min_block=1) == []
     results, records = run_batch(quad, record=True)
     assert [r["steps"] for r in results] == [50] * 4 and all(len(r) == 51 for r in records)
 
