@@ -13,15 +13,16 @@ they are switches), annunciated or silent, silent degradation ramps (evaluated a
 time, as FaultState.at), and the sensor: seeded measurement noise (Python's random.Random, bit for
 bit) and sensor faults, what the controller sees, while the metrics keep the true state; and the
 Qball-X4 powertrain (PWM duties from the mapper's step, the battery's sag, ripple and noisy
-measured voltage, the voltage-dependent rotor lag: Ch. 6). What it refuses, naming the scenario
-and the reason (``BatchUnsupported``), rather than run something else: annunciated degradation
-ramps (the allocator would be rebuilt every step), the fault detector and the controller
-failsafe. Those run in the single-trial engine.
+measured voltage, the voltage-dependent rotor lag: Ch. 6), and the controller's failsafe (its
+descent, once it engages). What it refuses, naming the scenario and the reason
+(``BatchUnsupported``), rather than run something else: annunciated degradation ramps (the
+allocator would be rebuilt every step) and the fault detector. Those run in the single-trial
+engine.
 
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
 member allows it (four rotors, no lateral force, no stuck or floating rotor, no sensor model, no
-Qball-X4 powertrain, nothing recorded: the
+Qball-X4 powertrain, no failsafe, nothing recorded: the
 thesis vehicles, the frames and the quad_x flight vehicle with its position loop, odometry and
 lag): it agrees with the single-trial engine to rounding. Every other
 member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
@@ -47,8 +48,6 @@ def unsupported(scenario):
     """Why the batch engine cannot run ``scenario`` (a sentence), or None."""
     if scenario.detector is not None or scenario.fault_source == "detector":
         return "the fault detector is not vectorised"
-    if scenario.failsafe is not None and scenario.failsafe.enabled:
-        return "the controller failsafe is not vectorised"
     if scenario.controller_type not in ("lyapunov", "adaptive"):
         return f"controller {scenario.controller_type!r} is not vectorised"
     if scenario.settings.measurement not in ("exact", "odometry"):
@@ -138,6 +137,11 @@ class _Group:
         ip[K.I_NSEG] = len(sc.schedule.timeline)
         ip[K.I_DT_NS] = sc.dt_ns
         ip[K.I_RECORD] = bool(record)
+        if sc.failsafe is not None and sc.failsafe.enabled:
+            f = sc.failsafe
+            ip[K.I_FAILSAFE] = 1
+            fp[K.F_FS_RATE], fp[K.F_FS_ACCEL], fp[K.F_FS_LAND] = f.descent_rate, f.descent_accel, f.land_altitude
+            fp[K.F_FS_MIN_EFF], fp[K.F_FS_TILT] = f.min_effectiveness, f.max_tilt_deg
         if sc.qball is not None:  # the Qball-X4: battery and motors (qball/)
             bat, mot = sc.qball.battery, sc.qball.motor
             ip[K.I_QBALL], ip[K.I_QSEED], ip[K.I_COMP] = 1, bat.seed, bool(sc.qball.compensation)
@@ -230,6 +234,7 @@ class _Group:
         if self.unit.shape[2] != 4:
             return []
         ok = (ip[:, K.I_LATERAL] == 0) & (ip[:, K.I_RECORD] == 0) & (ip[:, K.I_SENSOR] == 0) & (ip[:, K.I_QBALL] == 0)
+        ok &= ip[:, K.I_FAILSAFE] == 0
         ok &= ~(self.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         keys = {}
         for j in np.flatnonzero(ok):

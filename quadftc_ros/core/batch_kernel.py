@@ -40,7 +40,8 @@ from . import frames
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
 I_NSEG, I_NWP, I_FREEZE, I_DT_NS, I_RECORD, I_SENSOR, I_SEED = range(10, 17)
 I_QBALL, I_QSEED, I_COMP = range(17, 20)  # the Qball-X4 powertrain; its battery's noise seed; compensation
-NI = 20
+I_FAILSAFE = 20  # the controller's failsafe (descend)
+NI = 21
 # fp columns
 F_MASS, F_G, F_JX, F_JY, F_JZ, F_SX, F_SY, F_SZ = range(8)
 F_KA, F_KB, F_C1, F_C2, F_GAMMA, F_ALPHA0 = 8, 12, 16, 20, 24, 28
@@ -53,7 +54,8 @@ F_WHITE, F_WALK = 65, 77  # the sensor's white noise and walk step sigmas per ch
 # amplitude and frequency; motor gain, bandwidth, nominal voltage, exponent, PWM range, current
 F_CELLS, F_RES, F_CAP, F_SOC, F_VNOISE, F_RIPPLE, F_RIPPLE_F = range(89, 96)
 F_KGAIN, F_BW, F_VNOM, F_VEXP, F_PWM_MIN, F_PWM_MAX, F_CURRENT = range(96, 103)
-NF = 103
+F_FS_RATE, F_FS_ACCEL, F_FS_LAND, F_FS_MIN_EFF, F_FS_TILT = range(103, 108)  # FailsafeSettings
+NF = 108
 # out columns
 O_DIVERGED, O_REASON, O_STEPS, O_FINAL_T = range(4)
 O_FINAL_ERR, O_RMS, O_PEAK, O_OVERSHOOT, O_SETTLE = 4, 8, 12, 16, 20  # 4 channels each
@@ -721,6 +723,9 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
     frozen = np.zeros((12, 2))
     held = np.zeros(1, np.bool_)
     sensed_m = np.empty(12)
+    failsafe = ip[j, I_FAILSAFE] != 0  # the controller's failsafe (controllers/failsafe.py)
+    fs_engaged = False
+    fs_t0 = fs_z0 = fs_yaw0 = 0.0
     qball = ip[j, I_QBALL] != 0  # the Qball-X4 powertrain (Powertrain.__init__)
     qp = fp[j]
     q_mt, q_st, q_cached = np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1)
@@ -787,8 +792,44 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 else:
                     break
             spx, spy, spz, spyaw = wp[j, q, 1], wp[j, q, 2], wp[j, q, 3], wp[j, q, 4]
-        # --- controller ---
-        if pos_mode:
+        # --- controller (FailsafeStep: the failsafe's check first, then its descent or the step) ---
+        ra0 = 0.0  # the reference's altitude acceleration (the failsafe's descent has one)
+        if failsafe and not fs_engaged:
+            engage = False
+            least = seg_known[j, seg, 0]
+            for i in range(1, n):
+                least = seg_known[j, seg, i] if seg_known[j, seg, i] < least else least
+            if least < fp[j, F_FS_MIN_EFF]:
+                engage = True
+            elif fp[j, F_FS_TILT] < 180.0:
+                deg = math.acos(_clip1(math.cos(cm[6]) * math.cos(cm[7]))) * DEG
+                engage = deg > fp[j, F_FS_TILT]
+            if engage:
+                fs_engaged, fs_t0, fs_z0, fs_yaw0 = True, t, cm[2], cm[8]
+        if fs_engaged:  # Failsafe.reference: a trapezoidal descent from where it engaged
+            rv0, rv1, rv2, rv3 = fs_z0, 0.0, 0.0, fs_yaw0
+            rr0 = 0.0
+            land, acc_max = fp[j, F_FS_LAND], fp[j, F_FS_ACCEL]
+            dd = fs_z0 - land
+            if dd > 0.0:
+                vmax = math.sqrt(acc_max * dd)
+                v = fp[j, F_FS_RATE] if not (vmax < fp[j, F_FS_RATE]) else vmax  # min(rate, sqrt(a d))
+                t_acc = v / acc_max
+                t_end = 2.0 * t_acc + (dd - v * t_acc) / v
+                tau = t - fs_t0
+                if tau >= t_end:
+                    rv0 = land
+                else:
+                    if tau < t_acc:
+                        fall, rate, acc = 0.5 * acc_max * tau * tau, acc_max * tau, acc_max
+                    elif tau < t_end - t_acc:
+                        fall, rate, acc = 0.5 * v * t_acc + v * (tau - t_acc), v, 0.0
+                    else:
+                        left = t_end - tau
+                        fall, rate, acc = dd - 0.5 * acc_max * left * left, acc_max * left, -acc_max
+                    rv0, rr0, ra0 = fs_z0 - fall, -rate, -acc
+            ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = np.nan, np.nan, rv0, rv1, rv2, rv3
+        elif pos_mode:
             if not have_origin:
                 origin[0], origin[1], origin[2] = cm[0], cm[1], cm[2]
                 have_origin = True
@@ -857,7 +898,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 if i:
                     z1 = _wrap(z1)
                 z2 = rr[i] + ka * z1 - dx4[i]
-                vv[i] = 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+                vv[i] = (ra0 if i == 0 else 0.0) + (1.0 - ka * ka) * z1 + (ka + kb) * z2
             u[0] = mass / (math.cos(pitch) * math.cos(roll)) * (vv[0] + g)
             u[1] = ((jz - jy) * dpitch * dyaw + jx * vv[1]) / sx
             u[2] = ((jx - jz) * droll * dyaw + jy * vv[2]) / sy
@@ -895,10 +936,10 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 e_rate = dx4[i] - rr[i]
                 y2 = e_rate + c1 * y1
                 dbeta = -c1 * e_rate
-                uc = (-c2 * y2 - y1 + dbeta + 0.0 - drift[i]) / gain[i]
+                uc = (-c2 * y2 - y1 + dbeta + (ra0 if i == 0 else 0.0) - drift[i]) / gain[i]
                 u[i] = alpha[i] * uc
                 alpha_dot[i] = -fp[j, F_GAMMA + i] * gain[i] * uc * y2
-        if pos_mode and ctrl == 0:  # (under the adaptive law its own altitude channel gives the thrust)
+        if pos_mode and ctrl == 0 and not fs_engaged:  # (the adaptive law's own altitude channel gives it)
             u[0] = pthrust
         # --- allocation (the segment's allocator) ---
         saturated = _allocate(

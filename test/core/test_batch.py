@@ -58,17 +58,13 @@ def test_what_the_batch_engine_runs_and_refuses():
     assert thesis <= names  # Ch. 3-5: all of them
     assert {n for n in list_scenarios() if n.startswith("ch6_")} <= names  # the Qball-X4 powertrain too
     refused = sorted(flight - names)
-    assert refused == [
-        "flight_hexa_ppnnpn_rotor1_failure_descend",
-        "flight_quad_x_noisy_rotor1_loss50_active",
-    ]
+    assert refused == ["flight_quad_x_noisy_rotor1_loss50_active"]  # the fault detector
 
 
 @pytest.mark.parametrize(
     "name, reason",
     [
         ("flight_quad_x_noisy_rotor1_loss50_active", "the fault detector"),
-        ("flight_hexa_ppnnpn_rotor1_failure_descend", "the controller failsafe"),
     ],
 )
 def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
@@ -79,6 +75,12 @@ def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
 
 
 FLIGHT_LYAPUNOV = {"type": "lyapunov", "ka": [5.0, 15.0, 15.0, 15.0], "kb": [30.0, 15.0, 15.0, 15.0],
+                   "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0}}  # fmt: skip
+
+
+FLIGHT_ADAPTIVE = {"type": "adaptive", "c1": [2.0, 15.0, 15.0, 15.0], "c2": [4.0, 15.0, 15.0, 15.0],
+                   "gamma": [0.5, 0.0005, 0.0005, 0.0005], "alpha_initial": [1.0, 1.0, 1.0, 1.0],
+                   "alpha_min": 0.5, "alpha_max": 5.0, "freeze_on_saturation": True,
                    "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0}}  # fmt: skip
 
 
@@ -208,6 +210,18 @@ SHORT = [
         {},
     ),
     ("ch6_battery_full", 0.8, None, {}),  # its ripple, uncompensated
+    (  # the failsafe engaging on an annunciated failure: the descent's reference, rate and acceleration
+        "flight_hexa_ppnnpn_rotor1_failure_descend",
+        2.5,
+        [{"time": 0.8, "type": "rotor_failure", "rotors": [1], "annunciated": True}],
+        {},
+    ),
+    (  # the failsafe engaging on the tilt, the adaptive law as its attitude law
+        "flight_quad_x_adaptive_channel_loss50",
+        1.5,
+        [{"time": 0.4, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.3, "annunciated": False}],
+        {"controller": {**FLIGHT_ADAPTIVE, "failsafe": {"mode": "descend", "max_tilt_deg": 6.0, "land_altitude": 0.2}}},
+    ),
     (  # measurement noise (white and walk, seeded) and the four sensor faults, some overlapping
         "flight_quad_x_noisy_rotor1_loss50",
         1.2,
@@ -237,7 +251,7 @@ def test_batch_follows_the_single_trial_trace_step_by_step():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, measurement noise
-    and sensor faults, the Qball-X4 powertrain) recorded at every step."""
+    and sensor faults, the Qball-X4 powertrain, the controller's failsafe) recorded at every step."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     worst = 0.0
