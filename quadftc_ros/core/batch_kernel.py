@@ -111,6 +111,20 @@ _rotation = njit(cache=True)(frames.rotation_body_to_world)
 
 
 @njit(cache=True)
+def _body_velocity_and_rates(s, rigid):
+    """odometry_values' body-frame velocity (world_to_body) and body rates of the plant vector s."""
+    roll, pitch, yaw = s[6], s[7], s[8]
+    rot = _rotation(roll, pitch, yaw)
+    bv0 = rot[0][0] * s[3] + rot[1][0] * s[4] + rot[2][0] * s[5]
+    bv1 = rot[0][1] * s[3] + rot[1][1] * s[4] + rot[2][1] * s[5]
+    bv2 = rot[0][2] * s[3] + rot[1][2] * s[4] + rot[2][2] * s[5]
+    if rigid:
+        return bv0, bv1, bv2, s[9], s[10], s[11]
+    p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
+    return bv0, bv1, bv2, p, q, r
+
+
+@njit(cache=True)
 def _measure(s, rigid, odometry, m):
     """VehicleState.measure / measure_odometry of the plant vector s into m (12: position,
     velocity, euler, euler rates)."""
@@ -119,14 +133,7 @@ def _measure(s, rigid, odometry, m):
         m[i] = s[i]
     if odometry:
         qx, qy, qz, qw = _quat(roll, pitch, yaw)
-        rot = _rotation(roll, pitch, yaw)  # world_to_body of the velocity
-        bv0 = rot[0][0] * s[3] + rot[1][0] * s[4] + rot[2][0] * s[5]
-        bv1 = rot[0][1] * s[3] + rot[1][1] * s[4] + rot[2][1] * s[5]
-        bv2 = rot[0][2] * s[3] + rot[1][2] * s[4] + rot[2][2] * s[5]
-        if rigid:
-            p, q, r = s[9], s[10], s[11]
-        else:
-            p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
+        bv0, bv1, bv2, p, q, r = _body_velocity_and_rates(s, rigid)
         a0, a1, a2 = _euler(qx, qy, qz, qw)
         rot = _rotation(a0, a1, a2)  # body_to_world at the decoded angles
         m[3] = rot[0][0] * bv0 + rot[0][1] * bv1 + rot[0][2] * bv2
@@ -232,16 +239,8 @@ def _sense(s, rigid, t_ns, white, walk, sensors, sensed, mt, st, cached, bias, l
     for c in range(12):
         if walk[c] != 0.0:
             bias[c] += walk[c] * _gauss(mt, st, cached)
-    roll, pitch, yaw = s[6], s[7], s[8]
-    rot = _rotation(roll, pitch, yaw)  # world_to_body of the velocity
-    bv0 = rot[0][0] * s[3] + rot[1][0] * s[4] + rot[2][0] * s[5]
-    bv1 = rot[0][1] * s[3] + rot[1][1] * s[4] + rot[2][1] * s[5]
-    bv2 = rot[0][2] * s[3] + rot[1][2] * s[4] + rot[2][2] * s[5]
-    if rigid:
-        p, q, r = s[9], s[10], s[11]
-    else:
-        p, q, r = _body_rates(roll, pitch, s[9], s[10], s[11])
-    true = (s[0], s[1], s[2], bv0, bv1, bv2, roll, pitch, yaw, p, q, r)
+    bv0, bv1, bv2, p, q, r = _body_velocity_and_rates(s, rigid)
+    true = (s[0], s[1], s[2], bv0, bv1, bv2, s[6], s[7], s[8], p, q, r)
     out = np.empty(12)
     for c in range(12):
         x = white[c] * _gauss(mt, st, cached) if white[c] != 0.0 else 0.0

@@ -296,15 +296,6 @@ def _measure_scalar(W, alive, rigid, s, m):
             W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j] = math.sin(m[8]), math.cos(m[8])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _backstep(W, j, i, z1, ref_rate, rate):
-    """Channel i's virtual control (LyapunovController): z2 = dr + ka z1 - dx, v = (1 - ka^2) z1
-    + (ka + kb) z2."""
-    ka, kb = W[(P_KA + i) * STRIDE + j], W[(P_KB + i) * STRIDE + j]
-    z2 = ref_rate + ka * z1 - rate
-    return 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
-
-
 @njit(cache=True, error_model="numpy")
 def _reference(W, t):
     """The attitude/altitude reference (references.py): the tracked altitude at t (its rate, the
