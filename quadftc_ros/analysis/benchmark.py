@@ -180,11 +180,12 @@ def bench_batch(members=10_000, compile_from_scratch=True):
 
     from ..core.batch import _Group, run_batch
 
+    first, _ = _startup()  # compiles (once per install or edit of the loops) or loads what was cached
     warm, whole = _startup()
     print(
         f"batch engine start-up, compiled code cached: {warm:.2f} s (import + load + a block of lanes and one member "
-        "one by one), "
-        f"{whole:.2f} s as a whole process"
+        f"one by one), {whole:.2f} s as a whole process (the first run here: {first:.2f} s"
+        f"{', which compiled the loops' if first > 5 * warm else ''})"
     )
     if compile_from_scratch:
         with tempfile.TemporaryDirectory() as d:
