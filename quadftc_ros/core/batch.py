@@ -22,9 +22,9 @@ engine.
 Two compiled loops run the members (numba, the ``batch`` extra; the single-trial engine never
 imports either). core/batch_lanes.py steps quadrotors 128 side by side in SIMD lanes, where the
 member allows it (four rotors, no lateral force, no stuck or floating rotor, no sensor model, no
-Qball-X4 powertrain, no failsafe, nothing recorded: the
-thesis vehicles, the frames and the quad_x flight vehicle with its position loop, odometry and
-lag): it agrees with the single-trial engine to rounding. Every other
+Qball-X4 powertrain, no failsafe, nothing recorded: the thesis vehicles, the frames and the quad_x
+flight vehicle with its position loop, odometry and lag): it agrees with the single-trial engine
+to rounding. Every other
 member runs in core/batch_kernel.py, one whole trial per call, bit for bit the single-trial
 engine's arithmetic; ``lanes=False`` runs every member there. Members whose trial diverges stop at
 that step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
@@ -114,7 +114,8 @@ class _Group:
         self.seg_mode = np.zeros((m, S, n, 4))
         self.seg_ramp = np.zeros((m, S, n, 3))
         self.seg_ramp[:, :, :, 1] = -1.0  # no ramp
-        self.seg_sensor = np.zeros((m, S, 12, 3))
+        sensed = any(sc.sensor is not None for sc in scenarios)  # (else a placeholder: never read)
+        self.seg_sensor = np.zeros((m, S if sensed else 1, 12, 3))
         self.out = np.full((m, K.NO), np.nan)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
         for j, sc in enumerate(scenarios):
@@ -222,9 +223,9 @@ class _Group:
     def lane_blocks(self, min_block=None):
         """The members that run in vectorised lanes (core/batch_lanes.py), as blocks of at most
         LANES alike in controller, model, steps, dt, substeps, position loop and lag; the rest run
-        one by one. A block
-        costs its LANES lanes whatever it holds, and a lane about a twelfth of a member run one by
-        one: blocks of fewer than ``min_block`` (MIN_BLOCK) members run one by one too."""
+        one by one. A block costs its LANES lanes whatever it holds, and a lane about a twelfth of
+        a member run one by one: blocks of fewer than ``min_block`` (MIN_BLOCK) members run one by
+        one too."""
         import numpy as np
 
         from . import batch_lanes as L

@@ -22,8 +22,8 @@ Layouts (the column indices below are the contract with core/batch.py, which fil
                  float 2, and its three numbers), seg_ramp [m, S, n, 3] each rotor's degradation
                  ramp (start ns, end ns, effectiveness at its start; end -1: none), to the
                  effectiveness in seg_b; seg_sensor [m, S, 12, 3] each odometry channel's sensor
-                 fault (mode, value, start ns: FaultState.sensors) and seg_sensed [m, S] whether
-                 the entry has any
+                 fault (mode, value, start ns: FaultState.sensors; [m, 1, 12, 3] when no member
+                 has a sensor)
     out  float64 [member, O_*]      results (see O_* below)
     rec  float64 [member, steps + 1, 18] per-step state (12) and tracked reference (6) when
                  I_RECORD, else a [member, 1, 18] placeholder
@@ -35,6 +35,7 @@ import numpy as np
 from numba import njit
 
 from . import frames
+from .controllers import failsafe
 
 # ip columns
 I_MODEL, I_CTRL, I_POS, I_MEAS, I_STEPS, I_SUB, I_GROUND, I_LIMITED, I_LAGGED, I_LATERAL = range(10)
@@ -82,11 +83,17 @@ def _wrap(a):
     return w - PI
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _clip1(s):
-    # Python's max(-1.0, min(1.0, s))
+    # Python's max(-1.0, min(1.0, s)) (inlined: the lanes call it in their vectorised loops too)
     m = s if s < 1.0 else 1.0
     return m if m > -1.0 else -1.0
+
+
+@njit(cache=True)
+def _tilt_deg(roll, pitch):
+    """The angle between body z and world z, deg (failsafe.tilt, metrics.position_metrics)."""
+    return math.acos(_clip1(math.cos(roll) * math.cos(pitch))) * DEG
 
 
 @njit(cache=True)
@@ -108,6 +115,7 @@ _quat = njit(cache=True)(frames.euler_to_quaternion)
 _euler_rates = njit(cache=True)(frames.euler_rates_from_body_rates)
 _body_rates = njit(cache=True)(frames.body_rates_from_euler_rates)
 _rotation = njit(cache=True)(frames.rotation_body_to_world)
+_descent = njit(cache=True)(failsafe.descent)
 
 
 @njit(cache=True)
@@ -722,6 +730,16 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
     frozen = np.zeros((12, 2))
     held = np.zeros(1, np.bool_)
     sensed_m = np.empty(12)
+    sensed = np.zeros(nseg, np.bool_)  # per fault entry: whether it has a sensor fault
+    least_known = np.ones(nseg)  # per fault entry: the lowest effectiveness told to the allocator
+    for q in range(nseg):
+        if sensor:
+            for c in range(12):
+                sensed[q] = sensed[q] or seg_sensor[j, q, c, 0] != 0.0
+        least = seg_known[j, q, 0]
+        for i in range(1, n):
+            least = seg_known[j, q, i] if seg_known[j, q, i] < least else least
+        least_known[q] = least
     failsafe = ip[j, I_FAILSAFE] != 0  # the controller's failsafe (controllers/failsafe.py)
     fs_engaged = False
     fs_t0 = fs_z0 = fs_yaw0 = 0.0
@@ -761,9 +779,6 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         _measure(s, rigid, odometry, meas)  # the true state, which the trace and the metrics keep
         cm = meas  # what the controller sees
         if sensor:
-            sensed = False
-            for c in range(12):
-                sensed = sensed or seg_sensor[j, seg, c, 0] != 0.0
             _sense(
                 s,
                 rigid,
@@ -771,7 +786,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
                 white,
                 walk,
                 seg_sensor[j, seg],
-                sensed,
+                sensed[seg],
                 mt,
                 mt_st,
                 cached,
@@ -795,38 +810,15 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
         ra0 = 0.0  # the reference's altitude acceleration (the failsafe's descent has one)
         if failsafe and not fs_engaged:
             engage = False
-            least = seg_known[j, seg, 0]
-            for i in range(1, n):
-                least = seg_known[j, seg, i] if seg_known[j, seg, i] < least else least
-            if least < fp[j, F_FS_MIN_EFF]:
+            if least_known[seg] < fp[j, F_FS_MIN_EFF]:
                 engage = True
             elif fp[j, F_FS_TILT] < 180.0:
-                deg = math.acos(_clip1(math.cos(cm[6]) * math.cos(cm[7]))) * DEG
-                engage = deg > fp[j, F_FS_TILT]
+                engage = _tilt_deg(cm[6], cm[7]) > fp[j, F_FS_TILT]
             if engage:
                 fs_engaged, fs_t0, fs_z0, fs_yaw0 = True, t, cm[2], cm[8]
         if fs_engaged:  # Failsafe.reference: a trapezoidal descent from where it engaged
-            rv0, rv1, rv2, rv3 = fs_z0, 0.0, 0.0, fs_yaw0
-            rr0 = 0.0
-            land, acc_max = fp[j, F_FS_LAND], fp[j, F_FS_ACCEL]
-            dd = fs_z0 - land
-            if dd > 0.0:
-                vmax = math.sqrt(acc_max * dd)
-                v = fp[j, F_FS_RATE] if not (vmax < fp[j, F_FS_RATE]) else vmax  # min(rate, sqrt(a d))
-                t_acc = v / acc_max
-                t_end = 2.0 * t_acc + (dd - v * t_acc) / v
-                tau = t - fs_t0
-                if tau >= t_end:
-                    rv0 = land
-                else:
-                    if tau < t_acc:
-                        fall, rate, acc = 0.5 * acc_max * tau * tau, acc_max * tau, acc_max
-                    elif tau < t_end - t_acc:
-                        fall, rate, acc = 0.5 * v * t_acc + v * (tau - t_acc), v, 0.0
-                    else:
-                        left = t_end - tau
-                        fall, rate, acc = dd - 0.5 * acc_max * left * left, acc_max * left, -acc_max
-                    rv0, rr0, ra0 = fs_z0 - fall, -rate, -acc
+            rv0, rr0, ra0 = _descent(fs_z0, t - fs_t0, fp[j, F_FS_RATE], fp[j, F_FS_ACCEL], fp[j, F_FS_LAND])
+            rv1, rv2, rv3 = 0.0, 0.0, fs_yaw0
             ref[0], ref[1], ref[2], ref[3], ref[4], ref[5] = np.nan, np.nan, rv0, rv1, rv2, rv3
         elif pos_mode:
             if not have_origin:
@@ -972,7 +964,7 @@ def _run_member(j, ip, fp, kd, unit, galloc, lat, lo, hi, tau, wp, seg_ns, seg_b
             if fault_t != fault_t or t >= fault_t - 1e-12:
                 if math.isnan(pos_peak) or dist > pos_peak:
                     pos_peak = dist
-            tilt = math.acos(_clip1(math.cos(meas[6]) * math.cos(meas[7]))) * DEG
+            tilt = _tilt_deg(meas[6], meas[7])
             if math.isnan(tilt_peak) or tilt > tilt_peak:
                 tilt_peak = tilt
         if record:

@@ -214,13 +214,6 @@ def acos(c):
     return atan2(math.sqrt((1.0 - c) * (1.0 + c)), c)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _clip1(s):
-    # Python's max(-1.0, min(1.0, s)) (batch_kernel._clip1)
-    m = s if s < 1.0 else 1.0
-    return m if m > -1.0 else -1.0
-
-
 @njit(cache=True)
 def _small(W, src):
     """Whether every lane's roll, pitch and yaw in rows src+6 .. src+8 lie within pi/4 (sincos_small
@@ -357,7 +350,7 @@ def _position(W, dt, update):
         thrust = fx * (cyw * spi * cr + syw * sr) + fy * (syw * spi * cr - cyw * sr) + fz * (cpi * cr)
         W[R_PTHRUST * STRIDE + j] = thrust if thrust > 0.0 else 0.0
         W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j], W[(R_REF + 2) * STRIDE + j] = tx, ty, tz
-        W[(R_REF + 3) * STRIDE + j] = asin(_clip1(-fyb / f_norm))
+        W[(R_REF + 3) * STRIDE + j] = asin(K._clip1(-fyb / f_norm))
         W[(R_REF + 4) * STRIDE + j] = atan2(fxb, fz)
         W[(R_REF + 5) * STRIDE + j] = W[(R_WP + 3) * STRIDE + j]
         W[R_ALT_RATE * STRIDE + j] = 0.0  # (the adaptive law's altitude channel tracks z_ref at rest)
@@ -586,7 +579,7 @@ def _position_metrics(W, t):
         pk = W[(M_POS + 1) * STRIDE + j]
         counts = (fault_t != fault_t) | (t >= fault_t - 1e-12)
         W[(M_POS + 1) * STRIDE + j] = dist if counts & ((pk != pk) | (dist > pk)) else pk
-        tilt = acos(_clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
+        tilt = acos(K._clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
         pk = W[(M_POS + 2) * STRIDE + j]
         W[(M_POS + 2) * STRIDE + j] = tilt if (pk != pk) | (tilt > pk) else pk
 

@@ -56,6 +56,28 @@ def tilt(euler):
     return math.acos(max(-1.0, min(1.0, math.cos(euler[0]) * math.cos(euler[1]))))
 
 
+def descent(z0, tau, rate, accel, land):
+    """(z, dz/dt, d2z/dt2) of the descent tau s after engaging at z0: accelerate at ``accel``,
+    descend at ``rate``, brake to ``land``; a hold where z0 is already at or below it. Plain
+    arithmetic, so the batch engine's compiled loop runs this very function."""
+    d = z0 - land
+    if d <= 0.0:
+        return z0, 0.0, 0.0  # already below: hold
+    v = min(rate, math.sqrt(accel * d))  # a short descent never reaches the full rate
+    t_acc = v / accel
+    t_end = 2.0 * t_acc + (d - v * t_acc) / v
+    if tau >= t_end:
+        return land, 0.0, 0.0
+    if tau < t_acc:
+        fall, vel, acc = 0.5 * accel * tau * tau, accel * tau, accel
+    elif tau < t_end - t_acc:
+        fall, vel, acc = 0.5 * v * t_acc + v * (tau - t_acc), v, 0.0
+    else:
+        left = t_end - tau
+        fall, vel, acc = d - 0.5 * accel * left * left, accel * left, -accel
+    return z0 - fall, -vel, -acc
+
+
 class Failsafe:
     """Decides when to engage and gives the descent reference: z from where it engaged down to
     ``land_altitude`` at ``descent_rate``, roll and pitch zero, yaw held."""
@@ -96,24 +118,8 @@ class Failsafe:
     def reference(self, t):
         """A trapezoidal descent (accelerate, descend at the rate, brake) from where it engaged."""
         s = self.settings
-        d, yaw = self._z0 - s.land_altitude, self._yaw0
-        if d <= 0.0:
-            return Reference((self._z0, 0.0, 0.0, yaw))  # already below: hold
-        a = s.descent_accel
-        v = min(s.descent_rate, math.sqrt(a * d))  # a short descent never reaches the full rate
-        t_acc = v / a
-        t_end = 2.0 * t_acc + (d - v * t_acc) / v
-        tau = t - self.engaged_at
-        if tau >= t_end:
-            return Reference((s.land_altitude, 0.0, 0.0, yaw))
-        if tau < t_acc:
-            fall, rate, acc = 0.5 * a * tau * tau, a * tau, a
-        elif tau < t_end - t_acc:
-            fall, rate, acc = 0.5 * v * t_acc + v * (tau - t_acc), v, 0.0
-        else:
-            left = t_end - tau
-            fall, rate, acc = d - 0.5 * a * left * left, a * left, -a
-        return Reference((self._z0 - fall, 0.0, 0.0, yaw), (-rate, 0.0, 0.0, 0.0), (-acc, 0.0, 0.0, 0.0))
+        z, dz, ddz = descent(self._z0, t - self.engaged_at, s.descent_rate, s.descent_accel, s.land_altitude)
+        return Reference((z, 0.0, 0.0, self._yaw0), (dz, 0.0, 0.0, 0.0), (ddz, 0.0, 0.0, 0.0))
 
     def describe(self):
         return None if not self.engaged else {"engaged_at": self.engaged_at, "reason": self.reason}
