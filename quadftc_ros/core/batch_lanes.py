@@ -58,7 +58,7 @@ STRIDE = LANES + 24  # rows do not meet at multiples of 4 KiB
 # Rows of the block array (first row, and how many after it); LAYOUT lists them, and a test holds
 # them apart. R_: computed each step; P_: a member's constants; G_: its fault segment's; A_: the
 # adaptive law's state; M_: the metrics accumulated.
-R_S, R_TMP, R_ACC, R_MEAS = 0, 12, 24, 36  # plant state, RK4 stage state, RK4's k1 + 2 k2 + 2 k3 + k4, measurement
+R_S, R_REDO, R_MEAS = 0, 12, 36  # plant state, lanes an RK4 step takes again (_steps), measurement
 R_TRIG, R_CTRIG = 48, 54  # sin, cos of the state's roll, pitch, yaw (6); cos of the measured roll, pitch (2)
 R_U, R_CMD, R_WRENCH, R_FLAG = 56, 60, 64, 68  # virtual controls, rotor commands, produced wrench; lane flag
 P_MASS, P_G, P_JX, P_JY, P_JZ, P_SX, P_SY, P_SZ = range(69, 77)  # the controller's vehicle (fp's order)
@@ -84,7 +84,7 @@ A_INT, M_POS = 291, 294  # the position integral; final and peak position error,
 G_RAMP = 297  # the segment's degradation ramps: start ns (4), end ns (4, -1: none), from (4), to (4)
 NR = 313
 LAYOUT = {
-    "R_S": (R_S, 12), "R_TMP": (R_TMP, 12), "R_ACC": (R_ACC, 12), "R_MEAS": (R_MEAS, 12),
+    "R_S": (R_S, 12), "R_REDO": (R_REDO, 1), "R_MEAS": (R_MEAS, 12),
     "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
     "R_WRENCH": (R_WRENCH, 4), "R_FLAG": (R_FLAG, 1), "R_REF": (R_REF, 6), "R_ALT_RATE": (R_ALT_RATE, 1),
     "R_PTHRUST": (R_PTHRUST, 1), "R_ROTOR": (R_ROTOR, 4), "R_WP": (R_WP, 6),
@@ -114,7 +114,6 @@ DEG = 180.0 / math.pi
 EPS = 1e-12
 INF = math.inf
 NEVER = np.iinfo(np.int64).max
-TRIG_MEASURED, TRIG_SMALL, TRIG_ANY = 0, 1, 2  # where a stage's sines and cosines come from
 
 
 def _pi_parts():
@@ -692,83 +691,163 @@ def _forces_lagged(W, any_channel):
         _wrench(W, j, f0, f1, f2, f3, any_channel)
 
 
-@njit(cache=True, error_model="numpy")
-def _stage(W, src, stage, h, rigid, drag, trig):
-    """One RK4 stage: the model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body)
-    at the rows src .. src+11 under the wrench in R_WRENCH, folded into the step as it is computed
-    (the sum k1 + 2 k2 + 2 k3 + k4 in that order in R_ACC, the next stage's state in R_TMP, and at
-    the fourth stage the new state), so that no stage derivative is stored."""
-    for j in range(LANES):
-        thrust, mx = W[R_WRENCH * STRIDE + j], W[(R_WRENCH + 1) * STRIDE + j]
-        my, mz = W[(R_WRENCH + 2) * STRIDE + j], W[(R_WRENCH + 3) * STRIDE + j]
-        vx, vy, vz = W[(src + 3) * STRIDE + j], W[(src + 4) * STRIDE + j], W[(src + 5) * STRIDE + j]
-        if trig == TRIG_MEASURED:  # the state the measurement saw: its trigonometry is at hand
-            sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
-            st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
-            sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
-        elif trig == TRIG_SMALL:
-            sf, cf = sincos_small(W[(src + 6) * STRIDE + j])
-            st, ct = sincos_small(W[(src + 7) * STRIDE + j])
-            sp, cp = sincos_small(W[(src + 8) * STRIDE + j])
-        else:
-            sf, cf = sincos(W[(src + 6) * STRIDE + j])
-            st, ct = sincos(W[(src + 7) * STRIDE + j])
-            sp, cp = sincos(W[(src + 8) * STRIDE + j])
-        w1, w2, w3 = W[(src + 9) * STRIDE + j], W[(src + 10) * STRIDE + j], W[(src + 11) * STRIDE + j]
-        im = W[G_INV * STRIDE + j]  # 1 / m, 1 / Jx, 1 / Jy, 1 / Jz of the segment's Dynamics
-        ijx, ijy, ijz = W[(G_INV + 1) * STRIDE + j], W[(G_INV + 2) * STRIDE + j], W[(G_INV + 3) * STRIDE + j]
-        cx, cy, cz = W[(G_DYN + 4) * STRIDE + j], W[(G_DYN + 5) * STRIDE + j], W[(G_DYN + 6) * STRIDE + j]
-        tm = thrust * im
-        d0, d1, d2 = vx, vy, vz
+@njit(cache=True, inline="always", error_model="numpy")
+def _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag):
+    """The model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body) for lane j at
+    the state x (its angles' sines and cosines given) under the wrench in R_WRENCH."""
+    x3, x4, x5, x9, x10, x11 = x[3], x[4], x[5], x[9], x[10], x[11]
+    thrust, mx = W[R_WRENCH * STRIDE + j], W[(R_WRENCH + 1) * STRIDE + j]
+    my, mz = W[(R_WRENCH + 2) * STRIDE + j], W[(R_WRENCH + 3) * STRIDE + j]
+    im = W[G_INV * STRIDE + j]  # 1 / m, 1 / Jx, 1 / Jy, 1 / Jz of the segment's Dynamics
+    ijx, ijy, ijz = W[(G_INV + 1) * STRIDE + j], W[(G_INV + 2) * STRIDE + j], W[(G_INV + 3) * STRIDE + j]
+    cx, cy, cz = W[(G_DYN + 4) * STRIDE + j], W[(G_DYN + 5) * STRIDE + j], W[(G_DYN + 6) * STRIDE + j]
+    tm = thrust * im
+    if drag:  # the full model's (the simplified model has none)
+        d3 = tm * (cp * st * cf + sp * sf) - W[P_KD * STRIDE + j] * x3 * im
+        d4 = tm * (sp * st * cf - cp * sf) - W[(P_KD + 1) * STRIDE + j] * x4 * im
+        d5 = tm * ct * cf - W[(P_KD + 2) * STRIDE + j] * x5 * im - W[P_G * STRIDE + j]
+        d9 = (mx - W[(P_KD + 3) * STRIDE + j] * x9 - x10 * x11 * cx) * ijx
+        d10 = (my - W[(P_KD + 4) * STRIDE + j] * x10 - x9 * x11 * cy) * ijy
+        d11 = (mz - W[(P_KD + 5) * STRIDE + j] * x11 - x9 * x10 * cz) * ijz
+    else:
         d3 = tm * (cp * st * cf + sp * sf)
         d4 = tm * (sp * st * cf - cp * sf)
         d5 = tm * ct * cf - W[P_G * STRIDE + j]
-        d9 = (mx - w2 * w3 * cx) * ijx
-        d10 = (my - w1 * w3 * cy) * ijy
-        d11 = (mz - w1 * w2 * cz) * ijz
-        if drag:  # the full model's (the simplified model has none)
-            d3 = tm * (cp * st * cf + sp * sf) - W[P_KD * STRIDE + j] * vx * im
-            d4 = tm * (sp * st * cf - cp * sf) - W[(P_KD + 1) * STRIDE + j] * vy * im
-            d5 = tm * ct * cf - W[(P_KD + 2) * STRIDE + j] * vz * im - W[P_G * STRIDE + j]
-            d9 = (mx - W[(P_KD + 3) * STRIDE + j] * w1 - w2 * w3 * cx) * ijx
-            d10 = (my - W[(P_KD + 4) * STRIDE + j] * w2 - w1 * w3 * cy) * ijy
-            d11 = (mz - W[(P_KD + 5) * STRIDE + j] * w3 - w1 * w2 * cz) * ijz
-        if rigid:  # body rates in the state: the angles move by Eq. 2-17
-            ic = 1.0 / ct
-            d6, d7, d8 = w1 + (sf * w2 + cf * w3) * st * ic, cf * w2 - sf * w3, (sf * w2 + cf * w3) * ic
+        d9 = (mx - x10 * x11 * cx) * ijx
+        d10 = (my - x9 * x11 * cy) * ijy
+        d11 = (mz - x9 * x10 * cz) * ijz
+    if rigid:  # body rates in the state: the angles move by Eq. 2-17
+        ic = 1.0 / ct
+        d6, d7, d8 = x9 + (sf * x10 + cf * x11) * st * ic, cf * x10 - sf * x11, (sf * x10 + cf * x11) * ic
+    else:
+        d6, d7, d8 = x9, x10, x11
+    return x3, x4, x5, d3, d4, d5, d6, d7, d8, d9, d10, d11
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _trig(x6, x7, x8, small):
+    """Sines and cosines of roll, pitch and yaw, and whether the cheap ones were taken where they do
+    not serve (an angle outside pi/4: the step is then taken again with the general ones)."""
+    if small:
+        sf, cf = sincos_small(x6)
+        st, ct = sincos_small(x7)
+        sp, cp = sincos_small(x8)
+        out = not ((abs(x6) < QUARTER_PI) & (abs(x7) < QUARTER_PI) & (abs(x8) < QUARTER_PI))
+    else:
+        sf, cf = sincos(x6)
+        st, ct = sincos(x7)
+        sp, cp = sincos(x8)
+        out = False
+    return sf, cf, st, ct, sp, cp, out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, hs, k):
+    """The state s + hs k (an RK4 stage's, or the step's end with hs = h/6 and k the stages' sum)."""
+    return (
+        s0 + hs * k[0], s1 + hs * k[1], s2 + hs * k[2], s3 + hs * k[3], s4 + hs * k[4], s5 + hs * k[5],
+        s6 + hs * k[6], s7 + hs * k[7], s8 + hs * k[8], s9 + hs * k[9], s10 + hs * k[10], s11 + hs * k[11],
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _summed(a, c, k):
+    """The stages' sum a + c k (c = 2 for the middle stages: k1 + 2 k2 + 2 k3 + k4 in that order)."""
+    if c == 1.0:
+        return (
+            a[0] + k[0], a[1] + k[1], a[2] + k[2], a[3] + k[3], a[4] + k[4], a[5] + k[5],
+            a[6] + k[6], a[7] + k[7], a[8] + k[8], a[9] + k[9], a[10] + k[10], a[11] + k[11],
+        )  # fmt: skip
+    return (
+        a[0] + c * k[0], a[1] + c * k[1], a[2] + c * k[2], a[3] + c * k[3], a[4] + c * k[4], a[5] + c * k[5],
+        a[6] + c * k[6], a[7] + c * k[7], a[8] + c * k[8], a[9] + c * k[9], a[10] + c * k[10], a[11] + c * k[11],
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _steps(W, h, rigid, drag, fresh, small, again):
+    """One RK4 step of the plant for every lane, its four stages in one pass over the lanes: the
+    state and the stages' sums stay in registers, and only the new state is stored (the sum
+    k1 + 2 k2 + 2 k3 + k4 in that order, each stage's state s + c h k, as the single-trial engine).
+    ``fresh``: the state is the one _measure saw, whose trigonometry is at hand. ``small``: the
+    sines and cosines without reduction (sincos_small, the same bits where every angle is within
+    pi/4); a lane where one is not keeps its old state and R_REDO flagged, and the pass returns
+    True. ``again``: the pass after that one, which steps only the flagged lanes."""
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    redo = 0
+    for j in range(LANES):
+        s0, s1, s2 = W[R_S * STRIDE + j], W[(R_S + 1) * STRIDE + j], W[(R_S + 2) * STRIDE + j]
+        s3, s4, s5 = W[(R_S + 3) * STRIDE + j], W[(R_S + 4) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
+        s6, s7, s8 = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
+        s9, s10, s11 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
+        if fresh:
+            sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
+            st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
+            sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
+            out = False
         else:
-            d6, d7, d8 = w1, w2, w3
-        for i in range(12):
-            d = (d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11)[i]
-            if stage == 1:
-                acc = d
-            elif stage == 4:
-                acc = W[(R_ACC + i) * STRIDE + j] + d
-            else:
-                acc = W[(R_ACC + i) * STRIDE + j] + 2.0 * d
-            if stage == 4:
-                W[(R_S + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j] + h * acc
-            else:
-                W[(R_ACC + i) * STRIDE + j] = acc
-                W[(R_TMP + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j] + h * d
+            sf, cf, st, ct, sp, cp, out = _trig(s6, s7, s8, small)
+        k = _rhs(W, j, (s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11), sf, cf, st, ct, sp, cp, rigid, drag)
+        a = k
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h2, k)
+        sf, cf, st, ct, sp, cp, o2 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 2.0, k)
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h2, k)
+        sf, cf, st, ct, sp, cp, o3 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 2.0, k)
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h, k)
+        sf, cf, st, ct, sp, cp, o4 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 1.0, k)
+        n = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h6, a)
+        out = out | o2 | o3 | o4
+        # the ground: no sinking, no downward speed
+        hit = (W[P_GROUND * STRIDE + j] != 0.0) & (n[2] < 0.0)
+        z = 0.0 if hit else n[2]
+        vz = (n[5] if n[5] > 0.0 else 0.0) if hit else n[5]
+        if again:
+            keep = W[R_REDO * STRIDE + j] == 0.0
+        else:
+            keep = out
+            W[R_REDO * STRIDE + j] = 1.0 if out else 0.0
+            redo += 1 if out else 0
+        W[R_S * STRIDE + j] = s0 if keep else n[0]
+        W[(R_S + 1) * STRIDE + j] = s1 if keep else n[1]
+        W[(R_S + 2) * STRIDE + j] = s2 if keep else z
+        W[(R_S + 3) * STRIDE + j] = s3 if keep else n[3]
+        W[(R_S + 4) * STRIDE + j] = s4 if keep else n[4]
+        W[(R_S + 5) * STRIDE + j] = s5 if keep else vz
+        W[(R_S + 6) * STRIDE + j] = s6 if keep else n[6]
+        W[(R_S + 7) * STRIDE + j] = s7 if keep else n[7]
+        W[(R_S + 8) * STRIDE + j] = s8 if keep else n[8]
+        W[(R_S + 9) * STRIDE + j] = s9 if keep else n[9]
+        W[(R_S + 10) * STRIDE + j] = s10 if keep else n[10]
+        W[(R_S + 11) * STRIDE + j] = s11 if keep else n[11]
+    return redo > 0
 
 
 @njit(cache=True, error_model="numpy")
 def _rk4(W, h, rigid, drag, fresh):
-    """One RK4 step of the plant; ``fresh``: the state is the one _measure saw (its first step).
-    Each stage takes the cheaper sine and cosine when every lane's attitude allows."""
-    if fresh:
-        _stage(W, R_S, 1, 0.5 * h, rigid, drag, TRIG_MEASURED)
+    """One RK4 step of the plant (_steps); ``fresh``: the state is the one _measure saw (its first
+    step). The cheaper sines and cosines are tried where every lane's attitude starts within pi/4;
+    the lanes a stage took out of that range are stepped again with the general ones."""
+    if _small(W, R_S):
+        if fresh:
+            redo = _steps(W, h, rigid, drag, True, True, False)
+        else:
+            redo = _steps(W, h, rigid, drag, False, True, False)
+        if redo:
+            if fresh:
+                _steps(W, h, rigid, drag, True, False, True)
+            else:
+                _steps(W, h, rigid, drag, False, False, True)
+    elif fresh:
+        _steps(W, h, rigid, drag, True, False, False)
     else:
-        _stage(W, R_S, 1, 0.5 * h, rigid, drag, TRIG_SMALL if _small(W, R_S) else TRIG_ANY)
-    _stage(W, R_TMP, 2, 0.5 * h, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
-    _stage(W, R_TMP, 3, h, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
-    _stage(W, R_TMP, 4, h / 6.0, rigid, drag, TRIG_SMALL if _small(W, R_TMP) else TRIG_ANY)
-    for j in range(LANES):  # the ground: no sinking, no downward speed
-        z, vz = W[(R_S + 2) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
-        hit = (W[P_GROUND * STRIDE + j] != 0.0) & (z < 0.0)
-        W[(R_S + 2) * STRIDE + j] = 0.0 if hit else z
-        W[(R_S + 5) * STRIDE + j] = (vz if vz > 0.0 else 0.0) if hit else vz
+        _steps(W, h, rigid, drag, False, False, False)
 
 
 @njit(cache=True, error_model="numpy")
