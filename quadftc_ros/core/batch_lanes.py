@@ -71,7 +71,7 @@ P_UNIT, P_GA, P_KD = 124, 140, 156  # unit [4 x 4] and allocation [4 x 4] row-ma
 G_DYN, G_INV, G_B, G_C, G_CPLAIN = 162, 169, 173, 177, 181  # Dynamics (7), 1/m 1/J (4), b, c, c all 1
 G_M, G_INV_D, G_INV_M3, G_KNOWN, G_YAW, G_PLAIN = 182, 198, 202, 206, 210, 211  # the allocator as left
 A_ALPHA, A_DOT, A_SAT = 212, 216, 220  # estimates, their rates, the last allocation saturated
-M_E, M_E0, M_OMAX, M_RMS_S, M_RMS_N, M_PEAK, M_LAST_OUT = 221, 225, 229, 233, 237, 241, 245  # 4 each
+M_E, M_E0, M_OMAX, M_RMS_S, M_PEAK, M_LAST_OUT = 221, 225, 229, 233, 241, 245  # 4 each (237 .. 240 unused)
 # The position loop's, the lag's and the odometry's rows come last, so that the rows the RK4 stages
 # touch keep offsets none of which is a multiple of 64 rows (4 KiB at this stride) from another's:
 # where they were, the stages ran 14% slower (4 KiB aliasing between their loads and stores).
@@ -100,7 +100,7 @@ LAYOUT = {
     "G_M": (G_M, 16), "G_INV_D": (G_INV_D, 4), "G_INV_M3": (G_INV_M3, 4), "G_KNOWN": (G_KNOWN, 4),
     "G_YAW": (G_YAW, 1), "G_PLAIN": (G_PLAIN, 1), "A_ALPHA": (A_ALPHA, 4), "A_DOT": (A_DOT, 4),
     "A_SAT": (A_SAT, 1), "A_INT": (A_INT, 3), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4),
-    "M_RMS_S": (M_RMS_S, 4), "M_RMS_N": (M_RMS_N, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
+    "M_RMS_S": (M_RMS_S, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
     "M_POS": (M_POS, 3), "G_RAMP": (G_RAMP, 16),
 }  # fmt: skip
 
@@ -550,16 +550,20 @@ def _metrics(W, t, first, errors):
             else:
                 e = DEG * _wrap(W[(R_REF + 2 + i) * STRIDE + j] - W[(R_MEAS + 5 + i) * STRIDE + j])
             W[(M_E + i) * STRIDE + j] = e
-            e0 = e if first else W[(M_E0 + i) * STRIDE + j]
-            W[(M_E0 + i) * STRIDE + j] = e0
-            ov = -(1.0 if e0 >= 0 else -1.0) * e
-            om = W[(M_OMAX + i) * STRIDE + j]
-            W[(M_OMAX + i) * STRIDE + j] = ov if first | (ov > om) else om
-            fin = _finite(e)
-            W[(M_RMS_S + i) * STRIDE + j] += e * e if fin else 0.0
-            W[(M_RMS_N + i) * STRIDE + j] += 1.0 if fin else 0.0
+            if first:
+                W[(M_E0 + i) * STRIDE + j] = e
+                W[(M_OMAX + i) * STRIDE + j] = -(1.0 if e >= 0 else -1.0) * e
+                W[(M_RMS_S + i) * STRIDE + j] = e * e
+            else:
+                e0 = W[(M_E0 + i) * STRIDE + j]
+                ov = -(1.0 if e0 >= 0 else -1.0) * e
+                om = W[(M_OMAX + i) * STRIDE + j]
+                W[(M_OMAX + i) * STRIDE + j] = ov if ov > om else om
+                W[(M_RMS_S + i) * STRIDE + j] += e * e
+            # (a non-finite error ends the trial as diverged, with no RMS: the sum needs no guard,
+            # nor the peak, where a NaN compares false, and the samples are the steps)
             pk = W[(M_PEAK + i) * STRIDE + j]
-            W[(M_PEAK + i) * STRIDE + j] = abs(e) if fin & after & ((pk != pk) | (abs(e) > pk)) else pk
+            W[(M_PEAK + i) * STRIDE + j] = abs(e) if after & ((pk != pk) | (abs(e) > pk)) else pk
             outside = not (abs(e) < W[(P_BAND + i) * STRIDE + j])
             W[(M_LAST_OUT + i) * STRIDE + j] = t if outside else W[(M_LAST_OUT + i) * STRIDE + j]
 
@@ -908,7 +912,7 @@ def _finish(W, j, o, k, t, reason, adaptive, pos):
     o[K.O_FINAL_T] = t
     for i in range(4):
         e = W[(M_E + i) * STRIDE + j]
-        n = W[(M_RMS_N + i) * STRIDE + j]
+        n = k + 1.0  # every step's error, finite where the trial did not diverge
         band = W[(P_BAND + i) * STRIDE + j]
         last_out = W[(M_LAST_OUT + i) * STRIDE + j]
         omax = W[(M_OMAX + i) * STRIDE + j]
@@ -1072,7 +1076,10 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
         t_prev = t
         _allocate(W, plain)
         _allocate_scalar(W, alive, u4, mat, ga, kn4, lo4, hi4, cmd4, work)
-        _metrics(W, t, k == 0, not adaptive)
+        if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
+            _metrics(W, t, True, not adaptive)
+        else:
+            _metrics(W, t, False, not adaptive)
         _divergence(W)
         if pos:
             _position_metrics(W, t)
