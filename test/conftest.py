@@ -15,6 +15,9 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 
 
+COMPILES_FIRST = "test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache"
+
+
 @pytest.fixture
 def thesis_scenario():
     from quadftc_ros.core.scenario import parse_scenario
@@ -102,7 +105,10 @@ def single_trial_entry(name):
 def pytest_collection_modifyitems(session, config, items):
     """When the golden test is selected, start its 39 offline trials now in one background worker:
     they then overlap the rest of the suite instead of adding to it. The batch engine's agreement
-    test adds the other shipped scenarios it runs to the same worker."""
+    test adds the other shipped scenarios it runs to the same worker. The test that compiles the
+    batch engine's lanes in fresh processes runs first: on a fresh checkout it compiles into the
+    package's cache, which the rest of the suite then loads instead of compiling again."""
+    items.sort(key=lambda item: item.name != COMPILES_FIRST)
     golden = any(item.nodeid.startswith("test/core/test_golden.py") for item in items)
     batch = any(item.nodeid.startswith("test/core/test_batch.py::test_batch_agrees") for item in items)
     if not golden and not batch:

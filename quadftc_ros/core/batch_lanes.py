@@ -769,14 +769,15 @@ def _summed(a, c, k):
 
 
 @njit(cache=True, error_model="numpy")
-def _steps(W, h, rigid, drag, fresh, small, again):
+def _steps(W, h, rigid, drag, small, again):
     """One RK4 step of the plant for every lane, its four stages in one pass over the lanes: the
     state and the stages' sums stay in registers, and only the new state is stored (the sum
     k1 + 2 k2 + 2 k3 + k4 in that order, each stage's state s + c h k, as the single-trial engine).
-    ``fresh``: the state is the one _measure saw, whose trigonometry is at hand. ``small``: the
-    sines and cosines without reduction (sincos_small, the same bits where every angle is within
-    pi/4); a lane where one is not keeps its old state and R_REDO flagged, and the pass returns
-    True. ``again``: the pass after that one, which steps only the flagged lanes."""
+    The first stage's sines and cosines are in R_TRIG (_measure's, or _trig_rows'). ``small``: the
+    other stages' without reduction (sincos_small, the same bits where every angle is within pi/4);
+    a lane where one is not keeps its old state and R_REDO flagged, and the pass returns True.
+    ``again`` (not a compiled variant: selects): the pass after that one, which steps only the
+    flagged lanes."""
     h2 = 0.5 * h
     h6 = h / 6.0
     redo = 0
@@ -785,13 +786,9 @@ def _steps(W, h, rigid, drag, fresh, small, again):
         s3, s4, s5 = W[(R_S + 3) * STRIDE + j], W[(R_S + 4) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
         s6, s7, s8 = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
         s9, s10, s11 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
-        if fresh:
-            sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
-            st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
-            sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
-            out = False
-        else:
-            sf, cf, st, ct, sp, cp, out = _trig(s6, s7, s8, small)
+        sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
+        st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
+        sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
         k = _rhs(W, j, (s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11), sf, cf, st, ct, sp, cp, rigid, drag)
         a = k
         x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h2, k)
@@ -807,17 +804,15 @@ def _steps(W, h, rigid, drag, fresh, small, again):
         k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
         a = _summed(a, 1.0, k)
         n = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h6, a)
-        out = out | o2 | o3 | o4
+        out = o2 | o3 | o4
         # the ground: no sinking, no downward speed
         hit = (W[P_GROUND * STRIDE + j] != 0.0) & (n[2] < 0.0)
         z = 0.0 if hit else n[2]
         vz = (n[5] if n[5] > 0.0 else 0.0) if hit else n[5]
-        if again:
-            keep = W[R_REDO * STRIDE + j] == 0.0
-        else:
-            keep = out
-            W[R_REDO * STRIDE + j] = 1.0 if out else 0.0
-            redo += 1 if out else 0
+        flag = W[R_REDO * STRIDE + j]
+        keep = (flag == 0.0) if again else out
+        W[R_REDO * STRIDE + j] = flag if again else (1.0 if out else 0.0)
+        redo += 1 if out else 0
         W[R_S * STRIDE + j] = s0 if keep else n[0]
         W[(R_S + 1) * STRIDE + j] = s1 if keep else n[1]
         W[(R_S + 2) * STRIDE + j] = s2 if keep else z
@@ -834,24 +829,35 @@ def _steps(W, h, rigid, drag, fresh, small, again):
 
 
 @njit(cache=True, error_model="numpy")
+def _trig_rows(W, small):
+    """R_TRIG for a state _measure did not see (a physics substep after the first)."""
+    for j in range(LANES):
+        sf, cf, st, ct, sp, cp, _ = _trig(
+            W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j], small
+        )
+        W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
+        W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
+        W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
+
+
+@njit(cache=True, error_model="numpy")
 def _rk4(W, h, rigid, drag, fresh):
     """One RK4 step of the plant (_steps); ``fresh``: the state is the one _measure saw (its first
-    step). The cheaper sines and cosines are tried where every lane's attitude starts within pi/4;
-    the lanes a stage took out of that range are stepped again with the general ones."""
-    if _small(W, R_S):
-        if fresh:
-            redo = _steps(W, h, rigid, drag, True, True, False)
+    step), whose sines and cosines are at hand. The cheaper sines and cosines are tried where every
+    lane's attitude starts within pi/4; the lanes a stage took out of that range are stepped again
+    with the general ones."""
+    small = _small(W, R_S)
+    if not fresh:
+        if small:
+            _trig_rows(W, True)
         else:
-            redo = _steps(W, h, rigid, drag, False, True, False)
-        if redo:
-            if fresh:
-                _steps(W, h, rigid, drag, True, False, True)
-            else:
-                _steps(W, h, rigid, drag, False, False, True)
-    elif fresh:
-        _steps(W, h, rigid, drag, True, False, False)
-    else:
-        _steps(W, h, rigid, drag, False, False, False)
+            _trig_rows(W, False)
+    again = False  # (a variable, not a literal: the second pass is one compiled variant, not two)
+    if small:
+        again = _steps(W, h, rigid, drag, True, False)
+        if not again:
+            return
+    _steps(W, h, rigid, drag, False, again)
 
 
 @njit(cache=True, error_model="numpy")

@@ -468,12 +468,21 @@ print(hashlib.sha256(g.out.tobytes()).hexdigest())
 def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_path):
     """A study run twice must give the same numbers: once compiling the lanes (an empty numba cache)
     and once loading what that run cached. (With fused multiply-adds allowed they did not: LLVM
-    fused differently in the two.)"""
+    fused differently in the two.) On a fresh checkout (nothing cached next to the package yet)
+    the two runs use the package's own cache, so that the suite compiles the loops once, not twice:
+    conftest runs this test first."""
     import os
     import subprocess
     import sys
 
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    from quadftc_ros.core import batch_lanes
+
+    cache = Path(batch_lanes.__file__).parent / "__pycache__"
+    fresh = "NUMBA_CACHE_DIR" not in os.environ and not any(cache.glob("batch_lanes.*.nbi"))
+    env = dict(os.environ)
+    if not fresh:
+        cache = tmp_path / "cache"
+        env["NUMBA_CACHE_DIR"] = str(cache)
     here = str(Path(__file__).parent)
     digests = [
         subprocess.run([sys.executable, "-c", REPRO, here], env=env, capture_output=True, text=True, check=True)
@@ -481,5 +490,5 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
         .splitlines()[-1]
         for _ in range(2)
     ]
-    assert any((tmp_path / "cache").rglob("*.nbi"))  # the first run did cache what it compiled
+    assert any(cache.rglob("batch_lanes.*.nbi"))  # the first run did cache what it compiled
     assert digests[0] == digests[1]
