@@ -20,7 +20,9 @@ one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
   either way, at about the same speed;
 - one block array with compile-time row offsets, so LLVM can prove rows apart without a runtime
   check per pair, and a row stride off multiples of 4 KiB, where rows alias in the cache
-  (measured: 20 ns against 13 ns per model evaluation and lane).
+  (measured: 20 ns against 13 ns per model evaluation and lane);
+- the four RK4 stages in one pass (``_steps``), the state and the stages' sum in registers: rows
+  are stored between passes, and the fewer the passes, the fewer the stores.
 
 So the lanes agree with the single-trial engine to rounding, not bit for bit: 4.5e-13 over every
 shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
