@@ -201,6 +201,48 @@ def test_the_allocation_in_lanes_is_the_allocators():
             assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == list(cmd), j
 
 
+@pytest.mark.parametrize("rigid", [False, True])
+def test_a_step_whose_stage_leaves_pi_over_4_is_taken_again_with_the_same_bits_as_the_general_pass(rigid):
+    """_rk4 tries the unreduced sine where every lane's attitude starts within pi/4; a lane whose
+    RK4 stage leaves that range keeps its state and is stepped again with the reduced sine. Its
+    new state must be bit for bit the one the general pass gives (a block with one lane tilted
+    past pi/4 from the start, which takes the general pass for all of its lanes)."""
+    rng = np.random.default_rng(3)
+    h = 1e-3
+    W = np.zeros(L.NR * S)
+    for j in range(L.LANES):
+        s = rng.normal(0.0, 0.2, 12)
+        if j % 2 == 0:  # roll just inside pi/4 and rolling out of it within the step
+            s[6], s[9] = math.pi / 4 - 2e-4, 2.0 + rng.uniform(0.0, 1.0)
+        if j % 6 == 1:  # pitch just inside and pitching out of it
+            s[7], s[10] = -(math.pi / 4 - 1e-4), -0.8
+            s[9] = s[11] = 0.0
+        for i in range(12):
+            W[(L.R_S + i) * S + j] = s[i]
+        for i, a in enumerate((s[6], s[6], s[7], s[7], s[8], s[8])):
+            W[(L.R_TRIG + i) * S + j] = math.sin(a) if i % 2 == 0 else math.cos(a)
+        for i, v in enumerate((1 / 1.4, 1 / 0.03, 1 / 0.031, 1 / 0.05)):
+            W[(L.G_INV + i) * S + j] = v
+        for i, v in enumerate((1.4, 0.03, 0.031, 0.05, 0.019, -0.02, 0.001)):
+            W[(L.G_DYN + i) * S + j] = v
+        for i, v in enumerate((14.0 + rng.normal(), *rng.normal(0.0, 0.01, 3))):
+            W[(L.R_WRENCH + i) * S + j] = v
+        W[L.P_G * S + j] = 9.81
+    general, start = W.copy(), W.copy()
+    general[(L.R_S + 8) * S + L.LANES - 1] = 1.2  # the last lane's yaw past pi/4: the general pass for all
+    L._rk4(W, h, rigid, False, True)
+    L._rk4(general, h, rigid, False, True)
+    redone = W[L.R_REDO * S : L.R_REDO * S + L.LANES] != 0.0
+    assert redone[0 : L.LANES - 1 : 2].all() and not redone[3::6].any()
+    assert redone[1::6].all()
+    for i in range(12):
+        a = W[(L.R_S + i) * S : (L.R_S + i) * S + L.LANES - 1]
+        b = general[(L.R_S + i) * S : (L.R_S + i) * S + L.LANES - 1]
+        assert np.array_equal(a, b), i
+    roll = slice((L.R_S + 6) * S, (L.R_S + 6) * S + L.LANES - 1)
+    assert (W[roll] > start[roll])[0::2].all()  # the redone lanes did step (rolling on out of pi/4)
+
+
 @pytest.mark.parametrize("odometry", [False, True])
 @pytest.mark.parametrize("rigid", [False, True])
 def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
