@@ -964,7 +964,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
     pos = ip[first, K.I_POS] != 0
     lagged = ip[first, K.I_LAGGED] != 0
     h = dt_ns * 1e-9 / substeps
-    drag = False
+    drag = kd[first, 0] != 0.0  # (not the literal False: numba would compile the passes for it too)
     for j in range(count):
         for i in range(6):
             drag = drag or kd[idx[j], i] != 0.0
