@@ -34,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from . import frames
+from . import frames, lipo
 from .controllers import failsafe
 
 # ip columns
@@ -286,22 +286,7 @@ def _sense(s, rigid, t_ns, white, walk, sensors, sensed, mt, st, cached, bias, l
 
 # -- the Qball-X4 powertrain (qball/battery.py, motor.py, powertrain.py), in their arithmetic --
 
-OCV_SOC = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)  # battery.OCV_SOC, OCV_CELL
-OCV_CELL = (3.00, 3.45, 3.68, 3.73, 3.77, 3.80, 3.84, 3.88, 3.93, 3.98, 4.07, 4.20)
-
-
-@njit(cache=True)
-def _cell_ocv(soc):
-    soc = soc if soc > 0.0 else 0.0  # min(1.0, max(0.0, soc))
-    soc = soc if soc < 1.0 else 1.0
-    i = 0
-    while i < 12 and OCV_SOC[i] < soc:  # bisect_left
-        i += 1
-    if i == 0:
-        return OCV_CELL[0]
-    s0, s1 = OCV_SOC[i - 1], OCV_SOC[i]
-    v0, v1 = OCV_CELL[i - 1], OCV_CELL[i]
-    return v0 + (v1 - v0) * (soc - s0) / (s1 - s0)
+_cell_ocv = njit(cache=True)(lipo.cell_ocv)  # the battery's own curve, compiled
 
 
 @njit(cache=True)

@@ -7,27 +7,13 @@ Gaussian noise (seeded, so trials are repeatable).
 
 import math
 import random
-from bisect import bisect_left
 from dataclasses import dataclass
 
 from ..core.errors import ParameterError
+from ..core.lipo import OCV_CELL, cell_ocv  # (the cell's curve, shared with the batch engine)
 from ..core.paramspec import check, spec
 
-# Open-circuit voltage of one LiPo cell vs state of charge (typical curve of a 1C discharge at
-# rest; 3.0 V empty, 4.2 V full).
-OCV_SOC = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
-OCV_CELL = (3.00, 3.45, 3.68, 3.73, 3.77, 3.80, 3.84, 3.88, 3.93, 3.98, 4.07, 4.20)
 CELL_MIN, CELL_MAX = OCV_CELL[0], OCV_CELL[-1]
-
-
-def cell_ocv(soc):
-    soc = min(1.0, max(0.0, soc))
-    i = bisect_left(OCV_SOC, soc)
-    if i == 0:
-        return OCV_CELL[0]
-    s0, s1 = OCV_SOC[i - 1], OCV_SOC[i]
-    v0, v1 = OCV_CELL[i - 1], OCV_CELL[i]
-    return v0 + (v1 - v0) * (soc - s0) / (s1 - s0)
 
 
 @dataclass(frozen=True)
