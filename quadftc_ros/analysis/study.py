@@ -52,8 +52,8 @@ import time
 from pathlib import Path
 
 from ..core.errors import QuadFTCError, ScenarioError
-from ..core.textio import copy_data
 from ..core.metrics import CHANNELS
+from ..core.textio import copy_data
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
 SURVIVAL = {
