@@ -11,18 +11,19 @@ recorder, so the bag is complete. The launch ends when the trial ends (the recor
 writing the metrics); a node that dies ends it too, with a message naming it.
 """
 
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from launch import LaunchDescription
+
 
 def _trial(context):
     from quadftc_ros.analysis.rundir import new_run_dir, write_resolved_scenario
     from quadftc_ros.core.scenario import load_scenario
-    from quadftc_ros.graph import NODE_ORDER, node_parameters, stay_up_for_the_recorder, write_params_file
+    from quadftc_ros.nodes.graph import NODE_ORDER, node_parameters, stay_up_for_the_recorder, write_params_file
 
     name = LaunchConfiguration("scenario").perform(context)
     extra = LaunchConfiguration("params_file").perform(context)

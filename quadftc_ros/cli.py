@@ -12,9 +12,9 @@ import argparse
 import sys
 
 from .core.errors import QuadFTCError
+from .core.jsonutil import dumps
 from .core.scenario import list_scenarios, load_scenario
 from .core.textio import printable
-from .jsonutil import dumps
 
 
 def _overrides(args):
@@ -110,7 +110,7 @@ def run_trial(args):
     if args.out:
         _writable_dir(args.out)
     if args.engine == "offline":
-        from .core.engine import run_offline
+        from .core.sim.engine import run_offline
 
         result, trace = run_offline(scenario)
         run_dir = None
@@ -119,7 +119,7 @@ def run_trial(args):
 
             run_dir = write_offline_run(scenario, result, trace, args.out)
     else:
-        from .graph import run_ros_trial
+        from .nodes.graph import run_ros_trial
 
         domain = {"auto": "auto", "env": None}.get(args.domain_id, args.domain_id)
         result, run_dir = run_ros_trial(
@@ -147,7 +147,7 @@ def cmd_trial(args):
 
 
 def cmd_params(args):
-    from .graph import params_file_text
+    from .nodes.graph import params_file_text
 
     scenario = load_scenario(args.scenario, _overrides(args))
     from .nodes.specs import detector_parameters, scenario_parameters
@@ -161,7 +161,7 @@ def cmd_params(args):
 
 
 def cmd_reproduce(args):
-    from .analysis.reproduction import write_report
+    from .experiments.reproduction import write_report
 
     path = write_report(args.out, engine=args.engine, jobs=args.jobs, figures=not args.no_figures)
     print(f"wrote {path}")
@@ -207,7 +207,7 @@ def cmd_bag(args):
 
 
 def cmd_campaign(args):
-    from .analysis.campaign import run_campaign
+    from .experiments.campaign import run_campaign
 
     results, figures, _ = run_campaign(args.group, engine=args.engine, out=args.out, jobs=args.jobs)
     bad = [n for n, r in results.items() if r["diverged"]]
@@ -220,9 +220,9 @@ def cmd_campaign(args):
 
 def cmd_attainable(args):
     """Which single rotor losses leave a zero-moment hover inside the rotor limits."""
-    from .core.allocation import hover_margin
-    from .core.geometry import preset
-    from .core.params import VehicleParams
+    from .core.control.allocation import hover_margin
+    from .core.vehicle.geometry import preset
+    from .core.vehicle.params import VehicleParams
 
     v = VehicleParams(mass=args.mass)
     n = len(preset(args.geometry).rotors)
@@ -249,7 +249,7 @@ def cmd_attainable(args):
 
 
 def cmd_detect(args):
-    from .analysis.detection import detector_campaign, summary_table
+    from .experiments.detection import detector_campaign, summary_table
 
     _, summary = detector_campaign(runs=args.runs, jobs=args.jobs)
     print(summary_table(summary))
@@ -257,14 +257,14 @@ def cmd_detect(args):
 
 
 def cmd_compare(args):
-    from .analysis.detection import comparison, comparison_table
+    from .experiments.detection import comparison, comparison_table
 
     print(comparison_table(comparison(jobs=args.jobs)))
     return 0
 
 
 def cmd_study(args):
-    from .analysis.study import run_study, summary_text
+    from .experiments.study import run_study, summary_text
 
     try:
         summary = run_study(
@@ -279,7 +279,7 @@ def cmd_study(args):
 
 
 def cmd_benchmark(args):
-    from .analysis.benchmark import main as bench
+    from .experiments.benchmark import main as bench
 
     return bench(args.what, args.jobs)
 

@@ -225,7 +225,7 @@ TOPICS = [
         "reliable",
         "fault_detector",
         "every publish_every steps and at each detection",
-        "estimated rotor effectiveness b1..bN, dimensionless (core/detection.py)",
+        "estimated rotor effectiveness b1..bN, dimensionless (core/faults/detection.py)",
     ),
     (
         FAULT_DETECTION,
@@ -302,3 +302,11 @@ def publishers_of(row):
     """Node names that publish a TOPICS row's topic ('all nodes', 'plant (input=pwm)', 'user')."""
     who = row[3].split(" (")[0]
     return NODE_NAMES if who == "all nodes" else () if who == "user" else tuple(who.split(", "))
+
+
+def rel(topic):
+    """A topic name relative to the node's namespace ('/quadftc/odom' -> 'quadftc/odom'), so
+    `--ros-args -r __ns:=/uav1` moves a whole trial graph to /uav1/... and several vehicles share
+    one ROS graph. /diagnostics stays global (the aggregator's topic); the topic table, the bags and
+    the analysis keep the canonical absolute names."""
+    return topic if topic == "/diagnostics" else topic.lstrip("/")

@@ -38,7 +38,7 @@ def launch_node(tmp_path):
     import subprocess
     import sys
 
-    from quadftc_ros.graph import stop_processes
+    from quadftc_ros.nodes.graph import stop_processes
 
     procs, logs = [], []
 
@@ -66,7 +66,7 @@ def probe():
 
     import rclpy
 
-    from quadftc_ros.nodes.common import make_executor
+    from quadftc_ros.nodes.runtime import make_executor
 
     class Probe:
         def __init__(self):
@@ -94,8 +94,8 @@ def probe():
 
 def single_trial_entry(name):
     """The single-trial engine's result of a shipped scenario (for the batch engine's agreement test)."""
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     result, _ = run_offline(load_scenario(name))
     result.pop("wall_time")
@@ -123,7 +123,7 @@ def pytest_collection_modifyitems(session, config, items):
     pool = ProcessPoolExecutor(1)
     config._golden_pool = pool
     if batch:  # first: test/core/test_batch.py runs before test_golden.py
-        from quadftc_ros.core.batch import unsupported
+        from quadftc_ros.batch.engine import unsupported
         from quadftc_ros.core.scenario import list_scenarios, load_scenario
 
         others = [n for n in list_scenarios() if n not in thesis_names() and unsupported(load_scenario(n)) is None]

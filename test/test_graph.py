@@ -10,9 +10,9 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
-from quadftc_ros.core.engine import run_offline  # noqa: E402
 from quadftc_ros.core.scenario import load_scenario  # noqa: E402
-from quadftc_ros.graph import run_ros_trial, write_params_file  # noqa: E402
+from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
+from quadftc_ros.nodes.graph import run_ros_trial, write_params_file  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[1]
@@ -160,8 +160,8 @@ def test_controller_refuses_a_plant_with_another_rotor_count(tmp_path, launch_no
     from nav_msgs.msg import Odometry
 
     from quadftc_ros import topics as T
-    from quadftc_ros.graph import node_parameters
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.graph import node_parameters
+    from quadftc_ros.nodes.qos import RELIABLE
 
     sc = load_scenario("frame_hexa_x_fault_free", {"duration": 1.0})
     params = node_parameters(sc, sc.source)
@@ -191,8 +191,8 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     from std_msgs.msg import Float64MultiArray, String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.graph import node_parameters, write_resolved_scenario
-    from quadftc_ros.nodes.common import EVERY_COMMAND, LATCHED
+    from quadftc_ros.nodes.graph import node_parameters, write_resolved_scenario
+    from quadftc_ros.nodes.qos import EVERY_COMMAND, LATCHED
 
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})
     resolved = tmp_path / "scenario.yaml"
@@ -306,8 +306,8 @@ def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, laun
     from nav_msgs.msg import Odometry
 
     from quadftc_ros import topics as T
-    from quadftc_ros.graph import node_parameters, write_resolved_scenario
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.graph import node_parameters, write_resolved_scenario
+    from quadftc_ros.nodes.qos import RELIABLE
 
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})  # outlasts the late recorder's start-up
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")

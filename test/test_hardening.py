@@ -7,7 +7,7 @@ import math
 import pytest
 
 from quadftc_ros.core.scenario import load_scenario
-from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
+from quadftc_ros.nodes.graph import node_parameters, write_params_file, write_resolved_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -20,7 +20,7 @@ def command_channel(probe, timeout):
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.nodes.common import EVERY_COMMAND
+    from quadftc_ros.nodes.qos import EVERY_COMMAND
 
     answers = []
     sub = probe.node.create_subscription(String, T.FAULT_RESULT, lambda m: answers.append(m.data), EVERY_COMMAND)
@@ -75,7 +75,7 @@ def commands_thrust_applied(bag):
     from rosbags.typesys import Stores, get_typestore
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import timeline_from_rows
+    from quadftc_ros.core.faults.timeline import timeline_from_rows
 
     store = get_typestore(Stores.ROS2_JAZZY)
     cmd, thrust, applied = {}, {}, None
@@ -98,8 +98,8 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import state_at
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.core.faults.timeline import state_at
+    from quadftc_ros.nodes.qos import RELIABLE
 
     # long enough that the probe, matched after the graph started, still sends 40 at one per 20 ms
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})
@@ -156,8 +156,9 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import STUCK, entry_at, state_at
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.core.faults.state import STUCK
+    from quadftc_ros.core.faults.timeline import entry_at, state_at
+    from quadftc_ros.nodes.qos import RELIABLE
 
     nodes, _ = _graph(tmp_path, launch_node, duration=12.0)
     now = [0]
@@ -273,7 +274,7 @@ def test_a_killed_recorders_bag_is_rebuilt_by_the_reader_and_by_bag_reindex(tmp_
 
     from quadftc_ros import topics as T
     from quadftc_ros.analysis.bagio import read_trace, topic_counts
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.qos import RELIABLE
 
     nodes, _ = _graph(tmp_path, launch_node, duration=30.0)
     newest = [0]
@@ -298,7 +299,7 @@ def test_trials_started_together_get_their_own_domains_and_do_not_cross_talk(tmp
     import subprocess
     import sys
 
-    from quadftc_ros.core.engine import run_offline
+    from quadftc_ros.core.sim.engine import run_offline
 
     def start(name, *extra):
         return subprocess.Popen(
@@ -348,8 +349,8 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     from std_msgs.msg import Float64MultiArray, String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.core.faults import FaultSchedule, timeline_to_rows
-    from quadftc_ros.nodes.common import LATCHED
+    from quadftc_ros.core.faults.timeline import FaultSchedule, timeline_to_rows
+    from quadftc_ros.nodes.qos import LATCHED
 
     # Long enough that the trial cannot end before the graph has discovered the forger (a 6 s trial
     # once finished, on a fast machine, before the probe's publishers were matched).
@@ -386,7 +387,7 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     from std_msgs.msg import String
 
     from quadftc_ros import topics as T
-    from quadftc_ros.nodes.common import LATCHED, RELIABLE
+    from quadftc_ros.nodes.qos import LATCHED, RELIABLE
 
     # long enough that the kill at t > 1 s (as the probe sees it, behind the loop) lands mid-trial
     nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=5.0)
@@ -425,8 +426,8 @@ def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_n
     one ROS domain, each its own lockstep loop, bag and metrics, each agreeing with offline."""
     import yaml
 
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import find_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     data = yaml.safe_load(find_scenario("ch4_rotors_1234_loss50").read_text())
     data["events"][0]["time"] = 1.0
@@ -459,7 +460,7 @@ def hostile_commands(n, seed=11):
     import random
 
     from quadftc_ros.core.errors import FaultError
-    from quadftc_ros.core.faults import parse_fault_command
+    from quadftc_ros.core.faults.events import parse_fault_command
 
     rng = random.Random(seed)
     bomb = "a: &a [x,x,x,x,x,x,x,x,x]\n" + "".join(
@@ -493,7 +494,7 @@ def hostile_commands(n, seed=11):
 def test_ten_thousand_hostile_commands_during_a_lockstep_trial_change_nothing(tmp_path, launch_node, probe):
     from std_msgs.msg import String
 
-    from quadftc_ros.graph import run_ros_trial
+    from quadftc_ros.nodes.graph import run_ros_trial
 
     commands = hostile_commands(10_000)
     nodes, _ = _graph(tmp_path, launch_node, name="ch4_rotor_3_loss50", duration=12.0)

@@ -30,8 +30,8 @@ def thesis_names():
 
 
 def golden_entry(name):
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     result, _ = run_offline(load_scenario(name))
     return name, {k: result[k] for k in KEYS}

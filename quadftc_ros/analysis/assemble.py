@@ -12,12 +12,13 @@ import json
 import math
 import re
 
-from ..core.errors import FaultError
-from ..core.faults import FaultState, state_at, timeline_from_rows
-from ..core.frames import quaternion_to_euler
-from ..core.state import VehicleState
-from ..core.trace import Trace
 from .. import topics as T
+from ..core.errors import FaultError
+from ..core.faults.state import FaultState
+from ..core.faults.timeline import state_at, timeline_from_rows
+from ..core.sim.trace import Trace
+from ..core.vehicle.frames import quaternion_to_euler
+from ..core.vehicle.state import VehicleState
 
 NAN4 = (math.nan,) * 4
 

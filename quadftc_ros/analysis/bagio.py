@@ -6,8 +6,8 @@ by `ros2 bag record`; what is missing is named in a BagError.
 
 from pathlib import Path
 
-from ..core.errors import QuadFTCError
 from .. import topics as T
+from ..core.errors import QuadFTCError
 from .assemble import TraceAssembler
 
 REQUIRED = {

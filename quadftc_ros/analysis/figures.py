@@ -8,7 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from ..core.frames import wrap_angle  # noqa: E402
+from ..core.vehicle.frames import wrap_angle  # noqa: E402
 
 DEG = 180.0 / math.pi
 STYLES = [dict(lw=2.2, ls="-"), dict(lw=1.4, ls="-."), dict(lw=0.9, ls="-"), dict(lw=1.2, ls=":")]

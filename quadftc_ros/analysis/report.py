@@ -8,8 +8,8 @@ import json
 import math
 from pathlib import Path
 
-from ..core.metrics import compute_metrics
 from ..core.scenario import load_scenario
+from ..core.sim.metrics import compute_metrics
 from .bagio import find_bag, read_trace
 from .figures import altitude_figure, attitude_figure, series
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from .. import __version__
-from ..jsonutil import dumps
+from ..core.jsonutil import dumps
 
 
 class NoAliasDumper(yaml.SafeDumper):

@@ -10,19 +10,20 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .controllers import CONTROLLER_TYPES, CONTROLLERS
-from .controllers.failsafe import FailsafeSettings
-from .controllers.position import PositionGains, Waypoint, WaypointReference
+from .control import CONTROLLER_TYPES, CONTROLLERS
+from .control.failsafe import FailsafeSettings
+from .control.position import PositionGains, Waypoint, WaypointReference
+from .control.references import ThesisReference
 from .errors import FaultError, ParameterError, ScenarioError
-from .textio import TextError, copy_data, load_yaml, quote
-from .faults import SENSOR_KINDS, FaultSchedule
-from .detection import DetectorSettings
-from .sensors import SensorSettings
-from .geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
-from .model import MODELS, UNCERTAINTY_READINGS
-from .params import VehicleParams
+from .faults.detection import DetectorSettings
+from .faults.events import SENSOR_KINDS
+from .faults.sensors import SensorSettings
+from .faults.timeline import FaultSchedule
 from .paramspec import check, defaults_of, spec
-from .references import ThesisReference
+from .textio import TextError, copy_data, load_yaml, quote
+from .vehicle.geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
+from .vehicle.model import MODELS, UNCERTAINTY_READINGS
+from .vehicle.params import VehicleParams
 
 ATTITUDE_MAX_DEG = 89.9  # initial roll/pitch/yaw
 
@@ -45,7 +46,8 @@ class TrialSettings:
     )
     uncertainty_reading: str = spec(
         "physical",
-        "how mass/inertia scaling enters the plant: scaled everywhere, or Eq. 3-14 as printed (see core/model.py)",
+        "how mass/inertia scaling enters the plant: scaled everywhere, or Eq. 3-14 as printed "
+        "(see core/vehicle/model.py)",
         choices=UNCERTAINTY_READINGS,
     )
     ground: bool = spec(False, "a floor at z = 0 the vehicle rests on until its thrust lifts it")

@@ -8,12 +8,12 @@ The process exits when the recorder has closed the trial (the plant's duration e
 """
 
 from .controller import ControllerNode
-from .common import spin_nodes
 from .fault_detector import FaultDetectorNode
 from .fault_injector import FaultInjectorNode
 from .plant import PlantNode
 from .qball_mapper import QballMapperNode
 from .recorder import RecorderNode
+from .runtime import spin_nodes
 
 
 def graph_factories():

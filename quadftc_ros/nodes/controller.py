@@ -15,39 +15,32 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from ..core.controllers import build_controller
-from ..core.controllers.failsafe import FailsafeSettings, FailsafeStep
-from ..core.controllers.position import PositionController, PositionGains
-from ..core.detection import DetectorSettings, FaultDetector
-from ..core.engine import ControlStep, allocator_belief, tracked
-from ..core.faults import TimelineCursor
-from ..core.frames import euler_to_quaternion
-from ..core.references import Reference, ThesisReference
-from ..core.state import VehicleState
 from .. import topics as T
-from .common import (
-    EndWithTrial,
-    LATCHED,
-    NEWEST,
-    RELIABLE,
-    Diagnostics,
-    ParameterTable,
-    Waiting,
-    rel,
-    spin_nodes,
-    steady_timer,
-)
+from ..core.control import build_controller
+from ..core.control.failsafe import FailsafeSettings, FailsafeStep
+from ..core.control.position import PositionController, PositionGains
+from ..core.control.references import Reference, ThesisReference
+from ..core.faults.detection import DetectorSettings, FaultDetector
+from ..core.faults.timeline import TimelineCursor
+from ..core.sim.engine import ControlStep, allocator_belief, tracked
+from ..core.vehicle.frames import euler_to_quaternion
+from ..core.vehicle.state import VehicleState
+from ..topics import rel
+from . import wire
 from .conversions import (
     ESTIMATE_NAMES,
     LYAPUNOV_NAMES,
     reference_from_pose,
+    rotor_message,
     saturation_message,
     setpoint_from_pose,
     timeline_from_message,
-    rotor_message,
 )
+from .diagnostics import Diagnostics, Waiting
+from .parameters import ParameterTable
+from .qos import LATCHED, NEWEST, RELIABLE
+from .runtime import EndWithTrial, spin_nodes, steady_timer
 from .specs import CONTROLLER, build_vehicle, from_ros, gains_from, waypoints_from_param
-from . import wire
 
 
 def _check(p):

@@ -7,11 +7,19 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..core.faults import timeline_columns, timeline_from_rows, timeline_labels, timeline_to_rows
-from ..core.frames import euler_to_quaternion, quaternion_to_euler
-from ..core.references import Reference
-from ..core.state import odometry_values
-from .common import ns_to_stamp
+from ..core.control.references import Reference
+from ..core.faults.timeline import timeline_columns, timeline_from_rows, timeline_labels, timeline_to_rows
+from ..core.vehicle.frames import euler_to_quaternion, quaternion_to_euler
+from ..core.vehicle.state import odometry_values
+
+
+def ns_to_stamp(t_ns, msg_time):
+    msg_time.sec, msg_time.nanosec = divmod(int(t_ns), 1_000_000_000)
+    return msg_time
+
+
+def stamp_to_ns(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def odometry_from_state(t_ns, ps, frame_id="world", child_frame_id="base_link", msg=None):
@@ -121,7 +129,7 @@ def reference_from_pose(msg):
 def setpoint_from_pose(msg):
     """A position Setpoint from a PoseStamped: position (m, from where control started) and the
     yaw of its orientation; ValueError on non-finite values."""
-    from ..core.controllers.position import Setpoint
+    from ..core.control.position import Setpoint
 
     p, o = msg.pose.position, msg.pose.orientation
     if not all(math.isfinite(v) for v in (p.x, p.y, p.z, o.x, o.y, o.z, o.w)):

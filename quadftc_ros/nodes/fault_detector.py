@@ -1,6 +1,6 @@
 """fault_detector: each rotor's effectiveness estimated online from /quadftc/odom (what the
 controller sees) and /quadftc/rotor_cmd (what it commanded), and a detection when a rotor
-stays low (core/detection.py has the method and its assumptions).
+stays low (core/faults/detection.py has the method and its assumptions).
 
 Out: /quadftc/effectiveness_estimate (Float64MultiArray b_1..b_N, every ``publish_every``
 steps), /quadftc/fault_detection (latched String, the JSON list of detections so far: rotor,
@@ -13,18 +13,22 @@ deterministic; this node is the one to watch and record.
 
 import json
 
-from rclpy.node import Node
 from nav_msgs.msg import Odometry
+from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
-from ..core.detection import DetectorSettings, FaultDetector
-from ..core.state import VehicleState
 from .. import topics as T
-from .common import LATCHED, RECORDING, Diagnostics, EndWithTrial, ParameterTable, rel, spin_nodes, steady_timer
-from .conversions import labelled_array
-from .specs import FAULT_DETECTOR, build_vehicle, from_ros
+from ..core.faults.detection import DetectorSettings, FaultDetector
+from ..core.vehicle.state import VehicleState
+from ..topics import rel
 from . import wire
+from .conversions import labelled_array
+from .diagnostics import Diagnostics
+from .parameters import ParameterTable
+from .qos import LATCHED, RECORDING
+from .runtime import EndWithTrial, spin_nodes, steady_timer
+from .specs import FAULT_DETECTOR, build_vehicle, from_ros
 
 KEEP = 10000  # states or commands waiting for their partner
 

@@ -13,26 +13,20 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 
+from .. import topics as T
 from ..core.errors import FaultError, QuadFTCError
-from ..core.faults import FaultSchedule, TimelineCursor, parse_fault_command
+from ..core.faults.events import parse_fault_command
+from ..core.faults.timeline import FaultSchedule, TimelineCursor
 from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
 from ..core.textio import TextError, load_yaml, printable
-from .. import topics as T
-from .common import (
-    steady_timer,
-    EVERY_COMMAND,
-    LATCHED,
-    NEWEST,
-    Diagnostics,
-    EndWithTrial,
-    LogLimiter,
-    ParameterTable,
-    rel,
-    spin_nodes,
-)
-from .conversions import labelled_array, schedule_message
-from .specs import FAULT_INJECTOR
+from ..topics import rel
 from . import wire
+from .conversions import labelled_array, schedule_message
+from .diagnostics import Diagnostics, LogLimiter
+from .parameters import ParameterTable
+from .qos import EVERY_COMMAND, LATCHED, NEWEST
+from .runtime import EndWithTrial, spin_nodes, steady_timer
+from .specs import FAULT_INJECTOR
 
 
 class FaultInjectorNode(Node):

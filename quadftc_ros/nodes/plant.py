@@ -12,45 +12,30 @@ import json
 import math
 import time
 
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, Int64, String
 
-from ..core.looptiming import LoopTiming
-from ..core.sensors import Sensor, SensorSettings
-from ..core.model import PlantState
-from ..core.state import odometry_values
-from ..core.plant import Plant, SteppedPlant
+from .. import topics as T
+from ..core.faults.sensors import Sensor, SensorSettings
+from ..core.sim.plant import Plant, SteppedPlant
+from ..core.vehicle.model import PlantState
+from ..core.vehicle.state import odometry_values
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
-from .. import topics as T
-from .common import (
-    steady_timer,
-    LATCHED,
-    LATCHED_MANY,
-    RELIABLE,
-    Diagnostics,
-    EndWithTrial,
-    LogLimiter,
-    Waiting,
-    ParameterTable,
-    rel,
-    second_sources,
-    spin_nodes,
-)
-from .conversions import (
-    battery_message,
-    euler_message,
-    rotor_values_of,
-    schedule_message,
-    timeline_from_message,
-)
-from .specs import PLANT, build_vehicle, from_ros, group, waypoints_from_param
+from ..topics import rel
 from . import wire
+from .conversions import battery_message, euler_message, rotor_values_of, schedule_message, timeline_from_message
+from .diagnostics import Diagnostics, LogLimiter, Waiting
+from .looptiming import LoopTiming
+from .parameters import ParameterTable
+from .qos import LATCHED, LATCHED_MANY, RELIABLE
+from .runtime import EndWithTrial, second_sources, spin_nodes, steady_timer
+from .specs import PLANT, build_vehicle, from_ros, group, waypoints_from_param
 
 
 def _check(values):

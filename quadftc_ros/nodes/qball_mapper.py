@@ -9,15 +9,20 @@ partial actuator loss, read off directly.
 """
 
 import math
+
 from rclpy.node import Node
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..core.geometry import preset
-from ..qball.motor import MotorParams, pwm_command
 from .. import topics as T
-from .common import RELIABLE, Diagnostics, EndWithTrial, ParameterTable, rel, spin_nodes, stamp_to_ns
-from .conversions import labelled_array, rotor_message, rotor_values
+from ..core.vehicle.geometry import preset
+from ..qball.motor import MotorParams, pwm_command
+from ..topics import rel
+from .conversions import labelled_array, rotor_message, rotor_values, stamp_to_ns
+from .diagnostics import Diagnostics
+from .parameters import ParameterTable
+from .qos import RELIABLE
+from .runtime import EndWithTrial, spin_nodes
 from .specs import QBALL_MAPPER, group
 
 KEEP = 1000  # battery readings kept to pair with late commands

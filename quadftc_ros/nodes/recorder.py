@@ -20,27 +20,20 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import BatteryState, JointState
 from std_msgs.msg import Float64MultiArray, Int64, String
 
+from .. import topics as T
 from ..analysis.assemble import TraceAssembler
 from ..analysis.bagio import offered_qos
 from ..core.errors import DivergenceError
-from ..core.results import trial_result
+from ..core.jsonutil import dumps
 from ..core.scenario import load_scenario
-from ..jsonutil import dumps
-from .. import topics as T
-from .common import (
-    Waiting,
-    LATCHED,
-    RECORDING,
-    RELIABLE,
-    Diagnostics,
-    ParameterTable,
-    rel,
-    second_sources,
-    spin_nodes,
-    steady_timer,
-)
-from .specs import RECORDER
+from ..core.sim.results import trial_result
+from ..topics import rel
 from . import wire
+from .diagnostics import Diagnostics, Waiting
+from .parameters import ParameterTable
+from .qos import LATCHED, RECORDING, RELIABLE
+from .runtime import second_sources, spin_nodes, steady_timer
+from .specs import RECORDER
 
 # Not /quadftc/fault_command: its answers carry each command (a refusal quotes it, bounded), and a
 # second subscriber would let `ros2 topic pub --once` publish when matched to the recorder alone.

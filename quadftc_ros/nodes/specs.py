@@ -8,19 +8,18 @@ from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses
 values) and validate against them in their on-set callbacks; the README tables come from them.
 """
 
-from ..core.controllers import CONTROLLERS, CONTROLLER_TYPES
-from ..core.controllers.failsafe import FailsafeSettings
-from ..core.controllers.position import PositionGains, Waypoint, WaypointReference
+from ..core.control import CONTROLLER_TYPES, CONTROLLERS
+from ..core.control.failsafe import FailsafeSettings
+from ..core.control.position import PositionGains, Waypoint, WaypointReference
+from ..core.control.references import ThesisReference
 from ..core.errors import QuadFTCError
-from ..core.geometry import GeometrySpec, PRESETS
-from ..core.params import VehicleParams
-from ..core.plant import POSITION_BOX
+from ..core.faults.detection import DetectorSettings
+from ..core.faults.sensors import SensorSettings
 from ..core.paramspec import CHANNELS, Param, params_of
-from ..core.references import ThesisReference
-from ..core.scenario import InitialConditions, TrialSettings, vehicle_from_sections
-from ..core.detection import DetectorSettings
-from ..core.scenario import FAULT_SOURCES
-from ..core.sensors import SensorSettings
+from ..core.scenario import FAULT_SOURCES, InitialConditions, TrialSettings, vehicle_from_sections
+from ..core.sim.plant import POSITION_BOX
+from ..core.vehicle.geometry import PRESETS, GeometrySpec
+from ..core.vehicle.params import VehicleParams
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 

@@ -10,8 +10,8 @@ import random
 from dataclasses import dataclass
 
 from ..core.errors import ParameterError
-from ..core.lipo import OCV_CELL, cell_ocv  # (the cell's curve, shared with the batch engine)
 from ..core.paramspec import check, spec
+from .lipo import OCV_CELL, cell_ocv  # (the cell's curve, shared with the batch engine)
 
 CELL_MIN, CELL_MAX = OCV_CELL[0], OCV_CELL[-1]
 

@@ -10,8 +10,8 @@ package's assumptions. All are defaults, every one configurable.
 from dataclasses import replace
 
 from ..core.errors import ParameterError
-from ..core.geometry import preset
-from ..core.params import VehicleParams
+from ..core.vehicle.geometry import preset
+from ..core.vehicle.params import VehicleParams
 from .battery import BatteryParams, soc_for_voltage
 from .motor import MotorParams
 

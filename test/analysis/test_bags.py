@@ -13,14 +13,14 @@ import pytest
 pytest.importorskip("rclpy")
 pytest.importorskip("rosbags")
 
+from quadftc_ros import topics as T  # noqa: E402
 from quadftc_ros.analysis.bagio import BagError, read_trace, topic_counts  # noqa: E402
 from quadftc_ros.analysis.figures import series  # noqa: E402
 from quadftc_ros.analysis.report import analyse, report  # noqa: E402
-from quadftc_ros.core.engine import run_offline  # noqa: E402
-from quadftc_ros.core.metrics import compute_metrics  # noqa: E402
 from quadftc_ros.core.scenario import load_scenario  # noqa: E402
-from quadftc_ros.graph import run_ros_trial  # noqa: E402
-from quadftc_ros import topics as T  # noqa: E402
+from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
+from quadftc_ros.core.sim.metrics import compute_metrics  # noqa: E402
+from quadftc_ros.nodes.graph import run_ros_trial  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CH = ("z", "roll", "pitch", "yaw")
@@ -179,8 +179,9 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import Float64
-    from quadftc_ros.core.engine import ControlStep, build_plant, scenario_controller
-    from quadftc_ros.core.state import VehicleState
+
+    from quadftc_ros.core.sim.engine import ControlStep, build_plant, scenario_controller
+    from quadftc_ros.core.vehicle.state import VehicleState
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference, rotor_message, wrench_message
 
     sc = load_scenario("ch4_fault_free", {"duration": 2.0})
@@ -247,8 +248,8 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     """Interrupt a 20 s trial halfway (sim time): the bag closes and holds the first half."""
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.graph import node_parameters, write_params_file, write_resolved_scenario
+    from quadftc_ros.nodes.qos import RELIABLE
 
     sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")

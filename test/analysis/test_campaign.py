@@ -5,7 +5,7 @@ import io
 
 import pytest
 
-from quadftc_ros.analysis.campaign import Progress, group_scenarios, run_campaign
+from quadftc_ros.experiments.campaign import Progress, group_scenarios, run_campaign
 
 
 def test_groups_select_by_chapter():

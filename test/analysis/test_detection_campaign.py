@@ -3,7 +3,7 @@ defined, on rows whose answers are known; and one real run of each kind."""
 
 import pytest
 
-from quadftc_ros.analysis import detection as D
+from quadftc_ros.experiments import detection as D
 
 
 def row(kind, rotor, eff, fault_time, det_rotor=None, det_time=None):

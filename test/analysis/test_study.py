@@ -16,9 +16,9 @@ import yaml
 pytest.importorskip("numba", reason="studies run on the batch engine: the package's 'batch' extra")
 pytest.importorskip("pyarrow")
 
-from quadftc_ros.analysis.study import Spec, boundary, load_spec, parse_key, run_study  # noqa: E402
 from quadftc_ros.cli import main  # noqa: E402
-from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
+from quadftc_ros.experiments.study import Spec, boundary, load_spec, parse_key, run_study  # noqa: E402
 
 SPEC = {
     "name": "tiny",

@@ -4,9 +4,9 @@ effectiveness redistributes over the healthy rotors."""
 
 import pytest
 
-from quadftc_ros.core.allocation import Allocator
+from quadftc_ros.core.control.allocation import Allocator
 from quadftc_ros.core.errors import ParameterError
-from quadftc_ros.core.geometry import THESIS_GEOMETRY, preset
+from quadftc_ros.core.vehicle.geometry import THESIS_GEOMETRY, preset
 
 HOVER = 0.612 * 9.81
 
@@ -66,7 +66,7 @@ def test_a_quadrotor_that_lost_a_rotor_gives_up_yaw():
 
 
 def _margins(name):
-    from quadftc_ros.core.allocation import hover_margin
+    from quadftc_ros.core.control.allocation import hover_margin
 
     g = preset(name, thrust_min=0.0, thrust_max=2.5 * HOVER / 6)
     out = []

@@ -11,9 +11,9 @@ import pytest
 
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
 
-from quadftc_ros.core.batch import BatchUnsupported, run_batch, unsupported  # noqa: E402
-from quadftc_ros.core.engine import run_offline  # noqa: E402
+from quadftc_ros.batch.engine import BatchUnsupported, run_batch, unsupported  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
+from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 GOLDEN = json.loads((ROOT / "test" / "golden" / "thesis_scenarios.json").read_text())
@@ -112,7 +112,7 @@ def test_the_sensor_noise_is_pythons_random_gauss_bit_for_bit():
     import numpy as np
     from numba import njit
 
-    from quadftc_ros.core import batch_kernel as K
+    from quadftc_ros.batch import kernel as K
 
     @njit
     def draws(seed, n, out):
@@ -276,7 +276,7 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_
     """All of them in one mixed batch, at full length: the thesis' against the golden file (the
     single-trial engine's results, bit for bit, as the golden test holds), the rest against the
     single-trial engine run beside the suite (conftest); with the quadrotors that can in SIMD lanes
-    (core/batch_lanes.py), and with every member one by one."""
+    (batch/lanes.py), and with every member one by one."""
     names = supported_names()
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
     results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes, min_block=1)))

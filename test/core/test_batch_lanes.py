@@ -1,4 +1,4 @@
-"""The batch engine's SIMD lanes (core/batch_lanes.py) against its one-by-one loop (batch_kernel.py,
+"""The batch engine's SIMD lanes (batch/lanes.py) against its one-by-one loop (batch_kernel.py,
 the single-trial engine's arithmetic bit for bit): their sine and cosine, each pass that has a
 scalar counterpart, and whole trials on every path a member can take in lanes."""
 
@@ -12,17 +12,16 @@ np = pytest.importorskip("numpy")
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
 
 from numba import njit  # noqa: E402
-
-from quadftc_ros.core import batch_kernel as K  # noqa: E402
-from quadftc_ros.core import batch_lanes as L  # noqa: E402
-from quadftc_ros.core.allocation import Allocator  # noqa: E402
-from quadftc_ros.core.batch import MIN_BLOCK, _Group, member_result, run_batch  # noqa: E402
-from quadftc_ros.core.engine import run_offline  # noqa: E402
-from quadftc_ros.core.frames import wrap_angle  # noqa: E402
-from quadftc_ros.core.geometry import preset  # noqa: E402
-from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
-
 from test_batch import COMPARED, differences  # noqa: E402  (test/core is on the path)
+
+from quadftc_ros.batch import kernel as K  # noqa: E402
+from quadftc_ros.batch import lanes as L  # noqa: E402
+from quadftc_ros.batch.engine import MIN_BLOCK, _Group, member_result, run_batch  # noqa: E402
+from quadftc_ros.core.control.allocation import Allocator  # noqa: E402
+from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
+from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
+from quadftc_ros.core.vehicle.frames import wrap_angle  # noqa: E402
+from quadftc_ros.core.vehicle.geometry import preset  # noqa: E402
 
 S = L.STRIDE
 
@@ -498,7 +497,7 @@ REPRO = """
 import hashlib, sys
 sys.path.insert(0, sys.argv[1])
 from test_batch_lanes import _variants
-from quadftc_ros.core.batch import _Group
+from quadftc_ros.batch.engine import _Group
 g = _Group(_variants(), False)
 g.run(lanes=True, min_block=1)
 assert g.in_lanes == len(g.scenarios)
@@ -517,10 +516,10 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
     import subprocess
     import sys
 
-    from quadftc_ros.core import batch_lanes
+    from quadftc_ros.batch import lanes as batch_lanes
 
     cache = Path(batch_lanes.__file__).parent / "__pycache__"
-    fresh = "NUMBA_CACHE_DIR" not in os.environ and not any(cache.glob("batch_lanes.*.nbi"))
+    fresh = "NUMBA_CACHE_DIR" not in os.environ and not any(cache.glob("lanes.*.nbi"))
     env = dict(os.environ)
     if not fresh:
         cache = tmp_path / "cache"
@@ -532,5 +531,5 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
         .splitlines()[-1]
         for _ in range(2)
     ]
-    assert any(cache.rglob("batch_lanes.*.nbi"))  # the first run did cache what it compiled
+    assert any(cache.rglob("lanes.*.nbi"))  # the first run did cache what it compiled
     assert digests[0] == digests[1]

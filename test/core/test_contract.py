@@ -5,12 +5,12 @@ import math
 
 import pytest
 
-from quadftc_ros.core.controllers import CONTROLLERS, build_controller
-from quadftc_ros.core.engine import ControlStep
-from quadftc_ros.core.geometry import PRESETS, preset
-from quadftc_ros.core.params import VehicleParams
-from quadftc_ros.core.references import Reference
-from quadftc_ros.core.state import VehicleState
+from quadftc_ros.core.control import CONTROLLERS, build_controller
+from quadftc_ros.core.control.references import Reference
+from quadftc_ros.core.sim.engine import ControlStep
+from quadftc_ros.core.vehicle.geometry import PRESETS, preset
+from quadftc_ros.core.vehicle.params import VehicleParams
+from quadftc_ros.core.vehicle.state import VehicleState
 
 LEVEL = VehicleState(0.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
 

@@ -3,10 +3,10 @@ isolated, quiet when nothing is wrong, and an allocator that flies better for it
 
 import pytest
 
-from quadftc_ros.core.detection import DetectorSettings, solve
-from quadftc_ros.core.engine import run_offline
 from quadftc_ros.core.errors import ScenarioError
+from quadftc_ros.core.faults.detection import DetectorSettings, solve
 from quadftc_ros.core.scenario import load_scenario
+from quadftc_ros.core.sim.engine import run_offline
 
 NOISY = "flight_quad_x_noisy_rotor1_loss50"
 

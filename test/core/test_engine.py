@@ -10,7 +10,7 @@ after rebalancing), so every single rotor at 50% gives the same altitude error.
 
 import pytest
 
-from quadftc_ros.core.engine import run_offline
+from quadftc_ros.core.sim.engine import run_offline
 
 G = 9.81
 

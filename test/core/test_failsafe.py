@@ -5,11 +5,11 @@ import math
 
 import pytest
 
-from quadftc_ros.core.controllers.failsafe import Failsafe, FailsafeSettings, tilt
-from quadftc_ros.core.engine import run_offline
+from quadftc_ros.core.control.failsafe import Failsafe, FailsafeSettings, tilt
 from quadftc_ros.core.errors import ParameterError
 from quadftc_ros.core.scenario import ScenarioError, load_scenario, parse_scenario
-from quadftc_ros.core.state import VehicleState
+from quadftc_ros.core.sim.engine import run_offline
+from quadftc_ros.core.vehicle.state import VehicleState
 
 
 def state(z=2.0, euler=(0.0, 0.0, 0.3)):

@@ -7,20 +7,12 @@ import statistics
 
 import pytest
 
-from quadftc_ros.core.engine import run_offline
 from quadftc_ros.core.errors import FaultError
-from quadftc_ros.core.faults import (
-    HELD,
-    MAX_SWITCHES,
-    FaultSchedule,
-    entry_at,
-    merge_late,
-    parse_fault_command,
-    timeline_from_rows,
-    timeline_to_rows,
-    unit_random,
-)
+from quadftc_ros.core.faults.events import MAX_SWITCHES, parse_fault_command
+from quadftc_ros.core.faults.state import HELD, unit_random
+from quadftc_ros.core.faults.timeline import FaultSchedule, entry_at, merge_late, timeline_from_rows, timeline_to_rows
 from quadftc_ros.core.scenario import load_scenario
+from quadftc_ros.core.sim.engine import run_offline
 
 S = 1_000_000_000
 RATE = 1000  # ch4 scenarios step at 1 kHz

@@ -4,7 +4,9 @@ import math
 import pytest
 
 from quadftc_ros.core.errors import FaultError
-from quadftc_ros.core.faults import FaultEvent, FaultSchedule, FaultState, TimelineCursor, parse_fault_command
+from quadftc_ros.core.faults.events import FaultEvent, parse_fault_command
+from quadftc_ros.core.faults.state import FaultState
+from quadftc_ros.core.faults.timeline import FaultSchedule, TimelineCursor
 
 S = 1_000_000_000
 
@@ -102,7 +104,7 @@ def test_fault_state_row_round_trip():
 
 
 def test_a_change_requested_for_a_step_already_taken_applies_at_the_next_one_and_says_so():
-    from quadftc_ros.core.faults import merge_late
+    from quadftc_ros.core.faults.timeline import merge_late
 
     ms = 1_000_000
     healthy = FaultSchedule().timeline
@@ -129,7 +131,7 @@ def test_a_change_requested_for_a_step_already_taken_applies_at_the_next_one_and
     ],
 )
 def test_a_forged_schedule_row_out_of_range_is_refused(index, value, names):
-    from quadftc_ros.core.faults import timeline_from_rows, timeline_to_rows
+    from quadftc_ros.core.faults.timeline import timeline_from_rows, timeline_to_rows
 
     rows = timeline_to_rows(FaultSchedule().timeline)
     rows[1 + index] = value

@@ -7,8 +7,8 @@ import random
 import pytest
 
 from quadftc_ros.core.errors import ParameterError
-from quadftc_ros.core.faults import FaultState
-from quadftc_ros.core.geometry import PRESETS, THESIS_GEOMETRY, Rotor, custom, preset
+from quadftc_ros.core.faults.state import FaultState
+from quadftc_ros.core.vehicle.geometry import PRESETS, THESIS_GEOMETRY, Rotor, custom, preset
 
 L, K = 0.305, 0.02
 A = L / math.sqrt(2.0)

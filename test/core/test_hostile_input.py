@@ -9,7 +9,7 @@ import re
 import pytest
 
 from quadftc_ros.core.errors import FaultError, ScenarioError
-from quadftc_ros.core.faults import COMMAND_MAX_BYTES, parse_fault_command
+from quadftc_ros.core.faults.events import COMMAND_MAX_BYTES, parse_fault_command
 from quadftc_ros.core.scenario import load_scenario
 from quadftc_ros.core.textio import printable, quote
 

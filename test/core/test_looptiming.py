@@ -2,7 +2,7 @@
 
 import pytest
 
-from quadftc_ros.core.looptiming import LoopTiming
+from quadftc_ros.nodes.looptiming import LoopTiming
 
 
 def test_a_regular_loop_has_no_jitter_and_a_real_time_factor_of_one():

@@ -2,10 +2,10 @@ import math
 
 import pytest
 
-from quadftc_ros.core.geometry import preset
-from quadftc_ros.core.model import Dynamics, PlantState, rk4_step
-from quadftc_ros.core.params import VehicleParams
-from quadftc_ros.core.plant import Plant
+from quadftc_ros.core.sim.plant import Plant
+from quadftc_ros.core.vehicle.geometry import preset
+from quadftc_ros.core.vehicle.model import Dynamics, PlantState, rk4_step
+from quadftc_ros.core.vehicle.params import VehicleParams
 
 P = VehicleParams()
 L = P.geometry.scales[0]
@@ -149,7 +149,7 @@ def test_bad_vehicle_parameters_are_refused():
 
 
 def test_angles_wrap_and_canonical_euler_is_the_same_attitude():
-    from quadftc_ros.core.frames import canonical_euler, rotation_body_to_world, wrap_angle
+    from quadftc_ros.core.vehicle.frames import canonical_euler, rotation_body_to_world, wrap_angle
 
     assert wrap_angle(0.1) == 0.1 and wrap_angle(math.pi) == math.pi
     assert wrap_angle(-math.pi) == pytest.approx(math.pi)
@@ -163,9 +163,9 @@ def test_angles_wrap_and_canonical_euler_is_the_same_attitude():
 
 
 def test_yaw_error_takes_the_short_way_round():
-    from quadftc_ros.core.controllers import LyapunovController, LyapunovGains
-    from quadftc_ros.core.references import Reference
-    from quadftc_ros.core.state import VehicleState
+    from quadftc_ros.core.control import LyapunovController, LyapunovGains
+    from quadftc_ros.core.control.references import Reference
+    from quadftc_ros.core.vehicle.state import VehicleState
 
     ctl = LyapunovController(P, LyapunovGains())
     ref = Reference((0.0, 0.0, 0.0, math.radians(175.0)))

@@ -5,13 +5,13 @@ import math
 
 import pytest
 
-from quadftc_ros.core.controllers import LyapunovController, LyapunovGains
-from quadftc_ros.core.controllers.position import PositionController, PositionGains, Setpoint
+from quadftc_ros.core.control import LyapunovController, LyapunovGains
+from quadftc_ros.core.control.position import PositionController, PositionGains, Setpoint
 from quadftc_ros.core.errors import ScenarioError
-from quadftc_ros.core.geometry import preset
-from quadftc_ros.core.params import VehicleParams
 from quadftc_ros.core.scenario import parse_scenario
-from quadftc_ros.core.state import VehicleState
+from quadftc_ros.core.vehicle.geometry import preset
+from quadftc_ros.core.vehicle.params import VehicleParams
+from quadftc_ros.core.vehicle.state import VehicleState
 
 V = VehicleParams(geometry=preset("quad_x"))
 
@@ -85,8 +85,8 @@ def test_bad_position_scenarios_name_the_key(data, key):
 @pytest.mark.slow
 @pytest.mark.parametrize("rate", [500.0, 1000.0])
 def test_flight_quad_x_rotor1_loss50_meets_its_bounds(rate):
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     sc = load_scenario("flight_quad_x_rotor1_loss50", {"control_rate": rate})
     r, tr = run_offline(sc)
@@ -100,8 +100,8 @@ def test_flight_quad_x_rotor1_loss50_meets_its_bounds(rate):
 
 @pytest.mark.slow
 def test_ppnnpn_survives_an_annunciated_failure_its_attainable_set_allows_and_not_the_others():
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     ok, _ = run_offline(load_scenario("flight_hexa_ppnnpn_rotor1_failure"))
     assert not ok["diverged"]
@@ -112,8 +112,8 @@ def test_ppnnpn_survives_an_annunciated_failure_its_attainable_set_allows_and_no
 
 @pytest.mark.slow
 def test_waypoint_square_reaches_every_corner_within_0_3_m_despite_the_fault():
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     sc = load_scenario("flight_square_rotor2_loss60")
     r, tr = run_offline(sc)
@@ -129,8 +129,8 @@ def test_waypoint_square_reaches_every_corner_within_0_3_m_despite_the_fault():
 def test_adaptive_flight_tuning_estimates_one_over_b_after_a_channel_loss():
     """With projection and adaptation held under saturation at 1 kHz, alpha_hat_z goes to 1/b* = 2
     after a 50% loss of every channel instead of winding up, and the position holds."""
-    from quadftc_ros.core.engine import run_offline
     from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
 
     r, tr = run_offline(load_scenario("flight_quad_x_adaptive_channel_loss50"))
     assert not r["diverged"]

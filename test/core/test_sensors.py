@@ -6,13 +6,14 @@ import statistics
 
 import pytest
 
-from quadftc_ros.core.engine import run_offline
 from quadftc_ros.core.errors import FaultError, ScenarioError
-from quadftc_ros.core.faults import FaultSchedule, parse_fault_command
-from quadftc_ros.core.frames import quaternion_to_euler
-from quadftc_ros.core.model import PlantState
+from quadftc_ros.core.faults.events import parse_fault_command
+from quadftc_ros.core.faults.sensors import Sensor, SensorSettings
+from quadftc_ros.core.faults.timeline import FaultSchedule
 from quadftc_ros.core.scenario import load_scenario
-from quadftc_ros.core.sensors import Sensor, SensorSettings
+from quadftc_ros.core.sim.engine import run_offline
+from quadftc_ros.core.vehicle.frames import quaternion_to_euler
+from quadftc_ros.core.vehicle.model import PlantState
 
 S = 1_000_000_000
 DT = 0.001

@@ -4,20 +4,20 @@ import math
 
 import pytest
 
-from quadftc_ros.core.faults import FaultSchedule
-from quadftc_ros.core.geometry import THESIS_GEOMETRY, preset
-from quadftc_ros.core.model import PlantState
+from quadftc_ros.core.control.references import Reference
+from quadftc_ros.core.faults.timeline import FaultSchedule
+from quadftc_ros.core.vehicle.geometry import THESIS_GEOMETRY, preset
+from quadftc_ros.core.vehicle.model import PlantState
+from quadftc_ros.core.vehicle.state import VehicleState
 from quadftc_ros.nodes.conversions import (
     odometry_from_state,
-    reference_from_pose,
     pose_from_reference,
+    reference_from_pose,
     rotor_message,
     rotor_values,
     schedule_message,
     timeline_from_message,
 )
-from quadftc_ros.core.references import Reference
-from quadftc_ros.core.state import VehicleState
 
 
 @pytest.mark.parametrize("model", ["simplified", "rigid_body"])
@@ -94,6 +94,7 @@ def test_reference_pose_round_trip():
 
 def test_recorder_stamp_peek_matches_deserialization():
     from rclpy.serialization import serialize_message
+
     from quadftc_ros.nodes.recorder import _peek_stamp
 
     for t_ns in (0, 1_000_000, 12_345_678_901, 2**31 * 1_000_000_000 - 1):

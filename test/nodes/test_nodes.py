@@ -13,7 +13,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from quadftc_ros import topics as T  # noqa: E402
-from quadftc_ros.nodes.common import EVERY_COMMAND, LATCHED, RELIABLE, make_executor  # noqa: E402
+from quadftc_ros.nodes.qos import EVERY_COMMAND, LATCHED, RELIABLE  # noqa: E402
+from quadftc_ros.nodes.runtime import make_executor  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -228,6 +229,7 @@ def test_fault_injector_survives_1000_bad_commands(context):
 @pytest.mark.parametrize("name", ["thesis_defaults.yaml", "adaptive.yaml", "qball_x4.yaml"])
 def test_shipped_parameter_files_start_the_nodes(name):
     from pathlib import Path
+
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.fault_injector import FaultInjectorNode
     from quadftc_ros.nodes.plant import PlantNode
@@ -264,6 +266,7 @@ def _diagnostics_probe(context):
 @pytest.mark.parametrize("failsafe, falls", [("hover", False), ("zero", True)])
 def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, falls):
     from nav_msgs.msg import Odometry
+
     from quadftc_ros.nodes.plant import PlantNode
 
     plant = PlantNode(
@@ -320,8 +323,9 @@ def _controller_rig(context, overrides):
     """A controller with a probe that publishes odometry to it and collects its rotor commands and
     /diagnostics: (controller, probe, diagnostics seen, commands, odometry publisher, executor)."""
     from nav_msgs.msg import Odometry
-    from quadftc_ros.nodes.controller import ControllerNode
     from sensor_msgs.msg import JointState
+
+    from quadftc_ros.nodes.controller import ControllerNode
 
     ctl = ControllerNode(context=context, parameter_overrides=overrides)
     probe, seen = _diagnostics_probe(context)
@@ -337,7 +341,7 @@ def _controller_rig(context, overrides):
 
 
 def test_controller_reports_a_stale_state(context):
-    from quadftc_ros.core.model import PlantState
+    from quadftc_ros.core.vehicle.model import PlantState
     from quadftc_ros.nodes.conversions import odometry_from_state
 
     ctl, probe, seen, cmds, pub, ex = _controller_rig(context, [Parameter("state_timeout", value=0.3)])
@@ -356,7 +360,7 @@ def test_controller_reports_a_stale_state(context):
 def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(context):
     """failsafe.mode descend, state stale: zero moments and blind_thrust x hover, stamped after the
     last state; the 1 Hz status keeps the reason."""
-    from quadftc_ros.core.model import PlantState
+    from quadftc_ros.core.vehicle.model import PlantState
     from quadftc_ros.nodes.conversions import odometry_from_state
 
     ctl, probe, seen, cmds, pub, ex = _controller_rig(
@@ -388,8 +392,9 @@ def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(
 def test_reference_topic_mode_tracks_a_published_pose(context):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
-    from quadftc_ros.core.model import PlantState
-    from quadftc_ros.core.references import Reference
+
+    from quadftc_ros.core.control.references import Reference
+    from quadftc_ros.core.vehicle.model import PlantState
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference
 
@@ -439,7 +444,7 @@ def test_launch_file_is_valid_and_names_shipped_pieces():
     text = (root / "launch" / "trial.launch.py").read_text()
     tree = ast.parse(text)  # launch_ros is not in this venv: check the file (test_ros2_cli.py launches it)
     assert any(isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description" for n in tree.body)
-    from quadftc_ros.graph import NODE_ORDER
+    from quadftc_ros.nodes.graph import NODE_ORDER
 
     setup = (root / "setup.py").read_text()
     assert "NODE_ORDER" in text and 'executable="composed"' in text

@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from quadftc_ros.core.scenario import load_scenario
-from quadftc_ros.graph import node_parameters, write_params_file, write_resolved_scenario
+from quadftc_ros.nodes.graph import node_parameters, write_params_file, write_resolved_scenario
 from quadftc_ros.security import node_permissions, policy_xml
 
 pytestmark = pytest.mark.ros

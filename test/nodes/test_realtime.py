@@ -5,7 +5,7 @@ import signal
 
 import pytest
 
-from quadftc_ros.graph import write_params_file
+from quadftc_ros.nodes.graph import write_params_file
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -14,7 +14,7 @@ def test_a_realtime_trial_reports_its_loop_timing_and_stops_cleanly_on_ctrl_c(tm
     from diagnostic_msgs.msg import DiagnosticArray
 
     from quadftc_ros import topics as T
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.qos import RELIABLE
 
     windows, messages = [], []
 

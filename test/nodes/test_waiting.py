@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from quadftc_ros.graph import write_params_file
+from quadftc_ros.nodes.graph import write_params_file
 
 pytestmark = pytest.mark.ros
 
@@ -36,7 +36,7 @@ def test_a_controller_alone_says_it_waits_for_the_state_on_diagnostics(tmp_path,
     from diagnostic_msgs.msg import DiagnosticArray
 
     from quadftc_ros import topics as T
-    from quadftc_ros.nodes.common import RELIABLE
+    from quadftc_ros.nodes.qos import RELIABLE
 
     said = []
     probe.node.create_subscription(

@@ -13,8 +13,8 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from quadftc_ros.core.model import PlantState  # noqa: E402
-from quadftc_ros.core.state import odometry_values  # noqa: E402
+from quadftc_ros.core.vehicle.model import PlantState  # noqa: E402
+from quadftc_ros.core.vehicle.state import odometry_values  # noqa: E402
 from quadftc_ros.nodes import wire  # noqa: E402
 from quadftc_ros.nodes.conversions import odometry_from_state, rotor_message, stamped_values  # noqa: E402
 
@@ -96,7 +96,7 @@ def test_clock_and_what_is_not_classic_cdr():
 def test_wrench_pose_and_clock_written_as_rclpy_does():
     from geometry_msgs.msg import PoseStamped, WrenchStamped
 
-    from quadftc_ros.core.frames import euler_to_quaternion
+    from quadftc_ros.core.vehicle.frames import euler_to_quaternion
     from quadftc_ros.nodes.conversions import pose_from_reference, wrench_message
 
     wrench = wire.StampedWriter(WrenchStamped, "base_link", 6)

@@ -4,11 +4,11 @@ import math
 
 import pytest
 
-from quadftc_ros.core.engine import run_offline
 from quadftc_ros.core.errors import ParameterError, ScenarioError
-from quadftc_ros.core.model import PlantState
-from quadftc_ros.core.plant import Plant
 from quadftc_ros.core.scenario import load_scenario, parse_scenario
+from quadftc_ros.core.sim.engine import run_offline
+from quadftc_ros.core.sim.plant import Plant
+from quadftc_ros.core.vehicle.model import PlantState
 from quadftc_ros.qball.battery import Battery, BatteryParams, cell_ocv, soc_for_voltage
 from quadftc_ros.qball.motor import MotorParams, Rotors, equivalent_effectiveness, pwm_to_thrust, thrust_to_pwm
 from quadftc_ros.qball.params import QBALL_VEHICLE, battery_from_spec, hover_current

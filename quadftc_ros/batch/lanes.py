@@ -1,0 +1,1121 @@
+"""The batch engine's vectorised lanes: 128 quadrotors stepped side by side, four to a SIMD register.
+
+batch/kernel.py runs one member's whole trial per call, in the single-trial engine's order of
+operations, and agrees with it bit for bit; its cost is scalar: 24 libm sin/cos per RK4 step and a
+branch per operation. Here the members of a block are lanes: every state variable, constant and
+intermediate is a row of one block array, ``W[row * STRIDE + lane]``, and each stage of a step is
+one loop over the lanes that LLVM vectorises (AVX2: 4 doubles). What that takes:
+
+- sin and cos as polynomials (``sincos``: Cody-Waite reduction by pi/2, Taylor series to r^15 and
+  r^16 on |r| <= pi/4, within 2.3e-16 of libm's), computed once per step for the measured attitude
+  and shared by the controller and the first RK4 stage; the position loop's atan2, asin and acos
+  likewise (``atan2``: atan of the nearest eighth plus a Taylor series to t^13 on |t| <= 1/16,
+  within 2 units in the last place of libm's);
+- nothing in a loop that can leave it: ``error_model="numpy"`` (a division by zero gives inf, not an
+  exception), selects instead of branches, no libm call;
+- reciprocals of the constant divisors (mass, inertia, scales, allocator columns), taken once per
+  fault segment. No fastmath, not even ``contract``: with fused multiply-adds allowed, LLVM fused
+  differently when it compiled than in the code numba loaded from its cache (results 1e-16 apart,
+  so a study would not give the same numbers twice); strict IEEE arithmetic gives the same bits
+  either way, at about the same speed;
+- one block array with compile-time row offsets, so LLVM can prove rows apart without a runtime
+  check per pair, and a row stride off multiples of 4 KiB, where rows alias in the cache
+  (measured: 20 ns against 13 ns per model evaluation and lane);
+- the four RK4 stages in one pass (``_steps``), the state and the stages' sum in registers: rows
+  are stored between passes, and the fewer the passes, the fewer the stores.
+
+So the lanes agree with the single-trial engine to rounding, not bit for bit: 4.5e-13 over every
+shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
+tumbles amplifies a difference in the last bit, so that figure is what was measured, not a bound.
+The odometry measurement's round trip (Euler angles to a quaternion and back, the velocity to the
+body frame and back) is the identity wherever the attitude is canonical, and the lanes take it as
+that; its arithmetic in the one-by-one loop differs from the identity by rounding.
+
+What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
+canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
+where no collective shift fits the roll/pitch part (the allocator's bisection). Saturation otherwise
+runs in lanes: the shift, and the largest fitting yaw fraction, which is the bisection's to its
+last halving.
+
+What runs in lanes (batch/engine.py forms the blocks; the other members run in batch_kernel): four
+rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
+reference and the position loop (waypoints, PID with its integral held while saturated, tilt and
+climb limits), the Lyapunov and adaptive laws, the three models, rotor limits and lag, and fault
+timelines of losses, failures, channel losses and mass/inertia changes, annunciated or not; no
+stuck or floating rotors, no recorded trace. The flight vehicle's passes (position loop, lag) run
+only in blocks that need them, and come last in the block array: the thesis vehicles' lanes run as
+they did.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import kernel as K
+
+LANES = 128
+STRIDE = LANES + 24  # rows do not meet at multiples of 4 KiB
+
+# Rows of the block array (first row, and how many after it); LAYOUT lists them, and a test holds
+# them apart. R_: computed each step; P_: a member's constants; G_: its fault segment's; A_: the
+# adaptive law's state; M_: the metrics accumulated.
+R_S, R_REDO, R_MEAS = 0, 12, 36  # plant state, lanes an RK4 step takes again (_steps), measurement
+R_TRIG, R_CTRIG = 48, 54  # sin, cos of the state's roll, pitch, yaw (6); cos of the measured roll, pitch (2)
+R_U, R_CMD, R_WRENCH, R_FLAG = 56, 60, 64, 68  # virtual controls, rotor commands, produced wrench; lane flag
+P_MASS, P_G, P_JX, P_JY, P_JZ, P_SX, P_SY, P_SZ = range(69, 77)  # the controller's vehicle (fp's order)
+P_INV_S = 77  # 1 / s_x, s_y, s_z
+P_KA, P_KB, P_C1, P_C2, P_GAMMA, P_AMIN, P_AMAX, P_FREEZE = 80, 84, 88, 92, 96, 100, 101, 102
+P_ALT0, P_ALTRATE, P_ATT = 103, 104, 105  # the attitude/altitude reference
+P_FAULT_T, P_BAND, P_ATT_LIMIT = 108, 109, 113  # first fault time, 5% bands, divergence limit
+P_LO, P_HI, P_LIMITED, P_GROUND = 114, 118, 122, 123  # rotor limits
+P_UNIT, P_GA, P_KD = 124, 140, 156  # unit [4 x 4] and allocation [4 x 4] row-major, drag (6)
+G_DYN, G_INV, G_B, G_C, G_CPLAIN = 162, 169, 173, 177, 181  # Dynamics (7), 1/m 1/J (4), b, c, c all 1
+G_M, G_INV_D, G_INV_M3, G_KNOWN, G_YAW, G_PLAIN = 182, 198, 202, 206, 210, 211  # the allocator as left
+A_ALPHA, A_DOT, A_SAT = 212, 216, 220  # estimates, their rates, the last allocation saturated
+M_E, M_E0, M_OMAX, M_RMS_S, M_PEAK, M_LAST_OUT = 221, 225, 229, 233, 241, 245  # 4 each (237 .. 240 unused)
+# The position loop's, the lag's and the odometry's rows come last, so that the rows the RK4 stages
+# touch keep offsets none of which is a multiple of 64 rows (4 KiB at this stride) from another's:
+# where they were, the stages ran 14% slower (4 KiB aliasing between their loads and stores).
+R_REF, R_ALT_RATE, R_PTHRUST = 249, 255, 256  # tracked x, y, z, roll, pitch, yaw; altitude rate; loop thrust
+R_STRIG, R_ROTOR, R_WP = 257, 261, 265  # sin of the measured roll, pitch, yaw and cos yaw; lagged thrust;
+# the waypoint (x, y, z, yaw, cos yaw, sin yaw)
+P_POS, P_ORIGIN, P_BOX, P_ODOM = 271, 278, 281, 282  # position gains (kp kd ki i_max i_band tan_tilt climb), start
+P_DECAY, P_TAU0 = 283, 287  # a lagged rotor's exp(-h / tau) per physics step; whether it has no lag
+A_INT, M_POS = 291, 294  # the position integral; final and peak position error, peak tilt
+G_RAMP = 297  # the segment's degradation ramps: start ns (4), end ns (4, -1: none), from (4), to (4)
+NR = 313
+LAYOUT = {
+    "R_S": (R_S, 12), "R_REDO": (R_REDO, 1), "R_MEAS": (R_MEAS, 12),
+    "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
+    "R_WRENCH": (R_WRENCH, 4), "R_FLAG": (R_FLAG, 1), "R_REF": (R_REF, 6), "R_ALT_RATE": (R_ALT_RATE, 1),
+    "R_PTHRUST": (R_PTHRUST, 1), "R_ROTOR": (R_ROTOR, 4), "R_WP": (R_WP, 6),
+    "P_VEHICLE": (P_MASS, 8), "P_INV_S": (P_INV_S, 3),
+    "P_KA": (P_KA, 4), "P_KB": (P_KB, 4), "P_C1": (P_C1, 4), "P_C2": (P_C2, 4), "P_GAMMA": (P_GAMMA, 4),
+    "P_AMIN": (P_AMIN, 1), "P_AMAX": (P_AMAX, 1), "P_FREEZE": (P_FREEZE, 1), "P_ALT0": (P_ALT0, 1),
+    "P_ALTRATE": (P_ALTRATE, 1), "P_ATT": (P_ATT, 3), "P_FAULT_T": (P_FAULT_T, 1), "P_BAND": (P_BAND, 4),
+    "P_ATT_LIMIT": (P_ATT_LIMIT, 1), "P_LO": (P_LO, 4), "P_HI": (P_HI, 4), "P_LIMITED": (P_LIMITED, 1),
+    "P_GROUND": (P_GROUND, 1), "P_UNIT": (P_UNIT, 16), "P_GA": (P_GA, 16), "P_KD": (P_KD, 6),
+    "P_POS": (P_POS, 7), "P_ORIGIN": (P_ORIGIN, 3), "P_BOX": (P_BOX, 1), "P_ODOM": (P_ODOM, 1),
+    "P_DECAY": (P_DECAY, 4), "P_TAU0": (P_TAU0, 4),
+    "G_DYN": (G_DYN, 7), "G_INV": (G_INV, 4), "G_B": (G_B, 4), "G_C": (G_C, 4), "G_CPLAIN": (G_CPLAIN, 1),
+    "G_M": (G_M, 16), "G_INV_D": (G_INV_D, 4), "G_INV_M3": (G_INV_M3, 4), "G_KNOWN": (G_KNOWN, 4),
+    "G_YAW": (G_YAW, 1), "G_PLAIN": (G_PLAIN, 1), "A_ALPHA": (A_ALPHA, 4), "A_DOT": (A_DOT, 4),
+    "A_SAT": (A_SAT, 1), "A_INT": (A_INT, 3), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4),
+    "M_RMS_S": (M_RMS_S, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
+    "M_POS": (M_POS, 3), "G_RAMP": (G_RAMP, 16),
+}  # fmt: skip
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+INV_TWO_PI = 1.0 / TWO_PI
+HALF_PI = 0.5 * math.pi
+QUARTER_PI = 0.25 * math.pi
+INV_HALF_PI = 2.0 / math.pi
+DEG = 180.0 / math.pi
+EPS = 1e-12
+INF = math.inf
+NEVER = np.iinfo(np.int64).max
+
+
+def _pi_parts():
+    """pi/2 as hi + lo, hi with 26 significant bits (k * hi is exact for |k| < 2**26: the sine's
+    reduction); and what the doubles pi and pi/2 lack of their values (the arctangent's
+    reflections). From 60 digits of pi."""
+    from decimal import Decimal, localcontext
+
+    with localcontext() as ctx:
+        ctx.prec = 60
+        pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494")
+        bits = np.array([math.pi / 2]).view(np.uint64)[0] & np.uint64(0xFFFFFFFFF8000000)
+        hi = float(np.array([bits], np.uint64).view(np.float64)[0])
+        return hi, float(pi / 2 - Decimal(hi)), float(pi - Decimal(PI)), float(pi / 2 - Decimal(HALF_PI))
+
+
+HALF_PI_HI, HALF_PI_LO, PI_REST, HALF_PI_REST = _pi_parts()
+# Taylor coefficients: |r| <= pi/4 leaves a remainder below 5e-17 (sin, to r^15) and 2e-18 (cos, to r^16)
+S1, S2, S3, S4, S5, S6, S7 = ((-1.0) ** n / math.factorial(2 * n + 1) for n in range(1, 8))
+C1, C2, C3, C4, C5, C6, C7, C8 = ((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))
+# arctangent: atan(k/8) for the nearest k = 0 .. 8 plus the Taylor series of the rest, whose
+# argument |t| <= 1/16 leaves a remainder below 1e-18 relative after t^13
+A1, A2, A3, A4, A5, A6 = ((-1.0) ** n / (2 * n + 1) for n in range(1, 7))
+T1, T2, T3, T4, T5, T6, T7, T8 = (math.atan(k / 8.0) for k in range(1, 9))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sincos(x):
+    """(sin x, cos x) without libm, branch-free (selects), for SIMD lanes."""
+    k = np.floor(x * INV_HALF_PI + 0.5)
+    r = (x - k * HALF_PI_HI) - k * HALF_PI_LO
+    z = r * r
+    sp = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * S7))))))
+    cp = 1.0 + z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8)))))))
+    q = k - 4.0 * np.floor(k * 0.25)  # the quadrant, 0 .. 3, kept in floats (AVX2 has no double -> int64)
+    odd = (q == 1.0) | (q == 3.0)
+    s = cp if odd else sp
+    c = sp if odd else cp
+    s = -s if q >= 2.0 else s
+    c = -c if (q == 1.0) | (q == 2.0) else c
+    return s, c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def sincos_small(x):
+    """sincos for |x| < pi/4, where its reduction does nothing (k = 0): the same bits, without it."""
+    z = x * x
+    s = x + x * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * (S6 + z * S7))))))
+    c = 1.0 + z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * (C6 + z * (C7 + z * C8)))))))
+    return s, c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _atan01(r):
+    """atan r for 0 <= r <= 1: atan(k/8) + atan((r - k/8) / (1 + r k/8)), k the nearest eighth."""
+    k = np.floor(8.0 * r + 0.5)
+    c = 0.125 * k
+    t = (r - c) / (1.0 + r * c)
+    z = t * t
+    p = t + t * z * (A1 + z * (A2 + z * (A3 + z * (A4 + z * (A5 + z * A6)))))
+    a = 0.0
+    a = T1 if k == 1.0 else a
+    a = T2 if k == 2.0 else a
+    a = T3 if k == 3.0 else a
+    a = T4 if k == 4.0 else a
+    a = T5 if k == 5.0 else a
+    a = T6 if k == 6.0 else a
+    a = T7 if k == 7.0 else a
+    a = T8 if k == 8.0 else a
+    return a + p
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def atan2(y, x):
+    """math.atan2 without libm, branch-free (within 2 units in the last place of it): the smaller
+    of |x|, |y| over the larger, reflected into its octant."""
+    ax, ay = abs(x), abs(y)
+    swap = ay > ax
+    r = (ax if swap else ay) / (ay if swap else ax)
+    r = 0.0 if (ax == 0.0) & (ay == 0.0) else r
+    a = _atan01(r)
+    a = (HALF_PI - a) + HALF_PI_REST if swap else a
+    a = (PI - a) + PI_REST if x < 0.0 else a
+    return math.copysign(a, y)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def asin(s):
+    """math.asin for |s| <= 1, as atan2(s, sqrt(1 - s^2)) with 1 - s^2 = (1 - s)(1 + s) (exact
+    near |s| = 1, where the square loses the difference)."""
+    return atan2(s, math.sqrt((1.0 - s) * (1.0 + s)))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def acos(c):
+    """math.acos for |c| <= 1, as atan2(sqrt(1 - c^2), c)."""
+    return atan2(math.sqrt((1.0 - c) * (1.0 + c)), c)
+
+
+@njit(cache=True)
+def _small(W, src):
+    """Whether every lane's roll, pitch and yaw in rows src+6 .. src+8 lie within pi/4 (sincos_small
+    serves them all)."""
+    for i in range(6, 9):
+        for j in range(LANES):
+            if not abs(W[(src + i) * STRIDE + j]) < QUARTER_PI:
+                return False
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _wrap(a):
+    """wrap_angle: a when it lies in (-pi, pi], else the same angle there."""
+    w = a + PI
+    w = w - TWO_PI * np.floor(w * INV_TWO_PI)
+    w = w + TWO_PI if w <= 0.0 else w
+    return a if (-PI < a) & (a <= PI) else w - PI
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _finite(x):
+    return x - x == 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _measure(W, rigid, small):
+    """The measurement where the attitude is canonical; flags the lanes where it is not. Exact or
+    odometry alike: the odometry's round trip (Euler angles to a quaternion and back, the velocity
+    to the body frame and back) is the identity there, and the one-by-one loop's arithmetic of it
+    differs from the identity by rounding (the batch tests hold the two to 1e-9)."""
+    for j in range(LANES):
+        roll, pitch, yaw = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
+        for i in range(9):
+            W[(R_MEAS + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j]
+        w1, w2, w3 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
+        # the attitude's sines and cosines, for the controller and the step's first RK4 stage
+        if small:
+            sf, cf = sincos_small(roll)
+            st, ct = sincos_small(pitch)
+            sp, cp = sincos_small(yaw)
+        else:
+            sf, cf = sincos(roll)
+            st, ct = sincos(pitch)
+            sp, cp = sincos(yaw)
+        W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
+        W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
+        W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
+        W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = cf, ct  # the measured attitude's (the state's)
+        W[R_STRIG * STRIDE + j], W[(R_STRIG + 1) * STRIDE + j] = sf, st  # (the position loop's)
+        W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j] = sp, cp
+        if rigid:  # frames.euler_rates_from_body_rates
+            tt = st / ct
+            w1, w2, w3 = w1 + sf * tt * w2 + cf * tt * w3, cf * w2 - sf * w3, (sf * w2 + cf * w3) / ct
+        W[(R_MEAS + 9) * STRIDE + j] = w1
+        W[(R_MEAS + 10) * STRIDE + j] = w2
+        W[(R_MEAS + 11) * STRIDE + j] = w3
+        canonical = (abs(pitch) <= HALF_PI) & (-PI < roll) & (roll <= PI) & (-PI < yaw) & (yaw <= PI)
+        W[R_FLAG * STRIDE + j] = 0.0 if canonical else 1.0
+
+
+@njit(cache=True)
+def _measure_scalar(W, alive, rigid, s, m):
+    for j in range(LANES):
+        if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
+            for i in range(12):
+                s[i] = W[(R_S + i) * STRIDE + j]
+            K._measure(s, rigid, W[P_ODOM * STRIDE + j] != 0.0, m)
+            for i in range(12):
+                W[(R_MEAS + i) * STRIDE + j] = m[i]
+            W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
+            W[R_STRIG * STRIDE + j], W[(R_STRIG + 1) * STRIDE + j] = math.sin(m[6]), math.sin(m[7])
+            W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j] = math.sin(m[8]), math.cos(m[8])
+
+
+@njit(cache=True, error_model="numpy")
+def _reference(W, t):
+    """The attitude/altitude reference (references.py): the tracked altitude at t (its rate, the
+    attitude and no x, y are the block's from the start)."""
+    for j in range(LANES):
+        W[(R_REF + 2) * STRIDE + j] = W[P_ALT0 * STRIDE + j] + W[P_ALTRATE * STRIDE + j] * t
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _integrated(v, e, dt, imax, iband, on):
+    """The position loop's integral of an axis: v + e dt within +-i_max, where |e| <= i_band."""
+    x = v + e * dt
+    x = -imax if -imax > x else x
+    x = imax if x > imax else x
+    return x if on & (abs(e) <= iband) else v
+
+
+@njit(cache=True, error_model="numpy")
+def _position(W, dt, update):
+    """PositionController (controllers/position.py): the waypoint relative to where the trial
+    started, a PID on the position error (the integral held while the last allocation saturated),
+    the force it asks for within the tilt and climb limits, and from it the attitude reference and
+    the collective thrust."""
+    for j in range(LANES):
+        tx = W[P_ORIGIN * STRIDE + j] + W[R_WP * STRIDE + j]
+        ty = W[(P_ORIGIN + 1) * STRIDE + j] + W[(R_WP + 1) * STRIDE + j]
+        tz = W[(P_ORIGIN + 2) * STRIDE + j] + W[(R_WP + 2) * STRIDE + j]
+        ex, ey, ez = tx - W[R_MEAS * STRIDE + j], ty - W[(R_MEAS + 1) * STRIDE + j], tz - W[(R_MEAS + 2) * STRIDE + j]
+        evx, evy = 0.0 - W[(R_MEAS + 3) * STRIDE + j], 0.0 - W[(R_MEAS + 4) * STRIDE + j]
+        evz = 0.0 - W[(R_MEAS + 5) * STRIDE + j]
+        kp, kdp, ki = W[P_POS * STRIDE + j], W[(P_POS + 1) * STRIDE + j], W[(P_POS + 2) * STRIDE + j]
+        imax, iband = W[(P_POS + 3) * STRIDE + j], W[(P_POS + 4) * STRIDE + j]
+        on = update & (W[A_SAT * STRIDE + j] == 0.0) & (ki > 0.0)
+        i0 = _integrated(W[A_INT * STRIDE + j], ex, dt, imax, iband, on)
+        i1 = _integrated(W[(A_INT + 1) * STRIDE + j], ey, dt, imax, iband, on)
+        i2 = _integrated(W[(A_INT + 2) * STRIDE + j], ez, dt, imax, iband, on)
+        W[A_INT * STRIDE + j], W[(A_INT + 1) * STRIDE + j], W[(A_INT + 2) * STRIDE + j] = i0, i1, i2
+        ax = kp * ex + kdp * evx + ki * i0 + 0.0
+        ay = kp * ey + kdp * evy + ki * i1 + 0.0
+        az = kp * ez + kdp * evz + ki * i2 + 0.0
+        climb = W[(P_POS + 6) * STRIDE + j]
+        az = -climb if -climb > az else az
+        az = climb if az > climb else az
+        mass, g = W[P_MASS * STRIDE + j], W[P_G * STRIDE + j]
+        fz = mass * (az + g)
+        least = 0.1 * mass * g
+        fz = least if fz < least else fz
+        h_max = fz * W[(P_POS + 5) * STRIDE + j]
+        fx, fy = mass * ax, mass * ay
+        hh = math.sqrt(fx * fx + fy * fy)  # (math.hypot there: the same to rounding)
+        over = hh > h_max
+        fx, fy = (fx * h_max / hh if over else fx), (fy * h_max / hh if over else fy)
+        cyr, syr = W[(R_WP + 4) * STRIDE + j], W[(R_WP + 5) * STRIDE + j]
+        f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fxb, fyb = cyr * fx + syr * fy, -syr * fx + cyr * fy
+        sr, cr = W[R_STRIG * STRIDE + j], W[R_CTRIG * STRIDE + j]
+        spi, cpi = W[(R_STRIG + 1) * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        syw, cyw = W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j]
+        thrust = fx * (cyw * spi * cr + syw * sr) + fy * (syw * spi * cr - cyw * sr) + fz * (cpi * cr)
+        W[R_PTHRUST * STRIDE + j] = thrust if thrust > 0.0 else 0.0
+        W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j], W[(R_REF + 2) * STRIDE + j] = tx, ty, tz
+        W[(R_REF + 3) * STRIDE + j] = asin(K._clip1(-fyb / f_norm))
+        W[(R_REF + 4) * STRIDE + j] = atan2(fxb, fz)
+        W[(R_REF + 5) * STRIDE + j] = W[(R_WP + 3) * STRIDE + j]
+        W[R_ALT_RATE * STRIDE + j] = 0.0  # (the adaptive law's altitude channel tracks z_ref at rest)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _backstep(W, j, i, z1, ref_rate, rate):
+    """Channel i's virtual control (LyapunovController): z2 = dr + ka z1 - dx, v = (1 - ka^2) z1
+    + (ka + kb) z2."""
+    ka, kb = W[(P_KA + i) * STRIDE + j], W[(P_KB + i) * STRIDE + j]
+    z2 = ref_rate + ka * z1 - rate
+    return 0.0 + (1.0 - ka * ka) * z1 + (ka + kb) * z2
+
+
+@njit(cache=True, error_model="numpy")
+def _lyapunov(W, pos):
+    """LyapunovController (Eq. 3-13 .. 3-24) on the tracked reference; under the position loop
+    (``pos``) the collective thrust is the loop's."""
+    for j in range(LANES):
+        roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
+        droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
+        # each channel's tracking error is also the metrics' (altitude m, angles deg)
+        z1 = W[(R_REF + 2) * STRIDE + j] - W[(R_MEAS + 2) * STRIDE + j]
+        W[M_E * STRIDE + j] = z1
+        v0 = _backstep(W, j, 0, z1, W[R_ALT_RATE * STRIDE + j], W[(R_MEAS + 5) * STRIDE + j])
+        z1 = _wrap(W[(R_REF + 3) * STRIDE + j] - roll)
+        W[(M_E + 1) * STRIDE + j] = DEG * z1
+        v1 = _backstep(W, j, 1, z1, 0.0, droll)
+        z1 = _wrap(W[(R_REF + 4) * STRIDE + j] - pitch)
+        W[(M_E + 2) * STRIDE + j] = DEG * z1
+        v2 = _backstep(W, j, 2, z1, 0.0, dpitch)
+        z1 = _wrap(W[(R_REF + 5) * STRIDE + j] - W[(R_MEAS + 8) * STRIDE + j])
+        W[(M_E + 3) * STRIDE + j] = DEG * z1
+        v3 = _backstep(W, j, 3, z1, 0.0, dyaw)
+        jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
+        cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        u0 = W[P_MASS * STRIDE + j] / (cp * cr) * (v0 + W[P_G * STRIDE + j])
+        W[R_U * STRIDE + j] = W[R_PTHRUST * STRIDE + j] if pos else u0
+        W[(R_U + 1) * STRIDE + j] = ((jz - jy) * dpitch * dyaw + jx * v1) * W[P_INV_S * STRIDE + j]
+        W[(R_U + 2) * STRIDE + j] = ((jx - jz) * droll * dyaw + jy * v2) * W[(P_INV_S + 1) * STRIDE + j]
+        W[(R_U + 3) * STRIDE + j] = ((jy - jx) * dpitch * droll + jz * v3) * W[(P_INV_S + 2) * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy")
+def _adaptive(W, dt, update):
+    """AdaptiveController (Ch. 5) on the tracked reference: the estimates step by the last rates
+    (unless frozen while the allocation saturated), then the control and the new rates."""
+    for j in range(LANES):
+        roll, pitch = W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j]
+        droll, dpitch, dyaw = W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j]
+        frozen = (W[A_SAT * STRIDE + j] != 0.0) & (W[P_FREEZE * STRIDE + j] != 0.0)
+        step = update & (not frozen)
+        amin, amax = W[P_AMIN * STRIDE + j], W[P_AMAX * STRIDE + j]
+        for i in range(4):
+            a = W[(A_ALPHA + i) * STRIDE + j] + dt * W[(A_DOT + i) * STRIDE + j]
+            a = amin if a < amin else a  # a NaN bound (none) compares false
+            a = amax if a > amax else a
+            W[(A_ALPHA + i) * STRIDE + j] = a if step else W[(A_ALPHA + i) * STRIDE + j]
+        mass, g = W[P_MASS * STRIDE + j], W[P_G * STRIDE + j]
+        jx, jy, jz = W[P_JX * STRIDE + j], W[P_JY * STRIDE + j], W[P_JZ * STRIDE + j]
+        cr, cp = W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
+        for i in range(4):
+            if i == 0:
+                gain, drift = cp * cr / mass, -g
+                y1 = W[(R_MEAS + 2) * STRIDE + j] - W[(R_REF + 2) * STRIDE + j]
+                e_rate = W[(R_MEAS + 5) * STRIDE + j] - W[R_ALT_RATE * STRIDE + j]
+            elif i == 1:
+                gain, drift = W[P_SX * STRIDE + j] / jx, -dpitch * dyaw * (jz - jy) / jx
+                y1 = _wrap(roll - W[(R_REF + 3) * STRIDE + j])
+                e_rate = droll - 0.0
+            elif i == 2:
+                gain, drift = W[P_SY * STRIDE + j] / jy, -droll * dyaw * (jx - jz) / jy
+                y1 = _wrap(pitch - W[(R_REF + 4) * STRIDE + j])
+                e_rate = dpitch - 0.0
+            else:
+                gain, drift = W[P_SZ * STRIDE + j] / jz, -dpitch * droll * (jy - jx) / jz
+                y1 = _wrap(W[(R_MEAS + 8) * STRIDE + j] - W[(R_REF + 5) * STRIDE + j])
+                e_rate = dyaw - 0.0
+            c1 = W[(P_C1 + i) * STRIDE + j]
+            y2 = e_rate + c1 * y1
+            dbeta = -c1 * e_rate
+            uc = (-W[(P_C2 + i) * STRIDE + j] * y2 - y1 + dbeta + 0.0 - drift) / gain
+            W[(R_U + i) * STRIDE + j] = W[(A_ALPHA + i) * STRIDE + j] * uc
+            W[(A_DOT + i) * STRIDE + j] = -W[(P_GAMMA + i) * STRIDE + j] * gain * uc * y2
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _row_times(W, j, row, a0, a1, a2, a3):
+    """Lane j's row of a 4-column matrix in the block (rows row .. row+3 hold its columns) times
+    (a0, a1, a2, a3), summed from 0.0 in column order as Geometry and Allocator do."""
+    acc = 0.0 + W[row * STRIDE + j] * a0 + W[(row + 1) * STRIDE + j] * a1
+    return acc + W[(row + 2) * STRIDE + j] * a2 + W[(row + 3) * STRIDE + j] * a3
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _base_rp(W, j, i, u0, u1, u2):
+    """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
+    m = G_M + 4 * i
+    return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 1) * STRIDE + j] * u1 + W[(m + 2) * STRIDE + j] * u2)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw):
+    """Rotor i's roll/pitch part shifted by k along the collective direction, and its yaw part."""
+    f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
+    return f, (0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def _allocate(W, any_plain):
+    """Allocator.allocate where a shift along the collective direction fits the roll/pitch part
+    (the common case, saturated or not); flags the lanes where none does (the scalar path's
+    bisection). The yaw part's largest fitting fraction is the bisection's: its 40 halvings of
+    [0, 1] keep the largest multiple of 2**-40 that fits, which is that of the closed-form bound."""
+    for j in range(LANES):
+        u0, u1, u2, u3 = (
+            W[R_U * STRIDE + j],
+            W[(R_U + 1) * STRIDE + j],
+            W[(R_U + 2) * STRIDE + j],
+            W[(R_U + 3) * STRIDE + j],
+        )
+        plain = any_plain and W[G_PLAIN * STRIDE + j] != 0.0
+        yaw = W[G_YAW * STRIDE + j] != 0.0
+        # the shift interval of x = base + rp along d (Allocator._shift_interval)
+        ok = True
+        kmin, kmax = -INF, INF
+        for i in range(4):
+            d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
+            x = _base_rp(W, j, i, u0, u1, u2)
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            flat = abs(d) < EPS
+            ok = ok & ((not flat) | ((lo - EPS <= x) & (x <= hi + EPS)))
+            a, b = (lo - x) * W[(G_INV_D + i) * STRIDE + j], (hi - x) * W[(G_INV_D + i) * STRIDE + j]
+            a, b = (b, a) if a > b else (a, b)
+            kmin = a if (not flat) & (a > kmin) else kmin
+            kmax = b if (not flat) & (b < kmax) else kmax
+        ok = ok & (kmin <= kmax)
+        k = kmin if kmin > 0.0 else 0.0
+        k = kmax if kmax < k else k
+        # the yaw part: all of it if it fits, else the largest fraction that does
+        inv_u3 = 1.0 / u3
+        s_yaw = INF
+        fits = True
+        for i in range(4):
+            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
+            lo, hi = W[(P_LO + i) * STRIDE + j] - EPS, W[(P_HI + i) * STRIDE + j] + EPS
+            y = f + yw
+            fits = fits & (lo <= y) & (y <= hi)
+            inv = W[(G_INV_M3 + i) * STRIDE + j] * inv_u3  # 1 / yw
+            bound = (hi - f) * inv if yw > 0.0 else ((lo - f) * inv if yw < 0.0 else INF)
+            s_yaw = bound if bound < s_yaw else s_yaw
+        s_yaw = 1.0 if fits else min(max(np.floor(s_yaw * 1099511627776.0), 0.0), 1099511627775.0) / 1099511627776.0
+        sat = False
+        for i in range(4):
+            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            y = f + s_yaw * yw
+            c = lo if lo > y else y
+            c = hi if c > hi else c
+            near = (c <= lo + 1e-9) | (c >= hi - 1e-9)
+            sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & near)
+            if any_plain:  # (a block without plain allocators skips this)
+                c = _row_times(W, j, P_GA + 4 * i, u0, u1, u2, u3) if plain else c
+            W[(R_CMD + i) * STRIDE + j] = c
+        W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
+        W[R_FLAG * STRIDE + j] = 0.0 if plain | ok else 1.0
+
+
+@njit(cache=True)
+def _allocate_scalar(W, alive, u, mat, ga, known, lo, hi, cmd, work):
+    for j in range(LANES):
+        if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
+            for i in range(4):
+                u[i] = W[(R_U + i) * STRIDE + j]
+                known[i] = W[(G_KNOWN + i) * STRIDE + j]
+                lo[i], hi[i] = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+                for c in range(4):
+                    mat[i, c] = W[(G_M + 4 * i + c) * STRIDE + j]
+                    ga[i, c] = W[(P_GA + 4 * i + c) * STRIDE + j]
+            sat = K._allocate(u, mat, ga, W[G_YAW * STRIDE + j] != 0.0, False, known, lo, hi, cmd, work)
+            for i in range(4):
+                W[(R_CMD + i) * STRIDE + j] = cmd[i]
+            W[A_SAT * STRIDE + j] = 1.0 if sat else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _metrics(W, t, first, errors):
+    """The trace row's metrics (compute_metrics online): errors (unless the controller left them,
+    ``errors``), overshoot, RMS, peak after the first fault, the last time outside the 5% band."""
+    for j in range(LANES):
+        fault_t = W[P_FAULT_T * STRIDE + j]
+        after = (fault_t == fault_t) & (t >= fault_t - 1e-12)
+        for i in range(4):
+            if errors:
+                e = W[(M_E + i) * STRIDE + j]
+            elif i == 0:
+                e = W[(R_REF + 2) * STRIDE + j] - W[(R_MEAS + 2) * STRIDE + j]
+            else:
+                e = DEG * _wrap(W[(R_REF + 2 + i) * STRIDE + j] - W[(R_MEAS + 5 + i) * STRIDE + j])
+            W[(M_E + i) * STRIDE + j] = e
+            if first:
+                W[(M_E0 + i) * STRIDE + j] = e
+                W[(M_OMAX + i) * STRIDE + j] = -(1.0 if e >= 0 else -1.0) * e
+                W[(M_RMS_S + i) * STRIDE + j] = e * e
+            else:
+                e0 = W[(M_E0 + i) * STRIDE + j]
+                ov = -(1.0 if e0 >= 0 else -1.0) * e
+                om = W[(M_OMAX + i) * STRIDE + j]
+                W[(M_OMAX + i) * STRIDE + j] = ov if ov > om else om
+                W[(M_RMS_S + i) * STRIDE + j] += e * e
+            # (a non-finite error ends the trial as diverged, with no RMS: the sum needs no guard,
+            # nor the peak, where a NaN compares false, and the samples are the steps)
+            pk = W[(M_PEAK + i) * STRIDE + j]
+            W[(M_PEAK + i) * STRIDE + j] = abs(e) if after & ((pk != pk) | (abs(e) > pk)) else pk
+            outside = not (abs(e) < W[(P_BAND + i) * STRIDE + j])
+            W[(M_LAST_OUT + i) * STRIDE + j] = t if outside else W[(M_LAST_OUT + i) * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy")
+def _position_metrics(W, t):
+    """Under the position loop: the position error (final, and peak after the first fault or over
+    the whole trial without one) and the peak tilt."""
+    for j in range(LANES):
+        fault_t = W[P_FAULT_T * STRIDE + j]
+        dx = W[R_MEAS * STRIDE + j] - W[R_REF * STRIDE + j]
+        dy = W[(R_MEAS + 1) * STRIDE + j] - W[(R_REF + 1) * STRIDE + j]
+        dz = W[(R_MEAS + 2) * STRIDE + j] - W[(R_REF + 2) * STRIDE + j]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        W[M_POS * STRIDE + j] = dist
+        pk = W[(M_POS + 1) * STRIDE + j]
+        counts = (fault_t != fault_t) | (t >= fault_t - 1e-12)
+        W[(M_POS + 1) * STRIDE + j] = dist if counts & ((pk != pk) | (dist > pk)) else pk
+        tilt = acos(K._clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
+        pk = W[(M_POS + 2) * STRIDE + j]
+        W[(M_POS + 2) * STRIDE + j] = tilt if (pk != pk) | (tilt > pk) else pk
+
+
+@njit(cache=True, error_model="numpy")
+def _divergence(W):
+    """The plant's divergence test, then the controller's: the reason (batch_kernel.REASONS) in
+    R_FLAG, 0 when none."""
+    for j in range(LANES):
+        tot = 0.0
+        for i in range(12):
+            tot += W[(R_S + i) * STRIDE + j]
+        lim = W[P_ATT_LIMIT * STRIDE + j]
+        tilted = (abs(W[(R_S + 6) * STRIDE + j]) > lim) | (abs(W[(R_S + 7) * STRIDE + j]) > lim)
+        us = W[R_U * STRIDE + j] + W[(R_U + 1) * STRIDE + j] + W[(R_U + 2) * STRIDE + j] + W[(R_U + 3) * STRIDE + j]
+        reason = 4.0 if not _finite(us) else 0.0
+        reason = 2.0 if tilted else reason
+        W[R_FLAG * STRIDE + j] = 1.0 if not _finite(tot) else reason
+
+
+@njit(cache=True, error_model="numpy")
+def _left_the_box(W):
+    """Under the position loop the plant also stops a vehicle farther than the box from its
+    waypoint: reason 3, after the non-finite state (1) and the attitude (2), before the control (4)."""
+    for j in range(LANES):
+        bx = W[P_ORIGIN * STRIDE + j] + W[R_WP * STRIDE + j] - W[R_S * STRIDE + j]
+        by = W[(P_ORIGIN + 1) * STRIDE + j] + W[(R_WP + 1) * STRIDE + j] - W[(R_S + 1) * STRIDE + j]
+        bz = W[(P_ORIGIN + 2) * STRIDE + j] + W[(R_WP + 2) * STRIDE + j] - W[(R_S + 2) * STRIDE + j]
+        out = not math.sqrt(bx * bx + by * by + bz * bz) <= W[P_BOX * STRIDE + j]
+        reason = W[R_FLAG * STRIDE + j]
+        W[R_FLAG * STRIDE + j] = 3.0 if out & ((reason == 0.0) | (reason == 4.0)) else reason
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _virtual(W, j, f0, f1, f2, f3):
+    """Geometry.virtual of lane j's rotor forces: (thrust, u2, u3, u4), each row summed in column order."""
+    return (
+        _row_times(W, j, P_UNIT, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 4, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 8, f0, f1, f2, f3),
+        _row_times(W, j, P_UNIT + 12, f0, f1, f2, f3),
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _target(W, j, i, limited):
+    """Rotor i's command within its limits (Plant: limits before the fault)."""
+    c = W[(R_CMD + i) * STRIDE + j]
+    lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+    x = lo if c < lo else c
+    x = hi if c > hi else x
+    return x if limited else c
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _lagging(W, j, i, x):
+    """The thrust a lagged rotor has reached one physics step on towards x (Plant._lagged)."""
+    f = x + (W[(R_ROTOR + i) * STRIDE + j] - x) * W[(P_DECAY + i) * STRIDE + j]
+    f = x if W[(P_TAU0 + i) * STRIDE + j] != 0.0 else f
+    W[(R_ROTOR + i) * STRIDE + j] = f
+    return f
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
+    """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
+    allocation's row i of the scaled wrench (c0 .. c3)."""
+    if any_channel:  # (a block without channel losses skips this)
+        x = x if plain else _row_times(W, j, P_GA + 4 * i, c0, c1, c2, c3)
+    return W[(G_B + i) * STRIDE + j] * x
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _wrench(W, j, f0, f1, f2, f3, any_channel):
+    """The fault (FaultState.applied_thrust) on rotor forces f0 .. f3, then the wrench the rotors
+    give: thrust and the moments s_x u2, s_y u3, s_z u4, into R_WRENCH."""
+    w0, w1, w2, w3 = _virtual(W, j, f0, f1, f2, f3)
+    c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
+    c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
+    plain = W[G_CPLAIN * STRIDE + j] != 0.0
+    p0 = _produced(W, j, 0, f0, plain, any_channel, c0, c1, c2, c3)
+    p1 = _produced(W, j, 1, f1, plain, any_channel, c0, c1, c2, c3)
+    p2 = _produced(W, j, 2, f2, plain, any_channel, c0, c1, c2, c3)
+    p3 = _produced(W, j, 3, f3, plain, any_channel, c0, c1, c2, c3)
+    thrust, ux, uy, uz = _virtual(W, j, p0, p1, p2, p3)
+    W[R_WRENCH * STRIDE + j] = thrust
+    W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
+    W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
+    W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
+
+
+@njit(cache=True, error_model="numpy")
+def _forces(W, any_channel):
+    """Rotor limits, then the fault and the wrench (_wrench), for every RK4 stage of the step."""
+    for j in range(LANES):
+        limited = W[P_LIMITED * STRIDE + j] != 0.0
+        f0, f1 = _target(W, j, 0, limited), _target(W, j, 1, limited)
+        f2, f3 = _target(W, j, 2, limited), _target(W, j, 3, limited)
+        _wrench(W, j, f0, f1, f2, f3, any_channel)
+
+
+@njit(cache=True, error_model="numpy")
+def _forces_lagged(W, any_channel):
+    """_forces where the rotors lag: once per physics step, each rotor a step on towards its
+    target. (A pass of its own: a flag in _forces' loop would cost the thesis vehicles' lanes.)"""
+    for j in range(LANES):
+        limited = W[P_LIMITED * STRIDE + j] != 0.0
+        f0, f1 = _lagging(W, j, 0, _target(W, j, 0, limited)), _lagging(W, j, 1, _target(W, j, 1, limited))
+        f2, f3 = _lagging(W, j, 2, _target(W, j, 2, limited)), _lagging(W, j, 3, _target(W, j, 3, limited))
+        _wrench(W, j, f0, f1, f2, f3, any_channel)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag):
+    """The model's right-hand side (model.Dynamics, Eq. 2-20/2-21 or the rigid body) for lane j at
+    the state x (its angles' sines and cosines given) under the wrench in R_WRENCH."""
+    x3, x4, x5, x9, x10, x11 = x[3], x[4], x[5], x[9], x[10], x[11]
+    thrust, mx = W[R_WRENCH * STRIDE + j], W[(R_WRENCH + 1) * STRIDE + j]
+    my, mz = W[(R_WRENCH + 2) * STRIDE + j], W[(R_WRENCH + 3) * STRIDE + j]
+    im = W[G_INV * STRIDE + j]  # 1 / m, 1 / Jx, 1 / Jy, 1 / Jz of the segment's Dynamics
+    ijx, ijy, ijz = W[(G_INV + 1) * STRIDE + j], W[(G_INV + 2) * STRIDE + j], W[(G_INV + 3) * STRIDE + j]
+    cx, cy, cz = W[(G_DYN + 4) * STRIDE + j], W[(G_DYN + 5) * STRIDE + j], W[(G_DYN + 6) * STRIDE + j]
+    tm = thrust * im
+    if drag:  # the full model's (the simplified model has none)
+        d3 = tm * (cp * st * cf + sp * sf) - W[P_KD * STRIDE + j] * x3 * im
+        d4 = tm * (sp * st * cf - cp * sf) - W[(P_KD + 1) * STRIDE + j] * x4 * im
+        d5 = tm * ct * cf - W[(P_KD + 2) * STRIDE + j] * x5 * im - W[P_G * STRIDE + j]
+        d9 = (mx - W[(P_KD + 3) * STRIDE + j] * x9 - x10 * x11 * cx) * ijx
+        d10 = (my - W[(P_KD + 4) * STRIDE + j] * x10 - x9 * x11 * cy) * ijy
+        d11 = (mz - W[(P_KD + 5) * STRIDE + j] * x11 - x9 * x10 * cz) * ijz
+    else:
+        d3 = tm * (cp * st * cf + sp * sf)
+        d4 = tm * (sp * st * cf - cp * sf)
+        d5 = tm * ct * cf - W[P_G * STRIDE + j]
+        d9 = (mx - x10 * x11 * cx) * ijx
+        d10 = (my - x9 * x11 * cy) * ijy
+        d11 = (mz - x9 * x10 * cz) * ijz
+    if rigid:  # body rates in the state: the angles move by Eq. 2-17
+        ic = 1.0 / ct
+        d6, d7, d8 = x9 + (sf * x10 + cf * x11) * st * ic, cf * x10 - sf * x11, (sf * x10 + cf * x11) * ic
+    else:
+        d6, d7, d8 = x9, x10, x11
+    return x3, x4, x5, d3, d4, d5, d6, d7, d8, d9, d10, d11
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _trig(x6, x7, x8, small):
+    """Sines and cosines of roll, pitch and yaw, and whether the cheap ones were taken where they do
+    not serve (an angle outside pi/4: the step is then taken again with the general ones)."""
+    if small:
+        sf, cf = sincos_small(x6)
+        st, ct = sincos_small(x7)
+        sp, cp = sincos_small(x8)
+        out = not ((abs(x6) < QUARTER_PI) & (abs(x7) < QUARTER_PI) & (abs(x8) < QUARTER_PI))
+    else:
+        sf, cf = sincos(x6)
+        st, ct = sincos(x7)
+        sp, cp = sincos(x8)
+        out = False
+    return sf, cf, st, ct, sp, cp, out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, hs, k):
+    """The state s + hs k (an RK4 stage's, or the step's end with hs = h/6 and k the stages' sum)."""
+    return (
+        s0 + hs * k[0], s1 + hs * k[1], s2 + hs * k[2], s3 + hs * k[3], s4 + hs * k[4], s5 + hs * k[5],
+        s6 + hs * k[6], s7 + hs * k[7], s8 + hs * k[8], s9 + hs * k[9], s10 + hs * k[10], s11 + hs * k[11],
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _summed(a, c, k):
+    """The stages' sum a + c k (c = 2 for the middle stages: k1 + 2 k2 + 2 k3 + k4 in that order)."""
+    if c == 1.0:
+        return (
+            a[0] + k[0], a[1] + k[1], a[2] + k[2], a[3] + k[3], a[4] + k[4], a[5] + k[5],
+            a[6] + k[6], a[7] + k[7], a[8] + k[8], a[9] + k[9], a[10] + k[10], a[11] + k[11],
+        )  # fmt: skip
+    return (
+        a[0] + c * k[0], a[1] + c * k[1], a[2] + c * k[2], a[3] + c * k[3], a[4] + c * k[4], a[5] + c * k[5],
+        a[6] + c * k[6], a[7] + c * k[7], a[8] + c * k[8], a[9] + c * k[9], a[10] + c * k[10], a[11] + c * k[11],
+    )  # fmt: skip
+
+
+@njit(cache=True, error_model="numpy")
+def _steps(W, h, rigid, drag, small, again):
+    """One RK4 step of the plant for every lane, its four stages in one pass over the lanes: the
+    state and the stages' sums stay in registers, and only the new state is stored (the sum
+    k1 + 2 k2 + 2 k3 + k4 in that order, each stage's state s + c h k, as the single-trial engine).
+    The first stage's sines and cosines are in R_TRIG (_measure's, or _trig_rows'). ``small``: the
+    other stages' without reduction (sincos_small, the same bits where every angle is within pi/4);
+    a lane where one is not keeps its old state and R_REDO flagged, and the pass returns True.
+    ``again`` (not a compiled variant: selects): the pass after that one, which steps only the
+    flagged lanes."""
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    redo = 0
+    for j in range(LANES):
+        s0, s1, s2 = W[R_S * STRIDE + j], W[(R_S + 1) * STRIDE + j], W[(R_S + 2) * STRIDE + j]
+        s3, s4, s5 = W[(R_S + 3) * STRIDE + j], W[(R_S + 4) * STRIDE + j], W[(R_S + 5) * STRIDE + j]
+        s6, s7, s8 = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
+        s9, s10, s11 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
+        sf, cf = W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j]
+        st, ct = W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j]
+        sp, cp = W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j]
+        k = _rhs(W, j, (s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11), sf, cf, st, ct, sp, cp, rigid, drag)
+        a = k
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h2, k)
+        sf, cf, st, ct, sp, cp, o2 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 2.0, k)
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h2, k)
+        sf, cf, st, ct, sp, cp, o3 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 2.0, k)
+        x = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h, k)
+        sf, cf, st, ct, sp, cp, o4 = _trig(x[6], x[7], x[8], small)
+        k = _rhs(W, j, x, sf, cf, st, ct, sp, cp, rigid, drag)
+        a = _summed(a, 1.0, k)
+        n = _ahead(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, h6, a)
+        out = o2 | o3 | o4
+        # the ground: no sinking, no downward speed
+        hit = (W[P_GROUND * STRIDE + j] != 0.0) & (n[2] < 0.0)
+        z = 0.0 if hit else n[2]
+        vz = (n[5] if n[5] > 0.0 else 0.0) if hit else n[5]
+        flag = W[R_REDO * STRIDE + j]
+        keep = (flag == 0.0) if again else out
+        W[R_REDO * STRIDE + j] = flag if again else (1.0 if out else 0.0)
+        redo += 1 if out else 0
+        W[R_S * STRIDE + j] = s0 if keep else n[0]
+        W[(R_S + 1) * STRIDE + j] = s1 if keep else n[1]
+        W[(R_S + 2) * STRIDE + j] = s2 if keep else z
+        W[(R_S + 3) * STRIDE + j] = s3 if keep else n[3]
+        W[(R_S + 4) * STRIDE + j] = s4 if keep else n[4]
+        W[(R_S + 5) * STRIDE + j] = s5 if keep else vz
+        W[(R_S + 6) * STRIDE + j] = s6 if keep else n[6]
+        W[(R_S + 7) * STRIDE + j] = s7 if keep else n[7]
+        W[(R_S + 8) * STRIDE + j] = s8 if keep else n[8]
+        W[(R_S + 9) * STRIDE + j] = s9 if keep else n[9]
+        W[(R_S + 10) * STRIDE + j] = s10 if keep else n[10]
+        W[(R_S + 11) * STRIDE + j] = s11 if keep else n[11]
+    return redo > 0
+
+
+@njit(cache=True, error_model="numpy")
+def _trig_rows(W, small):
+    """R_TRIG for a state _measure did not see (a physics substep after the first)."""
+    for j in range(LANES):
+        sf, cf, st, ct, sp, cp, _ = _trig(
+            W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j], small
+        )
+        W[R_TRIG * STRIDE + j], W[(R_TRIG + 1) * STRIDE + j] = sf, cf
+        W[(R_TRIG + 2) * STRIDE + j], W[(R_TRIG + 3) * STRIDE + j] = st, ct
+        W[(R_TRIG + 4) * STRIDE + j], W[(R_TRIG + 5) * STRIDE + j] = sp, cp
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4(W, h, rigid, drag, fresh):
+    """One RK4 step of the plant (_steps); ``fresh``: the state is the one _measure saw (its first
+    step), whose sines and cosines are at hand. The cheaper sines and cosines are tried where every
+    lane's attitude starts within pi/4; the lanes a stage took out of that range are stepped again
+    with the general ones."""
+    small = _small(W, R_S)
+    if not fresh:
+        if small:
+            _trig_rows(W, True)
+        else:
+            _trig_rows(W, False)
+    again = False  # (a variable, not a literal: the second pass is one compiled variant, not two)
+    if small:
+        again = _steps(W, h, rigid, drag, True, False)
+        if not again:
+            return
+    _steps(W, h, rigid, drag, False, again)
+
+
+@njit(cache=True, error_model="numpy")
+def _ramps(W, t_ns):
+    """FaultState.at: each rotor's effectiveness at the step's time where a degradation ramp is
+    under way (from its start value to its target, linearly), its target otherwise."""
+    for j in range(LANES):
+        for i in range(4):
+            start, end = W[(G_RAMP + i) * STRIDE + j], W[(G_RAMP + 4 + i) * STRIDE + j]
+            b0, target = W[(G_RAMP + 8 + i) * STRIDE + j], W[(G_RAMP + 12 + i) * STRIDE + j]
+            x = (t_ns - start) / (end - start)  # (whole nanoseconds, exact in doubles)
+            x = x if x > 0.0 else 0.0
+            W[(G_B + i) * STRIDE + j] = b0 + (target - b0) * x if t_ns < end else target
+
+
+@njit(cache=True)
+def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp):
+    for i in range(7):
+        W[(G_DYN + i) * STRIDE + j] = seg_dyn[mm, q, i]
+    for i in range(4):
+        W[(G_INV + i) * STRIDE + j] = 1.0 / seg_dyn[mm, q, i]
+    plain = True
+    for i in range(4):
+        W[(G_B + i) * STRIDE + j] = seg_b[mm, q, i]
+        W[(G_C + i) * STRIDE + j] = seg_c[mm, q, i]
+        plain = plain and seg_c[mm, q, i] == 1.0
+        W[(G_KNOWN + i) * STRIDE + j] = seg_known[mm, q, i]
+        for c in range(4):
+            W[(G_M + 4 * i + c) * STRIDE + j] = seg_m[mm, q, i, c]
+        W[(G_INV_D + i) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
+        W[(G_INV_M3 + i) * STRIDE + j] = 1.0 / seg_m[mm, q, i, 3]
+        for c in range(3):
+            W[(G_RAMP + 4 * c + i) * STRIDE + j] = seg_ramp[mm, q, i, c]
+        W[(G_RAMP + 12 + i) * STRIDE + j] = seg_b[mm, q, i]
+    W[G_CPLAIN * STRIDE + j] = 1.0 if plain else 0.0
+    W[G_YAW * STRIDE + j] = seg_flags[mm, q, 0]
+    W[G_PLAIN * STRIDE + j] = seg_flags[mm, q, 1]
+
+
+@njit(cache=True)
+def _kinds(W):
+    """Whether any lane has a plain allocator (no limits), and whether any has a channel loss: the
+    passes skip what no lane needs."""
+    plain = channels = False
+    for j in range(LANES):
+        plain = plain or W[G_PLAIN * STRIDE + j] != 0.0
+        channels = channels or W[G_CPLAIN * STRIDE + j] == 0.0
+    return plain, channels
+
+
+@njit(cache=True)
+def _finish(W, j, o, k, t, reason, adaptive, pos):
+    """The member's results, as batch_kernel writes them at the end of a trial."""
+    diverged = reason != 0
+    o[K.O_DIVERGED] = 1.0 if diverged else 0.0
+    o[K.O_REASON] = reason
+    o[K.O_STEPS] = k
+    o[K.O_FINAL_T] = t
+    for i in range(4):
+        e = W[(M_E + i) * STRIDE + j]
+        n = k + 1.0  # every step's error, finite where the trial did not diverge
+        band = W[(P_BAND + i) * STRIDE + j]
+        last_out = W[(M_LAST_OUT + i) * STRIDE + j]
+        omax = W[(M_OMAX + i) * STRIDE + j]
+        o[K.O_FINAL_ERR + i] = e
+        o[K.O_RMS + i] = math.sqrt(W[(M_RMS_S + i) * STRIDE + j] / n) if n > 0 and not diverged else np.nan
+        o[K.O_PEAK + i] = W[(M_PEAK + i) * STRIDE + j]
+        o[K.O_OVERSHOOT + i] = np.nan if diverged else (omax if omax > 0.0 else 0.0)
+        if not diverged and abs(e) < band:
+            o[K.O_SETTLE + i] = 0.0 if last_out < 0.0 else last_out
+        else:
+            o[K.O_SETTLE + i] = np.nan
+        o[K.O_EST + i] = W[(A_ALPHA + i) * STRIDE + j] if adaptive else np.nan
+    o[K.O_POS_FINAL] = W[M_POS * STRIDE + j] if pos else np.nan
+    o[K.O_POS_PEAK] = W[(M_POS + 1) * STRIDE + j] if pos else np.nan
+    o[K.O_TILT] = W[(M_POS + 2) * STRIDE + j] if pos else np.nan
+    for i in range(12):
+        o[K.O_STATE + i] = W[(R_S + i) * STRIDE + j]
+
+
+@njit(cache=True)
+def _load_waypoint(W, j, mm, q, wp):
+    for i in range(4):
+        W[(R_WP + i) * STRIDE + j] = wp[mm, q, 1 + i]
+    W[(R_WP + 4) * STRIDE + j] = math.cos(wp[mm, q, 4])  # libm's, as the position loop's
+    W[(R_WP + 5) * STRIDE + j] = math.sin(wp[mm, q, 4])
+
+
+@njit(cache=True, nogil=True)
+def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501  # fmt: skip
+    """Members idx (at most LANES, alike in controller, model, steps, dt, substeps, position loop
+    and lag: batch/engine.py forms the blocks) side by side. Lanes past len(idx) repeat its last
+    member and write nothing."""
+    count = idx.shape[0]
+    W = np.zeros(NR * STRIDE)
+    alive = np.zeros(LANES, np.bool_)
+    seg = np.zeros(LANES, np.int64)
+    first = idx[0]
+    steps, substeps, dt_ns = ip[first, K.I_STEPS], ip[first, K.I_SUB], ip[first, K.I_DT_NS]
+    adaptive = ip[first, K.I_CTRL] == 1
+    rigid = ip[first, K.I_MODEL] == 2
+    pos = ip[first, K.I_POS] != 0
+    lagged = ip[first, K.I_LAGGED] != 0
+    h = dt_ns * 1e-9 / substeps
+    drag = kd[first, 0] != 0.0  # (not the literal False: numba would compile the passes for it too)
+    for j in range(count):
+        for i in range(6):
+            drag = drag or kd[idx[j], i] != 0.0
+    for j in range(LANES):
+        mm = idx[j if j < count else count - 1]
+        alive[j] = j < count
+        f = fp[mm]
+        for i in range(12):
+            W[(R_S + i) * STRIDE + j] = f[K.F_INIT + i]
+        for i in range(8):
+            W[(P_MASS + i) * STRIDE + j] = f[K.F_MASS + i]  # mass, g, J, scales: the same order
+        for i in range(4):
+            W[(P_KA + i) * STRIDE + j] = f[K.F_KA + i]
+            W[(P_KB + i) * STRIDE + j] = f[K.F_KB + i]
+            W[(P_C1 + i) * STRIDE + j] = f[K.F_C1 + i]
+            W[(P_C2 + i) * STRIDE + j] = f[K.F_C2 + i]
+            W[(P_GAMMA + i) * STRIDE + j] = f[K.F_GAMMA + i]
+            W[(A_ALPHA + i) * STRIDE + j] = f[K.F_ALPHA0 + i]
+            W[(P_BAND + i) * STRIDE + j] = f[K.F_BAND + i]
+            W[(P_LO + i) * STRIDE + j] = lo[mm, i]
+            W[(P_HI + i) * STRIDE + j] = hi[mm, i]
+            W[(M_LAST_OUT + i) * STRIDE + j] = -1.0
+            W[(M_PEAK + i) * STRIDE + j] = np.nan
+            for c in range(4):
+                W[(P_UNIT + 4 * i + c) * STRIDE + j] = unit[mm, i, c]
+                W[(P_GA + 4 * i + c) * STRIDE + j] = galloc[mm, i, c]
+        W[P_AMIN * STRIDE + j] = f[K.F_AMIN]
+        W[P_AMAX * STRIDE + j] = f[K.F_AMAX]
+        W[P_ALT0 * STRIDE + j] = f[K.F_ALT0]
+        W[P_ALTRATE * STRIDE + j] = f[K.F_ALTRATE]
+        for i in range(3):
+            W[(P_ATT + i) * STRIDE + j] = f[K.F_ATT + i]
+        W[P_FAULT_T * STRIDE + j] = f[K.F_FAULT_T]
+        W[P_ATT_LIMIT * STRIDE + j] = f[K.F_ATT_LIMIT]
+        for i in range(6):
+            W[(P_KD + i) * STRIDE + j] = kd[mm, i]
+        for i in range(3):
+            W[(P_INV_S + i) * STRIDE + j] = 1.0 / f[K.F_SX + i]
+        W[P_FREEZE * STRIDE + j] = ip[mm, K.I_FREEZE]
+        W[P_GROUND * STRIDE + j] = ip[mm, K.I_GROUND]
+        W[P_LIMITED * STRIDE + j] = ip[mm, K.I_LIMITED]
+        W[P_ODOM * STRIDE + j] = ip[mm, K.I_MEAS]
+        for i in range(7):
+            W[(P_POS + i) * STRIDE + j] = f[K.F_KP + i]  # kp kd ki i_max i_band tan_tilt climb: fp's order
+        for i in range(3):
+            W[(P_ORIGIN + i) * STRIDE + j] = f[K.F_INIT + i]  # (the loop's origin: its first measurement)
+            W[(M_POS + i) * STRIDE + j] = np.nan
+        W[P_BOX * STRIDE + j] = f[K.F_BOX]
+        for i in range(4):
+            W[(P_TAU0 + i) * STRIDE + j] = 1.0 if tau[mm, i] == 0.0 else 0.0
+            W[(P_DECAY + i) * STRIDE + j] = math.exp(-h / tau[mm, i]) if tau[mm, i] != 0.0 else 0.0
+        if pos:
+            _load_waypoint(W, j, mm, 0, wp)
+        else:  # what _reference leaves as it is
+            W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j] = np.nan, np.nan
+            for i in range(3):
+                W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATT + i]
+            W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTRATE]
+        _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
+    # scratch for the scalar paths
+    s12, m12 = np.empty(12), np.empty(12)
+    u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    mat, ga, work = np.empty((4, 4)), np.empty((4, 4)), np.empty((6, 4))
+    left = count
+    t_prev = 0.0
+    next_ns = 0  # the next time a lane's fault segment ends
+    wq = np.zeros(LANES, np.int64)
+    next_wp = -INF  # the next time a lane's waypoint changes
+    plain = channels = True
+    ramp_end = -1.0
+    for k in range(steps + 1):
+        t_ns = k * dt_ns
+        t = t_ns * 1e-9
+        if t_ns >= next_ns:
+            next_ns = NEVER
+            for j in range(count):
+                mm = idx[j]
+                q = seg[j]
+                moved = False
+                while q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] <= t_ns:
+                    q += 1
+                    moved = True
+                if moved:
+                    seg[j] = q
+                    _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
+                if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
+                    next_ns = seg_ns[mm, q + 1]
+            plain, channels = _kinds(W)
+            ramp_end = -1.0
+            for j in range(count):
+                for i in range(4):
+                    ramp_end = max(ramp_end, W[(G_RAMP + 4 + i) * STRIDE + j])
+        if pos and t + 1e-12 >= next_wp:
+            next_wp = INF
+            for j in range(count):
+                mm = idx[j]
+                q = wq[j]
+                moved = False
+                while q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] <= t + 1e-12:
+                    q += 1
+                    moved = True
+                if moved:
+                    wq[j] = q
+                    _load_waypoint(W, j, mm, q, wp)
+                if q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] < next_wp:
+                    next_wp = wp[mm, q + 1, 0]
+        _measure(W, rigid, _small(W, R_S))
+        _measure_scalar(W, alive, rigid, s12, m12)
+        if pos:
+            _position(W, t - t_prev, k > 0)
+        else:
+            _reference(W, t)
+        if adaptive:
+            _adaptive(W, t - t_prev, k > 0)
+        else:
+            _lyapunov(W, pos)
+        t_prev = t
+        _allocate(W, plain)
+        _allocate_scalar(W, alive, u4, mat, ga, kn4, lo4, hi4, cmd4, work)
+        if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
+            _metrics(W, t, True, not adaptive)
+        else:
+            _metrics(W, t, False, not adaptive)
+        _divergence(W)
+        if pos:
+            _position_metrics(W, t)
+            _left_the_box(W)
+        for j in range(count):
+            if alive[j]:
+                reason = int(W[R_FLAG * STRIDE + j])
+                if reason or k == steps:
+                    _finish(W, j, out[idx[j]], k, t, reason, adaptive, pos)
+                    alive[j] = False
+                    left -= 1
+                    # a level vehicle at rest from here on: no NaN left in the lane to keep the
+                    # block's stages off the cheap trigonometry (_small) or flag it (_measure)
+                    for i in range(12):
+                        W[(R_S + i) * STRIDE + j] = 0.0
+                    for i in range(4):
+                        W[(A_ALPHA + i) * STRIDE + j] = 1.0
+                        W[(A_DOT + i) * STRIDE + j] = 0.0
+                        W[(R_ROTOR + i) * STRIDE + j] = 0.0
+                    for i in range(3):
+                        W[(A_INT + i) * STRIDE + j] = 0.0
+        if left == 0:
+            break
+        if t_ns <= ramp_end:  # a lane's ramp under way (and at its end, where it leaves the target)
+            _ramps(W, t_ns)
+        if not lagged:
+            _forces(W, channels)
+        for sub in range(substeps):
+            if lagged:  # the rotors move on towards their targets each physics step
+                _forces_lagged(W, channels)
+            _rk4(W, h, rigid, drag, sub == 0)

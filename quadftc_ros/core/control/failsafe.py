@@ -1,0 +1,149 @@
+"""The controller-side failsafe: what an autopilot does when its faults exceed what it tolerates,
+or its state estimate goes stale: level the vehicle and descend at a set rate.
+
+Not the plant's `failsafe` (hover / zero / hold_last): that one is ESC-like, what the motors do when
+commands stop arriving. This one is the flight controller's decision, made from what the controller
+knows: the annunciated rotor effectiveness, the measured tilt and (in the ROS node) the age of the
+state. Once engaged it stays engaged (an autopilot in its landing mode does not climb back on its
+own). Off in every shipped thesis scenario; the offline engine and the controller node run the same
+code, so both engines agree on when it engages and what it commands.
+"""
+
+import math
+from dataclasses import dataclass
+
+from ..paramspec import check, spec
+from .references import Reference
+
+FAILSAFE_MODES = ("none", "descend")
+
+
+@dataclass(frozen=True)
+class FailsafeSettings:
+    mode: str = spec(
+        "none", "controller-side failsafe: none, or descend (level and descend at descent_rate)", choices=FAILSAFE_MODES
+    )
+    descent_rate: float = spec(0.5, "failsafe descent rate", "m/s", 0.01, 10.0)
+    descent_accel: float = spec(
+        1.0, "failsafe: the descent rate is reached and left at this acceleration (no thrust step)", "m/s^2", 0.01, 50.0
+    )
+    land_altitude: float = spec(0.0, "failsafe: the descent stops and holds at this world z", "m", -1e4, 1e4)
+    min_effectiveness: float = spec(
+        0.0, "failsafe engages when a rotor's annunciated effectiveness is below this (0: never)", "", 0.0, 1.0
+    )
+    max_tilt_deg: float = spec(
+        180.0, "failsafe engages when the measured tilt exceeds this (180: never)", "deg", 1.0, 180.0
+    )
+    blind_thrust: float = spec(
+        0.9,
+        "failsafe with a stale state (controller node only): open-loop collective thrust, fraction of hover, "
+        "zero moments",
+        "",
+        0.0,
+        1.0,
+    )
+
+    def __post_init__(self):
+        check(FailsafeSettings, vars(self), "failsafe.")
+
+    @property
+    def enabled(self):
+        return self.mode != "none"
+
+
+def tilt(euler):
+    """Angle between body z and world z, rad, from (roll, pitch, yaw)."""
+    return math.acos(max(-1.0, min(1.0, math.cos(euler[0]) * math.cos(euler[1]))))
+
+
+def descent(z0, tau, rate, accel, land):
+    """(z, dz/dt, d2z/dt2) of the descent tau s after engaging at z0: accelerate at ``accel``,
+    descend at ``rate``, brake to ``land``; a hold where z0 is already at or below it. Plain
+    arithmetic, so the batch engine's compiled loop runs this very function."""
+    d = z0 - land
+    if d <= 0.0:
+        return z0, 0.0, 0.0  # already below: hold
+    v = min(rate, math.sqrt(accel * d))  # a short descent never reaches the full rate
+    t_acc = v / accel
+    t_end = 2.0 * t_acc + (d - v * t_acc) / v
+    if tau >= t_end:
+        return land, 0.0, 0.0
+    if tau < t_acc:
+        fall, vel, acc = 0.5 * accel * tau * tau, accel * tau, accel
+    elif tau < t_end - t_acc:
+        fall, vel, acc = 0.5 * v * t_acc + v * (tau - t_acc), v, 0.0
+    else:
+        left = t_end - tau
+        fall, vel, acc = d - 0.5 * accel * left * left, accel * left, -accel
+    return z0 - fall, -vel, -acc
+
+
+class Failsafe:
+    """Decides when to engage and gives the descent reference: z from where it engaged down to
+    ``land_altitude`` at ``descent_rate``, roll and pitch zero, yaw held."""
+
+    def __init__(self, settings: FailsafeSettings):
+        self.settings = settings
+        self.engaged_at = None  # s, sim time
+        self.reason = None
+        self._z0 = self._yaw0 = 0.0
+
+    @property
+    def engaged(self):
+        return self.engaged_at is not None
+
+    def check(self, t, state, known=None):
+        """Engage on a fault beyond tolerance; returns the reason when it engages on this call."""
+        s = self.settings
+        if not s.enabled or self.engaged:
+            return None
+        if known is not None and min(known) < s.min_effectiveness:
+            i = min(range(len(known)), key=known.__getitem__)
+            return self.engage(
+                t, state, f"rotor {i + 1} effectiveness {known[i]:g} below min_effectiveness {s.min_effectiveness:g}"
+            )
+        if s.max_tilt_deg < 180.0:
+            deg = math.degrees(tilt(state.euler))
+            if deg > s.max_tilt_deg:
+                return self.engage(t, state, f"tilt {deg:.1f} deg above {s.max_tilt_deg:g} deg")
+        return None
+
+    def engage(self, t, state, reason):
+        if self.engaged:
+            return None
+        self.engaged_at, self.reason = t, reason
+        self._z0, self._yaw0 = state.position[2], state.euler[2]
+        return reason
+
+    def reference(self, t):
+        """A trapezoidal descent (accelerate, descend at the rate, brake) from where it engaged."""
+        s = self.settings
+        z, dz, ddz = descent(self._z0, t - self.engaged_at, s.descent_rate, s.descent_accel, s.land_altitude)
+        return Reference((z, 0.0, 0.0, self._yaw0), (dz, 0.0, 0.0, 0.0), (ddz, 0.0, 0.0, 0.0))
+
+    def describe(self):
+        return None if not self.engaged else {"engaged_at": self.engaged_at, "reason": self.reason}
+
+
+class FailsafeStep:
+    """A control step (engine.ControlStep) with the failsafe in front: once engaged, the attitude
+    law (the position loop's inner law, if any) tracks the descent reference directly."""
+
+    def __init__(self, step, settings: FailsafeSettings):
+        self.step = step
+        self.failsafe = Failsafe(settings)
+        self.inner = getattr(step.controller, "inner", step.controller)
+        self.allocator = step.allocator
+
+    def __call__(self, t, state, reference, known=None):
+        fs = self.failsafe
+        fs.check(t, state, known)
+        if not fs.engaged:
+            return self.step(t, state, reference, known)
+        ref = fs.reference(t)
+        out, alloc = self.step(t, state, ref, known, controller=self.inner)
+        return type(out)(out.u, out.lyapunov, out.estimates, (math.nan, math.nan, *ref.value)), alloc
+
+    def blind(self, hover_thrust):
+        """The stale-state command: collective thrust blind_thrust x hover, zero moments."""
+        return self.allocator.allocate((self.failsafe.settings.blind_thrust * hover_thrust, 0.0, 0.0, 0.0))

@@ -1,0 +1,1 @@
+"""Faults: the fault state, fault events and their timeline, the sensor model and fault detection."""

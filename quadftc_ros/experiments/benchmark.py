@@ -1,0 +1,246 @@
+"""Benchmarks that print figures (no pass/fail): the offline engine and the ROS graph.
+
+quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
+quadftc benchmark --what ros    30 s lockstep trial at 1 kHz, separate processes and composed,
+                                each with the bag on and off, beside a bare three-hop message
+                                loop measured in the same run
+quadftc benchmark --what batch  the batch engine: start-up (compiled code cached, and compiling
+                                from scratch), throughput at N = 10,000 for the fixed-gain thesis
+                                vehicle with rotor limits, the adaptive law and the position
+                                loop, memory per member, the Ch. 3-5 catalogue
+"""
+
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from ..core.scenario import list_scenarios, load_scenario
+from ..core.sim.engine import run_offline
+
+
+def _timed(name):
+    t0 = time.perf_counter()
+    r, _ = run_offline(load_scenario(name))
+    return name, time.perf_counter() - t0, r["steps"]
+
+
+def bench_core(jobs=1):
+    times = [_timed("ch4_rotor_1_loss50")[1] for _ in range(3)]
+    print(
+        f"offline 30 s fixed-gain trial at 1 kHz (ch4_rotor_1_loss50): best {min(times):.3f} s, "
+        f"median {sorted(times)[1]:.3f} s of 3 (goal < 1 s); {30000 / min(times):,.0f} steps/s"
+    )
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5"))]
+    t0 = time.perf_counter()
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as pool:
+            rows = list(pool.map(_timed, names))
+    else:
+        rows = [_timed(n) for n in names]
+    total = time.perf_counter() - t0
+    steps = sum(r[2] for r in rows)
+    print(
+        f"offline Ch. 3-5 catalogue: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall "
+        f"with {jobs} job(s) (goal < 60 s); slowest {max(rows, key=lambda r: r[1])[0]} "
+        f"{max(r[1] for r in rows):.2f} s"
+    )
+
+
+# -- the bare three-hop loop: a -> b -> c -> a, tiny stamped messages ---------------------------
+
+
+def loop_node(role, n_steps):
+    import rclpy
+    from std_msgs.msg import Header
+
+    from ..nodes.qos import RELIABLE
+    from ..nodes.runtime import make_executor
+
+    rclpy.init()
+    node = rclpy.create_node(f"loop_{role}")
+    src, dst = {
+        "a": ("/bench/c2a", "/bench/a2b"),
+        "b": ("/bench/a2b", "/bench/b2c"),
+        "c": ("/bench/b2c", "/bench/c2a"),
+    }[role]
+    pub = node.create_publisher(Header, dst, RELIABLE)
+    state = {"k": 0, "t0": None, "done": False}
+
+    def relay(msg):
+        if role == "a":
+            state["k"] += 1
+            if state["k"] == 100:
+                state["t0"] = time.perf_counter()
+            if state["k"] >= n_steps:
+                dt = time.perf_counter() - state["t0"]
+                print(f"{(n_steps - 100) / dt:.1f}", flush=True)
+                state["done"] = True
+                return
+        pub.publish(msg)
+
+    node.create_subscription(Header, src, relay, RELIABLE)
+    ex = make_executor()
+    ex.add_node(node)
+    start = time.monotonic()
+    while not state["done"] and time.monotonic() - start < 120:
+        if role == "a" and state["k"] == 0 and pub.get_subscription_count() > 0:
+            sub_ok = node.count_publishers(src) > 0
+            if sub_ok:
+                state["k"] = 1
+                pub.publish(Header())
+        ex.spin_once(timeout_sec=0.01 if role == "a" and state["k"] == 0 else 0.1)
+        if role != "a" and node.count_subscribers(dst) == 0 and time.monotonic() - start > 5:
+            break
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def bare_loop_processes(n_steps=20000):
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "quadftc_ros.experiments.benchmark", "loop", r, str(n_steps)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        for r in ("b", "c", "a")
+    ]
+    out, _ = procs[2].communicate(timeout=180)
+    for p in procs[:2]:
+        p.terminate()
+        p.wait(10)
+    return float(out.strip().splitlines()[-1])
+
+
+def bench_ros():
+    import tempfile
+
+    from ..nodes.graph import run_ros_trial
+
+    sc = load_scenario("ch4_rotor_1_loss50")
+    ceiling = bare_loop_processes()
+    print(f"bare three-hop rclpy loop, 3 processes: {ceiling:,.0f} round trips/s")
+    for composed in (False, True):
+        for bag in (True, False):
+            with tempfile.TemporaryDirectory() as out:
+                # the main job's path: a run folder with the bag (figures are drawn after the timing)
+                r, _ = run_ros_trial(sc, composed=composed, out=out if bag else None, record=bag)
+            # loop_wall_time: the plant's stepping phase; wall_time adds start-up, discovery, shut-down
+            # and the metrics
+            loop = r.get("loop_wall_time") or r["wall_time"]
+            rate = r["steps"] / loop
+            label = "composed (1 process)" if composed else "separate processes (4)"
+            print(
+                f"lockstep 30 s trial at 1 kHz, {label}, bag {'on' if bag else 'off'}: real-time factor "
+                f"{sc.duration / loop:.2f} stepping ({loop:.1f} s, {rate:,.0f} steps/s, {100 * rate / ceiling:.0f}% "
+                f"of the bare loop), {sc.duration / r['wall_time']:.2f} end to end ({r['wall_time']:.1f} s)"
+            )
+
+
+def _startup(cache_dir=None):
+    """Wall time of a fresh process that imports the batch engine and runs one-step members: a
+    block of lanes and one member one by one (both loops compiled, or loaded from the cache)."""
+    code = (
+        "import time; t0 = time.perf_counter()\n"
+        "from quadftc_ros.batch.engine import MIN_BLOCK, run_batch\n"
+        "from quadftc_ros.core.scenario import load_scenario\n"
+        "one = {'duration': 0.001}\n"
+        "lanes = [load_scenario('ch4_fault_free', one)] * MIN_BLOCK\n"
+        "run_batch(lanes + [load_scenario('flight_quad_x_rotor1_loss50', one)])\n"
+        "print(time.perf_counter() - t0)"
+    )
+    env = dict(os.environ)
+    if cache_dir:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1]), time.perf_counter() - t0
+
+
+def batch_cases():
+    """(label, scenario) of the throughput figures: 2 s trials at 1 kHz."""
+    thesis = load_scenario("ch4_rotor_1_loss50", {"duration": 2.0})
+    share = thesis.vehicle.mass * thesis.vehicle.gravity / thesis.vehicle.geometry.count
+    limited = load_scenario(
+        "ch4_rotor_1_loss50", {"duration": 2.0, "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}}
+    )
+    return [
+        ("fixed-gain thesis vehicle, rotor limits 0 .. 2.5 x hover share (ch4_rotor_1_loss50)", limited),
+        ("adaptive law, thesis vehicle (ch5_adaptive_loss80)", load_scenario("ch5_adaptive_loss80", {"duration": 2.0})),
+        ("adaptive law, quad_x flight vehicle (flight_quad_x_adaptive_channel_loss50)",
+         load_scenario("flight_quad_x_adaptive_channel_loss50", {"duration": 2.0})),
+        ("position loop, quad_x flight vehicle, lag, 2 physics substeps (flight_quad_x_rotor1_loss50)",
+         load_scenario("flight_quad_x_rotor1_loss50", {"duration": 2.0})),
+    ]  # fmt: skip
+
+
+def bench_batch(members=10_000, compile_from_scratch=True):
+    import tempfile
+
+    from ..batch.engine import _Group, run_batch
+
+    first, _ = _startup()  # compiles (once per install or edit of the loops) or loads what was cached
+    warm, whole = _startup()
+    print(
+        f"batch engine start-up, compiled code cached: {warm:.2f} s (import + load + a block of lanes and one member "
+        f"one by one), {whole:.2f} s as a whole process (the first run here: {first:.2f} s"
+        f"{', which compiled the loops' if first > 5 * warm else ''})"
+    )
+    if compile_from_scratch:
+        with tempfile.TemporaryDirectory() as d:
+            cold, _ = _startup(d)
+        print(
+            f"batch engine start-up compiling from scratch (an empty cache): {cold:.1f} s, once per machine and version"
+        )
+    from ..batch.lanes import LANES, NR, STRIDE
+
+    threads = os.cpu_count()
+    for label, sc in batch_cases():
+        t0 = time.perf_counter()
+        grp = _Group([sc] * members, False)
+        plan = time.perf_counter() - t0
+        per_member = sum(a.nbytes for a in grp._arrays()) / members
+        in_lanes = bool(grp.lane_blocks())
+        # the one-by-one loop beside the lanes with fewer members, for time
+        runs = [("in SIMD lanes", True, members), ("one by one", False, 2_000)] if in_lanes else []
+        for how, lanes, n in runs or [("one by one (not a lanes member)", False, members)]:
+            g = grp if n == members else _Group([sc] * n, False)
+            times = []
+            for _ in range(3):  # the machine's speed varies from run to run: best and worst of 3
+                t0 = time.perf_counter()
+                g.run(lanes=lanes)
+                times.append(time.perf_counter() - t0)
+            print(
+                f"{label}: N = {n:,} {how}, {sc.duration:g} s at {sc.control_rate:g} Hz: "
+                f"{n * sc.duration / min(times):,.0f} vehicle-sim-seconds per wall-second (worst of 3: "
+                f"{n * sc.duration / max(times):,.0f}; {1e9 * min(times) * threads / (n * sc.steps):.0f} ns per "
+                f"vehicle-step and core on {threads} threads)"
+            )
+        block = f" (+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while it runs)" if in_lanes else ""
+        print(f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays{block}")
+    names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5", "ch6"))]
+    t0 = time.perf_counter()
+    scenarios = [load_scenario(n) for n in names]
+    results = run_batch(scenarios)
+    total = time.perf_counter() - t0
+    steps = sum(r["steps"] for r in results)
+    print(f"Ch. 3-6 catalogue on the batch engine: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall")
+
+
+def main(what="all", jobs=1):
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if what in ("core", "all"):
+        bench_core(jobs)
+    if what in ("batch", "all"):
+        bench_batch()
+    if what in ("ros", "all"):
+        bench_ros()
+    return 0
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "loop":
+        loop_node(sys.argv[2], int(sys.argv[3]))

@@ -1,0 +1,248 @@
+"""Detector campaigns and the passive / adaptive / active comparison (offline engine).
+
+``detector_campaign``: seeded Monte Carlo runs on a noisy quad_x in hover. Each faulty run loses
+one rotor (50% or 100%) at a random time; the figures are the detection delay (median, 95th
+percentile), how often the first detection names the right rotor, how often the fault is missed
+within the window, and the false alarms in fault-free runs of the same length.
+
+``comparison``: the same faults flown by the passive controller (fixed gains, told nothing), the
+adaptive law (flight tuning, told nothing) and the active scheme (fixed gains, the detector's
+beliefs handed to the allocator), with survival, position error, peak tilt and recovery time.
+"""
+
+import math
+import random
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+from ..core.scenario import load_scenario
+from ..core.sim.engine import run_offline
+
+BASE = "flight_quad_x_noisy_rotor1_loss50"
+WINDOW = 0.6  # s after the fault in which a detection counts
+SETTLE = 1.0  # s of hover before the earliest fault
+
+
+def _hover(seed, events, duration, detector=None):
+    """The noisy quad_x hovering where it starts (no climb), sensor noise seeded by ``seed``."""
+    base = load_scenario(BASE)
+    sensor = dict(base.raw["sensor"], seed=seed)
+    over = {
+        "duration": duration,
+        "events": events,
+        "sensor": sensor,
+        "detector": detector or {},
+        "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 0.0]}]},
+        "initial": {"position": [0.0, 0.0, 2.0]},
+    }
+    return load_scenario(BASE, over)
+
+
+def _one(case):
+    kind, rotor, eff, seed = case
+    rng = random.Random(seed * 7919 + rotor * 31 + int(eff * 100))
+    t_fault = SETTLE + rng.random()  # uniform in [1, 2) s
+    events = []
+    if kind == "fault":
+        ev = {"time": round(t_fault, 3), "rotors": [rotor]}
+        ev.update({"type": "rotor_failure"} if eff == 0 else {"type": "rotor_loss", "effectiveness": eff})
+        events.append(ev)
+    sc = _hover(seed, events, (round(t_fault, 3) if kind == "fault" else SETTLE + 1.0) + WINDOW)
+    result, _ = run_offline(sc)
+    dets = result["detection"]["detections"]
+    first = dets[0] if dets else None
+    return {
+        "kind": kind,
+        "rotor": rotor,
+        "effectiveness": eff,
+        "seed": seed,
+        "fault_time": round(t_fault, 3) if kind == "fault" else None,
+        "first": first,
+    }
+
+
+def detector_campaign(runs=200, jobs=2, progress=True):
+    """The campaign's rows (one per run) and its summary per case."""
+    cases = [("fault", r, e, s) for e in (0.5, 0.0) for r in (1, 2, 3, 4) for s in range(runs)]
+    cases += [("free", 0, 1.0, s) for s in range(runs)]
+    rows = []
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for i, row in enumerate(pool.map(_one, cases, chunksize=8)):
+            rows.append(row)
+            if progress and (i + 1) % 50 == 0:
+                rate = (i + 1) / (time.perf_counter() - t0)
+                print(f"\r{i + 1}/{len(cases)} runs, {rate:.1f}/s", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    return rows, summarise(rows)
+
+
+def summarise(rows):
+    out = []
+    for eff in (0.5, 0.0):
+        for rotor in (1, 2, 3, 4):
+            rs = [r for r in rows if r["kind"] == "fault" and r["rotor"] == rotor and r["effectiveness"] == eff]
+            if not rs:
+                continue
+            delays, correct, missed, early = [], 0, 0, 0
+            for r in rs:
+                d = r["first"]
+                if d is None or d["time"] > r["fault_time"] + WINDOW:
+                    missed += 1
+                elif d["time"] < r["fault_time"]:
+                    early += 1  # a false alarm before the fault
+                else:
+                    delays.append(d["time"] - r["fault_time"])
+                    correct += d["rotor"] == rotor
+            out.append(
+                {
+                    "case": f"rotor {rotor} at {eff:.0%}",
+                    "runs": len(rs),
+                    "delay_median_ms": 1e3 * statistics.median(delays) if delays else math.nan,
+                    "delay_p95_ms": 1e3 * _quantile(delays, 0.95) if delays else math.nan,
+                    "isolated": correct / len(rs),
+                    "missed": missed / len(rs),
+                    "alarm_before_fault": early / len(rs),
+                }
+            )
+    free = [r for r in rows if r["kind"] == "free"]
+    if free:
+        alarms = sum(r["first"] is not None for r in free)
+        out.append({"case": "fault free", "runs": len(free), "false_alarms": alarms / len(free)})
+    return out
+
+
+def _quantile(xs, q):
+    xs = sorted(xs)
+    k = (len(xs) - 1) * q
+    lo = math.floor(k)
+    hi = min(lo + 1, len(xs) - 1)
+    return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
+
+
+def summary_table(summary):
+    lines = [
+        "| case | runs | detection delay, median | 95th percentile | isolated correctly | missed | false alarm |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in summary:
+        if s["case"] == "fault free":
+            lines.append(f"| fault free | {s['runs']} | - | - | - | - | {s['false_alarms']:.1%} |")
+        else:
+            lines.append(
+                f"| {s['case']} | {s['runs']} | {s['delay_median_ms']:.0f} ms | {s['delay_p95_ms']:.0f} ms | "
+                f"{s['isolated']:.1%} | {s['missed']:.1%} | {s['alarm_before_fault']:.1%} before the fault |"
+            )
+    return "\n".join(lines)
+
+
+# --- passive / adaptive / active on the same faults ------------------------------------------------
+ADAPTIVE = {  # the flight tuning of flight_quad_x_adaptive_channel_loss50
+    "type": "adaptive",
+    "c1": [2.0, 15.0, 15.0, 15.0],
+    "c2": [4.0, 15.0, 15.0, 15.0],
+    "gamma": [0.5, 0.0005, 0.0005, 0.0005],
+    "alpha_initial": [1.0, 1.0, 1.0, 1.0],
+    "alpha_min": 0.5,
+    "alpha_max": 5.0,
+    "freeze_on_saturation": True,
+}
+SCHEMES = ("passive", "adaptive", "active")
+VEHICLES = {"quad_x": BASE, "hexa_ppnnpn": "flight_hexa_ppnnpn_rotor1_failure"}
+RECOVERED = 0.1  # m: recovered once the position error stays below this
+SURVIVED = 1.0  # m: survived = not diverged and within this of the setpoint at the end
+
+
+def comparison_faults():
+    """(label, events) of the comparison: rotor 1 silent at 5 s."""
+    r = {"time": 5.0, "rotors": [1]}
+    faults = [
+        (f"{int(round(100 * (1 - e)))}% loss", [{**r, "type": "rotor_loss", "effectiveness": e}])
+        for e in (0.7, 0.5, 0.2)
+    ]
+    faults.append(("failure (100%)", [{**r, "type": "rotor_failure"}]))
+    faults.append(("stuck at its thrust", [{**r, "type": "rotor_stuck"}]))
+    faults.append(("float 0..1 N", [{**r, "type": "rotor_float", "low": 0.0, "high": 1.0, "seed": 1}]))
+    inner = {"type": "rotor_failure", "rotors": [1]}
+    faults.append(
+        (
+            "intermittent failure",
+            [{"time": 5.0, "type": "intermittent", "fault": inner, "period": 1.0, "duty": 0.5, "until": 15.0}],
+        )
+    )
+    return faults
+
+
+def _compare_one(case):
+    vehicle, label, events, scheme = case
+    base = load_scenario(VEHICLES[vehicle])
+    ctrl = dict(base.raw["controller"])
+    position = ctrl.get("position")
+    if scheme == "adaptive":
+        ctrl = dict(ADAPTIVE, position=position)
+    ctrl["fault_source"] = "detector" if scheme == "active" else "none"
+    over = {"duration": 20.0, "events": events, "controller": ctrl, "sensor": dict(load_scenario(BASE).raw["sensor"])}
+    if scheme == "active":
+        over["detector"] = {}
+    sc = load_scenario(VEHICLES[vehicle], over)
+    result, trace = run_offline(sc)
+    pos = result["position"]
+    err = [
+        math.dist(
+            (trace["x"][k], trace["y"][k], trace["z"][k]), (trace["x_ref"][k], trace["y_ref"][k], trace["z_ref"][k])
+        )
+        for k in range(len(trace))
+    ]
+    k0 = int(5.0 * sc.control_rate)
+    recover = None
+    if not result["diverged"] and len(err) > k0:
+        last_bad = max((k for k in range(k0, len(err)) if err[k] >= RECOVERED), default=None)
+        if last_bad is None:
+            recover = 0.0
+        elif last_bad < len(err) - 1:
+            recover = (last_bad + 1) / sc.control_rate - 5.0
+    survived = not result["diverged"] and pos["final_error_m"] < SURVIVED
+    return {
+        "vehicle": vehicle,
+        "fault": label,
+        "scheme": scheme,
+        "survived": survived,
+        "diverged": result["diverged"],
+        "peak_error_m": pos["peak_error_after_fault_m"],
+        "final_error_m": pos["final_error_m"],
+        "peak_tilt_deg": pos["peak_tilt_deg"],
+        "recover_s": recover,
+        "detections": (result.get("detection") or {}).get("detections"),
+    }
+
+
+def comparison(jobs=2):
+    cases = [(v, label, ev, s) for v in VEHICLES for label, ev in comparison_faults() for s in SCHEMES]
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        return list(pool.map(_compare_one, cases))
+
+
+def comparison_table(rows):
+    lines = [
+        "| vehicle | fault (rotor 1, silent, 5 s) | scheme | survived | peak position error | at 20 s | peak tilt "
+        "| back within 0.1 m after |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        surv = "yes" if r["survived"] else ("no: diverged" if r["diverged"] else "no")
+        if r["diverged"]:
+            rec = "-"
+        elif r["recover_s"] is None:
+            rec = "not by 20 s"
+        elif r["recover_s"] == 0.0:
+            rec = "never left it"
+        else:
+            rec = f"{r['recover_s']:.2f} s"
+        peak = "-" if r["diverged"] else f"{r['peak_error_m']:.3f} m"
+        final = "-" if r["diverged"] else f"{r['final_error_m']:.3f} m"
+        tilt = f"{r['peak_tilt_deg']:.1f} deg"
+        lines.append(f"| {r['vehicle']} | {r['fault']} | {r['scheme']} | {surv} | {peak} | {final} | {tilt} | {rec} |")
+    return "\n".join(lines)

@@ -1,0 +1,279 @@
+"""Run a scenario through the real ROS 2 node graph.
+
+Separate processes (the default): recorder, fault_injector, controller and plant each run as
+their own Python process with the scenario's parameters in a --params-file, exactly as
+`ros2 run quadftc_ros <node> --ros-args --params-file ...` would start them. The plant runs in
+lockstep, so the trial is deterministic. Composed: the same node classes in this process,
+on one executor.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from ..analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, write_resolved_scenario
+from .specs import scenario_parameters
+
+NODE_ORDER = ("recorder", "fault_detector", "fault_injector", "controller", "qball_mapper", "plant")
+# Each trial gets a ROS domain of its own (two trials on one domain would hear each other's
+# topics). IDs 1..101 are the ones valid for every DDS on Linux without clashing with ephemeral
+# ports; a lock file held for the trial keeps two of this machine's trials off the same one.
+AUTO_DOMAINS = range(1, 102)
+
+
+class TrialTimeout(RuntimeError):
+    """The trial did not end within its wall-clock limit."""
+
+
+class DomainLease:
+    """A ROS domain for one trial: ``domain_id`` given, or the first free one of AUTO_DOMAINS
+    (free = no other trial of this package holds its lock file). ``release()`` when done."""
+
+    def __init__(self, domain_id=None):
+        import fcntl
+        import random
+
+        self._file = None
+        if domain_id is not None:
+            self.domain_id = int(domain_id)
+            return
+        lock_dir = Path(tempfile.gettempdir()) / "quadftc-domains"
+        lock_dir.mkdir(exist_ok=True)
+        ids = list(AUTO_DOMAINS)
+        random.Random(os.getpid()).shuffle(ids)  # trials started together try different ones first
+        for d in ids:
+            f = open(lock_dir / f"{d}.lock", "w")
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                f.close()
+                continue
+            self._file, self.domain_id = f, d
+            return
+        raise RuntimeError(f"no free ROS domain among {AUTO_DOMAINS.start}..{AUTO_DOMAINS.stop - 1}")
+
+    def release(self):
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+def _nested(flat):
+    """{'vehicle.mass': 1} -> {'vehicle': {'mass': 1}} (the params-file layout)."""
+    out = {}
+    for key, value in flat.items():
+        d = out
+        parts = key.split(".")
+        for part in parts[:-1]:
+            d = d.setdefault(part, {})
+        d[parts[-1]] = value
+    return out
+
+
+def node_parameters(scenario, scenario_file, bag_path="", metrics_file="", storage="mcap"):
+    params = scenario_parameters(scenario)
+    params["plant"]["min_recorders"] = 1
+    params["controller"]["min_recorders"] = 1
+    params["controller"]["wait_for_fault_schedule"] = True
+    if "qball_mapper" in params:
+        params["qball_mapper"]["min_recorders"] = 1
+    params["fault_injector"]["scenario"] = str(scenario_file)
+    if "fault_detector" in params:  # it must see every step too: the plant waits for it as for the recorder
+        params["fault_detector"]["min_subscribers"] = 1
+        params["plant"]["wait_for_detector"] = True
+    params["recorder"] = {
+        "output": str(bag_path),
+        "metrics_file": str(metrics_file),
+        "scenario": str(scenario_file),
+        "storage": storage,
+    }
+    return params
+
+
+def stay_up_for_the_recorder(params):
+    """Separate processes: every node but the recorder stays up after the trial (exit_after_trial
+    0) until whoever runs the graph stops it, once the recorder has closed the bag. A process that
+    exits drops the samples its DDS writers still hold, and under load the recorder is seconds of
+    sim time behind the controller and the plant when the trial ends (a bag that lost its last 285
+    steps so was seen)."""
+    for node, values in params.items():
+        if node != "recorder":
+            values["exit_after_trial"] = 0.0
+    return params
+
+
+def params_file_text(params):
+    """A ROS 2 parameter file, keyed by node name, for ``--ros-args --params-file``."""
+    doc = {f"/{node}": {"ros__parameters": _nested(values)} for node, values in params.items()}
+    return yaml.dump(doc, Dumper=NoAliasDumper, sort_keys=False)
+
+
+def write_params_file(params, path):
+    Path(path).write_text(params_file_text(params))
+    return path
+
+
+def run_ros_trial(
+    scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap", traces=None, domain_id="auto"
+):
+    """Run ``scenario`` on the node graph; return (result dict, run folder or None).
+
+    ``traces``, if given, receives the trace read back from the bag for the run folder's
+    figures (so a caller that wants it too need not read the bag again). ``domain_id``: 'auto'
+    (a free ROS domain of its own), None (the environment's ROS_DOMAIN_ID) or a number.
+    """
+    lease = DomainLease(None if domain_id == "auto" else domain_id) if domain_id is not None else None
+    try:
+        return _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease)
+    finally:
+        if lease is not None:
+            lease.release()
+
+
+def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease):
+    t0 = time.perf_counter()
+    run_dir = new_run_dir(out, scenario.name) if out else None
+    work = run_dir if run_dir else Path(tempfile.mkdtemp(prefix="quadftc-"))
+    bag = work / "bag" if (record and run_dir) else ""
+    metrics = work / "metrics.json"
+    resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
+    params = node_parameters(scenario, resolved, bag, metrics, storage)
+    if not composed:
+        stay_up_for_the_recorder(params)
+    params_file = write_params_file(params, work / "params.yaml")
+    domain = None if lease is None else lease.domain_id
+    try:
+        if composed:
+            result = _run_composed(params_file, timeout, domain)
+        else:
+            result = _run_processes(params_file, [n for n in NODE_ORDER if n in params], work, timeout, domain)
+    except KeyboardInterrupt:  # the nodes are stopped (bag closed); say so in the run folder
+        if run_dir:
+            record_interruption(run_dir, scenario, "interrupted (SIGINT)")
+        raise
+    result = result or (json.loads(metrics.read_text()) if metrics.exists() else None)
+    if result is None:
+        raise RuntimeError(f"the trial produced no metrics (logs in {work})")
+    if "error" in result:
+        raise RuntimeError(f"trial failed: {result['error']} (logs in {work})")
+    result["wall_time"] = time.perf_counter() - t0
+    result["settings"]["engine"] = "ros-composed" if composed else "ros"
+    result["settings"]["ros_domain_id"] = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", 0))
+    if run_dir:
+        trace = finish_run_dir(run_dir, scenario, result)
+        if traces is not None and trace is not None:
+            traces.append(trace)
+    return result, run_dir
+
+
+def record_interruption(run_dir, scenario, reason):
+    """metrics.json for a trial that did not end: interrupted, the last step the bag holds, why.
+    No metrics are computed from a partial trace (they would read as the trial's)."""
+    from ..analysis.bagio import BagError, read_trace
+    from ..core.jsonutil import dumps
+
+    info = {"scenario": scenario.name, "interrupted": True, "reason": reason, "last_step": None, "last_time": None}
+    try:
+        trace, _ = read_trace(Path(run_dir) / "bag")
+        info["last_step"], info["last_time"] = len(trace) - 1, trace["t"][-1]
+    except (BagError, OSError) as exc:
+        info["bag"] = str(exc)
+    (Path(run_dir) / "metrics.json").write_text(dumps(info, indent=2))
+    return info
+
+
+def _last_error_line(log_path):
+    """The node's own 'error: ...' line (a refused parameter), if its log has one."""
+    try:
+        lines = Path(log_path).read_text(errors="replace").splitlines()
+    except OSError:
+        return ""
+    errors = [ln for ln in lines if ln.startswith("error:") or "[ERROR]" in ln]
+    return errors[-1][:300] if errors else ""
+
+
+def _run_processes(params_file, node_names, work, timeout, domain=None):
+    env = dict(os.environ)
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
+    env.setdefault("ROS_LOG_DIR", str(work / "ros_log"))
+    procs = {}
+    logs = []
+    try:
+        for node in node_names:
+            log = open(work / f"{node}.log", "w")
+            logs.append(log)
+            cmd = [sys.executable, "-m", f"quadftc_ros.nodes.{node}", "--ros-args", "--params-file", str(params_file)]
+            procs[node] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        deadline = time.monotonic() + timeout
+        recorder = procs["recorder"]
+        while recorder.poll() is None:
+            for name, p in procs.items():
+                # code 0: a node that ended with its trial (the recorder may still be writing)
+                if name != "recorder" and p.poll() is not None and p.returncode != 0:
+                    said = _last_error_line(work / f"{name}.log")
+                    raise RuntimeError(
+                        f"node {name} exited with code {p.returncode}"
+                        + (f": {said}" if said else "")
+                        + f"; see {work / (name + '.log')}"
+                    )
+            if time.monotonic() > deadline:
+                raise TrialTimeout(f"trial did not finish within {timeout} s (--timeout); logs in {work}")
+            time.sleep(0.05)
+        if recorder.returncode != 0:
+            raise RuntimeError(f"recorder exited with code {recorder.returncode}; see {work / 'recorder.log'}")
+    finally:
+        stop_processes(procs.values())
+        for log in logs:
+            log.close()
+    return None
+
+
+def stop_processes(procs, grace=5.0):
+    """SIGINT (clean shutdown: bags closed), then SIGKILL what is left."""
+    procs = [p for p in procs if p.poll() is None]
+    for p in procs:
+        try:
+            os.killpg(p.pid, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    end = time.monotonic() + grace
+    for p in procs:
+        try:
+            p.wait(max(0.0, end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def _run_composed(params_file, timeout, domain=None):
+    import rclpy
+
+    from .composed import graph_factories
+    from .runtime import spin_nodes
+
+    t0 = time.monotonic()
+    nodes = []
+    code = spin_nodes(
+        graph_factories(),
+        ["--ros-args", "--params-file", str(params_file)],
+        context=rclpy.Context(),
+        domain_id=domain,
+        timeout=timeout,
+        nodes=nodes,
+    )
+    if code:
+        raise RuntimeError("the composed graph refused to start (reason printed above)")
+    recorder = nodes[0]
+    if not recorder.done:
+        if time.monotonic() - t0 >= timeout:
+            raise TrialTimeout(f"trial did not finish within {timeout} s (--timeout)")
+        raise RuntimeError("the trial stopped before it finished")
+    return recorder.result
