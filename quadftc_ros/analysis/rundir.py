@@ -2,6 +2,7 @@
 provenance (package version, source revision) and the figures."""
 
 import json
+import math
 import platform
 import subprocess
 import sys
@@ -79,7 +80,7 @@ def _fault_times(scenario):
 
 def _limits(scenario):
     lo, hi = scenario.vehicle.geometry.thrust_limits()
-    return sorted({x for x in (*lo, *hi) if x is not None})
+    return sorted({x for x in (*lo, *hi) if math.isfinite(x)})
 
 
 def write_common(run_dir, scenario, result, trace):

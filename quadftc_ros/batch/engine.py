@@ -193,8 +193,7 @@ class _Group:
         self.galloc[j] = geo.allocation
         self.lat[j] = geo.lateral
         lo, hi = geo.thrust_limits()
-        self.lo[j] = [-math.inf if x is None else x for x in lo]
-        self.hi[j] = [math.inf if x is None else x for x in hi]
+        self.lo[j], self.hi[j] = lo, hi
         if geo.lagged:
             self.tau[j] = [r.time_constant for r in geo.rotors]
         alloc = Allocator(geo)
@@ -203,7 +202,7 @@ class _Group:
             self.seg_b[j, q] = f.rotor_effectiveness
             self.seg_c[j, q] = f.channel_effectiveness
             d = Dynamics(p, sc.model, f.mass_scale, f.inertia_scale, sc.uncertainty_reading)
-            self.seg_dyn[j, q] = (d.m, d.jx, d.jy, d.jz, d.cx, d.cy, d.cz)
+            self.seg_dyn[j, q] = d.constants
             self.kd[j] = d.kd  # the model's drag (none in the simplified one), the same in every entry
             # the allocator as the control step leaves it (engine.ControlStep, allocator_belief)
             known = f.known_effectiveness if sc.fault_source == "annunciated" else None

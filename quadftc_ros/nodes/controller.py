@@ -20,9 +20,9 @@ from ..core.control import build_controller
 from ..core.control.failsafe import FailsafeSettings, FailsafeStep
 from ..core.control.position import PositionController, PositionGains
 from ..core.control.references import Reference, ThesisReference
+from ..core.control.step import ControlStep, allocator_belief, tracked
 from ..core.faults.detection import DetectorSettings, FaultDetector
 from ..core.faults.timeline import TimelineCursor
-from ..core.sim.engine import ControlStep, allocator_belief, tracked
 from ..core.vehicle.frames import euler_to_quaternion
 from ..core.vehicle.state import VehicleState
 from ..topics import rel

@@ -110,7 +110,7 @@ def pose_from_reference(t_ns, ref, frame_id="world", msg=None):
     msg = msg or PoseStamped()
     ns_to_stamp(t_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
-    x, y, z, roll, pitch, yaw = ref if isinstance(ref, tuple) else (math.nan, math.nan, *ref.value)
+    x, y, z, roll, pitch, yaw = (math.nan, math.nan, *ref.value) if isinstance(ref, Reference) else ref
     p = msg.pose.position
     p.x, p.y, p.z = x, y, z
     o = msg.pose.orientation

@@ -21,7 +21,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 
 from .. import topics as T
 from ..core.faults.sensors import Sensor, SensorSettings
-from ..core.sim.plant import Plant, SteppedPlant
+from ..core.sim.plant import Plant
 from ..core.vehicle.model import PlantState
 from ..core.vehicle.state import odometry_values
 from ..qball.battery import BatteryParams
@@ -69,7 +69,8 @@ class PlantNode(Node):
         powertrain = None
         if self.input == "pwm":
             powertrain = Powertrain(BatteryParams(**group(p, "battery.")), MotorParams(**group(p, "motor.")))
-        plant = Plant(
+        dt_ns = int(round(1e9 / p["control_rate"]))
+        self.sim = Plant(
             vehicle,
             self.model,
             p["physics_substeps"],
@@ -77,10 +78,10 @@ class PlantNode(Node):
             state=s,
             ground=p["ground"],
             powertrain=powertrain,
+            dt_ns=dt_ns,
+            setpoints=waypoints_from_param(p["reference.waypoints"]) if p["position_box"] > 0 else None,
+            position_box=p["position_box"],
         )
-        dt_ns = int(round(1e9 / p["control_rate"]))
-        setpoints = waypoints_from_param(p["reference.waypoints"]) if p["position_box"] > 0 else None
-        self.sim = SteppedPlant(plant, dt_ns, setpoints=setpoints, position_box=p["position_box"])
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
         self.mode = p["mode"]
         self.frame_id, self.child_frame_id = p["frame_id"], p["child_frame_id"]
@@ -167,7 +168,7 @@ class PlantNode(Node):
 
     def _publish_state(self):
         t_ns = self.sim.t_ns
-        s = self.sim.plant.state
+        s = self.sim.state
         # the state first: the controller computes while the rest goes out (the Qball mapper pairs
         # the battery reading with the command by stamp, so its order does not matter)
         if self.sensor is None:
@@ -180,9 +181,9 @@ class PlantNode(Node):
             self.pub_odom.publish(self._odom_out.pack(t_ns, *measured))
             self.pub_truth.publish(self._truth_out.pack(t_ns, *odometry_values(s)))
         self.pub_clock.publish(self._clock_out.pack(t_ns))
-        self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.plant.last_thrust))
+        self.pub_thrust.publish(self._thrust_out.pack(t_ns, self.sim.last_thrust))
         if self.pub_battery is not None:
-            self.pub_battery.publish(battery_message(t_ns, self.sim.plant.powertrain, self._battery_msg))
+            self.pub_battery.publish(battery_message(t_ns, self.sim.powertrain, self._battery_msg))
         if self._euler_wanted:
             self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, self._euler_msg))
 
@@ -431,8 +432,8 @@ class PlantNode(Node):
         values = {
             "step": self.sim.step_index,
             "sim_time": self.sim.t_ns / 1e9,
-            "saturated": self.sim.plant.saturated,
-            "rotor_effectiveness": list(self.sim.plant.fault.rotor_effectiveness),
+            "saturated": self.sim.saturated,
+            "rotor_effectiveness": list(self.sim.fault.rotor_effectiveness),
         }
         level = "ok"
         reason = f"; waiting for {self.waiting.what}" if self.phase == "waiting" and self.waiting.what else ""

@@ -8,6 +8,8 @@ from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses
 values) and validate against them in their on-set callbacks; the README tables come from them.
 """
 
+import math
+
 from ..core.control import CONTROLLER_TYPES, CONTROLLERS
 from ..core.control.failsafe import FailsafeSettings
 from ..core.control.position import PositionGains, Waypoint, WaypointReference
@@ -191,8 +193,8 @@ def vehicle_parameters(vehicle, drag=True):
     lo, hi = geo.thrust_limits()
     out["actuators.thrust_limited"] = geo.limited
     if geo.limited:
-        out["actuators.thrust_min"] = [-1e4 if x is None else x for x in lo]
-        out["actuators.thrust_max"] = [1e4 if x is None else x for x in hi]
+        out["actuators.thrust_min"] = [x if math.isfinite(x) else -1e4 for x in lo]
+        out["actuators.thrust_max"] = [x if math.isfinite(x) else 1e4 for x in hi]
     out["actuators.time_constant"] = [r.time_constant for r in geo.rotors]
     return out
 

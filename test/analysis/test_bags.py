@@ -180,7 +180,8 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
     from rosbags.typesys import Stores, get_typestore
     from std_msgs.msg import Float64
 
-    from quadftc_ros.core.sim.engine import ControlStep, build_plant, scenario_controller
+    from quadftc_ros.core.control.step import ControlStep
+    from quadftc_ros.core.sim.engine import build_plant, scenario_controller
     from quadftc_ros.core.vehicle.state import VehicleState
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference, rotor_message, wrench_message
 
@@ -201,12 +202,12 @@ def _write_foreign_bag(path, drop=None, storage="mcap"):
         wall = time.time_ns()
         for k in range(sc.steps + 1):
             t_ns = sp.t_ns
-            s = sp.plant.state
+            s = sp.state
             ref = sc.reference(t_ns * 1e-9)
             out, alloc = step(t_ns * 1e-9, VehicleState.measure(t_ns * 1e-9, s), ref)
             msgs = {
                 T.ODOM: odometry_from_state(t_ns, s),
-                T.ROTOR_THRUST: rotor_message(t_ns, sp.plant.last_thrust, geo.names),
+                T.ROTOR_THRUST: rotor_message(t_ns, sp.last_thrust, geo.names),
                 T.CONTROL: wrench_message(t_ns, geo.wrench(out.u)),
                 T.REFERENCE_ACTIVE: pose_from_reference(t_ns, ref),
                 T.LYAPUNOV: Float64(data=out.lyapunov),

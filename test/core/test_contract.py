@@ -7,7 +7,7 @@ import pytest
 
 from quadftc_ros.core.control import CONTROLLERS, build_controller
 from quadftc_ros.core.control.references import Reference
-from quadftc_ros.core.sim.engine import ControlStep
+from quadftc_ros.core.control.step import ControlStep
 from quadftc_ros.core.vehicle.geometry import PRESETS, preset
 from quadftc_ros.core.vehicle.params import VehicleParams
 from quadftc_ros.core.vehicle.state import VehicleState

@@ -62,7 +62,7 @@ def test_it_engages_on_a_fault_beyond_tolerance_or_a_tilt_and_stays_engaged():
     fs = Failsafe(FailsafeSettings(mode="descend", max_tilt_deg=30.0))
     assert fs.check(0.0, state(euler=(math.radians(20), math.radians(20), 0.0))) is None  # tilt 28.0 deg
     assert "tilt 30.7 deg" in fs.check(0.0, state(euler=(math.radians(22), math.radians(22), 0.0)))
-    assert math.degrees(tilt((math.radians(22), math.radians(22), 0.0))) == pytest.approx(30.72, abs=0.01)
+    assert math.degrees(tilt(math.radians(22), math.radians(22))) == pytest.approx(30.72, abs=0.01)
     off = Failsafe(FailsafeSettings(mode="none", min_effectiveness=1.0))
     assert off.check(0.0, state(), (0.0,) * 4) is None and not off.engaged
 
@@ -96,6 +96,6 @@ def test_the_hexarotor_levels_and_descends_after_its_rotor_failure():
     mid = [k for k in range(len(t)) if 6.0 <= t[k] <= 7.5]
     assert max(abs(vz[k] + 0.5) for k in mid) < 2e-3
     assert abs(z[-1] - 0.5) < 1e-3 and abs(vz[-1]) < 1e-3
-    tilts = [math.degrees(tilt((tr["roll"][k], tr["pitch"][k], 0.0))) for k in range(len(t)) if t[k] >= 6.0]
+    tilts = [math.degrees(tilt(tr["roll"][k], tr["pitch"][k])) for k in range(len(t)) if t[k] >= 6.0]
     assert max(tilts) < 0.5
     assert math.isnan(tr["x_ref"][-1])  # no position control while descending: level, not holding x, y

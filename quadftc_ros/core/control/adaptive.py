@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from ..errors import ParameterError
 from ..paramspec import check, per_channel, spec
 from ..vehicle.frames import wrap_angle
-from .base import Controller, ControlOutput
+from .base import Controller, new_output
 from .lyapunov import GAIN_HIGH, GAIN_LOW
 
 
@@ -88,6 +88,63 @@ class AdaptiveGains:
         object.__setattr__(self, "alpha_min", lo)
         object.__setattr__(self, "alpha_max", hi)
 
+    @property
+    def low(self):
+        """The projection's lower bound, -inf without projection."""
+        return -math.inf if self.alpha_min is None else self.alpha_min
+
+    @property
+    def high(self):
+        return math.inf if self.alpha_max is None else self.alpha_max
+
+
+def adaptive_channel(c1, c2, gamma, gain, drift, r, r_dot, r_ddot, x, x_dot, alpha, angle):
+    """One channel of Eq. 5-5..5-8: (u_i, alpha_hat_i's rate, (y1^2 + y2^2) / 2)."""
+    y1 = x - r
+    if angle:  # the shorter way round
+        y1 = wrap_angle(y1)
+    e_rate = x_dot - r_dot
+    y2 = e_rate + c1 * y1
+    dbeta = -c1 * e_rate
+    uc = (-c2 * y2 - y1 + dbeta + r_ddot - drift) / gain
+    return alpha * uc, -gamma * gain * uc * y2, 0.5 * (y1 * y1 + y2 * y2)
+
+
+def adaptive_law(c1, c2, gamma, vehicle, m, rv, rr, ra, alpha):
+    """Ch. 5's law: ((u1..u4), (alpha_hat rates), the tracking part of Eq. 5-9) for the measured
+    state m (12 values), the reference's value, rate and acceleration (4 each) and the estimates
+    alpha (4). ``vehicle``: the controller's (mass, g, Jx, Jy, Jz, s_x, s_y, s_z)."""
+    mass, g, jx, jy, jz, sx, sy, sz = vehicle
+    roll, pitch = m[6], m[7]
+    droll, dpitch, dyaw = m[9], m[10], m[11]
+    cc = math.cos(pitch) * math.cos(roll)
+    gain0, gain1, gain2, gain3 = cc / mass, sx / jx, sy / jy, sz / jz
+    d1 = -dpitch * dyaw * (jz - jy) / jx
+    d2 = -droll * dyaw * (jx - jz) / jy
+    d3 = -dpitch * droll * (jy - jx) / jz
+    u0, a0, l0 = adaptive_channel(c1[0], c2[0], gamma[0], gain0, -g, rv[0], rr[0], ra[0], m[2], m[5], alpha[0], False)
+    u1, a1, l1 = adaptive_channel(c1[1], c2[1], gamma[1], gain1, d1, rv[1], rr[1], ra[1], m[6], m[9], alpha[1], True)
+    u2, a2, l2 = adaptive_channel(c1[2], c2[2], gamma[2], gain2, d2, rv[2], rr[2], ra[2], m[7], m[10], alpha[2], True)
+    u3, a3, l3 = adaptive_channel(c1[3], c2[3], gamma[3], gain3, d3, rv[3], rr[3], ra[3], m[8], m[11], alpha[3], True)
+    return (u0, u1, u2, u3), (a0, a1, a2, a3), 0.0 + l0 + l1 + l2 + l3
+
+
+def advance_estimates(alpha, rate, dt, low, high):
+    """alpha_hat after dt s of its rate (explicit Euler), kept in [low, high] (+-inf: no projection)."""
+    out0 = _project(alpha[0] + dt * rate[0], low, high)
+    out1 = _project(alpha[1] + dt * rate[1], low, high)
+    out2 = _project(alpha[2] + dt * rate[2], low, high)
+    out3 = _project(alpha[3] + dt * rate[3], low, high)
+    return out0, out1, out2, out3
+
+
+def _project(a, low, high):
+    if a < low:
+        a = low
+    if a > high:
+        a = high
+    return a
+
 
 class AdaptiveController(Controller):
     kind = "adaptive"
@@ -97,60 +154,30 @@ class AdaptiveController(Controller):
             raise TypeError("gains must be AdaptiveGains")
         self.params = params
         self.gains = gains
+        self.vehicle = params.control_constants
         self.reset()
 
     saturated = False  # set by the control step after allocating: the allocator had a rotor at a limit
 
     def reset(self):
-        self.alpha_hat = list(self.gains.alpha_initial)
-        self._alpha_dot = [0.0] * 4
+        self.alpha_hat = tuple(self.gains.alpha_initial)
+        self._alpha_dot = (0.0,) * 4
         self._t_last = None
 
     def _advance_estimates(self, t):
-        if self.saturated and self.gains.freeze_on_saturation:
+        g = self.gains
+        if self.saturated and g.freeze_on_saturation:
             self._t_last = t
             return
         if self._t_last is not None and t > self._t_last:
-            dt = t - self._t_last
-            lo, hi = self.gains.alpha_min, self.gains.alpha_max
-            for i in range(4):
-                a = self.alpha_hat[i] + dt * self._alpha_dot[i]
-                if lo is not None and a < lo:
-                    a = lo
-                if hi is not None and a > hi:
-                    a = hi
-                self.alpha_hat[i] = a
+            self.alpha_hat = advance_estimates(self.alpha_hat, self._alpha_dot, t - self._t_last, g.low, g.high)
         self._t_last = t
 
     def update(self, t, state, reference):
         self._advance_estimates(t)
-        p, g = self.params, self.gains
-        jx, jy, jz = p.inertia
-        roll, pitch = state.euler[0], state.euler[1]
-        droll, dpitch, dyaw = state.euler_rates
-        cc = math.cos(pitch) * math.cos(roll)
-        sx, sy, sz = p.geometry.scales
-        gain = (cc / p.mass, sx / jx, sy / jy, sz / jz)
-        drift = (
-            -p.gravity,
-            -dpitch * dyaw * (jz - jy) / jx,
-            -droll * dyaw * (jx - jz) / jy,
-            -dpitch * droll * (jy - jx) / jz,
-        )
-        x = (state.position[2], *state.euler)
-        dx = (state.velocity[2], *state.euler_rates)
-        u = [0.0] * 4
-        lyap = 0.0
-        for i in range(4):
-            c1, c2 = g.c1[i], g.c2[i]
-            y1 = x[i] - reference.value[i]
-            if i:  # angles: the shorter way round
-                y1 = wrap_angle(y1)
-            e_rate = dx[i] - reference.rate[i]
-            y2 = e_rate + c1 * y1
-            dbeta = -c1 * e_rate
-            uc = (-c2 * y2 - y1 + dbeta + reference.accel[i] - drift[i]) / gain[i]
-            u[i] = self.alpha_hat[i] * uc
-            self._alpha_dot[i] = -g.gamma[i] * gain[i] * uc * y2
-            lyap += 0.5 * (y1 * y1 + y2 * y2)
-        return ControlOutput(tuple(u), lyap, tuple(self.alpha_hat))
+        g = self.gains
+        u, self._alpha_dot, lyap = adaptive_law(
+            g.c1, g.c2, g.gamma, self.vehicle, state.values, reference.value, reference.rate, reference.accel,
+            self.alpha_hat,
+        )  # fmt: skip
+        return new_output(u, lyap, self.alpha_hat, None)

@@ -19,16 +19,15 @@ the wrench is redistributed over the healthy rotors. When b leaves B_u diag(b) w
 only.
 """
 
+import math
 from typing import NamedTuple
 
 from ..errors import ParameterError
-from ..vehicle.geometry import pseudo_inverse
+from ..vehicle.geometry import allocate_into, pseudo_inverse, pseudo_inverse_into, virtual
 
 EPS = 1e-12
-ZERO4 = (0.0, 0.0, 0.0, 0.0)
-
-
 TOL = 1e-12  # relative pivot below which A A^T counts as singular (float allocations)
+FULL, YAW_GIVEN_UP, UNCONTROLLABLE = 1, 0, -1  # what allocation_matrix could keep
 
 
 class Allocation(NamedTuple):
@@ -50,105 +49,170 @@ class Allocation(NamedTuple):
         return any(self.saturated)
 
 
+def allocation_matrix(unit, b, rows, g, inv, out):
+    """The allocation on B_u diag(b) into out (n x 4): its pseudo-inverse (FULL), or, when b leaves
+    it without full rank (a quadrotor that lost a rotor), that of thrust, roll and pitch alone with
+    a zero yaw column (YAW_GIVEN_UP); UNCONTROLLABLE when not even those can be set. rows: 4 x n,
+    g and inv: 4 x 4 work."""
+    n = len(b)
+    for k in range(4):
+        for i in range(n):
+            rows[k][i] = unit[k][i] * b[i]
+    if pseudo_inverse_into(rows, 4, n, TOL, 0.0, 1.0, g, inv, out):
+        return FULL
+    if not pseudo_inverse_into(rows, 3, n, TOL, 0.0, 1.0, g, inv, out):
+        return UNCONTROLLABLE
+    for i in range(n):
+        out[i][3] = 0.0
+    return YAW_GIVEN_UP
+
+
+def _times(m, u0, u1, u2, u3, out):
+    # sum(c * x for c, x in zip(row, u)) of each row of the n x 4 matrix m
+    for i in range(len(out)):
+        row = m[i]
+        out[i] = 0.0 + row[0] * u0 + row[1] * u1 + row[2] * u2 + row[3] * u3
+
+
+def _fits(f, lo, hi):
+    for i in range(len(f)):
+        if not lo[i] - EPS <= f[i] <= hi[i] + EPS:
+            return False
+    return True
+
+
+def _shifted(f, d, lo, hi, out):
+    """f moved along d by the smallest amount that puts it within the limits, into out; False when
+    no shift does."""
+    kmin, kmax = -math.inf, math.inf
+    for i in range(len(f)):
+        x, di = f[i], d[i]
+        if abs(di) < EPS:
+            if not lo[i] - EPS <= x <= hi[i] + EPS:
+                return False
+            continue
+        a, b = (lo[i] - x) / di, (hi[i] - x) / di
+        if a > b:
+            a, b = b, a
+        kmin = a if a > kmin else kmin
+        kmax = b if b < kmax else kmax
+    if kmin > kmax:
+        return False
+    k = kmin if kmin > 0.0 else 0.0  # the smallest change of thrust that fits: min(max(0, kmin), kmax)
+    k = kmax if kmax < k else k
+    for i in range(len(f)):
+        out[i] = f[i] + k * d[i]
+    return True
+
+
+def _with_rp(base, rp, s, out):
+    for i in range(len(out)):
+        out[i] = base[i] + s * rp[i]
+    return out
+
+
+def allocate(u, m, yaw_kept, known, lo, hi, work, out, saturated):
+    """Rotor thrust commands for virtual control u on the limits lo, hi (see the module docstring)
+    into out, and whether each is at a limit into saturated (a failed rotor, known 0, is not).
+    m: the allocation (n x 4) on the known effectiveness; work: 6 x n. Returns the fraction of the
+    yaw kept."""
+    n = len(out)
+    d, base, rp, yaw, f, tmp = work[0], work[1], work[2], work[3], work[4], work[5]
+    _times(m, 1.0, 0.0, 0.0, 0.0, d)
+    _times(m, u[0], 0.0, 0.0, 0.0, base)
+    _times(m, 0.0, u[1], u[2], 0.0, rp)
+    if yaw_kept:
+        _times(m, 0.0, 0.0, 0.0, u[3], yaw)
+    else:
+        for i in range(n):
+            yaw[i] = 0.0
+    if not _shifted(_with_rp(base, rp, 1.0, tmp), d, lo, hi, f):
+        # roll and pitch do not fit at any thrust: keep the largest fraction that does
+        lo_s, hi_s = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            if _shifted(_with_rp(base, rp, mid, tmp), d, lo, hi, f):
+                lo_s = mid
+            else:
+                hi_s = mid
+        if not _shifted(_with_rp(base, rp, lo_s, tmp), d, lo, hi, f):
+            _with_rp(base, rp, lo_s, f)
+    for i in range(n):
+        tmp[i] = f[i] + yaw[i]
+    s_yaw = 1.0
+    if not _fits(tmp, lo, hi):  # yaw is given up first: the largest fraction that fits
+        lo_s, hi_s = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            for i in range(n):
+                tmp[i] = f[i] + mid * yaw[i]
+            if _fits(tmp, lo, hi):
+                lo_s = mid
+            else:
+                hi_s = mid
+        s_yaw = lo_s
+    for i in range(n):
+        x = f[i] + s_yaw * yaw[i]
+        c = lo[i] if lo[i] > x else x  # min(max(x, lo), hi)
+        c = hi[i] if hi[i] < c else c
+        out[i] = c
+        saturated[i] = known[i] > 0.0 and (c <= lo[i] + 1e-9 or c >= hi[i] - 1e-9)
+    return s_yaw
+
+
 class Allocator:
     """Allocation for one geometry; ``set_effectiveness`` tells it of known rotor faults."""
 
     def __init__(self, geometry):
         self.geometry = geometry
-        lo, hi = geometry.thrust_limits()
         n = geometry.count
-        self.lo = tuple(-float("inf") if x is None else x for x in lo)
-        self.hi = tuple(float("inf") if x is None else x for x in hi)
+        self.lo, self.hi = geometry.thrust_limits()
         self.limited = geometry.limited
         self.effectiveness = (1.0,) * n
-        self._m = [list(r) for r in geometry.allocation]  # N x 4
+        self._m = geometry.allocation  # N x 4
         self._yaw = True
         self._plain = not self.limited  # unlimited and healthy: the geometry's own allocation
         self._none_saturated = (False,) * n
+        self._work = [[0.0] * n for _ in range(6)]
+        self._zero4 = (0.0, 0.0, 0.0, 0.0)
+        self._out = [0.0] * n
+
+    @property
+    def matrix(self):
+        """The allocation in use (n x 4) and whether it keeps yaw."""
+        return self._m, self._yaw
 
     def set_effectiveness(self, b):
         """Allocate on B_u diag(b) from now on (b: one factor per rotor in [0, 1])."""
         b = tuple(float(x) for x in b)
-        if len(b) != self.geometry.count or not all(0.0 <= x <= 1.0 for x in b):
-            raise ParameterError(f"effectiveness: expected {self.geometry.count} values in [0, 1], got {list(b)}")
-        self.effectiveness = b
+        n = self.geometry.count
+        if len(b) != n or not all(0.0 <= x <= 1.0 for x in b):
+            raise ParameterError(f"effectiveness: expected {n} values in [0, 1], got {list(b)}")
         healthy = all(x == 1.0 for x in b)
-        self._plain = healthy and not self.limited
         if healthy:
-            self._m, self._yaw = [list(r) for r in self.geometry.allocation], True
-            return
-        rows = [[c * bi for c, bi in zip(row, b)] for row in self.geometry.unit]
-        m = pseudo_inverse(rows, TOL)
-        self._yaw = m is not None
-        if m is None:  # no independent yaw left: thrust, roll and pitch only, yaw given up
-            m3 = pseudo_inverse(rows[:3], TOL)
-            if m3 is None:
+            m, kept = self.geometry.allocation, FULL
+        else:
+            m = [[0.0] * 4 for _ in range(n)]
+            work = [[0.0] * n for _ in range(4)], [[0.0] * 4 for _ in range(4)], [[0.0] * 4 for _ in range(4)]
+            kept = allocation_matrix(self.geometry.unit, b, *work, m)
+            if kept == UNCONTROLLABLE:
                 raise ParameterError(f"effectiveness {list(b)} leaves thrust, roll and pitch uncontrollable")
-            m = [r + [0.0] for r in m3]
-        self._m = m
-
-    def _apply(self, u):
-        return [sum(c * x for c, x in zip(row, u)) for row in self._m]
-
-    def _fits(self, f):
-        return all(lo - EPS <= x <= hi + EPS for x, lo, hi in zip(f, self.lo, self.hi))
-
-    def _shift_interval(self, f, d):
-        """[kmin, kmax] such that f + k d is within the limits (kmin > kmax: none)."""
-        kmin, kmax = -float("inf"), float("inf")
-        for x, di, lo, hi in zip(f, d, self.lo, self.hi):
-            if abs(di) < EPS:
-                if not lo - EPS <= x <= hi + EPS:
-                    return 1.0, -1.0
-                continue
-            a, b = (lo - x) / di, (hi - x) / di
-            if a > b:
-                a, b = b, a
-            kmin, kmax = max(kmin, a), min(kmax, b)
-        return kmin, kmax
-
-    def _shifted(self, f, d):
-        kmin, kmax = self._shift_interval(f, d)
-        if kmin > kmax:
-            return None
-        k = min(max(0.0, kmin), kmax)  # the smallest change of thrust that fits
-        return [x + k * di for x, di in zip(f, d)]
+        self.effectiveness = b
+        self._plain = healthy and not self.limited
+        self._m, self._yaw = m, kept == FULL
 
     def allocate(self, u):
         """An Allocation for virtual control u (see the module docstring)."""
         geo = self.geometry
-        if self._plain:
-            return Allocation(geo._allocate(u), u, self._none_saturated, ZERO4)  # the thesis' path, bit for bit
-        d = self._apply((1.0, 0.0, 0.0, 0.0))
-        base = self._apply((u[0], 0.0, 0.0, 0.0))
-        rp = self._apply((0.0, u[1], u[2], 0.0))
-        yaw = self._apply((0.0, 0.0, 0.0, u[3])) if self._yaw else [0.0] * geo.count
-
-        def with_rp(s):
-            return [a + s * b for a, b in zip(base, rp)]
-
-        f = self._shifted(with_rp(1.0), d)
-        if f is None:  # roll and pitch do not fit at any thrust: keep the largest fraction that does
-            lo_s, hi_s = 0.0, 1.0
-            for _ in range(40):
-                mid = 0.5 * (lo_s + hi_s)
-                lo_s, hi_s = (mid, hi_s) if self._shifted(with_rp(mid), d) is not None else (lo_s, mid)
-            f = self._shifted(with_rp(lo_s), d) or with_rp(lo_s)
-        s_yaw = 1.0
-        if not self._fits([a + b for a, b in zip(f, yaw)]):
-            lo_s, hi_s = 0.0, 1.0
-            for _ in range(40):
-                mid = 0.5 * (lo_s + hi_s)
-                lo_s, hi_s = (mid, hi_s) if self._fits([a + mid * b for a, b in zip(f, yaw)]) else (lo_s, mid)
-            s_yaw = lo_s
-        f = [a + s_yaw * b for a, b in zip(f, yaw)]
-        out, sat = [], []
-        for x, lo, hi, b in zip(f, self.lo, self.hi, self.effectiveness):
-            c = min(max(x, lo), hi)
-            out.append(c)
-            sat.append(b > 0.0 and (c <= lo + 1e-9 or c >= hi - 1e-9))  # a failed rotor is not "saturated"
-        applied = tuple(c * b for c, b in zip(out, self.effectiveness))
-        achieved = geo.virtual(applied)
+        n = geo.count
+        if self._plain:  # the thesis' path: B_u^+ u (an Allocation, made as a tuple is: every step)
+            return tuple.__new__(
+                Allocation, (tuple(allocate_into(self._m, u, self._out)), u, self._none_saturated, self._zero4, 1.0)
+            )
+        out, sat = [0.0] * n, [False] * n
+        s_yaw = allocate(u, self._m, self._yaw, self.effectiveness, self.lo, self.hi, self._work, out, sat)
+        b = self.effectiveness
+        achieved = virtual(geo.unit, [out[i] * b[i] for i in range(n)])
         return Allocation(tuple(out), achieved, tuple(sat), tuple(r - a for r, a in zip(u, achieved)), s_yaw)
 
 
@@ -218,8 +282,8 @@ def hover_margin(geometry, effectiveness, weight, with_yaw=True):
     x0 = _solve(rows, rhs)
     if x0 is None:
         return -float("inf"), None  # the remaining rotors cannot set these independently
-    lo_l = [(-1e9 if lo[i] is None else lo[i]) for i in live]
-    hi_l = [(1e9 if hi[i] is None else hi[i]) for i in live]
+    lo_l = [max(lo[i], -1e9) for i in live]  # a finite span for the search
+    hi_l = [min(hi[i], 1e9) for i in live]
 
     def margin(x):
         return min(min(xi - a, b - xi) for xi, a, b in zip(x, lo_l, hi_l))

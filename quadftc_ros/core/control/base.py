@@ -1,12 +1,11 @@
 """The controller contract."""
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 CHANNELS = ("z", "roll", "pitch", "yaw")
 
 
-@dataclass(frozen=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """One control decision.
 
     u          virtual control (u1..u4), N: total thrust and the body moments over the geometry's
@@ -21,6 +20,11 @@ class ControlOutput:
     lyapunov: float
     estimates: tuple = None
     reference: tuple = None
+
+
+def new_output(u, lyapunov, estimates, reference):
+    """ControlOutput(u, lyapunov, estimates, reference), made as a tuple is (once every step)."""
+    return tuple.__new__(ControlOutput, (u, lyapunov, estimates, reference))
 
 
 class Controller:

@@ -51,9 +51,25 @@ class FailsafeSettings:
         return self.mode != "none"
 
 
-def tilt(euler):
-    """Angle between body z and world z, rad, from (roll, pitch, yaw)."""
-    return math.acos(max(-1.0, min(1.0, math.cos(euler[0]) * math.cos(euler[1]))))
+RAD_TO_DEG = 180.0 / math.pi
+NOT_DUE, EFFECTIVENESS_LOW, TILTED = 0, 1, 2  # failsafe_due's verdicts
+
+
+def tilt(roll, pitch):
+    """Angle between body z and world z, rad."""
+    c = math.cos(roll) * math.cos(pitch)
+    c = c if c < 1.0 else 1.0  # max(-1.0, min(1.0, c))
+    return math.acos(c if c > -1.0 else -1.0)
+
+
+def failsafe_due(least_known, min_effectiveness, max_tilt_deg, roll, pitch):
+    """Whether the failsafe engages now, and why: a rotor's annunciated effectiveness (the lowest,
+    ``least_known``) below its tolerance, or the measured tilt beyond its limit (180: never)."""
+    if least_known < min_effectiveness:
+        return EFFECTIVENESS_LOW
+    if max_tilt_deg < 180.0 and tilt(roll, pitch) * RAD_TO_DEG > max_tilt_deg:
+        return TILTED
+    return NOT_DUE
 
 
 def descent(z0, tau, rate, accel, land):
@@ -97,15 +113,15 @@ class Failsafe:
         s = self.settings
         if not s.enabled or self.engaged:
             return None
-        if known is not None and min(known) < s.min_effectiveness:
+        roll, pitch = state.values[6], state.values[7]
+        why = failsafe_due(1.0 if known is None else min(known), s.min_effectiveness, s.max_tilt_deg, roll, pitch)
+        if why == EFFECTIVENESS_LOW:
             i = min(range(len(known)), key=known.__getitem__)
             return self.engage(
                 t, state, f"rotor {i + 1} effectiveness {known[i]:g} below min_effectiveness {s.min_effectiveness:g}"
             )
-        if s.max_tilt_deg < 180.0:
-            deg = math.degrees(tilt(state.euler))
-            if deg > s.max_tilt_deg:
-                return self.engage(t, state, f"tilt {deg:.1f} deg above {s.max_tilt_deg:g} deg")
+        if why == TILTED:
+            return self.engage(t, state, f"tilt {tilt(roll, pitch) * RAD_TO_DEG:.1f} deg above {s.max_tilt_deg:g} deg")
         return None
 
     def engage(self, t, state, reason):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 from ..paramspec import check, per_channel, spec
 from ..vehicle.frames import wrap_angle
-from .base import Controller, ControlOutput
+from .base import Controller, new_output
 
 GAIN_LOW, GAIN_HIGH = 1e-6, 1e6
 
@@ -35,6 +35,34 @@ class LyapunovGains:
             object.__setattr__(self, name, per_channel(getattr(self, name)))
 
 
+def backstep(ka, kb, r, r_dot, r_ddot, x, x_dot, angle):
+    """One channel of Eq. 3-4..3-12: (v, (z1^2 + z2^2) / 2) for reference r with its first and
+    second derivative, measured x and x_dot; an ``angle`` error goes the shorter way round."""
+    z1 = r - x
+    if angle:
+        z1 = wrap_angle(z1)
+    z2 = r_dot + ka * z1 - x_dot
+    return r_ddot + (1.0 - ka * ka) * z1 + (ka + kb) * z2, 0.5 * (z1 * z1 + z2 * z2)
+
+
+def lyapunov_law(ka, kb, vehicle, m, rv, rr, ra):
+    """Eq. 3-13: (u1, u2, u3, u4, V2) for the measured state m (12 values: position, velocity,
+    Euler angles, Euler rates) and the reference's value, rate and acceleration rv, rr, ra of
+    (z, roll, pitch, yaw). ``vehicle``: the controller's (mass, g, Jx, Jy, Jz, s_x, s_y, s_z)."""
+    mass, g, jx, jy, jz, sx, sy, sz = vehicle
+    v0, l0 = backstep(ka[0], kb[0], rv[0], rr[0], ra[0], m[2], m[5], False)
+    v1, l1 = backstep(ka[1], kb[1], rv[1], rr[1], ra[1], m[6], m[9], True)
+    v2, l2 = backstep(ka[2], kb[2], rv[2], rr[2], ra[2], m[7], m[10], True)
+    v3, l3 = backstep(ka[3], kb[3], rv[3], rr[3], ra[3], m[8], m[11], True)
+    roll, pitch = m[6], m[7]
+    droll, dpitch, dyaw = m[9], m[10], m[11]
+    u1 = mass / (math.cos(pitch) * math.cos(roll)) * (v0 + g)
+    u2 = ((jz - jy) * dpitch * dyaw + jx * v1) / sx
+    u3 = ((jx - jz) * droll * dyaw + jy * v2) / sy
+    u4 = ((jy - jx) * dpitch * droll + jz * v3) / sz
+    return u1, u2, u3, u4, 0.0 + l0 + l1 + l2 + l3
+
+
 class LyapunovController(Controller):
     kind = "lyapunov"
 
@@ -43,27 +71,10 @@ class LyapunovController(Controller):
             raise TypeError("gains must be LyapunovGains")
         self.params = params
         self.gains = gains
+        self.vehicle = params.control_constants
 
     def update(self, t, state, reference):
-        p = self.params
-        jx, jy, jz = p.inertia
-        x = (state.position[2], *state.euler)
-        dx = (state.velocity[2], *state.euler_rates)
-        v = [0.0] * 4
-        lyap = 0.0
-        for i in range(4):
-            ka, kb = self.gains.ka[i], self.gains.kb[i]
-            z1 = reference.value[i] - x[i]
-            if i:  # angles: the shorter way round
-                z1 = wrap_angle(z1)
-            z2 = reference.rate[i] + ka * z1 - dx[i]
-            v[i] = reference.accel[i] + (1.0 - ka * ka) * z1 + (ka + kb) * z2
-            lyap += 0.5 * (z1 * z1 + z2 * z2)
-        roll, pitch = state.euler[0], state.euler[1]
-        droll, dpitch, dyaw = state.euler_rates
-        u1 = p.mass / (math.cos(pitch) * math.cos(roll)) * (v[0] + p.gravity)
-        sx, sy, sz = p.geometry.scales
-        u2 = ((jz - jy) * dpitch * dyaw + jx * v[1]) / sx
-        u3 = ((jx - jz) * droll * dyaw + jy * v[2]) / sy
-        u4 = ((jy - jx) * dpitch * droll + jz * v[3]) / sz
-        return ControlOutput((u1, u2, u3, u4), lyap)
+        g = self.gains
+        rv, rr, ra = reference
+        out = lyapunov_law(g.ka, g.kb, self.vehicle, state.values, rv, rr, ra)
+        return new_output(out[:4], out[4], None, None)

@@ -53,6 +53,11 @@ class PositionGains:
     def __post_init__(self):
         check(PositionGains, vars(self), "controller.position.")
 
+    @property
+    def loop(self):
+        """What position_command takes: (kp, kd, ki, tan(tilt_max), climb_accel_max)."""
+        return (self.kp, self.kd, self.ki, math.tan(math.radians(self.tilt_max_deg)), self.climb_accel_max)
+
 
 @dataclass(frozen=True)
 class Setpoint:
@@ -63,6 +68,59 @@ class Setpoint:
     yaw: float = 0.0
     velocity: tuple = (0.0, 0.0, 0.0)
     accel: tuple = (0.0, 0.0, 0.0)
+
+
+def integrate_position(integral, e, dt, i_max, i_band):
+    """The integral of the position error e (3) after dt s: an axis integrates only while its error
+    is within i_band, and stays within +-i_max."""
+    return (
+        _integrate_axis(integral[0], e[0], dt, i_max, i_band),
+        _integrate_axis(integral[1], e[1], dt, i_max, i_band),
+        _integrate_axis(integral[2], e[2], dt, i_max, i_band),
+    )
+
+
+def _integrate_axis(i, e, dt, i_max, i_band):
+    if not abs(e) <= i_band:
+        return i
+    v = i + e * dt
+    v = -i_max if -i_max > v else v  # min(max(v, -i_max), i_max)
+    return i_max if i_max < v else v
+
+
+def position_command(gains, vehicle, m, e, ev, integral, accel, yaw_ref):
+    """The outer loop (see the module docstring): (thrust along the current body z N, roll_d,
+    pitch_d rad) for the measured state m (12 values), the position and velocity errors e, ev (3
+    each, world), the integral (3), the feed-forward acceleration (3) and the yaw setpoint.
+    ``gains``: (kp, kd, ki, tan(tilt_max), climb_accel_max); ``vehicle``: the controller's (mass,
+    g, ...)."""
+    kp, kd, ki, tan_tilt, climb = gains
+    mass, g = vehicle[0], vehicle[1]
+    a0 = kp * e[0] + kd * ev[0] + ki * integral[0] + accel[0]
+    a1 = kp * e[1] + kd * ev[1] + ki * integral[1] + accel[1]
+    a2 = kp * e[2] + kd * ev[2] + ki * integral[2] + accel[2]
+    a2 = -climb if -climb > a2 else a2  # min(max(a2, -climb), climb)
+    a2 = climb if climb < a2 else a2
+    fz = mass * (a2 + g)
+    if fz < 0.1 * mass * g:  # never ask to fall faster than at 0.9 g
+        fz = 0.1 * mass * g
+    h_max = fz * tan_tilt
+    fx, fy = mass * a0, mass * a1
+    h = math.hypot(fx, fy)
+    if h > h_max:
+        fx, fy = fx * h_max / h, fy * h_max / h
+    cy, sy = math.cos(yaw_ref), math.sin(yaw_ref)
+    f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    fxb, fyb = cy * fx + sy * fy, -sy * fx + cy * fy
+    s = -fyb / f_norm
+    s = s if s < 1.0 else 1.0  # max(-1.0, min(1.0, s))
+    s = s if s > -1.0 else -1.0
+    roll_d = math.asin(s)
+    pitch_d = math.atan2(fxb, fz)
+    cr, sr, cp, sp = math.cos(m[6]), math.sin(m[6]), math.cos(m[7]), math.sin(m[7])
+    cyw, syw = math.cos(m[8]), math.sin(m[8])
+    thrust = fx * (cyw * sp * cr + syw * sr) + fy * (syw * sp * cr - cyw * sr) + fz * (cp * cr)
+    return (thrust if thrust > 0.0 else 0.0), roll_d, pitch_d
 
 
 class PositionController(Controller):
@@ -81,61 +139,40 @@ class PositionController(Controller):
         self.params = params
         self.gains = gains
         self.inner = inner
+        self.vehicle = params.control_constants
         self.saturated = False
         self.reset()
 
     def reset(self):
         self.inner.reset()
-        self._integral = [0.0, 0.0, 0.0]
+        self._integral = (0.0, 0.0, 0.0)
         self._t_last = None
         self.origin = None
 
     def update(self, t, state, setpoint):
-        p, g = self.params, self.gains
+        g = self.gains
+        m = state.values
         if self.origin is None:  # setpoints are relative to where the vehicle is when control starts
-            self.origin = tuple(state.position)
-        target = tuple(o + s for o, s in zip(self.origin, setpoint.position))
-        e = [r - x for r, x in zip(target, state.position)]
-        ev = [r - v for r, v in zip(setpoint.velocity, state.velocity)]
+            self.origin = m[0:3]
+        o, p, v = self.origin, setpoint.position, setpoint.velocity
+        target = (o[0] + p[0], o[1] + p[1], o[2] + p[2])
+        e = (target[0] - m[0], target[1] - m[1], target[2] - m[2])
+        ev = (v[0] - m[3], v[1] - m[4], v[2] - m[5])
         if self._t_last is not None and t > self._t_last and not self.saturated and g.ki > 0.0:
-            dt = t - self._t_last
-            self._integral = [
-                min(max(i + ei * dt, -g.i_max), g.i_max) if abs(ei) <= g.i_band else i
-                for i, ei in zip(self._integral, e)
-            ]
+            self._integral = integrate_position(self._integral, e, t - self._t_last, g.i_max, g.i_band)
         self._t_last = t
-        a = [g.kp * ei + g.kd * evi + g.ki * ii + af for ei, evi, ii, af in zip(e, ev, self._integral, setpoint.accel)]
-        a[2] = min(max(a[2], -g.climb_accel_max), g.climb_accel_max)
-        fz = p.mass * (a[2] + p.gravity)
-        if fz < 0.1 * p.mass * p.gravity:  # never ask to fall faster than at 0.9 g
-            fz = 0.1 * p.mass * p.gravity
-        h_max = fz * math.tan(math.radians(g.tilt_max_deg))
-        fx, fy = p.mass * a[0], p.mass * a[1]
-        h = math.hypot(fx, fy)
-        if h > h_max:
-            fx, fy = fx * h_max / h, fy * h_max / h
-        cy, sy = math.cos(setpoint.yaw), math.sin(setpoint.yaw)
-        f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        fxb, fyb = cy * fx + sy * fy, -sy * fx + cy * fy
-        roll_d = math.asin(max(-1.0, min(1.0, -fyb / f_norm)))
-        pitch_d = math.atan2(fxb, fz)
-        roll, pitch, yaw = state.euler
-        cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
-        cyw, syw = math.cos(yaw), math.sin(yaw)
-        body_z = (cyw * sp * cr + syw * sr, syw * sp * cr - cyw * sr, cp * cr)
-        thrust = max(0.0, fx * body_z[0] + fy * body_z[1] + fz * body_z[2])
+        thrust, roll_d, pitch_d = position_command(
+            g.loop, self.vehicle, m, e, ev, self._integral, setpoint.accel, setpoint.yaw
+        )
         if self.inner.kind == "adaptive":
             # The adaptive law keeps its own altitude channel (Eq. 5-5..5-8) on the setpoint's
             # altitude, so its estimate alpha_hat_z sees a thrust channel loss; x, y come from
             # the outer loop through the tilt.
-            inner_ref = Reference((target[2], roll_d, pitch_d, setpoint.yaw))
-            out = self.inner.update(t, state, inner_ref)
+            out = self.inner.update(t, state, Reference((target[2], roll_d, pitch_d, setpoint.yaw)))
             thrust = out.u[0]
-        else:
-            z, vz = state.position[2], state.velocity[2]
-            inner_ref = Reference((z, roll_d, pitch_d, setpoint.yaw), (vz, 0.0, 0.0, 0.0))
-            out = self.inner.update(t, state, inner_ref)
-        lyap = out.lyapunov + 0.5 * sum(x * x for x in e)
+        else:  # the inner law's altitude channel is given no error
+            out = self.inner.update(t, state, Reference((m[2], roll_d, pitch_d, setpoint.yaw), (m[5], 0.0, 0.0, 0.0)))
+        lyap = out.lyapunov + 0.5 * (0 + e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
         return ControlOutput(
             (thrust, out.u[1], out.u[2], out.u[3]), lyap, out.estimates, (*target, roll_d, pitch_d, setpoint.yaw)
         )

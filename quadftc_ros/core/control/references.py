@@ -2,12 +2,14 @@
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from ..paramspec import check, spec
 
+ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
-@dataclass(frozen=True)
-class Reference:
+
+class Reference(NamedTuple):
     """Desired value, first and second derivative of (z [m], roll, pitch, yaw [rad])."""
 
     value: tuple
@@ -32,8 +34,8 @@ class ThesisReference:
         object.__setattr__(self, "altitude_rate", float(self.altitude_rate))
         object.__setattr__(self, "attitude_deg", tuple(float(a) for a in self.attitude_deg))
         object.__setattr__(self, "attitude", tuple(math.radians(a) for a in self.attitude_deg))
+        object.__setattr__(self, "_rate", (self.altitude_rate, 0.0, 0.0, 0.0))
 
     def __call__(self, t):
-        return Reference(
-            (self.altitude_initial + self.altitude_rate * t, *self.attitude), (self.altitude_rate, 0.0, 0.0, 0.0)
-        )
+        value = (self.altitude_initial + self.altitude_rate * t, *self.attitude)
+        return tuple.__new__(Reference, (value, self._rate, ZERO4))  # a Reference, made as a tuple is: every step

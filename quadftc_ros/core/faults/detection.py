@@ -125,9 +125,9 @@ class FaultDetector:
         out = []
         for i, c in enumerate(command):
             lo, hi = self._lo[i], self._hi[i]
-            if lo is not None and c < lo:
+            if c < lo:
                 c = lo
-            elif hi is not None and c > hi:
+            elif c > hi:
                 c = hi
             tau = self._tau[i]
             if tau:

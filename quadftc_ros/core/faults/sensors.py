@@ -17,7 +17,7 @@ import random
 from dataclasses import dataclass
 
 from ..paramspec import check, spec
-from ..vehicle.frames import euler_to_quaternion, world_to_body
+from ..vehicle.frames import body_rates_from_euler_rates, euler_to_quaternion, world_to_body
 from .state import SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE
 
 
@@ -53,6 +53,66 @@ class SensorSettings:
         return white, [w * math.sqrt(dt) for w in walk]
 
 
+def standard_normal(rng):
+    """One N(0, 1) draw of ``rng`` (random.Random's gauss: the batch engine compiles a generator
+    that gives the same numbers, see batch/compile.py)."""
+    return rng.gauss(0.0, 1.0)
+
+
+def walk_bias(bias, walk, rng):
+    """One control step of the bias random walk: each channel with a walk moves by walk * N(0, 1)."""
+    for c in range(12):
+        if walk[c] != 0.0:
+            bias[c] += walk[c] * standard_normal(rng)
+    return bias
+
+
+def true_channels(s, rigid):
+    """The channels of the plant vector s: position (world), velocity (body), ZYX angles, body rates."""
+    roll, pitch, yaw = s[6], s[7], s[8]
+    b0, b1, b2 = world_to_body((s[3], s[4], s[5]), roll, pitch, yaw)
+    if rigid:
+        p, q, r = s[9], s[10], s[11]
+    else:
+        p, q, r = body_rates_from_euler_rates(roll, pitch, s[9], s[10], s[11])
+    return (s[0], s[1], s[2], b0, b1, b2, roll, pitch, yaw, p, q, r)
+
+
+def sense(true, bias, white, rng, out):
+    """The channels the sensor reports before its faults: true + bias + white noise (drawn channel
+    by channel where its sigma is not 0) into out."""
+    for c in range(12):
+        out[c] = true[c] + bias[c] + (white[c] * standard_normal(rng) if white[c] != 0.0 else 0.0)
+    return out
+
+
+def sensor_faults(out, sensors, t_ns, frozen, held, last, have_last):
+    """The fault entry's sensor faults on the reported channels ``out``: per channel (mode, value,
+    start ns) a bias of value, a drift of value per second since start, or a frozen output (the
+    channel keeps what it reported the step before it froze: ``last``, if ``have_last``, held in
+    ``held`` while ``frozen``)."""
+    for c in range(12):
+        mode, value, start = sensors[c][0], sensors[c][1], sensors[c][2]
+        if mode == SENSOR_BIAS:
+            out[c] += value
+        elif mode == SENSOR_DRIFT:
+            out[c] += value * (t_ns - start) * 1e-9
+        elif mode == SENSOR_FREEZE:
+            if not frozen[c]:
+                frozen[c] = True
+                held[c] = last[c] if have_last else out[c]
+            out[c] = held[c]
+        if mode != SENSOR_FREEZE:
+            frozen[c] = False
+    return out
+
+
+def reported(out):
+    """The 13 Odometry numbers of the reported channels (the quaternion from the reported angles)."""
+    qx, qy, qz, qw = euler_to_quaternion(out[6], out[7], out[8])
+    return (out[0], out[1], out[2], qx, qy, qz, qw, out[3], out[4], out[5], out[9], out[10], out[11])
+
+
 class Sensor:
     """measure(k, t_ns, plant_state, fault_state) -> the Odometry numbers (position, quaternion,
     body velocity, body rates) the sensor reports at control step k."""
@@ -61,37 +121,28 @@ class Sensor:
         self.settings = settings
         self._rng = random.Random(settings.seed)
         self._white, self._walk = settings.per_channel(dt)
-        self._walked = [(c, w) for c, w in enumerate(self._walk) if w]
         self._bias = [0.0] * 12
         self._k = -1
-        self._out = None  # the channels last reported (a frozen channel keeps its value)
-        self._frozen = {}
+        self._out = [0.0] * 12
+        self._last = [0.0] * 12  # the channels last reported (a frozen channel keeps its value)
+        self._have_last = False
+        self._frozen, self._held = [False] * 12, [0.0] * 12
         self.last = None
 
     def measure(self, k, t_ns, ps, fault):
         if k == self._k:
             return self.last
-        g = self._rng.gauss
         for _ in range(self._k + 1, k + 1):  # the walk, step by step (one step but at the start)
-            for c, w in self._walked:
-                self._bias[c] += w * g(0.0, 1.0)
+            walk_bias(self._bias, self._walk, self._rng)
         self._k = k
-        true = (*ps.position, *world_to_body(ps.velocity, *ps.euler), *ps.euler, *ps.body_rates())
-        out = [v + b + (s * g(0.0, 1.0) if s else 0.0) for v, b, s in zip(true, self._bias, self._white)]
-        for c, entry in enumerate(fault.sensors or ()):
-            mode, value, start = entry
-            if mode == SENSOR_BIAS:
-                out[c] += value
-            elif mode == SENSOR_DRIFT:
-                out[c] += value * (t_ns - start) * 1e-9
-            elif mode == SENSOR_FREEZE:
-                if c not in self._frozen:
-                    self._frozen[c] = self._out[c] if self._out is not None else out[c]
-                out[c] = self._frozen[c]
-            if mode != SENSOR_FREEZE:
-                self._frozen.pop(c, None)
-        if fault.sensors is None:
-            self._frozen.clear()
-        self._out = out
-        self.last = (tuple(out[0:3]), euler_to_quaternion(*out[6:9]), tuple(out[3:6]), tuple(out[9:12]))
+        true = true_channels(ps.to_vector(), ps.rates_kind == "body")
+        out = sense(true, self._bias, self._white, self._rng, self._out)
+        if fault.sensors is not None:
+            sensor_faults(out, fault.sensors, t_ns, self._frozen, self._held, self._last, self._have_last)
+        else:
+            self._frozen = [False] * 12
+        self._last[:] = out
+        self._have_last = True
+        o = reported(out)
+        self.last = (o[0:3], o[3:7], o[7:10], o[10:13])
         return self.last

@@ -10,21 +10,21 @@ The core knows no powertrain: a scenario's optional section object (the Qball-X4
 ``powertrain()`` for the plant and a ``command_map()`` for the mapper step.
 """
 
-import math
 import time
 
 from ..control import build_controller
-from ..control.allocation import Allocator
 from ..control.failsafe import FailsafeStep
 from ..control.position import PositionController
+from ..control.step import ControlStep, allocator_belief, control_finite, tracked
 from ..errors import DivergenceError
 from ..faults.detection import FaultDetector
 from ..faults.sensors import Sensor
 from ..vehicle.model import PlantState
-from ..vehicle.state import VehicleState
-from .plant import POSITION_BOX, Plant, SteppedPlant
+from ..vehicle.state import VehicleState, measure_odometry
+from ..vehicle.state import measure as measure_exact
+from .plant import NON_FINITE_CONTROL, REASONS, Plant
 from .results import trial_result
-from .trace import NAN, Trace
+from .trace import Trace
 
 
 def build_plant(scenario):
@@ -35,18 +35,18 @@ def build_plant(scenario):
         scenario.initial_rates,
         scenario.model,
     )
-    powertrain = scenario.qball.powertrain() if scenario.qball is not None else None
-    plant = Plant(
+    return Plant(
         scenario.vehicle,
         scenario.model,
         scenario.physics_substeps,
         scenario.uncertainty_reading,
         state=s,
         ground=scenario.ground,
-        powertrain=powertrain,
+        powertrain=scenario.qball.powertrain() if scenario.qball is not None else None,
+        dt_ns=scenario.dt_ns,
+        timeline=scenario.schedule.timeline,
+        setpoints=scenario.reference if scenario.reference_mode == "position" else None,
     )
-    setpoints = scenario.reference if scenario.reference_mode == "position" else None
-    return SteppedPlant(plant, scenario.dt_ns, scenario.schedule.timeline, setpoints, POSITION_BOX)
 
 
 def scenario_controller(scenario):
@@ -54,44 +54,6 @@ def scenario_controller(scenario):
     if scenario.reference_mode == "position":
         return PositionController(scenario.vehicle, scenario.position_gains, law)
     return law
-
-
-class ControlStep:
-    """control -> allocate, with the allocator's saturation fed back to the controller (the
-    position loop's anti-windup) for the next step: the one composition the offline engine and
-    the controller node both run."""
-
-    def __init__(self, controller, geometry):
-        self.controller = controller
-        self.allocator = Allocator(geometry)
-        self._known = None
-        # the laws that take the allocator's saturation back (the position loop, the adaptive law)
-        self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
-
-    def __call__(self, t, state, reference, known=None, controller=None):
-        """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy);
-        ``controller``: another law to run this step (the failsafe's attitude law)."""
-        if known is not None and known is not self._known and known != self.allocator.effectiveness:
-            self.allocator.set_effectiveness(known)
-        self._known = known
-        out = (controller or self.controller).update(t, state, reference)
-        alloc = self.allocator.allocate(out.u)
-        if self._feedback:
-            sat = alloc.any_saturated
-            for law in self._feedback:
-                law.saturated = sat
-        return out, alloc
-
-
-def allocator_belief(fault_source, fault, detector):
-    """The rotor effectiveness the allocator is told of: the annunciated faults (of ``fault``, None
-    before a schedule is known), the detector's beliefs, or nothing (None: healthy). The offline
-    engine and the controller node both decide here."""
-    if fault_source == "annunciated":
-        return None if fault is None else fault.known_effectiveness
-    if fault_source == "detector":
-        return detector.believed_effectiveness()
-    return None
 
 
 def detection_result(detector):
@@ -102,31 +64,19 @@ def detection_result(detector):
     }
 
 
-def tracked(out, ref):
-    """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
-    if out.reference is not None:
-        return out.reference
-    return (NAN, NAN, *ref.value)
-
-
-def control_divergence(out):
-    """A DivergenceError when the controller's output is not finite, else None."""
-    return None if math.isfinite(sum(out.u)) else DivergenceError("non-finite control")
-
-
 def run_offline(scenario, trace=None):
     """Run ``scenario``; return (result dict, Trace)."""
     t0 = time.perf_counter()
     geo = scenario.vehicle.geometry
     trace = trace if trace is not None else Trace(geo.count)
-    sp = build_plant(scenario)
-    plant = sp.plant
+    plant = build_plant(scenario)
     step = ControlStep(scenario_controller(scenario), geo)
     if scenario.failsafe is not None and scenario.failsafe.enabled:
         step = FailsafeStep(step, scenario.failsafe)
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
-    measure = VehicleState.measure_odometry if scenario.settings.measurement == "odometry" else VehicleState.measure
+    measure = measure_odometry if scenario.settings.measurement == "odometry" else measure_exact
+    rigid = scenario.model == "rigid_body"
     sensor = Sensor(scenario.sensor, scenario.dt_ns * 1e-9) if scenario.sensor is not None else None
     detector = None
     if scenario.detector is not None:
@@ -134,37 +84,31 @@ def run_offline(scenario, trace=None):
     command = None
     n = scenario.steps
     divergence = None
+    fault_source, wrench, append = scenario.fault_source, geo.wrench, trace.append
     for k in range(n + 1):
-        t = sp.t_ns * 1e-9
-        fault = sp.fault_now()
-        truth = meas = measure(t, plant.state)  # the trace keeps the true state
+        t = plant.t_ns * 1e-9
+        fault = plant.fault_now()
+        truth = meas = VehicleState.of(t, measure(plant.vector, rigid))  # the trace keeps the true state
         if sensor is not None:  # what the controller sees: the sensor's Odometry numbers
-            meas = VehicleState.from_odometry_values(t, *sensor.measure(k, sp.t_ns, plant.state, fault))
+            meas = VehicleState.from_odometry_values(t, *sensor.measure(k, plant.t_ns, plant.state, fault))
         ref = reference(t)
         if detector is not None:  # from what the controller has: the measurement and its last command
             detector.update(t, meas, command)
-        out, alloc = step(t, meas, ref, allocator_belief(scenario.fault_source, fault, detector))
+        out, alloc = step(t, meas, ref, allocator_belief(fault_source, fault, detector))
         command = alloc.thrust  # also at the last step, as the ROS controller
-        extra = {}
-        if command_map is not None:
+        row = (t, truth, tracked(out, ref), wrench(out.u), plant.last_thrust, fault.rotor_effectiveness, out.lyapunov)
+        if command_map is None:
+            append(*row, out.estimates, n_saturated=sum(alloc.saturated))
+        else:
             command, extra = command_map(command, plant.powertrain.measured_voltage)
-        trace.append(
-            t,
-            truth,
-            tracked(out, ref),
-            geo.wrench(out.u),
-            plant.last_thrust,
-            fault.rotor_effectiveness,
-            out.lyapunov,
-            out.estimates,
-            n_saturated=sum(alloc.saturated),
-            **extra,
-        )
-        divergence = sp.divergence() or control_divergence(out)
+            append(*row, out.estimates, n_saturated=sum(alloc.saturated), **extra)
+        divergence = plant.divergence()
+        if divergence is None and not control_finite(out.u):
+            divergence = DivergenceError(REASONS[NON_FINITE_CONTROL])
         if divergence:
             break
         if k < n:
-            sp.advance(command)
+            plant.advance(command, fault)
     result = trial_result(scenario, trace, "offline", divergence, time.perf_counter() - t0)
     if detector is not None:
         result["detection"] = detection_result(detector)

@@ -1,6 +1,8 @@
 """The trial JSON: metrics, counts and the settings a trial ran with; the same for every engine
 (the recorder node builds it from the bag's trace, the offline engine from its own)."""
 
+import math
+
 from ..faults.state import FLOAT, HELD, STUCK
 from .metrics import compute_metrics
 
@@ -22,7 +24,7 @@ def settings_of(scenario, engine):
         "physics_substeps": scenario.physics_substeps,
         "geometry": geo.name,
         "rotors": geo.count,
-        "thrust_limits": [list(lo), list(hi)],
+        "thrust_limits": [[x if math.isfinite(x) else None for x in side] for side in (lo, hi)],
         "events": [e.to_dict() for e in scenario.schedule.events],
         "criterion": {
             "altitude": scenario.criterion_altitude,

@@ -54,15 +54,14 @@ def rotor_columns(prefix, n):
 
 class Trace:
     """Per rotor i = 1..N: f<i> thrust produced (N), b<i> true effectiveness; with a Qball-X4
-    powertrain also pwm<i> (duty) and beq<i> (equivalent effectiveness)."""
+    powertrain also pwm<i> (duty) and beq<i> (equivalent effectiveness). Rows are kept in one flat
+    array (a step appends one row); ``trace[name]`` is a column."""
 
     def __init__(self, n_rotors=4):
         self.n_rotors = n_rotors
         self._f, self._b = rotor_columns("f", n_rotors), rotor_columns("b", n_rotors)
         self._pwm, self._beq = rotor_columns("pwm", n_rotors), rotor_columns("beq", n_rotors)
-        self.columns = {name: array("d") for name in self.units()}
-        self._nan_rotors = (NAN,) * n_rotors
-        order = (
+        self.names = (
             "t",
             *_STATE,
             *_REF,
@@ -75,8 +74,11 @@ class Trace:
             *self._b,
             *self._pwm,
             *self._beq,
-        )
-        self._adders = [self.columns[name].append for name in order]  # bound appends, in row order
+        )  # the row order
+        self._width = len(self.names)
+        self._rows = array("d")
+        self._columns = None
+        self._nan_rotors = (NAN,) * n_rotors
 
     def units(self):
         u = dict(FIXED)
@@ -85,7 +87,15 @@ class Trace:
         return u
 
     def __len__(self):
-        return len(self.columns["t"])
+        return len(self._rows) // self._width
+
+    @property
+    def columns(self):
+        """{name: array of its values}, made from the rows when asked for."""
+        if self._columns is None or len(self._columns["t"]) != len(self):
+            w = self._width
+            self._columns = {name: self._rows[i::w] for i, name in enumerate(self.names)}
+        return self._columns
 
     def __getitem__(self, name):
         return self.columns[name]
@@ -108,22 +118,19 @@ class Trace:
         """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
         (x, y, z, roll, pitch, yaw) it tracked (x, y NaN under the thesis' reference), ``wrench``
         (thrust N, mx, my, mz N m), ``n_saturated`` rotors at a limit."""
-        row = (
-            t,
-            *state.position,
-            *state.velocity,
-            *state.euler,
-            *state.euler_rates,
-            *reference,
-            *wrench,
-            lyapunov,
-            *(estimates if estimates is not None else NAN4),
-            n_saturated,
-            voltage,
-            *thrust,
-            *rotor_eff,
-            *(pwm or self._nan_rotors),
-            *(beq or self._nan_rotors),
+        self._rows.extend(
+            (
+                t,
+                *state.values,
+                *reference,
+                *wrench,
+                lyapunov,
+                *(estimates if estimates is not None else NAN4),
+                n_saturated,
+                voltage,
+                *thrust,
+                *rotor_eff,
+                *(pwm or self._nan_rotors),
+                *(beq or self._nan_rotors),
+            )
         )
-        for add, v in zip(self._adders, row):
-            add(v)

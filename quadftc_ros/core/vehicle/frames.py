@@ -23,12 +23,20 @@ def rotation_body_to_world(roll, pitch, yaw):
 
 def world_to_body(vec, roll, pitch, yaw):
     r = rotation_body_to_world(roll, pitch, yaw)
-    return tuple(r[0][i] * vec[0] + r[1][i] * vec[1] + r[2][i] * vec[2] for i in range(3))
+    return (
+        r[0][0] * vec[0] + r[1][0] * vec[1] + r[2][0] * vec[2],
+        r[0][1] * vec[0] + r[1][1] * vec[1] + r[2][1] * vec[2],
+        r[0][2] * vec[0] + r[1][2] * vec[1] + r[2][2] * vec[2],
+    )
 
 
 def body_to_world(vec, roll, pitch, yaw):
     r = rotation_body_to_world(roll, pitch, yaw)
-    return tuple(r[i][0] * vec[0] + r[i][1] * vec[1] + r[i][2] * vec[2] for i in range(3))
+    return (
+        r[0][0] * vec[0] + r[0][1] * vec[1] + r[0][2] * vec[2],
+        r[1][0] * vec[0] + r[1][1] * vec[1] + r[1][2] * vec[2],
+        r[2][0] * vec[0] + r[2][1] * vec[1] + r[2][2] * vec[2],
+    )
 
 
 def euler_to_quaternion(roll, pitch, yaw):
@@ -45,13 +53,23 @@ def euler_to_quaternion(roll, pitch, yaw):
 
 
 def quaternion_to_euler(x, y, z, w):
-    """ZYX Euler angles (roll, pitch, yaw) in radians; pitch in [-pi/2, pi/2]."""
+    """ZYX Euler angles (roll, pitch, yaw) in radians; pitch in [-pi/2, pi/2]. ValueError for a
+    quaternion with no direction (zero or not finite)."""
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if not n > 0.0 or not math.isfinite(n):
         raise ValueError(f"quaternion has no direction: ({x}, {y}, {z}, {w})")
+    return euler_of_quaternion(x, y, z, w)
+
+
+def euler_of_quaternion(x, y, z, w):
+    """quaternion_to_euler without its check: a quaternion with no direction gives NaN angles (a
+    plant state that is not finite, which ends the trial as diverged)."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
     x, y, z, w = x / n, y / n, z / n, w / n
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    s = max(-1.0, min(1.0, 2 * (w * y - z * x)))
+    s = 2 * (w * y - z * x)
+    s = s if s < 1.0 else 1.0  # max(-1.0, min(1.0, s))
+    s = s if s > -1.0 else -1.0
     pitch = math.asin(s)
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
     return roll, pitch, yaw

@@ -52,16 +52,17 @@ class Rotor:
     km             signed torque-to-thrust ratio k_m/k_f, m (> 0: spins clockwise seen from
                    above when the axis is +z)
     axis           unit thrust direction in the body frame (default +z)
-    thrust_min     lowest thrust it can produce, N (None: unlimited, as in the thesis)
-    thrust_max     highest thrust, N (None: unlimited)
+    thrust_min     lowest thrust it can produce, N (-inf: unlimited, as in the thesis; None is
+                   read as that)
+    thrust_max     highest thrust, N (inf: unlimited; None is read as that)
     time_constant  first-order motor lag from command to thrust, s (0: none, as in the thesis)
     """
 
     position: tuple
     km: float
     axis: tuple = AXIS_Z
-    thrust_min: float = None
-    thrust_max: float = None
+    thrust_min: float = -math.inf
+    thrust_max: float = math.inf
     time_constant: float = 0.0
 
     def __post_init__(self):
@@ -72,11 +73,11 @@ class Rotor:
         if abs(n - 1.0) > 1e-9:
             raise ParameterError(f"axis: must be a unit vector, got {axis} (norm {n:.6g})")
         object.__setattr__(self, "axis", axis)
-        for name in ("thrust_min", "thrust_max"):
+        for name, unlimited in (("thrust_min", -math.inf), ("thrust_max", math.inf)):
             v = getattr(self, name)
-            if v is not None:
-                object.__setattr__(self, name, _finite(name, v, -1e4, 1e4))
-        if self.thrust_min is not None and self.thrust_max is not None and self.thrust_min >= self.thrust_max:
+            v = unlimited if v is None or v == unlimited else _finite(name, v, -1e4, 1e4)
+            object.__setattr__(self, name, v)
+        if self.thrust_min >= self.thrust_max:
             raise ParameterError(f"thrust_min ({self.thrust_min}) must be below thrust_max ({self.thrust_max})")
         object.__setattr__(self, "time_constant", _finite("time_constant", self.time_constant, 0.0, 10.0))
 
@@ -87,55 +88,85 @@ class Rotor:
 
 def pseudo_inverse(rows, tol=0.0):
     """Moore-Penrose pseudo-inverse A^T (A A^T)^-1 of a full-row-rank matrix (m x n, given as rows),
-    as n rows of m entries, by Gauss-Jordan on A A^T with the largest pivot; None when A A^T is
-    singular (a pivot at or under ``tol`` times its largest entry). Exact for Fractions (tol 0: the
-    geometry's matrices, rounded once); plain floats for the allocator's runtime updates."""
+    as n rows of m entries; None when A A^T is singular (a pivot at or under ``tol`` times its
+    largest entry). Exact for Fractions (tol 0: the geometry's matrices, rounded once); plain
+    floats for the allocator's updates (``pseudo_inverse_into``, which the batch engine compiles)."""
     m, n = len(rows), len(rows[0])
-    g = [[sum(rows[i][k] * rows[j][k] for k in range(n)) for j in range(m)] for i in range(m)]
-    kind = type(g[0][0])
-    inv = [[kind(int(i == j)) for j in range(m)] for i in range(m)]
-    limit = tol * (max(abs(x) for r in g for x in r) or 1)
+    zero = rows[0][0] - rows[0][0]
+    out = [[zero] * m for _ in range(n)]
+    work = [[[zero] * m for _ in range(m)] for _ in range(2)]
+    ok = pseudo_inverse_into(rows, m, n, tol, zero, zero + 1, work[0], work[1], out)
+    return out if ok else None
+
+
+def pseudo_inverse_into(rows, m, n, tol, zero, one, g, inv, out):
+    """``pseudo_inverse`` of the first m rows (of n entries) of ``rows`` into out (n x m), by
+    Gauss-Jordan on A A^T with the largest pivot; g, inv: m x m work. False when singular. Written
+    for Python numbers of any kind (``zero``, ``one`` of that kind) and for the compiler alike."""
+    for i in range(m):
+        for j in range(m):
+            acc = zero
+            for k in range(n):
+                acc = acc + rows[i][k] * rows[j][k]
+            g[i][j] = acc
+            inv[i][j] = one if i == j else zero
+    largest = zero
+    for i in range(m):
+        for j in range(m):
+            x = abs(g[i][j])
+            if x > largest:
+                largest = x
+    limit = tol * (largest if largest != zero else one)
     for c in range(m):
-        p = max(range(c, m), key=lambda r: abs(g[r][c]))
-        if abs(g[p][c]) <= limit:
-            return None
-        g[c], g[p], inv[c], inv[p] = g[p], g[c], inv[p], inv[c]
+        p, best = c, abs(g[c][c])
+        for r in range(c + 1, m):
+            if abs(g[r][c]) > best:
+                p, best = r, abs(g[r][c])
+        if best <= limit:
+            return False
+        for j in range(m):
+            g[c][j], g[p][j] = g[p][j], g[c][j]
+            inv[c][j], inv[p][j] = inv[p][j], inv[c][j]
         piv = g[c][c]
-        g[c] = [x / piv for x in g[c]]
-        inv[c] = [x / piv for x in inv[c]]
+        for j in range(m):
+            g[c][j] = g[c][j] / piv
+            inv[c][j] = inv[c][j] / piv
         for r in range(m):
-            if r != c and g[r][c] != 0:
+            if r != c and g[r][c] != zero:
                 f = g[r][c]
-                g[r] = [a - f * b for a, b in zip(g[r], g[c])]
-                inv[r] = [a - f * b for a, b in zip(inv[r], inv[c])]
-    return [[sum(rows[k][i] * inv[k][j] for k in range(m)) for j in range(m)] for i in range(n)]
+                for j in range(m):
+                    g[r][j] = g[r][j] - f * g[c][j]
+                    inv[r][j] = inv[r][j] - f * inv[c][j]
+    for i in range(n):
+        for j in range(m):
+            acc = zero
+            for k in range(m):
+                acc = acc + rows[k][i] * inv[k][j]
+            out[i][j] = acc
+    return True
 
 
-def _sparse(matrix):
-    """Each row as ((column, coefficient), ...) without the zeros: a sum over the non-zero terms in
-    column order, +-1 terms added or subtracted as they are, gives the thesis' sums bit for bit."""
-    return tuple(tuple((j, c) for j, c in enumerate(row) if c != 0.0) for row in matrix)
+def virtual(unit, f):
+    """u = B_u f: (total thrust N, Mx/s_x, My/s_y, Mz/s_z) of rotor thrusts f (N), a dense sum in
+    column order (for finite f the thesis' sums of Eq. 3-2 bit for bit). A step function: plain
+    Python over sequences, compiled as it is by the batch engine."""
+    r0, r1, r2, r3 = unit[0], unit[1], unit[2], unit[3]
+    u0 = u1 = u2 = u3 = 0.0
+    for i in range(len(f)):
+        fi = f[i]
+        u0 += r0[i] * fi
+        u1 += r1[i] * fi
+        u2 += r2[i] * fi
+        u3 += r3[i] * fi
+    return u0, u1, u2, u3
 
 
-def _compile(rows, arg="f"):
-    """A function values -> tuple of the sparse rows' sums, generated once per geometry: the same
-    arithmetic in column order, at the speed of hand-written code (it runs
-    four times per RK4 step)."""
-    exprs = []
-    for row in rows:
-        e = ""
-        for j, c in row:
-            v = f"{arg}[{j}]"
-            if not e:
-                e = v if c == 1.0 else (f"-{v}" if c == -1.0 else f"{c!r} * {v}")
-            elif c == 1.0:
-                e += f" + {v}"
-            elif c == -1.0:
-                e += f" - {v}"
-            else:
-                e += f" + {c!r} * {v}"
-        exprs.append(e or "0.0")
-    return eval(f"lambda {arg}: ({', '.join(exprs)},)")  # noqa: S307 - built from floats only
+def allocate_into(allocation, u, out):
+    """out = B_u^+ u (N per rotor), row by row (the healthy rotors' allocation)."""
+    for i in range(len(out)):
+        row = allocation[i]
+        out[i] = 0.0 + row[0] * u[0] + row[1] * u[1] + row[2] * u[2] + row[3] * u[3]
+    return out
 
 
 @dataclass(frozen=True)
@@ -185,8 +216,6 @@ class Geometry:
         object.__setattr__(self, "unit", tuple(tuple(float(x) for x in row) for row in unit))
         object.__setattr__(self, "allocation", tuple(tuple(float(x) for x in row) for row in pinv))
         object.__setattr__(self, "lateral", tuple(tuple(float(x) for x in row) for row in cols[:2]))
-        object.__setattr__(self, "_virtual", _compile(_sparse(self.unit)))
-        object.__setattr__(self, "_allocate", _compile(_sparse(self.allocation), "u"))
         object.__setattr__(self, "has_lateral_force", any(x != 0.0 for row in self.lateral for x in row))
 
     @property
@@ -199,12 +228,12 @@ class Geometry:
 
     def virtual(self, thrust):
         """u = B_u F: (total thrust N, Mx/s_x, My/s_y, Mz/s_z) for rotor thrusts F (N)."""
-        return self._virtual(thrust)
+        return virtual(self.unit, thrust)
 
     def allocate(self, u):
         """Rotor thrusts F = B_u^+ u (N) that realise virtual control u with healthy rotors:
         the least-squares (smallest-norm) solution; exact for a quadrotor."""
-        return self._allocate(u)
+        return tuple(allocate_into(self.allocation, u, [0.0] * self.count))
 
     def wrench(self, u):
         """Thrust (N) and body moments (N m) of virtual control u."""
@@ -212,11 +241,12 @@ class Geometry:
         return (u[0], u[1] * s[0], u[2] * s[1], u[3] * s[2])
 
     def thrust_limits(self):
+        """(lows, highs) of the rotors' thrust, N (+-inf where unlimited)."""
         return tuple(r.thrust_min for r in self.rotors), tuple(r.thrust_max for r in self.rotors)
 
     @property
     def limited(self):
-        return any(r.thrust_min is not None or r.thrust_max is not None for r in self.rotors)
+        return any(math.isfinite(r.thrust_min) or math.isfinite(r.thrust_max) for r in self.rotors)
 
     @property
     def lagged(self):
@@ -232,8 +262,8 @@ class Geometry:
                     "axis": list(r.axis),
                     "km": r.km,
                     "direction": r.direction,
-                    "thrust_min": r.thrust_min,
-                    "thrust_max": r.thrust_max,
+                    "thrust_min": r.thrust_min if math.isfinite(r.thrust_min) else None,
+                    "thrust_max": r.thrust_max if math.isfinite(r.thrust_max) else None,
                     "time_constant": r.time_constant,
                 }
                 for r in self.rotors

@@ -1,8 +1,11 @@
 """The multirotor plant (Ch. 2 and Eq. 3-3) and its fixed-step RK4 integrator.
 
-The plant's state is a ``PlantState`` (named fields, frames and units below). Inside this module
-and the integrator it travels as a flat list of 12 floats in the order of ``PlantState.to_vector``
-(position, velocity, Euler angles, rates), which keeps RK4 fast; nothing outside reads it by index.
+The step's parts are plain functions over floats and tuples (``forces``, ``derivative``, ``rk4``):
+the single-trial engine and the nodes run them as Python, the batch engine compiles these very
+functions (batch/compile.py). Inside them the state travels as 12 floats in the order of
+``PlantState.to_vector``: position (x, y, z) m and velocity (vx, vy, vz) m/s in the world frame
+(ENU), ZYX Euler angles (roll, pitch, yaw) rad, and the rates, rad/s (Euler angle rates for the
+thesis' models, body rates for the rigid body).
 
 Models:
     simplified  Eq. 3-3: Eq. 2-20/2-21 with all drag coefficients zero (what the thesis simulates)
@@ -13,9 +16,9 @@ Models:
 The first two take the Euler angle rates for the body rates, as the thesis does after Eq. 2-17;
 their state carries Euler rates, the rigid body's carries body rates.
 
-Forces and moments come from the vehicle's rotor geometry: u = B_u F (core/vehicle/geometry.py), thrust
-u1 along body z, moments (s_x u2, s_y u3, s_z u4). For the thesis' '+' frame these are Eq. 3-2's
-sums, in its order, so the thesis scenarios keep their results bit for bit.
+Forces and moments come from the vehicle's rotor geometry: u = B_u F (core/vehicle/geometry.py),
+thrust u1 along body z, moments (s_x u2, s_y u3, s_z u4). For the thesis' '+' frame these are
+Eq. 3-2's sums, so the thesis scenarios keep their results bit for bit.
 
 Parameter uncertainty readings (how mass_scale / inertia_scale enter the plant):
     physical    the plant's mass and inertias are scaled everywhere (m' = s m, J' = s J)
@@ -32,7 +35,7 @@ from .params import VehicleParams
 MODELS = ("simplified", "full", "rigid_body")
 UNCERTAINTY_READINGS = ("physical", "printed")
 RATES_KIND = {"simplified": "euler", "full": "euler", "rigid_body": "body"}
-# Where the integrator's vector keeps what (PlantState.to_vector): for the plant's hot loop only.
+# Where the state vector keeps what (PlantState.to_vector): for the plant's hot loop only.
 Z, VZ, ROLL, PITCH = 2, 5, 6, 7
 
 
@@ -73,7 +76,7 @@ class PlantState:
         return cls(tuple(map(float, position)), tuple(map(float, velocity)), att, rates, kind)
 
     def to_vector(self):
-        return [*self.position, *self.velocity, *self.euler, *self.rates]
+        return (*self.position, *self.velocity, *self.euler, *self.rates)
 
     @classmethod
     def from_vector(cls, s, rates_kind):
@@ -92,11 +95,9 @@ class PlantState:
 
 
 class Dynamics:
-    """Right-hand side of the chosen model for one vehicle and one fault state.
-
-    Rotor forces are an input; mass and inertia scaling is fixed per instance (a new instance
-    is built when the uncertainty changes, which is rare).
-    """
+    """The constants of the chosen model for one vehicle and one mass/inertia condition, as the
+    step functions take them: ``constants`` = (m, Jx, Jy, Jz, cx, cy, cz) with the gyroscopic
+    coefficients c = (Jz' - Jy', Jx' - Jz', Jy' - Jx') of the scaled inertias J'."""
 
     def __init__(
         self,
@@ -113,7 +114,7 @@ class Dynamics:
                 f"uncertainty_reading must be one of {', '.join(UNCERTAINTY_READINGS)}, got {uncertainty_reading!r}"
             )
         self.params = params
-        self.model = model
+        self.rigid = model == "rigid_body"
         jx, jy, jz = params.inertia
         gx, gy, gz = (j * inertia_scale for j in params.inertia)  # gyroscopic terms
         if uncertainty_reading == "physical":
@@ -122,62 +123,119 @@ class Dynamics:
         else:
             m = params.mass
         self.m, self.g = m, params.gravity
-        self.jx, self.jy, self.jz = jx, jy, jz
-        self.cx, self.cy, self.cz = (gz - gy), (gx - gz), (gy - gx)
-        geo = params.geometry
-        self.virtual = geo._virtual  # the compiled sums themselves: this runs four times per RK4 step
-        self.sx, self.sy, self.sz = geo.scales
-        self.lateral = geo.lateral if geo.has_lateral_force else None
+        self.constants = (m, jx, jy, jz, gz - gy, gx - gz, gy - gx)
+        self.geometry = geo = params.geometry
         self.kd = params.drag if model != "simplified" else (0.0,) * 6
+        self.model = (self.constants, self.kd, self.g, geo.has_lateral_force, self.rigid)  # what derivative takes
+
+    def wrench(self, f):
+        """(thrust, mx, my, mz, bx, by) of rotor forces f (N): what derivative takes."""
+        geo = self.geometry
+        thrust, mx, my, mz = forces(geo.unit, geo.scales, f)
+        bx, by = lateral_force(geo.lateral, f) if geo.has_lateral_force else (0.0, 0.0)
+        return thrust, mx, my, mz, bx, by
 
     def __call__(self, s, f):
-        thrust, ux, uy, uz = self.virtual(f)
-        vx, vy, vz = s[3], s[4], s[5]
-        roll, pitch, yaw = s[6], s[7], s[8]
-        w1, w2, w3 = s[9], s[10], s[11]
-        cf, sf = math.cos(roll), math.sin(roll)
-        ct, st = math.cos(pitch), math.sin(pitch)
-        cp, sp = math.cos(yaw), math.sin(yaw)
-        m, kd = self.m, self.kd
-        tm = thrust / m
-        ax = tm * (cp * st * cf + sp * sf) - kd[0] * vx / m
-        ay = tm * (sp * st * cf - cp * sf) - kd[1] * vy / m
-        az = tm * ct * cf - kd[2] * vz / m - self.g
-        if self.lateral is not None:  # tilted rotors: body x/y force, rotated to the world frame
-            bx = sum(c * fi for c, fi in zip(self.lateral[0], f)) / m
-            by = sum(c * fi for c, fi in zip(self.lateral[1], f)) / m
-            ax += cp * ct * bx + (cp * st * sf - sp * cf) * by
-            ay += sp * ct * bx + (sp * st * sf + cp * cf) * by
-            az += -st * bx + ct * sf * by
-        mx = ux * self.sx
-        my = uy * self.sy
-        mz = uz * self.sz
-        if self.model == "rigid_body":
-            # Eq. 2-14 in body rates; Euler angle rates from Eq. 2-17.
-            p, q, r = w1, w2, w3
-            dp = (mx - kd[3] * p - q * r * self.cx) / self.jx
-            dq = (my - kd[4] * q - p * r * self.cy) / self.jy
-            dr = (mz - kd[5] * r - p * q * self.cz) / self.jz
-            tt = st / ct
-            droll = p + sf * tt * q + cf * tt * r
-            dpitch = cf * q - sf * r
-            dyaw = (sf * q + cf * r) / ct
-            return [vx, vy, vz, ax, ay, az, droll, dpitch, dyaw, dp, dq, dr]
-        # Eq. 2-20 / 3-3: Euler rates stand in for body rates.
-        dw1 = (mx - kd[3] * w1 - w2 * w3 * self.cx) / self.jx
-        dw2 = (my - kd[4] * w2 - w1 * w3 * self.cy) / self.jy
-        dw3 = (mz - kd[5] * w3 - w2 * w1 * self.cz) / self.jz
-        return [vx, vy, vz, ax, ay, az, w1, w2, w3, dw1, dw2, dw3]
+        """The state's time derivative under rotor forces f (N)."""
+        return derivative(s, self.wrench(f), self.model)
 
 
-def rk4_step(deriv, s, f, h):
-    """One classical Runge-Kutta step of length h with the input f held constant."""
-    k1 = deriv(s, f)
-    s2 = [a + 0.5 * h * b for a, b in zip(s, k1)]
-    k2 = deriv(s2, f)
-    s3 = [a + 0.5 * h * b for a, b in zip(s, k2)]
-    k3 = deriv(s3, f)
-    s4 = [a + h * b for a, b in zip(s, k3)]
-    k4 = deriv(s4, f)
-    h6 = h / 6.0
-    return [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
+def forces(unit, scales, f):
+    """(thrust N along body z, moments mx, my, mz N m) of rotor forces f (N): u = B_u f, a dense sum
+    in column order (the thesis' sums bit for bit for finite f), the moments scaled by s."""
+    r0, r1, r2, r3 = unit[0], unit[1], unit[2], unit[3]
+    u0 = u1 = u2 = u3 = 0.0
+    for i in range(len(f)):
+        fi = f[i]
+        u0 += r0[i] * fi
+        u1 += r1[i] * fi
+        u2 += r2[i] * fi
+        u3 += r3[i] * fi
+    return u0, u1 * scales[0], u2 * scales[1], u3 * scales[2]
+
+
+def lateral_force(lateral, f):
+    """Body x and y force (N) of tilted rotors."""
+    bx = by = 0.0
+    for i in range(len(f)):
+        bx += lateral[0][i] * f[i]
+        by += lateral[1][i] * f[i]
+    return bx, by
+
+
+def derivative(s, w, model):
+    """The model's right-hand side at state s under the wrench w = (thrust N along body z, moments
+    mx, my, mz N m, body x and y forces bx, by N). ``model``: Dynamics.model, (its constants (m, Jx,
+    Jy, Jz, cx, cy, cz), drag kd1..kd6, g, whether rotors push sideways (bx, by count), whether the
+    state holds body rates (the rigid body) rather than Euler rates)."""
+    thrust, mx, my, mz, bx, by = w
+    dyn, kd, g, lateral, rigid = model
+    m, jx, jy, jz, cx, cy, cz = dyn
+    vx, vy, vz = s[3], s[4], s[5]
+    w1, w2, w3 = s[9], s[10], s[11]
+    cf, sf = math.cos(s[6]), math.sin(s[6])
+    ct, st = math.cos(s[7]), math.sin(s[7])
+    cp, sp = math.cos(s[8]), math.sin(s[8])
+    tm = thrust / m
+    ax = tm * (cp * st * cf + sp * sf) - kd[0] * vx / m
+    ay = tm * (sp * st * cf - cp * sf) - kd[1] * vy / m
+    az = tm * ct * cf - kd[2] * vz / m - g
+    if lateral:  # tilted rotors: body x/y force, rotated to the world frame
+        bxm, bym = bx / m, by / m
+        ax += cp * ct * bxm + (cp * st * sf - sp * cf) * bym
+        ay += sp * ct * bxm + (sp * st * sf + cp * cf) * bym
+        az += -st * bxm + ct * sf * bym
+    if rigid:
+        # Eq. 2-14 in body rates; Euler angle rates from Eq. 2-17.
+        dp = (mx - kd[3] * w1 - w2 * w3 * cx) / jx
+        dq = (my - kd[4] * w2 - w1 * w3 * cy) / jy
+        dr = (mz - kd[5] * w3 - w1 * w2 * cz) / jz
+        tt = st / ct
+        droll = w1 + sf * tt * w2 + cf * tt * w3
+        dpitch = cf * w2 - sf * w3
+        dyaw = (sf * w2 + cf * w3) / ct
+        return (vx, vy, vz, ax, ay, az, droll, dpitch, dyaw, dp, dq, dr)
+    # Eq. 2-20 / 3-3: Euler rates stand in for body rates.
+    dw1 = (mx - kd[3] * w1 - w2 * w3 * cx) / jx
+    dw2 = (my - kd[4] * w2 - w1 * w3 * cy) / jy
+    dw3 = (mz - kd[5] * w3 - w2 * w1 * cz) / jz
+    return (vx, vy, vz, ax, ay, az, w1, w2, w3, dw1, dw2, dw3)
+
+
+def _along(s, k, c):
+    """s + c k for 12-vectors."""
+    return (
+        s[0] + c * k[0], s[1] + c * k[1], s[2] + c * k[2], s[3] + c * k[3], s[4] + c * k[4], s[5] + c * k[5],
+        s[6] + c * k[6], s[7] + c * k[7], s[8] + c * k[8], s[9] + c * k[9], s[10] + c * k[10], s[11] + c * k[11],
+    )  # fmt: skip
+
+
+def rk4(s, h, w, model):
+    """One classical Runge-Kutta step of length h with the wrench w held constant (see derivative)."""
+    k1 = derivative(s, w, model)
+    k2 = derivative(_along(s, k1, 0.5 * h), w, model)
+    k3 = derivative(_along(s, k2, 0.5 * h), w, model)
+    k4 = derivative(_along(s, k3, h), w, model)
+    c = h / 6.0
+    return (
+        s[0] + c * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+        s[1] + c * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+        s[2] + c * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+        s[3] + c * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+        s[4] + c * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
+        s[5] + c * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
+        s[6] + c * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
+        s[7] + c * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]),
+        s[8] + c * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8]),
+        s[9] + c * (k1[9] + 2.0 * k2[9] + 2.0 * k3[9] + k4[9]),
+        s[10] + c * (k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10]),
+        s[11] + c * (k1[11] + 2.0 * k2[11] + 2.0 * k3[11] + k4[11]),
+    )
+
+
+def on_ground(s):
+    """The floor at z = 0: a state below it is put on it, no longer falling (max(vz, 0))."""
+    if not s[2] < 0.0:
+        return s
+    vz = s[5] if not 0.0 > s[5] else 0.0
+    return (s[0], s[1], 0.0, s[3], s[4], vz, s[6], s[7], s[8], s[9], s[10], s[11])

@@ -42,6 +42,12 @@ class VehicleParams:
             raise ParameterError(f"geometry: expected a Geometry, got {type(self.geometry).__name__}")
 
     @property
+    def control_constants(self):
+        """(mass, g, Jx, Jy, Jz, s_x, s_y, s_z): what the control laws take of the (nominal) vehicle,
+        s the moment scales of the geometry's virtual control."""
+        return (self.mass, self.gravity, *self.inertia, *self.geometry.scales)
+
+    @property
     def hover_thrust(self):
         """Total thrust that balances gravity, N."""
         return self.mass * self.gravity

@@ -1,0 +1,59 @@
+"""One control step: the law, then the allocation, with the allocator's saturation fed back to the
+laws that take it (the position loop's anti-windup, the adaptive law's freeze). The one composition
+the offline engine and the controller node both run."""
+
+import math
+
+from .allocation import Allocator
+
+NAN = math.nan
+
+
+class ControlStep:
+    """control -> allocate for one controller (a law, or the position loop around one) and one
+    geometry; ``known`` tells the allocator of faults as they become known."""
+
+    def __init__(self, controller, geometry):
+        self.controller = controller
+        self.allocator = Allocator(geometry)
+        self._known = None
+        # the laws that take the allocator's saturation back (the position loop, the adaptive law)
+        self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
+
+    def __call__(self, t, state, reference, known=None, controller=None):
+        """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy);
+        ``controller``: another law to run this step (the failsafe's attitude law)."""
+        if known is not self._known:
+            if known is not None and known != self.allocator.effectiveness:
+                self.allocator.set_effectiveness(known)
+            self._known = known
+        out = (controller or self.controller).update(t, state, reference)
+        alloc = self.allocator.allocate(out.u)
+        if self._feedback:
+            sat = alloc.any_saturated
+            for law in self._feedback:
+                law.saturated = sat
+        return out, alloc
+
+
+def allocator_belief(fault_source, fault, detector):
+    """The rotor effectiveness the allocator is told of: the annunciated faults (of ``fault``, None
+    before a schedule is known), the detector's beliefs, or nothing (None: healthy). The offline
+    engine and the controller node both decide here."""
+    if fault_source == "annunciated":
+        return None if fault is None else fault.known_effectiveness
+    if fault_source == "detector":
+        return detector.believed_effectiveness()
+    return None
+
+
+def tracked(out, ref):
+    """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
+    if out.reference is not None:
+        return out.reference
+    return (NAN, NAN, *ref.value)
+
+
+def control_finite(u):
+    """Whether the virtual control is finite (a non-finite one ends the trial as diverged)."""
+    return math.isfinite(u[0] + u[1] + u[2] + u[3])
