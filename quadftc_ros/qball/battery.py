@@ -10,6 +10,7 @@ import random
 from dataclasses import dataclass
 
 from ..core.errors import ParameterError
+from ..core.faults.sensors import standard_normal
 from ..core.paramspec import check, spec
 from .lipo import OCV_CELL, cell_ocv  # (the cell's curve, shared with the batch engine)
 
@@ -45,6 +46,11 @@ class BatteryParams:
         """Capacity of the whole battery in ampere-seconds."""
         return self.capacity_mah * 3.6 * self.packs
 
+    @property
+    def pack(self):
+        """What battery_step takes: (cells, resistance, capacity A s, ripple amplitude, frequency)."""
+        return (self.cells, self.resistance, self.capacity_as, self.ripple_amplitude, self.ripple_frequency)
+
 
 def soc_for_voltage(params, voltage, current):
     """State of charge at which the terminal voltage is ``voltage`` under ``current`` (A)."""
@@ -65,22 +71,42 @@ def soc_for_voltage(params, voltage, current):
     return 0.5 * (a + b)
 
 
+def battery_step(pack, charge, t, current, dt):
+    """The terminal voltage at t under ``current`` (A), then the charge drawn over dt s: ``charge`` =
+    [state of charge, terminal voltage V] in place. ``pack``: BatteryParams.pack."""
+    cells, resistance, capacity_as, ripple_amplitude, ripple_frequency = pack
+    ripple = ripple_amplitude * math.sin(2 * math.pi * ripple_frequency * t)
+    v = cells * cell_ocv(charge[0]) - current * resistance + ripple
+    charge[1] = v if v > 0.0 else 0.0  # max(0.0, v)
+    soc = charge[0] - current * dt / capacity_as
+    charge[0] = soc if soc > 0.0 else 0.0
+    return charge
+
+
+def measured_voltage(voltage, noise_std, rng):
+    """The voltage as measured: with seeded Gaussian noise (random.Random's gauss(0, noise_std))."""
+    return voltage + (0.0 + standard_normal(rng) * noise_std if noise_std != 0.0 else 0.0)
+
+
 class Battery:
     def __init__(self, params: BatteryParams):
         self.params = params
-        self.soc = params.soc
         self._rng = random.Random(params.seed)
         self.current = 0.0
-        self.voltage = params.cells * cell_ocv(self.soc)
+        self._charge = [params.soc, params.cells * cell_ocv(params.soc)]
+
+    @property
+    def soc(self):
+        return self._charge[0]
+
+    @property
+    def voltage(self):
+        return self._charge[1]
 
     def step(self, t, current, dt):
         """Draw ``current`` (A) for ``dt`` (s) from time ``t``; return the terminal voltage at t."""
-        p = self.params
         self.current = current
-        ripple = p.ripple_amplitude * math.sin(2 * math.pi * p.ripple_frequency * t)
-        self.voltage = max(0.0, p.cells * cell_ocv(self.soc) - current * p.resistance + ripple)
-        self.soc = max(0.0, self.soc - current * dt / p.capacity_as)
-        return self.voltage
+        return battery_step(self.params.pack, self._charge, t, current, dt)[1]
 
     def measure(self):
-        return self.voltage + (self._rng.gauss(0.0, self.params.noise_std) if self.params.noise_std else 0.0)
+        return measured_voltage(self.voltage, self.params.noise_std, self._rng)

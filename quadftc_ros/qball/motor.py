@@ -43,23 +43,79 @@ class MotorParams:
         if self.pwm_min >= self.pwm_max:
             raise ParameterError(f"motor.pwm_min ({self.pwm_min}) must be below motor.pwm_max ({self.pwm_max})")
 
+    @property
+    def constants(self):
+        """What the step functions take: (gain, bandwidth, nominal voltage, exponent, pwm_min,
+        pwm_max, current coefficient)."""
+        return (
+            self.gain, self.bandwidth, self.nominal_voltage, self.voltage_exponent, self.pwm_min, self.pwm_max,
+            self.current_coeff,
+        )  # fmt: skip
+
     def gain_at(self, voltage):
-        return self.gain * (max(voltage, 0.0) / self.nominal_voltage) ** self.voltage_exponent
+        return gain_at(self.constants, voltage)
+
+
+def gain_at(motor, voltage):
+    """K(V) = K_nom (max(V, 0) / V_nom)^p, N per unit duty. ``motor``: MotorParams.constants."""
+    gain, _, nominal, exponent = motor[0], motor[1], motor[2], motor[3]
+    v = voltage if not 0.0 > voltage else 0.0  # max(voltage, 0.0)
+    return gain * (v / nominal) ** exponent
+
+
+def duties(motor, thrust, voltage, out):
+    """The PWM duty per rotor for thrust commands (N) at ``voltage`` into out; True when any duty
+    saturated."""
+    pwm_min, pwm_max = motor[4], motor[5]
+    k = gain_at(motor, voltage)
+    saturated = False
+    for i in range(len(thrust)):
+        u = thrust[i] / k if k > 0 else pwm_max
+        if u < pwm_min:
+            u, saturated = pwm_min, True
+        elif u > pwm_max:
+            u, saturated = pwm_max, True
+        out[i] = u
+    return saturated
+
+
+def steady_thrust(motor, duty, voltage, out):
+    """Steady-state thrust (N) per rotor for duties at ``voltage``."""
+    pwm_min, pwm_max = motor[4], motor[5]
+    k = gain_at(motor, voltage)
+    for i in range(len(duty)):
+        u = pwm_min if pwm_min > duty[i] else duty[i]  # min(max(u, pwm_min), pwm_max)
+        u = pwm_max if pwm_max < u else u
+        out[i] = k * u
+    return out
+
+
+def rotors_advance(motor, duty, voltage, h, thrust, work):
+    """Each rotor's thrust (in place) a physics step of h s on towards K(V) x its duty (the lag
+    integrated exactly); work: n."""
+    target = steady_thrust(motor, duty, voltage, work)
+    a = math.exp(-motor[1] * h)
+    for i in range(len(thrust)):
+        thrust[i] = target[i] + (thrust[i] - target[i]) * a
+    return thrust
+
+
+def rotors_current(motor, thrust):
+    """The current (A) the rotors draw: coeff x thrust^1.5 each."""
+    c = motor[6]
+    total = 0.0
+    for i in range(len(thrust)):
+        f = thrust[i] if not 0.0 > thrust[i] else 0.0  # max(f, 0.0)
+        total += c * f**1.5
+    return total
 
 
 def thrust_to_pwm(params: MotorParams, thrust, voltage=None):
     """Duty per rotor for thrust commands (N); ``voltage`` None = no compensation (V_nom).
 
     Returns (duties, saturated)."""
-    k = params.gain_at(params.nominal_voltage if voltage is None else voltage)
-    out, sat = [], False
-    for f in thrust:
-        u = f / k if k > 0 else params.pwm_max
-        if u < params.pwm_min:
-            u, sat = params.pwm_min, True
-        elif u > params.pwm_max:
-            u, sat = params.pwm_max, True
-        out.append(u)
+    out = [0.0] * len(thrust)
+    sat = duties(params.constants, thrust, params.nominal_voltage if voltage is None else voltage, out)
     return tuple(out), sat
 
 
@@ -80,8 +136,7 @@ def equivalent_effectiveness(params: MotorParams, thrust_cmd, duty, voltage):
 
 def pwm_to_thrust(params: MotorParams, duty, voltage):
     """Steady-state thrust (N) for duties at ``voltage``."""
-    k = params.gain_at(voltage)
-    return tuple(k * min(max(u, params.pwm_min), params.pwm_max) for u in duty)
+    return tuple(steady_thrust(params.constants, duty, voltage, [0.0] * len(duty)))
 
 
 class Rotors:
@@ -90,13 +145,10 @@ class Rotors:
     def __init__(self, params: MotorParams, thrust=(0.0, 0.0, 0.0, 0.0)):
         self.params = params
         self.thrust = list(thrust)
+        self._work = [0.0] * len(self.thrust)
 
     def advance(self, duty, voltage, h):
-        target = pwm_to_thrust(self.params, duty, voltage)
-        a = math.exp(-self.params.bandwidth * h)
-        self.thrust = [ft + (f - ft) * a for f, ft in zip(self.thrust, target)]
-        return tuple(self.thrust)
+        return tuple(rotors_advance(self.params.constants, duty, voltage, h, self.thrust, self._work))
 
     def current(self):
-        c = self.params.current_coeff
-        return sum(c * max(f, 0.0) ** 1.5 for f in self.thrust)
+        return rotors_current(self.params.constants, self.thrust)

@@ -82,205 +82,336 @@ class Detection:
         return {"rotor": self.rotor, "time": self.time, "kind": self.kind, "estimate": self.estimate}
 
 
-class FaultDetector:
-    """update(t, state, command) once per control step: ``state`` the VehicleState the controller
-    sees at t, ``command`` the rotor thrusts it commanded at the previous step (None at the
-    first). ``estimate`` (b_1..b_N) and ``detections`` follow."""
+LOSS, FAILURE = 0, 1  # a detection's kind
+KINDS = ("loss", "failure")
+# The detector's scalars (buffer 0): start time and last step time (NaN: none yet), the filtered
+# gravity projection, the forgetting factor of the step, whether the filters, the filtered thrust and
+# the reduced regression have started, and how many detections there are.
+T0, T_PREV, GF, LAM, STARTED, FF_STARTED, REDUCED, N_DET = range(8)
 
-    def __init__(self, vehicle, settings=DetectorSettings()):
-        """The step length comes from the states' times (the ROS controller knows no control
-        rate), so both engines, stepping the same times, compute the same coefficients."""
-        geo = vehicle.geometry
-        self.settings = settings
-        self.n = n = geo.count
-        self.m, self.g = vehicle.mass, vehicle.gravity
-        self.J = vehicle.inertia
-        # wrench of a unit force on each rotor: (thrust, Mx, My, Mz) columns
-        cols = [geo.wrench(geo.virtual(tuple(1.0 if j == i else 0.0 for j in range(n)))) for i in range(n)]
-        arm = max(math.hypot(r.position[0], r.position[1]) for r in geo.rotors) or 1.0
-        self._scale = (1.0 / (self.m * self.g), *(1.0 / (self.m * self.g * arm),) * 3)
-        self._B = [[cols[i][row] * self._scale[row] for i in range(n)] for row in range(4)]
-        self._lo, self._hi = geo.thrust_limits()
-        self._tau = [r.time_constant for r in geo.rotors]
-        self._t_prev = None
-        self._Ar = self._cr = None  # the reduced regression, once max_faults rotors are declared
-        self._prior = settings.prior_weight
-        self.estimate = [1.0] * n
-        rho = max(self._prior, 1e-9)  # the information starts as the prior alone: b = 1
-        self._A = [[rho if i == j else 0.0 for j in range(n)] for i in range(n)]
-        self._c = [rho] * n
-        self._f = [0.0] * n  # modelled healthy thrust per rotor (the lag state: motors start at rest)
-        self._vf = None  # filtered world velocity, body rates, gravity projection, gyroscopic term
-        self._wf = None
-        self._gf = 0.0
-        self._gyro_f = [0.0, 0.0, 0.0]
-        self._ff = None  # filtered modelled thrust
-        self._low_since = [None] * n
-        self.detections = []
-        self.faulty = set()
-        self.t0 = None
 
-    def _healthy_thrust(self, command):
-        """What each rotor delivers over the last step when healthy: clipped, then lagged."""
-        out = []
-        for i, c in enumerate(command):
-            lo, hi = self._lo[i], self._hi[i]
-            if c < lo:
-                c = lo
-            elif c > hi:
-                c = hi
-            tau = self._tau[i]
-            if tau:
-                c = c + (self._f[i] - c) * self._lag[i]
-            out.append(c)
-        self._f = out
-        return out
+def detector_buffers(n):
+    """The detector's state for n rotors, as lists (the batch engine keeps arrays of the same
+    shapes): scalars, A, c, estimate, modelled thrust, lag factors, filters (vf, wf, gyro: 9),
+    filtered thrust, low since (NaN: not low), faulty (0/1), the reduced A and c, detections (2n x
+    (rotor 1..N, time, kind, estimate)), and work for the solver (n x n+1, n) and regressors (4 x n)."""
+    rho0 = 0.0  # the prior's weight is put in by detector_reset
+    zeros = [0.0] * n
 
-    def update(self, t, state, command):
-        s = self.settings
-        if self.t0 is None:
-            self.t0 = t
-        roll, pitch, yaw = state.euler
-        w = body_rates_from_euler_rates(roll, pitch, *state.euler_rates)
-        R = rotation_body_to_world(roll, pitch, yaw)
-        zb = (R[0][2], R[1][2], R[2][2])
-        v = state.velocity
-        J = self.J
-        gyro = (
-            (J[2] - J[1]) * w[1] * w[2],
-            (J[0] - J[2]) * w[2] * w[0],
-            (J[1] - J[0]) * w[0] * w[1],
-        )
-        if self._vf is None:  # start the filters at the first sample: no transient
-            self._vf, self._wf = list(v), list(w)
-            self._gf = self.g * zb[2]
-            self._gyro_f = list(gyro)
-        if command is None or self._t_prev is None or t <= self._t_prev:  # nothing commanded yet
-            self._t_prev = t if self._t_prev is None else max(self._t_prev, t)
-            return self.estimate
-        dt = t - self._t_prev
-        self._t_prev = t
-        a = math.exp(-dt / s.filter_time)
-        self._lam = math.exp(-dt / s.forgetting_time)
-        self._lag = [math.exp(-dt / tau) if tau else 0.0 for tau in self._tau]
-        f = self._healthy_thrust(command)
-        if self._ff is None:
-            self._ff = list(f)
-        self._vf = [a * x + (1 - a) * y for x, y in zip(self._vf, v)]
-        self._wf = [a * x + (1 - a) * y for x, y in zip(self._wf, w)]
-        self._gf = a * self._gf + (1 - a) * self.g * zb[2]
-        self._gyro_f = [a * x + (1 - a) * y for x, y in zip(self._gyro_f, gyro)]
-        self._ff = [a * x + (1 - a) * y for x, y in zip(self._ff, f)]
-        tau = s.filter_time
-        acc = [(x - y) / tau for x, y in zip(v, self._vf)]  # H s v
-        dw = [(x - y) / tau for x, y in zip(w, self._wf)]  # H s w
-        y = (
-            self.m * (zb[0] * acc[0] + zb[1] * acc[1] + zb[2] * acc[2] + self._gf),
-            J[0] * dw[0] + self._gyro_f[0],
-            J[1] * dw[1] + self._gyro_f[1],
-            J[2] * dw[2] + self._gyro_f[2],
-        )
-        if len(self.faulty) >= s.max_faults:
-            self._reduced(y)
-        else:
-            self._rls(y)
-            if t - self.t0 >= s.settle_time:
-                self._decide(t)
-        if self.faulty:
-            self._reclassify(t)
-        return self.estimate
+    def grid(r, c):
+        return [[rho0] * c for _ in range(r)]
 
-    def _regressors(self):
-        """The four normalised rows of the regression (thrust, three moments) at this step."""
-        return [[self._B[r][i] * self._ff[i] for i in range(self.n)] for r in range(4)]
+    return (
+        [math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        grid(n, n), list(zeros), [1.0] * n, list(zeros), list(zeros), [0.0] * 9, list(zeros),
+        [math.nan] * n, list(zeros), grid(n, n), list(zeros), grid(2 * n, 4), grid(n, n + 1), list(zeros), grid(4, n),
+    )  # fmt: skip
 
-    def _rls(self, y):
-        n, A, c, lam, rho = self.n, self._A, self._c, self._lam, self._prior
-        phis = self._regressors()
-        ys = [y[r] * self._scale[r] for r in range(4)]
-        for i in range(n):
-            Ai = A[i]
-            for j in range(i, n):
-                v = lam * Ai[j] + phis[0][i] * phis[0][j] + phis[1][i] * phis[1][j]
-                v += phis[2][i] * phis[2][j] + phis[3][i] * phis[3][j]
-                if i == j:
-                    v += rho
-                Ai[j] = v
-                A[j][i] = v
-            c[i] = lam * c[i] + sum(phis[r][i] * ys[r] for r in range(4)) + rho
-        self.estimate = solve(A, c)
 
-    def _reduced(self, y):
-        """Least squares in the declared rotors' effectiveness alone, the others at 1."""
-        n, lam, rho = self.n, self._lam, self._prior
-        F = sorted(self.faulty)
-        if self._Ar is None:  # start from the full estimate's values, weighted as the prior
-            self._Ar = [[rho if a == b else 0.0 for b in range(len(F))] for a in range(len(F))]
-            self._cr = [rho * self.estimate[i] for i in F]
-        phis = self._regressors()
-        res = [y[r] * self._scale[r] - sum(phis[r][j] for j in range(n) if j not in self.faulty) for r in range(4)]
-        for a, i in enumerate(F):
-            for b, j in enumerate(F):
-                self._Ar[a][b] = lam * self._Ar[a][b] + sum(phis[r][i] * phis[r][j] for r in range(4))
-            self._cr[a] = lam * self._cr[a] + sum(phis[r][i] * res[r] for r in range(4))
-        x = solve(self._Ar, self._cr)
-        self.estimate = [x[F.index(i)] if i in self.faulty else 1.0 for i in range(n)]
+def detector_reset(buffers, prior):
+    """The information at the start: the prior alone, b = 1 (its weight at least 1e-9)."""
+    A, c = buffers[1], buffers[2]
+    rho = prior if prior > 1e-9 else 1e-9  # max(prior, 1e-9)
+    n = len(c)
+    for i in range(n):
+        for j in range(n):
+            A[i][j] = rho if i == j else 0.0
+        c[i] = rho
+    return buffers
 
-    def _decide(self, t):
-        """Declare, isolate and classify a new fault."""
-        s = self.settings
-        for i, bi in enumerate(self.estimate):
-            if bi < s.threshold:
-                if self._low_since[i] is None:
-                    self._low_since[i] = t
-            else:
-                self._low_since[i] = None
-        due = [i for i in range(self.n) if self._low_since[i] is not None and t - self._low_since[i] >= s.persistence]
-        new = [i for i in due if i not in self.faulty]
-        if new:
-            i = min(new, key=lambda j: self.estimate[j])  # isolation: the lowest estimate
-            self.faulty.add(i)
-            b = self.estimate[i]
-            self.detections.append(Detection(i + 1, t, "failure" if b < s.failure_below else "loss", b))
 
-    def _reclassify(self, t):
-        """A declared loss whose estimate falls below failure_below is reported again, as a failure."""
-        s = self.settings
-        for i in sorted(self.faulty):
-            b = self.estimate[i]
-            last = next(d for d in reversed(self.detections) if d.rotor == i + 1)
-            if last.kind == "loss" and b < s.failure_below:
-                self.detections.append(Detection(i + 1, t, "failure", b))
-
-    def believed_effectiveness(self):
-        """What an active controller hands its allocator: 1 for rotors not declared faulty, the
-        estimate (in [0, 1], rounded to 0.05 so the allocator is not redone every step) for
-        those that are."""
-        out = []
-        for i, b in enumerate(self.estimate):
-            if i in self.faulty:
-                out.append(min(1.0, max(0.0, round(b * 20.0) / 20.0)))
-            else:
-                out.append(1.0)
-        return tuple(out)
+def solve_into(A, c, n, M, x):
+    """x with A x = c for the first n rows and columns (Gaussian elimination with partial pivoting);
+    M: n x (n + 1) work."""
+    for i in range(n):
+        for j in range(n):
+            M[i][j] = A[i][j]
+        M[i][n] = c[i]
+    for k in range(n):
+        piv, best = k, abs(M[k][k])
+        for i in range(k + 1, n):
+            if abs(M[i][k]) > best:
+                piv, best = i, abs(M[i][k])
+        for j in range(n + 1):
+            M[k][j], M[piv][j] = M[piv][j], M[k][j]
+        d = M[k][k]
+        for i in range(k + 1, n):
+            f = M[i][k] / d
+            if f != 0.0:
+                for j in range(k, n + 1):
+                    M[i][j] -= f * M[k][j]
+    for i in range(n - 1, -1, -1):
+        acc = 0.0
+        for j in range(i + 1, n):
+            acc += M[i][j] * x[j]
+        x[i] = (M[i][n] - acc) / M[i][i]
+    return x
 
 
 def solve(A, c):
     """x with A x = c (Gaussian elimination with partial pivoting; A is n x n, small)."""
     n = len(c)
-    M = [list(A[i]) + [c[i]] for i in range(n)]
-    for k in range(n):
-        piv = max(range(k, n), key=lambda i: abs(M[i][k]))
-        M[k], M[piv] = M[piv], M[k]
-        pk = M[k]
-        d = pk[k]
-        for i in range(k + 1, n):
-            f = M[i][k] / d
-            if f:
-                Mi = M[i]
-                for j in range(k, n + 1):
-                    Mi[j] -= f * pk[j]
-    x = [0.0] * n
-    for i in range(n - 1, -1, -1):
-        x[i] = (M[i][n] - sum(M[i][j] * x[j] for j in range(i + 1, n))) / M[i][i]
-    return x
+    return solve_into(A, c, n, [[0.0] * (n + 1) for _ in range(n)], [0.0] * n)
+
+
+def detector_step(settings, model, buffers, t, m, command, commanded):
+    """One control step of the detector: the state it measures at t (m: 12 values), the rotor thrusts
+    ``command`` commanded at the step before (``commanded``: whether there was one).
+    settings: (forgetting_time, filter_time, prior_weight, threshold, persistence, failure_below,
+    max_faults, settle_time); model: (mass, g, J (3), B (4 x n, normalised), scale (4), lo, hi, tau)."""
+    forgetting, tau_f, prior, threshold, persistence, failure_below, max_faults, settle = settings
+    mass, g, J, B, scale, lo, hi, tau = model
+    sc, A, c, est, fm, lag, filt, ff, low, faulty, Ar, cr, det, M, x, phis = buffers
+    n = len(est)
+    if math.isnan(sc[T0]):
+        sc[T0] = t
+    roll, pitch, yaw = m[6], m[7], m[8]
+    w0, w1, w2 = body_rates_from_euler_rates(roll, pitch, m[9], m[10], m[11])
+    R = rotation_body_to_world(roll, pitch, yaw)
+    zb0, zb1, zb2 = R[0][2], R[1][2], R[2][2]
+    v0, v1, v2 = m[3], m[4], m[5]
+    gy0 = (J[2] - J[1]) * w1 * w2
+    gy1 = (J[0] - J[2]) * w2 * w0
+    gy2 = (J[1] - J[0]) * w0 * w1
+    if sc[STARTED] == 0.0:  # start the filters at the first sample: no transient
+        filt[0], filt[1], filt[2], filt[3], filt[4], filt[5] = v0, v1, v2, w0, w1, w2
+        filt[6], filt[7], filt[8] = gy0, gy1, gy2
+        sc[GF] = g * zb2
+        sc[STARTED] = 1.0
+    if not commanded or math.isnan(sc[T_PREV]) or t <= sc[T_PREV]:  # nothing commanded yet
+        sc[T_PREV] = t if math.isnan(sc[T_PREV]) else (t if t > sc[T_PREV] else sc[T_PREV])
+        return est
+    dt = t - sc[T_PREV]
+    sc[T_PREV] = t
+    a = math.exp(-dt / tau_f)
+    lam = math.exp(-dt / forgetting)
+    sc[LAM] = lam
+    for i in range(n):  # what each rotor delivers when healthy: clipped, then lagged
+        lag[i] = math.exp(-dt / tau[i]) if tau[i] != 0.0 else 0.0
+        ci = command[i]
+        if ci < lo[i]:
+            ci = lo[i]
+        elif ci > hi[i]:
+            ci = hi[i]
+        if tau[i] != 0.0:
+            ci = ci + (fm[i] - ci) * lag[i]
+        fm[i] = ci
+    if sc[FF_STARTED] == 0.0:
+        for i in range(n):
+            ff[i] = fm[i]
+        sc[FF_STARTED] = 1.0
+    b = 1 - a
+    filt[0], filt[1], filt[2] = a * filt[0] + b * v0, a * filt[1] + b * v1, a * filt[2] + b * v2
+    filt[3], filt[4], filt[5] = a * filt[3] + b * w0, a * filt[4] + b * w1, a * filt[5] + b * w2
+    sc[GF] = a * sc[GF] + b * g * zb2
+    filt[6], filt[7], filt[8] = a * filt[6] + b * gy0, a * filt[7] + b * gy1, a * filt[8] + b * gy2
+    for i in range(n):
+        ff[i] = a * ff[i] + b * fm[i]
+    y0 = mass * (
+        zb0 * ((v0 - filt[0]) / tau_f) + zb1 * ((v1 - filt[1]) / tau_f) + zb2 * ((v2 - filt[2]) / tau_f) + sc[GF]
+    )
+    y1 = J[0] * ((w0 - filt[3]) / tau_f) + filt[6]
+    y2 = J[1] * ((w1 - filt[4]) / tau_f) + filt[7]
+    y3 = J[2] * ((w2 - filt[5]) / tau_f) + filt[8]
+    for r in range(4):  # the four normalised rows of the regression (thrust, three moments)
+        for i in range(n):
+            phis[r][i] = B[r][i] * ff[i]
+    nf = 0
+    for i in range(n):
+        if faulty[i] != 0.0:
+            nf += 1
+    if nf >= max_faults:
+        _reduced(buffers, nf, prior, scale, y0, y1, y2, y3)
+    else:
+        _rls(buffers, prior, scale, y0, y1, y2, y3)
+        if t - sc[T0] >= settle:
+            _decide(buffers, t, threshold, persistence, failure_below)
+    if nf > 0 or sc[N_DET] > 0.0:
+        _reclassify(buffers, t, failure_below)
+    return est
+
+
+def _rls(buffers, rho, scale, y0, y1, y2, y3):
+    sc, A, c, est, phis, M = buffers[0], buffers[1], buffers[2], buffers[3], buffers[15], buffers[13]
+    lam = sc[LAM]
+    n = len(est)
+    p0, p1, p2, p3 = phis[0], phis[1], phis[2], phis[3]
+    ys0, ys1, ys2, ys3 = y0 * scale[0], y1 * scale[1], y2 * scale[2], y3 * scale[3]
+    for i in range(n):
+        for j in range(i, n):
+            v = lam * A[i][j] + p0[i] * p0[j] + p1[i] * p1[j]
+            v += p2[i] * p2[j] + p3[i] * p3[j]
+            if i == j:
+                v += rho
+            A[i][j] = v
+            A[j][i] = v
+        c[i] = lam * c[i] + (0.0 + p0[i] * ys0 + p1[i] * ys1 + p2[i] * ys2 + p3[i] * ys3) + rho
+    solve_into(A, c, n, M, est)
+
+
+def _reduced(buffers, k, rho, scale, y0, y1, y2, y3):
+    """Least squares in the declared rotors' effectiveness alone (k of them), the others at 1."""
+    sc, est, faulty, Ar, cr, M, x, phis = (
+        buffers[0], buffers[3], buffers[9], buffers[10], buffers[11], buffers[13], buffers[14], buffers[15],
+    )  # fmt: skip
+    lam = sc[LAM]
+    n = len(est)
+    if sc[REDUCED] == 0.0:  # start from the full estimate's values, weighted as the prior
+        a = 0
+        for i in range(n):
+            if faulty[i] != 0.0:
+                for b in range(k):
+                    Ar[a][b] = rho if a == b else 0.0
+                cr[a] = rho * est[i]
+                a += 1
+        sc[REDUCED] = 1.0
+    ys = (y0 * scale[0], y1 * scale[1], y2 * scale[2], y3 * scale[3])
+    r0 = r1 = r2 = r3 = 0.0  # the measured rows less what the healthy rotors give
+    for j in range(n):
+        if faulty[j] == 0.0:
+            r0 += phis[0][j]
+            r1 += phis[1][j]
+            r2 += phis[2][j]
+            r3 += phis[3][j]
+    res = (ys[0] - r0, ys[1] - r1, ys[2] - r2, ys[3] - r3)
+    a = 0
+    for i in range(n):
+        if faulty[i] == 0.0:
+            continue
+        b = 0
+        for j in range(n):
+            if faulty[j] == 0.0:
+                continue
+            s = 0.0 + phis[0][i] * phis[0][j] + phis[1][i] * phis[1][j] + phis[2][i] * phis[2][j]
+            Ar[a][b] = lam * Ar[a][b] + (s + phis[3][i] * phis[3][j])
+            b += 1
+        s = 0.0 + phis[0][i] * res[0] + phis[1][i] * res[1] + phis[2][i] * res[2]
+        cr[a] = lam * cr[a] + (s + phis[3][i] * res[3])
+        a += 1
+    solve_into(Ar, cr, k, M, x)
+    a = 0
+    for i in range(n):
+        if faulty[i] != 0.0:
+            est[i] = x[a]
+            a += 1
+        else:
+            est[i] = 1.0
+
+
+def _decide(buffers, t, threshold, persistence, failure_below):
+    """Declare, isolate and classify a new fault: the rotor lowest among those low for long enough."""
+    sc, est, low, faulty, det = buffers[0], buffers[3], buffers[8], buffers[9], buffers[12]
+    n = len(est)
+    for i in range(n):
+        if est[i] < threshold:
+            if math.isnan(low[i]):
+                low[i] = t
+        else:
+            low[i] = math.nan
+    pick = -1
+    for i in range(n):  # isolation: the lowest estimate of the new ones due
+        if not math.isnan(low[i]) and t - low[i] >= persistence and faulty[i] == 0.0:
+            if pick < 0 or est[i] < est[pick]:
+                pick = i
+    if pick >= 0:
+        faulty[pick] = 1.0
+        _record(sc, det, pick, t, FAILURE if est[pick] < failure_below else LOSS, est[pick])
+
+
+def _record(sc, det, i, t, kind, estimate):
+    k = int(sc[N_DET])
+    if k < len(det):
+        det[k][0], det[k][1], det[k][2], det[k][3] = i + 1.0, t, kind, estimate
+        sc[N_DET] = k + 1.0
+
+
+def _reclassify(buffers, t, failure_below):
+    """A declared loss whose estimate falls below failure_below is reported again, as a failure."""
+    sc, est, faulty, det = buffers[0], buffers[3], buffers[9], buffers[12]
+    for i in range(len(est)):
+        if faulty[i] == 0.0:
+            continue
+        last = LOSS
+        for k in range(int(sc[N_DET])):
+            if det[k][0] == i + 1.0:
+                last = det[k][2]
+        if last == LOSS and est[i] < failure_below:
+            _record(sc, det, i, t, FAILURE, est[i])
+
+
+def believed_effectiveness(est, faulty, out):
+    """What an active controller hands its allocator: 1 for rotors not declared faulty, the
+    estimate (in [0, 1], rounded to 0.05 so the allocator is not redone every step) for those that
+    are."""
+    for i in range(len(est)):
+        if faulty[i] != 0.0:
+            b = round(est[i] * 20.0) / 20.0
+            b = b if b > 0.0 else 0.0  # min(1.0, max(0.0, b))
+            out[i] = b if b < 1.0 else 1.0
+        else:
+            out[i] = 1.0
+    return out
+
+
+class FaultDetector:
+    """update(t, state, command) once per control step: ``state`` the VehicleState the controller
+    sees at t, ``command`` the rotor thrusts it commanded at the previous step (None at the
+    first). ``estimate`` (b_1..b_N) and ``detections`` follow. The arithmetic is detector_step's
+    (a step function the batch engine compiles)."""
+
+    def __init__(self, vehicle, settings=DetectorSettings()):
+        """The step length comes from the states' times (the ROS controller knows no control
+        rate), so both engines, stepping the same times, compute the same coefficients."""
+        self.settings = settings
+        self.n = vehicle.geometry.count
+        self.model = detector_model(vehicle)
+        self.buffers = detector_reset(detector_buffers(self.n), settings.prior_weight)
+        self._believed = [1.0] * self.n
+
+    @property
+    def estimate(self):
+        return self.buffers[3]
+
+    @property
+    def faulty(self):
+        return {i for i, f in enumerate(self.buffers[9]) if f}
+
+    @property
+    def detections(self):
+        det = self.buffers[12]
+        return [
+            Detection(int(det[k][0]), det[k][1], KINDS[int(det[k][2])], det[k][3])
+            for k in range(int(self.buffers[0][N_DET]))
+        ]
+
+    def update(self, t, state, command):
+        detector_step(
+            settings_tuple(self.settings), self.model, self.buffers, t, state.values, command, command is not None
+        )
+        return self.estimate
+
+    def believed_effectiveness(self):
+        return tuple(believed_effectiveness(self.buffers[3], self.buffers[9], self._believed))
+
+
+def settings_tuple(s):
+    """What detector_step takes of DetectorSettings."""
+    return (
+        s.forgetting_time, s.filter_time, s.prior_weight, s.threshold, s.persistence, s.failure_below,
+        s.max_faults, s.settle_time,
+    )  # fmt: skip
+
+
+def detector_model(vehicle):
+    """What detector_step takes of the vehicle: (mass, g, J, B, scale, lo, hi, tau), B the wrench of
+    a unit force on each rotor (thrust, Mx, My, Mz rows), normalised: thrust by m g, moments by m g
+    times the arm."""
+    geo = vehicle.geometry
+    n = geo.count
+    m, g = vehicle.mass, vehicle.gravity
+    cols = [geo.wrench(geo.virtual(tuple(1.0 if j == i else 0.0 for j in range(n)))) for i in range(n)]
+    arm = max(math.hypot(r.position[0], r.position[1]) for r in geo.rotors) or 1.0
+    scale = (1.0 / (m * g), *(1.0 / (m * g * arm),) * 3)
+    B = tuple(tuple(cols[i][row] * scale[row] for i in range(n)) for row in range(4))
+    lo, hi = geo.thrust_limits()
+    return (m, g, vehicle.inertia, B, scale, lo, hi, tuple(r.time_constant for r in geo.rotors))

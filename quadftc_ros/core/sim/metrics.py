@@ -6,26 +6,84 @@ Errors are reference minus actual; altitude in m, angles in degrees.
 
 import math
 
+from ..control.base import CHANNELS
+from ..control.failsafe import RAD_TO_DEG, tilt
 from ..vehicle.frames import wrap_angle
 
-CHANNELS = ("z", "roll", "pitch", "yaw")
-_COLS = {"z": ("z", "z_ref"), "roll": ("roll", "roll_ref"), "pitch": ("pitch", "pitch_ref"), "yaw": ("yaw", "yaw_ref")}
+# The accumulators of a trial's metrics (metrics_update), per channel (z, roll, pitch, yaw: 4 each)
+# and for the position: the last error, the first, the largest overshoot past the reference, the
+# sum and count of squares of the finite errors, the peak |error| since the fault (NaN: none), the
+# time of the last step outside the settling band (-1: none); the distance to the setpoint at the
+# last step and its peak since the fault, the peak tilt (deg).
+FINAL, FIRST, OVER, SQUARES, COUNT, PEAK, LAST_OUT = 0, 4, 8, 12, 16, 20, 24
+POS_FINAL, POS_PEAK, TILT_PEAK = 28, 29, 30
+ACCUMULATORS = 31
 
 
-def _scale(ch):
-    return 1.0 if ch == "z" else 180.0 / math.pi
+def metrics_start(acc):
+    """Accumulators before the first step."""
+    for i in range(ACCUMULATORS):
+        acc[i] = 0.0
+    for i in range(4):
+        acc[FINAL + i] = acc[PEAK + i] = math.nan
+        acc[LAST_OUT + i] = -1.0
+    acc[POS_FINAL] = acc[POS_PEAK] = acc[TILT_PEAK] = math.nan
+    return acc
+
+
+def step_errors(m, ref):
+    """The step's errors, reference minus actual: z (m) and the angles the shorter way round (deg),
+    of the state m (12 values) and the tracked reference ref (x, y, z, roll, pitch, yaw)."""
+    return (
+        ref[2] - m[2],
+        RAD_TO_DEG * wrap_angle(ref[3] - m[6]),
+        RAD_TO_DEG * wrap_angle(ref[4] - m[7]),
+        RAD_TO_DEG * wrap_angle(ref[5] - m[8]),
+    )
+
+
+def _channel(acc, i, first, t, e, band, fault_t):
+    acc[FINAL + i] = e
+    if first:  # the overshoot is measured in the direction the first error points
+        acc[FIRST + i] = e
+        acc[OVER + i] = -(1.0 if e >= 0 else -1.0) * e
+    else:
+        over = -(1.0 if acc[FIRST + i] >= 0 else -1.0) * e
+        if over > acc[OVER + i]:
+            acc[OVER + i] = over
+    if math.isfinite(e):
+        acc[SQUARES + i] += e * e
+        acc[COUNT + i] += 1.0
+        if t >= fault_t - 1e-12 and (math.isnan(acc[PEAK + i]) or abs(e) > acc[PEAK + i]):
+            acc[PEAK + i] = abs(e)
+    if not abs(e) < band:
+        acc[LAST_OUT + i] = t
+
+
+def metrics_update(acc, first, t, m, ref, bands, fault_t, position):
+    """One step of the trial's metrics: the state m (12 values, or the first 9) the trace keeps, the tracked
+    reference ref (6), the settling bands (4), the first fault's time (NaN: none); ``position``:
+    under position control (the distance to the setpoint and the tilt are followed)."""
+    e0, e1, e2, e3 = step_errors(m, ref)
+    _channel(acc, 0, first, t, e0, bands[0], fault_t)
+    _channel(acc, 1, first, t, e1, bands[1], fault_t)
+    _channel(acc, 2, first, t, e2, bands[2], fault_t)
+    _channel(acc, 3, first, t, e3, bands[3], fault_t)
+    if position:
+        dx, dy, dz = m[0] - ref[0], m[1] - ref[1], m[2] - ref[2]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        acc[POS_FINAL] = dist
+        if math.isnan(fault_t) or t >= fault_t - 1e-12:
+            if first or math.isnan(acc[POS_PEAK]) or dist > acc[POS_PEAK]:
+                acc[POS_PEAK] = dist
+        tilt_deg = tilt(m[6], m[7]) * RAD_TO_DEG
+        if first or tilt_deg > acc[TILT_PEAK]:
+            acc[TILT_PEAK] = tilt_deg
+    return acc
 
 
 def _clean(x):
     return None if x is None or not math.isfinite(x) else x
-
-
-def channel_errors(trace, ch):
-    a, r = _COLS[ch]
-    if ch == "z":
-        return [rv - av for av, rv in zip(trace[a], trace[r])]
-    k = _scale(ch)
-    return [k * wrap_angle(rv - av) for av, rv in zip(trace[a], trace[r])]
 
 
 def settling_bands(fraction, criterion_altitude, criterion_angle_deg):
@@ -34,6 +92,44 @@ def settling_bands(fraction, criterion_altitude, criterion_angle_deg):
     for ch in CHANNELS[1:]:
         bands[ch] = fraction * criterion_angle_deg
     return bands
+
+
+def metrics_of(acc, bands, diverged=False, divergence_reason=None, position=False, fault_time=None):
+    """The metrics a trial's accumulators give (both engines' result keys): final, RMS and peak
+    errors, the 5% criterion, overshoot and settling time per channel, the position figures."""
+    out = {
+        "final_error": {},
+        "meets_5pct": {},
+        "overshoot": {},
+        "settling_time": {},
+        "rms_error": {},
+        "peak_error_after_fault": {},
+        "altitude_step": None,
+    }
+    for i, ch in enumerate(CHANNELS):
+        final, band = acc[FINAL + i], bands[ch]
+        out["final_error"][ch] = _clean(final)
+        out["meets_5pct"][ch] = bool(not diverged and math.isfinite(final) and abs(final) < band)
+        over = acc[OVER + i]
+        out["overshoot"][ch] = None if diverged else _clean(over if over > 0.0 else 0.0)
+        settled = not diverged and abs(final) < band
+        out["settling_time"][ch] = (acc[LAST_OUT + i] if acc[LAST_OUT + i] >= 0.0 else 0.0) if settled else None
+        n = acc[COUNT + i]
+        out["rms_error"][ch] = _clean(math.sqrt(acc[SQUARES + i] / n)) if n > 0 and not diverged else None
+        out["peak_error_after_fault"][ch] = _clean(acc[PEAK + i]) if fault_time is not None else None
+    out["position"] = (
+        {
+            "final_error_m": _clean(acc[POS_FINAL]),
+            "peak_error_after_fault_m": _clean(acc[POS_PEAK]),
+            "peak_tilt_deg": _clean(acc[TILT_PEAK]),
+        }
+        if position
+        else None
+    )
+    out["settling_band"] = bands
+    out["diverged"] = bool(diverged)
+    out["divergence_reason"] = divergence_reason
+    return out
 
 
 def compute_metrics(
@@ -46,74 +142,23 @@ def compute_metrics(
     diverged=False,
     divergence_reason=None,
 ):
-    """Metrics of a trace (a Trace or any mapping of column name -> sequence)."""
-    t = list(trace["t"])
-    out = {
-        "final_error": {},
-        "meets_5pct": {},
-        "overshoot": {},
-        "settling_time": {},
-        "rms_error": {},
-        "peak_error_after_fault": {},
-    }
+    """Metrics of a trace (a Trace or any mapping of column name -> sequence): metrics_update over
+    its rows, as the batch engine runs it step by step."""
     bands = settling_bands(fraction, criterion_altitude, criterion_angle_deg)
-    for ch in CHANNELS:
-        e = channel_errors(trace, ch)
-        final = e[-1] if e else float("nan")
-        out["final_error"][ch] = _clean(final)
-        out["meets_5pct"][ch] = bool(not diverged and math.isfinite(final) and abs(final) < bands[ch])
-        # Overshoot: how far the output went past the reference in the direction it was moving.
-        direction = 1.0 if (e and e[0] >= 0) else -1.0
-        overs = max((-direction * x for x in e), default=0.0)
-        out["overshoot"][ch] = _clean(max(0.0, overs)) if not diverged else None
-        settle = None
-        if not diverged and e and abs(final) < bands[ch]:
-            settle = 0.0
-            for ti, x in zip(reversed(t), reversed(e)):
-                if not abs(x) < bands[ch]:
-                    settle = ti
-                    break
-        out["settling_time"][ch] = settle
-        finite = [x for x in e if math.isfinite(x)]
-        out["rms_error"][ch] = (
-            _clean(math.sqrt(sum(x * x for x in finite) / len(finite))) if finite and not diverged else None
-        )
-        if fault_time is not None:
-            after = [abs(x) for ti, x in zip(t, e) if ti >= fault_time - 1e-12 and math.isfinite(x)]
-            out["peak_error_after_fault"][ch] = max(after) if after else None
-        else:
-            out["peak_error_after_fault"][ch] = None
-    out["altitude_step"] = altitude_step(trace) if not diverged else None
-    out["position"] = position_metrics(trace, fault_time)
-    out["settling_band"] = bands
-    out["diverged"] = bool(diverged)
-    out["divergence_reason"] = divergence_reason
-    return out
-
-
-def position_metrics(trace, fault_time=None):
-    """Under position control (x_ref set): distance to the setpoint (m) at the end and its peak
-    after the fault (or over the trial), and the peak tilt from level (deg) over the trial;
-    None under the thesis' reference."""
-    if not len(trace["t"]) or not math.isfinite(trace["x_ref"][0]):
-        return None
+    acc = metrics_start([0.0] * ACCUMULATORS)
     t = trace["t"]
-    dist = [
-        math.dist((x, y, z), (xr, yr, zr))
-        for x, y, z, xr, yr, zr in zip(
-            trace["x"], trace["y"], trace["z"], trace["x_ref"], trace["y_ref"], trace["z_ref"]
-        )
-    ]
-    after = [d for ti, d in zip(t, dist) if fault_time is None or ti >= fault_time - 1e-12]
-    tilt = [
-        math.degrees(math.acos(max(-1.0, min(1.0, math.cos(r) * math.cos(p)))))
-        for r, p in zip(trace["roll"], trace["pitch"])
-    ]
-    return {
-        "final_error_m": _clean(dist[-1]),
-        "peak_error_after_fault_m": _clean(max(after)) if after else None,
-        "peak_tilt_deg": _clean(max(tilt)),
-    }
+    position = bool(len(t)) and math.isfinite(trace["x_ref"][0])  # a setpoint: under position control
+    names = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "x_ref", "y_ref", "z_ref", "roll_ref")
+    band = tuple(bands[ch] for ch in CHANNELS)
+    fault_t = math.nan if fault_time is None else fault_time
+    first = True
+    for row in zip(t, *(trace[c] for c in (*names, "pitch_ref", "yaw_ref"))):
+        # the state's position and angles at their places (metrics_update reads no rates), the reference
+        metrics_update(acc, first, row[0], row[1:10], row[10:16], band, fault_t, position)
+        first = False
+    out = metrics_of(acc, bands, diverged, divergence_reason, position, fault_time)
+    out["altitude_step"] = altitude_step(trace) if not diverged else None
+    return out
 
 
 def altitude_step(trace):
