@@ -110,7 +110,7 @@ def pytest_collection_modifyitems(session, config, items):
     package's cache, which the rest of the suite then loads instead of compiling again."""
     items.sort(key=lambda item: item.name != COMPILES_FIRST)
     golden = any(item.nodeid.startswith("test/core/test_golden.py") for item in items)
-    batch = any(item.nodeid.startswith("test/core/test_batch.py::test_batch_agrees") for item in items)
+    batch = any(item.nodeid.startswith("test/batch/test_batch.py::test_batch_agrees") for item in items)
     if not golden and not batch:
         return
     from concurrent.futures import ProcessPoolExecutor
@@ -122,11 +122,10 @@ def pytest_collection_modifyitems(session, config, items):
         sys.path.pop(0)
     pool = ProcessPoolExecutor(1)
     config._golden_pool = pool
-    if batch:  # first: test/core/test_batch.py runs before test_golden.py
-        from quadftc_ros.batch.engine import unsupported
-        from quadftc_ros.core.scenario import list_scenarios, load_scenario
+    if batch:  # first: test/batch/test_batch.py runs before test/core/test_golden.py
+        from quadftc_ros.core.scenario import list_scenarios
 
-        others = [n for n in list_scenarios() if n not in thesis_names() and unsupported(load_scenario(n)) is None]
+        others = [n for n in list_scenarios() if n not in thesis_names()]
         config._single_trial_pending = {name: pool.submit(single_trial_entry, name) for name in others}
     if golden:
         config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}

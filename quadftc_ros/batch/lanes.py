@@ -52,7 +52,11 @@ import math
 import numpy as np
 from numba import njit
 
-from . import kernel as K
+from ..core.control.allocation import allocate
+from ..core.sim.metrics import COUNT, FINAL, FIRST, LAST_OUT, OVER, PEAK, POS_FINAL, POS_PEAK, SQUARES, TILT_PEAK
+from ..core.vehicle.state import measure, measure_odometry
+from . import compile  # noqa: F401 - before any function here is compiled: the cache folder, the step functions
+from . import layout as K
 
 LANES = 128
 STRIDE = LANES + 24  # rows do not meet at multiples of 4 KiB
@@ -236,6 +240,13 @@ def _wrap(a):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _clip1(s):
+    # Python's max(-1.0, min(1.0, s))
+    m = s if s < 1.0 else 1.0
+    return m if m > -1.0 else -1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _finite(x):
     return x - x == 0.0
 
@@ -277,12 +288,14 @@ def _measure(W, rigid, small):
 
 
 @njit(cache=True)
-def _measure_scalar(W, alive, rigid, s, m):
+def _measure_scalar(W, alive, rigid, s):
+    """The measurement of the lanes the vectorised pass flagged (an attitude outside the canonical
+    ranges): the single-trial engine's own (core/vehicle/state.py)."""
     for j in range(LANES):
         if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
             for i in range(12):
                 s[i] = W[(R_S + i) * STRIDE + j]
-            K._measure(s, rigid, W[P_ODOM * STRIDE + j] != 0.0, m)
+            m = measure_odometry(s, rigid) if W[P_ODOM * STRIDE + j] != 0.0 else measure(s, rigid)
             for i in range(12):
                 W[(R_MEAS + i) * STRIDE + j] = m[i]
             W[R_CTRIG * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j] = math.cos(m[6]), math.cos(m[7])
@@ -351,7 +364,7 @@ def _position(W, dt, update):
         thrust = fx * (cyw * spi * cr + syw * sr) + fy * (syw * spi * cr - cyw * sr) + fz * (cpi * cr)
         W[R_PTHRUST * STRIDE + j] = thrust if thrust > 0.0 else 0.0
         W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j], W[(R_REF + 2) * STRIDE + j] = tx, ty, tz
-        W[(R_REF + 3) * STRIDE + j] = asin(K._clip1(-fyb / f_norm))
+        W[(R_REF + 3) * STRIDE + j] = asin(_clip1(-fyb / f_norm))
         W[(R_REF + 4) * STRIDE + j] = atan2(fxb, fz)
         W[(R_REF + 5) * STRIDE + j] = W[(R_WP + 3) * STRIDE + j]
         W[R_ALT_RATE * STRIDE + j] = 0.0  # (the adaptive law's altitude channel tracks z_ref at rest)
@@ -521,7 +534,9 @@ def _allocate(W, any_plain):
 
 
 @njit(cache=True)
-def _allocate_scalar(W, alive, u, mat, ga, known, lo, hi, cmd, work):
+def _allocate_scalar(W, alive, u, mat, known, lo, hi, cmd, saturated, work):
+    """The allocation of the lanes where no collective shift fits roll and pitch: the allocator's
+    own (core/control/allocation.py), with its bisection."""
     for j in range(LANES):
         if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
             for i in range(4):
@@ -530,8 +545,8 @@ def _allocate_scalar(W, alive, u, mat, ga, known, lo, hi, cmd, work):
                 lo[i], hi[i] = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
                 for c in range(4):
                     mat[i, c] = W[(G_M + 4 * i + c) * STRIDE + j]
-                    ga[i, c] = W[(P_GA + 4 * i + c) * STRIDE + j]
-            sat = K._allocate(u, mat, ga, W[G_YAW * STRIDE + j] != 0.0, False, known, lo, hi, cmd, work)
+            allocate(u, mat, W[G_YAW * STRIDE + j] != 0.0, known, lo, hi, work, cmd, saturated)
+            sat = saturated[0] or saturated[1] or saturated[2] or saturated[3]
             for i in range(4):
                 W[(R_CMD + i) * STRIDE + j] = cmd[i]
             W[A_SAT * STRIDE + j] = 1.0 if sat else 0.0
@@ -584,7 +599,7 @@ def _position_metrics(W, t):
         pk = W[(M_POS + 1) * STRIDE + j]
         counts = (fault_t != fault_t) | (t >= fault_t - 1e-12)
         W[(M_POS + 1) * STRIDE + j] = dist if counts & ((pk != pk) | (dist > pk)) else pk
-        tilt = acos(K._clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
+        tilt = acos(_clip1(W[R_CTRIG * STRIDE + j] * W[(R_CTRIG + 1) * STRIDE + j])) * DEG
         pk = W[(M_POS + 2) * STRIDE + j]
         W[(M_POS + 2) * STRIDE + j] = tilt if (pk != pk) | (tilt > pk) else pk
 
@@ -876,7 +891,10 @@ def _ramps(W, t_ns):
 
 
 @njit(cache=True)
-def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp):
+def _load_segment(W, j, mm, q, entries, annunciated):
+    """Fault entry q of member mm into lane j: its dynamics, effectiveness, ramps and the allocation
+    the annunciated faults leave (the allocator knows nothing unless they are annunciated to it)."""
+    seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp = entries
     for i in range(7):
         W[(G_DYN + i) * STRIDE + j] = seg_dyn[mm, q, i]
     for i in range(4):
@@ -886,7 +904,7 @@ def _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flag
         W[(G_B + i) * STRIDE + j] = seg_b[mm, q, i]
         W[(G_C + i) * STRIDE + j] = seg_c[mm, q, i]
         plain = plain and seg_c[mm, q, i] == 1.0
-        W[(G_KNOWN + i) * STRIDE + j] = seg_known[mm, q, i]
+        W[(G_KNOWN + i) * STRIDE + j] = seg_known[mm, q, i] if annunciated else 1.0
         for c in range(4):
             W[(G_M + 4 * i + c) * STRIDE + j] = seg_m[mm, q, i, c]
         W[(G_INV_D + i) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
@@ -912,32 +930,29 @@ def _kinds(W):
 
 @njit(cache=True)
 def _finish(W, j, o, k, t, reason, adaptive, pos):
-    """The member's results, as batch_kernel writes them at the end of a trial."""
-    diverged = reason != 0
-    o[K.O_DIVERGED] = 1.0 if diverged else 0.0
+    """The member's results, as the one-by-one loop writes them at the end of a trial: the metrics'
+    accumulators (core/sim/metrics.py) and the rest of the out row (layout.OUT)."""
+    acc = K.O_METRICS
+    for i in range(4):
+        o[acc + FINAL + i] = W[(M_E + i) * STRIDE + j]
+        o[acc + FIRST + i] = W[(M_E0 + i) * STRIDE + j]
+        o[acc + OVER + i] = W[(M_OMAX + i) * STRIDE + j]
+        o[acc + SQUARES + i] = W[(M_RMS_S + i) * STRIDE + j]
+        o[acc + COUNT + i] = k + 1.0  # every step's error, finite where the trial did not diverge
+        o[acc + PEAK + i] = W[(M_PEAK + i) * STRIDE + j]
+        o[acc + LAST_OUT + i] = W[(M_LAST_OUT + i) * STRIDE + j]
+        o[K.O_ESTIMATES + i] = W[(A_ALPHA + i) * STRIDE + j] if adaptive else np.nan
+    o[acc + POS_FINAL] = W[M_POS * STRIDE + j] if pos else np.nan
+    o[acc + POS_PEAK] = W[(M_POS + 1) * STRIDE + j] if pos else np.nan
+    o[acc + TILT_PEAK] = W[(M_POS + 2) * STRIDE + j] if pos else np.nan
+    o[K.O_DIVERGED] = 1.0 if reason != 0 else 0.0
     o[K.O_REASON] = reason
     o[K.O_STEPS] = k
-    o[K.O_FINAL_T] = t
-    for i in range(4):
-        e = W[(M_E + i) * STRIDE + j]
-        n = k + 1.0  # every step's error, finite where the trial did not diverge
-        band = W[(P_BAND + i) * STRIDE + j]
-        last_out = W[(M_LAST_OUT + i) * STRIDE + j]
-        omax = W[(M_OMAX + i) * STRIDE + j]
-        o[K.O_FINAL_ERR + i] = e
-        o[K.O_RMS + i] = math.sqrt(W[(M_RMS_S + i) * STRIDE + j] / n) if n > 0 and not diverged else np.nan
-        o[K.O_PEAK + i] = W[(M_PEAK + i) * STRIDE + j]
-        o[K.O_OVERSHOOT + i] = np.nan if diverged else (omax if omax > 0.0 else 0.0)
-        if not diverged and abs(e) < band:
-            o[K.O_SETTLE + i] = 0.0 if last_out < 0.0 else last_out
-        else:
-            o[K.O_SETTLE + i] = np.nan
-        o[K.O_EST + i] = W[(A_ALPHA + i) * STRIDE + j] if adaptive else np.nan
-    o[K.O_POS_FINAL] = W[M_POS * STRIDE + j] if pos else np.nan
-    o[K.O_POS_PEAK] = W[(M_POS + 1) * STRIDE + j] if pos else np.nan
-    o[K.O_TILT] = W[(M_POS + 2) * STRIDE + j] if pos else np.nan
+    o[K.O_FINAL_TIME] = t
     for i in range(12):
         o[K.O_STATE + i] = W[(R_S + i) * STRIDE + j]
+    o[K.O_FAILSAFE_TIME] = np.nan
+    o[K.O_TRACKS_POSITION] = 1.0 if pos else 0.0
 
 
 @njit(cache=True)
@@ -948,20 +963,37 @@ def _load_waypoint(W, j, mm, q, wp):
     W[(R_WP + 5) * STRIDE + j] = math.sin(wp[mm, q, 4])
 
 
+def run_block(idx, M):
+    """Members idx of the batch's arrays M (layout.Members; at most LANES, alike in controller,
+    model, steps, dt, substeps, position loop and lag: batch/engine.py forms the blocks) side by
+    side. Lanes past len(idx) repeat its last member and write nothing."""
+    _run_block(
+        idx, M.ints, M.floats, M.drag, M.unit, M.allocation, M.low, M.high, M.tau, M.waypoints, M.seg_ns, M.seg_b,
+        M.seg_c, M.seg_dyn, M.seg_m, M.seg_known, M.seg_flags, M.seg_ramp, M.out,
+    )  # fmt: skip
+
+
+def compiled():
+    """Compile the lanes (or load them from the cache) on a one-step block."""
+    from ..core.scenario import load_scenario
+    from .engine import _Group
+
+    grp = _Group([load_scenario("ch4_fault_free", {"duration": 0.001})], False)
+    run_block(np.zeros(1, np.int64), grp.M)
+
+
 @njit(cache=True, nogil=True)
-def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501  # fmt: skip
-    """Members idx (at most LANES, alike in controller, model, steps, dt, substeps, position loop
-    and lag: batch/engine.py forms the blocks) side by side. Lanes past len(idx) repeat its last
-    member and write nothing."""
+def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501  # fmt: skip
     count = idx.shape[0]
+    entries = (seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
     W = np.zeros(NR * STRIDE)
     alive = np.zeros(LANES, np.bool_)
     seg = np.zeros(LANES, np.int64)
     first = idx[0]
-    steps, substeps, dt_ns = ip[first, K.I_STEPS], ip[first, K.I_SUB], ip[first, K.I_DT_NS]
-    adaptive = ip[first, K.I_CTRL] == 1
+    steps, substeps, dt_ns = ip[first, K.I_STEPS], ip[first, K.I_SUBSTEPS], ip[first, K.I_DT_NS]
+    adaptive = ip[first, K.I_CONTROLLER] == 1
     rigid = ip[first, K.I_MODEL] == 2
-    pos = ip[first, K.I_POS] != 0
+    pos = ip[first, K.I_POSITION] != 0
     lagged = ip[first, K.I_LAGGED] != 0
     h = dt_ns * 1e-9 / substeps
     drag = kd[first, 0] != 0.0  # (not the literal False: numba would compile the passes for it too)
@@ -973,9 +1005,9 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
         alive[j] = j < count
         f = fp[mm]
         for i in range(12):
-            W[(R_S + i) * STRIDE + j] = f[K.F_INIT + i]
+            W[(R_S + i) * STRIDE + j] = f[K.F_INITIAL + i]
         for i in range(8):
-            W[(P_MASS + i) * STRIDE + j] = f[K.F_MASS + i]  # mass, g, J, scales: the same order
+            W[(P_MASS + i) * STRIDE + j] = f[K.F_CONTROL + i]  # mass, g, J, scales: the same order
         for i in range(4):
             W[(P_KA + i) * STRIDE + j] = f[K.F_KA + i]
             W[(P_KB + i) * STRIDE + j] = f[K.F_KB + i]
@@ -983,7 +1015,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
             W[(P_C2 + i) * STRIDE + j] = f[K.F_C2 + i]
             W[(P_GAMMA + i) * STRIDE + j] = f[K.F_GAMMA + i]
             W[(A_ALPHA + i) * STRIDE + j] = f[K.F_ALPHA0 + i]
-            W[(P_BAND + i) * STRIDE + j] = f[K.F_BAND + i]
+            W[(P_BAND + i) * STRIDE + j] = f[K.F_BANDS + i]
             W[(P_LO + i) * STRIDE + j] = lo[mm, i]
             W[(P_HI + i) * STRIDE + j] = hi[mm, i]
             W[(M_LAST_OUT + i) * STRIDE + j] = -1.0
@@ -991,26 +1023,26 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
             for c in range(4):
                 W[(P_UNIT + 4 * i + c) * STRIDE + j] = unit[mm, i, c]
                 W[(P_GA + 4 * i + c) * STRIDE + j] = galloc[mm, i, c]
-        W[P_AMIN * STRIDE + j] = f[K.F_AMIN]
-        W[P_AMAX * STRIDE + j] = f[K.F_AMAX]
-        W[P_ALT0 * STRIDE + j] = f[K.F_ALT0]
-        W[P_ALTRATE * STRIDE + j] = f[K.F_ALTRATE]
+        W[P_AMIN * STRIDE + j] = f[K.F_ALPHA_LOW]
+        W[P_AMAX * STRIDE + j] = f[K.F_ALPHA_HIGH]
+        W[P_ALT0 * STRIDE + j] = f[K.F_ALTITUDE0]
+        W[P_ALTRATE * STRIDE + j] = f[K.F_ALTITUDE_RATE]
         for i in range(3):
-            W[(P_ATT + i) * STRIDE + j] = f[K.F_ATT + i]
-        W[P_FAULT_T * STRIDE + j] = f[K.F_FAULT_T]
-        W[P_ATT_LIMIT * STRIDE + j] = f[K.F_ATT_LIMIT]
+            W[(P_ATT + i) * STRIDE + j] = f[K.F_ATTITUDE + i]
+        W[P_FAULT_T * STRIDE + j] = f[K.F_FAULT_TIME]
+        W[P_ATT_LIMIT * STRIDE + j] = f[K.F_ATTITUDE_LIMIT]
         for i in range(6):
             W[(P_KD + i) * STRIDE + j] = kd[mm, i]
         for i in range(3):
-            W[(P_INV_S + i) * STRIDE + j] = 1.0 / f[K.F_SX + i]
+            W[(P_INV_S + i) * STRIDE + j] = 1.0 / f[(K.F_CONTROL + 5) + i]
         W[P_FREEZE * STRIDE + j] = ip[mm, K.I_FREEZE]
         W[P_GROUND * STRIDE + j] = ip[mm, K.I_GROUND]
         W[P_LIMITED * STRIDE + j] = ip[mm, K.I_LIMITED]
-        W[P_ODOM * STRIDE + j] = ip[mm, K.I_MEAS]
+        W[P_ODOM * STRIDE + j] = ip[mm, K.I_ODOMETRY]
         for i in range(7):
-            W[(P_POS + i) * STRIDE + j] = f[K.F_KP + i]  # kp kd ki i_max i_band tan_tilt climb: fp's order
+            W[(P_POS + i) * STRIDE + j] = f[K.F_POSITION_GAINS + i]  # kp kd ki i_max i_band tan_tilt climb: fp's order
         for i in range(3):
-            W[(P_ORIGIN + i) * STRIDE + j] = f[K.F_INIT + i]  # (the loop's origin: its first measurement)
+            W[(P_ORIGIN + i) * STRIDE + j] = f[K.F_INITIAL + i]  # (the loop's origin: its first measurement)
             W[(M_POS + i) * STRIDE + j] = np.nan
         W[P_BOX * STRIDE + j] = f[K.F_BOX]
         for i in range(4):
@@ -1021,13 +1053,13 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
         else:  # what _reference leaves as it is
             W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j] = np.nan, np.nan
             for i in range(3):
-                W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATT + i]
-            W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTRATE]
-        _load_segment(W, j, mm, 0, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
+                W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATTITUDE + i]
+            W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTITUDE_RATE]
+        _load_segment(W, j, mm, 0, entries, ip[mm, K.I_FAULT_SOURCE] == 1)
     # scratch for the scalar paths
-    s12, m12 = np.empty(12), np.empty(12)
+    s12 = np.empty(12)
     u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    mat, ga, work = np.empty((4, 4)), np.empty((4, 4)), np.empty((6, 4))
+    mat, work, sat4 = np.empty((4, 4)), np.empty((6, 4)), np.zeros(4, np.bool_)
     left = count
     t_prev = 0.0
     next_ns = 0  # the next time a lane's fault segment ends
@@ -1044,13 +1076,13 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
                 mm = idx[j]
                 q = seg[j]
                 moved = False
-                while q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] <= t_ns:
+                while q + 1 < ip[mm, K.I_SEGMENTS] and seg_ns[mm, q + 1] <= t_ns:
                     q += 1
                     moved = True
                 if moved:
                     seg[j] = q
-                    _load_segment(W, j, mm, q, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
-                if q + 1 < ip[mm, K.I_NSEG] and seg_ns[mm, q + 1] < next_ns:
+                    _load_segment(W, j, mm, q, entries, ip[mm, K.I_FAULT_SOURCE] == 1)
+                if q + 1 < ip[mm, K.I_SEGMENTS] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
             ramp_end = -1.0
@@ -1063,16 +1095,16 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
                 mm = idx[j]
                 q = wq[j]
                 moved = False
-                while q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] <= t + 1e-12:
+                while q + 1 < ip[mm, K.I_WAYPOINTS] and wp[mm, q + 1, 0] <= t + 1e-12:
                     q += 1
                     moved = True
                 if moved:
                     wq[j] = q
                     _load_waypoint(W, j, mm, q, wp)
-                if q + 1 < ip[mm, K.I_NWP] and wp[mm, q + 1, 0] < next_wp:
+                if q + 1 < ip[mm, K.I_WAYPOINTS] and wp[mm, q + 1, 0] < next_wp:
                     next_wp = wp[mm, q + 1, 0]
         _measure(W, rigid, _small(W, R_S))
-        _measure_scalar(W, alive, rigid, s12, m12)
+        _measure_scalar(W, alive, rigid, s12)
         if pos:
             _position(W, t - t_prev, k > 0)
         else:
@@ -1083,7 +1115,7 @@ def run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg
             _lyapunov(W, pos)
         t_prev = t
         _allocate(W, plain)
-        _allocate_scalar(W, alive, u4, mat, ga, kn4, lo4, hi4, cmd4, work)
+        _allocate_scalar(W, alive, u4, mat, kn4, lo4, hi4, cmd4, sat4, work)
         if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
             _metrics(W, t, True, not adaptive)
         else:

@@ -202,7 +202,7 @@ def bench_batch(members=10_000, compile_from_scratch=True):
         t0 = time.perf_counter()
         grp = _Group([sc] * members, False)
         plan = time.perf_counter() - t0
-        per_member = sum(a.nbytes for a in grp._arrays()) / members
+        per_member = grp.nbytes() / members
         in_lanes = bool(grp.lane_blocks())
         # the one-by-one loop beside the lanes with fewer members, for time
         runs = [("in SIMD lanes", True, members), ("one by one", False, 2_000)] if in_lanes else []

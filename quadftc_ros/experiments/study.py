@@ -171,7 +171,6 @@ class Distribution:
 
 class Spec:
     def __init__(self, raw, path):
-        from ..batch.engine import unsupported
         from ..core.scenario import load_scenario
 
         self.path = str(path)
@@ -249,9 +248,6 @@ class Spec:
                     raise StudyError(
                         src, f"vary.{key}", f"the value {v!r} gives a scenario that cannot run: {exc.reason}"
                     ) from None
-        why = unsupported(self.scenario(0))
-        if why:
-            raise StudyError(src, "base", f"the batch engine cannot run {self.base_name}: {why}")
 
     def _path(self, key, data, section):
         parts = parse_key(key)

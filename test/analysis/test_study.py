@@ -93,7 +93,6 @@ def test_boundary_interpolates_the_50pct_crossing():
         ({"vary": {}}, "vary", "expected a mapping"),
         ({"survival": {"max_fun": 1}}, "survival.max_fun", "unknown bound"),
         ({"figures": {"bins": 0}}, "figures.bins", "expected an integer in 1..1000"),
-        ({"base": "flight_quad_x_noisy_rotor1_loss50_active"}, "base", "the fault detector"),
         ({"base": "no_such_scenario"}, "base", "unknown scenario"),
     ],
 )

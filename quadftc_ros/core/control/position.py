@@ -106,7 +106,7 @@ def position_command(gains, vehicle, m, e, ev, integral, accel, yaw_ref):
         fz = 0.1 * mass * g
     h_max = fz * tan_tilt
     fx, fy = mass * a0, mass * a1
-    h = math.hypot(fx, fy)
+    h = math.sqrt(fx * fx + fy * fy)
     if h > h_max:
         fx, fy = fx * h_max / h, fy * h_max / h
     cy, sy = math.cos(yaw_ref), math.sin(yaw_ref)

@@ -86,8 +86,7 @@ class FaultState:
             if eff is None:
                 eff, known = list(self.rotor_effectiveness), list(self.known_effectiveness)
             start, end, b0, ann = r
-            x = max(0.0, (t_ns - start) / (end - start))
-            eff[i] = b0 + (eff[i] - b0) * x
+            eff[i] = ramp_value(eff[i], start, end, b0, t_ns)
             if ann:
                 known[i] = eff[i]
         if eff is None:  # every ramp has ended
@@ -211,6 +210,13 @@ class FaultState:
 
 STATE_COLUMNS_PER_ROTOR = 10  # b_i, k_i, mode and its 3 parameters, ramp start, end, from, annunciated
 STATE_SENSOR_COLUMNS = 36  # per odometry channel: sensor fault mode, value, start ns
+
+
+def ramp_value(target, start_ns, end_ns, b0, t_ns):
+    """A degradation ramp's effectiveness at t_ns (before its end): from b0 at its start, linear to
+    its target at its end."""
+    x = (t_ns - start_ns) / (end_ns - start_ns)
+    return b0 + (target - b0) * (x if x > 0.0 else 0.0)  # max(0.0, x)
 
 
 def unit_random(seed, rotor, step):

@@ -1,5 +1,5 @@
-"""The batch engine's SIMD lanes (batch/lanes.py) against its one-by-one loop (batch_kernel.py,
-the single-trial engine's arithmetic bit for bit): their sine and cosine, each pass that has a
+"""The batch engine's SIMD lanes (batch/lanes.py) against the single-trial engine's step functions
+(which the one-by-one loop compiles as they are): their sine and cosine, each pass that has a
 scalar counterpart, and whole trials on every path a member can take in lanes."""
 
 import math
@@ -10,18 +10,20 @@ import pytest
 
 np = pytest.importorskip("numpy")
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
+pytestmark = pytest.mark.compiled
 
 from numba import njit  # noqa: E402
 from test_batch import COMPARED, differences  # noqa: E402  (test/core is on the path)
 
-from quadftc_ros.batch import kernel as K  # noqa: E402
 from quadftc_ros.batch import lanes as L  # noqa: E402
+from quadftc_ros.batch import layout  # noqa: E402
 from quadftc_ros.batch.engine import MIN_BLOCK, _Group, member_result, run_batch  # noqa: E402
-from quadftc_ros.core.control.allocation import Allocator  # noqa: E402
+from quadftc_ros.core.control.allocation import Allocator, _shifted, allocate  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
 from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 from quadftc_ros.core.vehicle.frames import wrap_angle  # noqa: E402
 from quadftc_ros.core.vehicle.geometry import preset  # noqa: E402
+from quadftc_ros.core.vehicle.state import measure, measure_odometry  # noqa: E402
 
 S = L.STRIDE
 
@@ -148,9 +150,7 @@ def _allocator_lanes(rng, geometry_names):
         spread = 0.3 if j % 6 else 3.0  # every sixth: roll/pitch moments no shift can fit
         u = (4 * share * rng.uniform(0.2, 2.0), *rng.normal(0.0, spread, 3) * share)
         lo, hi_ = geo.thrust_limits()
-        lo = [-math.inf if x is None else x for x in lo]
-        hi_ = [math.inf if x is None else x for x in hi_]
-        m = np.array(alloc._m)
+        m = np.array(alloc.matrix[0])
         for i in range(4):
             W[(L.R_U + i) * S + j] = u[i]
             W[(L.P_LO + i) * S + j], W[(L.P_HI + i) * S + j] = lo[i], hi_[i]
@@ -160,7 +160,7 @@ def _allocator_lanes(rng, geometry_names):
             for c in range(4):
                 W[(L.G_M + 4 * i + c) * S + j] = m[i, c]
                 W[(L.P_GA + 4 * i + c) * S + j] = geo.allocation[i][c]
-        W[L.G_YAW * S + j] = alloc._yaw
+        W[L.G_YAW * S + j] = alloc.matrix[1]
         W[L.G_PLAIN * S + j] = alloc._plain
         lanes.append((u, m, np.array(geo.allocation), alloc, np.array(lo), np.array(hi_)))
     return W, lanes
@@ -174,16 +174,15 @@ def test_the_allocation_in_lanes_is_the_allocators():
     W, lanes = _allocator_lanes(rng, ["thesis_plus", "quad_x"])
     L._allocate(W, True)
     flagged = row(W, L.R_FLAG).copy()
-    cmd, work = np.empty(4), np.empty((6, 4))
     cut = shifted = 0
-    for j, (u, m, ga, alloc, lo, hi) in enumerate(lanes):
-        sat = K._allocate(np.array(u, float), m, ga, alloc._yaw, alloc._plain, np.array(alloc.effectiveness), lo, hi,
-                          cmd, work)  # fmt: skip
+    for j, (u, m, _, alloc, lo, hi) in enumerate(lanes):
+        a = alloc.allocate(u)  # the allocator's own answer
+        cmd, sat = np.array(a.thrust), a.any_saturated
         got = np.array([W[(L.R_CMD + i) * S + j] for i in range(4)])
         if flagged[j]:
             tmp = np.empty(4)
             base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
-            assert not K._shift(base_rp, m[:, 0].copy(), lo, hi, tmp), j  # flagged only where no shift fits
+            assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp), j  # flagged only where no shift fits
             continue
         assert np.max(np.abs(got - cmd)) <= 1e-12 * max(1.0, np.max(np.abs(cmd))), (j, got, cmd)
         assert bool(W[L.A_SAT * S + j]) == sat, j
@@ -192,12 +191,13 @@ def test_the_allocation_in_lanes_is_the_allocators():
         cut += not alloc._plain and not np.allclose(got, np.clip(base_rp + 0 * m[:, 0] + m[:, 3] * u[3], lo, hi))
     assert flagged.sum() >= 3 and shifted >= 10 and cut >= 10, (flagged.sum(), shifted, cut)  # every path was taken
     alive = np.ones(L.LANES, np.bool_)
-    L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty((4, 4)), np.empty(4), np.empty(4),
-                       np.empty(4), np.empty(4), np.empty((6, 4)))  # fmt: skip
-    for j, (u, m, ga, alloc, lo, hi) in enumerate(lanes):
-        if flagged[j]:
-            K._allocate(np.array(u, float), m, ga, alloc._yaw, False, np.array(alloc.effectiveness), lo, hi, cmd, work)
-            assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == list(cmd), j
+    L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4),
+                       np.empty(4), np.zeros(4, np.bool_), np.empty((6, 4)))  # fmt: skip
+    cmd, work, sat = [0.0] * 4, [[0.0] * 4 for _ in range(6)], [False] * 4
+    for j, (u, m, _, alloc, lo, hi) in enumerate(lanes):
+        if flagged[j]:  # the allocator's step function itself, as Python, against its compiled self
+            allocate(u, m.tolist(), alloc.matrix[1], alloc.effectiveness, lo, hi, work, cmd, sat)
+            assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == cmd, j
 
 
 @pytest.mark.parametrize("rigid", [False, True])
@@ -246,8 +246,8 @@ def test_a_step_whose_stage_leaves_pi_over_4_is_taken_again_with_the_same_bits_a
 @pytest.mark.parametrize("rigid", [False, True])
 def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
     """Canonical attitudes in lanes, the others (yaw past 180 deg, roll past 180 deg) flagged and
-    measured by the scalar path: each lane's measurement is batch_kernel's, the exact one or the
-    odometry's round trip (the identity where the attitude is canonical, to rounding)."""
+    measured by the scalar path: each lane's measurement is the single-trial engine's, the exact one
+    or the odometry's round trip (the identity where the attitude is canonical, to rounding)."""
     rng = np.random.default_rng(5)
     W = np.zeros(L.NR * S)
     states = rng.normal(0.0, 1.0, (L.LANES, 12))
@@ -263,10 +263,10 @@ def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
     flagged = row(W, L.R_FLAG).copy()
     outside = (np.abs(states[:, 7]) > math.pi / 2) | (np.abs(states[:, 6]) > math.pi) | (np.abs(states[:, 8]) > math.pi)
     assert (flagged != 0).tolist() == outside.tolist() and outside.sum() >= 20
-    L._measure_scalar(W, np.ones(L.LANES, np.bool_), rigid, np.empty(12), np.empty(12))
-    m = np.empty(12)
+    L._measure_scalar(W, np.ones(L.LANES, np.bool_), rigid, np.empty(12))
     for j in range(L.LANES):
-        K._measure(states[j].copy(), rigid, odometry, m)
+        s = tuple(states[j].tolist())
+        m = np.array(measure_odometry(s, rigid) if odometry else measure(s, rigid))
         got = np.array([W[(L.R_MEAS + i) * S + j] for i in range(12)])
         assert np.max(np.abs(got - m)) <= 1e-13 * max(1.0, np.max(np.abs(m))), j
         # the measured attitude's sines and cosines, for the controllers
@@ -426,15 +426,15 @@ def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
     assert lanes.in_lanes == len(scenarios) and grp.in_lanes == 0
     problems = []
     for j, sc in enumerate(scenarios):
-        a, b = member_result(sc, lanes.out[j]), member_result(sc, grp.out[j])
-        problems += differences({k: b[k] for k in COMPARED}, {k: a[k] for k in COMPARED}, f"{sc.name}[{j}]")
+        a, b = member_result(sc, lanes.M.out[j]), member_result(sc, grp.M.out[j])
+        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
         problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
     assert problems == []
     # and against the single-trial engine itself, for each kind once
     for sc in variants:
         single, _ = run_offline(sc)
-        res = member_result(sc, lanes.out[scenarios.index(sc)])
-        assert differences({k: single[k] for k in COMPARED}, {k: res[k] for k in COMPARED}) == [], sc.name
+        res = member_result(sc, lanes.M.out[scenarios.index(sc)])
+        assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
 
 
 @pytest.mark.slow
@@ -483,11 +483,11 @@ def test_an_adaptive_law_adapting_through_saturation_is_too_ill_conditioned_to_c
     for name, ctrl in (("adapting", ADAPTIVE), ("frozen", ADAPTIVE_FROZEN)):
         sc = load_scenario("ch5_adaptive_loss80_uncertainty50", {**over, "controller": ctrl})
         a, b, lanes = _Group([sc], False), _Group([sc], False), _Group([sc], False)
-        b.fp[0, K.F_INIT + 6] *= 1.0 + 1e-15
+        b.M.floats[0, layout.F_INITIAL + 6] *= 1.0 + 1e-15
         a.run(lanes=False)
         b.run(lanes=False)
         lanes.run(lanes=True, min_block=1)
-        pa, pb, pl = (member_result(sc, g.out[0])["final_error"]["pitch"] for g in (a, b, lanes))
+        pa, pb, pl = (member_result(sc, g.M.out[0])["final_error"]["pitch"] for g in (a, b, lanes))
         spread[name] = (abs(pb - pa) / abs(pa), abs(pl - pa) / abs(pa))
     assert spread["adapting"][0] > 1e-6 and spread["adapting"][1] > 1e-6
     assert spread["frozen"][0] < 1e-9 and spread["frozen"][1] < 1e-9
@@ -501,7 +501,7 @@ from quadftc_ros.batch.engine import _Group
 g = _Group(_variants(), False)
 g.run(lanes=True, min_block=1)
 assert g.in_lanes == len(g.scenarios)
-print(hashlib.sha256(g.out.tobytes()).hexdigest())
+print(hashlib.sha256(g.M.out.tobytes()).hexdigest())
 """
 
 
@@ -510,20 +510,19 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
     """A study run twice must give the same numbers: once compiling the lanes (an empty numba cache)
     and once loading what that run cached. (With fused multiply-adds allowed they did not: LLVM
     fused differently in the two.) On a fresh checkout (nothing cached next to the package yet)
-    the two runs use the package's own cache, so that the suite compiles the loops once, not twice:
-    conftest runs this test first."""
+    the two runs use this version's own cache folder, so that the suite compiles the lanes once,
+    not twice: conftest runs this test first."""
     import os
     import subprocess
     import sys
 
-    from quadftc_ros.batch import lanes as batch_lanes
+    from quadftc_ros.batch import compile as C
 
-    cache = Path(batch_lanes.__file__).parent / "__pycache__"
-    fresh = "NUMBA_CACHE_DIR" not in os.environ and not any(cache.glob("lanes.*.nbi"))
+    cache = C.CACHE
     env = dict(os.environ)
-    if not fresh:
+    if any(cache.rglob("lanes.*.nbi")):  # cached already: compile afresh in a folder of the test's own
+        env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
         cache = tmp_path / "cache"
-        env["NUMBA_CACHE_DIR"] = str(cache)
     here = str(Path(__file__).parent)
     digests = [
         subprocess.run([sys.executable, "-c", REPRO, here], env=env, capture_output=True, text=True, check=True)

@@ -1,17 +1,17 @@
-"""The batch engine against the single-trial engine: same scenario, same numbers (to 1e-9), on
-every shipped scenario it runs, step by step on short trials with faults, and a clear refusal of
-what it does not run."""
+"""The batch engine against the single-trial engine: one by one the same numbers bit for bit, on
+every shipped scenario and step by step on short trials with faults of every kind; in lanes the
+same to 1e-9."""
 
 import json
 import math
-import random
 from pathlib import Path
 
 import pytest
 
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
+pytestmark = pytest.mark.compiled
 
-from quadftc_ros.batch.engine import BatchUnsupported, run_batch, unsupported  # noqa: E402
+from quadftc_ros.batch.engine import run_batch  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
 from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 
@@ -31,47 +31,22 @@ COMPARED = (
     "steps",
     "final_time",
     "final_estimates",
+    "detection",
 )
 TRACE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
 TRACE += ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")
 
 
-def differences(a, b, path=""):
-    """Where two result values differ: floats by more than TOL (relative above 1), the rest at all."""
+def differences(a, b, path="", tol=TOL):
+    """Where two result values differ: floats by more than tol (relative above 1), the rest at all."""
     if isinstance(a, dict) and isinstance(b, dict):
-        return [d for k in sorted(set(a) | set(b)) for d in differences(a.get(k), b.get(k), f"{path}.{k}")]
+        return [d for k in sorted(set(a) | set(b)) for d in differences(a.get(k), b.get(k), f"{path}.{k}", tol)]
     if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{path}[{i}]")]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{path}[{i}]", tol)]
     if isinstance(a, float) and isinstance(b, float) and not isinstance(a, bool):
-        return [] if abs(a - b) <= TOL * max(1.0, abs(a)) else [f"{path}: {a!r} != {b!r}"]
+        same = a == b or (math.isnan(a) and math.isnan(b)) or abs(a - b) <= tol * max(1.0, abs(a))
+        return [] if same else [f"{path}: {a!r} != {b!r}"]
     return [] if a == b else [f"{path}: {a!r} != {b!r}"]
-
-
-def supported_names():
-    return [n for n in list_scenarios() if unsupported(load_scenario(n)) is None]
-
-
-def test_what_the_batch_engine_runs_and_refuses():
-    names = set(supported_names())
-    thesis = {n for n in list_scenarios() if n[:4] in ("ch3_", "ch4_", "ch5_")}
-    flight = {n for n in list_scenarios() if n.startswith("flight_")}
-    assert thesis <= names  # Ch. 3-5: all of them
-    assert {n for n in list_scenarios() if n.startswith("ch6_")} <= names  # the Qball-X4 powertrain too
-    refused = sorted(flight - names)
-    assert refused == ["flight_quad_x_noisy_rotor1_loss50_active"]  # the fault detector
-
-
-@pytest.mark.parametrize(
-    "name, reason",
-    [
-        ("flight_quad_x_noisy_rotor1_loss50_active", "the fault detector"),
-    ],
-)
-def test_batch_refuses_by_name_what_it_does_not_run(name, reason):
-    ok = load_scenario("ch4_fault_free", {"duration": 0.01})
-    with pytest.raises(BatchUnsupported) as exc:
-        run_batch([ok, load_scenario(name)])  # one unsupported member refuses the batch, before it runs
-    assert f"scenario {name!r}" in str(exc.value) and reason in str(exc.value)
 
 
 FLIGHT_LYAPUNOV = {"type": "lyapunov", "ka": [5.0, 15.0, 15.0, 15.0], "kb": [30.0, 15.0, 15.0, 15.0],
@@ -82,50 +57,6 @@ FLIGHT_ADAPTIVE = {"type": "adaptive", "c1": [2.0, 15.0, 15.0, 15.0], "c2": [4.0
                    "gamma": [0.5, 0.0005, 0.0005, 0.0005], "alpha_initial": [1.0, 1.0, 1.0, 1.0],
                    "alpha_min": 0.5, "alpha_max": 5.0, "freeze_on_saturation": True,
                    "position": {"kp": 6.0, "kd": 4.5, "ki": 2.0}}  # fmt: skip
-
-
-def test_batch_refuses_an_annunciated_ramp_and_runs_a_silent_one():
-    """A silent ramp changes what the plant produces, step by step; an annunciated one would also
-    rebuild the allocator every step, which the compiled loops do not."""
-    ramp = {"time": 0.01, "type": "rotor_degradation", "rotors": [1], "effectiveness": 0.5, "duration": 0.02}
-    told = load_scenario(
-        "flight_quad_x_rotor1_degradation50", {"duration": 0.05, "events": [{**ramp, "annunciated": True}]}
-    )
-    with pytest.raises(BatchUnsupported, match="annunciated degradation ramps"):
-        run_batch([told])
-    # under another fault source nothing is told to the allocator: then it runs
-    untold = load_scenario(
-        "flight_quad_x_rotor1_degradation50",
-        {
-            "duration": 0.05,
-            "events": [{**ramp, "annunciated": True}],
-            "controller": {**FLIGHT_LYAPUNOV, "fault_source": "none"},
-        },
-    )
-    assert unsupported(untold) is None
-    assert unsupported(load_scenario("flight_quad_x_rotor1_degradation50")) is None
-
-
-def test_the_sensor_noise_is_pythons_random_gauss_bit_for_bit():
-    """The compiled loop draws the sensor's noise from its own Mersenne Twister: seeded as
-    random.Random(seed), its gauss the same numbers, the cached second value included."""
-    import numpy as np
-    from numba import njit
-
-    from quadftc_ros.batch import kernel as K
-
-    @njit
-    def draws(seed, n, out):
-        mt, st, cached = np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1)
-        K._mt_seed(mt, st, seed)
-        for i in range(n):
-            out[i] = K._gauss(mt, st, cached)
-
-    for seed in (0, 1, 12345, 2**31 - 1):
-        out = np.empty(1500)  # past the first 624-word twist, twice
-        draws(seed, out.size, out)
-        rng = random.Random(seed)
-        assert out.tolist() == [rng.gauss(0.0, 1.0) for _ in range(out.size)], seed
 
 
 def short(name, duration, events=None, **over):
@@ -243,41 +174,60 @@ SHORT = [
         ],
         {},
     ),
+    (  # an annunciated ramp: the allocator rebuilt on the effectiveness it is told, step by step
+        "flight_quad_x_rotor1_degradation50",
+        1.0,
+        [
+            {
+                "time": 0.2,
+                "type": "rotor_degradation",
+                "rotors": [2],
+                "effectiveness": 0.3,
+                "duration": 0.5,
+                "annunciated": True,
+            },
+        ],
+        {},
+    ),  # fmt: skip
+    (  # the fault detector telling the allocator what it believes (a loss it detects in about 0.1 s)
+        "flight_quad_x_noisy_rotor1_loss50_active",
+        1.5,
+        [{"time": 0.8, "type": "rotor_loss", "rotors": [3], "effectiveness": 0.4}],
+        {},
+    ),
 ]
 
 
 @pytest.mark.slow
-def test_batch_follows_the_single_trial_trace_step_by_step():
+def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
-    intermittent), a floating rotor, uncertainty, overlapping degradation ramps, measurement noise
-    and sensor faults, the Qball-X4 powertrain, the controller's failsafe) recorded at every step."""
+    intermittent), a floating rotor, uncertainty, overlapping degradation ramps, an annunciated
+    ramp, measurement noise and sensor faults, the Qball-X4 powertrain, the controller's failsafe,
+    the fault detector) recorded at every step: the one-by-one loop gives the single-trial engine's
+    every number, bit for bit."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
-    worst = 0.0
     for sc, res, rec in zip(scenarios, results, records):
         single, trace = run_offline(sc)
         assert rec.shape == (len(trace), len(TRACE)), sc.name
         for c, name in enumerate(TRACE):
-            for k, (a, b) in enumerate(zip(trace[name], rec[:, c])):
-                if math.isnan(a):
-                    assert math.isnan(b), (sc.name, name, k)
-                    continue
-                d = abs(a - b)
-                worst = max(worst, d / max(1.0, abs(a)))
-                assert d <= TOL * max(1.0, abs(a)), (sc.name, name, k, a, b)
-        assert differences({k: single[k] for k in COMPARED}, {k: res[k] for k in COMPARED}) == [], sc.name
-    print(f"largest relative difference over {sum(len(r) for r in records)} recorded steps: {worst:.3g}")
+            same = [a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(trace[name], rec[:, c])]
+            assert all(same), (sc.name, name, same.index(False))
+        assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}, tol=0.0) == []
+    detected = results[-1]["detection"]["detections"]
+    assert [d["rotor"] for d in detected] == [3] and 0.8 < detected[0]["time"] < 1.0
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("lanes", [True, False], ids=["lanes", "one-by-one"])
-def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_runs(request, lanes):
+def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(request, lanes):
     """All of them in one mixed batch, at full length: the thesis' against the golden file (the
     single-trial engine's results, bit for bit, as the golden test holds), the rest against the
-    single-trial engine run beside the suite (conftest); with the quadrotors that can in SIMD lanes
-    (batch/lanes.py), and with every member one by one."""
-    names = supported_names()
+    single-trial engine run beside the suite (conftest); with every member one by one (bit for
+    bit), and with the quadrotors that can in SIMD lanes (batch/lanes.py, to 1e-9)."""
+    names = list(list_scenarios())
+    tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
     results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes, min_block=1)))
     pending = getattr(request.config, "_single_trial_pending", None) or {}
@@ -285,10 +235,10 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario_it_
     for name, res in results.items():
         if name in GOLDEN:
             ref = GOLDEN[name]
-            problems += differences(ref, {k: res[k] for k in ref}, name)
+            problems += differences(ref, {k: res[k] for k in ref}, name, tol)
         else:
             ref = pending[name].result()[1] if name in pending else run_offline(load_scenario(name))[0]
-            problems += differences({k: ref[k] for k in COMPARED}, {k: res[k] for k in COMPARED}, name)
+            problems += differences({k: ref.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}, name, tol)
     assert problems == []
     diverged = [n for n, r in results.items() if r["diverged"]]
     assert "ch4_rotor_1_loss80" in diverged and "flight_quad_x_rotor1_loss50" not in diverged
