@@ -18,6 +18,23 @@ os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 COMPILES_FIRST = "test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache"
 
 
+@pytest.fixture(autouse=True)
+def _compiled_only_where_marked(request, monkeypatch):
+    """A test that runs the compiled batch engine must say so (marker 'compiled'): the fast subset
+    (-m "not ros and not slow and not compiled") compiles nothing on a fresh clone."""
+    if request.node.get_closest_marker("compiled") is not None:
+        return
+    try:
+        from quadftc_ros.batch import engine
+    except ImportError:  # no numpy: nothing could compile anyway
+        return
+
+    def refuse():
+        raise AssertionError(f"{request.node.nodeid} runs the compiled batch engine: mark it 'compiled'")
+
+    monkeypatch.setattr(engine, "_compiled", refuse)
+
+
 @pytest.fixture
 def thesis_scenario():
     from quadftc_ros.core.scenario import parse_scenario

@@ -109,7 +109,8 @@ class _Group:
                 count=np.zeros(m, np.int64),
             )
         steps_max = max(sc.steps for sc in scenarios)
-        self.rec = np.full((m, steps_max + 1, 18), np.nan) if record else None
+        self.recording = bool(record)
+        self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
         for j, sc in enumerate(scenarios):
             self._fill(j, sc, L)
 
@@ -211,7 +212,7 @@ class _Group:
     def nbytes(self):
         """Bytes of the members' arrays (every group the batch has)."""
         groups = [self.M, self.sensor, self.qball, self.detector]
-        arrays = [a for g in groups if g is not None for a in g] + ([self.rec] if self.rec is not None else [])
+        arrays = [a for g in groups if g is not None for a in g] + [self.rec]
         return sum(a.nbytes for a in arrays)
 
     def lane_blocks(self, min_block=None):
@@ -226,7 +227,7 @@ class _Group:
 
         M = self.M
         ip = M.ints
-        if M.unit.shape[2] != 4 or self.rec is not None:
+        if M.unit.shape[2] != 4 or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
         for j, sc in enumerate(self.scenarios):
@@ -296,7 +297,7 @@ class _Group:
                 f.result()
 
     def _slice(self, kernel, first, last):
-        kernel.run_members(first, last, self.M, self.sensor, self.qball, self.detector, self.rec)
+        kernel.run_members(first, last, self.M, self.sensor, self.qball, self.detector, self.rec, self.recording)
 
     def _block(self, idx):
         from . import lanes

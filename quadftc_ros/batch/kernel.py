@@ -78,6 +78,14 @@ def _setpoint(wp, count, t):
 
 
 @C.jit
+def _copy(dst, src):
+    """dst[:] = src, element by element: a slice assignment compiles its shape check's error
+    message, seconds of compile time for nothing (the shapes are the driver's own)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@C.jit
 def _differ(a, b):
     for i in range(a.shape[0]):
         if a[i] != b[i]:
@@ -95,9 +103,9 @@ def _modes_differ(a, b):
 
 
 @C.jit(nogil=True)
-def run_member(j, M, sensor, qball, detector, rec):
-    """Member j's whole trial; its results into M.out[j] (and the detector's, the per-step state and
-    tracked reference into rec[j] when rec is not None)."""
+def run_member(j, M, sensor, qball, detector, rec, recording):
+    """Member j's whole trial; its results into M.out[j] (and the detector's; with ``recording`` the
+    per-step state and tracked reference into rec[j])."""
     ints, f = M.ints[j], M.floats[j]
     n = M.unit.shape[2]
     rigid, adaptive = ints[L.I_MODEL] == 2, ints[L.I_CONTROLLER] == 1
@@ -145,7 +153,9 @@ def run_member(j, M, sensor, qball, detector, rec):
     applied = 0  # the entry the plant last applied
     b_now, known_now = np.ones(n), np.ones(n)
     # the control step: the allocator (Allocator), the laws' state
-    matrix = healthy_allocation.copy()
+    matrix = np.zeros((n, 4))
+    for i in range(n):
+        _copy(matrix[i], healthy_allocation[i])
     yaw_kept, plain = True, not limited
     effectiveness = np.ones(n)
     work, rows4, g4, inv4 = np.zeros((6, n)), np.zeros((4, n)), np.zeros((4, 4)), np.zeros((4, 4))
@@ -223,8 +233,9 @@ def run_member(j, M, sensor, qball, detector, rec):
             if faulted:
                 sensor_faults(reading, entry, t_ns, frozen, held, last_reading, have_last)
             else:
-                frozen[:] = False
-            last_reading[:] = reading
+                for c in range(12):
+                    frozen[c] = False
+            _copy(last_reading, reading)
             have_last = True
             m = from_odometry(reported(reading))
         # the reference
@@ -239,7 +250,7 @@ def run_member(j, M, sensor, qball, detector, rec):
         # what the allocator is told (allocator_belief)
         told = source != 0
         if source == 1:
-            belief[:] = known_now
+            _copy(belief, known_now)
         elif source == 2 and detector is not None and detecting:
             believed_effectiveness(buffers[3], buffers[9], belief)
         # FailsafeStep: the check first
@@ -253,12 +264,13 @@ def run_member(j, M, sensor, qball, detector, rec):
                 fs_engaged, fs_t0, fs_z0, fs_yaw0 = True, t, m[2], m[8]
         # ControlStep: the allocator told of a new belief
         if told and _differ(belief, effectiveness):
-            effectiveness[:] = belief
+            _copy(effectiveness, belief)
             healthy = True
             for i in range(n):
                 healthy = healthy and belief[i] == 1.0
             if healthy:
-                matrix[:, :] = healthy_allocation
+                for i in range(n):
+                    _copy(matrix[i], healthy_allocation[i])
                 yaw_kept = True
             else:
                 kept = allocation_matrix(unit, belief, rows4, g4, inv4, matrix)
@@ -315,15 +327,15 @@ def run_member(j, M, sensor, qball, detector, rec):
                 saturated = saturated or saturated_each[i]
         if qball is not None and powered:  # the mapper: PWM duties at the measured voltage or the nominal one
             duties(motor, thrust_cmd, voltage_measured if compensated else motor[2], duty)
-            command[:] = duty
+            _copy(command, duty)
         else:
-            command[:] = thrust_cmd
+            _copy(command, thrust_cmd)
         commanded = True
         # the trace row's metrics and record
         if k == 0:
             tracks_position = pos_mode and math.isfinite(ref[0])
         metrics_update(acc, k == 0, t, truth, ref, bands, fault_t, tracks_position)
-        if rec is not None:
+        if recording:
             for i in range(12):
                 rec[j, k, i] = truth[i]
             for i in range(6):
@@ -350,7 +362,7 @@ def run_member(j, M, sensor, qball, detector, rec):
             if limited:
                 clip(command, lo, hi, target)
             else:
-                target[:] = command
+                _copy(target, command)
             if not lagged:
                 apply_effectiveness(target, b_now, c, unit, healthy_allocation, delivered)
                 if overridden:
@@ -372,7 +384,7 @@ def run_member(j, M, sensor, qball, detector, rec):
         if qball is not None and powered:  # Powertrain.end_step: the charge drawn, the voltage measured
             battery_step(pack, charge, (k + 1) * dt_ns * 1e-9, rotors_current(motor, q_thrust), dt)
             voltage_measured = measured_voltage(charge[1], noise, q_rng)
-        last_thrust[:] = delivered
+        _copy(last_thrust, delivered)
     o = M.out[j]
     o[L.O_DIVERGED] = 1.0 if reason != FINITE else 0.0
     o[L.O_REASON] = reason
@@ -391,8 +403,8 @@ def run_member(j, M, sensor, qball, detector, rec):
 
 
 @C.jit(nogil=True)
-def run_members(first, last, M, sensor, qball, detector, rec):
+def run_members(first, last, M, sensor, qball, detector, rec, recording):
     """Members first .. last - 1. Without the GIL: batch/engine.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
-        run_member(j, M, sensor, qball, detector, rec)
+        run_member(j, M, sensor, qball, detector, rec, recording)
