@@ -120,6 +120,7 @@ def tiny_study(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.compiled
 def test_a_study_folder_has_one_row_per_member_and_matches_the_single_trial_engine(tiny_study):
     import pyarrow.parquet as pq
 
@@ -148,6 +149,7 @@ def test_a_study_folder_has_one_row_per_member_and_matches_the_single_trial_engi
 
 
 @pytest.mark.slow
+@pytest.mark.compiled
 def test_the_same_study_twice_gives_identical_parquet_and_a_folder_is_not_overwritten(tiny_study, tmp_path, capsys):
     spec_path, folder, _ = tiny_study
     run_study(spec_path, out=tmp_path / "b", stream=open(os.devnull, "w"))
@@ -158,6 +160,7 @@ def test_the_same_study_twice_gives_identical_parquet_and_a_folder_is_not_overwr
 
 
 @pytest.mark.slow
+@pytest.mark.compiled
 def test_ctrl_c_leaves_a_folder_that_resume_completes_bit_for_bit(tiny_study, tmp_path):
     """A real SIGINT to `quadftc study` once its first chunk is written; --resume runs only what is
     missing and gives the uninterrupted study's Parquet file."""
@@ -184,6 +187,7 @@ def test_ctrl_c_leaves_a_folder_that_resume_completes_bit_for_bit(tiny_study, tm
 
 
 @pytest.mark.slow
+@pytest.mark.compiled
 def test_a_real_dask_cluster_gives_the_single_process_result(tiny_study, tmp_path):
     """distributed.LocalCluster with 2 worker processes: chunks go to the workers and come back as
     they finish; the files are those of the single-process study."""
@@ -196,6 +200,53 @@ def test_a_real_dask_cluster_gives_the_single_process_result(tiny_study, tmp_pat
                             stream=open(os.devnull, "w"))  # fmt: skip
     assert summary["members"] == 24
     assert (tmp_path / "dask" / "members.parquet").read_bytes() == (folder / "members.parquet").read_bytes()
+
+
+DETECTOR_SPEC = {
+    "name": "detector",
+    "base": "flight_quad_x_noisy_rotor1_loss50_active",
+    "set": {"duration": 1.6, "events": [{"time": 0.8, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}]},
+    "members": 6,
+    "seed": 3,
+    "vary": {"events[0].rotors": {"choice": [[1], [2], [3], [4]]}, "sensor.seed": {"choice": [1, 2, 3]}},
+    "survival": {"max_final_position_error_m": 0.5},
+    "chunk_size": 3,
+}
+RAMP_SPEC = {
+    "name": "ramp",
+    "base": "flight_quad_x_rotor1_degradation50",
+    "set": {
+        "duration": 1.5,
+        "events": [
+            {"time": 0.3, "type": "rotor_degradation", "rotors": [2], "effectiveness": 0.3, "duration": 0.6,
+             "annunciated": True},
+        ],
+    },
+    "members": 6,
+    "seed": 5,
+    "vary": {"events[0].effectiveness": {"uniform": [0.1, 0.9]}, "events[0].duration": {"uniform": [0.2, 1.0]}},
+    "survival": {"max_final_position_error_m": 0.5},
+    "chunk_size": 3,
+}  # fmt: skip
+
+
+@pytest.mark.slow
+@pytest.mark.compiled
+@pytest.mark.parametrize("spec", [DETECTOR_SPEC, RAMP_SPEC], ids=["detector", "annunciated-ramp"])
+def test_a_study_runs_the_fault_detector_and_annunciated_ramps_as_single_trials_do(tmp_path, spec):
+    """Members whose controller's allocator follows the fault detector, and whose ramps are told to
+    the allocator step by step, are the single-trial engine's trials of their scenarios."""
+    import pyarrow.parquet as pq
+
+    path = write_spec(tmp_path, spec)
+    run_study(path, out=tmp_path / "out", stream=open(os.devnull, "w"), figures=False)
+    rows = pq.read_table(tmp_path / "out" / "members.parquet").to_pylist()
+    loaded = load_spec(path)
+    assert len(rows) == 6
+    for i, r in enumerate(rows):
+        res, _ = run_offline(loaded.scenario(i))
+        assert r["final_position_error_m"] == res["position"]["final_error_m"], i  # one by one: bit for bit
+        assert r["peak_tilt_deg"] == res["position"]["peak_tilt_deg"], i
 
 
 def test_the_shipped_study_spec_is_valid():
