@@ -4,7 +4,7 @@ quadftc scenarios                     list the named scenarios
 quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
 quadftc reproduce [--out docs/reproduction.md]
 quadftc study SPEC.yaml [--out DIR] [--resume] [--scheduler tcp://HOST:PORT]
-quadftc benchmark [--what core|ros|batch|all]
+quadftc benchmark [--what core|study|batch|ros|all]
 quadftc bag reindex PATH              rebuild a killed recorder's bag (metadata.yaml from the MCAP)
 """
 
@@ -357,7 +357,7 @@ def build_parser():
     st.add_argument("--no-figures", action="store_true")
     st.set_defaults(func=cmd_study)
     b = sub.add_parser("benchmark", help="print speed figures")
-    b.add_argument("--what", choices=("core", "ros", "batch", "all"), default="all")
+    b.add_argument("--what", choices=("core", "study", "batch", "ros", "all"), default="all")
     b.add_argument("--jobs", type=int, default=1)
     b.set_defaults(func=cmd_benchmark)
     return p

@@ -111,6 +111,11 @@ def _unit_random(seed, rotor, step):
     return lambda seed, rotor, step: mersenne.splitmix(seed, rotor, step)
 
 
+def cached(name):
+    """Whether machine code of the function ``module.qualname`` is in this version's cache."""
+    return any(CACHE.rglob(f"{name}-*.nbi"))
+
+
 def jit(fn=None, **options):
     """numba.njit with the batch engine's options: cached (in CACHE), no fused multiply-adds (the
     same bits compiled now and loaded from the cache), errors as numpy's (a division by zero gives

@@ -26,6 +26,10 @@ from ..core.sim.plant import ATTITUDE_LIMIT, POSITION_BOX, REASONS
 from ..core.vehicle.model import Dynamics, PlantState
 
 MIN_BLOCK = 16  # members in a block of lanes worth running there (see _Group.lane_blocks)
+# Lanes not yet compiled cost about a minute of one core to compile (the one-by-one loop about 25
+# s): below this many vehicle-steps in lanes (a minute of the one-by-one loop's 1-1.7 us per step)
+# a batch runs them one by one rather than compiling the lanes for it.
+LANES_PAY_OFF = 40_000_000
 
 
 class BatchUnsupported(ParameterError):
@@ -253,10 +257,11 @@ class _Group:
         return [np.array(b, np.int64) for b in blocks if len(b) >= least]
 
     def run(self, threads=None, lanes=True, min_block=None, stream=None):
-        """Run every member. ``lanes``: the members the lanes take run there (agreeing with the
-        one-by-one loop to rounding); False runs all of them one by one (bit for bit the
-        single-trial engine's arithmetic). A first run after an install compiles, and says so on
-        ``stream`` (stderr)."""
+        """Run every member. ``lanes``: True, the members the lanes take run there (agreeing with
+        the one-by-one loop to rounding); False runs all of them one by one (bit for bit the
+        single-trial engine's arithmetic); None: in lanes where that pays, once they are compiled
+        or when the work in them outweighs compiling them (LANES_PAY_OFF). A first run after an
+        install compiles, and says so on ``stream`` (stderr)."""
         from concurrent.futures import ThreadPoolExecutor
 
         import numpy as np
@@ -265,7 +270,10 @@ class _Group:
 
         kernel = _compiled()
         m = len(self.scenarios)
-        blocks = self.lane_blocks(min_block) if lanes else []
+        blocks = self.lane_blocks(min_block) if lanes or lanes is None else []
+        if lanes is None and blocks and not C.cached("lanes._run_block"):
+            work = sum(self.scenarios[j].steps * self.scenarios[j].physics_substeps for b in blocks for j in b)
+            blocks = blocks if work >= LANES_PAY_OFF else []
         self.in_lanes = sum(len(b) for b in blocks)
         rest = np.ones(m, bool)
         for b in blocks:
@@ -353,13 +361,13 @@ def _detection(d, j):
     }
 
 
-def run_batch(scenarios, record=False, lanes=True, min_block=None, stream=None):
+def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
     droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
     single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes,
-    in blocks of at least ``min_block`` alike (default MIN_BLOCK; False: every member one by one,
-    bit for bit)."""
+    in blocks of at least ``min_block`` alike (default MIN_BLOCK): True always, None where it pays
+    (_Group.run), False never (every member one by one, bit for bit)."""
     scenarios = list(scenarios)
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)

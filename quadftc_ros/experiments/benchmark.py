@@ -1,6 +1,10 @@
 """Benchmarks that print figures (no pass/fail): the offline engine and the ROS graph.
 
-quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz; the whole Ch. 3-5 catalogue
+quadftc benchmark --what core   30 s fixed-gain trial at 1 kHz, in this process and as a whole
+                                cold process beside a plain-Python loop of the same arithmetic
+                                (experiments/floor.py); the whole Ch. 3-5 catalogue
+quadftc benchmark --what study  a first 1,000-member study of the shipped spec from an empty
+                                compile cache (CPU-seconds, compiling included), then cached
 quadftc benchmark --what ros    30 s lockstep trial at 1 kHz, separate processes and composed,
                                 each with the bag on and off, beside a bare three-hop message
                                 loop measured in the same run
@@ -11,6 +15,8 @@ quadftc benchmark --what batch  the batch engine: start-up (compiled code cached
 """
 
 import os
+import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -26,7 +32,44 @@ def _timed(name):
     return name, time.perf_counter() - t0, r["steps"]
 
 
+def _child_cpu(cmd, env=None):
+    """CPU-seconds (user + system) of one whole child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def _spread(xs, fmt="{:.2f}"):
+    xs = sorted(xs)
+    return f"best {fmt.format(xs[0])}, median {fmt.format(statistics.median(xs))}, worst {fmt.format(xs[-1])}"
+
+
+def _load():
+    return f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores"
+
+
+def bench_single(repeats=5):
+    """The single trial as a whole cold process (interpreter start, imports, the trial, its
+    metrics, the JSON answer) beside the plain-Python loop of the same arithmetic as a whole
+    process, alternated so that both see the same machine; the ratio is taken pair by pair."""
+    py = sys.executable
+    floor, engine, ratio = [], [], []
+    for _ in range(repeats):
+        f = _child_cpu([py, "-m", "quadftc_ros.experiments.floor"])
+        e = _child_cpu([py, "-m", "quadftc_ros.cli", "trial", "ch4_rotor_1_loss50", "--json"])
+        floor.append(f)
+        engine.append(e)
+        ratio.append(e / f)
+    print(
+        f"single trial as a cold process (quadftc trial ch4_rotor_1_loss50 --json): {_spread(engine)} CPU-s; "
+        f"the plain-Python loop of its arithmetic: {_spread(floor)} CPU-s; ratio {_spread(ratio)} "
+        f"(goal <= 1.2) of {repeats} alternated pairs, {_load()}"
+    )
+
+
 def bench_core(jobs=1):
+    bench_single()
     times = [_timed("ch4_rotor_1_loss50")[1] for _ in range(3)]
     print(
         f"offline 30 s fixed-gain trial at 1 kHz (ch4_rotor_1_loss50): best {min(times):.3f} s, "
@@ -140,16 +183,16 @@ def bench_ros():
             )
 
 
-def _startup(cache_dir=None):
-    """Wall time of a fresh process that imports the batch engine and runs one-step members: a
-    block of lanes and one member one by one (both loops compiled, or loaded from the cache)."""
+def _startup(cache_dir=None, lanes=True):
+    """Wall time of a fresh process that imports the batch engine and runs one-step members: one
+    member one by one and (``lanes``) a block of lanes (compiled, or loaded from the cache)."""
     code = (
         "import time; t0 = time.perf_counter()\n"
         "from quadftc_ros.batch.engine import MIN_BLOCK, run_batch\n"
         "from quadftc_ros.core.scenario import load_scenario\n"
         "one = {'duration': 0.001}\n"
-        "lanes = [load_scenario('ch4_fault_free', one)] * MIN_BLOCK\n"
-        "run_batch(lanes + [load_scenario('flight_quad_x_rotor1_loss50', one)])\n"
+        f"lanes = [load_scenario('ch4_fault_free', one)] * (MIN_BLOCK if {lanes} else 0)\n"
+        f"run_batch(lanes + [load_scenario('flight_quad_x_rotor1_loss50', one)], lanes={lanes})\n"
         "print(time.perf_counter() - t0)"
     )
     env = dict(os.environ)
@@ -230,10 +273,41 @@ def bench_batch(members=10_000, compile_from_scratch=True):
     print(f"Ch. 3-6 catalogue on the batch engine: {len(names)} scenarios, {steps:,} control steps, {total:.1f} s wall")
 
 
+def bench_first_study(members=1000):
+    """A first study after an install: the shipped spec with ``members`` members, as a whole
+    process from an empty compile cache (so compiling is in the figure), then again cached."""
+    import tempfile
+
+    import yaml
+
+    from ..core.scenario import scenario_dirs
+
+    shipped = [d.parent / "studies" / "quad_x_single_rotor_loss.yaml" for d in scenario_dirs()]
+    with open(next(p for p in shipped if p.is_file())) as f:
+        spec = yaml.safe_load(f)
+    spec.update(members=members, chunk_size=members)
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "spec.yaml")
+        with open(path, "w") as f:
+            yaml.safe_dump(spec, f)
+        env = dict(os.environ, NUMBA_CACHE_DIR=os.path.join(d, "numba"))
+        cmd = [sys.executable, "-m", "quadftc_ros.cli", "study", path, "--no-figures"]
+        cold = _child_cpu(cmd + ["--out", os.path.join(d, "cold")], env)
+        warm = _child_cpu(cmd + ["--out", os.path.join(d, "warm")], env)
+        start = [_startup(os.path.join(d, "numba"), lanes=False)[0] for _ in range(3)]
+    print(
+        f"first study, {members:,} members of config/studies/{spec['name']}.yaml as a whole process: "
+        f"{cold:.1f} CPU-s from an empty compile cache (goal <= 30), {warm:.1f} CPU-s cached; "
+        f"start-up with the one-by-one loop cached {_spread(start)} s wall (goal <= 1.5), {_load()}"
+    )
+
+
 def main(what="all", jobs=1):
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if what in ("core", "all"):
         bench_core(jobs)
+    if what in ("study", "all"):
+        bench_first_study()
     if what in ("batch", "all"):
         bench_batch()
     if what in ("ros", "all"):

@@ -532,3 +532,24 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
     ]
     assert any(cache.rglob("lanes.*.nbi"))  # the first run did cache what it compiled
     assert digests[0] == digests[1]
+
+
+def test_lanes_by_default_only_where_they_pay(monkeypatch):
+    """``lanes=None``: a block goes to the lanes once they are compiled, or when its work (steps x
+    substeps) outweighs compiling them; otherwise one by one, bit for bit."""
+    from quadftc_ros.batch import compile as C
+    from quadftc_ros.batch import engine
+
+    scenarios = [load_scenario("ch4_fault_free", {"duration": 0.01})] * MIN_BLOCK
+    work = MIN_BLOCK * 10
+    monkeypatch.setattr(C, "cached", lambda name: False)
+    for pay_off, expected in ((work + 1, 0), (work, MIN_BLOCK)):
+        monkeypatch.setattr(engine, "LANES_PAY_OFF", pay_off)
+        group = _Group(scenarios, False)
+        group.run(lanes=None)
+        assert group.in_lanes == expected
+    monkeypatch.setattr(C, "cached", lambda name: name == "lanes._run_block")
+    monkeypatch.setattr(engine, "LANES_PAY_OFF", work + 1)
+    group = _Group(scenarios, False)
+    group.run(lanes=None)
+    assert group.in_lanes == MIN_BLOCK
