@@ -6,7 +6,7 @@ plus what every rclpy node needs (/rosout, /parameter_events, its parameter serv
     ros2 security create_enclave keys /quadftc/plant    # one per node, then
     ros2 security create_permission keys /quadftc/plant policy.xml
 
-See README 'Running with DDS security' for the rest (it needs a ROS install with the security
+See docs/nodes.md, 'Running with DDS security', for the rest (it needs a ROS install with the security
 plug-ins; the PyPI Fast DDS build has none).
 """
 

@@ -146,7 +146,7 @@ TOPICS = [
         "reliable",
         "user",
         "any",
-        "a JSON or YAML fault command (see README 'Fault commands')",
+        "a JSON or YAML fault command (docs/faults.md)",
     ),
     (
         FAULT_RESULT,

@@ -103,7 +103,7 @@ def _modes_differ(a, b):
 
 
 @C.jit(nogil=True)
-def run_member(j, M, sensor, qball, detector, rec, recording):
+def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (one function: numba compiles it in half the time of the same loop split in helpers)
     """Member j's whole trial; its results into M.out[j] (and the detector's; with ``recording`` the
     per-step state and tracked reference into rec[j])."""
     ints, f = M.ints[j], M.floats[j]

@@ -983,7 +983,7 @@ def compiled():
 
 
 @njit(cache=True, nogil=True)
-def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501  # fmt: skip
+def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
     count = idx.shape[0]
     entries = (seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
     W = np.zeros(NR * STRIDE)

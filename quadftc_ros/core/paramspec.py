@@ -2,7 +2,7 @@
 metadata of the core dataclass field that holds it.
 
 From those fields come the scenario files' validation (core/scenario.py), the nodes' ROS
-parameter descriptors and checks (nodes/specs.py), the README's parameter tables and the
+parameter descriptors and checks (nodes/specs.py), the docs' parameter tables and the
 scenario -> node parameter mapping. No rclpy here.
 
     mass: float = spec(0.612, "vehicle mass (Table 3-1)", "kg", 1e-6, 1e4)

@@ -223,7 +223,7 @@ def batch_cases():
 def bench_batch(members=10_000, compile_from_scratch=True):
     import tempfile
 
-    from ..batch.engine import _Group, run_batch
+    from ..batch.engine import MIN_BLOCK, _Group, run_batch
 
     first, _ = _startup()  # compiles (once per install or edit of the loops) or loads what was cached
     warm, whole = _startup()
@@ -251,6 +251,7 @@ def bench_batch(members=10_000, compile_from_scratch=True):
         runs = [("in SIMD lanes", True, members), ("one by one", False, 2_000)] if in_lanes else []
         for how, lanes, n in runs or [("one by one (not a lanes member)", False, members)]:
             g = grp if n == members else _Group([sc] * n, False)
+            _Group([sc] * MIN_BLOCK, False).run(lanes=lanes)  # a compile (or cache load) is not timed
             times = []
             for _ in range(3):  # the machine's speed varies from run to run: best and worst of 3
                 t0 = time.perf_counter()

@@ -428,7 +428,7 @@ def render(results, printed, steps, figs, engine, series=None):
         "e_ss = -g (1 - 1/(b* alpha_hat_z)) / (1 + c_11 c_12): with alpha_hat_z near 8.8 (where 1/b* = 5 "
         "after an 80% loss) that is the -7.8e-4 m above. The estimate is not what makes the error small; "
         "the gain is, and that gain is what needs a 0.4 ms step. The flight tuning "
-        "(`flight_quad_x_adaptive_channel_loss50`, README 'Flying with faults') keeps the law with gains for "
+        "(`flight_quad_x_adaptive_channel_loss50`, docs/flight.md) keeps the law with gains for "
         "the vehicle and a 1 ms step, projection onto [0.5, 5] and adaptation held while a rotor is at a "
         "limit; its alpha_hat_z then goes to 1/b* = 2.000 after a 50% loss."
     )

@@ -1,5 +1,5 @@
 """fault_injector: applies a scenario's fault and uncertainty events on sim time and accepts
-faults at run time on /quadftc/fault_command (a JSON or YAML string, see README).
+faults at run time on /quadftc/fault_command (a JSON or YAML string, see docs/faults.md).
 
 The whole schedule goes to the plant on a latched topic, with each entry's activation time,
 so the plant switches faults on exactly the right control step even in lockstep. The true

@@ -5,7 +5,7 @@ dataclass fields that define them (core/paramspec.py): same default, range, unit
 built back into core objects by the same constructors the scenario parser uses. The parameters
 only nodes have (lockstep, realtime, recording, frames) are written here, once. The nodes declare
 from these lists (with FloatingPointRange / IntegerRange so rclpy itself refuses out-of-range
-values) and validate against them in their on-set callbacks; the README tables come from them.
+values) and validate against them in their on-set callbacks; the docs' parameter tables come from them.
 """
 
 import math

@@ -322,42 +322,7 @@ class FaultEvent:
         if kind in SENSOR_KINDS:
             return cls._sensor(kind, d, where, time_ns)
         if kind in ROTOR_KINDS and kind != "rotor_loss":
-            if "rotors" not in d:
-                raise FaultError(f"{where}: 'rotors' is required for {kind}")
-            targets = _indices(d["rotors"], "rotors", where, n_rotors)
-            n = len(targets)
-            if kind == "rotor_failure":
-                return cls(time_ns, kind, targets, (0.0,) * n, annunciated=annunciated)
-            if kind == "rotor_stuck":
-                thrust = (HELD,) * n
-                if "thrust" in d:
-                    thrust = _per_target(
-                        d["thrust"], "thrust", targets, where, lambda v: _number(v, "thrust", where, 0, THRUST_MAX)
-                    )
-                return cls(time_ns, kind, targets, thrust, annunciated=annunciated)
-            if kind == "rotor_float":
-                for key in ("low", "high"):
-                    if key not in d:
-                        raise FaultError(f"{where}: '{key}' (N) is required for {kind}")
-                low = _per_target(d["low"], "low", targets, where, lambda v: _number(v, "low", where, 0, THRUST_MAX))
-                high = _per_target(
-                    d["high"], "high", targets, where, lambda v: _number(v, "high", where, 0, THRUST_MAX)
-                )
-                if any(h < lo for lo, h in zip(low, high)):
-                    raise FaultError(f"{where}: 'high' must be at least 'low' for every rotor")
-                seed = _seed(d.get("seed", 0), where)
-                return cls(time_ns, kind, targets, low, annunciated=annunciated, high=high, seed=seed)
-            # rotor_degradation
-            for key in ("effectiveness", "duration"):
-                if key not in d:
-                    raise FaultError(f"{where}: '{key}' is required for {kind}")
-            target = _per_target(
-                d["effectiveness"], "effectiveness", targets, where, lambda v: _number(v, "effectiveness", where, 0, 1)
-            )
-            duration_ns = seconds_to_ns(_number(d["duration"], "duration", where, 0, TIME_MAX, low_open=True))
-            if duration_ns < 1:
-                raise FaultError(f"{where}: 'duration' must be at least 1 ns, got {quote(d['duration'])}")
-            return cls(time_ns, kind, targets, target, annunciated=annunciated, duration_ns=duration_ns)
+            return cls._rotor(kind, d, where, time_ns, n_rotors, annunciated)
         if kind in ("rotor_loss", "channel_loss"):
             key = "rotors" if kind == "rotor_loss" else "channels"
             if key not in d:
@@ -381,6 +346,44 @@ class FaultEvent:
             js = _scale(d["inertia_scale"], "inertia_scale", where) if "inertia_scale" in d else None
             return cls(time_ns, kind, mass_scale=ms, inertia_scale=js)
         return cls(time_ns, kind)
+
+    @classmethod
+    def _rotor(cls, kind, d, where, time_ns, n_rotors, annunciated):
+        """A rotor failure, stuck, floating or degrading rotor (a loss is parsed with channel losses)."""
+        if "rotors" not in d:
+            raise FaultError(f"{where}: 'rotors' is required for {kind}")
+        targets = _indices(d["rotors"], "rotors", where, n_rotors)
+        n = len(targets)
+        if kind == "rotor_failure":
+            return cls(time_ns, kind, targets, (0.0,) * n, annunciated=annunciated)
+        if kind == "rotor_stuck":
+            thrust = (HELD,) * n
+            if "thrust" in d:
+                thrust = _per_target(
+                    d["thrust"], "thrust", targets, where, lambda v: _number(v, "thrust", where, 0, THRUST_MAX)
+                )
+            return cls(time_ns, kind, targets, thrust, annunciated=annunciated)
+        if kind == "rotor_float":
+            for key in ("low", "high"):
+                if key not in d:
+                    raise FaultError(f"{where}: '{key}' (N) is required for {kind}")
+            low = _per_target(d["low"], "low", targets, where, lambda v: _number(v, "low", where, 0, THRUST_MAX))
+            high = _per_target(d["high"], "high", targets, where, lambda v: _number(v, "high", where, 0, THRUST_MAX))
+            if any(h < lo for lo, h in zip(low, high)):
+                raise FaultError(f"{where}: 'high' must be at least 'low' for every rotor")
+            seed = _seed(d.get("seed", 0), where)
+            return cls(time_ns, kind, targets, low, annunciated=annunciated, high=high, seed=seed)
+        # rotor_degradation
+        for key in ("effectiveness", "duration"):
+            if key not in d:
+                raise FaultError(f"{where}: '{key}' is required for {kind}")
+        target = _per_target(
+            d["effectiveness"], "effectiveness", targets, where, lambda v: _number(v, "effectiveness", where, 0, 1)
+        )
+        duration_ns = seconds_to_ns(_number(d["duration"], "duration", where, 0, TIME_MAX, low_open=True))
+        if duration_ns < 1:
+            raise FaultError(f"{where}: 'duration' must be at least 1 ns, got {quote(d['duration'])}")
+        return cls(time_ns, kind, targets, target, annunciated=annunciated, duration_ns=duration_ns)
 
     @classmethod
     def _sensor(cls, kind, d, where, time_ns):

@@ -428,7 +428,7 @@ class GeometrySpec:
 
     geometry: str = spec(
         "thesis_plus",
-        "rotor geometry: a preset (README 'Bring your own vehicle') or 'custom'",
+        "rotor geometry: a preset (docs/scenarios.md, 'Bring your own vehicle') or 'custom'",
         choices=(*PRESETS, "custom"),
     )
     arm_length: float = spec(
