@@ -183,9 +183,10 @@ TOPICS = [
         EFFECTIVENESS,
         "std_msgs/msg/Float64MultiArray",
         "latched",
-        "fault_injector",
+        "plant",
         "on change",
-        "true rotor effectiveness b1..bN now, dimensionless",
+        "true rotor effectiveness b1..bN from the step it applies on (at each switch of the fault timeline; a ramp "
+        "is listed at its start), dimensionless",
     ),
     (
         TRIAL_STATUS,

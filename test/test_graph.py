@@ -208,8 +208,7 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     recorder = launch_node("recorder", params_file)
     for node in ("fault_injector", "controller"):
         launch_node(node, params_file)
-    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and answers.get_publisher_count() > 0 and eff, 30)
-    assert eff[-1] == [1.0, 1.0, 1.0, 1.0]
+    assert probe.spin_until(lambda: pub.get_subscription_count() > 0 and answers.get_publisher_count() > 0, 30)
     pub.publish(String(data="{type: rotor_loss, rotors: [1, 2, 3, 4], effectiveness: 0.5, time: 2.0}"))
     pub.publish(String(data='{"type": "rotor_loss", "rotors": [9], "effectiveness": 0.5}'))
     assert probe.spin_until(lambda: len(results) >= 2, 10)
@@ -218,7 +217,8 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    launch_node("plant", params_file)
+    launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness
+    assert probe.spin_until(lambda: eff, 30) and eff[0] == [1.0, 1.0, 1.0, 1.0]
     client = AsyncParameterClient(probe.node, "/controller")
     assert client.wait_for_services(30)
     done = client.set_parameters([Parameter("state_timeout", value=2.5)])

@@ -152,22 +152,16 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
     every step the bag records, a stuck rotor delivers one thrust and the others b(t_k) x their
     command, with b(t_k) from the applied schedule (ramps evaluated), the thesis vehicle having
     no limits and no lag."""
-    from nav_msgs.msg import Odometry
     from std_msgs.msg import String
 
-    from quadftc_ros import topics as T
     from quadftc_ros.core.faults.state import STUCK
     from quadftc_ros.core.faults.timeline import entry_at, state_at
-    from quadftc_ros.nodes.qos import RELIABLE
 
-    nodes, _ = _graph(tmp_path, launch_node, duration=12.0)
-    now = [0]
-    probe.node.create_subscription(
-        Odometry, T.ODOM, lambda m: now.__setitem__(0, m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), RELIABLE
-    )
+    # Without a controller the lockstep plant holds at its first step, so the commands' times are
+    # ahead of it however loaded the machine is; the controller starts once all are answered.
+    nodes, pf = _graph(tmp_path, launch_node, duration=12.0, nodes=("recorder", "fault_injector", "plant"))
     pub, answers = command_channel(probe, 60)
-    assert probe.spin_until(lambda: now[0] > 1_000_000_000, 60)
-    t = round(now[0] * 1e-9 + 1.0, 3)  # ahead of the plant, which the probe sees late
+    t = 3.0  # after the initial transient (the thesis vehicle starts tilted 30 deg)
     commands = [
         {"type": "rotor_stuck", "rotors": [2], "time": t},  # at the thrust it had then
         {"type": "rotor_degradation", "rotors": [4], "effectiveness": 0.5, "duration": 1.0, "time": t + 0.2},
@@ -185,6 +179,7 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
         publish_held_back(probe, pub, String(data=json.dumps(c)))
     assert probe.spin_until(lambda: len(answers) >= 4, 30)
     assert all(json.loads(a)["accepted"] for a in answers), answers
+    launch_node("controller", pf)
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
 
     cmd, thrust, applied = commands_thrust_applied(tmp_path / "bag")
@@ -215,14 +210,15 @@ def _cli(*args, timeout=300, **kw):
     )
 
 
-def _graph(tmp_path, launch_node, name="ch4_fault_free", duration=4.0, **plant):
+def _graph(tmp_path, launch_node, name="ch4_fault_free", duration=4.0, nodes=None, **plant):
     sc = load_scenario(name, {"duration": duration})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
     params["plant"].update(plant)
     params["fault_injector"]["exit_after_trial"] = 0.0  # kept alive: tests look at it after the trial
     pf = write_params_file(params, tmp_path / "params.yaml")
-    return {n: launch_node(n, pf) for n in ("recorder", "fault_injector", "controller", "plant")}, pf
+    nodes = nodes or ("recorder", "fault_injector", "controller", "plant")
+    return {n: launch_node(n, pf) for n in nodes}, pf
 
 
 def test_sigint_on_a_ros_trial_leaves_a_run_folder_that_says_it_was_interrupted(tmp_path):

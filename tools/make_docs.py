@@ -141,7 +141,7 @@ def params_md():
             default = p.default if p.default != "" else "''"
             ro = " (read-only at run time)" if p.read_only else ""
             out.append(
-                f"| `{p.name}` | {p.kind} | `{default}` | {p.units or '-'} | {_cell(p.range_text() or '-')} | "
+                f"| `{p.name}` | {p.ros_type} | `{default}` | {p.units or '-'} | {_cell(p.range_text() or '-')} | "
                 f"{_cell(p.description)}{ro} |"
             )
         out.append("")

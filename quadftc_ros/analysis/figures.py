@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..core.paramspec import CHANNELS  # noqa: E402
 from ..core.vehicle.frames import wrap_angle  # noqa: E402
 
 DEG = 180.0 / math.pi
@@ -132,7 +133,7 @@ def estimates_figure(s, path, fault_times=None, title=None):
     return _four_lines(
         s,
         [f"alpha{i}" for i in range(1, 5)],
-        [f"$\\hat\\alpha$ {ch}" for ch in ("z", "roll", "pitch", "yaw")],
+        [f"$\\hat\\alpha$ {ch}" for ch in CHANNELS],
         "estimate of 1/b* [-]",
         title or "Adaptive estimates",
         path,

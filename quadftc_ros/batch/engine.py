@@ -23,7 +23,7 @@ from ..core.errors import ParameterError
 from ..core.faults.detection import KINDS, detector_model, settings_tuple
 from ..core.sim.metrics import ACCUMULATORS, metrics_of, settling_bands
 from ..core.sim.plant import ATTITUDE_LIMIT, POSITION_BOX, REASONS
-from ..core.vehicle.model import Dynamics, PlantState
+from ..core.vehicle.model import Dynamics, TrueState
 
 MIN_BLOCK = 16  # members in a block of lanes worth running there (see _Group.lane_blocks)
 # Lanes not yet compiled cost about a minute of one core to compile (the one-by-one loop about 25
@@ -157,7 +157,7 @@ class _Group:
             r = sc.reference
             fp[L.F_ALTITUDE0], fp[L.F_ALTITUDE_RATE] = r.altitude_initial, r.altitude_rate
             fp[L.F_ATTITUDE : L.F_ATTITUDE + 3] = r.attitude
-        s0 = PlantState.initial(
+        s0 = TrueState.initial(
             sc.initial_position, sc.initial_velocity, sc.initial_attitude, sc.initial_rates, sc.model
         )
         fp[L.F_INITIAL : L.F_INITIAL + 12] = s0.to_vector()

@@ -61,7 +61,7 @@ FLOATS = (
     Field("altitude0", 1, "m", "the thesis reference: z_r at t = 0"),
     Field("altitude_rate", 1, "m/s", "dz_r/dt"),
     Field("attitude", 3, "rad", "reference roll, pitch, yaw"),
-    Field("initial", 12, "SI", "the plant's initial state vector (PlantState.to_vector)"),
+    Field("initial", 12, "SI", "the plant's initial state vector (TrueState.to_vector)"),
     Field("fault_time", 1, "s", "first fault (NaN: none)"),
     Field("bands", 4, "m, deg", "settling bands of the 5% criterion"),
     Field("box", 1, "m", "position box: further from the setpoint the trial has diverged"),

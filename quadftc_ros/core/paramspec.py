@@ -42,7 +42,7 @@ class Param:
     integer: bool = False
 
     @property
-    def kind(self):
+    def ros_type(self):
         """The ROS parameter type: bool, int, double, string, double[] or string[]."""
         d = self.default
         if self.per_rotor or self.length is not None:
@@ -86,7 +86,7 @@ class Param:
         n = self.name
         if value is None:
             return None if self.optional else f"{n}: a value is required"
-        kind = self.kind
+        kind = self.ros_type
         if kind == "string" or self.choices:
             if not isinstance(value, str):
                 return f"{n}: expected a string, got {_short(value)}"

@@ -9,10 +9,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from ..core.jsonutil import dumps
+from ..core.paramspec import CHANNELS
 from ..core.scenario import list_scenarios, load_scenario
 
 GROUPS = ("ch3", "ch4", "ch5", "ch6", "all", "flight", "frame")
-CHANNELS = ("z", "roll", "pitch", "yaw")
 
 # Overlay figures in the thesis' arrangement: (file stem, title, [(label, scenario)]).
 OVERLAYS = [

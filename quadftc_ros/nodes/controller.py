@@ -58,10 +58,10 @@ class ControllerNode(Node):
         super().__init__("controller", **kwargs)
         self.table = ParameterTable(self, CONTROLLER, on_change=self._on_change, extra_check=_check)
         p = self.table.values()
-        self.kind = p["controller_type"]
+        self.controller_type = p["controller_type"]
         self.vehicle = build_vehicle(p, "controller")
         self.geometry = self.vehicle.geometry
-        self.law = build_controller(self.kind, self.vehicle, gains_from(self.kind, p))
+        self.law = build_controller(self.controller_type, self.vehicle, gains_from(self.controller_type, p))
         self.reference_mode = p["reference_mode"]
         if self.reference_mode == "position":
             self.law = PositionController(
@@ -92,9 +92,8 @@ class ControllerNode(Node):
         self.pub_sat = (
             self.create_publisher(Float64MultiArray, rel(T.SATURATION), RELIABLE) if self.geometry.limited else None
         )
-        self.pub_est = (
-            self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if self.kind == "adaptive" else None
-        )
+        adaptive = self.controller_type == "adaptive"
+        self.pub_est = self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if adaptive else None
         self.diag = Diagnostics(self, "controller")
         self.create_subscription(Odometry, rel(T.ODOM), self._on_state, NEWEST, raw=True)
         self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
@@ -138,7 +137,7 @@ class ControllerNode(Node):
             self.get_logger().info(f"position gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
         if any(k.startswith(("lyapunov.", "adaptive.")) for k in changed):
             inner = self.law.inner if isinstance(self.law, PositionController) else self.law
-            inner.gains = gains_from(self.kind, p)
+            inner.gains = gains_from(self.controller_type, p)
             self.get_logger().info(f"gains updated: {', '.join(f'{k}={v}' for k, v in changed.items())}")
         if any(k.startswith("reference") for k in changed):
             self._build_reference(p)

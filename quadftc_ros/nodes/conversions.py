@@ -23,7 +23,7 @@ def stamp_to_ns(stamp):
 
 
 def odometry_from_state(t_ns, ps, frame_id="world", child_frame_id="base_link", msg=None):
-    """Odometry of a PlantState per REP-105: pose in ``frame_id``, twist in the body frame
+    """Odometry of a TrueState per REP-105: pose in ``frame_id``, twist in the body frame
     ``child_frame_id``.
 
     ``msg``: a message to fill in place (building a new Odometry costs more than the physics).

@@ -2,8 +2,9 @@
 faults at run time on /quadftc/fault_command (a JSON or YAML string, see docs/faults.md).
 
 The whole schedule goes to the plant on a latched topic, with each entry's activation time,
-so the plant switches faults on exactly the right control step even in lockstep. The true
-rotor effectiveness in force now is published (latched) when it changes.
+so the plant switches faults on exactly the right control step even in lockstep; the plant, which
+applies them, publishes the true rotor effectiveness. The injector reads the plant's /clock only
+to time commands that give no time, and to refuse a time already past.
 """
 
 import json
@@ -16,12 +17,12 @@ from std_msgs.msg import Float64MultiArray, String
 from .. import topics as T
 from ..core.errors import FaultError, QuadFTCError
 from ..core.faults.events import parse_fault_command
-from ..core.faults.timeline import FaultSchedule, TimelineCursor
+from ..core.faults.timeline import FaultSchedule, state_at
 from ..core.scenario import SCENARIO_MAX_BYTES, load_scenario
 from ..core.textio import TextError, load_yaml, printable
 from ..topics import rel
 from . import wire
-from .conversions import labelled_array, schedule_message
+from .conversions import schedule_message
 from .diagnostics import Diagnostics, LogLimiter
 from .parameters import ParameterTable
 from .qos import EVERY_COMMAND, LATCHED, NEWEST
@@ -53,13 +54,11 @@ class FaultInjectorNode(Node):
             raise ValueError(f"parameter scenario/events: {exc}") from None
         self.n_rotors = n
         self.schedule = FaultSchedule(sorted(events, key=lambda e: e.time_ns), require_order=False, n_rotors=n)
-        self.now_ns = 0
-        self.cursor = TimelineCursor(self.schedule.timeline)
+        self.now_ns = 0  # the plant's clock: the default time of a command, and the earliest allowed
         self.accepted = 0
         self.refused = 0
         self.last_refusal = ""
         self.pub_schedule = self.create_publisher(Float64MultiArray, rel(T.FAULT_SCHEDULE), LATCHED)
-        self.pub_eff = self.create_publisher(Float64MultiArray, rel(T.EFFECTIVENESS), LATCHED)
         self.pub_result = self.create_publisher(String, rel(T.FAULT_RESULT), EVERY_COMMAND)
         self.diag = Diagnostics(self, "fault_injector")
         self.log = LogLimiter(self)
@@ -75,7 +74,6 @@ class FaultInjectorNode(Node):
         self._batched = p["publish_period"] > 0
         if self._batched:
             steady_timer(self, p["publish_period"], self._publish_schedule)
-        self._publish_effectiveness()
         steady_timer(self, p["diagnostics_period"], self._diagnostics_tick)
         self.on_trial_end = None  # set by spin_nodes when the injector is alone in its process
         EndWithTrial(self)
@@ -88,15 +86,8 @@ class FaultInjectorNode(Node):
         now = time.monotonic()
         if self._dirty and (force or now >= self._next_publish):
             self._dirty = False
-            timeline = self.schedule.timeline
-            self.cursor.reset(timeline, self.now_ns)
-            self.pub_schedule.publish(schedule_message(timeline))
-            self._publish_effectiveness()
+            self.pub_schedule.publish(schedule_message(self.schedule.timeline))
             self._next_publish = now + 20.0 * (time.monotonic() - now)
-
-    def _publish_effectiveness(self):
-        b = self.cursor.state.rotor_effectiveness
-        self.pub_eff.publish(labelled_array(b, ",".join(f"b{i + 1}" for i in range(len(b)))))
 
     def _on_clock(self, data):
         try:  # raw: a Clock every control step, and only its stamp is needed
@@ -105,18 +96,9 @@ class FaultInjectorNode(Node):
             return
         self.now_ns = now_ns
         self._publish_schedule(force=True)  # a change still waiting goes out before time moves on
-        self.cursor.advance(self.now_ns)
-        if self.cursor.changed:
-            self._publish_effectiveness()
-            self.diag.publish(
-                "warn" if not self.cursor.state.nominal else "ok",
-                "fault state changed",
-                self._state_values(),
-                stamp_ns=self.now_ns,
-            )
 
     def _state_values(self):
-        s = self.cursor.state
+        s = state_at(self.schedule.timeline, self.now_ns)  # (the plant publishes each change as it applies it)
         return {
             "rotor_effectiveness": list(s.rotor_effectiveness),
             "channel_effectiveness": list(s.channel_effectiveness),
@@ -138,7 +120,7 @@ class FaultInjectorNode(Node):
             self._refuse(text, f"schedule full ({self.max_events} events, parameter max_events)")
             return
         self.schedule.add(event)
-        self._dirty = True  # the cursor and the topics follow in _publish_schedule: O(1) per command
+        self._dirty = True  # the topic follows in _publish_schedule: O(1) per command
         if not self._batched:
             self._publish_schedule()
         self.accepted += 1
@@ -170,11 +152,12 @@ class FaultInjectorNode(Node):
                 "scheduled_events": len(self.schedule.events),
             }
         )
-        message = "nominal" if self.cursor.state.nominal else "fault active"
+        nominal = state_at(self.schedule.timeline, self.now_ns).nominal
+        message = "nominal" if nominal else "fault active"
         if self._refusals_since:
             message += f"; {self._refusals_since} fault command(s) refused, last: {self.last_refusal}"
         self.diag.publish(
-            "ok" if self.cursor.state.nominal and not self._refusals_since else "warn",
+            "ok" if nominal and not self._refusals_since else "warn",
             message,
             values,
             stamp_ns=self.now_ns,

@@ -11,9 +11,9 @@ def descriptor(spec):
     if spec.choices:
         d.additional_constraints = "one of: " + ", ".join(spec.choices)
     if spec.low is not None and spec.high is not None:
-        if spec.kind == "int":
+        if spec.ros_type == "int":
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=0)]
-        elif spec.kind == "double":
+        elif spec.ros_type == "double":
             d.floating_point_range = [
                 FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
             ]
@@ -51,7 +51,7 @@ class ParameterTable:
 
     def get(self, name):
         v = self.node.get_parameter(name).value
-        return list(v) if self.specs[name].kind == "double[]" else v
+        return list(v) if self.specs[name].ros_type == "double[]" else v
 
     def values(self):
         return {n: self.get(n) for n in self.specs}
@@ -62,7 +62,7 @@ class ParameterTable:
             spec = self.specs.get(p.name)
             if spec is None:
                 continue  # use_sim_time and friends
-            value = list(p.value) if spec.kind == "double[]" and p.value is not None else p.value
+            value = list(p.value) if spec.ros_type == "double[]" and p.value is not None else p.value
             reason = spec.validate(value)
             if reason:
                 self.node.get_logger().warning(f"refused parameter change: {reason}")

@@ -22,14 +22,21 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 from .. import topics as T
 from ..core.faults.sensors import Sensor, SensorSettings
 from ..core.sim.plant import Plant
-from ..core.vehicle.model import PlantState
+from ..core.vehicle.model import TrueState
 from ..core.vehicle.state import odometry_values
 from ..qball.battery import BatteryParams
 from ..qball.motor import MotorParams
 from ..qball.powertrain import Powertrain
 from ..topics import rel
 from . import wire
-from .conversions import battery_message, euler_message, rotor_values_of, schedule_message, timeline_from_message
+from .conversions import (
+    battery_message,
+    euler_message,
+    labelled_array,
+    rotor_values_of,
+    schedule_message,
+    timeline_from_message,
+)
 from .diagnostics import Diagnostics, LogLimiter, Waiting
 from .looptiming import LoopTiming
 from .parameters import ParameterTable
@@ -64,7 +71,7 @@ class PlantNode(Node):
         self.rotor_names = vehicle.geometry.names
         att = [math.radians(a) for a in p["initial.attitude_deg"]]
         rates = [math.radians(a) for a in p["initial.rates_deg"]]
-        s = PlantState.initial(p["initial.position"], p["initial.velocity"], att, rates, self.model)
+        s = TrueState.initial(p["initial.position"], p["initial.velocity"], att, rates, self.model)
         self.input = p["input"]
         powertrain = None
         if self.input == "pwm":
@@ -96,8 +103,11 @@ class PlantNode(Node):
         self.pub_vehicle.publish(String(data=json.dumps(vehicle.geometry.describe())))
         self.pub_applied = self.create_publisher(Float64MultiArray, rel(T.FAULT_APPLIED), LATCHED)
         self.pub_applied.publish(schedule_message(self.sim.timeline))
+        # the true rotor effectiveness, from the fault state the plant applies (the one that knows)
+        self.pub_eff = self.create_publisher(Float64MultiArray, rel(T.EFFECTIVENESS), LATCHED)
         self.diag = Diagnostics(self, "plant")
         self.log = LogLimiter(self)
+        self._publish_effectiveness(self.sim.fault_now())
         self.pub_battery = (
             self.create_publisher(BatteryState, rel(T.BATTERY), RELIABLE) if self.input == "pwm" else None
         )
@@ -166,18 +176,29 @@ class PlantNode(Node):
             info["reason"] = reason
         self.pub_status.publish(String(data=json.dumps(info)))
 
+    def _publish_effectiveness(self, fault, changed=False):
+        b = fault.rotor_effectiveness
+        self.pub_eff.publish(labelled_array(b, ",".join(f"b{i + 1}" for i in range(len(b)))))
+        if changed:
+            values = {"rotor_effectiveness": list(b), "channel_effectiveness": list(fault.channel_effectiveness)}
+            values.update(mass_scale=fault.mass_scale, inertia_scale=fault.inertia_scale)
+            self.diag.publish("ok" if fault.nominal else "warn", "fault state changed", values, stamp_ns=self.sim.t_ns)
+
     def _publish_state(self):
         t_ns = self.sim.t_ns
         s = self.sim.state
+        fault = self.sim.fault_now()
+        if self.sim.cursor.changed:  # a switch of the timeline at this step (not every step of a ramp)
+            self._publish_effectiveness(fault, changed=True)
         # the state first: the controller computes while the rest goes out (the Qball mapper pairs
         # the battery reading with the command by stamp, so its order does not matter)
         if self.sensor is None:
             self.pub_odom.publish(self._odom_out.pack(t_ns, *odometry_values(s)))
-            if not self._sensor_fault_said and self.sim.fault_now().sensors is not None:
+            if not self._sensor_fault_said and fault.sensors is not None:
                 self._sensor_fault_said = True
                 self.log("error", "sensor faults ignored: this plant has no sensor model (parameter sensor.enabled)")
         else:
-            measured = self.sensor.measure(self.sim.step_index, t_ns, s, self.sim.fault_now())
+            measured = self.sensor.measure(self.sim.step_index, t_ns, s, fault)
             self.pub_odom.publish(self._odom_out.pack(t_ns, *measured))
             self.pub_truth.publish(self._truth_out.pack(t_ns, *odometry_values(s)))
         self.pub_clock.publish(self._clock_out.pack(t_ns))
@@ -197,6 +218,7 @@ class PlantNode(Node):
             return
         late = self.sim.set_timeline(timeline)
         self.pub_applied.publish(schedule_message(self.sim.timeline))
+        self._publish_effectiveness(self.sim.fault_now())
         self.have_schedule = True
         for requested_ns, applied_ns in late:
             steps = -(-(applied_ns - requested_ns) // self.sim.dt_ns)

@@ -533,11 +533,11 @@ def group(values, prefix):
     return {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
 
 
-def gains_from(kind, values):
+def gains_from(controller_type, values):
     """The controller's gains from its parameter values (the scenario's constructor validates)."""
-    cls = CONTROLLERS[kind][1]
-    kw = from_ros(cls, values, f"{kind}.")
-    if kind == "adaptive":
+    cls = CONTROLLERS[controller_type][1]
+    kw = from_ros(cls, values, f"{controller_type}.")
+    if controller_type == "adaptive":
         proj = values["adaptive.projection"]
         kw["alpha_min"] = values["adaptive.alpha_min"] if proj else None
         kw["alpha_max"] = values["adaptive.alpha_max"] if proj else None

@@ -4,7 +4,7 @@ import pytest
 
 from quadftc_ros.core.sim.plant import Plant
 from quadftc_ros.core.vehicle.geometry import preset
-from quadftc_ros.core.vehicle.model import Dynamics, PlantState, rk4
+from quadftc_ros.core.vehicle.model import Dynamics, TrueState, rk4
 from quadftc_ros.core.vehicle.params import VehicleParams
 
 P = VehicleParams()
@@ -18,8 +18,8 @@ def initial_state(
     rates=(0.0, 0.0, 0.0),
     model="simplified",
 ):
-    """The integrator's vector of a PlantState (what Dynamics takes)."""
-    return PlantState.initial(position, velocity, attitude, rates, model).to_vector()
+    """The integrator's vector of a TrueState (what Dynamics takes)."""
+    return TrueState.initial(position, velocity, attitude, rates, model).to_vector()
 
 
 def integrate(model, h, t_end, f):
@@ -51,7 +51,7 @@ def test_hover_is_an_equilibrium():
 
 
 def test_free_fall_matches_gravity():
-    plant = Plant(P, state=PlantState.initial(position=(0, 0, 10)))
+    plant = Plant(P, state=TrueState.initial(position=(0, 0, 10)))
     for _ in range(1000):
         plant.step((0.0,) * 4, 1e-3)
     assert plant.state.position[2] == pytest.approx(10 - 0.5 * P.gravity * 1.0, abs=1e-9)

@@ -13,11 +13,11 @@ from quadftc_ros.core.faults.timeline import FaultSchedule
 from quadftc_ros.core.scenario import load_scenario
 from quadftc_ros.core.sim.engine import run_offline
 from quadftc_ros.core.vehicle.frames import quaternion_to_euler
-from quadftc_ros.core.vehicle.model import PlantState
+from quadftc_ros.core.vehicle.model import TrueState
 
 S = 1_000_000_000
 DT = 0.001
-STATE = PlantState.initial((1.0, -2.0, 3.0), (0.1, 0.2, -0.3), (0.05, -0.04, 0.3), (0.01, 0.02, 0.03), "rigid_body")
+STATE = TrueState.initial((1.0, -2.0, 3.0), (0.1, 0.2, -0.3), (0.05, -0.04, 0.3), (0.01, 0.02, 0.03), "rigid_body")
 
 
 def channels(values):
@@ -84,7 +84,7 @@ def test_bias_drift_freeze_and_dropout_do_what_they_say():
         {"time": 0.8, "type": "sensor_dropout", "channels": ["y"], "duration": 0.3},
     ]
     moving = [
-        PlantState.initial((0.0, 0.001 * k, 0.0), (0, 0, 0), (0, 0, 0), (0.001 * k, 0, 0), "rigid_body")
+        TrueState.initial((0.0, 0.001 * k, 0.0), (0, 0, 0), (0, 0, 0), (0.001 * k, 0, 0), "rigid_body")
         for k in range(1500)
     ]
     sensor = Sensor(SensorSettings(), DT)

@@ -7,7 +7,7 @@ import pytest
 from quadftc_ros.core.control.references import Reference
 from quadftc_ros.core.faults.timeline import FaultSchedule
 from quadftc_ros.core.vehicle.geometry import THESIS_GEOMETRY, preset
-from quadftc_ros.core.vehicle.model import PlantState
+from quadftc_ros.core.vehicle.model import TrueState
 from quadftc_ros.core.vehicle.state import VehicleState
 from quadftc_ros.nodes.conversions import (
     odometry_from_state,
@@ -22,7 +22,7 @@ from quadftc_ros.nodes.conversions import (
 
 @pytest.mark.parametrize("model", ["simplified", "rigid_body"])
 def test_odometry_round_trip(model):
-    ps = PlantState.initial((1.0, -2.0, 3.0), (0.3, -0.1, 0.2), (0.4, -0.3, 1.1), (0.2, -0.5, 0.7), model)
+    ps = TrueState.initial((1.0, -2.0, 3.0), (0.3, -0.1, 0.2), (0.4, -0.3, 1.1), (0.2, -0.5, 0.7), model)
     s = ps.to_vector()
     msg = odometry_from_state(12_345_000_000, ps)
     assert msg.header.stamp.sec == 12 and msg.header.stamp.nanosec == 345_000_000
@@ -38,7 +38,7 @@ def test_odometry_round_trip(model):
 
 
 def test_level_body_twist_equals_world_velocity():
-    msg = odometry_from_state(0, PlantState.initial(velocity=(1.0, 2.0, 3.0)))
+    msg = odometry_from_state(0, TrueState.initial(velocity=(1.0, 2.0, 3.0)))
     t = msg.twist.twist.linear
     assert (t.x, t.y, t.z) == pytest.approx((1.0, 2.0, 3.0))
     q = msg.pose.pose.orientation
@@ -46,7 +46,7 @@ def test_level_body_twist_equals_world_velocity():
 
 
 def test_non_finite_odometry_is_refused():
-    msg = odometry_from_state(0, PlantState.initial())
+    msg = odometry_from_state(0, TrueState.initial())
     msg.pose.pose.position.z = math.nan
     with pytest.raises(ValueError, match="non-finite"):
         VehicleState.from_odometry(msg)
@@ -98,5 +98,5 @@ def test_recorder_stamp_peek_matches_deserialization():
     from quadftc_ros.nodes.recorder import _peek_stamp
 
     for t_ns in (0, 1_000_000, 12_345_678_901, 2**31 * 1_000_000_000 - 1):
-        msg = odometry_from_state(t_ns, PlantState.initial())
+        msg = odometry_from_state(t_ns, TrueState.initial())
         assert _peek_stamp(serialize_message(msg)) == t_ns

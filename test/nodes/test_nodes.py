@@ -202,7 +202,7 @@ def test_fault_injector_survives_1000_bad_commands(context):
         assert spin_until(
             executor, lambda: pub.get_subscription_count() > 0 and answers.get_publisher_count() > 0 and schedules
         )
-        before = (inj.schedule.timeline, inj.cursor.state)
+        before = inj.schedule.timeline
         rng = random.Random(7)
         n = 1000
         for i in range(n):
@@ -213,7 +213,7 @@ def test_fault_injector_survives_1000_bad_commands(context):
         assert len(results) == n
         assert all(r["accepted"] is False and r["reason"] for r in results)
         assert inj.refused == n and inj.accepted == 0
-        assert (inj.schedule.timeline, inj.cursor.state) == before
+        assert inj.schedule.timeline == before
         assert len(schedules) == 1  # the schedule was never republished
         # Still alive and listening: a valid command is accepted afterwards.
         pub.publish(String(data='{"type": "rotor_loss", "rotors": [3], "effectiveness": 0.4, "time": 50}'))
@@ -244,7 +244,7 @@ def test_shipped_parameter_files_start_the_nodes(name):
         plant, ctl = nodes[0], nodes[1]
         assert plant.get_parameter("duration").value == 30.0
         if name == "adaptive.yaml":
-            assert ctl.kind == "adaptive" and plant.get_parameter("control_rate").value == 5000.0
+            assert ctl.controller_type == "adaptive" and plant.get_parameter("control_rate").value == 5000.0
         if name == "qball_x4.yaml":
             assert plant.input == "pwm" and nodes[3].get_parameter("compensation").value is True
             assert plant.vehicle.mass == 1.4
@@ -341,13 +341,13 @@ def _controller_rig(context, overrides):
 
 
 def test_controller_reports_a_stale_state(context):
-    from quadftc_ros.core.vehicle.model import PlantState
+    from quadftc_ros.core.vehicle.model import TrueState
     from quadftc_ros.nodes.conversions import odometry_from_state
 
     ctl, probe, seen, cmds, pub, ex = _controller_rig(context, [Parameter("state_timeout", value=0.3)])
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
-        pub.publish(odometry_from_state(0, PlantState.initial(attitude=(0.5, 0.5, 0.5))))
+        pub.publish(odometry_from_state(0, TrueState.initial(attitude=(0.5, 0.5, 0.5))))
         assert spin_until(ex, lambda: len(cmds) == 1)
         assert sum(cmds[0].effort) > 0  # an answer to the state
         assert spin_until(ex, lambda: any("state stale" in s.message for s in seen), timeout=5)
@@ -360,7 +360,7 @@ def test_controller_reports_a_stale_state(context):
 def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(context):
     """failsafe.mode descend, state stale: zero moments and blind_thrust x hover, stamped after the
     last state; the 1 Hz status keeps the reason."""
-    from quadftc_ros.core.vehicle.model import PlantState
+    from quadftc_ros.core.vehicle.model import TrueState
     from quadftc_ros.nodes.conversions import odometry_from_state
 
     ctl, probe, seen, cmds, pub, ex = _controller_rig(
@@ -373,7 +373,7 @@ def test_controller_failsafe_commands_a_blind_descent_when_the_state_goes_stale(
     )
     try:
         assert spin_until(ex, lambda: pub.get_subscription_count() > 0)
-        pub.publish(odometry_from_state(2_000_000, PlantState.initial(position=(0.0, 0.0, 3.0))))
+        pub.publish(odometry_from_state(2_000_000, TrueState.initial(position=(0.0, 0.0, 3.0))))
         assert spin_until(ex, lambda: len(cmds) >= 5, timeout=5)
         blind = cmds[-1]
         stamp = blind.header.stamp.sec * 1_000_000_000 + blind.header.stamp.nanosec
@@ -394,7 +394,7 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
     from nav_msgs.msg import Odometry
 
     from quadftc_ros.core.control.references import Reference
-    from quadftc_ros.core.vehicle.model import PlantState
+    from quadftc_ros.core.vehicle.model import TrueState
     from quadftc_ros.nodes.controller import ControllerNode
     from quadftc_ros.nodes.conversions import odometry_from_state, pose_from_reference
 
@@ -418,16 +418,16 @@ def test_reference_topic_mode_tracks_a_published_pose(context):
                 and sub.get_publisher_count() > 0
             ),
         )
-        pub_odom.publish(odometry_from_state(0, PlantState.initial(position=(0.0, 0.0, 1.25))))
+        pub_odom.publish(odometry_from_state(0, TrueState.initial(position=(0.0, 0.0, 1.25))))
         assert spin_until(ex, lambda: len(active) == 1)  # no reference yet: hold where it is, answered
         assert active[0] == pytest.approx(1.25)
         pub_ref.publish(pose_from_reference(0, Reference((2.5, 0.0, 0.0, 0.1))))
         spin_until(ex, lambda: ctl._topic_reference is not None)
-        pub_odom.publish(odometry_from_state(1_000_000, PlantState.initial()))
+        pub_odom.publish(odometry_from_state(1_000_000, TrueState.initial()))
         assert spin_until(ex, lambda: len(active) == 2)
         assert active[1] == pytest.approx(2.5)
         # a twist in the world frame is refused, not read as body rates
-        pub_odom.publish(odometry_from_state(2_000_000, PlantState.initial(), child_frame_id="world"))
+        pub_odom.publish(odometry_from_state(2_000_000, TrueState.initial(), child_frame_id="world"))
         spin_until(ex, lambda: False, timeout=0.3)
         assert len(active) == 2
     finally:

@@ -13,7 +13,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from quadftc_ros.core.vehicle.model import PlantState  # noqa: E402
+from quadftc_ros.core.vehicle.model import TrueState  # noqa: E402
 from quadftc_ros.core.vehicle.state import odometry_values  # noqa: E402
 from quadftc_ros.nodes import wire  # noqa: E402
 from quadftc_ros.nodes.conversions import odometry_from_state, rotor_message, stamped_values  # noqa: E402
@@ -24,7 +24,7 @@ rng = random.Random(7)
 
 def _state():
     u = rng.uniform
-    return PlantState.initial(
+    return TrueState.initial(
         [u(-50, 50) for _ in range(3)],
         [u(-5, 5) for _ in range(3)],
         [u(-1, 1) for _ in range(3)],

@@ -8,7 +8,7 @@ from quadftc_ros.core.errors import ParameterError, ScenarioError
 from quadftc_ros.core.scenario import load_scenario, parse_scenario
 from quadftc_ros.core.sim.engine import run_offline
 from quadftc_ros.core.sim.plant import Plant
-from quadftc_ros.core.vehicle.model import PlantState
+from quadftc_ros.core.vehicle.model import TrueState
 from quadftc_ros.qball.battery import Battery, BatteryParams, cell_ocv, soc_for_voltage
 from quadftc_ros.qball.motor import MotorParams, Rotors, equivalent_effectiveness, pwm_to_thrust, thrust_to_pwm
 from quadftc_ros.qball.params import QBALL_VEHICLE, battery_from_spec, hover_current
@@ -106,7 +106,7 @@ def test_bad_motor_parameters_and_voltages():
 
 def test_ground_holds_the_vehicle_until_thrust_exceeds_weight():
     p = QBALL_VEHICLE
-    plant = Plant(p, ground=True, state=PlantState.initial())
+    plant = Plant(p, ground=True, state=TrueState.initial())
     w = p.mass * p.gravity / 4
     for _ in range(500):
         plant.step((0.9 * w,) * 4, 1e-3)

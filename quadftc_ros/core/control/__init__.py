@@ -25,8 +25,8 @@ __all__ = [
 CONTROLLERS = {"lyapunov": (LyapunovController, LyapunovGains), "adaptive": (AdaptiveController, AdaptiveGains)}
 
 
-def build_controller(kind, params, gains):
-    """A controller of ``kind`` for nominal vehicle ``params`` with validated ``gains``."""
-    if kind not in CONTROLLERS:
-        raise ValueError(f"controller type must be one of {', '.join(CONTROLLER_TYPES)}, got {kind!r}")
-    return CONTROLLERS[kind][0](params, gains)
+def build_controller(controller_type, params, gains):
+    """A controller of type ``controller_type`` for nominal vehicle ``params`` with validated ``gains``."""
+    if controller_type not in CONTROLLERS:
+        raise ValueError(f"controller type must be one of {', '.join(CONTROLLER_TYPES)}, got {controller_type!r}")
+    return CONTROLLERS[controller_type][0](params, gains)

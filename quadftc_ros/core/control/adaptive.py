@@ -147,7 +147,7 @@ def _project(a, low, high):
 
 
 class AdaptiveController(Controller):
-    kind = "adaptive"
+    controller_type = "adaptive"
 
     def __init__(self, params, gains: AdaptiveGains):
         if not isinstance(gains, AdaptiveGains):

@@ -2,7 +2,7 @@
 
 from typing import NamedTuple
 
-CHANNELS = ("z", "roll", "pitch", "yaw")
+from ..paramspec import CHANNELS  # noqa: F401  (the control channels, declared once)
 
 
 class ControlOutput(NamedTuple):
@@ -30,7 +30,7 @@ def new_output(u, lyapunov, estimates, reference):
 class Controller:
     """Base class: subclasses implement ``update`` and, if stateful, ``reset``."""
 
-    kind = "base"
+    controller_type = "base"
 
     def reset(self):
         pass

@@ -64,7 +64,7 @@ def lyapunov_law(ka, kb, vehicle, m, rv, rr, ra):
 
 
 class LyapunovController(Controller):
-    kind = "lyapunov"
+    controller_type = "lyapunov"
 
     def __init__(self, params, gains: LyapunovGains):
         if not isinstance(gains, LyapunovGains):

@@ -131,7 +131,7 @@ class PositionController(Controller):
     allocating) freezes the integrator for the next step.
     """
 
-    kind = "position"
+    controller_type = "position"
 
     def __init__(self, params, gains: PositionGains, inner: Controller):
         if not isinstance(gains, PositionGains):
@@ -164,7 +164,7 @@ class PositionController(Controller):
         thrust, roll_d, pitch_d = position_command(
             g.loop, self.vehicle, m, e, ev, self._integral, setpoint.accel, setpoint.yaw
         )
-        if self.inner.kind == "adaptive":
+        if self.inner.controller_type == "adaptive":
             # The adaptive law keeps its own altitude channel (Eq. 5-5..5-8) on the setpoint's
             # altitude, so its estimate alpha_hat_z sees a thrust channel loss; x, y come from
             # the outer loop through the tilt.

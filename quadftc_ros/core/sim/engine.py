@@ -19,7 +19,7 @@ from ..control.step import ControlStep, allocator_belief, control_finite, tracke
 from ..errors import DivergenceError
 from ..faults.detection import FaultDetector
 from ..faults.sensors import Sensor
-from ..vehicle.model import PlantState
+from ..vehicle.model import TrueState
 from ..vehicle.state import VehicleState, measure_odometry
 from ..vehicle.state import measure as measure_exact
 from .plant import NON_FINITE_CONTROL, REASONS, Plant
@@ -28,7 +28,7 @@ from .trace import Trace
 
 
 def build_plant(scenario):
-    s = PlantState.initial(
+    s = TrueState.initial(
         scenario.initial_position,
         scenario.initial_velocity,
         scenario.initial_attitude,

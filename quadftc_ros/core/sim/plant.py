@@ -8,7 +8,7 @@ from ..errors import DivergenceError
 from ..faults.state import NORMAL, FaultState
 from ..faults.timeline import TimelineCursor, merge_late
 from ..vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
-from ..vehicle.model import PITCH, RATES_KIND, ROLL, Dynamics, PlantState, on_ground, rk4
+from ..vehicle.model import PITCH, RATES_KIND, ROLL, Dynamics, TrueState, on_ground, rk4
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
 POSITION_BOX = 50.0  # m from the setpoint: beyond it a position-controlled trial counts as diverged
@@ -88,7 +88,7 @@ class Plant:
         self.model = model
         self.uncertainty_reading = uncertainty_reading
         self.substeps = substeps
-        state = state if state is not None else PlantState.initial(model=model)
+        state = state if state is not None else TrueState.initial(model=model)
         if state.rates_kind != RATES_KIND[model]:
             raise ValueError(f"state holds {state.rates_kind} rates; model {model!r} keeps {RATES_KIND[model]} rates")
         self._s = state.to_vector()
@@ -122,11 +122,11 @@ class Plant:
 
     @property
     def state(self):
-        return PlantState.from_vector(self._s, RATES_KIND[self.model])
+        return TrueState.from_vector(self._s, RATES_KIND[self.model])
 
     @property
     def vector(self):
-        """The state as the step functions take it: 12 floats (PlantState.to_vector)."""
+        """The state as the step functions take it: 12 floats (TrueState.to_vector)."""
         return self._s
 
     def set_fault(self, fault: FaultState):

@@ -3,7 +3,7 @@
 The step's parts are plain functions over floats and tuples (``forces``, ``derivative``, ``rk4``):
 the single-trial engine and the nodes run them as Python, the batch engine compiles these very
 functions (batch/compile.py). Inside them the state travels as 12 floats in the order of
-``PlantState.to_vector``: position (x, y, z) m and velocity (vx, vy, vz) m/s in the world frame
+``TrueState.to_vector``: position (x, y, z) m and velocity (vx, vy, vz) m/s in the world frame
 (ENU), ZYX Euler angles (roll, pitch, yaw) rad, and the rates, rad/s (Euler angle rates for the
 thesis' models, body rates for the rigid body).
 
@@ -30,17 +30,18 @@ import math
 from dataclasses import dataclass
 
 from .frames import body_rates_from_euler_rates, euler_rates_from_body_rates
+from .geometry import virtual
 from .params import VehicleParams
 
 MODELS = ("simplified", "full", "rigid_body")
 UNCERTAINTY_READINGS = ("physical", "printed")
 RATES_KIND = {"simplified": "euler", "full": "euler", "rigid_body": "body"}
-# Where the state vector keeps what (PlantState.to_vector): for the plant's hot loop only.
+# Where the state vector keeps what (TrueState.to_vector): for the plant's hot loop only.
 Z, VZ, ROLL, PITCH = 2, 5, 6, 7
 
 
 @dataclass(frozen=True)
-class PlantState:
+class TrueState:
     """The true state of the vehicle.
 
     position    (x, y, z) in the world frame (ENU), m
@@ -143,14 +144,7 @@ class Dynamics:
 def forces(unit, scales, f):
     """(thrust N along body z, moments mx, my, mz N m) of rotor forces f (N): u = B_u f, a dense sum
     in column order (the thesis' sums bit for bit for finite f), the moments scaled by s."""
-    r0, r1, r2, r3 = unit[0], unit[1], unit[2], unit[3]
-    u0 = u1 = u2 = u3 = 0.0
-    for i in range(len(f)):
-        fi = f[i]
-        u0 += r0[i] * fi
-        u1 += r1[i] * fi
-        u2 += r2[i] * fi
-        u3 += r3[i] * fi
+    u0, u1, u2, u3 = virtual(unit, f)
     return u0, u1 * scales[0], u2 * scales[1], u3 * scales[2]
 
 

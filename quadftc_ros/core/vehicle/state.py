@@ -62,7 +62,7 @@ class VehicleState:
 
     @classmethod
     def measure(cls, t, plant_state):
-        """What the controller sees of the true PlantState (``measure``)."""
+        """What the controller sees of the true TrueState (``measure``)."""
         return cls.of(t, measure(plant_state.to_vector(), plant_state.rates_kind == "body"))
 
     @classmethod
@@ -120,14 +120,14 @@ class VehicleState:
 
 
 def odometry_values(ps):
-    """(position, quaternion x-y-z-w, body-frame velocity, body rates) of a PlantState: the numbers
+    """(position, quaternion x-y-z-w, body-frame velocity, body rates) of a TrueState: the numbers
     an Odometry carries (REP-105), the one encoding the plant node and the offline engine use."""
     o = odometry_of(ps.to_vector(), ps.rates_kind == "body")
     return o[0:3], o[3:7], o[7:10], o[10:13]
 
 
 # -- the measurement as step functions (run as Python, compiled by the batch engine) ---------------
-# s: the plant vector (12 values, PlantState.to_vector); rigid: it holds body rates, not Euler rates.
+# s: the plant vector (12 values, TrueState.to_vector); rigid: it holds body rates, not Euler rates.
 
 
 def measure(s, rigid):
