@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The test command: build the environment if needed, lint and format-check (ruff, ruff.toml),
-# then run the whole suite. The fast subset without ROS: bash scripts/test.sh -m "not ros and not slow".
+# then run the whole suite. The fast subset (no ROS, nothing compiled):
+#   bash scripts/test.sh -m "not ros and not slow and not compiled"
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$(bash "$root/scripts/setup_env.sh")"

@@ -111,9 +111,16 @@ def _unit_random(seed, rotor, step):
     return lambda seed, rotor, step: mersenne.splitmix(seed, rotor, step)
 
 
+def _here_in_cache():
+    """The folder numba keeps this checkout's functions in: named after the source folder's
+    absolute path (numba's rule), so two checkouts of one version do not see each other's."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    return CACHE / f"{os.path.basename(here)}_{hashlib.sha1(here.encode()).hexdigest()}"
+
+
 def cached(name):
-    """Whether machine code of the function ``module.qualname`` is in this version's cache."""
-    return any(CACHE.rglob(f"{name}-*.nbi"))
+    """Whether machine code of the function ``module.qualname`` of this checkout is cached."""
+    return any(_here_in_cache().glob(f"{name}-*.nbi"))
 
 
 def jit(fn=None, **options):

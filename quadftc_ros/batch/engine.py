@@ -297,7 +297,7 @@ class _Group:
             from . import lanes as lanes_module
 
             with C.Compiling("the batch engine's SIMD lanes", 60, stream):
-                lanes_module.compiled()
+                lanes_module.run_block(np.zeros(1, np.int64), _one_step_group().M)
         with ThreadPoolExecutor(threads) as pool:
             futures = [pool.submit(self._slice, kernel, a, b) for a, b in runs if b > a]
             futures += [pool.submit(self._block, b) for b in blocks]
@@ -311,6 +311,13 @@ class _Group:
         from . import lanes
 
         lanes.run_block(idx, self.M)
+
+
+def _one_step_group():
+    """A group of one fault-free thesis member one step long: what compiles (or loads) a loop."""
+    from ..core.scenario import load_scenario
+
+    return _Group([load_scenario("ch4_fault_free", {"duration": 0.001})], False)
 
 
 def _num(x):

@@ -973,15 +973,6 @@ def run_block(idx, M):
     )  # fmt: skip
 
 
-def compiled():
-    """Compile the lanes (or load them from the cache) on a one-step block."""
-    from ..core.scenario import load_scenario
-    from .engine import _Group
-
-    grp = _Group([load_scenario("ch4_fault_free", {"duration": 0.001})], False)
-    run_block(np.zeros(1, np.int64), grp.M)
-
-
 @njit(cache=True, nogil=True)
 def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
     count = idx.shape[0]

@@ -518,11 +518,10 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
 
     from quadftc_ros.batch import compile as C
 
-    cache = C.CACHE
     env = dict(os.environ)
-    if any(cache.rglob("lanes.*.nbi")):  # cached already: compile afresh in a folder of the test's own
+    own = C.cached("lanes._run_block")  # cached already: compile afresh in a folder of the test's own
+    if own:
         env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
-        cache = tmp_path / "cache"
     here = str(Path(__file__).parent)
     digests = [
         subprocess.run([sys.executable, "-c", REPRO, here], env=env, capture_output=True, text=True, check=True)
@@ -530,7 +529,8 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
         .splitlines()[-1]
         for _ in range(2)
     ]
-    assert any(cache.rglob("lanes.*.nbi"))  # the first run did cache what it compiled
+    # the first run did cache what it compiled
+    assert any((tmp_path / "cache").rglob("lanes._run_block-*.nbi")) if own else C.cached("lanes._run_block")
     assert digests[0] == digests[1]
 
 
