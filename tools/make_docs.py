@@ -54,7 +54,7 @@ UNSPECD = {
         ("rotors.axes", "+z each", "custom: unit thrust axis per rotor (tilted rotors)"),
     ],
     "reference.": [
-        ("mode", "thesis", "`thesis` (the altitude ramp and fixed angles below) or `position` (waypoints)"),
+        ("mode", "thesis", "`thesis` (the altitude ramp and fixed angles above) or `position` (waypoints)"),
         (
             "waypoints",
             "[{time: 0, position: [0, 0, 0]}]",
