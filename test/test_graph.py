@@ -218,7 +218,9 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     from rclpy.parameter_client import AsyncParameterClient
 
     launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness
-    assert probe.spin_until(lambda: eff, 30) and eff[0] == [1.0, 1.0, 1.0, 1.0]
+    # Latched, depth 1: a probe that discovers the plant after sim t=2 s (a loaded machine) sees only the
+    # faulted value, so the order is what must hold: healthy, then half, never back.
+    assert probe.spin_until(lambda: eff, 30) and eff[0] in ([1.0] * 4, [0.5] * 4)
     client = AsyncParameterClient(probe.node, "/controller")
     assert client.wait_for_services(30)
     done = client.set_parameters([Parameter("state_timeout", value=2.5)])
@@ -226,6 +228,7 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     assert probe.spin_until(lambda: recorder.poll() is not None, 120)
     assert recorder.returncode == 0
     assert probe.spin_until(lambda: eff[-1] == [0.5] * 4, 5)
+    assert eff == sorted(eff, reverse=True) and {tuple(e) for e in eff} <= {(1.0,) * 4, (0.5,) * 4}
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     # what ran, beside the scenario's settings (no events there): the command at its applied step,
     # the live parameter change, the sim time run
