@@ -33,7 +33,8 @@ that; its arithmetic in the one-by-one loop differs from the identity by roundin
 
 What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
 canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
-where no collective shift fits the roll/pitch part (the allocator's bisection). Saturation otherwise
+where no collective shift fits the roll/pitch part (the allocator's bisection) or, with yaw kept,
+where the roll/pitch part needs a shift (the allocator gives up yaw first). Saturation otherwise
 runs in lanes: the shift, and the largest fitting yaw fraction, which is the bisection's to its
 last halving.
 
@@ -355,12 +356,11 @@ def _position(W, dt, update):
         hh = math.sqrt(fx * fx + fy * fy)  # (math.hypot there: the same to rounding)
         over = hh > h_max
         fx, fy = (fx * h_max / hh if over else fx), (fy * h_max / hh if over else fy)
-        cyr, syr = W[(R_WP + 4) * STRIDE + j], W[(R_WP + 5) * STRIDE + j]
-        f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        fxb, fyb = cyr * fx + syr * fy, -syr * fx + cyr * fy
         sr, cr = W[R_STRIG * STRIDE + j], W[R_CTRIG * STRIDE + j]
         spi, cpi = W[(R_STRIG + 1) * STRIDE + j], W[(R_CTRIG + 1) * STRIDE + j]
         syw, cyw = W[(R_STRIG + 2) * STRIDE + j], W[(R_STRIG + 3) * STRIDE + j]
+        f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        fxb, fyb = cyw * fx + syw * fy, -syw * fx + cyw * fy  # the measured heading's tilt
         thrust = fx * (cyw * spi * cr + syw * sr) + fy * (syw * spi * cr - cyw * sr) + fz * (cpi * cr)
         W[R_PTHRUST * STRIDE + j] = thrust if thrust > 0.0 else 0.0
         W[R_REF * STRIDE + j], W[(R_REF + 1) * STRIDE + j], W[(R_REF + 2) * STRIDE + j] = tx, ty, tz
@@ -490,13 +490,16 @@ def _allocate(W, any_plain):
         yaw = W[G_YAW * STRIDE + j] != 0.0
         # the shift interval of x = base + rp along d (Allocator._shift_interval)
         ok = True
+        unshifted = True  # base + rp fits as it is (else, with yaw kept, the scalar path gives up yaw)
         kmin, kmax = -INF, INF
         for i in range(4):
             d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
             x = _base_rp(W, j, i, u0, u1, u2)
             lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
             flat = abs(d) < EPS
-            ok = ok & ((not flat) | ((lo - EPS <= x) & (x <= hi + EPS)))
+            inside = (lo - EPS <= x) & (x <= hi + EPS)
+            unshifted = unshifted & inside
+            ok = ok & ((not flat) | inside)
             a, b = (lo - x) * W[(G_INV_D + i) * STRIDE + j], (hi - x) * W[(G_INV_D + i) * STRIDE + j]
             a, b = (b, a) if a > b else (a, b)
             kmin = a if (not flat) & (a > kmin) else kmin
@@ -530,7 +533,7 @@ def _allocate(W, any_plain):
                 c = _row_times(W, j, P_GA + 4 * i, u0, u1, u2, u3) if plain else c
             W[(R_CMD + i) * STRIDE + j] = c
         W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
-        W[R_FLAG * STRIDE + j] = 0.0 if plain | ok else 1.0
+        W[R_FLAG * STRIDE + j] = 0.0 if plain | (ok & (unshifted | (not yaw))) else 1.0
 
 
 @njit(cache=True)

@@ -168,8 +168,9 @@ def _allocator_lanes(rng, geometry_names):
 
 def test_the_allocation_in_lanes_is_the_allocators():
     """Saturated and not, shifted, with the yaw part cut to a fraction: the lanes' answer is the
-    scalar allocator's; where no shift fits (its bisection), the lane is flagged and the scalar
-    path gives the allocator's answer exactly."""
+    scalar allocator's; where no shift fits (its bisection) or, with yaw kept, a shift is needed
+    (the yaw moment given up first), the lane is flagged and the scalar path gives the allocator's
+    answer exactly."""
     rng = np.random.default_rng(11)
     W, lanes = _allocator_lanes(rng, ["thesis_plus", "quad_x"])
     L._allocate(W, True)
@@ -182,7 +183,10 @@ def test_the_allocation_in_lanes_is_the_allocators():
         if flagged[j]:
             tmp = np.empty(4)
             base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
-            assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp), j  # flagged only where no shift fits
+            as_it_is = ((lo - 1e-12 <= base_rp) & (base_rp <= hi + 1e-12)).all()
+            # flagged only where no shift fits, or, with yaw kept, where one is needed (the allocator
+            # then gives up the zero yaw moment before thrust)
+            assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp) or (alloc.matrix[1] and not as_it_is), j
             continue
         assert np.max(np.abs(got - cmd)) <= 1e-12 * max(1.0, np.max(np.abs(cmd))), (j, got, cmd)
         assert bool(W[L.A_SAT * S + j]) == sat, j

@@ -89,3 +89,47 @@ def test_attainable_hover_after_losing_one_rotor_of_a_hexarotor():
     assert [m > 0.1 for m, _ in ppnnpn] == [True, True, True, True, False, False]
     assert all(m < -0.4 for m, _ in ppnnpn[4:])
     assert all(y == pytest.approx(0.8, abs=1e-3) for _, y in ppnnpn)
+
+
+@pytest.mark.parametrize(("name", "lost"), [("hexa_x", r) for r in range(6)] + [("hexa_ppnnpn", 4), ("hexa_ppnnpn", 5)])
+def test_a_hexarotor_that_lost_a_rotor_gives_up_its_zero_yaw_before_thrust_roll_and_pitch(name, lost):
+    # Zero-yaw hover is on the edge (hexa_x: the opposite rotor at 0 N) or outside (PPNNPN 5, 6: a
+    # rotor above its limit) of the attainable set; with a yaw moment it is inside with 0.8 N of
+    # margin (test_attainable_hover_after_losing_one_rotor_of_a_hexarotor). Every small roll and
+    # pitch demand about hover is met exactly, at full thrust, with a yaw moment as near the
+    # requested 0 as the limits allow.
+    top = 2.5 * HOVER / 6
+    g = preset(name, thrust_min=0.0, thrust_max=top)
+    a = Allocator(g)
+    b = [1.0] * 6
+    b[lost] = 0.0
+    a.set_effectiveness(b)
+    m, yaw_kept = a.matrix
+    y = [row[3] for row in m]  # a unit of yaw moment and nothing else
+    gave_up = 0
+    for roll, pitch in ((0.0, 0.0), (0.2, 0.0), (-0.2, 0.0), (0.0, 0.2), (0.0, -0.2), (0.15, -0.15)):
+        r = a.allocate((HOVER, roll, pitch, 0.0))
+        assert r.achieved[:3] == pytest.approx((HOVER, roll, pitch), abs=1e-9)
+        assert all(-1e-12 <= f <= top + 1e-12 for f in r.thrust) and r.thrust[lost] == 0.0
+        if r.yaw_scale == 1.0:
+            assert r.achieved[3] == pytest.approx(0.0, abs=1e-9)
+            continue
+        gave_up += 1
+        assert yaw_kept and r.yaw_scale == 0.0 and abs(r.achieved[3]) > 1e-3
+        # the yaw moment kept is the smallest that fits: 1e-6 nearer 0 and a rotor leaves its limits
+        toward = -1.0 if r.achieved[3] > 0 else 1.0
+        nudged = [f + 1e-6 * toward * yi for f, yi in zip(r.thrust, y)]
+        assert any(f < -1e-9 or f > top + 1e-9 for f in nudged)
+    # hexa_x: a roll or pitch one way needs the yaw given up; PPNNPN 5, 6: hover itself does
+    assert gave_up >= (6 if name == "hexa_ppnnpn" else 1)
+
+
+def test_yaw_moment_is_held_where_it_fits_and_only_its_excess_is_given_up():
+    # a hexa_x that lost rotor 1: a yaw request inside the interval that fits is met exactly
+    g = preset("hexa_x", thrust_min=0.0, thrust_max=2.5 * HOVER / 6)
+    a = Allocator(g)
+    a.set_effectiveness((0.0, 1.0, 1.0, 1.0, 1.0, 1.0))
+    edge = a.allocate((HOVER, 0.0, 0.0, 0.0)).achieved[3]
+    inside = 2.0 * edge
+    r = a.allocate((HOVER, 0.0, 0.0, inside))
+    assert r.achieved == pytest.approx((HOVER, 0.0, 0.0, inside), abs=1e-9) and r.yaw_scale == 1.0

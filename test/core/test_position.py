@@ -15,6 +15,8 @@ from quadftc_ros.core.vehicle.state import VehicleState
 
 V = VehicleParams(geometry=preset("quad_x"))
 
+HOVER = 0.612 * 9.81
+
 
 def controller(**gains):
     return PositionController(V, PositionGains(**gains), LyapunovController(V, LyapunovGains()))
@@ -98,16 +100,32 @@ def test_flight_quad_x_rotor1_loss50_meets_its_bounds(rate):
         assert 0.0 <= min(tr[f"f{i}"]) and max(tr[f"f{i}"]) <= 3.75  # delivered thrust within the limits
 
 
+FRAMES = [("hexa_x", 6), ("hexa_ppnnpn", 6), ("octa_x", 8)]
+
+
 @pytest.mark.slow
-def test_ppnnpn_survives_an_annunciated_failure_its_attainable_set_allows_and_not_the_others():
+@pytest.mark.parametrize(("frame", "rotor"), [(f, r) for f, n in FRAMES for r in range(1, n + 1)])
+def test_every_single_rotor_failure_on_a_hexa_or_octorotor_is_held_to_0_2_m(frame, rotor):
+    """Annunciated, at 5 s, rotors 0 .. 2.5 x hover share: where a zero-yaw hover is out of the
+    attainable set (hexa_x: on its edge; PPNNPN 5, 6: outside) the allocator gives up the zero yaw
+    moment before thrust, roll and pitch, and the vehicle holds position turning."""
     from quadftc_ros.core.scenario import load_scenario
     from quadftc_ros.core.sim.engine import run_offline
 
-    ok, _ = run_offline(load_scenario("flight_hexa_ppnnpn_rotor1_failure"))
-    assert not ok["diverged"]
-    assert ok["position"]["peak_error_after_fault_m"] < 0.5 and ok["position"]["final_error_m"] < 0.1
-    lost, _ = run_offline(load_scenario("flight_hexa_ppnnpn_rotor5_failure"))  # margin -0.5 N: no hover
-    assert lost["diverged"]
+    n = dict(FRAMES)[frame]
+    sc = load_scenario(
+        "flight_hexa_x_rotor1_failure",
+        {
+            "vehicle": {"geometry": frame, "arm_length": 0.305, "torque_ratio": 0.02},
+            "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * HOVER / n, "time_constant": 0.03},
+            "events": [{"time": 5.0, "type": "rotor_failure", "rotors": [rotor], "annunciated": True}],
+            "duration": 12.0,
+        },
+    )
+    r, tr = run_offline(sc)
+    assert not r["diverged"] and r["position"]["final_error_m"] <= 0.2
+    assert r["position"]["peak_error_after_fault_m"] <= 0.2 and r["position"]["peak_tilt_deg"] < 5.0
+    assert max(tr[f"f{rotor}"][int(5.1 * sc.control_rate) :]) == 0.0  # the failed rotor gives nothing
 
 
 @pytest.mark.slow

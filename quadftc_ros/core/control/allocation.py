@@ -4,9 +4,16 @@ Unlimited and healthy (the thesis): F = B_u^+ u, exactly ``Geometry.allocate``. 
 priorities in the manner of PX4's sequential desaturation (our own formulation):
 
 1. thrust, roll and pitch: F_rp = B_u^+ (u1, u2, u3, 0). If it leaves the limits, shift every
-   rotor along the pure-thrust direction d = B_u^+ (1, 0, 0, 0) by the smallest amount that fits;
-   if no shift fits, scale roll and pitch down (bisection) until one does.
+   rotor along the pure-thrust direction d = B_u^+ (1, 0, 0, 0) by the smallest amount that fits.
 2. yaw is given up first: the largest fraction s of B_u^+ (0, 0, 0, u4) that still fits.
+   When F_rp itself leaves the limits, its zero yaw moment is given up before thrust, roll and
+   pitch are: F = F_rp + c y + k d with y = B_u^+ (0, 0, 0, 1) (a yaw moment c, nothing else) and
+   c the yaw moment nearest u4 that needs no thrust shift k, else the one that needs the least.
+   This keeps a hexarotor that lost a rotor in the air: its zero-yaw hover lies outside or on the
+   edge of the attainable set (the opposite rotor at 0 N, or above its limit), a hover with some
+   yaw moment inside it (0.8 N of margin on the flight hexa_x and hexa_ppnnpn).
+   Only if no c fits at any thrust are roll and pitch scaled down: to the largest fraction that
+   fits at some yaw moment (bisection).
 3. what is left outside the limits (an infeasible thrust demand) is clipped.
 
 The result carries the achieved virtual control B_u F (what the vehicle will get if the rotors
@@ -111,6 +118,148 @@ def _with_rp(base, rp, s, out):
     return out
 
 
+def _yaw_interval(base, rp, s, y, lo, hi):
+    """The yaw moments c for which base + s rp + c y is within the limits as it is (no thrust
+    change): (c_lo, c_hi), empty when c_lo > c_hi."""
+    c_lo, c_hi = -math.inf, math.inf
+    for i in range(len(base)):
+        x, yi = base[i] + s * rp[i], y[i]
+        if abs(yi) < EPS:
+            if not lo[i] - EPS <= x <= hi[i] + EPS:
+                return math.inf, -math.inf
+            continue
+        a, b = (lo[i] - x) / yi, (hi[i] - x) / yi
+        if a > b:
+            a, b = b, a
+        c_lo = a if a > c_lo else c_lo
+        c_hi = b if b < c_hi else c_hi
+    return c_lo, c_hi
+
+
+BEYOND = 1e6  # N: more than any thrust change, small enough to keep a violation's digits
+
+
+def _thrust_change(base, rp, s, y, c, d, lo, hi):
+    """The smallest shift |k| along d that fits base + s rp + c y. Where none does, BEYOND times
+    1 + how far the limits are from allowing one (2 + when a rotor d cannot move is out): over c,
+    convex where a shift fits and growing away from there, so a ternary search finds its least."""
+    kmin, kmax = -math.inf, math.inf
+    out = 0.0
+    for i in range(len(base)):
+        x, di = base[i] + s * rp[i] + c * y[i], d[i]
+        if abs(di) < EPS:
+            if x < lo[i] - EPS:
+                out += lo[i] - x
+            elif x > hi[i] + EPS:
+                out += x - hi[i]
+            continue
+        a, b = (lo[i] - x) / di, (hi[i] - x) / di
+        if a > b:
+            a, b = b, a
+        kmin = a if a > kmin else kmin
+        kmax = b if b < kmax else kmax
+    if out > 0.0:
+        return BEYOND * (2.0 + out)
+    if kmin > kmax:
+        return BEYOND * (1.0 + kmin - kmax)
+    return kmin if kmin > 0.0 else (-kmax if kmax < 0.0 else 0.0)
+
+
+def _yaw_moment(base, rp, s, y, d, lo, hi, u3):
+    """Step 2's second case (module docstring) at a fraction s of roll and pitch: the yaw moment c
+    for base + s rp + c y, and whether some thrust shift then fits. Thrust comes before yaw: c
+    nearest u3 among those that need no thrust change, else among those that need the least."""
+    c_lo, c_hi = _yaw_interval(base, rp, s, y, lo, hi)
+    if c_lo <= c_hi:
+        c = c_lo if c_lo > u3 else u3  # min(max(u3, c_lo), c_hi)
+        return (c_hi if c_hi < c else c), True
+    width, ymax = 0.0, 0.0
+    for i in range(len(base)):  # beyond +-span no rotor can be within its limits
+        w = abs(hi[i] - lo[i]) + abs(base[i]) + abs(rp[i])
+        width = w if w > width else width
+        ymax = abs(y[i]) if abs(y[i]) > ymax else ymax
+    span = 4.0 * (width + 1.0) / ymax if ymax > EPS else 0.0
+    a, b = -span, span
+    for _ in range(80):
+        m1, m2 = a + (b - a) / 3.0, b - (b - a) / 3.0
+        if _thrust_change(base, rp, s, y, m1, d, lo, hi) > _thrust_change(base, rp, s, y, m2, d, lo, hi):
+            a = m1
+        else:
+            b = m2
+    best = 0.5 * (a + b)
+    least = _thrust_change(base, rp, s, y, best, d, lo, hi)
+    if least >= BEYOND:
+        return best, False
+    # of the c that need no more than the least change, the one nearest u3 (bisection towards it)
+    if _thrust_change(base, rp, s, y, u3, d, lo, hi) <= least + 1e-9:
+        return u3, True
+    ok, out = best, u3
+    for _ in range(50):
+        mid = 0.5 * (ok + out)
+        if _thrust_change(base, rp, s, y, mid, d, lo, hi) <= least + 1e-9:
+            ok = mid
+        else:
+            out = mid
+    return ok, True
+
+
+def _given_up_yaw(base, rp, y, d, lo, hi, u3, tmp, f):
+    """Roll and pitch before the zero yaw moment (step 2's second case), into f: the largest fraction
+    of roll and pitch that fits at some yaw moment and thrust (bisection), at the yaw moment it
+    needs nearest u3. Returns that yaw moment."""
+    c, fits = _yaw_moment(base, rp, 1.0, y, d, lo, hi, u3)
+    s = 1.0
+    if not fits:
+        lo_s, hi_s = 0.0, 1.0
+        for _ in range(30):
+            mid = 0.5 * (lo_s + hi_s)
+            if _yaw_moment(base, rp, mid, y, d, lo, hi, u3)[1]:
+                lo_s = mid
+            else:
+                hi_s = mid
+        s = lo_s
+        c, fits = _yaw_moment(base, rp, s, y, d, lo, hi, u3)
+    for i in range(len(tmp)):
+        tmp[i] = base[i] + s * rp[i] + c * y[i]
+    if not _shifted(tmp, d, lo, hi, f):
+        for i in range(len(tmp)):
+            f[i] = tmp[i]
+    return c
+
+
+def _finish(f, yaw, s_yaw, known, lo, hi, out, saturated):
+    """out = f + s_yaw yaw clipped to the limits; saturated: whether each working rotor is at one."""
+    for i in range(len(out)):
+        x = f[i] + s_yaw * yaw[i]
+        c = lo[i] if lo[i] > x else x  # min(max(x, lo), hi)
+        c = hi[i] if hi[i] < c else c
+        out[i] = c
+        saturated[i] = known[i] > 0.0 and (c <= lo[i] + 1e-9 or c >= hi[i] - 1e-9)
+
+
+def _kept(c, u3):
+    """The fraction of the requested yaw moment u3 that the moment c keeps (0 when c opposes it)."""
+    if c == u3:
+        return 1.0
+    if u3 == 0.0:
+        return 0.0
+    r = c / u3
+    return 0.0 if r < 0.0 else (1.0 if r > 1.0 else r)
+
+
+def _scaled_roll_pitch(base, rp, d, lo, hi, tmp, f):
+    """Roll and pitch do not fit at any thrust: the largest fraction of them that does, into f."""
+    lo_s, hi_s = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo_s + hi_s)
+        if _shifted(_with_rp(base, rp, mid, tmp), d, lo, hi, f):
+            lo_s = mid
+        else:
+            hi_s = mid
+    if not _shifted(_with_rp(base, rp, lo_s, tmp), d, lo, hi, f):
+        _with_rp(base, rp, lo_s, f)
+
+
 def allocate(u, m, yaw_kept, known, lo, hi, work, out, saturated):
     """Rotor thrust commands for virtual control u on the limits lo, hi (see the module docstring)
     into out, and whether each is at a limit into saturated (a failed rotor, known 0, is not).
@@ -126,17 +275,14 @@ def allocate(u, m, yaw_kept, known, lo, hi, work, out, saturated):
     else:
         for i in range(n):
             yaw[i] = 0.0
+    if yaw_kept and not _fits(_with_rp(base, rp, 1.0, tmp), lo, hi):
+        # give up the zero yaw moment before thrust, roll and pitch (step 2's second case)
+        _times(m, 0.0, 0.0, 0.0, 1.0, yaw)  # y: a unit of yaw moment and nothing else
+        c = _given_up_yaw(base, rp, yaw, d, lo, hi, u[3], tmp, f)
+        _finish(f, yaw, 0.0, known, lo, hi, out, saturated)
+        return _kept(c, u[3])
     if not _shifted(_with_rp(base, rp, 1.0, tmp), d, lo, hi, f):
-        # roll and pitch do not fit at any thrust: keep the largest fraction that does
-        lo_s, hi_s = 0.0, 1.0
-        for _ in range(40):
-            mid = 0.5 * (lo_s + hi_s)
-            if _shifted(_with_rp(base, rp, mid, tmp), d, lo, hi, f):
-                lo_s = mid
-            else:
-                hi_s = mid
-        if not _shifted(_with_rp(base, rp, lo_s, tmp), d, lo, hi, f):
-            _with_rp(base, rp, lo_s, f)
+        _scaled_roll_pitch(base, rp, d, lo, hi, tmp, f)
     for i in range(n):
         tmp[i] = f[i] + yaw[i]
     s_yaw = 1.0
@@ -151,12 +297,7 @@ def allocate(u, m, yaw_kept, known, lo, hi, work, out, saturated):
             else:
                 hi_s = mid
         s_yaw = lo_s
-    for i in range(n):
-        x = f[i] + s_yaw * yaw[i]
-        c = lo[i] if lo[i] > x else x  # min(max(x, lo), hi)
-        c = hi[i] if hi[i] < c else c
-        out[i] = c
-        saturated[i] = known[i] > 0.0 and (c <= lo[i] + 1e-9 or c >= hi[i] - 1e-9)
+    _finish(f, yaw, s_yaw, known, lo, hi, out, saturated)
     return s_yaw
 
 

@@ -12,7 +12,7 @@ step does not wind it up), and clamped.
 
     e = p_ref - p,  a = kp e + kd (v_ref - v) + ki int(e) dt,  |a_xy| <= (g + a_z) tan(tilt_max)
     f = m (a + g e_z)                              desired thrust vector, world frame
-    roll_d = asin(-f'_y / |f|),  pitch_d = atan2(f'_x, f_z)   with f' = Rz(-yaw_ref) f
+    roll_d = asin(-f'_y / |f|),  pitch_d = atan2(f'_x, f_z)   with f' = Rz(-yaw) f, yaw measured
     u1 = f . (R e_z)                               thrust along the current body z axis
 The inner law gets (roll_d, pitch_d, yaw_ref) as its references and supplies u2..u4; its own
 altitude channel is given a zero error, so an adaptive inner law does not adapt on it.
@@ -109,16 +109,18 @@ def position_command(gains, vehicle, m, e, ev, integral, accel, yaw_ref):
     h = math.sqrt(fx * fx + fy * fy)
     if h > h_max:
         fx, fy = fx * h_max / h, fy * h_max / h
-    cy, sy = math.cos(yaw_ref), math.sin(yaw_ref)
+    # the tilt about the heading the vehicle has, not the one it is asked for: a vehicle that has
+    # given up yaw (a hexarotor after a rotor failure) turns away from yaw_ref, and a tilt made
+    # for yaw_ref would point its thrust the wrong way
+    cyw, syw = math.cos(m[8]), math.sin(m[8])
     f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-    fxb, fyb = cy * fx + sy * fy, -sy * fx + cy * fy
+    fxb, fyb = cyw * fx + syw * fy, -syw * fx + cyw * fy
     s = -fyb / f_norm
     s = s if s < 1.0 else 1.0  # max(-1.0, min(1.0, s))
     s = s if s > -1.0 else -1.0
     roll_d = math.asin(s)
     pitch_d = math.atan2(fxb, fz)
     cr, sr, cp, sp = math.cos(m[6]), math.sin(m[6]), math.cos(m[7]), math.sin(m[7])
-    cyw, syw = math.cos(m[8]), math.sin(m[8])
     thrust = fx * (cyw * sp * cr + syw * sr) + fy * (syw * sp * cr - cyw * sr) + fz * (cp * cr)
     return (thrust if thrust > 0.0 else 0.0), roll_d, pitch_d
 
