@@ -15,6 +15,7 @@ sys.path.insert(0, str(ROOT))
 import quadftc_ros.qball  # noqa: E402,F401  (registers the scenarios' 'qball' section)
 from quadftc_ros.core.control import CONTROLLERS  # noqa: E402
 from quadftc_ros.core.control.failsafe import FailsafeSettings  # noqa: E402
+from quadftc_ros.core.control.recovery import RecoverySettings  # noqa: E402
 from quadftc_ros.core.control.position import PositionGains, Waypoint  # noqa: E402
 from quadftc_ros.core.control.references import ThesisReference  # noqa: E402
 from quadftc_ros.core.faults.detection import DetectorSettings  # noqa: E402
@@ -66,6 +67,7 @@ UNSPECD = {
         ("fault_source", "annunciated", "what the allocator is told: `none`, `annunciated` or `detector`"),
         ("position", "-", "mode position: the position loop's gains (*controller.position*)"),
         ("failsafe", "-", "the autopilot failsafe (*controller.failsafe*)"),
+        ("recovery", "-", "mode position, quadrotors: the spin recovery after a lost rotor (*controller.recovery*)"),
     ],
     "qball.": [
         ("battery", "-", "a preset and/or the battery's fields (*qball.battery*)"),
@@ -97,6 +99,12 @@ SCENARIO_SECTIONS = [
     ],
     ("controller.position", "controller.position.", (PositionGains,), "the position loop (mode position)"),
     ("controller.failsafe", "controller.failsafe.", (FailsafeSettings,), "the autopilot failsafe"),
+    (
+        "controller.recovery",
+        "controller.recovery.",
+        (RecoverySettings,),
+        "the spin recovery after a quadrotor's complete rotor loss (docs/flight.md)",
+    ),
     ("criterion", "criterion.", (Criterion,), "the band of the 5% criterion (`meets_5pct`)"),
     ("sensor", "sensor.", (SensorSettings,), "the measurement: seeded noise and bias walks (needed by sensor faults)"),
     ("detector", "detector.", (DetectorSettings,), "the fault detector (core/faults/detection.py)"),

@@ -399,6 +399,33 @@ def fault_kinds():
     )
 
 
+# Airframe and rotor drag of the flight vehicle, for the complete-loss scenarios (a spin needs yaw
+# damping to settle): rotorpy's Hummingbird rotor-drag coefficients give it about 5.5e-3 N m s/rad of
+# yaw damping; scaled to this vehicle's arm and rotor load, 2.6e-3 to 2e-2 (docs/flight.md). Taken:
+# 1e-2 about each axis (its inflow coefficient k_z is about twice k_d, so roll and pitch damp as yaw
+# does) and 0.1 N s/m of linear drag.
+FLIGHT_DRAG = [0.1, 0.1, 0.1, 0.01, 0.01, 0.01]
+
+
+def rotor_failures():
+    """A quadrotor's rotor (or two opposing ones) failing completely at 5 s, annunciated: the spin
+    recovery (controller.recovery) gives up yaw and holds the position spinning."""
+    cases = [(f"flight_quad_x_rotor{r}_failure", [r], f"rotor {r} fails (0)") for r in range(1, 5)]
+    cases.append(("flight_quad_x_rotors12_failure", [1, 2], "the opposing rotors 1 and 2 fail (0)"))
+    for name, rotors, what in cases:
+        data = _quad_x([{"time": 5.0, "type": "rotor_failure", "rotors": rotors, "annunciated": True}], 25.0)
+        data["vehicle"]["drag"] = FLIGHT_DRAG
+        data["controller"]["recovery"] = {"mode": "spin"}
+        write(
+            name,
+            f"Flight, quad_x with drag, hover 2 m above the start, {what} at 5 s, annunciated; the spin "
+            "recovery gives up yaw and holds position",
+            "flight",
+            data,
+            None,
+        )
+
+
 NOISE = {
     "seed": 1,
     "position_noise": 0.002,
@@ -417,3 +444,4 @@ if __name__ == "__main__":
     ch6()
     flight()
     fault_kinds()
+    rotor_failures()

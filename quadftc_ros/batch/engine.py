@@ -33,7 +33,8 @@ LANES_PAY_OFF = 40_000_000
 
 
 class BatchUnsupported(ParameterError):
-    """The batch engine cannot run here: numba is not installed."""
+    """The batch engine cannot run here: numba is not installed, or a scenario needs what it does
+    not compile (the spin recovery)."""
 
 
 def _compiled():
@@ -376,6 +377,12 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
     in blocks of at least ``min_block`` alike (default MIN_BLOCK): True always, None where it pays
     (_Group.run), False never (every member one by one, bit for bit)."""
     scenarios = list(scenarios)
+    for sc in scenarios:
+        if sc.recovery is not None and sc.recovery.enabled:
+            raise BatchUnsupported(
+                f"{sc.name}: the spin recovery (controller.recovery) runs in the single-trial engines "
+                "(offline and ROS) only, not yet in the batch engine"
+            )
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)
     by_count = {}

@@ -13,6 +13,7 @@ from pathlib import Path
 from .control import CONTROLLER_TYPES, CONTROLLERS
 from .control.failsafe import FailsafeSettings
 from .control.position import PositionGains, Waypoint, WaypointReference
+from .control.recovery import RecoverySettings
 from .control.references import ThesisReference
 from .errors import FaultError, ParameterError, ScenarioError
 from .faults.detection import DetectorSettings
@@ -125,7 +126,7 @@ def register_section(name, parse):
 
 
 CONTROLLER_KEYS = {
-    kind: {"type", "position", "failsafe", "fault_source", *defaults_of(gains)}
+    kind: {"type", "position", "failsafe", "recovery", "fault_source", *defaults_of(gains)}
     for kind, (_, gains) in CONTROLLERS.items()
 }
 THESIS_KEYS = {"source", "final_error", "note", "figure"}
@@ -244,6 +245,7 @@ class Scenario:
     reference_mode: str = "thesis"
     position_gains: object = None  # PositionGains when reference_mode is 'position'
     failsafe: object = None  # FailsafeSettings when the controller has a failsafe
+    recovery: object = None  # RecoverySettings when the controller has a recovery section
     sensor: object = None  # SensorSettings: the measurement has noise and may have sensor faults
     detector: object = None  # DetectorSettings: the fault detector runs (monitoring, or for the allocator)
     fault_source: str = "annunciated"  # what the controller's allocator is told: none, annunciated, detector
@@ -302,13 +304,14 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             f"unknown key for {c['type']} (allowed: {', '.join(sorted(CONTROLLER_KEYS[c['type']]))})",
         )
     gains_cls = CONTROLLERS[c["type"]][1]
-    args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe", "fault_source")}
+    args = {k: val for k, val in c.items() if k not in ("type", "position", "failsafe", "recovery", "fault_source")}
     fault_source = c.get("fault_source", "annunciated")
     if fault_source not in FAULT_SOURCES:
         raise ScenarioError(
             source, "controller.fault_source", f"expected one of {', '.join(FAULT_SOURCES)}, got {quote(fault_source)}"
         )
     failsafe = _subsection(source, FailsafeSettings, c["failsafe"], "controller.failsafe") if "failsafe" in c else None
+    recovery = _recovery(source, c, mode, vehicle)
     position_gains = None
     if mode == "position":
         position_gains = _subsection(source, PositionGains, c.get("position") or {}, "controller.position")
@@ -385,6 +388,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         reference_mode=mode,
         position_gains=position_gains,
         failsafe=failsafe,
+        recovery=recovery,
         sensor=sensor,
         detector=detector,
         fault_source=fault_source,
@@ -392,6 +396,24 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         initial=initial,
         raw=d,
     )
+
+
+def _recovery(source, c, mode, vehicle):
+    """The controller's recovery section (RecoverySettings), or None; the spin recovery is for
+    quadrotors in position mode."""
+    if "recovery" not in c:
+        return None
+    recovery = _subsection(source, RecoverySettings, c["recovery"], "controller.recovery")
+    if recovery.enabled and mode != "position":
+        raise ScenarioError(source, "controller.recovery", "only with reference.mode: position")
+    if recovery.enabled and vehicle.geometry.count != 4:
+        raise ScenarioError(
+            source,
+            "controller.recovery",
+            f"the spin recovery is for quadrotors (4 rotors), this vehicle has {vehicle.geometry.count}; "
+            "hexa- and octorotors survive a lost rotor with the allocator alone",
+        )
+    return recovery
 
 
 def _reference(source, r, given):

@@ -19,6 +19,7 @@ from .. import topics as T
 from ..core.control import build_controller
 from ..core.control.failsafe import FailsafeSettings, FailsafeStep
 from ..core.control.position import PositionController, PositionGains
+from ..core.control.recovery import RecoverySettings, RecoveryStep
 from ..core.control.references import Reference, ThesisReference
 from ..core.control.step import ControlStep, allocator_belief, tracked
 from ..core.faults.detection import DetectorSettings, FaultDetector
@@ -79,6 +80,10 @@ class ControllerNode(Node):
             self.step = FailsafeStep(self.step, failsafe)
             steady_timer(self, 0.02, self._blind_tick)
         self._failsafe_said = False
+        recovery = RecoverySettings(**from_ros(RecoverySettings, p, "recovery."))
+        if recovery.enabled:  # read-only too; the discrete design needs the plant's control period
+            self.step = RecoveryStep(self.step, recovery, self.vehicle, 1.0 / p["control_rate"])
+        self._recovery_said = False
         self._mismatch = None  # why the plant's vehicle does not fit this controller, if it does not
         self._mismatch_said = 0.0
         self._refused_said = -1e9
@@ -241,8 +246,13 @@ class ControllerNode(Node):
         out, alloc = self.step(state.t, state, ref, known)
         self._last_cmd = alloc.thrust
         self._last_state = state
-        if not self._failsafe_said and isinstance(self.step, FailsafeStep) and self.step.failsafe.engaged:
+        if not self._failsafe_said and getattr(self.step, "failsafe", None) is not None and self.step.failsafe.engaged:
             self._say_failsafe()
+        if not self._recovery_said and isinstance(self.step, RecoveryStep) and self.step.engaged:
+            self._recovery_said = True
+            text = f"recovery '{self.step.settings.mode}' since t={self.step.engaged_at:.3f} s: {self.step.reason}"
+            self.get_logger().warning(text)
+            self.diag.publish("warn", text, stamp_ns=t_ns)
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)

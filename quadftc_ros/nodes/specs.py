@@ -13,6 +13,7 @@ import math
 from ..core.control import CONTROLLER_TYPES, CONTROLLERS
 from ..core.control.failsafe import FailsafeSettings
 from ..core.control.position import PositionGains, Waypoint, WaypointReference
+from ..core.control.recovery import RecoverySettings
 from ..core.control.references import ThesisReference
 from ..core.errors import QuadFTCError
 from ..core.faults.detection import DetectorSettings
@@ -390,6 +391,16 @@ CONTROLLER = [
     ),
     *ros_params(PositionGains, "position."),
     *ros_params(FailsafeSettings, "failsafe."),
+    *ros_params(RecoverySettings, "recovery."),
+    Param(
+        "control_rate",
+        1000.0,
+        "the rate the plant asks for commands at (the recovery's discrete design)",
+        "Hz",
+        1.0,
+        1e5,
+        read_only=True,
+    ),
     Param(
         "fault_source",
         "annunciated",
@@ -584,6 +595,9 @@ def scenario_parameters(scenario):
         ctrl.update(ros_values(scenario.reference, "reference."))
     if scenario.failsafe is not None:
         ctrl.update(ros_values(scenario.failsafe, "failsafe."))
+    if scenario.recovery is not None:
+        ctrl.update(ros_values(scenario.recovery, "recovery."))
+    ctrl["control_rate"] = scenario.control_rate
     ctrl["fault_source"] = scenario.fault_source
     if scenario.detector is not None:
         ctrl.update(ros_values(scenario.detector, "detector."))

@@ -11,7 +11,8 @@ import pytest
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
 pytestmark = pytest.mark.compiled
 
-from quadftc_ros.batch.engine import run_batch  # noqa: E402
+from quadftc_ros.batch.engine import BatchUnsupported, run_batch  # noqa: E402
+from quadftc_ros.core.control.recovery import RecoverySettings  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
 from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 
@@ -227,6 +228,11 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(req
     single-trial engine run beside the suite (conftest); with every member one by one (bit for
     bit), and with the quadrotors that can in SIMD lanes (batch/lanes.py, to 1e-9)."""
     names = list(list_scenarios())
+    spin = [n for n in names if (load_scenario(n).recovery or RecoverySettings()).enabled]
+    assert spin  # the spin recovery runs in the single-trial engines only: the batch refuses it, by name
+    with pytest.raises(BatchUnsupported, match=f"{spin[0]}: the spin recovery"):
+        run_batch([load_scenario(spin[0])])
+    names = [n for n in names if n not in spin]
     tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
     results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes, min_block=1)))
@@ -261,11 +267,13 @@ def test_a_diverging_member_stops_alone():
 
 
 @pytest.mark.parametrize("mass_scale", [0.85, 1.0, 1.15])
-def test_a_single_rotor_loss_on_quad_x_is_survivable_exactly_above_the_attainable_limit(mass_scale):
+def test_a_single_rotor_loss_on_quad_x_keeps_its_heading_exactly_above_the_attainable_limit(mass_scale):
     """quad_x: a zero-roll/pitch moment needs the diagonal pairs equal and zero yaw needs the two
     spin pairs equal, so every rotor must give W m_s / 4; rotor 1 at effectiveness b needs W m_s /
-    (4 b) within its limit of 2.5 x W / 4: b >= 0.4 m_s. Below, the vehicle cannot hover and falls;
-    above, position hold recovers."""
+    (4 b) within its limit of 2.5 x W / 4: b >= 0.4 m_s. Below, that hover is out of reach and the
+    allocator gives up yaw first (a hover with yaw given up needs only the diagonal pairs equal):
+    the vehicle turns away from its heading and still holds its position (falling, it would be
+    more than 2 m off by 8 s). Above, it holds its heading too."""
     limit = 0.4 * mass_scale
     scenarios = [
         load_scenario(
@@ -281,5 +289,6 @@ def test_a_single_rotor_loss_on_quad_x_is_survivable_exactly_above_the_attainabl
         for b in (limit - 0.03, limit + 0.05)
     ]
     below, above = run_batch(scenarios)
-    assert below["position"]["final_error_m"] > 2.0  # falling: it cannot hold its altitude
+    assert not below["diverged"] and below["position"]["final_error_m"] < 1.5
+    assert abs(below["final_error"]["yaw"]) > 30.0 and abs(above["final_error"]["yaw"]) < 1.0
     assert above["position"]["final_error_m"] < 1.0 and above["position"]["peak_tilt_deg"] < 15.0

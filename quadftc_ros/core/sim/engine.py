@@ -15,6 +15,7 @@ import time
 from ..control import build_controller
 from ..control.failsafe import FailsafeStep
 from ..control.position import PositionController
+from ..control.recovery import RecoveryStep, engagements
 from ..control.step import ControlStep, allocator_belief, control_finite, tracked
 from ..errors import DivergenceError
 from ..faults.detection import FaultDetector
@@ -73,6 +74,8 @@ def run_offline(scenario, trace=None):
     step = ControlStep(scenario_controller(scenario), geo)
     if scenario.failsafe is not None and scenario.failsafe.enabled:
         step = FailsafeStep(step, scenario.failsafe)
+    if scenario.recovery is not None and scenario.recovery.enabled:
+        step = RecoveryStep(step, scenario.recovery, scenario.vehicle, scenario.dt_ns * 1e-9)
     reference = scenario.reference
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     measure = measure_odometry if scenario.settings.measurement == "odometry" else measure_exact
@@ -110,6 +113,7 @@ def run_offline(scenario, trace=None):
         if k < n:
             plant.advance(command, fault)
     result = trial_result(scenario, trace, "offline", divergence, time.perf_counter() - t0)
+    result.update(engagements(step))
     if detector is not None:
         result["detection"] = detection_result(detector)
     return result, trace

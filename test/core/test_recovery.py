@@ -1,0 +1,124 @@
+"""The spin recovery after a complete rotor loss on a quadrotor: its set-up (the discrete LQR, the
+flying pair), and what it does in flight against numbers the issue sets and the physics gives."""
+
+import math
+
+import pytest
+
+from quadftc_ros.core.control import recovery as R
+from quadftc_ros.core.errors import ScenarioError
+from quadftc_ros.core.scenario import load_scenario
+from quadftc_ros.core.vehicle.frames import body_rates_from_euler_rates
+from quadftc_ros.core.vehicle.geometry import preset
+
+
+def _mat_close(a, b, tol):
+    return max(abs(x - y) for ra, rb in zip(a, b) for x, y in zip(ra, rb)) <= tol
+
+
+def test_the_discrete_lqr_solves_its_riccati_equation_and_stabilises():
+    # a double integrator at 10 ms: X = A'XA - A'XB (R + B'XB)^-1 B'XA + Q, and |eig(A - BK)| < 1
+    a, b = R.discretise([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], 0.01)
+    assert _mat_close(a, [[1.0, 0.01], [0.0, 1.0]], 1e-15) and _mat_close(b, [[0.5e-4], [0.01]], 1e-15)
+    q, r = [[1.0, 0.0], [0.0, 1.0]], [[1.0]]
+    k, x = R.dlqr(a, b, q, r)
+    at = R._t(a)
+    s = R._add(r, R._mul(R._mul(R._t(b), x), b))
+    rhs = R._add(
+        R._add(
+            R._mul(R._mul(at, x), a),
+            R._mul(R._mul(R._mul(R._mul(at, x), b), R._inv(s)), R._mul(R._t(b), R._mul(x, a))),
+            -1.0,
+        ),
+        q,
+    )
+    assert _mat_close(rhs, x, 1e-9 * max(abs(v) for row in x for v in row))
+    # closed loop: trace and determinant of the 2x2 A - B K put both eigenvalues inside the unit circle
+    c = R._add(a, R._mul(b, k), -1.0)
+    tr, det = c[0][0] + c[1][1], c[0][0] * c[1][1] - c[0][1] * c[1][0]
+    assert abs(det) < 1.0 and abs(tr) < 1.0 + det
+
+
+def test_the_flying_pair_is_the_whole_diagonal():
+    geo = preset("quad_x", arm_length=0.305, km=0.02)
+    # rotors 1, 2 and 3, 4 are the diagonals (PX4's quad x numbering)
+    assert R.flying_pair(geo, (0.0, 1.0, 1.0, 1.0), 0.1) == (2, 3)
+    assert R.flying_pair(geo, (1.0, 1.0, 1.0, 0.05), 0.1) == (0, 1)
+    assert R.flying_pair(geo, (0.0, 0.0, 1.0, 1.0), 0.1) == (2, 3)  # two opposing rotors lost
+    assert R.flying_pair(geo, (0.0, 1.0, 0.0, 1.0), 0.1) is None  # one of each diagonal: no pair left
+    assert R.flying_pair(geo, (0.5, 1.0, 1.0, 1.0), 0.1) is None  # a partial loss is the allocator's
+    assert R.flying_pair(preset("hexa_x"), (0.0,) + (1.0,) * 5, 0.1) is None
+
+
+def _controller(name, **recovery):
+    return {"controller": {**load_scenario(name).raw["controller"], "recovery": {"mode": "spin", **recovery}}}
+
+
+def test_recovery_is_for_quadrotors_in_position_mode_and_its_settings_are_checked():
+    with pytest.raises(ScenarioError, match="for quadrotors"):
+        load_scenario("flight_hexa_x_rotor1_failure", _controller("flight_hexa_x_rotor1_failure"))
+    with pytest.raises(ScenarioError, match="only with reference.mode: position"):
+        load_scenario("ch4_rotor_1_loss50", _controller("ch4_rotor_1_loss50"))
+    with pytest.raises(ScenarioError, match="spin_min"):
+        load_scenario("flight_quad_x_rotor1_failure", _controller("flight_quad_x_rotor1_failure", spin_min=90.0))
+    with pytest.raises(ScenarioError, match="controller.recovery.q_tilt"):
+        load_scenario("flight_quad_x_rotor1_failure", _controller("flight_quad_x_rotor1_failure", q_tilt=-1.0))
+
+
+def _spin(tr, rows):
+    return [
+        body_rates_from_euler_rates(tr["roll"][i], tr["pitch"][i], tr["droll"][i], tr["dpitch"][i], tr["dyaw"][i])[2]
+        for i in rows
+    ]
+
+
+def _flown(name, overrides=None):
+    from quadftc_ros.core.sim.engine import run_offline
+
+    sc = load_scenario(name, overrides)
+    r, tr = run_offline(sc)
+    last = [i for i, t in enumerate(tr["t"]) if t > sc.duration - 10.0]
+    return sc, r, tr, last
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+def test_a_quadrotor_that_lost_a_rotor_spins_steadily_and_holds_its_position(rotor):
+    """Annunciated at 5 s during a 2 m hold: 20 s later not diverged, over the last 10 s horizontal
+    error <= 0.5 m, altitude error <= 0.3 m, spin rate within 10% of its mean. The steady spin is
+    where the pair's reaction torque meets the yaw damping: |r| = s_z (f_i + f_j) / kd6 = 0.02 m
+    x m g / 0.01 N m s = 12.0 rad/s (the pair carries the weight)."""
+    sc, r, tr, last = _flown(f"flight_quad_x_rotor{rotor}_failure")
+    assert not r["diverged"] and r["recovery"]["engaged_at"] == 5.0 and r["recovery"]["mode"] == "spin"
+    assert max(math.hypot(tr["x"][i], tr["y"][i]) for i in last) <= 0.5
+    assert max(abs(tr["z"][i] - 2.0) for i in last) <= 0.3
+    spin = _spin(tr, last)
+    mean = sum(spin) / len(spin)
+    assert (max(spin) - min(spin)) / abs(mean) < 0.1
+    expected = 0.02 * sc.vehicle.mass * sc.vehicle.gravity / sc.vehicle.drag[5]
+    assert abs(mean) == pytest.approx(expected, rel=0.02)
+    # the pair spins the body the way its reaction torque turns it: rotors 3, 4 (cw) one way, 1, 2 the other
+    assert (mean > 0) == (rotor in (1, 2))
+    lost, partner = rotor - 1, {0: 1, 1: 0, 2: 3, 3: 2}[rotor - 1]
+    after = int(5.5 * sc.control_rate)  # the partner's thrust dies away through the 30 ms lag: 1.5 N e^(-0.5/0.03)
+    assert max(tr[f"f{lost + 1}"][after:]) == 0.0 and max(tr[f"f{partner + 1}"][after:]) < 1e-6  # idled
+
+
+@pytest.mark.slow
+def test_two_opposing_rotors_lost_and_the_same_vehicle_without_the_recovery():
+    sc, r, tr, last = _flown("flight_quad_x_rotors12_failure")
+    assert not r["diverged"] and max(math.hypot(tr["x"][i], tr["y"][i]) for i in last) <= 1.0
+    assert max(abs(tr["z"][i] - 2.0) for i in last) <= 0.3
+    # without it the allocator flies the same pair with nothing to steer a spinning body: it drifts
+    # away (13 m by 25 s, tilting up to 58 deg; without the drag it would leave the 50 m box)
+    _, r, _, _ = _flown("flight_quad_x_rotor1_failure", _controller("flight_quad_x_rotor1_failure", mode="none"))
+    assert r["position"]["final_error_m"] > 5.0 and r.get("recovery") is None
+
+
+def test_rotor_failure_scenarios_mirror_each_other():
+    """Rotors 1 and 2 (and 3 and 4) are mirror images through the body z axis: the same position
+    error to rounding, 6 s into the flight."""
+    a = _flown("flight_quad_x_rotor1_failure", {"duration": 6.0})[1]
+    b = _flown("flight_quad_x_rotor2_failure", {"duration": 6.0})[1]
+    assert a["position"]["final_error_m"] == pytest.approx(b["position"]["final_error_m"], rel=1e-9, abs=1e-12)
+    assert a["position"]["peak_tilt_deg"] == pytest.approx(b["position"]["peak_tilt_deg"], rel=1e-9)
