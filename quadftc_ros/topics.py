@@ -19,6 +19,7 @@ FAULT_COMMAND = "/quadftc/fault_command"
 FAULT_RESULT = "/quadftc/fault_command_result"
 FAULT_SCHEDULE = "/quadftc/fault_schedule"
 FAULT_APPLIED = "/quadftc/fault_applied"
+ROTOR_HEALTH = "/quadftc/rotor_health"
 EFFECTIVENESS = "/quadftc/actuator_effectiveness"
 EFFECTIVENESS_ESTIMATE = "/quadftc/effectiveness_estimate"
 FAULT_DETECTION = "/quadftc/fault_detection"
@@ -147,6 +148,16 @@ TOPICS = [
         "user",
         "any",
         "a JSON or YAML fault command (docs/faults.md)",
+    ),
+    (
+        ROTOR_HEALTH,
+        "sensor_msgs/msg/JointState",
+        "reliable",
+        "user",
+        "any",
+        "rotor effectiveness as an outside fault detector (or ESC telemetry) believes it: name rotor_1..rotor_N "
+        "(any subset), position = effectiveness 0..1; header.stamp = the sim time it holds from (0: at once); "
+        "the controller's allocator and spin recovery take, per rotor, the lower of it and fault_source's belief",
     ),
     (
         FAULT_RESULT,
@@ -285,6 +296,7 @@ SUBSCRIBERS = {
     FAULT_RESULT: ("recorder",),
     FAULT_SCHEDULE: ("plant", "recorder"),
     FAULT_APPLIED: ("controller", "recorder"),
+    ROTOR_HEALTH: ("controller", "recorder"),
     EFFECTIVENESS: ("recorder",),
     EFFECTIVENESS_ESTIMATE: ("recorder",),
     FAULT_DETECTION: ("recorder",),

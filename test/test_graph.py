@@ -137,17 +137,61 @@ def test_the_detector_node_and_the_active_controller_agree_with_the_offline_engi
     assert "fault detected: rotor 1 (loss" in log
 
 
+def test_rotor_health_from_outside_engages_the_recovery_as_an_annunciated_failure_does(tmp_path, launch_node, probe):
+    """A silent failure of rotor 1 at 5 s, and an outside FDI's /quadftc/rotor_health report
+    stamped 5 s that rotor 1 is gone (sent before the trial starts): the controller's allocator and
+    spin recovery take it at that step, so the flight is the offline annunciated one (to the 1e-9
+    every flight scenario agrees to).
+    A malformed report is refused with its reason and changes nothing."""
+    from builtin_interfaces.msg import Time
+    from sensor_msgs.msg import JointState
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.nodes.graph import node_parameters, write_resolved_scenario
+    from quadftc_ros.nodes.qos import RELIABLE
+
+    annunciated = load_scenario("flight_quad_x_rotor1_failure", {"duration": 7.0})
+    silent = [{"time": 5.0, "type": "rotor_failure", "rotors": [1], "annunciated": False}]
+    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 7.0, "events": silent})
+    resolved = tmp_path / "scenario.yaml"
+    write_resolved_scenario(sc, resolved)
+    params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
+    params_file = write_params_file(params, tmp_path / "params.yaml")
+    pub = probe.node.create_publisher(JointState, T.ROTOR_HEALTH, RELIABLE)
+    recorder = launch_node("recorder", params_file)
+    for node in ("fault_injector", "controller"):
+        launch_node(node, params_file)
+    assert probe.spin_until(lambda: pub.get_subscription_count() >= 2, 30)  # the controller and the recorder
+    pub.publish(JointState(name=["rotor_9"], position=[0.0]))  # refused: no such rotor
+    pub.publish(JointState(name=["rotor_1"], position=[1.5]))  # refused: not an effectiveness
+    pub.publish(JointState(header=_stamped(Time(sec=5)), name=["rotor_1"], position=[0.0]))
+    probe.spin_until(lambda: False, 1.0)  # (the reports reach the controller before the plant starts)
+    launch_node("plant", params_file)
+    assert probe.spin_until(lambda: recorder.poll() is not None, 120) and recorder.returncode == 0
+    ros = json.loads((tmp_path / "metrics.json").read_text())
+    offline, _ = run_offline(annunciated)
+    assert_agree(ros, offline)
+    assert ros["position"]["final_error_m"] == pytest.approx(offline["position"]["final_error_m"], abs=1e-9)
+    log = (tmp_path / "controller.log").read_text()
+    assert "refused rotor health: rotor health: unknown rotor 'rotor_9'" in log
+    assert "rotor_1 must be an effectiveness in [0, 1], got 1.5" in log
+    assert "rotor health in force from t=5.000 s: [0.0, 1.0, 1.0, 1.0]" in log
+    assert "recovery 'spin' since t=5.000 s" in log
+
+
+def _stamped(stamp):
+    from std_msgs.msg import Header
+
+    return Header(stamp=stamp)
+
+
 def test_leaving_the_position_box_ends_both_engines_on_the_same_step(tmp_path):
-    """hexa_x with a silent rotor failure drifts away; the plant (the judge, in both engines) stops
-    the trial when it is 50 m from its setpoint."""
-    text = (ROOT / "config" / "scenarios" / "flight_hexa_x_rotor1_failure.yaml").read_text()
-    path = tmp_path / "silent.yaml"
-    path.write_text(
-        text.replace("annunciated: true", "annunciated: false").replace(
-            "name: flight_hexa_x_rotor1_failure", "name: silent"
-        )
-    )
-    sc = load_scenario(str(path), {"control_rate": 500.0})  # fewer steps; the box is what is tested
+    """quad_x with rotor 1 failed (annunciated) and no spin recovery: the allocator keeps thrust,
+    roll and pitch on the remaining rotors, nothing steers the spinning body and it drifts away;
+    the plant (the judge, in both engines) stops the trial when it is 50 m from its setpoint."""
+    failed = [{"time": 5.0, "type": "rotor_failure", "rotors": [1], "annunciated": True}]
+    # 500 Hz: fewer steps; the box is what is tested
+    sc = load_scenario("flight_quad_x_rotor1_loss50", {"events": failed, "control_rate": 500.0})
     offline, _ = run_offline(sc)
     ros, _ = run_ros_trial(sc, composed=True)
     assert offline["divergence_reason"] == ros["divergence_reason"] == "position error beyond 50 m"

@@ -117,6 +117,24 @@ def test_the_readme_by_hand_recipe_runs_verbatim_and_exits_by_itself(ros2, tmp_p
     assert m["ran"]["partial"] is None and m["steps"] == 30000 and not m["diverged"]
 
 
+def test_the_readme_rotor_health_line_runs_verbatim_and_reaches_the_controller(ros2, tmp_path):
+    """The `ros2 topic pub` line of /quadftc/rotor_health, as written, to a controller started with
+    `ros2 run`: the controller takes the report (for its next step)."""
+    (line,) = _readme_lines("ros2 topic pub --once --keep-alive 1 /quadftc/rotor_health")
+    script = [
+        "set -m",
+        "ros2 run quadftc_ros controller > controller.log 2>&1 &",
+        "ctl=$!",
+        "sleep 2",
+        line,
+        "sleep 1; kill -INT -- -$ctl; wait || true",
+    ]
+    r = ros2("\n".join(script), tmp_path, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    log = (tmp_path / "controller.log").read_text()
+    assert "rotor health received: rotor_1 = 0, in force from the next step" in log, log[-2000:]
+
+
 def test_the_readme_fault_lines_run_verbatim_and_are_all_accepted(ros2, tmp_path):
     """The seven `ros2 topic pub` lines of 'Fault commands', as written, to a fault injector started
     with `ros2 run`: each is answered on /quadftc/fault_command_result, accepted."""

@@ -15,8 +15,8 @@ sys.path.insert(0, str(ROOT))
 import quadftc_ros.qball  # noqa: E402,F401  (registers the scenarios' 'qball' section)
 from quadftc_ros.core.control import CONTROLLERS  # noqa: E402
 from quadftc_ros.core.control.failsafe import FailsafeSettings  # noqa: E402
-from quadftc_ros.core.control.recovery import RecoverySettings  # noqa: E402
 from quadftc_ros.core.control.position import PositionGains, Waypoint  # noqa: E402
+from quadftc_ros.core.control.recovery import RecoverySettings  # noqa: E402
 from quadftc_ros.core.control.references import ThesisReference  # noqa: E402
 from quadftc_ros.core.faults.detection import DetectorSettings  # noqa: E402
 from quadftc_ros.core.faults.sensors import SensorSettings  # noqa: E402

@@ -17,11 +17,12 @@ from std_msgs.msg import Float64MultiArray, String
 
 from .. import topics as T
 from ..core.control import build_controller
+from ..core.control.allocation import Allocator
 from ..core.control.failsafe import FailsafeSettings, FailsafeStep
 from ..core.control.position import PositionController, PositionGains
-from ..core.control.recovery import RecoverySettings, RecoveryStep
+from ..core.control.recovery import RecoverySettings, RecoveryStep, flying_pair
 from ..core.control.references import Reference, ThesisReference
-from ..core.control.step import ControlStep, allocator_belief, tracked
+from ..core.control.step import ControlStep, allocator_belief, rotor_health, tracked, with_health
 from ..core.faults.detection import DetectorSettings, FaultDetector
 from ..core.faults.timeline import TimelineCursor
 from ..core.vehicle.frames import euler_to_quaternion
@@ -104,6 +105,10 @@ class ControllerNode(Node):
         self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
         self.create_subscription(String, rel(T.VEHICLE), self._on_vehicle, LATCHED)
         self.create_subscription(Float64MultiArray, rel(T.FAULT_APPLIED), self._on_schedule, LATCHED)
+        self._health_pending = []  # (stamp ns, {rotor index: effectiveness}) not yet in force, by stamp
+        self._health = None  # the rotor health in force (per rotor), None: nothing reported
+        if p["use_rotor_health"]:
+            self.create_subscription(JointState, rel(T.ROTOR_HEALTH), self._on_rotor_health, RELIABLE)
         self._timeline = None  # cursor on the fault schedule: its annunciated effectiveness reaches the allocator
         self._wait_schedule = p["wait_for_fault_schedule"]
         self._topic_reference = None
@@ -242,7 +247,9 @@ class ControllerNode(Node):
             if len(self.detector.detections) > self._detections_said:
                 self._say_detections(t_ns)
         fault = self._timeline.advance(t_ns) if self._timeline else None
-        known = allocator_belief(self.fault_source, fault, self.detector)
+        if self._health_pending and self._health_pending[0][0] <= t_ns:
+            self._apply_health(t_ns)
+        known = with_health(allocator_belief(self.fault_source, fault, self.detector), self._health)
         out, alloc = self.step(state.t, state, ref, known)
         self._last_cmd = alloc.thrust
         self._last_state = state
@@ -256,6 +263,48 @@ class ControllerNode(Node):
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)
+
+    def _on_rotor_health(self, msg):
+        """An outside FDI's belief: checked now (a report the allocator could not take is refused
+        with the reason), in force from its stamp on (sim time; 0: the next step)."""
+        try:
+            update = rotor_health(list(msg.name), list(msg.position), self.geometry.names)
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            merged = list(self._health or (1.0,) * self.geometry.count)
+            for _, pending in self._health_pending:
+                for i, v in pending.items():
+                    merged[i] = v
+            for i, v in update.items():
+                merged[i] = v
+            self._check_takeable(merged)
+        except ValueError as exc:
+            self.get_logger().warning(f"refused rotor health: {exc}")
+            self.diag.publish("warn", f"refused rotor health: {exc}")
+            return
+        self._health_pending.append((stamp, update))
+        self._health_pending.sort(key=lambda e: e[0])
+        when = f"from t={stamp * 1e-9:.3f} s" if stamp else "from the next step"
+        said = ", ".join(f"{self.geometry.names[i]} = {v:g}" for i, v in sorted(update.items()))
+        self.get_logger().info(f"rotor health received: {said}, in force {when}")
+
+    def _check_takeable(self, health):
+        """ValueError when the allocator cannot fly on ``health`` and no spin recovery takes it."""
+        try:
+            Allocator(self.geometry).set_effectiveness(health)
+        except ValueError as exc:
+            rec = self.step.settings if isinstance(self.step, RecoveryStep) else None
+            if rec is None or flying_pair(self.geometry, health, rec.min_effectiveness) is None:
+                raise ValueError(f"{exc} (and no spin recovery takes it)") from None
+
+    def _apply_health(self, t_ns):
+        health = list(self._health or (1.0,) * self.geometry.count)
+        while self._health_pending and self._health_pending[0][0] <= t_ns:
+            for i, v in self._health_pending.pop(0)[1].items():
+                health[i] = v
+        self._health = tuple(health)
+        text = f"rotor health in force from t={t_ns * 1e-9:.3f} s: {list(self._health)}"
+        self.get_logger().info(text)
+        self.diag.publish("ok", text, stamp_ns=t_ns)
 
     def _say_detections(self, t_ns):
         for d in self.detector.detections[self._detections_said :]:

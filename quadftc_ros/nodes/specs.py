@@ -393,6 +393,13 @@ CONTROLLER = [
     *ros_params(FailsafeSettings, "failsafe."),
     *ros_params(RecoverySettings, "recovery."),
     Param(
+        "use_rotor_health",
+        True,
+        "take /quadftc/rotor_health (an outside fault detector, ESC telemetry) into the allocator's belief: "
+        "per rotor the lower of it and fault_source's",
+        read_only=True,
+    ),
+    Param(
         "control_rate",
         1000.0,
         "the rate the plant asks for commands at (the recovery's discrete design)",

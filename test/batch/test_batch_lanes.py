@@ -132,7 +132,7 @@ def test_the_block_rows_lie_apart():
 
 def _allocator_lanes(rng, geometry_names):
     """A block of random allocation problems: each lane an allocator (of a random geometry, with
-    and without limits, some with a rotor believed weaker) and a random virtual control."""
+    and without limits, some with a rotor believed weaker or lost) and a random virtual control."""
     W = np.zeros(L.NR * S)
     lanes = []
     share = 0.65 * 9.81 / 4
@@ -143,9 +143,9 @@ def _allocator_lanes(rng, geometry_names):
         else:
             geo = preset(name)
         alloc = Allocator(geo)
-        if j % 4 == 1:
+        if j % 4 in (1, 3):  # a rotor believed weaker, or (j % 4 == 3) lost: yaw given up
             known = [1.0] * 4
-            known[rng.integers(4)] = rng.uniform(0.2, 0.9)
+            known[rng.integers(4)] = rng.uniform(0.2, 0.9) if j % 4 == 1 else 0.0
             alloc.set_effectiveness(known)
         spread = 0.3 if j % 6 else 3.0  # every sixth: roll/pitch moments no shift can fit
         u = (4 * share * rng.uniform(0.2, 2.0), *rng.normal(0.0, spread, 3) * share)
@@ -193,7 +193,9 @@ def test_the_allocation_in_lanes_is_the_allocators():
         base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
         shifted += not alloc._plain and not ((lo <= base_rp) & (base_rp <= hi)).all()
         cut += not alloc._plain and not np.allclose(got, np.clip(base_rp + 0 * m[:, 0] + m[:, 3] * u[3], lo, hi))
-    assert flagged.sum() >= 3 and shifted >= 10 and cut >= 10, (flagged.sum(), shifted, cut)  # every path was taken
+    # every path was taken (the lanes shift only where yaw is given up anyway: with yaw kept a lane
+    # that needs a shift goes to the scalar path, which gives up the zero yaw moment first)
+    assert flagged.sum() >= 3 and shifted >= 5 and cut >= 10, (flagged.sum(), shifted, cut)
     alive = np.ones(L.LANES, np.bool_)
     L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4),
                        np.empty(4), np.zeros(4, np.bool_), np.empty((6, 4)))  # fmt: skip
@@ -480,9 +482,10 @@ def test_an_adaptive_law_adapting_through_saturation_is_too_ill_conditioned_to_c
     """Why the lanes are compared where the trial is well-conditioned: the adaptive law with rotor
     limits and no freeze winds its estimates up while saturated, and a change of 1e-15 in the
     initial roll moves the one-by-one loop's own final pitch error by more than 1e-6 relative in
-    0.9 s. Rounding (lanes against one by one) does the same; frozen, both agree to 1e-9."""
+    2 s (3e-4 measured). Rounding (lanes against one by one) does the same; frozen, both agree to
+    1e-9."""
     share = 0.65 * 9.81 / 4
-    over = {"duration": 0.9, "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}, "events": []}
+    over = {"duration": 2.0, "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * share}, "events": []}
     spread = {}
     for name, ctrl in (("adapting", ADAPTIVE), ("frozen", ADAPTIVE_FROZEN)):
         sc = load_scenario("ch5_adaptive_loss80_uncertainty50", {**over, "controller": ctrl})

@@ -47,6 +47,33 @@ def allocator_belief(fault_source, fault, detector):
     return None
 
 
+def rotor_health(names, values, rotor_names):
+    """{rotor index: effectiveness} of a rotor health report (an outside FDI's belief: names of
+    rotors and their effectiveness 0..1); ValueError naming what is wrong."""
+    if len(names) != len(values):
+        raise ValueError(f"rotor health: {len(names)} name(s) but {len(values)} value(s)")
+    if not names:
+        raise ValueError("rotor health: no rotor named")
+    out = {}
+    for name, v in zip(names, values):
+        if name not in rotor_names:
+            raise ValueError(f"rotor health: unknown rotor {name!r} (this vehicle has {', '.join(rotor_names)})")
+        if not (isinstance(v, (int, float)) and 0.0 <= v <= 1.0):
+            raise ValueError(f"rotor health: {name} must be an effectiveness in [0, 1], got {v!r}")
+        out[rotor_names.index(name)] = float(v)
+    return out
+
+
+def with_health(known, health):
+    """The allocator's belief with the rotor health reports applied: per rotor the lower of the
+    two (``known`` None: healthy; ``health`` None or all 1: nothing reported)."""
+    if health is None:
+        return known
+    if known is None:
+        return health
+    return tuple(k if k < h else h for k, h in zip(known, health))
+
+
 def tracked(out, ref):
     """(x_ref, y_ref, z_ref, roll_ref, pitch_ref, yaw_ref) of a step, for the trace."""
     if out.reference is not None:
