@@ -140,10 +140,11 @@ def pytest_collection_modifyitems(session, config, items):
     pool = ProcessPoolExecutor(1)
     config._golden_pool = pool
     if batch:  # first: test/batch/test_batch.py runs before test/core/test_golden.py
+        from quadftc_ros.batch.engine import unsupported
         from quadftc_ros.core.scenario import list_scenarios, load_scenario
 
-        # (the batch engine refuses the spin recovery: nothing to compare those with)
-        others = [n for n in list_scenarios() if n not in thesis_names() and load_scenario(n).recovery is None]
+        # (what the batch engine refuses has nothing to be compared with)
+        others = [n for n in list_scenarios() if n not in thesis_names() and not unsupported(load_scenario(n))]
         config._single_trial_pending = {name: pool.submit(single_trial_entry, name) for name in others}
     if golden:
         config._golden_pending = {name: pool.submit(golden_entry, name) for name in thesis_names()}

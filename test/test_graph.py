@@ -75,6 +75,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_quad_x_adaptive_channel_loss50", 6.0, True),
         ("flight_hexa_ppnnpn_rotor5_failure", 7.0, True),  # yaw given up for roll and pitch, turning
         ("flight_quad_x_rotor1_failure", 7.0, False),  # the spin recovery, engaged on the annunciated failure
+        ("flight_quad_x_rotor1_loss70_land", 12.0, False),  # the failsafe lands on the floor and disarms
         ("flight_square_rotor2_loss60", 11.0, True),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", 9.0, True),  # the controller's failsafe, same step
         # the fault kinds beyond a loss: the stuck rotor's latched thrust, the float's seeded draws,
@@ -94,6 +95,10 @@ def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path)
     assert_agree(ros, offline)
     for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
         assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+    assert (ros["touchdown"] is None) == (offline["touchdown"] is None)
+    for k in ("t", "vertical_speed", "horizontal_speed", "slide_m"):
+        if offline["touchdown"] is not None:
+            assert ros["touchdown"][k] == pytest.approx(offline["touchdown"][k], abs=1e-9), k
 
 
 def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_the_bag_keeps_the_truth(tmp_path):

@@ -426,6 +426,41 @@ def rotor_failures():
         )
 
 
+LAND = {"mode": "land", "min_effectiveness": 0.5, "descent_rate": 0.4, "descent_accel": 1.0, "land_altitude": 0.0}
+
+
+def landings():
+    """The failsafe's mode land on a floor with friction (mu 0.5): a fault beyond min_effectiveness
+    at 5 s, a descent at 0.4 m/s over the setpoint's x, y, the motors stopped once down and still."""
+    loss = [{"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.3, "annunciated": True}]
+    failed = [{"time": 5.0, "type": "rotor_failure", "rotors": [1], "annunciated": True}]
+    quad = _quad_x(loss, 15.0)
+    spin = _quad_x(failed, 16.0)
+    spin["vehicle"]["drag"] = FLIGHT_DRAG
+    spin["controller"]["recovery"] = {"mode": "spin"}
+    hexa = {**_hexa_failure("hexa_ppnnpn", 1, 15.0)}
+    cases = [
+        ("flight_quad_x_rotor1_loss70_land", "quad_x, rotor 1 at 30% from 5 s, annunciated", quad),
+        (
+            "flight_quad_x_rotor1_failure_land",
+            "quad_x with drag, rotor 1 fails (0) at 5 s, annunciated; spinning",
+            spin,
+        ),
+        ("flight_hexa_ppnnpn_rotor1_failure_land", "hexa_ppnnpn, rotor 1 fails (0) at 5 s, annunciated", hexa),
+    ]
+    for name, what, data in cases:
+        data["ground"] = True
+        data["ground_friction"] = 0.5
+        data["controller"]["failsafe"] = dict(LAND)
+        write(
+            name,
+            f"Flight, {what}; the failsafe lands it on the floor (mu 0.5) at 0.4 m/s and stops the motors",
+            "flight",
+            data,
+            None,
+        )
+
+
 NOISE = {
     "seed": 1,
     "position_noise": 0.002,
@@ -445,3 +480,4 @@ if __name__ == "__main__":
     flight()
     fault_kinds()
     rotor_failures()
+    landings()

@@ -131,6 +131,7 @@ class _Group:
         ip[L.I_STEPS] = sc.steps
         ip[L.I_SUBSTEPS] = sc.physics_substeps
         ip[L.I_GROUND] = bool(sc.ground)
+        fp[L.F_GROUND_FRICTION] = float(sc.ground_friction) * p.gravity
         ip[L.I_LIMITED] = geo.limited
         ip[L.I_LAGGED] = geo.lagged
         ip[L.I_LATERAL] = geo.has_lateral_force
@@ -235,8 +236,8 @@ class _Group:
         if M.unit.shape[2] != 4 or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
-        for j, sc in enumerate(self.scenarios):
-            ok[j] &= sc.sensor is None and sc.qball is None and sc.detector is None
+        for j, sc in enumerate(self.scenarios):  # (the lanes' floor has no friction)
+            ok[j] &= sc.sensor is None and sc.qball is None and sc.detector is None and sc.ground_friction == 0.0
         ok &= ~(M.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         annunciated_ramp = ((M.seg_ramp[:, :, :, 1] >= 0.0) & (M.seg_ramp[:, :, :, 3] != 0.0)).any(axis=(1, 2))
         ok &= ~(annunciated_ramp & (ip[:, L.I_FAULT_SOURCE] == 1))
@@ -369,6 +370,22 @@ def _detection(d, j):
     }
 
 
+def unsupported(scenario):
+    """Why the batch engine cannot run ``scenario`` yet (None: it can): what the single-trial
+    engines run and the compiled loop does not."""
+    if scenario.recovery is not None and scenario.recovery.enabled:
+        return (
+            "the spin recovery (controller.recovery) runs in the single-trial engines (offline and ROS) "
+            "only, not yet in the batch engine"
+        )
+    if scenario.failsafe is not None and scenario.failsafe.mode == "land":
+        return (
+            "the failsafe's mode land (land detection, disarm) runs in the single-trial engines (offline and "
+            "ROS) only, not yet in the batch engine"
+        )
+    return None
+
+
 def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
@@ -378,11 +395,9 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
     (_Group.run), False never (every member one by one, bit for bit)."""
     scenarios = list(scenarios)
     for sc in scenarios:
-        if sc.recovery is not None and sc.recovery.enabled:
-            raise BatchUnsupported(
-                f"{sc.name}: the spin recovery (controller.recovery) runs in the single-trial engines "
-                "(offline and ROS) only, not yet in the batch engine"
-            )
+        why = unsupported(sc)
+        if why:
+            raise BatchUnsupported(f"{sc.name}: {why}")
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)
     by_count = {}

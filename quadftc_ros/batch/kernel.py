@@ -114,6 +114,7 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
     nseg, nwp, source = ints[L.I_SEGMENTS], ints[L.I_WAYPOINTS], ints[L.I_FAULT_SOURCE]
     limited, lagged = ints[L.I_LIMITED] != 0, ints[L.I_LAGGED] != 0
     ground, lateral = ints[L.I_GROUND] != 0, ints[L.I_LATERAL] != 0
+    slide_rate = f[L.F_GROUND_FRICTION]  # mu g, as the plant takes it
     freeze, failsafe_on = ints[L.I_FREEZE] != 0, ints[L.I_FAILSAFE] != 0
     # the optional parts: a group of arrays the batch has (None: no member has it, and the
     # driver is compiled without it), and the member's own flag
@@ -380,7 +381,7 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
             bx, by = lateral_force(lateral_rows, delivered) if lateral else (0.0, 0.0)
             s = rk4(s, h, (thrust, mx, my, mz, bx, by), model)
             if ground:
-                s = on_ground(s)
+                s = on_ground(s, slide_rate * h)
         if qball is not None and powered:  # Powertrain.end_step: the charge drawn, the voltage measured
             battery_step(pack, charge, (k + 1) * dt_ns * 1e-9, rotors_current(motor, q_thrust), dt)
             voltage_measured = measured_voltage(charge[1], noise, q_rng)

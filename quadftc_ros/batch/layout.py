@@ -67,6 +67,7 @@ FLOATS = (
     Field("box", 1, "m", "position box: further from the setpoint the trial has diverged"),
     Field("attitude_limit", 1, "rad", "beyond this roll or pitch the trial has diverged"),
     Field("failsafe", 5, "m/s, m/s^2, m, 1, deg", "descent rate, acceleration, land z, min_effectiveness, max_tilt"),
+    Field("ground_friction", 1, "m/s^2", "the floor's friction deceleration mu g (0: frictionless)"),
 )
 OUT = (
     Field("metrics", ACCUMULATORS, "", "the metrics' accumulators (core/sim/metrics.py)"),

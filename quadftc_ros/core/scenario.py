@@ -52,6 +52,14 @@ class TrialSettings:
         choices=UNCERTAINTY_READINGS,
     )
     ground: bool = spec(False, "a floor at z = 0 the vehicle rests on until its thrust lifts it")
+    ground_friction: float = spec(
+        0.0,
+        "Coulomb friction coefficient mu of the floor (ground: true): in contact the horizontal speed falls by "
+        "mu g per second until it stops (0: frictionless)",
+        "",
+        0.0,
+        2.0,
+    )
     measurement: str = spec(
         "exact",
         "offline engine: what the controller sees: the state itself (exact; the "
@@ -240,6 +248,7 @@ class Scenario:
     criterion_angle_deg: float
     criterion_fraction: float
     ground: bool
+    ground_friction: float
     qball: object  # QballConfig or None
     thesis: object
     reference_mode: str = "thesis"
@@ -383,6 +392,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         criterion_angle_deg=crit_ang or 1.0,
         criterion_fraction=float(cr["fraction"]),
         ground=settings.ground,
+        ground_friction=settings.ground_friction,
         qball=qball,
         thesis=thesis,
         reference_mode=mode,

@@ -84,6 +84,7 @@ class PlantNode(Node):
             p["uncertainty_reading"],
             state=s,
             ground=p["ground"],
+            ground_friction=p["ground_friction"],
             powertrain=powertrain,
             dt_ns=dt_ns,
             setpoints=waypoints_from_param(p["reference.waypoints"]) if p["position_box"] > 0 else None,

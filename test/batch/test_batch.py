@@ -11,8 +11,7 @@ import pytest
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
 pytestmark = pytest.mark.compiled
 
-from quadftc_ros.batch.engine import BatchUnsupported, run_batch  # noqa: E402
-from quadftc_ros.core.control.recovery import RecoverySettings  # noqa: E402
+from quadftc_ros.batch.engine import BatchUnsupported, run_batch, unsupported  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
 from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 
@@ -228,11 +227,17 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(req
     single-trial engine run beside the suite (conftest); with every member one by one (bit for
     bit), and with the quadrotors that can in SIMD lanes (batch/lanes.py, to 1e-9)."""
     names = list(list_scenarios())
-    spin = [n for n in names if (load_scenario(n).recovery or RecoverySettings()).enabled]
-    assert spin  # the spin recovery runs in the single-trial engines only: the batch refuses it, by name
-    with pytest.raises(BatchUnsupported, match=f"{spin[0]}: the spin recovery"):
-        run_batch([load_scenario(spin[0])])
-    names = [n for n in names if n not in spin]
+    # the spin recovery and the failsafe's landing run in the single-trial engines only: the batch
+    # refuses them, by name and why
+    refused = [n for n in names if unsupported(load_scenario(n))]
+    assert "flight_quad_x_rotor1_failure" in refused and "flight_quad_x_rotor1_loss70_land" in refused
+    for name, why in (
+        ("flight_quad_x_rotor1_failure", "the spin recovery"),
+        ("flight_hexa_ppnnpn_rotor1_failure_land", "mode land"),
+    ):
+        with pytest.raises(BatchUnsupported, match=f"{name}: {why}"):
+            run_batch([load_scenario(name)])
+    names = [n for n in names if n not in refused]
     tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
     results = dict(zip(names, run_batch([load_scenario(n) for n in names], lanes=lanes, min_block=1)))
@@ -292,3 +297,21 @@ def test_a_single_rotor_loss_on_quad_x_keeps_its_heading_exactly_above_the_attai
     assert not below["diverged"] and below["position"]["final_error_m"] < 1.5
     assert abs(below["final_error"]["yaw"]) > 30.0 and abs(above["final_error"]["yaw"]) < 1.0
     assert above["position"]["final_error_m"] < 1.0 and above["position"]["peak_tilt_deg"] < 15.0
+
+
+def test_a_floor_with_friction_runs_one_by_one_bit_for_bit():
+    """The floor's Coulomb friction is the plant's own step function, compiled: a quad_x that
+    descends into the floor (failsafe descend, aimed 0.5 m below it) and slides there runs bit for
+    bit as in the single-trial engine, and not in the lanes (their floor has no friction)."""
+    sc0 = load_scenario("flight_quad_x_rotor1_loss70_land")
+    ctrl = {**sc0.raw["controller"], "failsafe": {**sc0.raw["controller"]["failsafe"], "mode": "descend"}}
+    ctrl["failsafe"]["land_altitude"] = -0.5
+    # it starts on the floor sliding at 1 m/s: the friction acts until it lifts off, and again at the end
+    over = {"controller": ctrl, "duration": 12.0, "initial": {"velocity": [1.0, 0.0, 0.0]}}
+    sc = load_scenario("flight_quad_x_rotor1_loss70_land", over)
+    ref, tr = run_offline(sc)
+    assert tr["z"][-1] == 0.0 and ref["touchdown"] is not None  # it is down there
+    (got,) = run_batch([sc], lanes=True, min_block=1)
+    assert differences({k: ref.get(k) for k in COMPARED}, {k: got.get(k) for k in COMPARED}, sc.name, 0.0) == []
+    (slick,) = run_batch([load_scenario("flight_quad_x_rotor1_loss70_land", {**over, "ground_friction": 0.0})])
+    assert differences({k: slick.get(k) for k in COMPARED}, {k: got.get(k) for k in COMPARED}, "", 0.0)  # it acted

@@ -71,7 +71,7 @@ def test_bad_settings_are_refused_with_the_key():
     with pytest.raises(ParameterError, match="failsafe.descent_rate"):
         FailsafeSettings(mode="descend", descent_rate=0.0)
     with pytest.raises(ParameterError, match="failsafe.mode"):
-        FailsafeSettings(mode="land")
+        FailsafeSettings(mode="hover")
     base = {"name": "t", "controller": {"type": "lyapunov", "failsafe": {"mode": "descend", "rate": 1.0}}}
     with pytest.raises(ScenarioError, match="controller.failsafe"):
         parse_scenario(base)
@@ -99,3 +99,53 @@ def test_the_hexarotor_levels_and_descends_after_its_rotor_failure():
     tilts = [math.degrees(tilt(tr["roll"][k], tr["pitch"][k])) for k in range(len(t)) if t[k] >= 6.0]
     assert max(tilts) < 0.5
     assert math.isnan(tr["x_ref"][-1])  # no position control while descending: level, not holding x, y
+
+
+def test_the_floor_s_friction_stops_a_slide_where_coulomb_says():
+    """A vehicle on the floor with its motors off, sliding at 1 m/s, mu = 0.5: the speed falls by
+    mu g per second, so it stops after v / (mu g) = 0.204 s, v^2 / (2 mu g) = 0.102 m on (to a
+    step of the 1 ms integration); with mu = 0 it slides on."""
+    from quadftc_ros.core.sim.plant import Plant
+    from quadftc_ros.core.vehicle.model import TrueState
+    from quadftc_ros.core.vehicle.params import VehicleParams
+
+    for mu, stop in ((0.5, 1.0 / (0.5 * 9.81)), (0.0, None)):
+        state = TrueState.initial(velocity=(1.0, 0.0, 0.0), model="rigid_body")
+        plant = Plant(VehicleParams(), "rigid_body", state=state, ground=True, ground_friction=mu)
+        stopped = None
+        for _ in range(400):
+            plant.advance((0.0,) * 4)
+            if stopped is None and plant.vector[3] == 0.0:
+                stopped = plant.t_ns * 1e-9
+        x = plant.vector[0]
+        if stop is None:
+            assert stopped is None and x == pytest.approx(0.4, abs=1e-9)
+        else:
+            assert stopped == pytest.approx(stop, abs=1.5e-3) and x == pytest.approx(0.5 * stop, abs=2e-3)
+        assert plant.vector[2] == 0.0 and plant.vector[5] == 0.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("name", "vertical"),
+    [
+        ("flight_quad_x_rotor1_loss70_land", 0.5),  # can still hover: <= 0.5 m/s down, <= 0.3 across
+        ("flight_hexa_ppnnpn_rotor1_failure_land", 0.5),
+        ("flight_quad_x_rotor1_failure_land", 1.0),  # spinning: <= 1.0 m/s
+    ],
+)
+def test_the_failsafe_lands_on_the_floor_and_stops_the_motors(name, vertical):
+    from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
+
+    sc = load_scenario(name)
+    r, tr = run_offline(sc)
+    td, fs = r["touchdown"], r["failsafe"]
+    assert not r["diverged"] and fs["mode"] == "land" and fs["engaged_at"] == 5.0
+    assert td["vertical_speed"] <= vertical and td["horizontal_speed"] <= 0.3 and td["slide_m"] < 0.05
+    # down and still for land_time (0.5 s) after touching down, then disarmed for good
+    assert fs["landed_at"] == pytest.approx(td["t"] + sc.failsafe.land_time, abs=2e-3)
+    after = int(round((fs["landed_at"] + 0.5) * sc.control_rate))
+    # (the motors spin down through their 30 ms lag: 1.5 N e^(-0.5/0.03) = 9e-8 N half a second on)
+    assert all(max(tr[f"f{i}"][after:]) < 1e-6 for i in range(1, sc.vehicle.geometry.count + 1))
+    assert max(tr["z"][after:]) == 0.0

@@ -15,13 +15,17 @@ from dataclasses import dataclass
 from ..paramspec import check, spec
 from .references import Reference
 
-FAILSAFE_MODES = ("none", "descend")
+FAILSAFE_MODES = ("none", "descend", "land")
 
 
 @dataclass(frozen=True)
 class FailsafeSettings:
     mode: str = spec(
-        "none", "controller-side failsafe: none, or descend (level and descend at descent_rate)", choices=FAILSAFE_MODES
+        "none",
+        "controller-side failsafe: none; descend (level and descend at descent_rate to land_altitude); land "
+        "(the same, then on the floor the motors stop: within land_band of land_altitude and slower than "
+        "0.2 m/s for land_time)",
+        choices=FAILSAFE_MODES,
     )
     descent_rate: float = spec(0.5, "failsafe descent rate", "m/s", 0.01, 10.0)
     descent_accel: float = spec(
@@ -34,6 +38,8 @@ class FailsafeSettings:
     max_tilt_deg: float = spec(
         180.0, "failsafe engages when the measured tilt exceeds this (180: never)", "deg", 1.0, 180.0
     )
+    land_band: float = spec(0.05, "failsafe land: how close to land_altitude counts as down", "m", 0.001, 10.0)
+    land_time: float = spec(0.5, "failsafe land: how long it must stay down and still before disarming", "s", 0.0, 60.0)
     blind_thrust: float = spec(
         0.9,
         "failsafe with a stale state (controller node only): open-loop collective thrust, fraction of hover, "
@@ -52,6 +58,8 @@ class FailsafeSettings:
 
 
 RAD_TO_DEG = 180.0 / math.pi
+LAND_SPEED = 0.2  # m/s: slower than this, near the floor, the vehicle counts as still
+THROUGH_FLOOR = 1.0  # m: mode land aims its descent this far below the floor (land_altitude)
 NOT_DUE, EFFECTIVENESS_LOW, TILTED = 0, 1, 2  # failsafe_due's verdicts
 
 
@@ -132,30 +140,87 @@ class Failsafe:
         return reason
 
     def reference(self, t):
-        """A trapezoidal descent (accelerate, descend at the rate, brake) from where it engaged."""
+        """A trapezoidal descent (accelerate, descend at the rate, brake) from where it engaged; in
+        mode land aimed THROUGH_FLOOR below land_altitude, so that it meets the floor at the rate."""
         s = self.settings
-        z, dz, ddz = descent(self._z0, t - self.engaged_at, s.descent_rate, s.descent_accel, s.land_altitude)
+        bottom = s.land_altitude - THROUGH_FLOOR if s.mode == "land" else s.land_altitude
+        z, dz, ddz = descent(self._z0, t - self.engaged_at, s.descent_rate, s.descent_accel, bottom)
         return Reference((z, 0.0, 0.0, self._yaw0), (dz, 0.0, 0.0, 0.0), (ddz, 0.0, 0.0, 0.0))
 
     def describe(self):
         return None if not self.engaged else {"engaged_at": self.engaged_at, "reason": self.reason}
 
+    def hold_setpoint(self, t, origin, setpoint):
+        """The descent as a position setpoint relative to ``origin`` (mode land, and the spin
+        recovery): x, y and yaw of ``setpoint`` held, z and its rate from the descent."""
+        from .position import Setpoint
+
+        ref = self.reference(t)
+        p = setpoint.position
+        return Setpoint(
+            (p[0], p[1], ref.value[0] - origin[2]), setpoint.yaw, (0.0, 0.0, ref.rate[0]), (0.0, 0.0, ref.accel[0])
+        )
+
+
+class Landing:
+    """Land detection (failsafe mode land): down and still for land_time, then disarmed for good."""
+
+    def __init__(self, settings: FailsafeSettings):
+        self.settings = settings
+        self.landed_at = None
+        self._since = None
+
+    def update(self, t, state):
+        """Whether the motors are to stop from this step on."""
+        if self.landed_at is not None:
+            return True
+        s = self.settings
+        v = state.values
+        down = v[2] <= s.land_altitude + s.land_band and abs(v[5]) < LAND_SPEED
+        self._since = (self._since if self._since is not None else t) if down else None
+        if down and t - self._since >= s.land_time:
+            self.landed_at = t
+        return self.landed_at is not None
+
+
+def disarmed(n, reference):
+    """The control decision of disarmed motors: no thrust, no moment (n rotors); ``reference``:
+    what the trace shows as tracked."""
+    from .allocation import Allocation
+    from .base import new_output
+
+    zero = (0.0, 0.0, 0.0, 0.0)
+    return new_output(zero, 0.0, None, reference), Allocation((0.0,) * n, zero, (False,) * n, zero, 0.0)
+
 
 class FailsafeStep:
     """A control step (engine.ControlStep) with the failsafe in front: once engaged, the attitude
-    law (the position loop's inner law, if any) tracks the descent reference directly."""
+    law (the position loop's inner law, if any) tracks the descent reference directly; in mode
+    land under position control the position loop flies the descent over the setpoint's x, y,
+    and once landed the motors stop."""
 
     def __init__(self, step, settings: FailsafeSettings):
         self.step = step
         self.failsafe = Failsafe(settings)
+        self.landing = Landing(settings) if settings.mode == "land" else None
         self.inner = getattr(step.controller, "inner", step.controller)
         self.allocator = step.allocator
+
+    @property
+    def controller(self):
+        return self.step.controller
 
     def __call__(self, t, state, reference, known=None):
         fs = self.failsafe
         fs.check(t, state, known)
         if not fs.engaged:
             return self.step(t, state, reference, known)
+        if self.landing is not None:
+            if self.landing.update(t, state):
+                return disarmed(self.allocator.geometry.count, (math.nan, math.nan, *fs.reference(t).value))
+            origin = getattr(self.step.controller, "origin", None)
+            if origin is not None:  # mode land under position control: the position loop lands it where it is
+                return self.step(t, state, fs.hold_setpoint(t, origin, reference), known)
         ref = fs.reference(t)
         out, alloc = self.step(t, state, ref, known, controller=self.inner)
         return type(out)(out.u, out.lyapunov, out.estimates, (math.nan, math.nan, *ref.value)), alloc

@@ -44,6 +44,7 @@ from ..paramspec import check, spec
 from ..vehicle.frames import body_rates_from_euler_rates, rotation_body_to_world
 from .allocation import Allocation
 from .base import new_output
+from .failsafe import FailsafeStep, disarmed
 
 RECOVERY_MODES = ("none", "spin")
 GRID = 32  # spin rates in the gain schedule
@@ -383,6 +384,14 @@ class RecoveryStep:
                 self.reason = f"rotor(s) {lost} lost: spinning on rotors {pair[0] + 1} and {pair[1] + 1}"
         if not self.engaged:
             return self.step(t, state, reference, known)
+        fs_step = self.step if isinstance(self.step, FailsafeStep) else None
+        if fs_step is not None:  # the failsafe still decides; engaged, the recovery flies its descent
+            fs = fs_step.failsafe
+            fs.check(t, state, known)
+            if fs.engaged:
+                if fs_step.landing is not None and fs_step.landing.update(t, state):
+                    return disarmed(self.recovery.geometry.count, (math.nan, math.nan, *fs.reference(t).value))
+                reference = fs.hold_setpoint(t, self.recovery.origin, reference)
         return self.recovery.update(t, state, reference)
 
     def describe(self):
@@ -393,13 +402,18 @@ class RecoveryStep:
 
 
 def engagements(step):
-    """What the trial JSON says of the control step's modes: {'failsafe': ..., 'recovery': ...},
-    each None when not configured or not engaged, else its engagement (time, reason, mode)."""
+    """What the trial JSON says of the control step's modes: {'failsafe': ..., 'recovery': ...}
+    for those configured, each None when not engaged, else its engagement (time, reason, mode;
+    the failsafe's landing time in mode land, None while flying)."""
     out = {}
-    fs = getattr(step, "failsafe", None)
-    if fs is not None:
-        d = fs.describe()
-        out["failsafe"] = None if d is None else {**d, "mode": fs.settings.mode}
+    fs_step = next((s for s in (step, getattr(step, "step", None)) if isinstance(s, FailsafeStep)), None)
+    if fs_step is not None:
+        d = fs_step.failsafe.describe()
+        if d is not None:
+            d = {**d, "mode": fs_step.failsafe.settings.mode}
+            if fs_step.landing is not None:
+                d["landed_at"] = fs_step.landing.landed_at
+        out["failsafe"] = d
     if isinstance(step, RecoveryStep):
         out["recovery"] = step.describe()
     return out

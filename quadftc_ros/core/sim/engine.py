@@ -43,6 +43,7 @@ def build_plant(scenario):
         scenario.uncertainty_reading,
         state=s,
         ground=scenario.ground,
+        ground_friction=scenario.ground_friction,
         powertrain=scenario.qball.powertrain() if scenario.qball is not None else None,
         dt_ns=scenario.dt_ns,
         timeline=scenario.schedule.timeline,

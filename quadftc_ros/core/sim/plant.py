@@ -73,6 +73,7 @@ class Plant:
         uncertainty_reading="physical",
         state=None,
         ground=False,
+        ground_friction=0.0,
         powertrain=None,
         dt_ns=1_000_000,
         timeline=None,
@@ -109,6 +110,7 @@ class Plant:
         self._overridden = False
         self.step_k = 0  # the control step being taken (a floating rotor's draw)
         self.ground = bool(ground)  # z >= 0: the vehicle rests on the floor until it lifts off
+        self._mu_g = float(ground_friction) * params.gravity  # the floor's friction deceleration, m/s^2
         self.powertrain = powertrain
         self.setpoints = setpoints
         self.position_box = position_box
@@ -187,7 +189,7 @@ class Plant:
                 override(f, self._latched, self.step_k)
             s = rk4(s, h, dyn.wrench(f), model)
             if self.ground:
-                s = on_ground(s)
+                s = on_ground(s, self._mu_g * h)
         if pt is not None:
             pt.end_step(t_next, dt)
         self._s = s

@@ -81,6 +81,23 @@ def ran_of(trace, timeline, parameter_changes=(), partial=None):
     }
 
 
+def touchdown(trace):
+    """The first landing after being airborne (z from above 0 to the floor at exactly 0): its
+    time, the vertical (down) and horizontal speed one step before contact (m/s), and how far the
+    vehicle slid on the floor from there to the end (m); None when it never touched down."""
+    z = trace["z"]
+    for i in range(1, len(trace)):
+        if z[i] <= 0.0 < z[i - 1]:
+            x, y = trace["x"], trace["y"]
+            return {
+                "t": trace["t"][i],
+                "vertical_speed": -trace["vz"][i - 1],
+                "horizontal_speed": math.hypot(trace["vx"][i - 1], trace["vy"][i - 1]),
+                "slide_m": math.hypot(x[-1] - x[i], y[-1] - y[i]),
+            }
+    return None
+
+
 def trial_result(
     scenario, trace, engine, divergence, wall_time, fault_ns=None, timeline=None, parameter_changes=(), partial=None
 ):
@@ -106,6 +123,7 @@ def trial_result(
         if scenario.controller_type != "adaptive" or not len(trace)
         else [trace[f"alpha{i}"][-1] for i in range(1, 5)]
     )
+    result["touchdown"] = touchdown(trace) if scenario.ground and len(trace) else None
     result["wall_time"] = wall_time
     result["settings"] = settings_of(scenario, engine)
     result["ran"] = ran_of(

@@ -227,9 +227,16 @@ def rk4(s, h, w, model):
     )
 
 
-def on_ground(s):
-    """The floor at z = 0: a state below it is put on it, no longer falling (max(vz, 0))."""
+def on_ground(s, slide=0.0):
+    """The floor at z = 0: a state below it is put on it, no longer falling (max(vz, 0)).
+    ``slide``: the horizontal speed its Coulomb friction takes away while in contact this step,
+    mu g h (m/s; 0: a frictionless floor, the thesis' Ch. 6 one); the speed stops at zero."""
     if not s[2] < 0.0:
         return s
     vz = s[5] if not 0.0 > s[5] else 0.0
-    return (s[0], s[1], 0.0, s[3], s[4], vz, s[6], s[7], s[8], s[9], s[10], s[11])
+    vx, vy = s[3], s[4]
+    if slide > 0.0:
+        v = math.sqrt(vx * vx + vy * vy)
+        keep = 0.0 if v <= slide else 1.0 - slide / v
+        vx, vy = vx * keep, vy * keep
+    return (s[0], s[1], 0.0, vx, vy, vz, s[6], s[7], s[8], s[9], s[10], s[11])
