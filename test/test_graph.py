@@ -74,7 +74,7 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_hexa_ppnnpn_rotor1_failure", 6.0, True),  # annunciated: the allocator is told at 5 s
         ("flight_quad_x_adaptive_channel_loss50", 6.0, True),
         ("flight_hexa_ppnnpn_rotor5_failure", 7.0, True),  # yaw given up for roll and pitch, turning
-        ("flight_quad_x_rotor1_failure", 7.0, False),  # the spin recovery, engaged on the annunciated failure
+        # (the spin recovery through the graph: test_rotor_health_from_outside_engages_the_recovery_...)
         ("flight_quad_x_rotor1_loss70_land", 12.0, False),  # the failsafe lands on the floor and disarms
         ("flight_square_rotor2_loss60", 11.0, True),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", 9.0, True),  # the controller's failsafe, same step

@@ -342,12 +342,17 @@ def test_trials_started_together_get_their_own_domains_and_do_not_cross_talk(tmp
 
 
 def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_node, probe):
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64MultiArray, String
 
     from quadftc_ros import topics as T
     from quadftc_ros.core.faults.timeline import FaultSchedule, timeline_to_rows
-    from quadftc_ros.nodes.qos import LATCHED
+    from quadftc_ros.nodes.qos import LATCHED, RELIABLE
 
+    said = []  # what the plant says on /diagnostics: its refusal, whenever discovery delivers the forgery
+    probe.node.create_subscription(
+        DiagnosticArray, T.DIAGNOSTICS, lambda m: said.extend(st.message for st in m.status), RELIABLE
+    )
     # Long enough that the trial cannot end before the graph has discovered the forger (a 6 s trial
     # once finished, on a fast machine, before the probe's publishers were matched).
     nodes, _ = _graph(tmp_path, launch_node, duration=20.0)
@@ -362,9 +367,13 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert "error" in m and ("publishers on" in m["error"] or "ignored" in m["error"]), m
     import signal
-    import time
 
-    time.sleep(2.0)  # the plant's own 1 Hz check of second sources
+    def refused():
+        return any("must be in [0, 1], got -1.0" in x or "publishers on" in x for x in said)
+
+    # the plant refuses the forged schedule when it arrives, or its 1 Hz check of second sources
+    # names the forger: wait for either (on a loaded machine discovery can take seconds)
+    assert probe.spin_until(refused, 60), said[-10:]
     nodes["plant"].send_signal(signal.SIGINT)
     nodes["plant"].wait(20)  # its log is buffered: read it once the plant has ended
     plant_log = (tmp_path / "plant.log").read_text()

@@ -82,7 +82,7 @@ def _flown(name, overrides=None):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+@pytest.mark.parametrize("rotor", [1, 3])  # one of each diagonal (2 and 4 mirror them: the test below)
 def test_a_quadrotor_that_lost_a_rotor_spins_steadily_and_holds_its_position(rotor):
     """Annunciated at 5 s during a 2 m hold: 20 s later not diverged, over the last 10 s horizontal
     error <= 0.5 m, altitude error <= 0.3 m, spin rate within 10% of its mean. The steady spin is
