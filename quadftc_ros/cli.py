@@ -3,6 +3,7 @@
 quadftc scenarios                     list the named scenarios
 quadftc trial NAME [--engine offline|ros] [--json] [--out DIR]
 quadftc reproduce [--out docs/reproduction.md]
+quadftc tune NAME                     gains from the vehicle (core/control/tuning.py)
 quadftc study SPEC.yaml [--out DIR] [--resume] [--scheduler tcp://HOST:PORT]
 quadftc benchmark [--what core|study|batch|ros|all]
 quadftc bag reindex PATH              rebuild a killed recorder's bag (metadata.yaml from the MCAP)
@@ -218,6 +219,26 @@ def cmd_campaign(args):
     return 0
 
 
+def cmd_tune(args):
+    """Gains from the vehicle (core/control/tuning.py): the rule's bounds and the controller section."""
+    from .core.control.tuning import tuned_gains
+
+    sc = load_scenario(args.scenario)
+    g = tuned_gains(sc.vehicle, sc.control_rate)
+    v = sc.vehicle
+    print(
+        f"{sc.name}: {v.geometry.name}, {v.geometry.count} rotors, mass {v.mass:g} kg, inertia {list(v.inertia)} "
+        f"kg m^2, control at {sc.control_rate:g} Hz"
+    )
+    for line in g["why"]:
+        print(f"  {line}")
+    r = lambda xs: [round(x, 2) for x in xs]  # noqa: E731
+    pos = {k: round(x, 2) for k, x in g["position"].items()}
+    print("controller:  # for the scenario file (lyapunov law, reference.mode: position)")
+    print(f"  ka: {r(g['ka'])}\n  kb: {r(g['kb'])}\n  position: {{kp: {pos['kp']}, kd: {pos['kd']}, ki: {pos['ki']}}}")
+    return 0
+
+
 def cmd_attainable(args):
     """Which single rotor losses leave a zero-moment hover inside the rotor limits."""
     from .core.control.allocation import hover_margin
@@ -334,6 +355,9 @@ def build_parser():
     c.add_argument("--out", default="runs/campaign")
     c.add_argument("--jobs", type=int, default=2, help="offline engine: parallel processes")
     c.set_defaults(func=cmd_campaign)
+    tu = sub.add_parser("tune", help="gains from a scenario's vehicle: inner and outer loop (docs/flight.md)")
+    tu.add_argument("scenario", help="scenario name or file (its vehicle, rotor limits, lag and control rate)")
+    tu.set_defaults(func=cmd_tune)
     at = sub.add_parser("attainable", help="single rotor losses a preset survives in hover (attainable set)")
     at.add_argument("geometry", help="a geometry preset, e.g. hexa_ppnnpn")
     at.add_argument("--mass", type=float, default=0.612, help="vehicle mass, kg")

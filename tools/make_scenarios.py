@@ -6,11 +6,13 @@ Tables 4-11 and 4-12 restate 4-3..4-9). Run from the repository root:
 """
 
 import copy
+import sys
 from pathlib import Path
 
 import yaml
 
-OUT = Path(__file__).resolve().parents[1] / "config" / "scenarios"
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "config" / "scenarios"
 NOM3 = {"roll": -3.4461e-13, "pitch": -3.4461e-13, "yaw": -2.2561e-12}
 NOM5 = {"roll": -1.5454e-13, "pitch": -1.5454e-13, "yaw": -8.5265e-14}
 ALL = [1, 2, 3, 4]
@@ -461,6 +463,51 @@ def landings():
         )
 
 
+# Two vehicles of rotorpy (hummingbird_params.py, crazyflie_params.py): mass, inertia, arm, the
+# torque-to-thrust ratio k_m/k_eta, the largest rotor thrust k_eta w_max^2, a 5 ms motor.
+OUTSIDE_VEHICLES = {
+    "hummingbird": (
+        {"geometry": "quad_x", "arm_length": 0.17, "torque_ratio": 0.0244, "mass": 0.5,
+         "inertia": [3.65e-3, 3.68e-3, 7.03e-3]},
+        {"thrust_min": 0.0, "thrust_max": 12.53, "time_constant": 0.005},
+        0.5,
+    ),
+    "crazyflie": (
+        {"geometry": "quad_x", "arm_length": 0.046, "torque_ratio": 0.00339, "mass": 0.03,
+         "inertia": [1.43e-5, 1.43e-5, 2.89e-5]},
+        {"thrust_min": 0.0, "thrust_max": 0.14375, "time_constant": 0.005},
+        0.7,  # at 50% its rotor 1 would need 0.147 N of the 0.144 N it has
+    ),
+}  # fmt: skip
+
+
+def outside_vehicles():
+    """The flight scenario on two outside vehicles, gains from the rule (quadftc tune)."""
+    sys.path.insert(0, str(ROOT))
+    from quadftc_ros.core.control.tuning import tuned_gains
+    from quadftc_ros.core.scenario import parse_scenario
+
+    for name, (vehicle, actuators, b) in OUTSIDE_VEHICLES.items():
+        loss = round(100 * (1 - b))
+        data = _quad_x([{"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": b}], 20.0)
+        data["vehicle"], data["actuators"] = dict(vehicle), dict(actuators)
+        g = tuned_gains(parse_scenario({"name": "x", **data}).vehicle, data["control_rate"])
+        data["controller"] = {
+            "type": "lyapunov",
+            "ka": [round(x, 2) for x in g["ka"]],
+            "kb": [round(x, 2) for x in g["kb"]],
+            "position": {k: round(x, 2) for k, x in g["position"].items()},
+        }
+        write(
+            f"flight_{name}_rotor1_loss{loss}",
+            f"Flight, rotorpy's {name} parameters, hover 2 m above the start, rotor 1 at {100 - loss}% from 5 s "
+            "(silent); gains from the rule (quadftc tune)",
+            "flight",
+            data,
+            None,
+        )
+
+
 NOISE = {
     "seed": 1,
     "position_noise": 0.002,
@@ -481,3 +528,4 @@ if __name__ == "__main__":
     fault_kinds()
     rotor_failures()
     landings()
+    outside_vehicles()

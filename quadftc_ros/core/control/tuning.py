@@ -17,8 +17,9 @@ axis: w_o = w / 6, kp = w_o^2, kd = 2 zeta w_o with zeta = 0.9, ki = kp w_o / 8 
 slower still). The altitude channel of the inner law keeps its thesis gains: under position
 control the outer loop sets the thrust.
 
-On the flight vehicle (thrust 0 .. 2.5 x hover, 30 ms lag, 1 kHz) this gives ka = kb = 15.2 and
-kp, kd, ki = 6.5, 4.6, 2.1, the hand tuning it flies with (15; 6, 4.5, 2).
+Yaw gets the slower tilt axis' gains (the allocator gives yaw up first, so its authority need not
+bound it). On the flight vehicle (thrust 0 .. 2.5 x hover, 30 ms lag, 1 kHz) the rule gives
+ka = kb = 15.5 and kp, kd, ki = 6.7, 4.7, 2.2: the hand tuning it flies with (15; 6, 4.5, 2).
 """
 
 import math
@@ -61,14 +62,19 @@ def tuned_gains(vehicle, control_rate):
     if not vehicle.geometry.limited:
         raise ValueError("gains from the vehicle need its rotor limits (actuators.thrust_min/thrust_max)")
     k, why, w = [], [], []
-    for axis in range(3):
+    for axis in range(2):
         wn, bound = bandwidth(vehicle, control_rate, axis)
         if wn <= 1.0:
-            raise ValueError(f"axis {'xyz'[axis]}: the rule's bandwidth {wn:.2f} rad/s leaves no gain (k^2 = w^2 - 1)")
+            raise ValueError(f"axis {'xy'[axis]}: the rule's bandwidth {wn:.2f} rad/s leaves no gain (k^2 = w^2 - 1)")
         k.append(math.sqrt(wn * wn - 1.0))
-        why.append(f"{('roll', 'pitch', 'yaw')[axis]}: {wn:.1f} rad/s ({bound})")
+        why.append(f"{('roll', 'pitch')[axis]}: {wn:.1f} rad/s ({bound})")
         w.append(wn)
-    wo = min(w[0], w[1]) / SEPARATION
+    # yaw: as fast as the slower tilt axis; its authority does not bound it, the allocator gives
+    # yaw up first when the rotors cannot give it (a yaw loop slowed to its authority, 3.3 rad/s
+    # on the flight vehicle, left 5 deg of yaw after a silent 50% loss instead of 1)
+    k.append(min(k))
+    why.append(f"yaw: {min(w):.1f} rad/s (the tilt's; yaw is given up first)")
+    wo = min(w) / SEPARATION
     kp = wo * wo
     return {
         "ka": [ALTITUDE_GAINS[0], *k],
