@@ -12,6 +12,9 @@ annunciated ramps or stuck and floating rotors can also run in SIMD lanes (batch
 deliberate restatement of the step, 10-14 times as fast), agreeing with the one-by-one loop to
 rounding; ``lanes=False`` runs every member one by one. Members whose trial diverges stop at that
 step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
+What the compiled loop does not have yet (the spin recovery, the failsafe's mode land:
+``unsupported``) runs on the single-trial engine itself, in a process per core, and says so:
+the same numbers, at the single-trial engine's speed (about 0.1 CPU-s per simulated second).
 """
 
 import math
@@ -33,8 +36,7 @@ LANES_PAY_OFF = 40_000_000
 
 
 class BatchUnsupported(ParameterError):
-    """The batch engine cannot run here: numba is not installed, or a scenario needs what it does
-    not compile (the spin recovery)."""
+    """The batch engine cannot run here: numba is not installed."""
 
 
 def _compiled():
@@ -370,19 +372,42 @@ def _detection(d, j):
     }
 
 
+TRACE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
+TRACE += ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")  # what record=True keeps per step
+
+
+def single_trial(scenario, record=False):
+    """(member result, record or None) of ``scenario`` on the single-trial engine: its result in
+    the batch's keys (no final_state: its trace keeps Euler rates, not the plant's vector)."""
+    import numpy as np
+
+    from ..core.sim.engine import run_offline
+
+    result, trace = run_offline(scenario)
+    result.pop("wall_time", None)
+    fs = result.get("failsafe")
+    result["failsafe_engaged_at"] = None if fs is None else fs["engaged_at"]
+    result["final_state"] = None
+    rec = np.array([list(trace[c]) for c in TRACE]).T.copy() if record else None
+    return result, rec
+
+
+def _single_trials(scenarios, record):
+    if len(scenarios) == 1 or (os.cpu_count() or 1) == 1:
+        return [single_trial(sc, record) for sc in scenarios]
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(min(len(scenarios), os.cpu_count() or 1)) as pool:
+        return list(pool.map(single_trial, scenarios, [record] * len(scenarios), chunksize=4))
+
+
 def unsupported(scenario):
-    """Why the batch engine cannot run ``scenario`` yet (None: it can): what the single-trial
-    engines run and the compiled loop does not."""
+    """Why the compiled loop cannot run ``scenario`` yet (None: it can): what the single-trial
+    engines run and the loop does not. run_batch runs those members on the single-trial engine."""
     if scenario.recovery is not None and scenario.recovery.enabled:
-        return (
-            "the spin recovery (controller.recovery) runs in the single-trial engines (offline and ROS) "
-            "only, not yet in the batch engine"
-        )
+        return "the spin recovery (controller.recovery) is not compiled yet"
     if scenario.failsafe is not None and scenario.failsafe.mode == "land":
-        return (
-            "the failsafe's mode land (land detection, disarm) runs in the single-trial engines (offline and "
-            "ROS) only, not yet in the batch engine"
-        )
+        return "the failsafe's mode land (land detection, disarm) is not compiled yet"
     return None
 
 
@@ -394,15 +419,23 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
     in blocks of at least ``min_block`` alike (default MIN_BLOCK): True always, None where it pays
     (_Group.run), False never (every member one by one, bit for bit)."""
     scenarios = list(scenarios)
-    for sc in scenarios:
-        why = unsupported(sc)
-        if why:
-            raise BatchUnsupported(f"{sc.name}: {why}")
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)
+    single = [i for i, sc in enumerate(scenarios) if unsupported(sc)]
+    if single:  # what the compiled loop does not have yet runs on the single-trial engine
+        reasons = sorted({unsupported(scenarios[i]) for i in single})
+        print(
+            f"{len(single)} member(s) on the single-trial engine ({os.cpu_count() or 1} processes): "
+            + "; ".join(reasons),
+            file=stream or sys.stderr,
+            flush=True,
+        )
+        for i, (res, rec) in zip(single, _single_trials([scenarios[i] for i in single], record)):
+            results[i], records[i] = res, rec
     by_count = {}
     for i, sc in enumerate(scenarios):
-        by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
+        if results[i] is None:
+            by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
     for idx in by_count.values():
         grp = _Group([scenarios[i] for i in idx], record)
         grp.run(lanes=lanes, min_block=min_block, stream=stream or sys.stderr)

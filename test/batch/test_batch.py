@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("numba", reason="the batch engine needs the package's 'batch' extra")
 pytestmark = pytest.mark.compiled
 
-from quadftc_ros.batch.engine import BatchUnsupported, run_batch, unsupported  # noqa: E402
+from quadftc_ros.batch.engine import run_batch, unsupported  # noqa: E402
 from quadftc_ros.core.scenario import list_scenarios, load_scenario  # noqa: E402
 from quadftc_ros.core.sim.engine import run_offline  # noqa: E402
 
@@ -227,16 +227,10 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(req
     single-trial engine run beside the suite (conftest); with every member one by one (bit for
     bit), and with the quadrotors that can in SIMD lanes (batch/lanes.py, to 1e-9)."""
     names = list(list_scenarios())
-    # the spin recovery and the failsafe's landing run in the single-trial engines only: the batch
-    # refuses them, by name and why
+    # the spin recovery and the failsafe's landing are not compiled yet: those members run on the
+    # single-trial engine (test_what_the_loop_lacks_runs_on_the_single_trial_engine), not here
     refused = [n for n in names if unsupported(load_scenario(n))]
     assert "flight_quad_x_rotor1_failure" in refused and "flight_quad_x_rotor1_loss70_land" in refused
-    for name, why in (
-        ("flight_quad_x_rotor1_failure", "the spin recovery"),
-        ("flight_hexa_ppnnpn_rotor1_failure_land", "mode land"),
-    ):
-        with pytest.raises(BatchUnsupported, match=f"{name}: {why}"):
-            run_batch([load_scenario(name)])
     names = [n for n in names if n not in refused]
     tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
@@ -315,3 +309,18 @@ def test_a_floor_with_friction_runs_one_by_one_bit_for_bit():
     assert differences({k: ref.get(k) for k in COMPARED}, {k: got.get(k) for k in COMPARED}, sc.name, 0.0) == []
     (slick,) = run_batch([load_scenario("flight_quad_x_rotor1_loss70_land", {**over, "ground_friction": 0.0})])
     assert differences({k: slick.get(k) for k in COMPARED}, {k: got.get(k) for k in COMPARED}, "", 0.0)  # it acted
+
+
+def test_what_the_loop_lacks_runs_on_the_single_trial_engine(capsys):
+    """A batch mixing a compiled member with a spin-recovery one and a landing one: those two run
+    on the single-trial engine (said on stderr, with why), their results are its own, recorded too."""
+    names = ["flight_quad_x_rotor1_loss50", "flight_quad_x_rotor1_failure", "flight_hexa_ppnnpn_rotor1_failure_land"]
+    scenarios = [load_scenario(n, {"duration": 6.0}) for n in names]
+    results, records = run_batch(scenarios, record=True, lanes=False)
+    err = capsys.readouterr().err
+    assert "2 member(s) on the single-trial engine" in err and "spin recovery" in err and "mode land" in err
+    for sc, res, rec in zip(scenarios, results, records):
+        ref, trace = run_offline(sc)
+        assert differences({k: ref.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}, sc.name, 0.0) == []
+        assert rec.shape == (len(trace), len(TRACE)) and list(rec[:, 2]) == list(trace["z"])
+    assert results[1]["recovery"]["engaged_at"] == 5.0 and results[2]["failsafe_engaged_at"] == 5.0
