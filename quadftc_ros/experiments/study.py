@@ -78,6 +78,11 @@ METRIC_COLUMNS = (
     "final_position_error_m",
     "peak_position_error_m",
     "peak_tilt_deg",
+    "failsafe_engaged_at",
+    "recovery_engaged_at",
+    "landed_at",
+    "touchdown_vertical_speed",
+    "touchdown_horizontal_speed",
 )
 
 
@@ -353,6 +358,17 @@ def _metrics_row(res, survival):
         ("peak_tilt_deg", "peak_tilt_deg"),
     ):
         v = pos.get(src)
+        row[k] = nan if v is None else v
+    # the control step's modes and the touchdown (s, m/s; NaN: never, or not configured)
+    fs, rec, td = res.get("failsafe") or {}, res.get("recovery") or {}, res.get("touchdown") or {}
+    engaged = res.get("failsafe_engaged_at", fs.get("engaged_at"))
+    for k, v in (
+        ("failsafe_engaged_at", engaged),
+        ("recovery_engaged_at", rec.get("engaged_at")),
+        ("landed_at", fs.get("landed_at")),
+        ("touchdown_vertical_speed", td.get("vertical_speed")),
+        ("touchdown_horizontal_speed", td.get("horizontal_speed")),
+    ):
         row[k] = nan if v is None else v
     ok = not res["diverged"]
     for col, bound in survival.items():

@@ -260,3 +260,44 @@ def test_the_shipped_study_spec_is_valid():
         "events[0].mass_scale",
     ]
     assert not math.isnan(spec.values(9999)[1])
+
+
+LANDING_SPEC = {
+    "name": "landing",
+    "base": "flight_quad_x_rotor1_loss70_land",
+    "set": {"duration": 11.5},
+    "members": 4,
+    "seed": 2,
+    "vary": {"events[0].time": {"uniform": [4.0, 4.5]}},
+    "survival": {"max_final_position_error_m": 0.5},
+    "chunk_size": 2,
+}
+
+
+@pytest.mark.slow
+def test_a_study_of_what_the_loop_lacks_records_the_failsafe_landing_and_touchdown(tmp_path):
+    """Landing members (the failsafe's mode land is not compiled yet) run on the single-trial
+    engine; the members table says when the failsafe engaged (the fault's step), when the motors
+    stopped and how fast it touched down, as each trial's JSON does."""
+    import pyarrow.parquet as pq
+
+    path = write_spec(tmp_path, LANDING_SPEC)
+    run_study(path, out=tmp_path / "out", stream=open(os.devnull, "w"), figures=False)
+    rows = pq.read_table(tmp_path / "out" / "members.parquet").to_pylist()
+    loaded = load_spec(path)
+    assert len(rows) == 4
+    for i, r in enumerate(rows):
+        res, _ = run_offline(loaded.scenario(i))
+        fault = res["settings"]["events"][0]["time"]  # engaged on the first control step from the fault on
+        assert r["failsafe_engaged_at"] == res["failsafe"]["engaged_at"]
+        assert fault <= r["failsafe_engaged_at"] < fault + 1e-3
+        assert r["landed_at"] == res["failsafe"]["landed_at"] and r["landed_at"] > r["failsafe_engaged_at"]
+        assert r["touchdown_vertical_speed"] == res["touchdown"]["vertical_speed"] <= 0.5
+        assert math.isnan(r["recovery_engaged_at"])
+
+
+def test_the_shipped_upset_recovery_spec_is_valid():
+    root = Path(__file__).resolve().parents[2]
+    spec = load_spec(root / "config" / "studies" / "quad_x_upset_recovery.yaml")
+    assert spec.members == 1000 and spec.base_name == "flight_quad_x_rotor1_failure"
+    assert spec.scenario(0).recovery.enabled and spec.scenario(0).initial_position == (0.0, 0.0, 10.0)
