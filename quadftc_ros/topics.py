@@ -20,6 +20,7 @@ FAULT_RESULT = "/quadftc/fault_command_result"
 FAULT_SCHEDULE = "/quadftc/fault_schedule"
 FAULT_APPLIED = "/quadftc/fault_applied"
 ROTOR_HEALTH = "/quadftc/rotor_health"
+CONTROLLER_MODE = "/quadftc/controller_mode"
 EFFECTIVENESS = "/quadftc/actuator_effectiveness"
 EFFECTIVENESS_ESTIMATE = "/quadftc/effectiveness_estimate"
 FAULT_DETECTION = "/quadftc/fault_detection"
@@ -248,6 +249,16 @@ TOPICS = [
         "JSON list of the detections so far: rotor (1..N), kind (loss or failure), time (s), estimate",
     ),
     (
+        CONTROLLER_MODE,
+        "std_msgs/msg/String",
+        "latched",
+        "controller",
+        "at start and on change",
+        "JSON of the modes the controller's failsafe and spin recovery have engaged (only those configured): "
+        "failsafe {engaged_at s, reason, mode, landed_at s (mode land)}, recovery {engaged_at s, reason, mode}; "
+        "null while not engaged; the recorder puts them in the trial JSON",
+    ),
+    (
         RECORDER_READY,
         "std_msgs/msg/String",
         "latched",
@@ -297,6 +308,7 @@ SUBSCRIBERS = {
     FAULT_SCHEDULE: ("plant", "recorder"),
     FAULT_APPLIED: ("controller", "recorder"),
     ROTOR_HEALTH: ("controller", "recorder"),
+    CONTROLLER_MODE: ("recorder",),
     EFFECTIVENESS: ("recorder",),
     EFFECTIVENESS_ESTIMATE: ("recorder",),
     FAULT_DETECTION: ("recorder",),

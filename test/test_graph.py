@@ -95,6 +95,8 @@ def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path)
     assert_agree(ros, offline)
     for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
         assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+    for mode in ("failsafe", "recovery"):  # engagements: when, why, how (the controller's /quadftc/controller_mode)
+        assert ros.get(mode) == offline.get(mode), mode
     assert (ros["touchdown"] is None) == (offline["touchdown"] is None)
     for k in ("t", "vertical_speed", "horizontal_speed", "slide_m"):
         if offline["touchdown"] is not None:
@@ -182,6 +184,7 @@ def test_rotor_health_from_outside_engages_the_recovery_as_an_annunciated_failur
     assert "rotor_1 must be an effectiveness in [0, 1], got 1.5" in log
     assert "rotor health in force from t=5.000 s: [0.0, 1.0, 1.0, 1.0]" in log
     assert "recovery 'spin' since t=5.000 s" in log
+    assert ros["recovery"] == offline["recovery"] and ros["recovery"]["engaged_at"] == 5.0
 
 
 def _stamped(stamp):

@@ -20,7 +20,7 @@ from ..core.control import build_controller
 from ..core.control.allocation import Allocator
 from ..core.control.failsafe import FailsafeSettings, FailsafeStep
 from ..core.control.position import PositionController, PositionGains
-from ..core.control.recovery import RecoverySettings, RecoveryStep, flying_pair
+from ..core.control.recovery import RecoverySettings, RecoveryStep, engagements, flying_pair
 from ..core.control.references import Reference, ThesisReference
 from ..core.control.step import ControlStep, allocator_belief, rotor_health, tracked, with_health
 from ..core.faults.detection import DetectorSettings, FaultDetector
@@ -101,6 +101,12 @@ class ControllerNode(Node):
         adaptive = self.controller_type == "adaptive"
         self.pub_est = self.create_publisher(JointState, rel(T.ESTIMATES), RELIABLE) if adaptive else None
         self.diag = Diagnostics(self, "controller")
+        # the failsafe's and the spin recovery's engagements, for the trial JSON (when configured)
+        self.pub_mode = None
+        self._mode_said = None
+        if engagements(self.step):
+            self.pub_mode = self.create_publisher(String, rel(T.CONTROLLER_MODE), LATCHED)
+            self._publish_mode()
         self.create_subscription(Odometry, rel(T.ODOM), self._on_state, NEWEST, raw=True)
         self.create_subscription(PoseStamped, rel(T.REFERENCE), self._on_reference, RELIABLE)
         self.create_subscription(String, rel(T.VEHICLE), self._on_vehicle, LATCHED)
@@ -255,6 +261,7 @@ class ControllerNode(Node):
         self._last_state = state
         if not self._failsafe_said and getattr(self.step, "failsafe", None) is not None and self.step.failsafe.engaged:
             self._say_failsafe()
+        self._publish_mode()
         if not self._recovery_said and isinstance(self.step, RecoveryStep) and self.step.engaged:
             self._recovery_said = True
             text = f"recovery '{self.step.settings.mode}' since t={self.step.engaged_at:.3f} s: {self.step.reason}"
@@ -263,6 +270,16 @@ class ControllerNode(Node):
         self._last_t_ns = t_ns
         self._last_out = (t_ns, out, ref, alloc)
         self._publish(t_ns, out, ref, alloc)
+
+    def _publish_mode(self):
+        """/quadftc/controller_mode when an engagement changed (a landing, an engaged mode)."""
+        if self.pub_mode is None:
+            return
+        modes = engagements(self.step)
+        key = json.dumps(modes, sort_keys=True)
+        if key != self._mode_said:
+            self._mode_said = key
+            self.pub_mode.publish(String(data=json.dumps(modes)))
 
     def _on_rotor_health(self, msg):
         """An outside FDI's belief: checked now (a report the allocator could not take is refused

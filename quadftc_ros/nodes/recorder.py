@@ -60,8 +60,11 @@ RECORDED = {
     T.ROTOR_PWM: JointState,
     T.EQUIVALENT_EFFECTIVENESS: Float64MultiArray,
     T.ROTOR_HEALTH: JointState,
+    T.CONTROLLER_MODE: String,
 }
-LATCHED_TOPICS = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE, T.FAULT_DETECTION}
+LATCHED_TOPICS = {
+    T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.EFFECTIVENESS, T.TRIAL_STATUS, T.VEHICLE, T.FAULT_DETECTION, T.CONTROLLER_MODE,
+}  # fmt: skip
 PROGRESS_EVERY = 100  # states between two progress reports
 # Per-step topics with a header (their newest stamp shows how far each has arrived) and the
 # headerless ones, each published right after a stamped partner (so their counts catch up).
@@ -112,6 +115,8 @@ def recorded_topics(scenario):
         skip.add(T.GROUND_TRUTH)
     if scenario.detector is None:
         skip.update((T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION))
+    if not (scenario.failsafe and scenario.failsafe.enabled) and not (scenario.recovery and scenario.recovery.enabled):
+        skip.add(T.CONTROLLER_MODE)
     return {t: cls for t, cls in RECORDED.items() if t not in skip}
 
 
@@ -176,6 +181,7 @@ class RecorderNode(Node):
         self._final_wall = None
         self._t0 = time.perf_counter()
         self._subs = {}
+        self._mode = None  # the controller's newest /quadftc/controller_mode (serialized)
         for topic, cls in recorded_topics(self.scenario).items():
             qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
             self._subs[topic] = self.create_subscription(cls, rel(topic), self._callback(topic, cls), qos, raw=True)
@@ -222,7 +228,9 @@ class RecorderNode(Node):
                     self._pub_progress.publish(self._progress)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
-            if deferred:
+            if topic == T.CONTROLLER_MODE:  # the newest says what the trial JSON reports
+                self._mode = bytes(data)
+            elif deferred:
                 self._deferred.append((topic, cls, bytes(data)))
             elif last_only:
                 self._last[topic] = (cls, bytes(data))
@@ -348,6 +356,8 @@ class RecorderNode(Node):
                     partial=self._partial(trace),
                 )
                 self.result["loop_wall_time"] = st.get("wall_running")
+                if self._mode is not None:  # the failsafe's and the spin recovery's engagements
+                    self.result.update(json.loads(deserialize_message(self._mode, String).data))
                 if self.assembler.detections is not None:  # the fault_detector node's findings
                     self.result["detection"] = {
                         "detections": self.assembler.detections,
