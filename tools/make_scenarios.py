@@ -426,6 +426,35 @@ def rotor_failures():
             data,
             None,
         )
+    # silent, the fault detector's verdict engages the recovery (noise on)
+    data = _quad_x([{"time": 5.0, "type": "rotor_failure", "rotors": [1]}], 25.0)
+    data["vehicle"]["drag"] = FLIGHT_DRAG
+    data["controller"].update(recovery={"mode": "spin"}, fault_source="detector")
+    data["sensor"] = NOISE
+    write(
+        "flight_quad_x_rotor1_failure_detected",
+        "Flight, quad_x with drag, noise on, hover 2 m above the start, rotor 1 fails (0) at 5 s, silent; the "
+        "fault detector's verdict engages the spin recovery",
+        "flight",
+        data,
+        None,
+    )
+    # rotor 2 fails on the way to the second corner of a square
+    data = _quad_x([{"time": 6.0, "type": "rotor_failure", "rotors": [2], "annunciated": True}], 31.0)
+    data["vehicle"]["drag"] = FLIGHT_DRAG
+    data["controller"]["recovery"] = {"mode": "spin"}
+    data["reference"]["waypoints"] = [
+        {"time": t, "position": p}
+        for t, p in ((0.0, [0.0, 0.0, 2.0]), (5.0, [2.0, 0.0, 2.0]), (15.0, [2.0, 2.0, 2.0]), (23.0, [0.0, 2.0, 2.0]))
+    ]
+    write(
+        "flight_quad_x_rotor2_failure_waypoints",
+        "Flight, quad_x with drag, a 2 m square (corners held 5-10 s), rotor 2 fails (0) at 6 s on the way to "
+        "the second corner, annunciated; the spin recovery flies the rest spinning",
+        "flight",
+        data,
+        None,
+    )
 
 
 LAND = {"mode": "land", "min_effectiveness": 0.5, "descent_rate": 0.4, "descent_accel": 1.0, "land_altitude": 0.0}

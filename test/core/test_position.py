@@ -158,3 +158,30 @@ def test_adaptive_flight_tuning_estimates_one_over_b_after_a_channel_loss():
     assert r["final_estimates"][0] == pytest.approx(2.0, rel=0.01)
     assert max(tr["alpha1"]) <= 5.0  # the projection bound
     assert r["position"]["peak_error_after_fault_m"] < 0.5 and r["position"]["final_error_m"] < 0.1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("pair", "zero_yaw_margin"), [((1, 2), 0.375), ((1, 4), 0.705), ((1, 7), -0.123)])
+def test_octa_x_holds_two_failed_rotors_yaw_given_up_where_its_zero_yaw_hover_is_out_of_reach(pair, zero_yaw_margin):
+    """All 28 pairs were flown (annunciated at 5 s, 0 .. 2.5 x hover share): each ends within 0.022 m.
+    These three stand for them: margins of a zero-moment hover 0.375 N and 0.705 N (yaw kept), and
+    -0.123 N (the 8 pairs like rotors 1 and 7, held with yaw given up)."""
+    from quadftc_ros.core.control.allocation import hover_margin
+    from quadftc_ros.core.scenario import load_scenario
+    from quadftc_ros.core.sim.engine import run_offline
+
+    over = {
+        "vehicle": {"geometry": "octa_x", "arm_length": 0.305, "torque_ratio": 0.02},
+        "actuators": {"thrust_min": 0.0, "thrust_max": 2.5 * HOVER / 8, "time_constant": 0.03},
+        "events": [{"time": 5.0, "type": "rotor_failure", "rotors": list(pair), "annunciated": True}],
+        "duration": 12.0,
+    }
+    sc = load_scenario("flight_hexa_x_rotor1_failure", over)
+    b = [0.0 if i + 1 in pair else 1.0 for i in range(8)]
+    assert hover_margin(sc.vehicle.geometry, b, HOVER)[0] == pytest.approx(zero_yaw_margin, abs=1e-3)
+    r, _ = run_offline(sc)
+    assert (
+        not r["diverged"]
+        and r["position"]["final_error_m"] <= 0.03
+        and r["position"]["peak_error_after_fault_m"] < 0.05
+    )

@@ -122,3 +122,29 @@ def test_rotor_failure_scenarios_mirror_each_other():
     b = _flown("flight_quad_x_rotor2_failure", {"duration": 6.0})[1]
     assert a["position"]["final_error_m"] == pytest.approx(b["position"]["final_error_m"], rel=1e-9, abs=1e-12)
     assert a["position"]["peak_tilt_deg"] == pytest.approx(b["position"]["peak_tilt_deg"], rel=1e-9)
+
+
+@pytest.mark.slow
+def test_a_rotor_failure_on_the_way_to_a_corner_and_the_rest_of_the_square_flown_spinning():
+    """flight_quad_x_rotor2_failure_waypoints: rotor 2 fails at 6 s while the vehicle flies to the
+    second corner; spinning, it reaches every corner within 0.25 m by the end of its hold."""
+    sc, r, tr, _ = _flown("flight_quad_x_rotor2_failure_waypoints")
+    assert not r["diverged"] and r["recovery"]["engaged_at"] == 6.0
+    wps = sc.reference.waypoints
+    for k, w in enumerate(wps):
+        t_end = wps[k + 1].time if k + 1 < len(wps) else sc.duration
+        i = round((t_end - 0.001) * sc.control_rate)
+        assert math.dist((tr["x"][i], tr["y"][i], tr["z"][i]), w.position) < 0.25, k
+
+
+@pytest.mark.slow
+def test_the_detector_s_verdict_engages_the_recovery_on_a_silent_failure_with_noise():
+    """flight_quad_x_rotor1_failure_detected: the silent failure is declared within 0.1 s, the
+    recovery engages on that verdict, and over the last 10 s the vehicle is within 0.5 m across and
+    0.3 m in height (the transient before the verdict costs far more: docs/flight.md)."""
+    sc, r, tr, last = _flown("flight_quad_x_rotor1_failure_detected")
+    (first, *_) = r["detection"]["detections"]
+    assert first["rotor"] == 1 and 5.0 < first["time"] < 5.1
+    assert not r["diverged"] and 5.0 < r["recovery"]["engaged_at"] < 5.1
+    assert max(math.hypot(tr["x"][i], tr["y"][i]) for i in last) <= 0.5
+    assert max(abs(tr["z"][i] - 2.0) for i in last) <= 0.3
