@@ -240,32 +240,46 @@ def cmd_tune(args):
 
 
 def cmd_attainable(args):
-    """Which single rotor losses leave a zero-moment hover inside the rotor limits."""
+    """Which single rotor losses (complete, or to --effectiveness) leave a hover inside the rotor
+    limits, with zero moment and with yaw given up: for a preset or a scenario's own vehicle."""
     from .core.control.allocation import hover_margin
-    from .core.vehicle.geometry import preset
+    from .core.vehicle.geometry import PRESETS, preset
     from .core.vehicle.params import VehicleParams
 
-    v = VehicleParams(mass=args.mass)
-    n = len(preset(args.geometry).rotors)
-    g = preset(args.geometry, thrust_min=0.0, thrust_max=args.thrust_max_factor * v.hover_thrust / n)
+    if args.vehicle in PRESETS:
+        v = VehicleParams(mass=args.mass)
+        n = len(preset(args.vehicle).rotors)
+        g = preset(args.vehicle, thrust_min=0.0, thrust_max=args.thrust_max_factor * v.hover_thrust / n)
+        what = f"{args.vehicle}: {n} rotors, mass {args.mass} kg"
+    else:  # a scenario: its vehicle, geometry and limits as they are
+        sc = load_scenario(args.vehicle)
+        v, g, n = sc.vehicle, sc.vehicle.geometry, sc.vehicle.geometry.count
+        if not g.limited:
+            print(f"error: {sc.name}: its rotors have no thrust limits (every hover is attainable)", file=sys.stderr)
+            return 2
+        what = f"{sc.name} ({g.name}): {n} rotors, mass {v.mass:g} kg"
+    lo, hi = g.thrust_limits()
+    b_lost = args.effectiveness
     print(
-        f"{args.geometry}: {n} rotors, mass {args.mass} kg, rotor thrust 0 .. {g.rotors[0].thrust_max:.3f} N "
-        f"({args.thrust_max_factor} x hover); margin = how far every working rotor can stay from its limits"
+        f"{what}, rotor thrust {min(lo):.3f} .. {max(hi):.3f} N, each rotor in turn at effectiveness "
+        f"{b_lost:g}; margin = how far every working rotor can stay from its limits"
     )
     print("rotor  spin  zero-moment hover   hover with yaw given up")
+
+    def text(x):
+        if x is None:
+            return "not computed"
+        x = 0.0 if abs(x) < 1e-9 else x
+        return ("no " if x < -1e-9 else "yes") + (f" ({x:+.3f} N)" if x > -1e300 else " (uncontrollable)")
+
     for r in range(n):
         b = [1.0] * n
-        b[r] = 0.0
+        b[r] = b_lost
         m, _ = hover_margin(g, b, v.hover_thrust)
         my, _ = hover_margin(g, b, v.hover_thrust, with_yaw=False)
-
-        def text(x):
-            if x is None:
-                return "not computed"
-            x = 0.0 if abs(x) < 1e-9 else x
-            return ("no " if x < -1e-9 else "yes") + (f" ({x:+.3f} N)" if x > -1e300 else " (uncontrollable)")
-
         print(f"{r + 1:5d}  {g.rotors[r].direction:4s}  {text(m):18s}  {text(my)}")
+    if n == 4 and b_lost == 0.0:
+        print("a quadrotor that lost a rotor hovers only spinning: controller.recovery {mode: spin} (docs/flight.md)")
     return 0
 
 
@@ -358,10 +372,13 @@ def build_parser():
     tu = sub.add_parser("tune", help="gains from a scenario's vehicle: inner and outer loop (docs/flight.md)")
     tu.add_argument("scenario", help="scenario name or file (its vehicle, rotor limits, lag and control rate)")
     tu.set_defaults(func=cmd_tune)
-    at = sub.add_parser("attainable", help="single rotor losses a preset survives in hover (attainable set)")
-    at.add_argument("geometry", help="a geometry preset, e.g. hexa_ppnnpn")
-    at.add_argument("--mass", type=float, default=0.612, help="vehicle mass, kg")
-    at.add_argument("--thrust-max-factor", type=float, default=2.5, help="rotor thrust limit / hover share")
+    at = sub.add_parser("attainable", help="single rotor losses a vehicle survives in hover (attainable set)")
+    at.add_argument("vehicle", help="a geometry preset (e.g. hexa_ppnnpn) or a scenario name or file (its vehicle)")
+    at.add_argument(
+        "--effectiveness", type=float, default=0.0, help="what is left of the lost rotor (0: failed; 0.5: half)"
+    )
+    at.add_argument("--mass", type=float, default=0.612, help="a preset's vehicle mass, kg")
+    at.add_argument("--thrust-max-factor", type=float, default=2.5, help="a preset's rotor thrust limit / hover share")
     at.set_defaults(func=cmd_attainable)
     dc = sub.add_parser(
         "detect",

@@ -64,3 +64,17 @@ def test_three_vehicles_on_the_rule_s_gains_hold_a_silent_loss(name):
     p = r["position"]
     assert not r["diverged"] and p["peak_error_after_fault_m"] < 0.4 and p["peak_tilt_deg"] < 6.0
     assert p["final_error_m"] < 1e-3 and abs(r["final_error"]["yaw"]) < 1.0
+
+
+def test_quadftc_attainable_takes_a_scenario_s_vehicle_and_a_partial_loss(capsys):
+    """The Crazyflie at half of rotor 1: a zero-moment hover needs every rotor to deliver W/4, so
+    rotor 1 must be commanded W/2 = 0.1472 N of the 0.14375 N it has (margin -0.0034 N); with yaw
+    given up only the diagonal pairs must match, and that hover is inside the limits."""
+    from quadftc_ros.cli import main
+
+    assert main(["attainable", "flight_crazyflie_rotor1_loss30", "--effectiveness", "0.5"]) == 0
+    out = capsys.readouterr().out
+    margin = 0.14375 - 0.03 * 9.81 / 2
+    row = next(ln for ln in out.splitlines() if ln.strip().startswith("1 "))
+    assert f"no  ({margin:+.3f} N)" in row and "yes (+" in row.split("N)")[1]
+    assert main(["attainable", "ch4_fault_free"]) == 2  # the thesis' rotors have no limits
