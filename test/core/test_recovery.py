@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from quadftc_ros.core.control import lqr as Q
 from quadftc_ros.core.control import recovery as R
 from quadftc_ros.core.errors import ScenarioError
 from quadftc_ros.core.scenario import load_scenario
@@ -18,23 +19,23 @@ def _mat_close(a, b, tol):
 
 def test_the_discrete_lqr_solves_its_riccati_equation_and_stabilises():
     # a double integrator at 10 ms: X = A'XA - A'XB (R + B'XB)^-1 B'XA + Q, and |eig(A - BK)| < 1
-    a, b = R.discretise([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], 0.01)
+    a, b = Q.discretise([[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]], 0.01)
     assert _mat_close(a, [[1.0, 0.01], [0.0, 1.0]], 1e-15) and _mat_close(b, [[0.5e-4], [0.01]], 1e-15)
     q, r = [[1.0, 0.0], [0.0, 1.0]], [[1.0]]
-    k, x = R.dlqr(a, b, q, r)
-    at = R._t(a)
-    s = R._add(r, R._mul(R._mul(R._t(b), x), b))
-    rhs = R._add(
-        R._add(
-            R._mul(R._mul(at, x), a),
-            R._mul(R._mul(R._mul(R._mul(at, x), b), R._inv(s)), R._mul(R._t(b), R._mul(x, a))),
+    k, x = Q.dlqr(a, b, q, r)
+    at = Q._t(a)
+    s = Q._add(r, Q._mul(Q._mul(Q._t(b), x), b))
+    rhs = Q._add(
+        Q._add(
+            Q._mul(Q._mul(at, x), a),
+            Q._mul(Q._mul(Q._mul(Q._mul(at, x), b), Q._inv(s)), Q._mul(Q._t(b), Q._mul(x, a))),
             -1.0,
         ),
         q,
     )
     assert _mat_close(rhs, x, 1e-9 * max(abs(v) for row in x for v in row))
     # closed loop: trace and determinant of the 2x2 A - B K put both eigenvalues inside the unit circle
-    c = R._add(a, R._mul(b, k), -1.0)
+    c = Q._add(a, Q._mul(b, k), -1.0)
     tr, det = c[0][0] + c[1][1], c[0][0] * c[1][1] - c[0][1] * c[1][0]
     assert abs(det) < 1.0 and abs(tr) < 1.0 + det
 
