@@ -239,7 +239,7 @@ class SpinRecovery:
         m = state.values
         o, sp = self.origin, setpoint.position
         target = (o[0] + sp[0], o[1] + sp[1], o[2] + sp[2])
-        rates, gains, _ = self._schedule  # (the Riccati matrices: for the docs and tests)
+        rates, gains, _ = self._schedule  # (the Riccati matrices are not needed per step)
         r_body = body_rates_from_euler_rates(m[6], m[7], m[9], m[10], m[11])[2]
         r_abs = r_body * self.sign
         row = scheduled(rates, gains, r_abs if r_abs > 0.0 else 0.0)
