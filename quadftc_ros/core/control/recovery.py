@@ -69,7 +69,7 @@ class RecoverySettings:
     q_rate: float = spec(1.0, "LQR weight of the body rates p, q", "1/(rad/s)^2", 1e-6, 1e6)
     q_tilt: float = spec(1000.0, "LQR weight of the thrust-direction error h1, h2", "", 1e-6, 1e6)
     r_delta: float = spec(10.0, "LQR weight of the pair's thrust difference", "1/N^2", 1e-6, 1e6)
-    spin_min: float = spec(3.0, "the gain schedule's lowest spin rate (below it its gains hold)", "rad/s", 0.1, 100.0)
+    spin_min: float = spec(1.5, "the gain schedule's lowest spin rate (below it its gains hold)", "rad/s", 0.1, 100.0)
     spin_max: float = spec(80.0, "the gain schedule's highest spin rate", "rad/s", 1.0, 1000.0)
     rate_damping: float = spec(
         0.01,
