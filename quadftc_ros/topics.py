@@ -273,9 +273,8 @@ TOPICS = [
         "reliable",
         "recorder",
         "every 100 states",
-        "stamp (ns) of the newest step every per-step topic has arrived up to (every 100 states, and when it "
-        "moves); a lockstep plant with min_recorders > 0 stays within recorder_window steps of it and waits "
-        "for it before exiting",
+        "stamp (ns) of the newest state received; a lockstep plant with min_recorders > 0 stays within "
+        "recorder_window steps of it",
     ),
     (
         DIAGNOSTICS,

@@ -395,7 +395,9 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     from quadftc_ros.nodes.qos import LATCHED, RELIABLE
 
     # long enough that the kill at t > 1 s (as the probe sees it, behind the loop) lands mid-trial
-    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=5.0)
+    # stall_timeout 10 s: stalled at 10 s, failed at 20 s, so a restarted controller has 10 s of wall
+    # time to start and take the latched schedule (4.3 s was not enough on a loaded machine with 5 s)
+    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=10.0)
     states, diags, refs = [], [], []
     probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
     probe.node.create_subscription(
@@ -409,7 +411,7 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     )
     assert probe.spin_until(lambda: refs and refs[-1][0] > 1.0, 120)
     os.killpg(nodes["controller"].pid, signal.SIGKILL)
-    assert probe.spin_until(lambda: states and states[-1]["state"] == "stalled", 30), states
+    assert probe.spin_until(lambda: states and states[-1]["state"] == "stalled", 60), states
     n = len(refs)
     # at once: the plant fails the trial after twice the stall timeout, and a controller takes
     # seconds to start on a loaded machine

@@ -190,8 +190,6 @@ class RecorderNode(Node):
         # (without a scenario every topic is subscribed, but only those every trial has are required)
         optional = (T.ESTIMATES, T.GROUND_TRUTH, *QBALL_TOPICS) if self.scenario is not None else ()
         self._needed = [*PER_STEP, *(t for t in optional if t in self._subs)]
-        self._headered_needed = [t for t in self._needed if t in HEADERED]
-        self._progress_sent = None
         self._pub_ready = self.create_publisher(String, rel(T.RECORDER_READY), LATCHED)
         self._pub_progress = self.create_publisher(Int64, rel(T.RECORDER_PROGRESS), RELIABLE)
         self._progress = Int64()
@@ -226,7 +224,8 @@ class RecorderNode(Node):
                 self._last_sim_ns = stamp
                 self._states += 1
                 if self._states % PROGRESS_EVERY == 0:  # tell a lockstep plant how far we are
-                    self._report_progress()
+                    self._progress.data = stamp
+                    self._pub_progress.publish(self._progress)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
             if topic == T.CONTROLLER_MODE:  # the newest says what the trial JSON reports
@@ -303,20 +302,7 @@ class RecorderNode(Node):
         else:
             self.diag.publish("ok", "recording", values)
 
-    def _report_progress(self):
-        """RECORDER_PROGRESS: the newest step every per-step topic has arrived up to (not the state
-        alone: on a loaded machine the controller's topics can trail the plant's by seconds, and a
-        node that exits with them unsent loses them). Sent every PROGRESS_EVERY states and, from
-        the 20 Hz timer, whenever it moved (the topics that trail catch up after the last state)."""
-        newest = min((self._newest.get(t, -1) for t in self._headered_needed), default=-1)
-        if newest >= 0 and newest != self._progress_sent:
-            self._progress_sent = newest
-            self._progress.data = newest
-            self._pub_progress.publish(self._progress)
-
     def _check_done(self):
-        if not self.done:
-            self._report_progress()
         if self._final is None and not self.done and time.monotonic() >= self._next_source_check:
             self._next_source_check = time.monotonic() + 1.0
             problem = self._check_sources()

@@ -322,10 +322,9 @@ PLANT = [
     ),
     Param(
         "recorder_window",
-        500,
-        "lockstep with recorders: most control steps the plant may run ahead of every per-step topic the "
-        "recorder has (publishers keep 10,000 samples; the other nodes exit 3 s after the trial, so what "
-        "trails must drain in that time even on a loaded machine)",
+        2000,
+        "lockstep with recorders: most control steps the plant may run ahead of "
+        "the recorder (publishers keep 10,000 samples, so a recorder never falls behind that)",
         "",
         1,
         9000,
