@@ -351,7 +351,7 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
 
     said = []  # what the plant says on /diagnostics: its refusal, whenever discovery delivers the forgery
     probe.node.create_subscription(
-        DiagnosticArray, T.DIAGNOSTICS, lambda m: said.extend(st.message for st in m.status), RELIABLE
+        DiagnosticArray, T.DIAGNOSTICS, lambda m: said.extend((st.name, st.message) for st in m.status), RELIABLE
     )
     # Long enough that the trial cannot end before the graph has discovered the forger (a 6 s trial
     # once finished, on a fast machine, before the probe's publishers were matched).
@@ -369,7 +369,8 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     import signal
 
     def refused():
-        return any("must be in [0, 1], got -1.0" in x or "publishers on" in x for x in said)
+        # the plant's own word (the recorder names the second publisher too, on its own status)
+        return any("plant" in name and ("must be in [0, 1], got -1.0" in x or "publishers on" in x) for name, x in said)
 
     # the plant refuses the forged schedule when it arrives, or its 1 Hz check of second sources
     # names the forger: wait for either (on a loaded machine discovery can take seconds)
