@@ -26,7 +26,7 @@ from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
 from ..core.vehicle.geometry import allocate_into
-from ..core.vehicle.model import forces, lateral_force, on_ground, rk4
+from ..core.vehicle.model import STILL_AIR, forces, lateral_force, on_ground, rk4
 from ..core.vehicle.state import from_odometry, measure, measure_odometry
 from ..qball.battery import battery_step, measured_voltage
 from ..qball.lipo import cell_ocv
@@ -379,7 +379,7 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
                 override(delivered, latched, k)
             thrust, mx, my, mz = forces(unit, scales, delivered)
             bx, by = lateral_force(lateral_rows, delivered) if lateral else (0.0, 0.0)
-            s = rk4(s, h, (thrust, mx, my, mz, bx, by), model)
+            s = rk4(s, h, (thrust, mx, my, mz, bx, by), model, STILL_AIR)  # (wind runs one by one)
             if ground:
                 s = on_ground(s, slide_rate * h)
         if qball is not None and powered:  # Powertrain.end_step: the charge drawn, the voltage measured

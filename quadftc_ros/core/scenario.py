@@ -22,6 +22,7 @@ from .faults.sensors import SensorSettings
 from .faults.timeline import FaultSchedule
 from .paramspec import check, defaults_of, spec
 from .textio import TextError, copy_data, load_yaml, quote
+from .vehicle.disturbance import DisturbanceSettings
 from .vehicle.geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .vehicle.model import MODELS, UNCERTAINTY_READINGS
 from .vehicle.params import VehicleParams
@@ -118,7 +119,15 @@ DEFAULTS["reference"].update({"mode": "thesis", "waypoints": None})
 REFERENCE_MODES = ("thesis", "position")
 WAYPOINT_KEYS = set(defaults_of(Waypoint))
 DEFAULTS.update(
-    {"controller": {"type": "lyapunov"}, "events": [], "qball": None, "thesis": None, "sensor": None, "detector": None}
+    {
+        "controller": {"type": "lyapunov"},
+        "events": [],
+        "qball": None,
+        "thesis": None,
+        "sensor": None,
+        "detector": None,
+        "disturbance": None,
+    }
 )
 FAULT_SOURCES = ("none", "annunciated", "detector")
 ROTOR_KEYS = {"positions", "directions", "km", "axes"}
@@ -258,6 +267,7 @@ class Scenario:
     sensor: object = None  # SensorSettings: the measurement has noise and may have sensor faults
     detector: object = None  # DetectorSettings: the fault detector runs (monitoring, or for the allocator)
     fault_source: str = "annunciated"  # what the controller's allocator is told: none, annunciated, detector
+    disturbance: object = None  # DisturbanceSettings: wind, gusts, a centre of mass offset (flight profile)
     settings: TrialSettings = None
     initial: InitialConditions = None
     raw: dict = field(repr=False, default=None)
@@ -336,6 +346,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     detector = _subsection(source, DetectorSettings, d["detector"], "detector") if d["detector"] is not None else None
     if fault_source == "detector" and detector is None:
         detector = DetectorSettings()
+    disturbance = _disturbance(source, d["disturbance"], settings, vehicle)
     for i, e in enumerate(schedule.events):
         if e.kind in SENSOR_KINDS and sensor is None:
             raise ScenarioError(
@@ -402,10 +413,28 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         sensor=sensor,
         detector=detector,
         fault_source=fault_source,
+        disturbance=disturbance,
         settings=settings,
         initial=initial,
         raw=d,
     )
+
+
+def _disturbance(source, section, settings, vehicle):
+    """The 'disturbance' section (DisturbanceSettings), or None. Wind acts through the airframe's
+    linear drag: on a model without drag (the thesis' simplified one, or zero kd1..kd3) it would
+    do nothing, so it is refused there."""
+    if section is None:
+        return None
+    out = _subsection(source, DisturbanceSettings, section, "disturbance")
+    if out.windy and (settings.model == "simplified" or not any(vehicle.drag[:3])):
+        raise ScenarioError(
+            source,
+            "disturbance.wind",
+            "wind acts through the airframe's linear drag: needs model full or rigid_body and a vehicle.drag with "
+            "nonzero kd1..kd3",
+        )
+    return out
 
 
 def _recovery(source, c, mode, vehicle):

@@ -67,9 +67,9 @@ def test_the_compiled_wrap_angle_is_the_cores_bit_for_bit():
 
 
 @njit
-def _derivatives(states, w, m, out):
+def _derivatives(states, w, m, air, out):
     for i in range(states.shape[0]):
-        d = derivative(states[i], w, m)
+        d = derivative(states[i], w, m, air)
         for c in range(12):
             out[i, c] = d[c]
 
@@ -81,9 +81,10 @@ def test_the_compiled_model_is_the_python_one_bit_for_bit(model_name):
     rng = np.random.default_rng(2)
     states = rng.normal(0.0, 1.0, (500, 12))
     w = (6.5, 0.1, -0.2, 0.03, 0.0, 0.0)
+    air = (3.0, -1.5, 0.25)  # in wind too
     out = np.empty((500, 12))
-    _derivatives(states, w, dyn.model, out)
-    assert out.tolist() == [list(derivative(tuple(s), w, dyn.model)) for s in states.tolist()]
+    _derivatives(states, w, dyn.model, air, out)
+    assert out.tolist() == [list(derivative(tuple(s), w, dyn.model, air)) for s in states.tolist()]
 
 
 def test_the_kernel_calls_the_cores_functions_not_copies():

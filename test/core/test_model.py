@@ -4,7 +4,7 @@ import pytest
 
 from quadftc_ros.core.sim.plant import Plant
 from quadftc_ros.core.vehicle.geometry import preset
-from quadftc_ros.core.vehicle.model import Dynamics, TrueState, rk4
+from quadftc_ros.core.vehicle.model import STILL_AIR, Dynamics, TrueState, rk4
 from quadftc_ros.core.vehicle.params import VehicleParams
 
 P = VehicleParams()
@@ -26,7 +26,7 @@ def integrate(model, h, t_end, f):
     dyn = Dynamics(P, model)
     s = initial_state(attitude=(0.3, -0.2, 0.4), rates=(0.5, -0.3, 0.8))
     for _ in range(int(round(t_end / h))):
-        s = rk4(s, h, dyn.wrench(f), dyn.model)
+        s = rk4(s, h, dyn.wrench(f), dyn.model, STILL_AIR)
     return s
 
 

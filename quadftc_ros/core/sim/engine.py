@@ -48,6 +48,7 @@ def build_plant(scenario):
         dt_ns=scenario.dt_ns,
         timeline=scenario.schedule.timeline,
         setpoints=scenario.reference if scenario.reference_mode == "position" else None,
+        disturbance=scenario.disturbance,
     )
 
 

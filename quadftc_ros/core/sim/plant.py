@@ -8,7 +8,8 @@ from ..errors import DivergenceError
 from ..faults.state import NORMAL, FaultState
 from ..faults.timeline import TimelineCursor, merge_late
 from ..vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
-from ..vehicle.model import PITCH, RATES_KIND, ROLL, Dynamics, TrueState, on_ground, rk4
+from ..vehicle.disturbance import Air, about_mass_centre
+from ..vehicle.model import PITCH, RATES_KIND, ROLL, STILL_AIR, Dynamics, TrueState, on_ground, rk4
 
 ATTITUDE_LIMIT = math.radians(90.0)  # beyond this roll or pitch the trial counts as diverged
 POSITION_BOX = 50.0  # m from the setpoint: beyond it a position-controlled trial counts as diverged
@@ -79,6 +80,7 @@ class Plant:
         timeline=None,
         setpoints=None,
         position_box=POSITION_BOX,
+        disturbance=None,
     ):
         if not isinstance(substeps, int) or isinstance(substeps, bool) or not 1 <= substeps <= 1000:
             raise ValueError(f"physics_substeps must be an integer in 1..1000, got {substeps!r}")
@@ -121,6 +123,10 @@ class Plant:
         self.timeline = tuple(timeline or ((0, FaultState.healthy(n)),))
         self.cursor = TimelineCursor(self.timeline)
         self.set_fault(self.cursor.state)
+        # wind and gusts (the air's velocity over each control period) and a centre of mass offset
+        self.disturbance = disturbance
+        self.air = Air(disturbance, self.dt_ns * 1e-9) if disturbance is not None and disturbance.windy else None
+        self._cog = tuple(disturbance.cog_offset) if disturbance is not None and disturbance.offset else None
 
     @property
     def state(self):
@@ -166,6 +172,8 @@ class Plant:
         dyn = self._dyn
         model = dyn.model
         f = self._f
+        air = self.air.velocity if self.air is not None else STILL_AIR
+        cog = self._cog
         target = commands
         if pt is None:
             if self._limited:
@@ -187,7 +195,8 @@ class Plant:
                 apply_effectiveness(lag(target, self._tau, self._decay, self._rotor_thrust), b, c, unit, allocation, f)
             if self._overridden and (pt is not None or self._lagged):
                 override(f, self._latched, self.step_k)
-            s = rk4(s, h, dyn.wrench(f), model)
+            w = dyn.wrench(f) if cog is None else about_mass_centre(dyn.wrench(f), cog)
+            s = rk4(s, h, w, model, air)
             if self.ground:
                 s = on_ground(s, self._mu_g * h)
         if pt is not None:
@@ -215,6 +224,8 @@ class Plant:
         self.set_fault(self.fault_now() if fault is None else fault)
         self.step_k = self.step_index
         self.step(commands, self.dt_ns * 1e-9, (self.step_index + 1) * self.dt_ns * 1e-9)
+        if self.air is not None:
+            self.air.advance()
         self.step_index += 1
         self.t_ns = self.step_index * self.dt_ns
 

@@ -36,6 +36,7 @@ from .params import VehicleParams
 MODELS = ("simplified", "full", "rigid_body")
 UNCERTAINTY_READINGS = ("physical", "printed")
 RATES_KIND = {"simplified": "euler", "full": "euler", "rigid_body": "body"}
+STILL_AIR = (0.0, 0.0, 0.0)  # the air's velocity (world, m/s) without wind
 # Where the state vector keeps what (TrueState.to_vector): for the plant's hot loop only.
 Z, VZ, ROLL, PITCH = 2, 5, 6, 7
 
@@ -136,9 +137,9 @@ class Dynamics:
         bx, by = lateral_force(geo.lateral, f) if geo.has_lateral_force else (0.0, 0.0)
         return thrust, mx, my, mz, bx, by
 
-    def __call__(self, s, f):
-        """The state's time derivative under rotor forces f (N)."""
-        return derivative(s, self.wrench(f), self.model)
+    def __call__(self, s, f, air=None):
+        """The state's time derivative under rotor forces f (N), in still air unless ``air``."""
+        return derivative(s, self.wrench(f), self.model, STILL_AIR if air is None else air)
 
 
 def forces(unit, scales, f):
@@ -157,11 +158,12 @@ def lateral_force(lateral, f):
     return bx, by
 
 
-def derivative(s, w, model):
+def derivative(s, w, model, air):
     """The model's right-hand side at state s under the wrench w = (thrust N along body z, moments
     mx, my, mz N m, body x and y forces bx, by N). ``model``: Dynamics.model, (its constants (m, Jx,
     Jy, Jz, cx, cy, cz), drag kd1..kd6, g, whether rotors push sideways (bx, by count), whether the
-    state holds body rates (the rigid body) rather than Euler rates)."""
+    state holds body rates (the rigid body) rather than Euler rates). ``air``: the air's velocity
+    (world, m/s; STILL_AIR without wind): the linear drag acts on the velocity relative to it."""
     thrust, mx, my, mz, bx, by = w
     dyn, kd, g, lateral, rigid = model
     m, jx, jy, jz, cx, cy, cz = dyn
@@ -171,9 +173,10 @@ def derivative(s, w, model):
     ct, st = math.cos(s[7]), math.sin(s[7])
     cp, sp = math.cos(s[8]), math.sin(s[8])
     tm = thrust / m
-    ax = tm * (cp * st * cf + sp * sf) - kd[0] * vx / m
-    ay = tm * (sp * st * cf - cp * sf) - kd[1] * vy / m
-    az = tm * ct * cf - kd[2] * vz / m - g
+    # (v - 0.0 is v: still air leaves every result as it was, bit for bit)
+    ax = tm * (cp * st * cf + sp * sf) - kd[0] * (vx - air[0]) / m
+    ay = tm * (sp * st * cf - cp * sf) - kd[1] * (vy - air[1]) / m
+    az = tm * ct * cf - kd[2] * (vz - air[2]) / m - g
     if lateral:  # tilted rotors: body x/y force, rotated to the world frame
         bxm, bym = bx / m, by / m
         ax += cp * ct * bxm + (cp * st * sf - sp * cf) * bym
@@ -204,12 +207,13 @@ def _along(s, k, c):
     )  # fmt: skip
 
 
-def rk4(s, h, w, model):
-    """One classical Runge-Kutta step of length h with the wrench w held constant (see derivative)."""
-    k1 = derivative(s, w, model)
-    k2 = derivative(_along(s, k1, 0.5 * h), w, model)
-    k3 = derivative(_along(s, k2, 0.5 * h), w, model)
-    k4 = derivative(_along(s, k3, h), w, model)
+def rk4(s, h, w, model, air):
+    """One classical Runge-Kutta step of length h with the wrench w and the air's velocity held
+    constant (see derivative)."""
+    k1 = derivative(s, w, model, air)
+    k2 = derivative(_along(s, k1, 0.5 * h), w, model, air)
+    k3 = derivative(_along(s, k2, 0.5 * h), w, model, air)
+    k4 = derivative(_along(s, k3, h), w, model, air)
     c = h / 6.0
     return (
         s[0] + c * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
