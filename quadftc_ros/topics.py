@@ -7,6 +7,7 @@ last 10000; 'latched' = reliable, transient local, keep last 1 (late joiners get
 CLOCK = "/clock"
 ODOM = "/quadftc/odom"
 GROUND_TRUTH = "/quadftc/ground_truth"
+WIND = "/quadftc/wind"
 EULER = "/quadftc/euler"
 ROTOR_CMD = "/quadftc/rotor_cmd"
 ROTOR_THRUST = "/quadftc/rotor_thrust"
@@ -70,6 +71,14 @@ TOPICS = [
         "every control step",
         "the true state, as /quadftc/odom carries it, when a sensor model puts noise or sensor faults on "
         "/quadftc/odom (what the controller sees); the metrics are computed from it",
+    ),
+    (
+        WIND,
+        "geometry_msgs/msg/Vector3Stamped",
+        "reliable",
+        "plant (with wind or gusts)",
+        "every control step",
+        "the air's velocity at the vehicle over the coming step (mean wind plus gusts), world frame, m/s",
     ),
     (
         VEHICLE,
@@ -294,6 +303,7 @@ SUBSCRIBERS = {
     CLOCK: ("fault_injector",),
     ODOM: ("controller", "recorder", "fault_detector"),
     GROUND_TRUTH: ("recorder",),
+    WIND: ("recorder",),
     ROTOR_THRUST: ("recorder",),
     VEHICLE: ("controller", "recorder"),
     ROTOR_CMD: ("plant", "qball_mapper", "recorder", "fault_detector"),

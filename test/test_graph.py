@@ -103,6 +103,36 @@ def test_flight_scenarios_agree_with_offline(name, duration, composed, tmp_path)
             assert ros["touchdown"][k] == pytest.approx(offline["touchdown"][k], abs=1e-9), k
 
 
+def test_wind_and_gusts_act_alike_in_both_engines_and_the_bag_keeps_the_air(tmp_path):
+    """The plant node's wind and seeded Dryden gusts are the offline plant's, draw for draw, and
+    /quadftc/wind in the bag is the air's velocity of every step."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from quadftc_ros.analysis.bagio import find_bag
+    from quadftc_ros.core.vehicle.disturbance import Air
+
+    sc = load_scenario("flight_quad_x_wind5_gusts", {"duration": 3.0})
+    offline, _ = run_offline(sc)
+    ros, run_dir = run_ros_trial(sc, composed=False, out=tmp_path, record=True)
+    assert_agree(ros, offline)
+    for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
+        assert ros["position"][k] == pytest.approx(offline["position"][k], abs=1e-9), k
+    air, expected = Air(sc.disturbance, sc.dt_ns * 1e-9), []
+    for _ in range(sc.steps + 1):
+        expected.append(air.velocity)
+        air.advance()
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(find_bag(run_dir)) as reader:
+        conns = [c for c in reader.connections if c.topic == "/quadftc/wind"]
+        got = []
+        for conn, _, raw in reader.messages(connections=conns):
+            m = store.deserialize_cdr(raw, conn.msgtype)
+            got.append((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, (m.vector.x, m.vector.y, m.vector.z)))
+    assert [t for t, _ in got] == [k * sc.dt_ns for k in range(sc.steps + 1)]
+    assert [v for _, v in got] == expected
+
+
 def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_the_bag_keeps_the_truth(tmp_path):
     """A seeded sensor (white noise and bias walks) with a bias, a dropout and a drift during a
     rotor loss: the controller node sees the same noisy /quadftc/odom the offline controller

@@ -50,6 +50,15 @@ def euler_message(t_ns, ps, frame_id="world", msg=None):
     return msg
 
 
+def vector_message(t_ns, v, frame_id="world", msg=None):
+    """A Vector3Stamped of the 3 numbers ``v`` (e.g. the air's velocity, world frame)."""
+    msg = msg or Vector3Stamped()
+    ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.vector.x, msg.vector.y, msg.vector.z = v
+    return msg
+
+
 def _joint_state(t_ns, names, msg):
     """``msg`` (reused every step) or a new JointState named ``names``, stamped ``t_ns``."""
     if msg is None:

@@ -22,6 +22,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 from .. import topics as T
 from ..core.faults.sensors import Sensor, SensorSettings
 from ..core.sim.plant import Plant
+from ..core.vehicle.disturbance import DisturbanceSettings
 from ..core.vehicle.model import TrueState
 from ..core.vehicle.state import odometry_values
 from ..qball.battery import BatteryParams
@@ -36,6 +37,7 @@ from .conversions import (
     rotor_values_of,
     schedule_message,
     timeline_from_message,
+    vector_message,
 )
 from .diagnostics import Diagnostics, LogLimiter, Waiting
 from .looptiming import LoopTiming
@@ -89,6 +91,11 @@ class PlantNode(Node):
             dt_ns=dt_ns,
             setpoints=waypoints_from_param(p["reference.waypoints"]) if p["position_box"] > 0 else None,
             position_box=p["position_box"],
+            disturbance=(
+                DisturbanceSettings(**from_ros(DisturbanceSettings, p, "disturbance."))
+                if p["disturbance.enabled"]
+                else None
+            ),
         )
         self.steps = int(round(p["duration"] * 1e9 / dt_ns)) if p["duration"] > 0 else None
         self.mode = p["mode"]
@@ -153,6 +160,9 @@ class PlantNode(Node):
             self.sensor = Sensor(SensorSettings(**from_ros(SensorSettings, p, "sensor.")), dt_ns * 1e-9)
             self.pub_truth = self.create_publisher(Odometry, rel(T.GROUND_TRUTH), RELIABLE)
             self._truth_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
+        # with wind, the air's velocity each step (the gusts are seeded draws: the bag keeps them)
+        self.pub_wind = self.create_publisher(Vector3Stamped, rel(T.WIND), RELIABLE) if self.sim.air else None
+        self._wind_msg = Vector3Stamped()
         self._sensor_fault_said = False
         self._thrust_out = wire.JointStateWriter(self.rotor_names)
         self._clock_out = wire.ClockWriter()
@@ -208,6 +218,8 @@ class PlantNode(Node):
             self.pub_battery.publish(battery_message(t_ns, self.sim.powertrain, self._battery_msg))
         if self._euler_wanted:
             self.pub_euler.publish(euler_message(t_ns, s, self.frame_id, self._euler_msg))
+        if self.pub_wind is not None:
+            self.pub_wind.publish(vector_message(t_ns, self.sim.air.velocity, self.frame_id, self._wind_msg))
 
     # -- inputs -----------------------------------------------------------------------------
     def _on_schedule(self, msg):

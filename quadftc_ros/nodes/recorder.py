@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
@@ -40,6 +40,7 @@ from .specs import RECORDER
 RECORDED = {
     T.ODOM: Odometry,
     T.GROUND_TRUTH: Odometry,
+    T.WIND: Vector3Stamped,
     T.ROTOR_CMD: JointState,
     T.ROTOR_THRUST: JointState,
     T.VEHICLE: String,
@@ -71,6 +72,7 @@ PROGRESS_EVERY = 100  # states between two progress reports
 HEADERED = {
     T.ODOM,
     T.GROUND_TRUTH,
+    T.WIND,
     T.ROTOR_THRUST,
     T.ROTOR_CMD,
     T.CONTROL,
@@ -113,6 +115,8 @@ def recorded_topics(scenario):
         skip.add(T.SATURATION)
     if scenario.sensor is None:
         skip.add(T.GROUND_TRUTH)
+    if scenario.disturbance is None or not scenario.disturbance.windy:
+        skip.add(T.WIND)
     if scenario.detector is None:
         skip.update((T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION))
     if not (scenario.failsafe and scenario.failsafe.enabled) and not (scenario.recovery and scenario.recovery.enabled):

@@ -21,6 +21,7 @@ from ..core.faults.sensors import SensorSettings
 from ..core.paramspec import CHANNELS, Param, params_of
 from ..core.scenario import FAULT_SOURCES, InitialConditions, TrialSettings, vehicle_from_sections
 from ..core.sim.plant import POSITION_BOX
+from ..core.vehicle.disturbance import DisturbanceSettings
 from ..core.vehicle.geometry import PRESETS, GeometrySpec
 from ..core.vehicle.params import VehicleParams
 from ..qball.battery import BatteryParams
@@ -265,6 +266,14 @@ PLANT = [
         read_only=True,
     ),
     *(q.renamed(q.name, read_only=True) for q in ros_params(SensorSettings, "sensor.")),
+    Param(
+        "disturbance.enabled",
+        False,
+        "wind, Dryden gusts and a centre of mass offset act on the vehicle (the values below; the scenario's "
+        "'disturbance' section)",
+        read_only=True,
+    ),
+    *ros_params(DisturbanceSettings, "disturbance."),
     Param(
         "command_timeout",
         0.05,
@@ -611,6 +620,9 @@ def scenario_parameters(scenario):
     if scenario.sensor is not None:
         plant["sensor.enabled"] = True
         plant.update(ros_values(scenario.sensor, "sensor."))
+    if scenario.disturbance is not None:
+        plant["disturbance.enabled"] = True
+        plant.update(ros_values(scenario.disturbance, "disturbance."))
     g = scenario.gains
     ctrl.update(ros_values(g, f"{scenario.controller_type}.", exclude=("alpha_min", "alpha_max")))
     if scenario.controller_type == "adaptive" and (g.alpha_min is not None or g.alpha_max is not None):

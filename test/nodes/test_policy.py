@@ -48,6 +48,7 @@ def test_the_policy_allows_exactly_what_the_nodes_use(tmp_path):
     used = {n: (set(), set()) for n in allowed}
     cases = ("ch4_rotor_3_loss50", "ch5_adaptive_loss80", "ch6_battery_low", "flight_quad_x_noisy_rotor1_loss50_active")
     cases += ("flight_quad_x_rotor1_failure_land",)  # the failsafe and the spin recovery: /quadftc/controller_mode
+    cases += ("flight_quad_x_wind5_gusts",)  # wind: /quadftc/wind
     for name in cases:
         for node, (pub, sub) in created_topics(name, tmp_path).items():
             assert pub <= set(allowed[node][0]), (name, node, pub - set(allowed[node][0]))
