@@ -22,6 +22,7 @@ from quadftc_ros.core.faults.detection import DetectorSettings  # noqa: E402
 from quadftc_ros.core.faults.sensors import SensorSettings  # noqa: E402
 from quadftc_ros.core.paramspec import params_of  # noqa: E402
 from quadftc_ros.core.scenario import Criterion, InitialConditions, TrialSettings  # noqa: E402
+from quadftc_ros.core.vehicle.disturbance import DisturbanceSettings  # noqa: E402
 from quadftc_ros.core.vehicle.geometry import ActuatorSpec, GeometrySpec  # noqa: E402
 from quadftc_ros.core.vehicle.params import VehicleParams  # noqa: E402
 from quadftc_ros.nodes.specs import NODES  # noqa: E402
@@ -44,6 +45,7 @@ UNSPECD = {
         ("events", "[]", "fault events, each with `time` (s), in time order: see [faults.md](faults.md)"),
         ("sensor", "null", "a sensor model (noise, sensor faults): see *sensor*"),
         ("detector", "null", "the fault detector: see *detector*"),
+        ("disturbance", "null", "wind, Dryden gusts, a centre of mass offset (flight profile): see *disturbance*"),
         ("qball", "null", "the Qball-X4 powertrain (Ch. 6): see *qball*"),
         ("thesis", "null", "the thesis' own values, for the report: see *thesis*"),
     ],
@@ -108,6 +110,13 @@ SCENARIO_SECTIONS = [
     ("criterion", "criterion.", (Criterion,), "the band of the 5% criterion (`meets_5pct`)"),
     ("sensor", "sensor.", (SensorSettings,), "the measurement: seeded noise and bias walks (needed by sensor faults)"),
     ("detector", "detector.", (DetectorSettings,), "the fault detector (core/faults/detection.py)"),
+    (
+        "disturbance",
+        "disturbance.",
+        (DisturbanceSettings,),
+        "wind (through the airframe's linear drag: not with the simplified model), Dryden gusts and a centre of mass "
+        "offset (core/vehicle/disturbance.py)",
+    ),
     ("qball", "qball.", (), "the Qball-X4 (Ch. 6): `battery`, `motor`, `compensation`"),
     ("qball.battery", "qball.battery.", (BatteryParams,), "the LiPo battery (a preset and/or these)"),
     ("qball.motor", "qball.motor.", (MotorParams,), "the PWM-driven motors"),

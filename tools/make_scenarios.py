@@ -537,6 +537,47 @@ def outside_vehicles():
         )
 
 
+# 5 m/s wind at 10 m with MIL-F-8785C low-altitude gusts (core/vehicle/disturbance.py): sigma_w =
+# 0.1 W20 = 0.5 m/s, sigma_u = sigma_v = 0.95 m/s; L_u = L_v = 67 m, L_w = 10 m
+WIND5 = {"wind": [5.0, 0.0, 0.0], "gust_intensity": [0.95, 0.95, 0.5], "gust_length": [67.0, 67.0, 10.0], "seed": 1}
+
+
+def disturbances():
+    """Wind with gusts and a centre of mass offset on the quad x with drag (what an FDI must not
+    take for a fault, and what a fault-tolerant controller must still hold through)."""
+    cases = [
+        ("flight_quad_x_wind5_gusts", "5 m/s wind along x with Dryden gusts (seeded), no fault", [], WIND5, None),
+        (
+            "flight_quad_x_cog2cm",
+            "the centre of mass 2 cm off the rotors' centre along body x, no fault",
+            [],
+            {"cog_offset": [0.02, 0.0, 0.0]},
+            None,
+        ),
+        (
+            "flight_quad_x_wind5_gusts_rotor1_loss50",
+            "5 m/s wind with gusts, rotor 1 at 50% from 10 s (silent)",
+            [{"time": 10.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5}],
+            WIND5,
+            None,
+        ),
+        (
+            "flight_quad_x_wind5_gusts_rotor1_failure",
+            "5 m/s wind with gusts, rotor 1 fails (0) at 10 s, annunciated; the spin recovery holds position",
+            [{"time": 10.0, "type": "rotor_failure", "rotors": [1], "annunciated": True}],
+            WIND5,
+            {"mode": "spin"},
+        ),
+    ]
+    for name, what, events, disturbance, recovery in cases:
+        data = _quad_x(events, 30.0)
+        data["vehicle"]["drag"] = FLIGHT_DRAG
+        data["disturbance"] = disturbance
+        if recovery is not None:
+            data["controller"]["recovery"] = recovery
+        write(name, f"Flight, quad_x with drag, hover 2 m above the start, {what}", "flight", data, None)
+
+
 NOISE = {
     "seed": 1,
     "position_noise": 0.002,
@@ -558,3 +599,4 @@ if __name__ == "__main__":
     rotor_failures()
     landings()
     outside_vehicles()
+    disturbances()
