@@ -1,0 +1,245 @@
+"""The live view: what it draws (plain numbers), what it logs (the decimated stream, to an .rrd),
+that it changes nothing of the trial, that nothing imports rerun without it, and a real browser
+showing it (headless Chromium over its DevTools protocol; skipped, saying why, where absent)."""
+
+import io
+import json
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from quadftc_ros.core.scenario import load_scenario
+from quadftc_ros.core.sim.engine import run_offline
+from quadftc_ros.core.vehicle.geometry import preset
+from quadftc_ros.viewer import scene
+
+ROOT = Path(__file__).resolve().parents[2]
+ARTIFACTS = Path(os.environ.get("QUADFTC_ARTIFACTS", ROOT / "test-artifacts"))
+
+
+def _rerun():
+    return pytest.importorskip("rerun", reason="the live extra (rerun-sdk) is not installed")
+
+
+# --- what is drawn -------------------------------------------------------------------------------
+
+
+def test_the_frame_from_the_plants_description_is_the_geometrys():
+    """The viewer node only has /quadftc/vehicle's JSON: it must rebuild what Frame.of gives."""
+    geo = load_scenario("flight_hexa_ppnnpn_rotor1_failure").vehicle.geometry
+    assert scene.Frame.from_description(json.loads(json.dumps(geo.describe()))) == scene.Frame.of(geo)
+    thesis = preset("thesis_plus")  # unlimited rotors: None in the JSON, inf in the frame
+    assert scene.Frame.from_description(thesis.describe()).hi == (math.inf,) * 4
+
+
+def test_rotor_colours_run_green_to_red_over_the_limits_and_grey_when_failed():
+    lo, hi = (0.0,) * 4, (4.0,) * 4
+    c = scene.rotor_colours([0.0, 2.0, 4.0, 3.0], lo, hi, [1.0, 1.0, 1.0, 0.0])
+    assert c[0] == (0, 200, 0, 255) and c[1] == (255, 200, 0, 255) and c[2] == (255, 0, 0, 255)
+    assert c[3] == scene.FAILED
+    assert scene.share(9.0, 0.0, 4.0) == 1.0 and scene.share(-1.0, 0.0, 4.0) == 0.0
+    assert scene.display_limits(scene.Frame.of(preset("thesis_plus")), 1.5) == ([0.0] * 4, [3.0] * 4)
+
+
+def test_thrust_arrows_leave_each_rotor_along_its_axis_in_proportion():
+    frame = scene.Frame.of(load_scenario("flight_quad_x_rotor1_loss50").vehicle.geometry)
+    origins, vectors = scene.thrust_arrows(frame, [1.0, 2.0, 0.0, float("nan")])
+    assert origins == list(frame.positions)
+    assert vectors == [(0.0, 0.0, 0.05), (0.0, 0.0, 0.1), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
+
+
+def test_the_decimator_keeps_one_sample_per_period_of_sim_time():
+    d = scene.Decimator(10.0)
+    kept = [k for k in range(30_001) if d.keep(k * 1e-3)]  # 30 s at 1 kHz
+    assert kept == list(range(0, 30_001, 100))
+    d = scene.Decimator(3.0)  # a period that is no whole number of steps: the first step at or after each tick
+    kept = [k for k in range(2_001) if d.keep(k * 1e-3)]
+    assert kept == [math.ceil(n * 1000 / 3 - 1e-6) for n in range(7)]
+    with pytest.raises(ValueError):
+        scene.Decimator(0.0)
+
+
+# --- what is logged ------------------------------------------------------------------------------
+
+
+def test_a_live_trial_is_the_trial_and_logs_each_kept_sample(tmp_path):
+    """The view only reads the stream: the result is the offline engine's bit for bit; every
+    1/rate of sim time is logged once, into the .rrd asked for."""
+    _rerun()
+    from quadftc_ros.viewer.feed import run_live
+
+    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 6.0})
+    plain, plain_trace = run_offline(sc)
+    rrd = tmp_path / "view.rrd"
+    result, trace, stream = run_live(sc, rate=20.0, speed=0.0, serve=False, save=rrd)
+    stream.close()
+    for k in ("final_error_m", "peak_error_after_fault_m", "peak_tilt_deg"):
+        assert result["position"][k] == plain["position"][k]
+    assert list(trace["x"]) == list(plain_trace["x"])
+    assert stream.kept_samples() == 6 * 20 + 1
+    assert rrd.stat().st_size > 10_000
+
+
+def test_a_run_folder_and_a_study_member_replay_into_the_view(tmp_path, capsys):
+    _rerun()
+    from quadftc_ros.analysis.rundir import write_offline_run
+    from quadftc_ros.viewer.feed import view_member, view_run
+
+    sc = load_scenario("flight_quad_x_rotor1_loss50", {"duration": 3.0})
+    result, trace = run_offline(sc)
+    run_dir = write_offline_run(sc, result, trace, tmp_path / "runs")
+    s = view_run(run_dir, rate=10.0, serve=False, save=tmp_path / "run.rrd")
+    s.close()
+    assert s.kept_samples() == 31 and (tmp_path / "run.rrd").stat().st_size > 5_000
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        "name: tiny\nbase: flight_quad_x_rotor1_failure\nset: {duration: 2.0}\nmembers: 3\nseed: 1\n"
+        "vary:\n  events[0].time: {uniform: [0.5, 1.5]}\n"
+    )
+    s = view_member(spec, 2, rate=10.0, serve=False, save=tmp_path / "member.rrd", stream=sys.stdout)
+    s.close()
+    assert s.kept_samples() == 21 and "member 2: {'events[0].time':" in capsys.readouterr().out
+    with pytest.raises(Exception, match="members 0..2"):
+        view_member(spec, 3, serve=False, save=tmp_path / "x.rrd")
+
+
+def test_without_the_live_extra_nothing_imports_rerun():
+    """The engines, the nodes and the command line never import rerun unless a view is asked for."""
+    code = (
+        "import sys\n"
+        "import quadftc_ros.cli, quadftc_ros.nodes.controller, quadftc_ros.nodes.plant\n"
+        "from quadftc_ros.core.scenario import load_scenario\n"
+        "from quadftc_ros.core.sim.engine import run_offline\n"
+        "run_offline(load_scenario('flight_quad_x_rotor1_failure', {'duration': 0.1}))\n"
+        "assert not [m for m in sys.modules if m.split('.')[0] == 'rerun'], 'rerun imported'\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+# --- a real browser ------------------------------------------------------------------------------
+
+# The bundled web viewer asks the internet for two things (a font, the examples' manifest); with no
+# network those fail, which is expected here. Anything else in the console is an error of the view.
+EXTERNAL = ("fonts.googleapis.com", "app.rerun.io", "Failed to fetch")
+
+
+def _pixels(png):
+    from matplotlib import image
+
+    return image.imread(io.BytesIO(png))
+
+
+def _browser():
+    sys.path.insert(0, str(Path(__file__).parent))
+    from browser import Browser, find_chromium
+
+    if find_chromium() is None:
+        pytest.skip("no Chromium here (.ci/run installs Debian's chromium): the browser test cannot run")
+    return Browser
+
+
+def _look(url, tmp_path, name, first, second):
+    """Open ``url``; screenshots ``first`` and ``second`` s after; (errors, canvas, wasm, shots)."""
+    browser_cls = _browser()
+    b = browser_cls(tmp_path / f"profile-{name}")
+    try:
+        b.open(url)
+        b.pump(first)
+        one = b.screenshot()
+        b.pump(second - first)
+        two = b.screenshot()
+        canvas = b.evaluate(
+            "(() => { const c = document.querySelector('canvas'); return c ? [c.width, c.height] : null })()"
+        )
+        wasm = b.evaluate("performance.getEntriesByType('resource').filter(e => e.name.includes('.wasm')).length")
+        errors = [e for e in b.console_errors() if not any(x in e for x in EXTERNAL)]
+    finally:
+        b.close()
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    for k, png in enumerate((one, two)):
+        (ARTIFACTS / f"{name}_{k + 1}.png").write_bytes(png)
+    return errors, canvas, wasm, (one, two)
+
+
+def _assert_shows_and_moves(errors, canvas, wasm, shots):
+    import numpy as np
+
+    assert errors == []
+    assert canvas is not None and canvas[0] > 500 and canvas[1] > 300
+    assert wasm >= 1  # the viewer's wasm was fetched (from the local server: there is no other)
+    a, b = (np.asarray(_pixels(p), dtype=float) for p in shots)
+    assert a.std() > 0.05 and b.std() > 0.05  # not blank
+    assert np.abs(a - b).mean() > 1e-3  # the trial moved on between the two
+
+
+@pytest.mark.slow
+def test_a_live_offline_trial_shows_in_a_browser_and_moves(tmp_path):
+    _rerun()
+    from quadftc_ros.viewer.feed import free_port, run_live
+
+    web, grpc = free_port(), free_port()
+    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 14.0})
+    done = {}
+
+    def trial():
+        done["result"] = run_live(sc, rate=5.0, speed=1.0, web_port=web, grpc_port=grpc)
+
+    th = threading.Thread(target=trial)
+    th.start()
+    try:
+        time.sleep(1.0)
+        from quadftc_ros.viewer.live import grpc_address, viewer_url
+
+        seen = _look(viewer_url(web, grpc_address(grpc)), tmp_path, "live_offline", 6.0, 10.0)
+    finally:
+        th.join()
+    done["result"][2].close()
+    _assert_shows_and_moves(*seen)
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_the_viewer_node_shows_a_ros_trial_in_a_browser(tmp_path):
+    """trial --engine ros --live: the graph gets a viewer node; it serves the view while the
+    lockstep trial runs (best effort, so it never holds the loop) and after it, for the linger."""
+    _rerun()
+    from quadftc_ros.nodes.graph import run_ros_trial
+    from quadftc_ros.viewer.feed import free_port
+    from quadftc_ros.viewer.live import grpc_address, viewer_url
+
+    web, grpc = free_port(), free_port()
+    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 10.0})
+    live = {"rate": 5.0, "web_port": web, "grpc_port": grpc, "linger": 12.0, "save": str(tmp_path / "ros.rrd")}
+    done = {}
+
+    def trial():
+        done["result"] = run_ros_trial(sc, composed=False, out=tmp_path / "runs", record=True, live=live)
+
+    th = threading.Thread(target=trial)
+    th.start()
+    try:
+        time.sleep(3.0)
+        seen = _look(viewer_url(web, grpc_address(grpc)), tmp_path, "live_ros", 3.0, 7.0)
+    finally:
+        th.join()
+    offline, _ = run_offline(sc)
+    assert done["result"][0]["position"]["final_error_m"] == pytest.approx(
+        offline["position"]["final_error_m"], abs=1e-9
+    )
+    assert (tmp_path / "ros.rrd").stat().st_size > 10_000
+    from quadftc_ros.viewer.feed import view_run  # and the bag replays into the view afterwards
+
+    s = view_run(done["result"][1], rate=10.0, serve=False, save=tmp_path / "bag.rrd")
+    s.close()
+    assert s.kept_samples() == 101
+    errors, canvas, wasm, shots = seen
+    assert errors == [] and canvas is not None and wasm >= 1
+    import numpy as np
+
+    assert all(np.asarray(_pixels(p), dtype=float).std() > 0.05 for p in shots)
