@@ -34,6 +34,8 @@ setup(
         # mcap: reads a killed recorder's MCAP (no footer) for `quadftc bag reindex`.
         "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10", "mcap>=1.1"],
         "test": ["pytest>=7", "ruff>=0.6"],
+        # the live view in a browser (rerun's web viewer ships inside its wheel: no network needed)
+        "live": ["rerun-sdk>=0.24"],
         # the batch engine (numba), Monte Carlo studies (Parquet) and Dask for more than one machine
         "batch": ["numpy>=1.23", "numba>=0.59", "pyarrow>=14", "dask[distributed]>=2024.1"],
         # colcon from PyPI, to build this package as a ROS workspace would (tested).
@@ -57,6 +59,7 @@ setup(
             "qball_mapper = quadftc_ros.nodes.qball_mapper:main",
             "fault_detector = quadftc_ros.nodes.fault_detector:main",
             "composed = quadftc_ros.nodes.composed:main",
+            "viewer = quadftc_ros.nodes.viewer:main",
             "quadftc = quadftc_ros.cli:main",
         ],
     },

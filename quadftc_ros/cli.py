@@ -92,6 +92,16 @@ def _runs(text):
     return n
 
 
+def _port(text):
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a port must be a whole number, got {text!r}") from None
+    if not 1024 <= n <= 65534:
+        raise argparse.ArgumentTypeError(f"port must be in 1024..65534 (the next one is used too), got {n}")
+    return n
+
+
 def _writable_dir(path):
     """--out must be a folder this user can write: say so now, not after the trial."""
     from pathlib import Path
@@ -110,10 +120,23 @@ def run_trial(args):
     scenario = load_scenario(args.scenario, _overrides(args))
     if args.out:
         _writable_dir(args.out)
+    view = None
     if args.engine == "offline":
         from .core.sim.engine import run_offline
 
-        result, trace = run_offline(scenario)
+        if args.live:
+            from .viewer.feed import run_live
+
+            result, trace, view = run_live(
+                scenario,
+                args.live_rate,
+                args.live_speed,
+                sys.stderr,
+                web_port=args.live_port,
+                grpc_port=args.live_port + 1,
+            )
+        else:
+            result, trace = run_offline(scenario)
         run_dir = None
         if args.out:
             from .analysis.rundir import write_offline_run
@@ -130,10 +153,55 @@ def run_trial(args):
             record=not args.no_bag,
             timeout=args.timeout,
             domain_id=domain,
+            live=_live_parameters(args),
         )
     if run_dir is not None:
         result["run_dir"] = str(run_dir)
+    if view is not None:
+        from .viewer.feed import linger
+
+        linger(view, args.live_linger, sys.stderr)
     return result
+
+
+def _live_parameters(args):
+    """The viewer node's parameters for ``trial --engine ros --live`` (None without --live)."""
+    if not args.live:
+        return None
+    from .viewer.live import grpc_address, viewer_url
+
+    print(f"live view: {viewer_url(args.live_port, grpc_address(args.live_port + 1))}", file=sys.stderr, flush=True)
+    return {
+        "rate": args.live_rate,
+        "web_port": args.live_port,
+        "grpc_port": args.live_port + 1,
+        "linger": args.live_linger,
+    }
+
+
+def cmd_view(args):
+    from pathlib import Path
+
+    from .viewer import feed
+
+    where = {"web_port": args.port, "grpc_port": args.port + 1, "serve": not args.no_serve}
+    target = Path(args.path)
+    if args.no_serve and args.save is None:
+        raise QuadFTCError("--no-serve without --save would show and write nothing")
+    if args.member is not None:
+        save = args.save
+        if save == "":  # --save alone: beside the study's folder
+            save = str((target if target.is_dir() else target.parent) / f"member_{args.member}.rrd")
+        s = feed.view_member(target, args.member, args.rate, args.speed, sys.stderr, save=save, **where)
+    else:
+        save = args.save
+        if save == "":  # --save alone: beside the bag
+            from .analysis.bagio import find_bag
+
+            save = str(Path(find_bag(target)).parent / "view.rrd")
+        s = feed.view_run(target, args.rate, args.speed, sys.stderr, save=save, **where)
+    feed.linger(s, 0 if args.no_serve else args.linger, sys.stderr)
+    return 0
 
 
 def cmd_trial(args):
@@ -340,7 +408,39 @@ def build_parser():
         help="ros engine: ROS domain of the trial: auto (a free one of its own, the default: trials "
         "on one domain would hear each other), env (ROS_DOMAIN_ID), or an ID 0..232",
     )
+    t.add_argument("--live", action="store_true", help="show the trial in a browser as it runs (needs the live extra)")
+    t.add_argument(
+        "--live-rate",
+        type=_positive,
+        default=5.0,
+        help="live: samples shown per simulated second (5: what the browser kept up with on 2 cores)",
+    )
+    t.add_argument(
+        "--live-speed",
+        type=float,
+        default=1.0,
+        help="live, offline engine: sim seconds per wall second (1: real time; 0: as fast as it runs)",
+    )
+    t.add_argument("--live-port", type=_port, default=9090, help="live: the web viewer's port (gRPC: the next one)")
+    t.add_argument(
+        "--live-linger",
+        type=float,
+        default=None,
+        help="live: keep serving this many s after the trial (default: until Ctrl-C)",
+    )
     t.set_defaults(func=cmd_trial)
+    v = sub.add_parser("view", help="replay a run folder or bag, or re-run a study member, in a browser")
+    v.add_argument("path", help="a run folder (or its bag), or with --member a study folder or spec")
+    v.add_argument("--member", type=int, help="re-run this member of the study (0-based)")
+    v.add_argument("--rate", type=_positive, default=30.0, help="samples shown per simulated second")
+    v.add_argument("--speed", type=float, default=0.0, help="sim seconds per wall second (0: all at once)")
+    v.add_argument("--port", type=_port, default=9090, help="the web viewer's port (gRPC: the next one)")
+    v.add_argument(
+        "--save", nargs="?", const="", default=None, help="also write an .rrd (default: view.rrd beside the bag)"
+    )
+    v.add_argument("--no-serve", action="store_true", help="only write the .rrd (with --save), serve nothing")
+    v.add_argument("--linger", type=float, default=None, help="keep serving this many s (default: until Ctrl-C)")
+    v.set_defaults(func=cmd_view)
     pa = sub.add_parser("params", help="print a --params-file for the nodes that runs a scenario")
     pa.add_argument("scenario")
     pa.add_argument("--duration", type=float)

@@ -11,7 +11,7 @@ fi
 stamp="$venv/.quadftc-installed"
 if [ ! -f "$stamp" ] || [ "$root/setup.py" -nt "$stamp" ]; then
   "$venv/bin/python" -m pip install -q --upgrade pip >&2
-  "$venv/bin/python" -m pip install -q -e "$root[ros,analysis,test,colcon,batch]" >&2
+  "$venv/bin/python" -m pip install -q -e "$root[ros,analysis,test,colcon,batch,live]" >&2
   # Byte-compile what was installed: where PYTHONDONTWRITEBYTECODE is set (many containers) no
   # .pyc is ever written, and every process would compile numpy, numba and rclpy from source
   # again (about 1 CPU-s before the first line of ours runs).

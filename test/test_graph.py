@@ -353,7 +353,7 @@ def test_colcon_build_puts_executables_where_ros2_run_looks(tmp_path):
     )
     assert r.returncode == 0, r.stdout + r.stderr
     lib = ws / "install" / "quadftc_ros" / "lib" / "quadftc_ros"
-    for exe in ("plant", "controller", "fault_injector", "recorder", "qball_mapper", "composed", "quadftc"):
+    for exe in ("plant", "controller", "fault_injector", "recorder", "qball_mapper", "composed", "viewer", "quadftc"):
         assert os.access(lib / exe, os.X_OK), exe
     share = ws / "install" / "quadftc_ros" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "quadftc_ros").is_file()

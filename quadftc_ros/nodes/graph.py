@@ -104,7 +104,7 @@ def stay_up_for_the_recorder(params):
     sim time behind the controller and the plant when the trial ends (a bag that lost its last 285
     steps so was seen)."""
     for node, values in params.items():
-        if node != "recorder":
+        if node not in ("recorder", "viewer"):  # (the viewer is stopped by whoever runs the graph)
             values["exit_after_trial"] = 0.0
     return params
 
@@ -121,23 +121,35 @@ def write_params_file(params, path):
 
 
 def run_ros_trial(
-    scenario, composed=False, out=None, record=True, timeout=600.0, storage="mcap", traces=None, domain_id="auto"
+    scenario,
+    composed=False,
+    out=None,
+    record=True,
+    timeout=600.0,
+    storage="mcap",
+    traces=None,
+    domain_id="auto",
+    live=None,
 ):
     """Run ``scenario`` on the node graph; return (result dict, run folder or None).
 
     ``traces``, if given, receives the trace read back from the bag for the run folder's
     figures (so a caller that wants it too need not read the bag again). ``domain_id``: 'auto'
-    (a free ROS domain of its own), None (the environment's ROS_DOMAIN_ID) or a number.
+    (a free ROS domain of its own), None (the environment's ROS_DOMAIN_ID) or a number. ``live``:
+    the viewer node's parameters (rate, web_port, grpc_port; and linger, s after the trial to keep
+    it serving, None: until Ctrl-C): the graph gets a viewer (separate processes only).
     """
+    if live is not None and composed:
+        raise ValueError("a live view needs separate processes (not --composed): the viewer would share the loop's")
     lease = DomainLease(None if domain_id == "auto" else domain_id) if domain_id is not None else None
     try:
-        return _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease)
+        return _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease, live)
     finally:
         if lease is not None:
             lease.release()
 
 
-def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease):
+def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, lease, live=None):
     t0 = time.perf_counter()
     run_dir = new_run_dir(out, scenario.name) if out else None
     work = run_dir if run_dir else Path(tempfile.mkdtemp(prefix="quadftc-"))
@@ -145,6 +157,11 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
     metrics = work / "metrics.json"
     resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
     params = node_parameters(scenario, resolved, bag, metrics, storage)
+    linger = 0.0
+    if live is not None:
+        live = dict(live)
+        linger = live.pop("linger", None)
+        params["viewer"] = live
     if not composed:
         stay_up_for_the_recorder(params)
     params_file = write_params_file(params, work / "params.yaml")
@@ -153,7 +170,8 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         if composed:
             result = _run_composed(params_file, timeout, domain)
         else:
-            result = _run_processes(params_file, [n for n in NODE_ORDER if n in params], work, timeout, domain)
+            names = [n for n in NODE_ORDER if n in params] + (["viewer"] if live is not None else [])
+            result = _run_processes(params_file, names, work, timeout, domain, linger)
     except KeyboardInterrupt:  # the nodes are stopped (bag closed); say so in the run folder
         if run_dir:
             record_interruption(run_dir, scenario, "interrupted (SIGINT)")
@@ -199,7 +217,7 @@ def _last_error_line(log_path):
     return errors[-1][:300] if errors else ""
 
 
-def _run_processes(params_file, node_names, work, timeout, domain=None):
+def _run_processes(params_file, node_names, work, timeout, domain=None, linger=0.0):
     env = dict(os.environ)
     if domain is not None:
         env["ROS_DOMAIN_ID"] = str(domain)
@@ -229,6 +247,15 @@ def _run_processes(params_file, node_names, work, timeout, domain=None):
             time.sleep(0.05)
         if recorder.returncode != 0:
             raise RuntimeError(f"recorder exited with code {recorder.returncode}; see {work / 'recorder.log'}")
+        viewer = procs.get("viewer")
+        if viewer is not None and linger != 0:  # the trial is over; its view stays up to be looked at
+            stop_processes([p for name, p in procs.items() if name != "viewer"])
+            what = "until Ctrl-C" if linger is None else f"for {linger:g} s"
+            print(f"trial ended; the live view stays up {what}", file=sys.stderr, flush=True)
+            try:
+                viewer.wait(linger)
+            except (subprocess.TimeoutExpired, KeyboardInterrupt):
+                pass
     finally:
         stop_processes(procs.values())
         for log in logs:

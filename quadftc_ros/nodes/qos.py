@@ -47,3 +47,11 @@ RECORDING = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
 )
+# A viewer: best effort, shallow. It drops what it cannot take rather than holding any publisher
+# back (a live view must never slow the lockstep loop); it shows a decimated stream anyway.
+VIEW = QoSProfile(
+    depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)

@@ -545,12 +545,26 @@ RECORDER = [
     ),
 ]
 
+VIEWER = [
+    Param("rate", 5.0, "samples shown per simulated second, per vehicle", "Hz", 0.1, 1000.0, read_only=True),
+    Param("web_port", 9090, "port of the web viewer (open http://127.0.0.1:PORT)", "", 1024, 65535, read_only=True),
+    Param("grpc_port", 9091, "port of the viewer's data stream (gRPC)", "", 1024, 65535, read_only=True),
+    Param("save", "", "also write the view to this .rrd file ('' = none)", read_only=True),
+    Param(
+        "namespaces",
+        [""],
+        "the vehicles to show: one ROS namespace each ('' = the root: /quadftc/...), e.g. ['uav1', 'uav2']",
+        read_only=True,
+    ),
+]
+
 NODES = {
     "plant": PLANT,
     "controller": CONTROLLER,
     "fault_injector": FAULT_INJECTOR,
     "qball_mapper": QBALL_MAPPER,
     "recorder": RECORDER,
+    "viewer": VIEWER,
 }
 
 
