@@ -179,6 +179,23 @@ def _live_parameters(args):
     }
 
 
+def _study_member(folder, member):
+    """Member ``member``'s scenario of the study in ``folder`` (its spec.yaml) or of a spec file."""
+    from pathlib import Path
+
+    from .experiments.study import load_spec
+
+    spec_path = Path(folder) / "spec.yaml" if Path(folder).is_dir() else Path(folder)
+    if not spec_path.exists():
+        raise QuadFTCError(f"{folder}: not a study folder (no spec.yaml) nor a study spec")
+    spec = load_spec(str(spec_path))
+    if not 0 <= member < spec.members:
+        raise QuadFTCError(f"--member {member}: the study has members 0..{spec.members - 1}")
+    keys = [k for k, _, _ in spec.vary]
+    print(f"member {member}: {dict(zip(keys, spec.values(member)))}", file=sys.stderr, flush=True)
+    return spec.scenario(member)
+
+
 def cmd_view(args):
     from pathlib import Path
 
@@ -192,7 +209,8 @@ def cmd_view(args):
         save = args.save
         if save == "":  # --save alone: beside the study's folder
             save = str((target if target.is_dir() else target.parent) / f"member_{args.member}.rrd")
-        s = feed.view_member(target, args.member, args.rate, args.speed, sys.stderr, save=save, **where)
+        scenario = _study_member(target, args.member)
+        _, _, s = feed.run_live(scenario, args.rate, args.speed, sys.stderr, save=save, **where)
     else:
         save = args.save
         if save == "":  # --save alone: beside the bag

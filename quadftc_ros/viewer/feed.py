@@ -107,25 +107,6 @@ def view_run(path, rate=10.0, speed=0.0, stream=None, **where):
     return s
 
 
-def view_member(folder, member, rate=10.0, speed=0.0, stream=None, **where):
-    """Re-run member ``member`` of the study in ``folder`` (its spec.yaml) into a view; the Stream."""
-    from ..core.errors import QuadFTCError
-    from ..experiments.study import load_spec
-
-    spec_path = Path(folder) / "spec.yaml" if Path(folder).is_dir() else Path(folder)
-    if not spec_path.exists():
-        raise QuadFTCError(f"{folder}: not a study folder (no spec.yaml) nor a study spec")
-    spec = load_spec(str(spec_path))
-    if not 0 <= member < spec.members:
-        raise QuadFTCError(f"--member {member}: the study has members 0..{spec.members - 1}")
-    scenario = spec.scenario(member)
-    if stream is not None:
-        keys = [k for k, _, _ in spec.vary]
-        print(f"member {member}: {dict(zip(keys, spec.values(member)))}", file=stream, flush=True)
-    _, _, s = run_live(scenario, rate, speed, stream=stream, **where)
-    return s
-
-
 def linger(s, seconds, stream=None):
     """Keep serving the view ``seconds`` (None: until Ctrl-C), then close it."""
     if s.url and seconds != 0:

@@ -89,7 +89,7 @@ def test_a_live_trial_is_the_trial_and_logs_each_kept_sample(tmp_path):
 def test_a_run_folder_and_a_study_member_replay_into_the_view(tmp_path, capsys):
     _rerun()
     from quadftc_ros.analysis.rundir import write_offline_run
-    from quadftc_ros.viewer.feed import view_member, view_run
+    from quadftc_ros.viewer.feed import view_run
 
     sc = load_scenario("flight_quad_x_rotor1_loss50", {"duration": 3.0})
     result, trace = run_offline(sc)
@@ -102,11 +102,13 @@ def test_a_run_folder_and_a_study_member_replay_into_the_view(tmp_path, capsys):
         "name: tiny\nbase: flight_quad_x_rotor1_failure\nset: {duration: 2.0}\nmembers: 3\nseed: 1\n"
         "vary:\n  events[0].time: {uniform: [0.5, 1.5]}\n"
     )
-    s = view_member(spec, 2, rate=10.0, serve=False, save=tmp_path / "member.rrd", stream=sys.stdout)
-    s.close()
-    assert s.kept_samples() == 21 and "member 2: {'events[0].time':" in capsys.readouterr().out
-    with pytest.raises(Exception, match="members 0..2"):
-        view_member(spec, 3, serve=False, save=tmp_path / "x.rrd")
+    from quadftc_ros.cli import main
+
+    assert main(["view", str(spec), "--member", "2", "--no-serve", "--save", str(tmp_path / "m.rrd")]) == 0
+    assert "member 2: {'events[0].time':" in capsys.readouterr().err
+    assert (tmp_path / "m.rrd").stat().st_size > 5_000
+    assert main(["view", str(spec), "--member", "3", "--no-serve", "--save", str(tmp_path / "x.rrd")]) == 2
+    assert "members 0..2" in capsys.readouterr().err
 
 
 def test_without_the_live_extra_nothing_imports_rerun():
