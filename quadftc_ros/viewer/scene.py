@@ -2,8 +2,9 @@
 in its body frame, each rotor's colour by its share of its thrust range, the thrust arrows, the
 pose, and which samples of a stream the view keeps (decimation by sim time).
 
-A rotor is drawn grey once it has failed (true effectiveness 0), otherwise from green (at its
-lower limit) through yellow to red (at its upper limit).
+A rotor is drawn grey once it no longer answers its command (true effectiveness 0: failed, stuck
+or floating; its thrust arrow still shows what it delivers), otherwise from green (at its lower
+limit) through yellow to red (at its upper limit).
 """
 
 import math
