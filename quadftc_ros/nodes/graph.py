@@ -157,10 +157,11 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
     metrics = work / "metrics.json"
     resolved = write_resolved_scenario(scenario, work / "scenario.yaml")
     params = node_parameters(scenario, resolved, bag, metrics, storage)
-    linger = 0.0
+    linger, stop_live = 0.0, None
     if live is not None:
         live = dict(live)
         linger = live.pop("linger", None)
+        stop_live = live.pop("stop", None)  # a threading.Event that ends the linger early
         params["viewer"] = live
     if not composed:
         stay_up_for_the_recorder(params)
@@ -171,7 +172,7 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
             result = _run_composed(params_file, timeout, domain)
         else:
             names = [n for n in NODE_ORDER if n in params] + (["viewer"] if live is not None else [])
-            result = _run_processes(params_file, names, work, timeout, domain, linger)
+            result = _run_processes(params_file, names, work, timeout, domain, linger, stop_live)
     except KeyboardInterrupt:  # the nodes are stopped (bag closed); say so in the run folder
         if run_dir:
             record_interruption(run_dir, scenario, "interrupted (SIGINT)")
@@ -217,7 +218,7 @@ def _last_error_line(log_path):
     return errors[-1][:300] if errors else ""
 
 
-def _run_processes(params_file, node_names, work, timeout, domain=None, linger=0.0):
+def _run_processes(params_file, node_names, work, timeout, domain=None, linger=0.0, stop_live=None):
     env = dict(os.environ)
     if domain is not None:
         env["ROS_DOMAIN_ID"] = str(domain)
@@ -252,9 +253,13 @@ def _run_processes(params_file, node_names, work, timeout, domain=None, linger=0
             stop_processes([p for name, p in procs.items() if name != "viewer"])
             what = "until Ctrl-C" if linger is None else f"for {linger:g} s"
             print(f"trial ended; the live view stays up {what}", file=sys.stderr, flush=True)
+            end = None if linger is None else time.monotonic() + linger
             try:
-                viewer.wait(linger)
-            except (subprocess.TimeoutExpired, KeyboardInterrupt):
+                while viewer.poll() is None and (end is None or time.monotonic() < end):
+                    if stop_live is not None and stop_live.is_set():
+                        break
+                    time.sleep(0.1)
+            except KeyboardInterrupt:
                 pass
     finally:
         stop_processes(procs.values())

@@ -547,6 +547,16 @@ RECORDER = [
 
 VIEWER = [
     Param("rate", 5.0, "samples shown per simulated second, per vehicle", "Hz", 0.1, 1000.0, read_only=True),
+    Param(
+        "wall_rate",
+        5.0,
+        "at most this many samples per wall second, per vehicle (a trial faster than real time: the browser keeps "
+        "up; a software-rendering browser on 2 cores took about 5)",
+        "Hz",
+        0.1,
+        1000.0,
+        read_only=True,
+    ),
     Param("web_port", 9090, "port of the web viewer (open http://127.0.0.1:PORT)", "", 1024, 65535, read_only=True),
     Param("grpc_port", 9091, "port of the viewer's data stream (gRPC)", "", 1024, 65535, read_only=True),
     Param("save", "", "also write the view to this .rrd file ('' = none)", read_only=True),

@@ -8,6 +8,7 @@ lockstep loop back, and it writes nothing unless ``save`` names an .rrd.
 
 import json
 import math
+import time
 
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
@@ -54,6 +55,7 @@ class _Vehicle:
         sub(String, _topic(namespace, T.CONTROLLER_MODE), self._on_mode, LATCHED)
         sub(String, _topic(namespace, T.FAULT_DETECTION), self._on_detection, LATCHED)
         self._said = set()
+        self._last_wall = -math.inf
 
     def _on_vehicle(self, msg):
         if self.view is not None:
@@ -114,6 +116,12 @@ class _Vehicle:
         t = stamp_to_ns(msg.header.stamp) * 1e-9
         if not self.view.decimator.keep(t):
             return
+        # a lockstep trial may run faster than real time: the browser takes only so many samples
+        # a wall second, so past that some are skipped (the view is not the record: the bag is)
+        now = time.monotonic()
+        if now - self._last_wall < self.node.min_wall_period:
+            return
+        self._last_wall = now
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         roll, pitch, yaw = euler_of_quaternion(q.x, q.y, q.z, q.w)
         row = {"t": t, "x": p.x, "y": p.y, "z": p.z, "roll": roll, "pitch": pitch, "yaw": yaw}
@@ -131,6 +139,7 @@ class ViewerNode(Node):
         self.table = ParameterTable(self, VIEWER)
         p = self.table.values()
         self.rate = p["rate"]
+        self.min_wall_period = 1.0 / p["wall_rate"]
         namespaces = list(p["namespaces"]) or [""]
         roots = ["world" if not n.strip("/") else f"world/{n.strip('/')}" for n in namespaces]
         self.stream = live.Stream(

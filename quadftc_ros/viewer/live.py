@@ -42,6 +42,7 @@ def blueprint(roots):
             ("attitude", "roll, pitch, yaw and references, deg"),
             ("thrust", "rotor thrust and limits, N"),
             ("effectiveness", "rotor effectiveness (true)"),
+            ("saturation", "rotors at a limit; adaptive estimates"),
         ):
             plots.append(rrb.TimeSeriesView(origin=f"{p}/{name}", name=f"{title}{_suffix(root)}"))
     return rrb.Blueprint(
@@ -155,6 +156,8 @@ class VehicleView:
         for name, series in (("thrust", names + ["lower limit", "upper limit"]), ("effectiveness", names)):
             rec.log(f"{self.plots}/{name}", rr.SeriesLines(names=series), static=True)
         rec.log(f"{self.plots}/position_error", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+        series = ["rotors at a limit"] + [f"estimate {k}" for k in range(1, 5)]
+        rec.log(f"{self.plots}/saturation", rr.SeriesLines(names=series), static=True)
         rec.log(
             f"{self.plots}/attitude",
             rr.SeriesLines(names=["roll", "pitch", "yaw", "roll ref", "pitch ref", "yaw ref"]),
@@ -199,6 +202,9 @@ class VehicleView:
         rec.log(f"{self.plots}/attitude", rr.Scalars(deg))
         rec.log(f"{self.plots}/thrust", rr.Scalars(thrust + [min(self.lo), max(self.hi)]))
         rec.log(f"{self.plots}/effectiveness", rr.Scalars(eff))
+        # (NaN where a source has none: the ROS view has no count, a fixed-gain law no estimates)
+        extra = [row.get("n_saturated", math.nan)] + [row.get(f"alpha{k}", math.nan) for k in range(1, 5)]
+        rec.log(f"{self.plots}/saturation", rr.Scalars(extra))
         self.kept += 1
 
 

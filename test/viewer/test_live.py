@@ -146,78 +146,123 @@ def _browser():
     return Browser
 
 
-def _look(url, tmp_path, name, first, second):
-    """Open ``url``; screenshots ``first`` and ``second`` s after; (errors, canvas, wasm, shots)."""
-    browser_cls = _browser()
-    b = browser_cls(tmp_path / f"profile-{name}")
-    try:
-        b.open(url)
-        b.pump(first)
-        one = b.screenshot()
-        b.pump(second - first)
-        two = b.screenshot()
-        canvas = b.evaluate(
-            "(() => { const c = document.querySelector('canvas'); return c ? [c.width, c.height] : null })()"
-        )
-        wasm = b.evaluate("performance.getEntriesByType('resource').filter(e => e.name.includes('.wasm')).length")
-        errors = [e for e in b.console_errors() if not any(x in e for x in EXTERNAL)]
-    finally:
-        b.close()
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    for k, png in enumerate((one, two)):
-        (ARTIFACTS / f"{name}_{k + 1}.png").write_bytes(png)
-    return errors, canvas, wasm, (one, two)
-
-
-def _assert_shows_and_moves(errors, canvas, wasm, shots):
+def _std(png):
     import numpy as np
 
-    assert errors == []
-    assert canvas is not None and canvas[0] > 500 and canvas[1] > 300
-    assert wasm >= 1  # the viewer's wasm was fetched (from the local server: there is no other)
-    a, b = (np.asarray(_pixels(p), dtype=float) for p in shots)
-    assert a.std() > 0.05 and b.std() > 0.05  # not blank
-    assert np.abs(a - b).mean() > 1e-3  # the trial moved on between the two
+    return float(np.asarray(_pixels(png), dtype=float).std())
+
+
+def _changed(a, b):
+    import numpy as np
+
+    return float(np.abs(np.asarray(_pixels(a), dtype=float) - np.asarray(_pixels(b), dtype=float)).mean())
+
+
+WAIT = 120.0  # s of wall time at most for the page to load or change (polled: load only delays it)
+
+
+def _until(b, ok, what):
+    end = time.monotonic() + WAIT
+    while time.monotonic() < end:
+        try:
+            png = b.screenshot()
+        except RuntimeError:  # no page to capture yet (navigating)
+            b.pump(0.5)
+            continue
+        if ok(png):
+            return png
+        b.pump(0.5)
+    raise AssertionError(f"the view did not {what} within {WAIT:g} s")
+
+
+def _wait(ok, what):
+    end = time.monotonic() + WAIT
+    while not ok():
+        if time.monotonic() > end:
+            raise AssertionError(f"waited {WAIT:g} s for {what}")
+        time.sleep(0.2)
+
+
+def _serving(port):
+    import socket
+
+    with socket.socket() as sock:
+        return sock.connect_ex(("127.0.0.1", port)) == 0
+
+
+class _Page:
+    """A headless browser on ``url``: ``shown()`` waits for a drawn (not blank) page, ``moved(first)``
+    for one that differs from ``first``; the console, canvas and wasm checks at the end."""
+
+    def __init__(self, url, tmp_path, name):
+        self.b = _browser()(tmp_path / f"profile-{name}")
+        self.name = name
+        self.b.open(url)
+
+    def shown(self):
+        return _until(self.b, lambda png: _std(png) > 0.05, "draw")
+
+    def moved(self, first):
+        return _until(self.b, lambda png: _std(png) > 0.05 and _changed(png, first) > 1e-3, "change")
+
+    def finish(self, shots):
+        try:
+            canvas = self.b.evaluate(
+                "(() => { const c = document.querySelector('canvas'); return c ? [c.width, c.height] : null })()"
+            )
+            wasm = self.b.evaluate(
+                "performance.getEntriesByType('resource').filter(e => e.name.includes('.wasm')).length"
+            )
+            errors = [e for e in self.b.console_errors() if not any(x in e for x in EXTERNAL)]
+        finally:
+            self.b.close()
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        for k, png in enumerate(shots):
+            (ARTIFACTS / f"{self.name}_{k + 1}.png").write_bytes(png)
+        assert errors == []
+        assert canvas is not None and canvas[0] > 500 and canvas[1] > 300
+        assert wasm >= 1  # the viewer's wasm was fetched (from the local server: there is no other)
 
 
 @pytest.mark.slow
 def test_a_live_offline_trial_shows_in_a_browser_and_moves(tmp_path):
+    """The view opens first (the vehicle drawn, no samples yet); the trial then runs paced to real
+    time, and the page must change: what the browser shows follows the running trial."""
     _rerun()
-    from quadftc_ros.viewer.feed import free_port, run_live
+    from quadftc_ros.viewer import live
+    from quadftc_ros.viewer.feed import LiveTrace, free_port, open_view
 
     web, grpc = free_port(), free_port()
-    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 14.0})
-    done = {}
-
-    def trial():
-        done["result"] = run_live(sc, rate=5.0, speed=1.0, web_port=web, grpc_port=grpc)
-
-    th = threading.Thread(target=trial)
+    sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 8.0})
+    stream, view = open_view(sc.name, sc.vehicle, 5.0, web_port=web, grpc_port=grpc)
+    page = _Page(stream.url, tmp_path, "live_offline")
+    first = page.shown()
+    th = threading.Thread(target=run_offline, args=(sc, LiveTrace(4, view, live.Pacer(1.0))))
     th.start()
     try:
-        time.sleep(1.0)
-        from quadftc_ros.viewer.live import grpc_address, viewer_url
-
-        seen = _look(viewer_url(web, grpc_address(grpc)), tmp_path, "live_offline", 6.0, 10.0)
+        second = page.moved(first)
     finally:
         th.join()
-    done["result"][2].close()
-    _assert_shows_and_moves(*seen)
+        page.finish([first, second])
+        stream.close()
+    assert view.kept > 0
 
 
 @pytest.mark.slow
 @pytest.mark.ros
 def test_the_viewer_node_shows_a_ros_trial_in_a_browser(tmp_path):
     """trial --engine ros --live: the graph gets a viewer node; it serves the view while the
-    lockstep trial runs (best effort, so it never holds the loop) and after it, for the linger."""
+    lockstep trial runs (best effort, so it never holds the loop) and after it, until told."""
     _rerun()
     from quadftc_ros.nodes.graph import run_ros_trial
-    from quadftc_ros.viewer.feed import free_port
+    from quadftc_ros.viewer.feed import free_port, view_run
     from quadftc_ros.viewer.live import grpc_address, viewer_url
 
     web, grpc = free_port(), free_port()
     sc = load_scenario("flight_quad_x_rotor1_failure", {"duration": 10.0})
-    live = {"rate": 5.0, "web_port": web, "grpc_port": grpc, "linger": 12.0, "save": str(tmp_path / "ros.rrd")}
+    stop = threading.Event()
+    live = {"rate": 5.0, "web_port": web, "grpc_port": grpc, "linger": None, "stop": stop}
+    live["save"] = str(tmp_path / "ros.rrd")
     done = {}
 
     def trial():
@@ -225,23 +270,23 @@ def test_the_viewer_node_shows_a_ros_trial_in_a_browser(tmp_path):
 
     th = threading.Thread(target=trial)
     th.start()
+    shots = []
     try:
-        time.sleep(3.0)
-        seen = _look(viewer_url(web, grpc_address(grpc)), tmp_path, "live_ros", 3.0, 7.0)
+        _wait(lambda: _serving(web), "the viewer node to serve")
+        page = _Page(viewer_url(web, grpc_address(grpc)), tmp_path, "live_ros")
+        shots.append(page.shown())
+        _wait(lambda: list((tmp_path / "runs").glob("*/metrics.json")), "the trial to end")
+        page.b.pump(1.0)
+        shots.append(page.shown())  # after the trial: the whole of it, still served
+        page.finish(shots)  # (while the viewer still serves: its stop ends the page's stream)
     finally:
+        stop.set()
         th.join()
     offline, _ = run_offline(sc)
     assert done["result"][0]["position"]["final_error_m"] == pytest.approx(
         offline["position"]["final_error_m"], abs=1e-9
     )
     assert (tmp_path / "ros.rrd").stat().st_size > 10_000
-    from quadftc_ros.viewer.feed import view_run  # and the bag replays into the view afterwards
-
-    s = view_run(done["result"][1], rate=10.0, serve=False, save=tmp_path / "bag.rrd")
+    s = view_run(done["result"][1], rate=10.0, serve=False, save=tmp_path / "bag.rrd")  # the bag replays too
     s.close()
     assert s.kept_samples() == 101
-    errors, canvas, wasm, shots = seen
-    assert errors == [] and canvas is not None and wasm >= 1
-    import numpy as np
-
-    assert all(np.asarray(_pixels(p), dtype=float).std() > 0.05 for p in shots)
