@@ -23,6 +23,11 @@ class NoAliasDumper(yaml.SafeDumper):
 
 
 def new_run_dir(out, scenario_name):
+    from ..core.textio import name_problem
+
+    bad = name_problem(scenario_name)  # (parse_scenario refuses such names; nothing else may pass one)
+    if bad:
+        raise ValueError(f"run folder name: {bad}")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     base = Path(out) / f"{scenario_name}-{stamp}"
     path, i = base, 1

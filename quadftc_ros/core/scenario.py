@@ -21,7 +21,7 @@ from .faults.events import SENSOR_KINDS
 from .faults.sensors import SensorSettings
 from .faults.timeline import FaultSchedule
 from .paramspec import check, defaults_of, spec
-from .textio import TextError, copy_data, load_yaml, quote
+from .textio import TextError, copy_data, load_yaml, name_problem, quote
 from .vehicle.disturbance import DisturbanceSettings
 from .vehicle.geometry import PRESETS, ActuatorSpec, GeometrySpec, custom, preset
 from .vehicle.model import MODELS, UNCERTAINTY_READINGS
@@ -296,8 +296,9 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         data.update({k: v for k, v in overrides.items() if v is not None})
     d = _merge(DEFAULTS, data, source)
     name = d["name"] or Path(str(source)).stem
-    if not isinstance(name, str) or not name:
-        raise ScenarioError(source, "name", "expected a non-empty string")
+    bad = name_problem(name)  # it becomes a run folder's name
+    if bad:
+        raise ScenarioError(source, "name", bad)
     _checked(source, (TrialSettings,), d)
     settings = _build(source, TrialSettings, d, "")
     rate = float(settings.control_rate)

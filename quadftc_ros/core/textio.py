@@ -52,6 +52,25 @@ def printable(text):
     return _CONTROL.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), str(text))
 
 
+NAME_MAX = 100  # characters of a name that becomes a folder or file name
+_UNSAFE = re.compile(r"[\x00-\x1f\x7f/\\]")
+
+
+def name_problem(name):
+    """Why ``name`` cannot name a folder (one path component: a run folder, a study folder), or
+    None: it must be printable, without '/' or '\\', not start with '.' (no '.', '..' or hidden
+    folders) and be at most NAME_MAX characters."""
+    if not isinstance(name, str) or not name:
+        return "expected a non-empty string"
+    if _UNSAFE.search(name):
+        return f"{quote(name)}: one folder name: no '/', '\\' or control characters"
+    if name.startswith("."):
+        return f"{quote(name)}: must not start with '.'"
+    if len(name) > NAME_MAX:
+        return f"at most {NAME_MAX} characters, got {len(name)}"
+    return None
+
+
 class TextError(ValueError):
     """The text could not be read; ``reason`` says why, without echoing it at length."""
 

@@ -53,7 +53,7 @@ from pathlib import Path
 
 from ..core.errors import QuadFTCError, ScenarioError
 from ..core.sim.metrics import CHANNELS
-from ..core.textio import copy_data
+from ..core.textio import TextError, copy_data, load_yaml, name_problem
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
 SURVIVAL = {
@@ -63,6 +63,8 @@ SURVIVAL = {
     "max_final_error_z_m": "final_error_z",
     "max_final_error_deg": "final_error_attitude_deg",
 }
+SPEC_MAX_BYTES = 1_000_000  # a spec is a few hundred bytes; the bound of a scenario file
+GRID_MAX = 10_000_000  # points of a grid (the most members a study may have)
 SPEC_KEYS = {"name", "description", "base", "set", "members", "seed", "vary", "survival", "figures", "chunk_size"}
 FIGURE_KEYS = {"survival_over", "heatmap", "bins"}
 METRIC_COLUMNS = (
@@ -162,7 +164,7 @@ class Distribution:
             if isinstance(args, dict):
                 if set(args) != {"from", "to", "count"} or not (_number(args["from"]) and _number(args["to"])):
                     raise StudyError(source, f"{where}.grid", "expected {from: number, to: number, count: integer}")
-                n = _integer(source, f"{where}.grid.count", args["count"], 1)
+                n = _integer(source, f"{where}.grid.count", args["count"], 1, GRID_MAX)
                 a, b = float(args["from"]), float(args["to"])
                 args = [a + (b - a) * i / (n - 1) for i in range(n)] if n > 1 else [a]
             if not isinstance(args, list) or not args:
@@ -190,8 +192,8 @@ class Spec:
             if k not in raw:
                 raise StudyError(src, k, "missing")
         self.name = str(raw.get("name") or Path(self.path).stem)
-        if not re.fullmatch(r"[A-Za-z0-9_.-]+", self.name):
-            raise StudyError(src, "name", "letters, digits, '_', '-' and '.' only")
+        if not re.fullmatch(r"[A-Za-z0-9_.-]+", self.name) or name_problem(self.name):
+            raise StudyError(src, "name", "letters, digits, '_', '-' and '.' only, not starting with '.'")
         self.members = _integer(src, "members", raw["members"], 1, 10_000_000)
         self.seed = _integer(src, "seed", raw.get("seed", 0), 0)
         self.chunk_size = _integer(src, "chunk_size", raw.get("chunk_size", 2000), 1, 100_000)
@@ -217,6 +219,8 @@ class Spec:
             self.vary.append((key, parse_key(key), Distribution(src, key, d)))
         grids = [d for _, _, d in self.vary if d.kind == "grid"]
         self.grid_size = math.prod(len(d.args) for d in grids) if grids else 1
+        if self.grid_size > GRID_MAX:
+            raise StudyError(src, "vary", f"the grids make {self.grid_size:,} points; at most {GRID_MAX:,}")
         surv = raw.get("survival") or {}
         if not isinstance(surv, dict):
             raise StudyError(src, "survival", f"expected a mapping with keys {', '.join(SURVIVAL)}")
@@ -309,15 +313,18 @@ class Spec:
 
 
 def load_spec(path):
-    import yaml
-
+    """A study spec through the scenarios' bounded loader: at most SPEC_MAX_BYTES, no anchors or
+    aliases (a few hundred bytes of them expand to gigabytes), no duplicate keys, bounded nesting."""
     path = Path(path)
     try:
-        raw = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise StudyError(str(path), "file", f"cannot read: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise StudyError(str(path), "file", f"not YAML: {str(exc).splitlines()[0]}") from None
+        size = path.stat().st_size
+        if size > SPEC_MAX_BYTES:
+            raise StudyError(str(path), "file", f"larger than {SPEC_MAX_BYTES:,} bytes ({size:,})")
+        raw = load_yaml(path.read_text(encoding="utf-8"), SPEC_MAX_BYTES)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise StudyError(str(path), "file", f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    except TextError as exc:
+        raise StudyError(str(path), "file", str(exc)) from None
     if isinstance(raw, dict) and isinstance(raw.get("base"), str):
         beside = path.parent / raw["base"]
         if beside.suffix in (".yaml", ".yml") and beside.is_file():  # a scenario file next to the spec
@@ -388,15 +395,30 @@ def _run_members(spec, first, last):
     """(first, last, a dict of columns) for members first .. last - 1 of ``spec``."""
     from ..batch.engine import run_batch
 
-    values = [spec.values(i) for i in range(first, last)]
-    results = run_batch([spec.scenario(i, v) for i, v in zip(range(first, last), values)])
-    cols = {"member": list(range(first, last))}
+    members = range(first, last)
+    values = [spec.values(i) for i in members]
+    scenarios, errors = {}, {}
+    for i, v in zip(members, values):
+        try:
+            scenarios[i] = spec.scenario(i, v)
+        except StudyError as exc:  # a draw the scenario refuses: recorded as failed, the study goes on
+            errors[i] = f"{exc.key}: {exc.reason}"
+    results = dict(zip(scenarios, run_batch(list(scenarios.values()))))
+    cols = {"member": list(members)}
     for c, (key, _, _) in enumerate(spec.vary):
         cols[key] = [_cell(v[c]) for v in values]
-    rows = [_metrics_row(r, spec.survival) for r in results]
+    rows = [_metrics_row(results[i], spec.survival) if i in results else _failed_row() for i in members]
     for k in METRIC_COLUMNS:
         cols[k] = [r[k] for r in rows]
+    cols["error"] = [errors.get(i, "") for i in members]
     return first, last, cols
+
+
+def _failed_row():
+    """The row of a member that could not run (its values make no valid scenario): not survived."""
+    row = {k: math.nan for k in METRIC_COLUMNS}
+    row.update(survived=False, diverged=False, divergence_reason="", steps=0)
+    return row
 
 
 # -- the study folder --------------------------------------------------------------------------
@@ -466,7 +488,13 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
         if not resume:
             raise StudyError(str(folder), "--out", "a study folder is already there: --resume continues it")
         if old.get("digest") != spec.digest:
-            raise StudyError(str(folder), "--resume", f"the folder holds another spec (digest {old.get('digest')})")
+            changed = _changed_keys(folder / "spec.yaml", spec.raw)
+            raise StudyError(
+                str(folder),
+                "--resume",
+                f"the folder holds another spec (changed: {changed}); its finished members would not be this "
+                "spec's: run the changed spec into a new folder (--out)",
+            )
     elif resume and folder.exists() and any(folder.iterdir()):
         raise StudyError(str(folder), "--resume", "not a study folder (no study.json)")
     (folder / "chunks").mkdir(parents=True, exist_ok=True)
@@ -474,7 +502,16 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
     info = {"name": spec.name, "digest": spec.digest, "members": spec.members, "seed": spec.seed}
     info.update({"base": spec.base_name, "chunk_size": spec.chunk_size, "versions": _versions(), "state": "running"})
     state.write_text(json.dumps(info, indent=1) + "\n")
-    todo = [(a, b) for a, b in spec.chunks() if not _chunk_path(folder, a, b).exists()]
+    todo = []
+    for a, b in spec.chunks():
+        path = _chunk_path(folder, a, b)
+        if not path.exists():
+            todo.append((a, b))
+            continue
+        bad = _chunk_problem(spec, path, a, b)  # a chunk is trusted only once checked
+        if bad:
+            print(f"{path.name}: {bad}: running its members again", file=stream or sys.stderr, flush=True)
+            todo.append((a, b))
     done = spec.members - sum(b - a for a, b in todo)
     progress = Progress(spec.members, done, stream)
     t0 = time.perf_counter()
@@ -482,7 +519,8 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
     def finished(a, b, cols):
         import pyarrow as pa
 
-        _write_atomic_parquet(pa.table(cols), _chunk_path(folder, a, b))
+        table = pa.table(cols).replace_schema_metadata({CHUNK_DIGEST: spec.digest})
+        _write_atomic_parquet(table, _chunk_path(folder, a, b))
         progress.add(b - a)
 
     try:
@@ -506,6 +544,51 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
     info["state"] = "finished"
     state.write_text(json.dumps(info, indent=1) + "\n")
     return summary
+
+
+CHUNK_DIGEST = "quadftc.spec_digest"  # a chunk's Parquet metadata: the digest of the spec that ran it
+
+
+def _chunk_problem(spec, path, a, b):
+    """Why the chunk file of members a .. b - 1 is not this spec's (None: it is): unreadable,
+    written for another spec, other members, or values that are not this spec's seeded draws."""
+    import pyarrow.parquet as pq
+
+    try:
+        table = pq.read_table(path)
+    except Exception as exc:  # noqa: BLE001 - a truncated or foreign file raises any of several errors
+        return f"damaged ({type(exc).__name__})"
+    digest = (table.schema.metadata or {}).get(CHUNK_DIGEST.encode())
+    if digest != spec.digest.encode():
+        return "written for another spec"
+    cols = table.to_pydict()
+    if cols.get("member") != list(range(a, b)):
+        return "holds other members"
+    values = [spec.values(i) for i in range(a, b)]
+    for c, (key, _, _) in enumerate(spec.vary):
+        if cols.get(key) != [_cell(v[c]) for v in values]:
+            return f"its {key} values are not this spec's seeded draws"
+    if any(k not in cols or len(cols[k]) != b - a for k in (*METRIC_COLUMNS, "error")):
+        return "lacks metric columns"
+    return None
+
+
+def _changed_keys(old_path, raw):
+    """The spec keys (one level into set/vary/survival/figures) that differ from the folder's spec."""
+    try:
+        old = load_yaml(Path(old_path).read_text(encoding="utf-8"), SPEC_MAX_BYTES) or {}
+    except (OSError, UnicodeDecodeError, TextError):
+        return "the folder's spec.yaml cannot be read"
+    out = []
+    for k in sorted(set(old) | set(raw), key=str):
+        a, b = old.get(k), raw.get(k)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += [f"{k}.{j}" for j in sorted(set(a) | set(b), key=str) if a.get(j) != b.get(j)]
+        else:
+            out.append(str(k))
+    return ", ".join(out) or "the base scenario's file"
 
 
 def _run_on_dask(spec, todo, address, finished):
@@ -609,6 +692,8 @@ def summarise(spec, cols):
         "survived": survived,
         "survival_rate": survived / n if n else None,
         "diverged": sum(bool(d) for d in cols["diverged"]),
+        # members whose drawn values make no valid scenario (each row's 'error' says why)
+        "failed_to_run": sum(bool(e) for e in cols.get("error", ())),
     }
     over, _ = _default_figures(spec)
     if over and over[0]:
@@ -720,6 +805,9 @@ def summary_text(summary):
         f"study {summary['study']} (base {summary['base']}, seed {summary['seed']}): {summary['members']} members, "
         f"{summary['survived']} survived ({100 * summary['survival_rate']:.1f}%), {summary['diverged']} diverged"
     ]
+    if summary.get("failed_to_run"):
+        lines.append(f"{summary['failed_to_run']} member(s) could not run: their values make no valid scenario "
+                     "(members.csv, column error, says why)")  # fmt: skip
     if summary.get("members_per_s"):
         lines.append(f"ran {summary['members_run_now']} members in {summary['wall_time_s']:.1f} s "
                      f"({summary['members_per_s']:,.0f} members/s)")  # fmt: skip

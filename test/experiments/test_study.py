@@ -84,7 +84,11 @@ def test_boundary_interpolates_the_50pct_crossing():
         ({"vary": {"events[1].effectiveness": {"uniform": [0.5, 0.5]}}}, "uniform", "empty range"),
         ({"vary": {"events[1].time": {"normal": [1.0, 0.0]}}}, "normal", "std must be positive"),
         ({"vary": {"events[1].rotors": {"choice": []}}}, "choice", "non-empty list"),
-        ({"vary": {"events[0].mass_scale": {"grid": {"from": 1, "to": 2, "count": 0}}}}, "grid.count", ">= 1"),
+        (
+            {"vary": {"events[0].mass_scale": {"grid": {"from": 1, "to": 2, "count": 0}}}},
+            "grid.count",
+            "in 1..10000000",
+        ),
         (
             {"vary": {"events[1].effectiveness": {"uniform": [0.5, 2.0]}}},
             "vary.events[1].effectiveness",
@@ -301,3 +305,104 @@ def test_the_shipped_upset_recovery_spec_is_valid():
     spec = load_spec(root / "config" / "studies" / "quad_x_upset_recovery.yaml")
     assert spec.members == 1000 and spec.base_name == "flight_quad_x_rotor1_failure"
     assert spec.scenario(0).recovery.enabled and spec.scenario(0).initial_position == (0.0, 0.0, 10.0)
+
+
+# -- trust at the edges: bounded specs, safe names, failed members, checked resumes ---------------
+
+
+@pytest.mark.parametrize(
+    "text, reason",
+    [
+        ('a: &x ["lol", "lol"]\nb: [*x, *x]\nbase: ch4_fault_free\nmembers: 1\nvary: {}\n', "anchors are not accepted"),
+        ("base: ch4_fault_free\nmembers: 1\nmembers: 2\nvary: {}\n", "duplicate key 'members'"),
+        ("base: ch4_fault_free\nmembers: 1\nvary: " + "[" * 40 + "]" * 40 + "\n", "nested deeper"),
+    ],
+    ids=["alias-bomb", "duplicate-key", "deep"],
+)
+def test_specs_go_through_the_bounded_loader(tmp_path, capsys, text, reason):
+    p = tmp_path / "spec.yaml"
+    p.write_text(text)
+    assert main(["study", str(p), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and "file" in err and reason in err, err
+
+
+def test_a_spec_larger_than_the_bound_is_refused_before_it_is_read(tmp_path, capsys):
+    p = write_spec(tmp_path, description="x" * 1_100_000)
+    assert main(["study", str(p), "--out", str(tmp_path / "out")]) == 2
+    assert "larger than 1,000,000 bytes" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["..", ".", ".hidden", "../../escaped", "a/b", "bell\x07"])
+def test_study_and_scenario_names_are_one_safe_folder_name(tmp_path, capsys, name):
+    """A name becomes a folder: one path component, printable, not starting with '.'."""
+    from quadftc_ros.core.errors import ScenarioError
+    from quadftc_ros.core.scenario import load_scenario, parse_scenario
+
+    p = write_spec(tmp_path, {**SPEC, "name": name})
+    assert main(["study", str(p), "--out", str(tmp_path / "out")]) == 2
+    assert "name" in capsys.readouterr().err
+    raw = dict(load_scenario("ch4_fault_free").raw, name=name)
+    with pytest.raises(ScenarioError, match="name"):
+        parse_scenario(raw, "named.yaml")
+    assert not list(tmp_path.parent.glob("escaped*"))
+
+
+def test_a_grid_too_large_is_refused_not_allocated(tmp_path, capsys):
+    p = write_spec(tmp_path, vary={"events[0].mass_scale": {"grid": {"from": 0.9, "to": 1.1, "count": 10**9}}})
+    assert main(["study", str(p), "--out", str(tmp_path / "out")]) == 2
+    assert "grid.count" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.compiled
+def test_a_member_whose_draw_makes_no_scenario_is_recorded_as_failed_and_the_study_goes_on(tmp_path):
+    """A normal draw beyond a key's range (effectiveness above 1) is that member's failure, with
+    its reason; the others run. The count is the number of draws outside (0, 1]."""
+    import pyarrow.parquet as pq
+
+    p = write_spec(tmp_path, vary={"events[1].effectiveness": {"normal": [0.7, 0.3]}}, members=24)
+    spec = load_spec(p)
+    bad = {i for i in range(24) if not 0.0 < spec.values(i)[0] <= 1.0}
+    assert 0 < len(bad) < 24
+    summary = run_study(p, out=tmp_path / "out", stream=open(os.devnull, "w"), figures=False)
+    rows = pq.read_table(tmp_path / "out" / "members.parquet").to_pylist()
+    assert summary["failed_to_run"] == len(bad)
+    assert {r["member"] for r in rows if r["error"]} == bad
+    for r in rows:
+        if r["member"] in bad:
+            assert not r["survived"] and "must be in (0, 1]" in r["error"] and math.isnan(r["final_position_error_m"])
+        else:
+            assert r["error"] == "" and r["steps"] > 0
+
+
+@pytest.mark.slow
+@pytest.mark.compiled
+def test_resume_checks_every_chunk_and_reruns_damaged_or_foreign_ones(tiny_study, tmp_path, capsys):
+    """A truncated chunk, an empty one and one of other members are named and run again: the
+    result is the clean study's bit for bit. A changed spec is refused, naming what changed."""
+    import shutil
+
+    spec_path, clean, _ = tiny_study
+    out = tmp_path / "copy"
+    shutil.copytree(clean, out)
+    chunks = sorted((out / "chunks").glob("*.parquet"))
+    data = chunks[0].read_bytes()
+    chunks[0].write_bytes(data[: len(data) // 2])  # truncated
+    chunks[1].write_bytes(b"")  # empty
+    chunks[2].write_bytes(data)  # a valid chunk, of other members
+    (out / "members.parquet").unlink()
+    stream = open(tmp_path / "log.txt", "w")
+    summary = run_study(spec_path, out=out, resume=True, stream=stream, figures=False)
+    stream.close()
+    log = (tmp_path / "log.txt").read_text()
+    assert summary["members_run_now"] == 24
+    assert f"{chunks[0].name}: damaged" in log and f"{chunks[1].name}: damaged" in log
+    assert f"{chunks[2].name}: holds other members" in log
+    assert (out / "members.parquet").read_bytes() == (clean / "members.parquet").read_bytes()
+    changed = write_spec(
+        tmp_path, name="changed.yaml", vary={**SPEC["vary"], "events[1].effectiveness": {"uniform": [0.2, 1.0]}}
+    )
+    assert main(["study", str(changed), "--out", str(out), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "changed: vary.events[1].effectiveness" in err, err
