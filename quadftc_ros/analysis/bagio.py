@@ -126,7 +126,45 @@ def reindex(path):
     for f in staging.iterdir():
         f.rename(folder / f.name)
     staging.rmdir()
+    write_checksums(folder)  # a closed bag now, as a recorder leaves one
     return folder, count
+
+
+CHECKSUMS = "SHA256SUMS"  # in the bag folder, written by the recorder as it closes the bag
+
+
+def _sha256(path):
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def write_checksums(bag):
+    """SHA256SUMS for every file of the bag folder ``bag`` (sha256sum's format)."""
+    bag = Path(bag)
+    lines = [f"{_sha256(f)}  {f.name}" for f in sorted(bag.iterdir()) if f.is_file() and f.name != CHECKSUMS]
+    tmp = bag / (CHECKSUMS + ".part")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(bag / CHECKSUMS)
+
+
+def damaged_files(bag):
+    """The bag's files whose bytes differ from SHA256SUMS (missing ones included); None when the
+    bag has no checksums (its recorder was killed, or it came from elsewhere)."""
+    sums = Path(bag) / CHECKSUMS
+    if not sums.is_file():
+        return None
+    bad = []
+    for line in sums.read_text().splitlines():
+        digest, _, name = line.partition("  ")
+        f = Path(bag) / name
+        if not f.is_file() or _sha256(f) != digest:
+            bad.append(name)
+    return bad
 
 
 def topic_counts(path):
@@ -142,6 +180,12 @@ def read_trace(path):
     from rosbags.typesys import Stores, get_typestore
 
     bag = find_bag(path)
+    damaged = damaged_files(bag)
+    if damaged:
+        raise BagError(
+            f"{bag}: the bag is damaged: {', '.join(damaged)} differ(s) from the checksums its recorder wrote "
+            f"when it closed the bag ({CHECKSUMS})"
+        )
     try:
         reader = Reader(bag)
         reader.open()

@@ -22,7 +22,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 
 from .. import topics as T
 from ..analysis.assemble import TraceAssembler
-from ..analysis.bagio import offered_qos
+from ..analysis.bagio import offered_qos, write_checksums
 from ..core.errors import DivergenceError
 from ..core.jsonutil import dumps
 from ..core.scenario import load_scenario
@@ -160,6 +160,9 @@ class BagWriter:
         if self.writer is not None:
             self.writer.close()
             self.writer = None
+            # rosbags writes MCAP without CRCs: a checksum of every file, taken as the bag closes,
+            # is what lets a reader tell a damaged bag from a good one (sha256sum -c reads it too)
+            write_checksums(self.path)
 
 
 class RecorderNode(Node):

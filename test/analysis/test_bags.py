@@ -304,6 +304,31 @@ def test_report_on_a_corrupted_bag_says_it_is_damaged(run, tmp_path):
     assert cli.returncode == 2 and "Traceback" not in cli.stderr and "damaged" in cli.stderr, cli.stderr
 
 
+def test_a_bag_with_zeroed_bytes_is_damaged_by_its_checksums_not_read_as_normal(run, tmp_path):
+    """4 KiB zeroed inside the MCAP still parse (zeros are valid CDR, and rosbags writes MCAP
+    without CRCs), so the recorder's SHA256SUMS is what tells: report refuses the bag, naming the
+    file; the intact bag passes sha256sum -c."""
+    import shutil
+
+    bag = tmp_path / "bag"
+    shutil.copytree(Path(run[2]) / "bag", bag)
+    names = sorted(line.split("  ")[1] for line in (bag / "SHA256SUMS").read_text().splitlines())
+    assert names == sorted(f.name for f in bag.iterdir() if f.name != "SHA256SUMS")
+    if shutil.which("sha256sum"):
+        assert subprocess.run(["sha256sum", "-c", "--quiet", "SHA256SUMS"], cwd=bag).returncode == 0
+    (mcap,) = bag.glob("*.mcap")
+    data = bytearray(mcap.read_bytes())
+    data[len(data) // 2 : len(data) // 2 + 4096] = bytes(4096)
+    mcap.write_bytes(bytes(data))
+    cli = subprocess.run(
+        [sys.executable, "-m", "quadftc_ros.cli", "report", str(bag), "--out", str(tmp_path / "rep")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert cli.returncode == 2 and "damaged" in cli.stderr and mcap.name in cli.stderr, cli.stderr
+
+
 def test_lyapunov_values_carry_their_control_steps_stamp(run):
     """Stamped, so a bag's rows align by stamp and not by arrival: one V per control step, at it."""
     from rosbags.rosbag2 import Reader
