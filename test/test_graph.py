@@ -38,6 +38,17 @@ def test_lockstep_processes_agree_with_offline_fixed_gain(tmp_path):
     assert (run_dir / "bag" / "metadata.yaml").is_file()
 
 
+def test_a_run_cut_short_before_its_fault_runs_on_the_graph_as_offline():
+    """--duration shorter than the first event: the offline engine takes it, so must the graph
+    (its nodes load the run's scenario.yaml, which used to keep the event after the end and be
+    refused: "recorder exited with code 2")."""
+    sc = load_scenario("ch4_rotor_1_loss50", {"duration": 3.0})
+    offline, _ = run_offline(sc)
+    ros, _ = run_ros_trial(sc, composed=True)
+    assert_agree(ros, offline)
+    assert ros["settings"]["events"] == offline["settings"]["events"] == []  # the 10 s event is past the end
+
+
 def test_lockstep_composed_agrees_with_offline_adaptive():
     # 80% loss of every channel at 5 s; the adaptive law at its 5 kHz step.
     sc = load_scenario("ch5_adaptive_loss80", {"duration": 5.5})

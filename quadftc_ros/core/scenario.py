@@ -339,6 +339,12 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         raise ScenarioError(source, "controller.position", "only with reference.mode: position")
     _checked(source, (gains_cls,), args, "controller.")
     gains = _build(source, gains_cls, args, "controller.")
+    end_ns = round(settings.duration * 1e9)
+    shortened = bool(overrides and overrides.get("duration") is not None)  # a shorter run of a file: allowed
+    if shortened and isinstance(d["events"], list):
+        # what comes after the end never applies: the run is the file's first part, in every engine
+        # (the run folder's scenario.yaml, which the nodes load, must not hold an event after its end)
+        d["events"] = [e for e in d["events"] if not _after(e, end_ns)]
     try:
         schedule = FaultSchedule.from_dicts(d["events"], n_rotors=vehicle.geometry.count)
     except FaultError as exc:
@@ -353,8 +359,6 @@ def parse_scenario(data, source="<scenario>", overrides=None):
             raise ScenarioError(
                 source, f"events[{i}].type", f"{e.kind} needs a 'sensor' section (it may have zero noise)"
             )
-    end_ns = round(settings.duration * 1e9)
-    shortened = bool(overrides and overrides.get("duration") is not None)  # a shorter run of a file: allowed
     for i, e in enumerate(schedule.events):
         if e.time_ns > end_ns and not shortened:
             raise ScenarioError(
@@ -419,6 +423,13 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         initial=initial,
         raw=d,
     )
+
+
+def _after(event, end_ns):
+    """Whether an event (as written) is timed after ``end_ns``; anything malformed is left for the
+    schedule's own checks to refuse."""
+    t = event.get("time") if isinstance(event, dict) else None
+    return isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) and round(t * 1e9) > end_ns
 
 
 def _disturbance(source, section, settings, vehicle):

@@ -118,6 +118,18 @@ def test_a_change_requested_for_a_step_already_taken_applies_at_the_next_one_and
     assert merge_late(healthy, late.timeline, 0) == (list(late.timeline), [])
     # a past that is already what the request says is not late
     assert merge_late(late.timeline, late.timeline, 9 * ms) == (list(late.timeline), [])
+    # a late change is said once: the next update (a second fault, asked for late too) names only
+    # the new one, not the first again (it was applied at 7 ms; the plant warned about it then)
+    both = FaultSchedule.from_dicts(
+        [
+            {"time": 0.003, "type": "rotor_loss", "rotors": [2], "effectiveness": 0.5},
+            {"time": 0.008, "type": "rotor_loss", "rotors": [3], "effectiveness": 0.5},
+        ]
+    )
+    merged2, slipped2 = merge_late(merged, both.timeline, 12 * ms)
+    assert slipped2 == [(8 * ms, 12 * ms)]
+    assert [t for t, _ in merged2] == [0, 7 * ms, 12 * ms]
+    assert merge_late(merged2, both.timeline, 20 * ms)[1] == []  # and nothing at all once both are in
 
 
 @pytest.mark.parametrize(

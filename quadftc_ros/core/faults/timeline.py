@@ -172,7 +172,13 @@ def merge_late(applied, requested, t_ns):
     """
     applied, requested = list(applied), list(requested)
     past = [(t, s) for t, s in applied if t < t_ns]
-    late = [(t, t_ns) for t, s in requested if t < t_ns and entry_at(applied, t) != s]
+    # a past change is late once: if an earlier update already applied it (late, at a later step
+    # than asked), the applied timeline has it in force somewhere from its time on
+    late = [
+        (t, t_ns)
+        for t, s in requested
+        if t < t_ns and entry_at(applied, t) != s and not any(t <= ta < t_ns and sa == s for ta, sa in applied)
+    ]
     out = past + [(t_ns, entry_at(requested, t_ns))] + [(t, s) for t, s in requested if t > t_ns]
     merged = [out[0]]  # past[0] or (t_ns = 0, ...): a timeline opens at 0
     for t, s in out[1:]:
