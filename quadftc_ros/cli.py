@@ -44,7 +44,22 @@ def final_errors_text(m, units=True):
     )
 
 
-def summary_line(result):
+def _thesis_text(m, thesis):
+    """The final errors with the thesis' value beside each (its Table), and where the two differ
+    on purpose: docs/reproduction.md."""
+    fe, ok, th = m["final_error"], m["meets_5pct"], (thesis or {}).get("final_error") or {}
+    parts = []
+    for c in UNITS:
+        v = "nan" if fe[c] is None else format(fe[c], "+.4g")
+        beside = f" (thesis {th[c]:+.4g})" if isinstance(th.get(c), (int, float)) else ""
+        parts.append(f"{c}={v}{UNITS[c]}{beside}{'' if ok[c] else '(!)'}")
+    return " ".join(parts) + f" [thesis: {thesis.get('source', 'its tables')}; why they differ: docs/reproduction.md]"
+
+
+def summary_line(result, thesis=None):
+    """One line for a trial: under position control the position error and tilt (the flight
+    profile's measure; its angles follow the position loop, so no 5% flags); under the thesis'
+    reference the final errors, beside the thesis' own values when the scenario has them."""
     status = f"DIVERGED ({result['divergence_reason']})" if result["diverged"] else "completed"
     partial = (result.get("ran") or {}).get("partial")
     if partial:
@@ -54,10 +69,22 @@ def summary_line(result):
         if partial.get("steps_missing_at_end"):
             gaps.append(f"the last {partial['steps_missing_at_end']} step(s)")
         status += f", PARTIAL RECORDING ({' and '.join(gaps)} missing)"
-    return (
-        f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; final error "
-        f"{final_errors_text(result)} [(!) = outside the 5% criterion]; wall {result['wall_time']:.2f} s"
-    )
+    head = f"{result['scenario']}: {status} at t={result['final_time']:.3f} s; "
+    tail = f"; wall {result['wall_time']:.2f} s"
+    pos = result.get("position")
+    if pos:
+
+        def m(k):
+            return "n/a" if pos.get(k) is None else f"{pos[k]:.3f} m"
+
+        tilt = pos.get("peak_tilt_deg")
+        return (
+            head + f"position error {m('final_error_m')} at the end, {m('peak_error_after_fault_m')} at most after "
+            f"the fault; peak tilt {'n/a' if tilt is None else f'{tilt:.1f} deg'}" + tail
+        )
+    if thesis and (thesis.get("final_error") or {}):
+        return head + "final error " + _thesis_text(result, thesis) + " [(!) = outside the 5% criterion]" + tail
+    return head + f"final error {final_errors_text(result)} [(!) = outside the 5% criterion]" + tail
 
 
 def _domain_id(text):
@@ -118,6 +145,7 @@ def _writable_dir(path):
 
 def run_trial(args):
     scenario = load_scenario(args.scenario, _overrides(args))
+    args.thesis = scenario.thesis
     if args.out:
         _writable_dir(args.out)
     view = None
@@ -227,7 +255,7 @@ def cmd_trial(args):
     if args.json:
         print(dumps(result))
     else:
-        print(summary_line(result))
+        print(summary_line(result, getattr(args, "thesis", None)))
         if result.get("run_dir"):
             print(f"run folder: {result['run_dir']}")
     return 0

@@ -4,7 +4,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="$(bash "$root/scripts/setup_env.sh")"
-scenario="${1:-ch4_rotor_3_loss50}"
+scenario="${1:-flight_quad_x_rotor1_loss50}"
 shift || true
 cd "$root"
 exec "$venv/bin/quadftc" trial "$scenario" --engine ros --out runs "$@"
