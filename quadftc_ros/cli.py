@@ -417,7 +417,12 @@ def cmd_study(args):
 
     try:
         summary = run_study(
-            args.spec, out=args.out, resume=args.resume, scheduler=args.scheduler, figures=not args.no_figures
+            args.spec,
+            out=args.out,
+            resume=args.resume,
+            scheduler=args.scheduler,
+            figures=not args.no_figures,
+            members=args.members,
         )
     except KeyboardInterrupt:
         again = f"quadftc study {args.spec}" + (f" --out {args.out}" if args.out else "") + " --resume"
@@ -542,6 +547,9 @@ def build_parser():
     st.add_argument("--resume", action="store_true", help="continue a study folder: only missing chunks run")
     st.add_argument("--scheduler", help="a Dask scheduler, tcp://HOST:PORT (default: this machine's cores)")
     st.add_argument("--no-figures", action="store_true")
+    st.add_argument(
+        "--members", type=int, help="run this many members instead of the spec's (a quick look first; 1..10000000)"
+    )
     st.set_defaults(func=cmd_study)
     b = sub.add_parser("benchmark", help="print speed figures")
     b.add_argument("--what", choices=("core", "study", "batch", "ros", "all"), default="all")

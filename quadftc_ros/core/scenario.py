@@ -305,6 +305,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     if abs(1e9 / rate - round(1e9 / rate)) > 1e-6:
         raise ScenarioError(source, "control_rate", f"1/{rate} s is not a whole number of nanoseconds")
     vehicle = vehicle_from_sections(source, d["vehicle"], d["actuators"])
+    _can_hover(source, vehicle)
     _checked(source, (InitialConditions,), d["initial"], "initial.")
     initial = _build(source, InitialConditions, d["initial"], "initial.")
     mode, reference = _reference(source, d["reference"], (data.get("reference") or {}))
@@ -423,6 +424,24 @@ def parse_scenario(data, source="<scenario>", overrides=None):
         initial=initial,
         raw=d,
     )
+
+
+def _can_hover(source, vehicle):
+    """A healthy vehicle whose rotors at their limits cannot carry its weight would only fall and be
+    reported DIVERGED: refused with the numbers instead."""
+    geo = vehicle.geometry
+    if not geo.limited:
+        return
+    _, hi = geo.thrust_limits()
+    lift = sum(h * r.axis[2] for h, r in zip(hi, geo.rotors) if math.isfinite(h))
+    weight = vehicle.mass * vehicle.gravity
+    if all(math.isfinite(h) for h in hi) and lift < weight:
+        raise ScenarioError(
+            source,
+            "actuators.thrust_max",
+            f"the rotors lift at most {lift:.4g} N and the vehicle weighs {weight:.4g} N (thrust-to-weight "
+            f"{lift / weight:.2f} < 1): it cannot hover even healthy",
+        )
 
 
 def _after(event, end_ns):

@@ -312,9 +312,16 @@ class Spec:
         return [(a, min(a + self.chunk_size, self.members)) for a in range(0, self.members, self.chunk_size)]
 
 
-def load_spec(path):
+def yaml_text(data):
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def load_spec(path, members=None):
     """A study spec through the scenarios' bounded loader: at most SPEC_MAX_BYTES, no anchors or
-    aliases (a few hundred bytes of them expand to gigabytes), no duplicate keys, bounded nesting."""
+    aliases (a few hundred bytes of them expand to gigabytes), no duplicate keys, bounded nesting.
+    ``members``: that many members instead of the spec's."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -329,6 +336,8 @@ def load_spec(path):
         beside = path.parent / raw["base"]
         if beside.suffix in (".yaml", ".yml") and beside.is_file():  # a scenario file next to the spec
             raw["base"] = str(beside.resolve())  # workers elsewhere get the path it was found at
+    if members is not None and isinstance(raw, dict):
+        raw["members"] = members  # checked as the spec's own would be
     return Spec(raw, path)
 
 
@@ -476,11 +485,11 @@ class Progress:
             print(file=self.stream)
 
 
-def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, stream=None):
+def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, stream=None, members=None):
     """Run (or continue) a study; returns the summary dict. Raises StudyError for a bad spec, an
     existing folder without ``resume`` or an unreachable scheduler; KeyboardInterrupt leaves the
-    folder resumable."""
-    spec = load_spec(spec_path)
+    folder resumable. ``members``: that many instead of the spec's (the folder's spec.yaml says so)."""
+    spec = load_spec(spec_path, members)
     folder = Path(out) if out else Path("studies") / spec.name
     state = folder / "study.json"
     if state.exists():
@@ -498,7 +507,9 @@ def run_study(spec_path, out=None, resume=False, scheduler=None, figures=True, s
     elif resume and folder.exists() and any(folder.iterdir()):
         raise StudyError(str(folder), "--resume", "not a study folder (no study.json)")
     (folder / "chunks").mkdir(parents=True, exist_ok=True)
-    (folder / "spec.yaml").write_text(Path(spec_path).read_text())
+    (folder / "spec.yaml").write_text(
+        Path(spec_path).read_text() if members is None else yaml_text({**spec.raw, "members": spec.members})
+    )
     info = {"name": spec.name, "digest": spec.digest, "members": spec.members, "seed": spec.seed}
     info.update({"base": spec.base_name, "chunk_size": spec.chunk_size, "versions": _versions(), "state": "running"})
     state.write_text(json.dumps(info, indent=1) + "\n")

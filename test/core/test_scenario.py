@@ -101,3 +101,20 @@ def test_user_scenario_file(tmp_path):
 def test_unknown_name_lists_known():
     with pytest.raises(ScenarioError, match="unknown scenario"):
         load_scenario("ch9_nothing")
+
+
+def test_a_vehicle_too_weak_to_hover_is_refused_with_its_thrust_to_weight():
+    """4 rotors x 1.2 N = 4.8 N against 0.612 kg x 9.81: thrust-to-weight 0.80."""
+    import copy
+
+    import pytest
+
+    from quadftc_ros.core.errors import ScenarioError
+    from quadftc_ros.core.scenario import load_scenario, parse_scenario
+
+    raw = copy.deepcopy(load_scenario("flight_quad_x_rotor1_loss50").raw)
+    raw["actuators"]["thrust_max"] = 1.2
+    with pytest.raises(ScenarioError, match=r"actuators.thrust_max.*4.8 N.*6.00[0-9]* N.*thrust-to-weight 0.80"):
+        parse_scenario(raw, "weak.yaml")
+    raw["actuators"]["thrust_max"] = 1.6  # 6.4 N: it can
+    parse_scenario(raw, "strong_enough.yaml")

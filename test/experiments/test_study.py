@@ -406,3 +406,20 @@ def test_resume_checks_every_chunk_and_reruns_damaged_or_foreign_ones(tiny_study
     assert main(["study", str(changed), "--out", str(out), "--resume"]) == 2
     err = capsys.readouterr().err
     assert "changed: vary.events[1].effectiveness" in err, err
+
+
+def test_members_from_the_command_line_are_checked_as_the_specs_own(tmp_path, capsys):
+    p = write_spec(tmp_path)
+    assert main(["study", str(p), "--members", "0", "--out", str(tmp_path / "out")]) == 2
+    assert "members" in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.compiled
+def test_a_quick_look_with_fewer_members_runs_those_and_says_so_in_its_folder(tmp_path):
+    import pyarrow.parquet as pq
+
+    p = write_spec(tmp_path)
+    assert main(["study", str(p), "--members", "3", "--out", str(tmp_path / "out"), "--no-figures"]) == 0
+    assert pq.read_table(tmp_path / "out" / "members.parquet").num_rows == 3
+    assert load_spec(tmp_path / "out" / "spec.yaml").members == 3
