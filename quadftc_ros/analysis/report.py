@@ -1,7 +1,9 @@
 """quadftc report: metrics and overlay figures from bags or run folders, without re-running.
 
 A run folder's scenario.yaml supplies the criterion and labels; a bare bag (e.g. from
-`ros2 bag record`) is judged against its own final reference.
+`ros2 bag record`) is judged against its own final reference. An offline run folder keeps no
+trace (no bag): its scenario.yaml is run again on the offline engine, which is deterministic, so
+the trace is the one that made the folder.
 """
 
 import json
@@ -17,6 +19,8 @@ from .figures import altitude_figure, attitude_figure, series
 def analyse(path):
     """(label, metrics dict, series) for one bag or run folder."""
     p = Path(path)
+    if p.is_dir() and not (p / "bag").exists() and (p / "scenario.yaml").is_file() and not list(p.glob("*.mcap")):
+        return _offline_run(p)
     bag = find_bag(p)
     scenario_file = bag.parent / "scenario.yaml"
     scenario = load_scenario(str(scenario_file)) if scenario_file.is_file() else None
@@ -57,6 +61,22 @@ def analyse(path):
     )
     m.update(info)
     return label, m, series(trace)
+
+
+def _offline_run(folder):
+    import yaml
+
+    from ..core.sim.engine import run_offline
+
+    resolved = folder / "scenario.yaml"
+    duration = (yaml.safe_load(resolved.read_text()) or {}).get("duration")  # as it ran (a --duration cut)
+    scenario = load_scenario(str(resolved), {"duration": duration})
+    result, trace = run_offline(scenario)
+    m = dict(result)
+    events = scenario.schedule.events
+    m.update(source=str(folder), label=scenario.name, topics={}, engine="offline (run again from scenario.yaml)")
+    m["fault_time"] = min(e.time for e in events) if events else None
+    return scenario.name, m, series(trace)
 
 
 def _interruption(bag, status):
