@@ -100,10 +100,37 @@ def attitude_figure(runs, path, fault_times=None, title=None):
     return path
 
 
-def _four_lines(s, keys, labels, ylabel, title, path, fault_times):
+def robust_limits(columns, keep=0.995):
+    """y limits that show ``keep`` of the samples of every column (a start-up spike of a few steps
+    must not flatten the rest), padded by 10%; None when nothing is finite."""
+    import numpy as np
+
+    v = np.concatenate([np.asarray(c, dtype=float) for c in columns])
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    lo, hi = np.quantile(v, 1.0 - keep), np.quantile(v, keep)
+    lo, hi = min(lo, 0.0) if lo >= 0.0 and lo < 0.2 * hi else lo, hi  # thrust from 0 reads better
+    pad = 0.1 * (hi - lo) or 0.1 * abs(hi) or 1.0
+    return lo - pad, hi + pad
+
+
+def _four_lines(s, keys, labels, ylabel, title, path, fault_times, robust=False):
     fig, ax = plt.subplots(figsize=(8, 4))
     for key, label in zip(keys, labels):
         ax.plot(s["t"], s[key], label=label, lw=1.0)
+    if robust:  # what is off the scale is said, not hidden
+        import numpy as np
+
+        lim = robust_limits([s[k] for k in keys])
+        if lim is not None:
+            peak = max(np.nanmax(np.asarray(s[k], dtype=float)) for k in keys)
+            ax.set_ylim(*lim)
+            if peak > lim[1]:
+                k = max(keys, key=lambda k: np.nanmax(np.asarray(s[k], dtype=float)))
+                at = float(np.asarray(s["t"])[int(np.nanargmax(np.asarray(s[k], dtype=float)))])
+                ax.annotate(f"peak {peak:.3g} at t={at:.3g} s (off the scale)", xy=(0.01, 0.97),
+                            xycoords="axes fraction", va="top", fontsize=8)  # fmt: skip
     _fault_lines(ax, fault_times)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(ylabel)
@@ -126,6 +153,7 @@ def effort_figure(s, path, fault_times=None, title=None):
         title or "Control effort per rotor",
         path,
         fault_times,
+        robust=True,
     )
 
 
