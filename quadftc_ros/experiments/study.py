@@ -714,6 +714,49 @@ def summarise(spec, cols):
     return out
 
 
+# A varied key in words, with its unit: the last name of the key -> (words, unit); an index
+# names the axis or channel it picks.
+KEY_WORDS = {
+    "time": ("time", "s"),
+    "effectiveness": ("effectiveness", ""),
+    "rotors": ("rotor(s)", ""),
+    "mass_scale": ("mass scale", ""),
+    "inertia_scale": ("inertia scale", ""),
+    "attitude_deg": ("initial attitude", "deg"),
+    "rates_deg": ("initial rates", "deg/s"),
+    "position": ("position", "m"),
+    "velocity": ("velocity", "m/s"),
+    "wind": ("wind", "m/s"),
+    "gust_intensity": ("gust intensity", "m/s"),
+    "cog_offset": ("centre of mass offset", "m"),
+    "duration": ("duration", "s"),
+    "thrust_max": ("rotor thrust limit", "N"),
+    "time_constant": ("motor time constant", "s"),
+}
+INDEX_WORDS = {
+    "attitude_deg": ("roll", "pitch", "yaw"),
+    "rates_deg": ("roll", "pitch", "yaw"),
+    "ka": ("z", "roll", "pitch", "yaw"),
+    "kb": ("z", "roll", "pitch", "yaw"),
+}
+
+
+def key_label(key):
+    """'events[1].effectiveness' -> 'event 2: effectiveness'; 'initial.attitude_deg[0]' ->
+    'initial attitude, roll [deg]'; a key it does not know stays as it is, with no unit."""
+    parts = parse_key(key) or [key]
+    names = [p for p in parts if isinstance(p, str)]
+    last = names[-1]
+    index = parts[-1] if isinstance(parts[-1], int) else None
+    words, unit = KEY_WORDS.get(last, (last.replace("_", " "), None))
+    if index is not None:
+        axes = INDEX_WORDS.get(last, ("x", "y", "z") if unit in ("m", "m/s") else ())
+        words += f", {axes[index]}" if index < len(axes) else f" [{index}]"
+    if parts[0] == "events" and len(parts) > 1 and isinstance(parts[1], int):
+        words = f"event {parts[1] + 1}: {words}"
+    return f"{words} [{unit}]" if unit else words
+
+
 def study_figures(spec, cols, folder, survival_over=None):
     """The figures into ``folder``; ``survival_over``: the summary's curves (computed once)."""
     import matplotlib
@@ -730,9 +773,9 @@ def study_figures(spec, cols, folder, survival_over=None):
         fig, ax = plt.subplots(figsize=(7, 4))
         for g, curve in survival_over["curves"].items():
             pts = [(x, r) for x, r, _ in curve if r is not None]
-            ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], marker="o", label=f"{group_key} = {g}")
+            ax.plot([p[0] for p in pts], [100 * p[1] for p in pts], marker="o", label=f"{key_label(group_key)} = {g}")
         ax.axhline(50, color="grey", lw=0.8, ls="--")
-        ax.set_xlabel(x_key)
+        ax.set_xlabel(key_label(x_key))
         ax.set_ylabel("survived, %")
         ax.set_ylim(-2, 102)
         ax.set_title(f"{spec.name}: survival ({len(cols['member'])} members)", fontsize=10)
@@ -775,9 +818,9 @@ def study_figures(spec, cols, folder, survival_over=None):
             except (ValueError, TypeError):
                 pass  # too few filled bins for a contour
         fig.colorbar(im, ax=ax, label="survived, %")
-        ax.set_xlabel(kx)
-        ax.set_ylabel(ky)
-        ax.set_title(f"{spec.name}: survival over {kx} x {ky}", fontsize=9)
+        ax.set_xlabel(key_label(kx))
+        ax.set_ylabel(key_label(ky))
+        ax.set_title(f"{spec.name}: survival over {key_label(kx)} x {key_label(ky)}", fontsize=9)
         fig.tight_layout()
         p = folder / "survival_heatmap.png"
         fig.savefig(p, dpi=110)

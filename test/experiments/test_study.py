@@ -423,3 +423,12 @@ def test_a_quick_look_with_fewer_members_runs_those_and_says_so_in_its_folder(tm
     assert main(["study", str(p), "--members", "3", "--out", str(tmp_path / "out"), "--no-figures"]) == 0
     assert pq.read_table(tmp_path / "out" / "members.parquet").num_rows == 3
     assert load_spec(tmp_path / "out" / "spec.yaml").members == 3
+
+
+def test_figure_axes_name_the_varied_keys_in_words_with_units():
+    from quadftc_ros.experiments.study import key_label
+
+    assert key_label("events[1].effectiveness") == "event 2: effectiveness"
+    assert key_label("events[0].time") == "event 1: time [s]"
+    assert key_label("initial.attitude_deg[0]") == "initial attitude, roll [deg]"
+    assert key_label("disturbance.wind[1]") == "wind, y [m/s]"
