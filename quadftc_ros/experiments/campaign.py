@@ -176,8 +176,26 @@ def run_campaign(group, engine="offline", out="runs/campaign", jobs=2, names=Non
     (out / "summary.md").write_text(summary_markdown(rows, engine))
     flown = {n: r for n, r in results.items() if r.get("position")}
     if flown:
+        figures.update(flight_figures(flown, series, out / "figures"))
         (out / "flight.md").write_text(flight_markdown(flown, engine))
     return results, figures, series
+
+
+def flight_figures(flown, series, fig_dir):
+    """One flight figure per position-controlled trial (path, position error, rotor thrust with its
+    limits, rotors at a limit), as a run folder's flight.png."""
+    import math
+
+    from ..analysis.figures import flight_figure
+
+    made = {}
+    for name in flown:
+        sc = load_scenario(name)
+        lo, hi = sc.vehicle.geometry.thrust_limits()
+        limits = sorted({x for x in (*lo, *hi) if math.isfinite(x)})
+        faults = sorted({e.time for e in sc.schedule.events})
+        made[name + "_flight"] = flight_figure(series[name], fig_dir / f"{name}.png", limits, faults, name)
+    return made
 
 
 def flight_markdown(results, engine):
@@ -187,7 +205,8 @@ def flight_markdown(results, engine):
         return "-" if x is None else format(x, f)
 
     lines = [
-        f"Position-controlled trials ({engine} engine). Position error = distance to the setpoint.",
+        f"Position-controlled trials ({engine} engine). Position error = distance to the setpoint; each name links "
+        "its figure (path, position error, rotor thrust with its limits, rotors at a limit).",
         "",
         "| scenario | survived | peak position error after the fault [m] | at the end [m] | peak tilt [deg] |",
         "|---|---|---|---|---|",
@@ -196,7 +215,7 @@ def flight_markdown(results, engine):
         p = r["position"]
         ok = "no: " + str(r["divergence_reason"]) + f" at {r['final_time']:.2f} s" if r["diverged"] else "yes"
         lines.append(
-            f"| `{name}` | {ok} | {num(p['peak_error_after_fault_m'], '.3f')} | "
+            f"| [`{name}`](figures/{name}.png) | {ok} | {num(p['peak_error_after_fault_m'], '.3f')} | "
             f"{num(p['final_error_m'], '.4f')} | {num(p['peak_tilt_deg'], '.1f')} |"
         )
     return "\n".join(lines) + "\n"

@@ -38,3 +38,18 @@ def test_progress_bar_counts_to_the_end():
         bar.step(name)
     lines = out.getvalue().splitlines()
     assert len(lines) == 3 and lines[-1].startswith("[" + "#" * 30 + "] 3/3 c")
+
+
+@pytest.mark.slow
+def test_a_flight_campaign_draws_a_figure_per_trial_and_links_it():
+    """`campaign flight` used to write its table and no figure of the flights."""
+    import tempfile
+    from pathlib import Path
+
+    names = ["flight_quad_x_rotor1_loss50", "flight_quad_x_cog2cm"]
+    with tempfile.TemporaryDirectory() as d:
+        _, figures, _ = run_campaign("flight", out=d, jobs=1, names=names, progress=False)
+        md = (Path(d) / "flight.md").read_text()
+        for n in names:
+            assert (Path(d) / "figures" / f"{n}.png").stat().st_size > 20_000 and n + "_flight" in figures
+            assert f"[`{n}`](figures/{n}.png)" in md
