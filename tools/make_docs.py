@@ -33,7 +33,12 @@ from quadftc_ros.topics import TOPICS  # noqa: E402
 # Scenario keys the parser reads by code rather than from a spec'd field: (key, default, meaning)
 UNSPECD = {
     "": [
-        ("name", "the file's stem", "the scenario's name (results, run folders)"),
+        (
+            "name",
+            "the file's stem",
+            "the scenario's name (results, run folders): one folder name, printable, no '/' or '\\\\', not starting "
+            "with '.', at most 100 characters",
+        ),
         ("description", "''", "one line for listings and reports"),
         ("chapter", "null", "the thesis chapter a scenario reproduces (3-6), for the campaigns"),
         ("vehicle", "Table 3-1", "mass, inertia, drag, the rotor geometry: see *vehicle*"),
