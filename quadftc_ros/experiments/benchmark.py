@@ -253,15 +253,16 @@ def bench_batch(members=10_000, compile_from_scratch=True):
             g = grp if n == members else _Group([sc] * n, False)
             _Group([sc] * MIN_BLOCK, False).run(lanes=lanes)  # a compile (or cache load) is not timed
             times = []
-            for _ in range(3):  # the machine's speed varies from run to run: best and worst of 3
+            for _ in range(5):  # the machine's speed varies from run to run: best, median, worst of 5
                 t0 = time.perf_counter()
                 g.run(lanes=lanes)
                 times.append(time.perf_counter() - t0)
+            rates = sorted((n * sc.duration / t for t in times), reverse=True)  # best first
             print(
-                f"{label}: N = {n:,} {how}, {sc.duration:g} s at {sc.control_rate:g} Hz: "
-                f"{n * sc.duration / min(times):,.0f} vehicle-sim-seconds per wall-second (worst of 3: "
-                f"{n * sc.duration / max(times):,.0f}; {1e9 * min(times) * threads / (n * sc.steps):.0f} ns per "
-                f"vehicle-step and core on {threads} threads)"
+                f"{label}: N = {n:,} {how}, {sc.duration:g} s at {sc.control_rate:g} Hz: vehicle-sim-seconds per "
+                f"wall-second best {rates[0]:,.0f}, median {rates[2]:,.0f}, worst {rates[-1]:,.0f} of 5 "
+                f"({1e9 * min(times) * threads / (n * sc.steps):.0f} ns per vehicle-step and core on {threads} threads "
+                f"at best; {_load()})"
             )
         block = f" (+ {NR * STRIDE * 8 / LANES / 1024:.1f} KiB/member of lane block while it runs)" if in_lanes else ""
         print(f"  plan {1e3 * plan / members:.2f} ms/member, {per_member / 1024:.1f} KiB/member of arrays{block}")
