@@ -456,8 +456,10 @@ def test_what_stays_one_by_one():
     powertrain or a recorded trace; those members run one by one, in the same batch. Blocks are
     alike in the position loop and the lag too."""
     base = {"duration": 0.05}
+    # (a run cut short leaves out the events after its end: the stuck rotor must stick within it)
+    stuck = {**base, "events": [{"time": 0.01, "type": "rotor_stuck", "rotors": [1]}]}
     quad = [
-        load_scenario("flight_quad_x_rotor1_stuck", base),
+        load_scenario("flight_quad_x_rotor1_stuck", stuck),
         load_scenario("flight_quad_x_rotor1_loss50", base),  # position loop, lag, odometry: lanes
         load_scenario("ch4_fault_free", {**base, "measurement": "odometry"}),  # lanes
         load_scenario("ch4_fault_free", base),  # lanes, the same block as the one before
