@@ -64,13 +64,10 @@ def analyse(path):
 
 
 def _offline_run(folder):
-    import yaml
-
     from ..core.sim.engine import run_offline
+    from .rundir import load_run_scenario
 
-    resolved = folder / "scenario.yaml"
-    duration = (yaml.safe_load(resolved.read_text()) or {}).get("duration")  # as it ran (a --duration cut)
-    scenario = load_scenario(str(resolved), {"duration": duration})
+    scenario = load_run_scenario(folder / "scenario.yaml")
     result, trace = run_offline(scenario)
     m = dict(result)
     events = scenario.schedule.events

@@ -38,6 +38,16 @@ def new_run_dir(out, scenario_name):
     return path
 
 
+def load_run_scenario(path):
+    """The scenario a run folder's scenario.yaml holds, as it ran. Loaded with its own duration as
+    the override, so that a folder a cut-short run wrote before events past the end were dropped
+    (such a file kept them) still loads."""
+    from ..core.scenario import load_scenario
+
+    duration = (yaml.safe_load(Path(path).read_text()) or {}).get("duration")
+    return load_scenario(str(path), {"duration": duration})
+
+
 def write_resolved_scenario(scenario, path):
     """The scenario exactly as run (defaults and command-line overrides filled in)."""
     Path(path).write_text(yaml.dump(scenario.to_dict(), Dumper=NoAliasDumper, sort_keys=False))

@@ -75,8 +75,8 @@ def view_run(path, rate=10.0, speed=0.0, stream=None, **where):
     import json
 
     from ..analysis.bagio import BagError, find_bag, read_trace
+    from ..analysis.rundir import load_run_scenario
     from ..core.errors import QuadFTCError
-    from ..core.scenario import load_scenario
 
     p = Path(path)
     try:
@@ -87,11 +87,7 @@ def view_run(path, rate=10.0, speed=0.0, stream=None, **where):
     resolved = folder / "scenario.yaml"
     if not resolved.exists():
         raise QuadFTCError(f"{path}: not a run folder (no scenario.yaml{' beside the bag' if bag else ''})")
-    import yaml
-
-    # as it ran: a run cut short (--duration) keeps events beyond its end in the file
-    duration = (yaml.safe_load(resolved.read_text()) or {}).get("duration")
-    scenario = load_scenario(str(resolved), {"duration": duration})
+    scenario = load_run_scenario(resolved)
     if bag is None:
         if stream is not None:
             print(f"{path}: no bag (an offline run): running its scenario.yaml again", file=stream, flush=True)
