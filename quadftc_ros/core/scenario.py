@@ -433,9 +433,11 @@ def _can_hover(source, vehicle):
     if not geo.limited:
         return
     _, hi = geo.thrust_limits()
-    lift = sum(h * r.axis[2] for h, r in zip(hi, geo.rotors) if math.isfinite(h))
+    if not all(math.isfinite(h) for h in hi):  # an unlimited rotor can always lift
+        return
+    lift = sum(h * r.axis[2] for h, r in zip(hi, geo.rotors))
     weight = vehicle.mass * vehicle.gravity
-    if all(math.isfinite(h) for h in hi) and lift < weight:
+    if lift < weight:
         raise ScenarioError(
             source,
             "actuators.thrust_max",

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 from ..core.vehicle.frames import euler_to_quaternion
+from ..core.vehicle.geometry import rotor_names
 
 ARROW_M_PER_N = 0.05  # thrust arrows: metres of arrow per newton
 FAILED = (128, 128, 128, 255)
@@ -53,7 +54,7 @@ class Frame:
 
     @property
     def names(self):
-        return tuple(f"rotor_{i + 1}" for i in range(self.count))
+        return rotor_names(self.count)
 
 
 def arms(frame):

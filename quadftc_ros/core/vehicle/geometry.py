@@ -146,6 +146,11 @@ def pseudo_inverse_into(rows, m, n, tol, zero, one, g, inv, out):
     return True
 
 
+def rotor_names(n):
+    """rotor_1 .. rotor_n: the JointState names on the rotor topics, and the viewer's series."""
+    return tuple(f"rotor_{i + 1}" for i in range(n))
+
+
 def virtual(unit, f):
     """u = B_u f: (total thrust N, Mx/s_x, My/s_y, Mz/s_z) of rotor thrusts f (N), a dense sum in
     column order (for finite f the thesis' sums of Eq. 3-2 bit for bit). A step function: plain
@@ -224,7 +229,7 @@ class Geometry:
 
     @property
     def names(self):
-        return tuple(f"rotor_{i + 1}" for i in range(self.count))
+        return rotor_names(self.count)
 
     def virtual(self, thrust):
         """u = B_u F: (total thrust N, Mx/s_x, My/s_y, Mz/s_z) for rotor thrusts F (N)."""
