@@ -33,10 +33,11 @@ that; its arithmetic in the one-by-one loop differs from the identity by roundin
 
 What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
 canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
-where no collective shift fits the roll/pitch part (the allocator's bisection) or, with yaw kept,
-where the roll/pitch part needs a shift (the allocator gives up yaw first). Saturation otherwise
-runs in lanes: the shift, and the largest fitting yaw fraction, which is the bisection's to its
-last halving.
+where no collective shift fits the roll/pitch part (the allocator's bisection), or, with yaw kept
+and the roll/pitch part needing a shift, where the vehicle's rotors are not two pairs of parallel
+strips in (yaw moment, shift) or no yaw moment fits either. Saturation otherwise runs in lanes:
+the shift, the largest fitting yaw fraction (the bisection's to its last halving), and the zero
+yaw moment given up before thrust (_given_up_yaw: a rectangle's corner, in closed form).
 
 What runs in lanes (batch/engine.py forms the blocks; the other members run in batch_kernel): four
 rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
@@ -89,7 +90,8 @@ P_POS, P_ORIGIN, P_BOX, P_ODOM = 271, 278, 281, 282  # position gains (kp kd ki 
 P_DECAY, P_TAU0 = 283, 287  # a lagged rotor's exp(-h / tau) per physics step; whether it has no lag
 A_INT, M_POS = 291, 294  # the position integral; final and peak position error, peak tilt
 G_RAMP = 297  # the segment's degradation ramps: start ns (4), end ns (4, -1: none), from (4), to (4)
-NR = 313
+G_PAIR, G_SLOPE, G_SIDE = 313, 314, 316  # the allocator's strips in two parallel pairs; their slopes; rotor's pair
+NR = 320
 LAYOUT = {
     "R_S": (R_S, 12), "R_REDO": (R_REDO, 1), "R_MEAS": (R_MEAS, 12),
     "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
@@ -109,6 +111,7 @@ LAYOUT = {
     "A_SAT": (A_SAT, 1), "A_INT": (A_INT, 3), "M_E": (M_E, 4), "M_E0": (M_E0, 4), "M_OMAX": (M_OMAX, 4),
     "M_RMS_S": (M_RMS_S, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
     "M_POS": (M_POS, 3), "G_RAMP": (G_RAMP, 16),
+    "G_PAIR": (G_PAIR, 1), "G_SLOPE": (G_SLOPE, 2), "G_SIDE": (G_SIDE, 4),
 }  # fmt: skip
 
 PI = math.pi
@@ -533,7 +536,121 @@ def _allocate(W, any_plain):
                 c = _row_times(W, j, P_GA + 4 * i, u0, u1, u2, u3) if plain else c
             W[(R_CMD + i) * STRIDE + j] = c
         W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
-        W[R_FLAG * STRIDE + j] = 0.0 if plain | (ok & (unshifted | (not yaw))) else 1.0
+        # 2: with yaw kept, roll and pitch need a shift (the zero yaw moment is given up: _given_up_yaw)
+        W[R_FLAG * STRIDE + j] = 0.0 if plain | (ok & (unshifted | (not yaw))) else (2.0 if yaw else 1.0)
+
+
+@njit(cache=True)
+def pair_rows(W, j):
+    """G_PAIR, G_SLOPE, G_SIDE of lane j from its allocation G_M: whether the rotors' constraints in
+    (yaw moment c, thrust shift k), lo <= x + c y + k d <= hi, come as two pairs of parallel strips
+    (a symmetric quadrotor, any effectiveness: B^-1 diag(b) keeps y_i / d_i), every d_i > 0."""
+    r = np.empty(4)
+    ok = True
+    for i in range(4):
+        d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
+        ok = ok and d > EPS
+        r[i] = W[(G_M + 4 * i + 3) * STRIDE + j] / d if d > EPS else 0.0
+    scale = max(abs(r[0]), abs(r[1]), abs(r[2]), abs(r[3]))
+    same = 0
+    other = -1
+    for i in range(4):
+        near = abs(r[i] - r[0]) <= 1e-9 * scale
+        W[(G_SIDE + i) * STRIDE + j] = 1.0 if near else 0.0
+        same += near
+        other = i if (not near) and other < 0 else other
+    if ok and same == 2 and other > 0:
+        for i in range(4):
+            if W[(G_SIDE + i) * STRIDE + j] == 0.0:
+                ok = ok and abs(r[i] - r[other]) <= 1e-9 * scale
+        ok = ok and abs(r[0] - r[other]) > 1e-6 * scale
+    else:
+        ok = False
+    W[G_PAIR * STRIDE + j] = 1.0 if ok else 0.0
+    W[G_SLOPE * STRIDE + j] = r[0]
+    W[(G_SLOPE + 1) * STRIDE + j] = r[other] if other > 0 else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _given_up_yaw(W):
+    """The allocation of the lanes _allocate flagged 2 (yaw kept, roll and pitch need a shift):
+    Allocator's zero yaw moment given up before thrust (core/control/allocation.py, _yaw_moment),
+    closed form where the strips come in two parallel pairs (G_PAIR). There, in p = k + r_A c and
+    q = k + r_B c (r = y / d), the feasible set is a rectangle and k is linear in (p, q): the least
+    |k| lies at a corner, or k = 0 fits with the yaw moments of an interval. Lanes without the pairs,
+    or whose roll and pitch fit at no yaw moment (the allocator's bisection), are flagged 1."""
+    some = False
+    for j in range(LANES):
+        some = some | (W[R_FLAG * STRIDE + j] == 2.0)
+    if not some:
+        return
+    for j in range(LANES):
+        u0, u1, u2, u3 = (
+            W[R_U * STRIDE + j],
+            W[(R_U + 1) * STRIDE + j],
+            W[(R_U + 2) * STRIDE + j],
+            W[(R_U + 3) * STRIDE + j],
+        )
+        ra, rb = W[G_SLOPE * STRIDE + j], W[(G_SLOPE + 1) * STRIDE + j]
+        pa_lo, pa_hi, pb_lo, pb_hi = -INF, INF, -INF, INF
+        for i in range(4):
+            x = _base_rp(W, j, i, u0, u1, u2)
+            inv = W[(G_INV_D + i) * STRIDE + j]
+            a, b = (W[(P_LO + i) * STRIDE + j] - x) * inv, (W[(P_HI + i) * STRIDE + j] - x) * inv
+            side = W[(G_SIDE + i) * STRIDE + j] != 0.0
+            pa_lo = a if side & (a > pa_lo) else pa_lo
+            pa_hi = b if side & (b < pa_hi) else pa_hi
+            pb_lo = a if (not side) & (a > pb_lo) else pb_lo
+            pb_hi = b if (not side) & (b < pb_hi) else pb_hi
+        inv_span = 1.0 / (ra - rb)
+        alpha, beta = -rb * inv_span, ra * inv_span  # k = alpha p + beta q
+        p_min = pa_lo if alpha >= 0.0 else pa_hi
+        q_min = pb_lo if beta >= 0.0 else pb_hi
+        p_max = pa_hi if alpha >= 0.0 else pa_lo
+        q_max = pb_hi if beta >= 0.0 else pb_lo
+        k_min, k_max = alpha * p_min + beta * q_min, alpha * p_max + beta * q_max
+        # k = 0 fits: the yaw moments c with r_A c in [pa_lo, pa_hi] and r_B c in [pb_lo, pb_hi]
+        a1, b1 = pa_lo / ra, pa_hi / ra
+        a1, b1 = (b1, a1) if a1 > b1 else (a1, b1)
+        a2, b2 = pb_lo / rb, pb_hi / rb
+        a2, b2 = (b2, a2) if a2 > b2 else (a2, b2)
+        c_lo = a1 if a1 > a2 else a2
+        c_hi = b1 if b1 < b2 else b2
+        c0 = c_lo if c_lo > u3 else u3
+        c0 = c_hi if c_hi < c0 else c0
+        up = k_min > 0.0
+        down = k_max < 0.0
+        p = p_min if up else p_max
+        q = q_min if up else q_max
+        c = (p - q) * inv_span
+        c = c if up | down else c0
+        k_star = k_min if up else (k_max if down else 0.0)
+        # then the allocator's own shift of x + c y (the least that fits; the corner's where rounding
+        # leaves none)
+        kmin, kmax = -INF, INF
+        for i in range(4):
+            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 4 * i + 3) * STRIDE + j]
+            inv = W[(G_INV_D + i) * STRIDE + j]
+            a, b = (W[(P_LO + i) * STRIDE + j] - f) * inv, (W[(P_HI + i) * STRIDE + j] - f) * inv
+            kmin = a if a > kmin else kmin
+            kmax = b if b < kmax else kmax
+        k = kmin if kmin > 0.0 else 0.0
+        k = kmax if kmax < k else k
+        k = k if kmin <= kmax else k_star
+        sat = False
+        for i in range(4):
+            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 4 * i + 3) * STRIDE + j]
+            f = f + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
+            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            cl = lo if lo > f else f
+            cl = hi if cl > hi else cl
+            sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & ((cl <= lo + 1e-9) | (cl >= hi - 1e-9)))
+            mine = W[R_FLAG * STRIDE + j] == 2.0
+            W[(R_CMD + i) * STRIDE + j] = cl if mine else W[(R_CMD + i) * STRIDE + j]
+        fits = (W[G_PAIR * STRIDE + j] != 0.0) & (pa_lo <= pa_hi) & (pb_lo <= pb_hi)
+        mine = W[R_FLAG * STRIDE + j] == 2.0
+        W[A_SAT * STRIDE + j] = (1.0 if sat else 0.0) if mine else W[A_SAT * STRIDE + j]
+        W[R_FLAG * STRIDE + j] = (0.0 if fits else 1.0) if mine else W[R_FLAG * STRIDE + j]
 
 
 @njit(cache=True)
@@ -916,6 +1033,7 @@ def _load_segment(W, j, mm, q, entries, annunciated):
             W[(G_RAMP + 4 * c + i) * STRIDE + j] = seg_ramp[mm, q, i, c]
         W[(G_RAMP + 12 + i) * STRIDE + j] = seg_b[mm, q, i]
     W[G_CPLAIN * STRIDE + j] = 1.0 if plain else 0.0
+    pair_rows(W, j)
     W[G_YAW * STRIDE + j] = seg_flags[mm, q, 0]
     W[G_PLAIN * STRIDE + j] = seg_flags[mm, q, 1]
 
@@ -1109,6 +1227,7 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
             _lyapunov(W, pos)
         t_prev = t
         _allocate(W, plain)
+        _given_up_yaw(W)
         _allocate_scalar(W, alive, u4, mat, kn4, lo4, hi4, cmd4, sat4, work)
         if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
             _metrics(W, t, True, not adaptive)

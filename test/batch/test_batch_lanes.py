@@ -162,40 +162,48 @@ def _allocator_lanes(rng, geometry_names):
                 W[(L.P_GA + 4 * i + c) * S + j] = geo.allocation[i][c]
         W[L.G_YAW * S + j] = alloc.matrix[1]
         W[L.G_PLAIN * S + j] = alloc._plain
+        L.pair_rows(W, j)
         lanes.append((u, m, np.array(geo.allocation), alloc, np.array(lo), np.array(hi_)))
     return W, lanes
 
 
 def test_the_allocation_in_lanes_is_the_allocators():
-    """Saturated and not, shifted, with the yaw part cut to a fraction: the lanes' answer is the
-    scalar allocator's; where no shift fits (its bisection) or, with yaw kept, a shift is needed
-    (the yaw moment given up first), the lane is flagged and the scalar path gives the allocator's
-    answer exactly."""
+    """Saturated and not, shifted, with the yaw part cut to a fraction, with the zero yaw moment
+    given up before thrust (yaw kept, roll and pitch needing a shift: _given_up_yaw's corners and
+    intervals): the lanes' answer is the scalar allocator's; where roll and pitch fit at no shift
+    and no yaw moment (its bisection), the lane is flagged and the scalar path gives the
+    allocator's answer exactly."""
     rng = np.random.default_rng(11)
     W, lanes = _allocator_lanes(rng, ["thesis_plus", "quad_x"])
     L._allocate(W, True)
+    given_up = row(W, L.R_FLAG) == 2.0
+    L._given_up_yaw(W)
     flagged = row(W, L.R_FLAG).copy()
+    assert set(flagged) <= {0.0, 1.0}
     cut = shifted = 0
     for j, (u, m, _, alloc, lo, hi) in enumerate(lanes):
         a = alloc.allocate(u)  # the allocator's own answer
         cmd, sat = np.array(a.thrust), a.any_saturated
         got = np.array([W[(L.R_CMD + i) * S + j] for i in range(4)])
+        base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
         if flagged[j]:
             tmp = np.empty(4)
-            base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
-            as_it_is = ((lo - 1e-12 <= base_rp) & (base_rp <= hi + 1e-12)).all()
-            # flagged only where no shift fits, or, with yaw kept, where one is needed (the allocator
-            # then gives up the zero yaw moment before thrust)
-            assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp) or (alloc.matrix[1] and not as_it_is), j
+            # flagged only where no shift fits roll and pitch as they are and, with yaw kept, no
+            # yaw moment and shift do either
+            assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp), j
             continue
         assert np.max(np.abs(got - cmd)) <= 1e-12 * max(1.0, np.max(np.abs(cmd))), (j, got, cmd)
         assert bool(W[L.A_SAT * S + j]) == sat, j
-        base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
         shifted += not alloc._plain and not ((lo <= base_rp) & (base_rp <= hi)).all()
         cut += not alloc._plain and not np.allclose(got, np.clip(base_rp + 0 * m[:, 0] + m[:, 3] * u[3], lo, hi))
-    # every path was taken (the lanes shift only where yaw is given up anyway: with yaw kept a lane
-    # that needs a shift goes to the scalar path, which gives up the zero yaw moment first)
-    assert flagged.sum() >= 3 and shifted >= 5 and cut >= 10, (flagged.sum(), shifted, cut)
+    # every path was taken
+    assert flagged.sum() >= 3 and shifted >= 5 and cut >= 10 and given_up.sum() >= 5, (
+        flagged.sum(),
+        shifted,
+        cut,
+        given_up.sum(),
+    )
+    assert (given_up & (flagged == 0.0)).sum() >= 5  # the yaw moment given up in lanes, not the scalar path
     alive = np.ones(L.LANES, np.bool_)
     L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4),
                        np.empty(4), np.zeros(4, np.bool_), np.empty((6, 4)))  # fmt: skip

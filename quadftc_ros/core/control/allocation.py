@@ -136,94 +136,85 @@ def _yaw_interval(base, rp, s, y, lo, hi):
     return c_lo, c_hi
 
 
-BEYOND = 1e6  # N: more than any thrust change, small enough to keep a violation's digits
+FEAS = 1e-9  # N: how far outside a limit a vertex of the (c, k) polygon may lie by rounding
 
 
-def _thrust_change(base, rp, s, y, c, d, lo, hi):
-    """The smallest shift |k| along d that fits base + s rp + c y. Where none does, BEYOND times
-    1 + how far the limits are from allowing one (2 + when a rotor d cannot move is out): over c,
-    convex where a shift fits and growing away from there, so a ternary search finds its least."""
-    kmin, kmax = -math.inf, math.inf
-    out = 0.0
-    for i in range(len(base)):
-        x, di = base[i] + s * rp[i] + c * y[i], d[i]
-        if abs(di) < EPS:
-            if x < lo[i] - EPS:
-                out += lo[i] - x
-            elif x > hi[i] + EPS:
-                out += x - hi[i]
-            continue
-        a, b = (lo[i] - x) / di, (hi[i] - x) / di
-        if a > b:
-            a, b = b, a
-        kmin = a if a > kmin else kmin
-        kmax = b if b < kmax else kmax
-    if out > 0.0:
-        return BEYOND * (2.0 + out)
-    if kmin > kmax:
-        return BEYOND * (1.0 + kmin - kmax)
-    return kmin if kmin > 0.0 else (-kmax if kmax < 0.0 else 0.0)
+def _vertex_fits(x, y, d, lo, hi, c, k):
+    for i in range(len(x)):
+        v = x[i] + c * y[i] + k * d[i]
+        if v < lo[i] - FEAS or v > hi[i] + FEAS:
+            return False
+    return True
 
 
-def _yaw_moment(base, rp, s, y, d, lo, hi, u3):
+def _least_shift(x, y, d, lo, hi):
+    """The least thrust shift |k| for which x + c y + k d is within the limits at some yaw moment c:
+    (c, k, True) at a vertex of the feasible polygon in (c, k) (a linear programme in two
+    variables, so its optimum is a vertex: two rotors at a limit), (0, 0, False) when the polygon
+    is empty."""
+    best_c, best_k, found = 0.0, 0.0, False
+    n = len(x)
+    for i in range(n):
+        for j in range(i + 1, n):
+            det = y[i] * d[j] - y[j] * d[i]
+            if abs(det) < EPS:
+                continue
+            for li in (lo[i], hi[i]):
+                ri = li - x[i]
+                for lj in (lo[j], hi[j]):
+                    rj = lj - x[j]
+                    c = (ri * d[j] - rj * d[i]) / det
+                    k = (y[i] * rj - y[j] * ri) / det
+                    if (not found or abs(k) < abs(best_k)) and _vertex_fits(x, y, d, lo, hi, c, k):
+                        best_c, best_k, found = c, k, True
+    return best_c, best_k, found
+
+
+def _yaw_moment(base, rp, s, y, d, lo, hi, u3, x):
     """Step 2's second case (module docstring) at a fraction s of roll and pitch: the yaw moment c
-    for base + s rp + c y, and whether some thrust shift then fits. Thrust comes before yaw: c
-    nearest u3 among those that need no thrust change, else among those that need the least."""
+    and thrust shift k for base + s rp + c y + k d, and whether they fit. Thrust comes before yaw:
+    c nearest u3 among those that need no thrust change, else among those that need the least.
+    x: work (n)."""
     c_lo, c_hi = _yaw_interval(base, rp, s, y, lo, hi)
     if c_lo <= c_hi:
         c = c_lo if c_lo > u3 else u3  # min(max(u3, c_lo), c_hi)
-        return (c_hi if c_hi < c else c), True
-    width, ymax = 0.0, 0.0
-    for i in range(len(base)):  # beyond +-span no rotor can be within its limits
-        w = abs(hi[i] - lo[i]) + abs(base[i]) + abs(rp[i])
-        width = w if w > width else width
-        ymax = abs(y[i]) if abs(y[i]) > ymax else ymax
-    span = 4.0 * (width + 1.0) / ymax if ymax > EPS else 0.0
-    a, b = -span, span
-    for _ in range(80):
-        m1, m2 = a + (b - a) / 3.0, b - (b - a) / 3.0
-        if _thrust_change(base, rp, s, y, m1, d, lo, hi) > _thrust_change(base, rp, s, y, m2, d, lo, hi):
-            a = m1
-        else:
-            b = m2
-    best = 0.5 * (a + b)
-    least = _thrust_change(base, rp, s, y, best, d, lo, hi)
-    if least >= BEYOND:
-        return best, False
-    # of the c that need no more than the least change, the one nearest u3 (bisection towards it)
-    if _thrust_change(base, rp, s, y, u3, d, lo, hi) <= least + 1e-9:
-        return u3, True
-    ok, out = best, u3
-    for _ in range(50):
-        mid = 0.5 * (ok + out)
-        if _thrust_change(base, rp, s, y, mid, d, lo, hi) <= least + 1e-9:
-            ok = mid
-        else:
-            out = mid
-    return ok, True
+        return (c_hi if c_hi < c else c), 0.0, True
+    for i in range(len(x)):
+        x[i] = base[i] + s * rp[i]
+    c, k, found = _least_shift(x, y, d, lo, hi)
+    if not found:
+        return c, k, False
+    # the yaw moments that fit at that shift: more than the vertex's when an edge lies along it
+    for i in range(len(x)):
+        x[i] = base[i] + s * rp[i] + k * d[i]
+    c_lo, c_hi = _yaw_interval(x, rp, 0.0, y, lo, hi)
+    if c_lo <= c_hi:
+        c = c_lo if c_lo > u3 else u3
+        c = c_hi if c_hi < c else c
+    return c, k, True
 
 
 def _given_up_yaw(base, rp, y, d, lo, hi, u3, tmp, f):
     """Roll and pitch before the zero yaw moment (step 2's second case), into f: the largest fraction
     of roll and pitch that fits at some yaw moment and thrust (bisection), at the yaw moment it
     needs nearest u3. Returns that yaw moment."""
-    c, fits = _yaw_moment(base, rp, 1.0, y, d, lo, hi, u3)
+    c, k, fits = _yaw_moment(base, rp, 1.0, y, d, lo, hi, u3, tmp)
     s = 1.0
     if not fits:
         lo_s, hi_s = 0.0, 1.0
         for _ in range(30):
             mid = 0.5 * (lo_s + hi_s)
-            if _yaw_moment(base, rp, mid, y, d, lo, hi, u3)[1]:
+            if _yaw_moment(base, rp, mid, y, d, lo, hi, u3, tmp)[2]:
                 lo_s = mid
             else:
                 hi_s = mid
         s = lo_s
-        c, fits = _yaw_moment(base, rp, s, y, d, lo, hi, u3)
+        c, k, fits = _yaw_moment(base, rp, s, y, d, lo, hi, u3, tmp)
     for i in range(len(tmp)):
         tmp[i] = base[i] + s * rp[i] + c * y[i]
-    if not _shifted(tmp, d, lo, hi, f):
+    if not _shifted(tmp, d, lo, hi, f):  # on the polygon's edge, rounding may leave no interval
         for i in range(len(tmp)):
-            f[i] = tmp[i]
+            f[i] = tmp[i] + k * d[i]
     return c
 
 
