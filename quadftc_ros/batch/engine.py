@@ -108,9 +108,10 @@ class _Group:
             )
         if any(sc.detector is not None for sc in scenarios):
             self.detector = L.DetectorArrays(
-                settings=np.zeros((m, 8)),
+                settings=np.zeros((m, 14)),
                 normalised=np.zeros((m, 4, n)),
                 scale=np.ones((m, 4)),
+                damping=np.zeros((m, 3)),
                 detections=np.zeros((m, 2 * n, 4)),
                 estimate=np.ones((m, n)),
                 count=np.zeros(m, np.int64),
@@ -214,8 +215,9 @@ class _Group:
         if sc.detector is not None:
             ip[L.I_DETECTOR] = 1
             d = self.detector
-            _, _, _, normalised, scale, _, _, _ = detector_model(p)
+            _, _, _, normalised, scale, _, _, _, damping = detector_model(p)
             d.settings[j], d.normalised[j], d.scale[j] = settings_tuple(sc.detector), normalised, scale
+            d.damping[j] = damping
 
     def nbytes(self):
         """Bytes of the members' arrays (every group the batch has)."""

@@ -138,9 +138,10 @@ class QballArrays(NamedTuple):
 
 
 class DetectorArrays(NamedTuple):
-    settings: object  # [m, 8] detection.settings_tuple
+    settings: object  # [m, 14] detection.settings_tuple
     normalised: object  # [m, 4, n] the regression's B
     scale: object  # [m, 4] its row scales
+    damping: object  # [m, 3] the rate damping kd4..kd6 the detector models
     detections: object  # out: [m, 2n, 4] rotor, time, kind, estimate
     estimate: object  # out: [m, n] the final estimate
     count: object  # out: int64 [m] detections made

@@ -1,7 +1,7 @@
 """Detector campaigns and the passive / adaptive / active comparison (offline engine).
 
 ``detector_campaign``: seeded Monte Carlo runs on a noisy quad_x in hover. Each faulty run loses
-one rotor (50% or 100%) at a random time; the figures are the detection delay (median, 95th
+one rotor (10%, 20%, 50% or 100%) at a random time; the figures are the detection delay (median, 95th
 percentile), how often the first detection names the right rotor, how often the fault is missed
 within the window, and the false alarms in fault-free runs of the same length.
 
@@ -23,6 +23,7 @@ from ..core.sim.engine import run_offline
 BASE = "flight_quad_x_noisy_rotor1_loss50"
 WINDOW = 0.6  # s after the fault in which a detection counts
 SETTLE = 1.0  # s of hover before the earliest fault
+SIZES = (0.9, 0.8, 0.5, 0.0)  # the faulty rotor's effectiveness (0: a failure)
 
 
 def _hover(seed, events, duration, detector=None):
@@ -65,7 +66,7 @@ def _one(case):
 
 def detector_campaign(runs=200, jobs=2, progress=True):
     """The campaign's rows (one per run) and its summary per case."""
-    cases = [("fault", r, e, s) for e in (0.5, 0.0) for r in (1, 2, 3, 4) for s in range(runs)]
+    cases = [("fault", r, e, s) for e in SIZES for r in (1, 2, 3, 4) for s in range(runs)]
     cases += [("free", 0, 1.0, s) for s in range(runs)]
     rows = []
     t0 = time.perf_counter()
@@ -82,7 +83,7 @@ def detector_campaign(runs=200, jobs=2, progress=True):
 
 def summarise(rows):
     out = []
-    for eff in (0.5, 0.0):
+    for eff in SIZES:
         for rotor in (1, 2, 3, 4):
             rs = [r for r in rows if r["kind"] == "fault" and r["rotor"] == rotor and r["effectiveness"] == eff]
             if not rs:
@@ -99,7 +100,7 @@ def summarise(rows):
                     correct += d["rotor"] == rotor
             out.append(
                 {
-                    "case": f"rotor {rotor} at {eff:.0%}",
+                    "case": f"rotor {rotor} at {eff:.0%}" if eff else f"rotor {rotor} failed",
                     "runs": len(rs),
                     "delay_median_ms": 1e3 * statistics.median(delays) if delays else math.nan,
                     "delay_p95_ms": 1e3 * _quantile(delays, 0.95) if delays else math.nan,

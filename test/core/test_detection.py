@@ -1,5 +1,6 @@
 """The fault detector: estimates that converge to the true effectiveness, the right rotor
-isolated, quiet when nothing is wrong, and an allocator that flies better for it."""
+isolated, quiet when nothing is wrong (payload, centre of gravity, wind and manoeuvres included),
+and an allocator that flies better for it."""
 
 import pytest
 
@@ -72,3 +73,78 @@ def test_bad_detector_settings_and_fault_sources_are_refused():
     with pytest.raises(ScenarioError, match="controller.fault_source"):
         load_scenario(NOISY, {"controller": {"type": "lyapunov", "fault_source": "oracle"}})
     assert DetectorSettings().max_faults == 1
+
+
+WAYPOINTS = {
+    "mode": "position",
+    "waypoints": [
+        {"time": 0.0, "position": [0.0, 0.0, 2.0]},
+        {"time": 3.0, "position": [3.0, 0.0, 2.0]},
+        {"time": 6.0, "position": [3.0, 3.0, 3.0]},
+        {"time": 9.0, "position": [0.0, 0.0, 2.0]},
+    ],
+}
+DRAG = {"geometry": "quad_x", "arm_length": 0.305, "torque_ratio": 0.02, "drag": [0.1, 0.1, 0.1, 0.01, 0.01, 0.01]}
+GUSTS = {"wind": [5.0, 0.0, 0.0], "gust_intensity": [0.95, 0.95, 0.5], "gust_length": [67.0, 67.0, 10.0], "seed": 1}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rotor", [1, 2, 3, 4])
+@pytest.mark.parametrize("effectiveness", [0.9, 0.8])
+def test_the_residual_test_isolates_a_10_or_20_percent_loss_within_a_tenth_of_a_second(rotor, effectiveness):
+    """What the estimate threshold missed every time (its estimate biased towards healthy: 0.93
+    for a 10% loss against the 0.8 threshold): the residual test declares it, names the rotor and,
+    the regression reduced to that rotor, reads its effectiveness."""
+    ev = [{"time": 5.0, "type": "rotor_loss", "rotors": [rotor], "effectiveness": effectiveness}]
+    r = run(NOISY, ev, 6.0, detector={})
+    (first,) = r["detection"]["detections"]
+    assert first["rotor"] == rotor and first["kind"] == "loss" and 5.0 < first["time"] < 5.1
+    est = r["detection"]["final_estimate"]
+    assert est[rotor - 1] == pytest.approx(effectiveness, abs=0.02)
+    assert [b for i, b in enumerate(est) if i != rotor - 1] == [1.0, 1.0, 1.0]
+    old = run(NOISY, ev, 6.0, detector={"test": "estimate"})  # the earlier scheme, for the record
+    assert old["detection"]["detections"] == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "case",
+    ["payload +30%", "payload -30%", "centre of gravity 2 cm", "wind 5 m/s with gusts"],
+)
+def test_no_false_alarm_in_waypoint_flight_with_a_payload_a_centre_of_gravity_offset_or_wind(case):
+    """12 s of noisy waypoint flight (three 3-4 m moves) with what the plant has and the
+    detector's model does not: a payload of +-30% mass and inertia at 5 s, in the middle of a
+    move; the centre of mass 2 cm off; wind with gusts on the airframe's drag."""
+    over = {"reference": WAYPOINTS, "detector": {}}
+    if case.startswith("payload"):
+        scale = 1.3 if "+" in case else 0.7
+        over["events"] = [{"time": 5.0, "type": "uncertainty", "mass_scale": scale, "inertia_scale": scale}]
+    else:
+        over["events"] = []
+        over["vehicle"] = DRAG
+        over["disturbance"] = {"cog_offset": [0.02, 0.0, 0.0]} if "gravity" in case else GUSTS
+    r = run(NOISY, over.pop("events"), 12.0, **over)
+    assert r["detection"]["detections"] == []
+    if case == "payload +30%":  # the earlier scheme took this payload for a rotor fault
+        over["detector"] = {"test": "estimate"}
+        old = run(NOISY, [{"time": 5.0, "type": "uncertainty", "mass_scale": 1.3, "inertia_scale": 1.3}], 12.0, **over)
+        assert old["detection"]["detections"]
+
+
+@pytest.mark.slow
+def test_a_loss_during_waypoint_flight_in_gusts_is_isolated():
+    """The manoeuvre's predicted angular accelerations are what the inertia term may explain; the
+    loss's residual in steady flight is not: rotor 1, not its neighbour (unbounded, it was rotor 4)."""
+    ev = [{"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.9}]
+    r = run(NOISY, ev, 6.0, reference=WAYPOINTS, vehicle=DRAG, disturbance=GUSTS, detector={})
+    (first,) = r["detection"]["detections"]
+    assert first["rotor"] == 1 and 5.0 < first["time"] < 5.1
+
+
+def test_bad_residual_test_settings_are_refused():
+    with pytest.raises(ScenarioError, match="detector.test"):
+        load_scenario(NOISY, {"detector": {"test": "cusum"}})
+    with pytest.raises(ScenarioError, match="detector.glr_threshold"):
+        load_scenario(NOISY, {"detector": {"glr_threshold": 0.0}})
+    with pytest.raises(ScenarioError, match="detector.model_error"):
+        load_scenario(NOISY, {"detector": {"model_error": 1.0}})

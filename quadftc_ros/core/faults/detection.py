@@ -1,6 +1,6 @@
 """Fault detection and isolation: each rotor's effectiveness estimated online from what a
-controller has (the measured state and its own rotor commands), a rotor declared faulty when its
-estimate stays low.
+controller has (the measured state and its own rotor commands), a rotor declared faulty by a
+sequential test on the residuals (or, the earlier scheme, when its estimate stays low).
 
 The estimator. The rigid body gives, at every control step, four equations linear in the rotor
 effectiveness b (N unknowns):
@@ -21,12 +21,35 @@ A = sum of weighted phi phi^T, c = sum of weighted phi y, and solved each step: 
 form of recursive least squares, updated row by row with forgetting, lost positive definiteness
 here within seconds of hover (its covariance grew to 270 and went negative).
 
-Assumptions: the vehicle's nominal mass, inertia and geometry (a mass error reads as a change of
-every b_i alike); rigid body without drag; the filter's approximation that the attitude changes
+Assumptions: the vehicle's nominal mass, inertia and geometry (under the estimate test a mass
+error reads as a change of every b_i alike); rigid body, of the airframe's drag only the rate
+damping (the linear drag and the wind act on the thrust row, which the residual test leaves to its
+mass term); the filter's approximation that the attitude changes
 slowly within tau. A stuck or floating rotor is not an effectiveness: it shows as a b_i that
 follows the ratio of delivered to commanded thrust.
 
-The decision: rotor i is declared faulty once its estimate has stayed below ``threshold`` for
+Two decisions (``test``). **glr**, the default: a sequential test on the residuals e = y - B f
+(the measured rows less what healthy rotors would give), whitened by their noise level (measured
+during ``settle_time``, then followed slowly while nothing is suspected, never below
+``residual_floor``). Per rotor, the generalised log-likelihood ratio of "rotor i delivers (1 - d)
+of its modelled thrust" against "healthy", over an exponential window of ``window_time``, with d
+and the nuisance fitted together: in the window a mass error (the thrust row in proportion to
+thrust) and an inertia error per axis (each moment row in proportion to the angular acceleration
+the model predicts: zero in steady flight, where a fault's residual is not), each bounded to a
+relative error of ``model_error`` (unbounded, the inertia term absorbed the fault's own transient
+and a loss on rotor 1 read as one on its neighbour; at 50% a failure during the start's transient
+was still named as its neighbour); and, slowly (``nuisance_time``, frozen while a rotor is
+suspected), a moment per unit thrust on each axis (a centre of gravity off the rotors' centre).
+The nominal rate damping kd4..kd6 is part of the model. Rotor i is declared once its ratio has
+stayed above ``glr_threshold`` for ``persistence``: a loss before an excess (more thrust than
+modelled: stuck or floating), since in roll and pitch a loss on one rotor reads nearly as an
+excess on the rotor opposite it; the excess is named only where it explains the residuals twice
+as well. What it cannot tell: a stuck or floating rotor fits neither hypothesis (its thrust is a
+constant or a draw, not a share of its command), and on a quad_x it is named as a loss of the
+rotor opposite it. A payload dropped off the centre at once reads, in roll and pitch, as a rotor
+fault; only the yaw row tells them apart, and weakly.
+
+**estimate**, the earlier scheme: rotor i is declared faulty once its estimate has stayed below ``threshold`` for
 ``persistence`` seconds; the detection names the rotor with the lowest estimate (isolation), the
 time, and the kind (failure below ``failure_below``, else loss). Detections latch. Once
 ``max_faults`` rotors are declared (1: the single-fault assumption), the regression keeps only
@@ -40,6 +63,8 @@ from dataclasses import dataclass
 
 from ..paramspec import check, spec
 from ..vehicle.frames import body_rates_from_euler_rates, rotation_body_to_world
+
+TESTS = ("glr", "estimate")
 
 
 @dataclass(frozen=True)
@@ -66,6 +91,37 @@ class DetectorSettings:
     settle_time: float = spec(
         0.5, "no decision before this much time after the start (the filters and the estimate settle)", "s", 0.0, 100.0
     )
+    test: str = spec(
+        "glr",
+        "the decision: glr (a sequential test on the residuals, robust to payload, centre of gravity and wind) "
+        "or estimate (threshold on the effectiveness estimate, the earlier scheme)",
+        choices=TESTS,
+    )
+    glr_threshold: float = spec(
+        100.0, "glr: a rotor is faulty once its log-likelihood ratio stays above this", "", 1.0, 1e9
+    )
+    window_time: float = spec(0.05, "glr: memory of the test statistics", "s", 0.005, 10.0)
+    nuisance_time: float = spec(
+        2.0,
+        "glr: memory of the slow disturbance estimate (centre-of-gravity moment) and of the noise level",
+        "s",
+        0.05,
+        1000.0,
+    )
+    model_error: float = spec(
+        0.3,
+        "glr: the largest relative error of mass and of each inertia (a payload) the test explains away",
+        "",
+        0.0,
+        0.9,
+    )
+    residual_floor: float = spec(
+        0.001,
+        "glr: smallest residual spread assumed on the moment rows (x10 on the thrust row), normalised",
+        "",
+        1e-9,
+        1.0,
+    )
 
     def __post_init__(self):
         check(DetectorSettings, vars(self), "detector.")
@@ -82,19 +138,27 @@ class Detection:
         return {"rotor": self.rotor, "time": self.time, "kind": self.kind, "estimate": self.estimate}
 
 
-LOSS, FAILURE = 0, 1  # a detection's kind
-KINDS = ("loss", "failure")
+LOSS, FAILURE, EXCESS = 0, 1, 2  # a detection's kind
+KINDS = ("loss", "failure", "excess")
 # The detector's scalars (buffer 0): start time and last step time (NaN: none yet), the filtered
 # gravity projection, the forgetting factor of the step, whether the filters, the filtered thrust and
 # the reduced regression have started, and how many detections there are.
 T0, T_PREV, GF, LAM, STARTED, FF_STARTED, REDUCED, N_DET = range(8)
+# The residual test's rows (buffer 16, 4 x 8 per row of the regression): noise variance, slow offset
+# (per unit thrust), its information and data, the window's nuisance information and data, samples
+# of the variance, the residual's square; per rotor (buffer 17, n x 12): window sums of the rotor's
+# column x nuisance, x residual, squared (4 rows each); per rotor (buffer 18, n x 2): statistic and
+# loss estimate.
+VAR, OFS, OFS_A, OFS_C, NU_A, NU_C, NVAR, EE = range(8)
+G_STAT, G_LOSS = 0, 1
 
 
 def detector_buffers(n):
     """The detector's state for n rotors, as lists (the batch engine keeps arrays of the same
     shapes): scalars, A, c, estimate, modelled thrust, lag factors, filters (vf, wf, gyro: 9),
     filtered thrust, low since (NaN: not low), faulty (0/1), the reduced A and c, detections (2n x
-    (rotor 1..N, time, kind, estimate)), and work for the solver (n x n+1, n) and regressors (4 x n)."""
+    (rotor 1..N, time, kind, estimate)), work for the solver (n x n+1, n) and regressors (4 x n), and
+    the residual test's rows (4 x 8), rotors (n x 12) and statistics (n x 2)."""
     rho0 = 0.0  # the prior's weight is put in by detector_reset
     zeros = [0.0] * n
 
@@ -105,6 +169,7 @@ def detector_buffers(n):
         [math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         grid(n, n), list(zeros), [1.0] * n, list(zeros), list(zeros), [0.0] * 9, list(zeros),
         [math.nan] * n, list(zeros), grid(n, n), list(zeros), grid(2 * n, 4), grid(n, n + 1), list(zeros), grid(4, n),
+        grid(4, 8), grid(n, 12), grid(n, 2),
     )  # fmt: skip
 
 
@@ -159,9 +224,10 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
     ``command`` commanded at the step before (``commanded``: whether there was one).
     settings: (forgetting_time, filter_time, prior_weight, threshold, persistence, failure_below,
     max_faults, settle_time); model: (mass, g, J (3), B (4 x n, normalised), scale (4), lo, hi, tau)."""
-    forgetting, tau_f, prior, threshold, persistence, failure_below, max_faults, settle = settings
-    mass, g, J, B, scale, lo, hi, tau = model
-    sc, A, c, est, fm, lag, filt, ff, low, faulty, Ar, cr, det, M, x, phis = buffers
+    forgetting, tau_f, prior, threshold, persistence, failure_below, max_faults, settle = settings[:8]
+    test, glr_h, window, nuisance, model_error, floor = settings[8:]
+    mass, g, J, B, scale, lo, hi, tau, damping = model
+    sc, A, c, est, fm, lag, filt, ff, low, faulty, Ar, cr, det, M, x, phis = buffers[:16]
     n = len(est)
     if math.isnan(sc[T0]):
         sc[T0] = t
@@ -210,9 +276,9 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
     y0 = mass * (
         zb0 * ((v0 - filt[0]) / tau_f) + zb1 * ((v1 - filt[1]) / tau_f) + zb2 * ((v2 - filt[2]) / tau_f) + sc[GF]
     )
-    y1 = J[0] * ((w0 - filt[3]) / tau_f) + filt[6]
-    y2 = J[1] * ((w1 - filt[4]) / tau_f) + filt[7]
-    y3 = J[2] * ((w2 - filt[5]) / tau_f) + filt[8]
+    y1 = J[0] * ((w0 - filt[3]) / tau_f) + filt[6] + damping[0] * filt[3]  # (rate damping: filtered like the rest)
+    y2 = J[1] * ((w1 - filt[4]) / tau_f) + filt[7] + damping[1] * filt[4]
+    y3 = J[2] * ((w2 - filt[5]) / tau_f) + filt[8] + damping[2] * filt[5]
     for r in range(4):  # the four normalised rows of the regression (thrust, three moments)
         for i in range(n):
             phis[r][i] = B[r][i] * ff[i]
@@ -220,15 +286,160 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
     for i in range(n):
         if faulty[i] != 0.0:
             nf += 1
+    settled = t - sc[T0] >= settle
     if nf >= max_faults:
         _reduced(buffers, nf, prior, scale, y0, y1, y2, y3)
+    elif test == GLR:
+        drift = (
+            filt[6] + damping[0] * filt[3], filt[7] + damping[1] * filt[4], filt[8] + damping[2] * filt[5],
+        )  # fmt: skip
+        warm = t - sc[T0] >= 0.5 * settle  # the noise level from the settling time's second half
+        ys = (y0, y1, y2, y3)
+        _glr(buffers, settled, warm, dt, window, nuisance, floor, model_error, 0.3 * glr_h, scale, ys, drift)
+        if settled:
+            _decide_glr(buffers, t, glr_h, persistence, failure_below)
     else:
         _rls(buffers, prior, scale, y0, y1, y2, y3)
-        if t - sc[T0] >= settle:
+        if settled:
             _decide(buffers, t, threshold, persistence, failure_below)
     if nf > 0 or sc[N_DET] > 0.0:
         _reclassify(buffers, t, failure_below)
     return est
+
+
+GLR = 0  # TESTS.index("glr")
+
+
+def _glr(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, scale, y, drift):
+    """The residual test's statistics (module docstring): per rotor, the log-likelihood ratio of
+    "rotor i delivers (1 - d) of its modelled thrust since recently" against "healthy", in the
+    window, after what mass and inertia errors explain (fast nuisance) and the slow offsets.
+    y: the regression's rows; drift: the gyroscopic and damping moments in them (filtered)."""
+    rows, rot, stat, phis, est = buffers[16], buffers[17], buffers[18], buffers[15], buffers[3]
+    n = len(est)
+    ys = (y[0] * scale[0], y[1] * scale[1], y[2] * scale[2], y[3] * scale[3])
+    thrust = 0.0
+    for i in range(n):
+        thrust += phis[0][i]
+    lw = math.exp(-dt / window)
+    ln = math.exp(-dt / nuisance)
+    e = [0.0, 0.0, 0.0, 0.0]
+    raw = [0.0, 0.0, 0.0, 0.0]
+    psi = [0.0, 0.0, 0.0, 0.0]
+    inv = [0.0, 0.0, 0.0, 0.0]
+    for r in range(4):
+        model_r = 0.0
+        for i in range(n):
+            model_r += phis[r][i]
+        raw[r] = ys[r] - model_r
+        e[r] = raw[r] - rows[r][OFS] * thrust
+        # fast nuisance regressors: a mass error scales the thrust row, an inertia error the
+        # angular acceleration the model predicts (the rotors' moment and the offset's, less the
+        # gyroscopic and damping moments): zero in steady flight, where a fault's residual is not
+        psi[r] = thrust if r == 0 else model_r + rows[r][OFS] * thrust - drift[r - 1] * scale[r]
+        f = floor * 10.0 if r == 0 else floor
+        inv[r] = 1.0 / (rows[r][VAR] if rows[r][VAR] > f * f else f * f)
+    if not settled:  # the slow offsets from the start, the noise level once the start's transient is over
+        if warm:
+            k = rows[0][NVAR]
+            for r in range(4):
+                rows[r][VAR] = (rows[r][VAR] * k + e[r] * e[r]) / (k + 1.0)
+            rows[0][NVAR] = k + 1.0
+        _offsets(rows, ln, thrust, raw)
+        return
+    # a true mass or inertia (1 + u) times the model's leaves -u / (1 + u) of the row's regressor
+    lo, hi = -error / (1.0 + error), error / (1.0 - error)
+    gmax = 0.0
+    sse0 = 0.0  # the window's misfit with the nuisance alone (bounded), whitened
+    for r in range(4):
+        rows[r][NU_A] = lw * rows[r][NU_A] + psi[r] * psi[r] * inv[r]
+        rows[r][NU_C] = lw * rows[r][NU_C] + psi[r] * e[r] * inv[r]
+        rows[r][EE] = lw * rows[r][EE] + e[r] * e[r] * inv[r]
+        th = _clip(rows[r][NU_C] / rows[r][NU_A], lo, hi) if rows[r][NU_A] > 0.0 else 0.0
+        sse0 += rows[r][EE] - 2.0 * th * rows[r][NU_C] + th * th * rows[r][NU_A]
+    for i in range(n):
+        ri = rot[i]
+        den = 0.0
+        for r in range(4):
+            w = phis[r][i]
+            ri[r] = lw * ri[r] + w * psi[r] * inv[r]
+            ri[4 + r] = lw * ri[4 + r] + w * e[r] * inv[r]
+            ri[8 + r] = lw * ri[8 + r] + w * w * inv[r]
+            den += ri[8 + r]
+        # rotor i's change x of delivered thrust and the bounded nuisance: alternating least squares
+        x = 0.0
+        for _ in range(4):
+            num = 0.0
+            for r in range(4):
+                a = rows[r][NU_A]
+                th = _clip((rows[r][NU_C] - x * ri[r]) / a, lo, hi) if a > 0.0 else 0.0
+                num += ri[4 + r] - th * ri[r]
+            x = num / den if den > 1e-300 else 0.0
+        sse1 = 0.0
+        for r in range(4):
+            a = rows[r][NU_A]
+            th = _clip((rows[r][NU_C] - x * ri[r]) / a, lo, hi) if a > 0.0 else 0.0
+            sse1 += rows[r][EE] - 2.0 * x * ri[4 + r] - 2.0 * th * rows[r][NU_C]
+            sse1 += x * x * ri[8 + r] + 2.0 * x * th * ri[r] + th * th * a
+        g = sse0 - sse1
+        g = g if g > 0.0 else 0.0
+        stat[i][G_STAT] = g
+        stat[i][G_LOSS] = -x
+        est[i] = 1.0 + x
+        gmax = g if g > gmax else gmax
+    if gmax < freeze:  # nothing suspected: the slow parts follow
+        _offsets(rows, ln, thrust, raw)
+        for r in range(4):
+            rows[r][VAR] = ln * rows[r][VAR] + (1.0 - ln) * e[r] * e[r]
+
+
+def _clip(v, lo, hi):
+    return lo if v < lo else (hi if v > hi else v)
+
+
+def _offsets(rows, ln, thrust, raw):
+    """The slow offsets of the moment rows per unit thrust (a centre of gravity off the rotors'
+    centre: its moment grows with thrust), least squares with forgetting."""
+    for r in range(1, 4):
+        rows[r][OFS_A] = ln * rows[r][OFS_A] + thrust * thrust
+        rows[r][OFS_C] = ln * rows[r][OFS_C] + thrust * raw[r]
+        rows[r][OFS] = rows[r][OFS_C] / rows[r][OFS_A] if rows[r][OFS_A] > 0.0 else 0.0
+
+
+def _decide_glr(buffers, t, h, persistence, failure_below):
+    """Declare, isolate and classify under the residual test: once a rotor's statistic has stayed
+    above h for ``persistence``, the rotor with the largest statistic above h now (the one that
+    became due first need not be the best); a loss before an excess (a rotor delivering more than
+    modelled, stuck or floating) unless the excess explains the residuals twice as well: in roll
+    and pitch a loss on one rotor reads nearly as an excess on the rotor opposite it, and losses
+    are the likelier fault."""
+    sc, est, low, faulty, det, stat = buffers[0], buffers[3], buffers[8], buffers[9], buffers[12], buffers[18]
+    n = len(est)
+    for i in range(n):
+        if stat[i][G_STAT] > h:
+            if math.isnan(low[i]):
+                low[i] = t
+        else:
+            low[i] = math.nan
+    due = False
+    for i in range(n):
+        due = due or (not math.isnan(low[i]) and t - low[i] >= persistence and faulty[i] == 0.0)
+    if not due:
+        return
+    loss, excess = -1, -1
+    for i in range(n):
+        if not math.isnan(low[i]) and faulty[i] == 0.0:
+            if stat[i][G_LOSS] > 0.0:
+                loss = i if loss < 0 or stat[i][G_STAT] > stat[loss][G_STAT] else loss
+            else:
+                excess = i if excess < 0 or stat[i][G_STAT] > stat[excess][G_STAT] else excess
+    pick = loss
+    if excess >= 0 and (loss < 0 or stat[excess][G_STAT] > 2.0 * stat[loss][G_STAT]):
+        pick = excess
+    faulty[pick] = 1.0
+    b = est[pick]
+    kind = EXCESS if stat[pick][G_LOSS] < 0.0 else (FAILURE if b < failure_below else LOSS)
+    _record(sc, det, pick, t, kind, b)
 
 
 def _rls(buffers, rho, scale, y0, y1, y2, y3):
@@ -265,7 +476,17 @@ def _reduced(buffers, k, rho, scale, y0, y1, y2, y3):
                 cr[a] = rho * est[i]
                 a += 1
         sc[REDUCED] = 1.0
-    ys = (y0 * scale[0], y1 * scale[1], y2 * scale[2], y3 * scale[3])
+    rows = buffers[16]
+    thrust = 0.0
+    for j in range(n):
+        thrust += phis[0][j]
+    # (the residual test's slow offsets, held since the detection: zero under the estimate test)
+    ys = (
+        y0 * scale[0],
+        y1 * scale[1] - rows[1][OFS] * thrust,
+        y2 * scale[2] - rows[2][OFS] * thrust,
+        y3 * scale[3] - rows[3][OFS] * thrust,
+    )
     r0 = r1 = r2 = r3 = 0.0  # the measured rows less what the healthy rotors give
     for j in range(n):
         if faulty[j] == 0.0:
@@ -398,14 +619,15 @@ def settings_tuple(s):
     """What detector_step takes of DetectorSettings."""
     return (
         s.forgetting_time, s.filter_time, s.prior_weight, s.threshold, s.persistence, s.failure_below,
-        s.max_faults, s.settle_time,
+        s.max_faults, s.settle_time, TESTS.index(s.test), s.glr_threshold, s.window_time, s.nuisance_time,
+        s.model_error, s.residual_floor,
     )  # fmt: skip
 
 
 def detector_model(vehicle):
-    """What detector_step takes of the vehicle: (mass, g, J, B, scale, lo, hi, tau), B the wrench of
-    a unit force on each rotor (thrust, Mx, My, Mz rows), normalised: thrust by m g, moments by m g
-    times the arm."""
+    """What detector_step takes of the vehicle: (mass, g, J, B, scale, lo, hi, tau, rate damping
+    kd4..kd6), B the wrench of a unit force on each rotor (thrust, Mx, My, Mz rows), normalised:
+    thrust by m g, moments by m g times the arm."""
     geo = vehicle.geometry
     n = geo.count
     m, g = vehicle.mass, vehicle.gravity
@@ -414,4 +636,5 @@ def detector_model(vehicle):
     scale = (1.0 / (m * g), *(1.0 / (m * g * arm),) * 3)
     B = tuple(tuple(cols[i][row] * scale[row] for i in range(n)) for row in range(4))
     lo, hi = geo.thrust_limits()
-    return (m, g, vehicle.inertia, B, scale, lo, hi, tuple(r.time_constant for r in geo.rotors))
+    damping = tuple(vehicle.drag[3:6]) if vehicle.drag else (0.0, 0.0, 0.0)
+    return (m, g, vehicle.inertia, B, scale, lo, hi, tuple(r.time_constant for r in geo.rotors), damping)
