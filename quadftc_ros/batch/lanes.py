@@ -463,6 +463,12 @@ def _row_times(W, j, row, a0, a1, a2, a3):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _controls(W, j):
+    """Lane j's virtual controls (thrust, roll, pitch, yaw)."""
+    return W[R_U * STRIDE + j], W[(R_U + 1) * STRIDE + j], W[(R_U + 2) * STRIDE + j], W[(R_U + 3) * STRIDE + j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _base_rp(W, j, i, u0, u1, u2):
     """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
     m = G_M + 4 * i
@@ -483,12 +489,7 @@ def _allocate(W, any_plain):
     bisection). The yaw part's largest fitting fraction is the bisection's: its 40 halvings of
     [0, 1] keep the largest multiple of 2**-40 that fits, which is that of the closed-form bound."""
     for j in range(LANES):
-        u0, u1, u2, u3 = (
-            W[R_U * STRIDE + j],
-            W[(R_U + 1) * STRIDE + j],
-            W[(R_U + 2) * STRIDE + j],
-            W[(R_U + 3) * STRIDE + j],
-        )
+        u0, u1, u2, u3 = _controls(W, j)
         plain = any_plain and W[G_PLAIN * STRIDE + j] != 0.0
         yaw = W[G_YAW * STRIDE + j] != 0.0
         # the shift interval of x = base + rp along d (Allocator._shift_interval)
@@ -585,12 +586,7 @@ def _given_up_yaw(W):
     if not some:
         return
     for j in range(LANES):
-        u0, u1, u2, u3 = (
-            W[R_U * STRIDE + j],
-            W[(R_U + 1) * STRIDE + j],
-            W[(R_U + 2) * STRIDE + j],
-            W[(R_U + 3) * STRIDE + j],
-        )
+        u0, u1, u2, u3 = _controls(W, j)
         ra, rb = W[G_SLOPE * STRIDE + j], W[(G_SLOPE + 1) * STRIDE + j]
         pa_lo, pa_hi, pb_lo, pb_hi = -INF, INF, -INF, INF
         for i in range(4):
