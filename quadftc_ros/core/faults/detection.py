@@ -40,14 +40,22 @@ relative error of ``model_error`` (unbounded, the inertia term absorbed the faul
 and a loss on rotor 1 read as one on its neighbour; at 50% a failure during the start's transient
 was still named as its neighbour); and, slowly (``nuisance_time``, frozen while a rotor is
 suspected), a moment per unit thrust on each axis (a centre of gravity off the rotors' centre).
-The nominal rate damping kd4..kd6 is part of the model. Rotor i is declared once its ratio has
-stayed above ``glr_threshold`` for ``persistence``: a loss before an excess (more thrust than
-modelled: stuck or floating), since in roll and pitch a loss on one rotor reads nearly as an
-excess on the rotor opposite it; the excess is named only where it explains the residuals twice
-as well. What it cannot tell: a stuck or floating rotor fits neither hypothesis (its thrust is a
-constant or a draw, not a share of its command), and on a quad_x it is named as a loss of the
-rotor opposite it. A payload dropped off the centre at once reads, in roll and pitch, as a rotor
-fault; only the yaw row tells them apart, and weakly.
+The moment rows' spread grows with the predicted angular acceleration (MANOEUVRE_SPREAD: 10% of
+it): a payload taken on in the middle of a manoeuvre changes the inertia within the window, which
+no constant error fits (without it, 78 of 1,800 healthy 20 s flights raised a false alarm, each
+within 0.15 s of a payload change just after a waypoint step).
+The nominal rate damping kd4..kd6 is part of the model. Rotor i is declared once its loss ratio
+(d > 0) has stayed above ``glr_threshold`` for ``persistence``; the largest loss ratio above it
+then names the rotor, once it beats the next rotor's by ISOLATION_MARGIN. Only losses are
+declared: in roll and pitch an excess (more thrust than modelled) on one rotor reads nearly as a
+loss on the rotor opposite it, and an inertia change in the middle of a manoeuvre read as an
+excess on two rotors (false alarms, while excesses were declared). What it cannot tell: a stuck
+or floating rotor fits no hypothesis (its thrust is a constant or a draw, not a share of its
+command); on a quad_x it is named as a loss of the rotor opposite it. A payload dropped off the
+centre at once reads, in roll and pitch, as a rotor fault; only the yaw row tells them apart, and
+weakly. Mid-manoeuvre the axis being manoeuvred on is what the inertia term may explain, so a
+small loss is isolated from the other axis, which two neighbouring rotors share: in waypoint
+flight 85.6% of losses within 1.5 s of a waypoint step are named right, 99.8% in steady flight.
 
 **estimate**, the earlier scheme: rotor i is declared faulty once its estimate has stayed below ``threshold`` for
 ``persistence`` seconds; the detection names the rotor with the lowest estimate (isolation), the
@@ -138,8 +146,8 @@ class Detection:
         return {"rotor": self.rotor, "time": self.time, "kind": self.kind, "estimate": self.estimate}
 
 
-LOSS, FAILURE, EXCESS = 0, 1, 2  # a detection's kind
-KINDS = ("loss", "failure", "excess")
+LOSS, FAILURE = 0, 1  # a detection's kind
+KINDS = ("loss", "failure")
 # The detector's scalars (buffer 0): start time and last step time (NaN: none yet), the filtered
 # gravity projection, the forgetting factor of the step, whether the filters, the filtered thrust and
 # the reduced regression have started, and how many detections there are.
@@ -151,6 +159,8 @@ T0, T_PREV, GF, LAM, STARTED, FF_STARTED, REDUCED, N_DET = range(8)
 # loss estimate.
 VAR, OFS, OFS_A, OFS_C, NU_A, NU_C, NVAR, EE = range(8)
 G_STAT, G_LOSS = 0, 1
+ISOLATION_MARGIN = 20.0  # log-likelihood ratio by which the named rotor must beat the next
+MANOEUVRE_SPREAD = 0.1  # residual spread per unit predicted moment on the moment rows (see _glr)
 
 
 def detector_buffers(n):
@@ -338,7 +348,10 @@ def _glr(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, sca
         # gyroscopic and damping moments): zero in steady flight, where a fault's residual is not
         psi[r] = thrust if r == 0 else model_r + rows[r][OFS] * thrust - drift[r - 1] * scale[r]
         f = floor * 10.0 if r == 0 else floor
-        inv[r] = 1.0 / (rows[r][VAR] if rows[r][VAR] > f * f else f * f)
+        # (a moment row's spread grows with the predicted angular acceleration: an inertia that
+        # changes within the window, a payload taken on mid-manoeuvre, is no constant error)
+        spread = 0.0 if r == 0 else MANOEUVRE_SPREAD * psi[r]
+        inv[r] = 1.0 / ((rows[r][VAR] if rows[r][VAR] > f * f else f * f) + spread * spread)
     if not settled:  # the slow offsets from the start, the noise level once the start's transient is over
         if warm:
             k = rows[0][NVAR]
@@ -407,16 +420,16 @@ def _offsets(rows, ln, thrust, raw):
 
 
 def _decide_glr(buffers, t, h, persistence, failure_below):
-    """Declare, isolate and classify under the residual test: once a rotor's statistic has stayed
-    above h for ``persistence``, the rotor with the largest statistic above h now (the one that
-    became due first need not be the best); a loss before an excess (a rotor delivering more than
-    modelled, stuck or floating) unless the excess explains the residuals twice as well: in roll
-    and pitch a loss on one rotor reads nearly as an excess on the rotor opposite it, and losses
-    are the likelier fault."""
+    """Declare, isolate and classify under the residual test: once a rotor's loss statistic (its
+    d > 0) has stayed above h for ``persistence``, the rotor with the largest loss statistic above
+    h now (the one that became due first need not be the best). Only losses are declared: in roll
+    and pitch an excess (more thrust than modelled: stuck or floating) on one rotor reads nearly as
+    a loss on the rotor opposite it, and an inertia change in the middle of a manoeuvre reads as an
+    excess on two rotors."""
     sc, est, low, faulty, det, stat = buffers[0], buffers[3], buffers[8], buffers[9], buffers[12], buffers[18]
     n = len(est)
     for i in range(n):
-        if stat[i][G_STAT] > h:
+        if stat[i][G_STAT] > h and stat[i][G_LOSS] > 0.0:
             if math.isnan(low[i]):
                 low[i] = t
         else:
@@ -426,20 +439,19 @@ def _decide_glr(buffers, t, h, persistence, failure_below):
         due = due or (not math.isnan(low[i]) and t - low[i] >= persistence and faulty[i] == 0.0)
     if not due:
         return
-    loss, excess = -1, -1
+    pick = -1
     for i in range(n):
         if not math.isnan(low[i]) and faulty[i] == 0.0:
-            if stat[i][G_LOSS] > 0.0:
-                loss = i if loss < 0 or stat[i][G_STAT] > stat[loss][G_STAT] else loss
-            else:
-                excess = i if excess < 0 or stat[i][G_STAT] > stat[excess][G_STAT] else excess
-    pick = loss
-    if excess >= 0 and (loss < 0 or stat[excess][G_STAT] > 2.0 * stat[loss][G_STAT]):
-        pick = excess
+            pick = i if pick < 0 or stat[i][G_STAT] > stat[pick][G_STAT] else pick
+    second = 0.0  # the next best loss: isolation waits until the evidence tells the two apart
+    for i in range(n):
+        if i != pick and faulty[i] == 0.0 and stat[i][G_LOSS] > 0.0 and stat[i][G_STAT] > second:
+            second = stat[i][G_STAT]
+    if stat[pick][G_STAT] - second < ISOLATION_MARGIN:
+        return
     faulty[pick] = 1.0
     b = est[pick]
-    kind = EXCESS if stat[pick][G_LOSS] < 0.0 else (FAILURE if b < failure_below else LOSS)
-    _record(sc, det, pick, t, kind, b)
+    _record(sc, det, pick, t, FAILURE if b < failure_below else LOSS, b)
 
 
 def _rls(buffers, rho, scale, y0, y1, y2, y3):
