@@ -398,10 +398,28 @@ def cmd_attainable(args):
 
 
 def cmd_detect(args):
-    from .experiments.detection import detector_campaign, summary_table
+    from .experiments import detection
 
-    _, summary = detector_campaign(runs=args.runs, jobs=args.jobs)
-    print(summary_table(summary))
+    if args.roc:
+        from pathlib import Path
+
+        folder = Path(args.roc)
+        try:
+            import pyarrow.parquet as pq
+
+            rows = pq.read_table(folder / "members.parquet").to_pylist()
+            curve = detection.operating_curve(rows)
+        except (OSError, KeyError) as e:
+            print(f"quadftc detect --roc: {folder}: not a finished study of the quad_x_detector_roc kind ({e})",
+                  file=sys.stderr)  # fmt: skip
+            return 2
+        (folder / "figures").mkdir(exist_ok=True)
+        detection.operating_figure(curve, folder / "figures" / "operating_curve.png")
+        print(detection.operating_table(curve))
+        print(f"figure: {folder / 'figures' / 'operating_curve.png'}")
+        return 0
+    _, summary = detection.detector_campaign(runs=args.runs, jobs=args.jobs)
+    print(detection.summary_table(summary))
     return 0
 
 
@@ -537,6 +555,9 @@ def build_parser():
     )
     dc.add_argument("--runs", type=_runs, default=200, help="runs per case (8 fault cases and fault free)")
     dc.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    dc.add_argument(
+        "--roc", metavar="FOLDER", help="instead: the operating curve of a finished quad_x_detector_roc study folder"
+    )
     dc.set_defaults(func=cmd_detect)
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
     cp.add_argument("--jobs", type=int, default=2, help="parallel processes")

@@ -5,6 +5,10 @@ one rotor (10%, 20%, 50% or 100%) at a random time; the figures are the detectio
 percentile), how often the first detection names the right rotor, how often the fault is missed
 within the window, and the false alarms in fault-free runs of the same length.
 
+``operating_curve``: from a study folder of the shipped ``quad_x_detector_roc`` kind (a threshold
+grid, flights without a fault and with small losses): per threshold, false alarms per flight-hour
+against the share of losses caught and isolated within the window.
+
 ``comparison``: the same faults flown by the passive controller (fixed gains, told nothing), the
 adaptive law (flight tuning, told nothing) and the active scheme (fixed gains, the detector's
 beliefs handed to the allocator), with survival, position error, peak tilt and recovery time.
@@ -138,6 +142,98 @@ def summary_table(summary):
                 f"{s['isolated']:.1%} | {s['missed']:.1%} | {s['alarm_before_fault']:.1%} before the fault |"
             )
     return "\n".join(lines)
+
+
+# --- the operating curve: threshold against false alarms and losses caught ------------------------
+ROC_WINDOW = 0.5  # s after the fault in which a detection counts
+
+
+def operating_curve(rows, threshold_key="detector.glr_threshold", fault_key="events[2]"):
+    """Per threshold of a study's members (rows: dicts of members.parquet): false alarms (a
+    detection in a flight without a fault, or before its fault) per flight-hour of flight without
+    a fault, and per loss size the share caught within ROC_WINDOW naming the right rotor, and the
+    median delay. A fault of effectiveness 1 is no fault."""
+    eff_key, rotor_key, time_key = f"{fault_key}.effectiveness", f"{fault_key}.rotors", f"{fault_key}.time"
+    out = []
+    for h in sorted({r[threshold_key] for r in rows}):
+        mine = [r for r in rows if r[threshold_key] == h]
+        alarms, clean = 0, 0.0  # false alarms, and seconds of flight without a fault
+        sizes = {}
+        for r in mine:
+            faulty = r[eff_key] < 1.0
+            until = r[time_key] if faulty else r["final_time"]
+            clean += min(until, r["final_time"])
+            t = r["first_detection_time"]
+            if r["detections"] and t < until:
+                alarms += 1
+            elif faulty:
+                caught = bool(r["detections"]) and t - r[time_key] <= ROC_WINDOW
+                right = caught and str(r["first_detection_rotor"]) in str(r[rotor_key])
+                sizes.setdefault(1.0 - r[eff_key], []).append((right, t - r[time_key] if caught else math.nan))
+        row = {"threshold": h, "false_alarms": alarms, "hours_without_fault": clean / 3600.0}
+        row["false_alarms_per_hour"] = alarms / row["hours_without_fault"] if clean else math.nan
+        row["losses"] = {
+            round(size, 6): {
+                "flights": len(v),
+                "caught_and_isolated": sum(ok for ok, _ in v) / len(v),
+                "delay_median_ms": 1e3 * statistics.median([d for ok, d in v if ok])
+                if any(ok for ok, _ in v)
+                else math.nan,
+            }
+            for size, v in sorted(sizes.items())
+        }
+        out.append(row)
+    return out
+
+
+def operating_table(curve):
+    sizes = sorted({s for row in curve for s in row["losses"]})
+    head = "| threshold | false alarms (per flight-hour) | " + " | ".join(
+        f"{s:.0%} loss: caught and isolated within {ROC_WINDOW:g} s, median delay" for s in sizes
+    )
+    lines = [head + " |", "|---|---|" + "---|" * len(sizes)]
+    for row in curve:
+        cells = [f"{row['threshold']:g}", f"{row['false_alarms']} in {row['hours_without_fault']:.2f} h "
+                 f"({row['false_alarms_per_hour']:.2f}/h)"]  # fmt: skip
+        for s in sizes:
+            x = row["losses"].get(s)
+            cells.append(
+                f"{x['caught_and_isolated']:.1%} of {x['flights']}, {x['delay_median_ms']:.0f} ms" if x else "-"
+            )
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def operating_figure(curve, path):
+    """Against the threshold (log scale): the share of losses caught and isolated, one line per
+    loss size, and the false alarms per flight-hour (right axis)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    hs = [row["threshold"] for row in curve]
+    for s in sorted({s for row in curve for s in row["losses"]}):
+        ys = [100 * row["losses"][s]["caught_and_isolated"] if s in row["losses"] else math.nan for row in curve]
+        ax.plot(hs, ys, "o-", label=f"{s:.0%} loss caught and isolated within {ROC_WINDOW:g} s")
+    ax.set_xscale("log")
+    ax.set_xticks(hs, [f"{h:g}" for h in hs])
+    ax.minorticks_off()
+    ax.set_xlabel("glr_threshold")
+    ax.set_ylabel("%")
+    ax.set_ylim(0, 105)
+    ax.grid(True, alpha=0.3)
+    fa = ax.twinx()
+    fa.plot(hs, [row["false_alarms_per_hour"] for row in curve], "s--", color="tab:red", label="false alarms")
+    fa.set_ylabel("false alarms per flight-hour", color="tab:red")
+    fa.set_ylim(bottom=0)
+    lines = ax.get_legend_handles_labels()[0] + fa.get_legend_handles_labels()[0]
+    ax.legend(lines, [ln.get_label() for ln in lines], loc="lower left", fontsize=8)
+    ax.set_title("fault detector: the residual test's threshold")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 # --- passive / adaptive / active on the same faults ------------------------------------------------

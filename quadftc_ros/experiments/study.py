@@ -85,6 +85,10 @@ METRIC_COLUMNS = (
     "landed_at",
     "touchdown_vertical_speed",
     "touchdown_horizontal_speed",
+    "detections",
+    "first_detection_time",
+    "first_detection_rotor",
+    "first_detection_kind",
 )
 
 
@@ -386,6 +390,12 @@ def _metrics_row(res, survival):
         ("touchdown_horizontal_speed", td.get("horizontal_speed")),
     ):
         row[k] = nan if v is None else v
+    # the fault detector's first verdict (NaN / empty: no detector, or nothing declared)
+    dets = (res.get("detection") or {}).get("detections") or []
+    row["detections"] = len(dets)
+    row["first_detection_time"] = dets[0]["time"] if dets else nan
+    row["first_detection_rotor"] = dets[0]["rotor"] if dets else 0
+    row["first_detection_kind"] = dets[0]["kind"] if dets else ""
     ok = not res["diverged"]
     for col, bound in survival.items():
         v = abs(row[col])
@@ -426,7 +436,8 @@ def _run_members(spec, first, last):
 def _failed_row():
     """The row of a member that could not run (its values make no valid scenario): not survived."""
     row = {k: math.nan for k in METRIC_COLUMNS}
-    row.update(survived=False, diverged=False, divergence_reason="", steps=0)
+    row.update(survived=False, diverged=False, divergence_reason="", steps=0, detections=0)
+    row.update(first_detection_rotor=0, first_detection_kind="")
     return row
 
 

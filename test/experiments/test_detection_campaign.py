@@ -1,6 +1,8 @@
 """The detector campaign's bookkeeping: delays, isolation, misses and false alarms counted as
 defined, on rows whose answers are known; and one real run of each kind."""
 
+import math
+
 import pytest
 
 from quadftc_ros.experiments import detection as D
@@ -39,3 +41,35 @@ def test_one_campaign_run_of_each_kind_detects_the_fault_and_stays_quiet_without
     fault = D._one(("fault", 2, 0.0, 3))
     assert fault["first"]["rotor"] == 2 and 0 < fault["first"]["time"] - fault["fault_time"] < D.WINDOW
     assert D._one(("free", 0, 1.0, 3))["first"] is None
+
+
+def roc_row(h, eff, det_time=None, det_rotor=0, fault_time=10.0, rotor="[2]"):
+    return {
+        "detector.glr_threshold": h, "events[2].effectiveness": eff, "events[2].rotors": rotor,
+        "events[2].time": fault_time, "final_time": 20.0, "detections": 0 if det_time is None else 1,
+        "first_detection_time": math.nan if det_time is None else det_time, "first_detection_rotor": det_rotor,
+    }  # fmt: skip
+
+
+def test_the_operating_curve_counts_false_alarms_per_hour_and_losses_caught_as_defined():
+    rows = [
+        roc_row(50.0, 1.0, det_time=7.0, det_rotor=1),  # a false alarm in a flight without a fault
+        roc_row(50.0, 1.0),
+        roc_row(50.0, 0.9, det_time=5.0, det_rotor=2),  # before its fault: a false alarm, not a catch
+        roc_row(50.0, 0.9, det_time=10.05, det_rotor=2),  # caught, 50 ms
+        roc_row(50.0, 0.9, det_time=10.2, det_rotor=3),  # the wrong rotor
+        roc_row(50.0, 0.9, det_time=10.6, det_rotor=2),  # too late
+        roc_row(200.0, 0.9, det_time=10.1, det_rotor=2),
+        roc_row(200.0, 1.0),
+    ]
+    low, high = D.operating_curve(rows)
+    assert low["threshold"] == 50.0 and low["false_alarms"] == 2
+    # fault-free exposure: 2 whole flights and the four faulty ones until their faults
+    assert low["hours_without_fault"] == pytest.approx((2 * 20.0 + 4 * 10.0) / 3600.0)
+    assert low["false_alarms_per_hour"] == pytest.approx(2 / ((2 * 20.0 + 4 * 10.0) / 3600.0))
+    loss = low["losses"][0.1]
+    assert loss["flights"] == 3 and loss["caught_and_isolated"] == pytest.approx(1 / 3)
+    assert loss["delay_median_ms"] == pytest.approx(50.0)
+    assert high["false_alarms"] == 0 and high["losses"][0.1]["caught_and_isolated"] == 1.0
+    table = D.operating_table([low, high])
+    assert "| 50 | 2 in 0.02 h (90.00/h) | 33.3% of 3, 50 ms |" in table

@@ -251,6 +251,22 @@ def test_a_study_runs_the_fault_detector_and_annunciated_ramps_as_single_trials_
         res, _ = run_offline(loaded.scenario(i))
         assert r["final_position_error_m"] == res["position"]["final_error_m"], i  # one by one: bit for bit
         assert r["peak_tilt_deg"] == res["position"]["peak_tilt_deg"], i
+        dets = (res.get("detection") or {}).get("detections") or []
+        assert r["detections"] == len(dets), i  # the detector's first verdict in the row
+        if dets:
+            assert (r["first_detection_rotor"], r["first_detection_time"]) == (dets[0]["rotor"], dets[0]["time"])
+    if spec is DETECTOR_SPEC:
+        assert any(r["detections"] for r in rows)  # the spec's faults are declared
+
+
+def test_the_shipped_false_alarm_study_flies_ten_hours_without_a_fault():
+    root = Path(__file__).resolve().parents[2]
+    spec = load_spec(root / "config" / "studies" / "quad_x_detector_false_alarms.yaml")
+    assert spec.members * spec.scenario(0).duration == 36000.0  # 10 flight-hours
+    for i in (0, 1799):
+        sc = spec.scenario(i)
+        assert sc.detector is not None and sc.sensor.seed == i + 1
+        assert not [e for e in sc.raw["events"] if e["type"] != "uncertainty"]  # no rotor fault
 
 
 def test_the_shipped_study_spec_is_valid():
