@@ -62,3 +62,9 @@ def test_params_files_carry_a_fault_detector_that_models_the_scenarios_vehicle()
     assert det["vehicle"]["geometry"] == "quad_x" and det["detector"]["threshold"] == 0.8
     r = cli("detect", "--runs", "0")
     assert r.returncode == 2 and "runs must be in 1..100000" in r.stderr
+
+
+def test_detect_roc_on_a_folder_that_is_no_threshold_study_exits_2(tmp_path):
+    r = cli("detect", "--roc", str(tmp_path / "missing"))
+    assert r.returncode == 2 and "not a finished study of the quad_x_detector_roc kind" in r.stderr
+    assert "Traceback" not in r.stderr
