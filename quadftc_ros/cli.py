@@ -423,6 +423,17 @@ def cmd_detect(args):
     return 0
 
 
+def cmd_fault(args):
+    from .nodes.fault_command import send
+
+    code, answer, line = send(args.command, namespace=args.namespace, timeout=args.timeout)
+    if args.json and answer is not None:
+        print(dumps(answer))
+    else:
+        print(f"quadftc fault: {line}", file=sys.stdout if code == 0 else sys.stderr)
+    return code
+
+
 def cmd_compare(args):
     from .experiments.detection import comparison, comparison_table
 
@@ -559,6 +570,18 @@ def build_parser():
         "--roc", metavar="FOLDER", help="instead: the operating curve of a finished quad_x_detector_roc study folder"
     )
     dc.set_defaults(func=cmd_detect)
+    fc = sub.add_parser(
+        "fault",
+        help="send one fault command to a running trial's fault injector and print its answer (exit 0 accepted, "
+        "2 refused, 1 no injector); the ROS domain is ROS_DOMAIN_ID's",
+    )
+    fc.add_argument(
+        "command", help="the command, JSON or YAML, e.g. '{type: rotor_loss, rotors: [1], effectiveness: 0.5}'"
+    )
+    fc.add_argument("--namespace", default="", help="the trial's namespace (a vehicle of several), e.g. /uav1")
+    fc.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the injector and its answer")
+    fc.add_argument("--json", action="store_true", help="print the injector's answer as JSON")
+    fc.set_defaults(func=cmd_fault)
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
     cp.add_argument("--jobs", type=int, default=2, help="parallel processes")
     cp.set_defaults(func=cmd_compare)

@@ -81,15 +81,18 @@ def test_every_fault_kind_and_its_keys_are_in_the_fault_table():
 
 
 def test_the_fault_command_lines_of_the_pages_are_accepted():
-    """Every `ros2 topic pub ... /quadftc/fault_command` line of the README and docs/faults.md
-    carries a command the injector accepts (the ROS tests send the README's through the graph)."""
+    """Every `ros2 topic pub ... /quadftc/fault_command` and `quadftc fault '...'` line of the
+    README and docs/faults.md carries a command the injector accepts (the ROS tests send the
+    README's through the graph)."""
     from quadftc_ros.core.faults.events import FaultEvent
 
-    commands = []
+    commands, ours = [], []
     for page in ("README.md", "docs/faults.md"):
         text = _text(page).replace("\\\n", " ")
         commands += re.findall(r'/quadftc/fault_command std_msgs/msg/String\s+"\{data: \'(.*?)\'\}"', text)
-    assert len(commands) >= 14
+        ours += re.findall(r"quadftc fault '(.*?)'", text)
+    assert len(commands) >= 14 and len(ours) >= 3
+    commands += ours
     for c in commands:
         FaultEvent.from_dict(yaml.safe_load(c), default_time=0)
 

@@ -244,6 +244,9 @@ def test_sigint_on_a_ros_trial_leaves_a_run_folder_that_says_it_was_interrupted(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # (run from a shell's background job, the suite inherits SIGINT ignored, and so would the
+        # trial, which then never hears the SIGINT this test sends)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     end = time.monotonic() + 120
     while time.monotonic() < end and not list(tmp_path.glob("*/bag/*.mcap")):

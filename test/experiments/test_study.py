@@ -174,7 +174,14 @@ def test_ctrl_c_leaves_a_folder_that_resume_completes_bit_for_bit(tiny_study, tm
     run_study(slow, out=full, stream=open(os.devnull, "w"), figures=False)
     out = tmp_path / "cut"
     cmd = [sys.executable, "-m", "quadftc_ros.cli", "study", str(slow), "--out", str(out), "--no-figures"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    # (a shell's background job inherits SIGINT ignored: the study must hear the one sent here)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.monotonic() + 120
     while not list((out / "chunks").glob("*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
