@@ -634,6 +634,7 @@ def _given_up_yaw(W):
         k = kmax if kmax < k else k
         k = k if kmin <= kmax else k_star
         sat = False
+        mine = W[R_FLAG * STRIDE + j] == 2.0
         for i in range(4):
             f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 4 * i + 3) * STRIDE + j]
             f = f + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
@@ -641,10 +642,8 @@ def _given_up_yaw(W):
             cl = lo if lo > f else f
             cl = hi if cl > hi else cl
             sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & ((cl <= lo + 1e-9) | (cl >= hi - 1e-9)))
-            mine = W[R_FLAG * STRIDE + j] == 2.0
             W[(R_CMD + i) * STRIDE + j] = cl if mine else W[(R_CMD + i) * STRIDE + j]
         fits = (W[G_PAIR * STRIDE + j] != 0.0) & (pa_lo <= pa_hi) & (pb_lo <= pb_hi)
-        mine = W[R_FLAG * STRIDE + j] == 2.0
         W[A_SAT * STRIDE + j] = (1.0 if sat else 0.0) if mine else W[A_SAT * STRIDE + j]
         W[R_FLAG * STRIDE + j] = (0.0 if fits else 1.0) if mine else W[R_FLAG * STRIDE + j]
 

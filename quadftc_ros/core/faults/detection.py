@@ -368,7 +368,7 @@ def _glr(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, sca
         rows[r][NU_A] = lw * rows[r][NU_A] + psi[r] * psi[r] * inv[r]
         rows[r][NU_C] = lw * rows[r][NU_C] + psi[r] * e[r] * inv[r]
         rows[r][EE] = lw * rows[r][EE] + e[r] * e[r] * inv[r]
-        th = _clip(rows[r][NU_C] / rows[r][NU_A], lo, hi) if rows[r][NU_A] > 0.0 else 0.0
+        th = _nuisance(rows[r], rows[r][NU_C], lo, hi)
         sse0 += rows[r][EE] - 2.0 * th * rows[r][NU_C] + th * th * rows[r][NU_A]
     for i in range(n):
         ri = rot[i]
@@ -384,14 +384,12 @@ def _glr(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, sca
         for _ in range(4):
             num = 0.0
             for r in range(4):
-                a = rows[r][NU_A]
-                th = _clip((rows[r][NU_C] - x * ri[r]) / a, lo, hi) if a > 0.0 else 0.0
-                num += ri[4 + r] - th * ri[r]
+                num += ri[4 + r] - _nuisance(rows[r], rows[r][NU_C] - x * ri[r], lo, hi) * ri[r]
             x = num / den if den > 1e-300 else 0.0
         sse1 = 0.0
         for r in range(4):
             a = rows[r][NU_A]
-            th = _clip((rows[r][NU_C] - x * ri[r]) / a, lo, hi) if a > 0.0 else 0.0
+            th = _nuisance(rows[r], rows[r][NU_C] - x * ri[r], lo, hi)
             sse1 += rows[r][EE] - 2.0 * x * ri[4 + r] - 2.0 * th * rows[r][NU_C]
             sse1 += x * x * ri[8 + r] + 2.0 * x * th * ri[r] + th * th * a
         g = sse0 - sse1
@@ -406,7 +404,13 @@ def _glr(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, sca
             rows[r][VAR] = ln * rows[r][VAR] + (1.0 - ln) * e[r] * e[r]
 
 
-def _clip(v, lo, hi):
+def _nuisance(row, c, lo, hi):
+    """A row's bounded nuisance coefficient: its least-squares value c / NU_A, clipped to [lo, hi]
+    (0 where the window holds no excitation)."""
+    a = row[NU_A]
+    if not a > 0.0:
+        return 0.0
+    v = c / a
     return lo if v < lo else (hi if v > hi else v)
 
 
