@@ -311,14 +311,16 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness
-    # Latched, depth 1: a probe that discovers the plant after sim t=2 s (a loaded machine) sees only the
-    # faulted value, so the order is what must hold: healthy, then half, never back.
-    assert probe.spin_until(lambda: eff, 30) and eff[0] in ([1.0] * 4, [0.5] * 4)
+    # Set before the plant exists: in lockstep a 5 s trial can end before a loaded machine's probe
+    # finds the controller's services, and a change after the end belongs to no trial.
     client = AsyncParameterClient(probe.node, "/controller")
     assert client.wait_for_services(30)
     done = client.set_parameters([Parameter("state_timeout", value=2.5)])
     assert probe.spin_until(done.done, 30) and done.result().results[0].successful
+    launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness
+    # Latched, depth 1: a probe that discovers the plant after sim t=2 s (a loaded machine) sees only the
+    # faulted value, so the order is what must hold: healthy, then half, never back.
+    assert probe.spin_until(lambda: eff, 30) and eff[0] in ([1.0] * 4, [0.5] * 4)
     assert probe.spin_until(lambda: recorder.poll() is not None, 120)
     assert recorder.returncode == 0
     assert probe.spin_until(lambda: eff[-1] == [0.5] * 4, 5)
@@ -329,9 +331,8 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     ran = metrics["ran"]
     assert metrics["settings"]["events"] == [] and ran["duration"] == 5.0 and ran["partial"] is None
     assert [(e["t"], e["rotor_effectiveness"]) for e in ran["fault_timeline"]] == [(0.0, [1.0] * 4), (2.0, [0.5] * 4)]
-    assert {"node": "/controller", "name": "state_timeout", "value": 2.5} in [
-        {k: c[k] for k in ("node", "name", "value")} for c in ran["parameter_changes"]
-    ]
+    # made before step 0, so recorded at sim time 0
+    assert {"node": "/controller", "name": "state_timeout", "value": 2.5, "sim_time": 0.0} in ran["parameter_changes"]
     assert metrics["diverged"] is False and metrics["steps"] == 5000
     # All four rotors at 50% from 2 s: e_ss = g (1/b - 1) / (1 + ka kb) with ka=5, kb=30.
     assert metrics["final_error"]["z"] == pytest.approx(9.81 / 151, rel=0.01)
