@@ -24,6 +24,7 @@
   <!-- rosbags (bag writing/reading) has no rosdep key: install it with pip, see README. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

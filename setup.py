@@ -33,7 +33,8 @@ setup(
         "ros": ["ros-jazzy-rclpy[fastrtps]", "ros-jazzy-common-interfaces"],
         # mcap: reads a killed recorder's MCAP (no footer) for `quadftc bag reindex`.
         "analysis": ["numpy>=1.23", "matplotlib>=3.6", "rosbags>=0.10", "mcap>=1.1"],
-        "test": ["pytest>=7", "ruff>=0.6"],
+        # pytest-xdist: the suite runs on two workers (ROS tests spend much of their time waiting)
+        "test": ["pytest>=7", "pytest-xdist>=3.5", "ruff>=0.6"],
         # the live view in a browser (rerun's web viewer ships inside its wheel: no network needed)
         "live": ["rerun-sdk>=0.24"],
         # the batch engine (numba), Monte Carlo studies (Parquet) and Dask for more than one machine

@@ -8,4 +8,8 @@ venv="$(bash "$root/scripts/setup_env.sh")"
 cd "$root"
 "$venv/bin/ruff" check .
 "$venv/bin/ruff" format --check .
-exec "$venv/bin/python" -m pytest -q -p no:cacheprovider "$@"
+# Two workers by default (QUADFTC_TEST_WORKERS=0 runs in this process). Tests that share a compile,
+# a build or a module fixture go to one worker together (test/conftest.py); each worker leases its
+# own ROS domain.
+workers="${QUADFTC_TEST_WORKERS:-2}"
+exec "$venv/bin/python" -m pytest -q -p no:cacheprovider -n "$workers" --dist loadgroup "$@"

@@ -9,8 +9,20 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# One ROS domain per test session, so other ROS processes on the machine are not seen.
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+# One ROS domain per test process, so other ROS processes on the machine are not seen: leased as
+# a trial leases its own (a lock file), so neither this session's other worker (pytest -n) nor a
+# trial that picks a free domain can land on it. A domain the user set is kept, unless workers
+# would share it.
+WORKER = os.environ.get("PYTEST_XDIST_WORKER")  # gw0, gw1, ... under pytest-xdist; None otherwise
+_LEASE = None
+if WORKER or "ROS_DOMAIN_ID" not in os.environ:
+    try:
+        from quadftc_ros.nodes.graph import DomainLease
+    except ImportError:  # the package's dependencies absent: nothing will start ROS either
+        os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(20, 99)))
+    else:
+        _LEASE = DomainLease()
+        os.environ["ROS_DOMAIN_ID"] = str(_LEASE.domain_id)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RCUTILS_LOGGING_BUFFERED_STREAM", "1")
 
@@ -119,6 +131,22 @@ def single_trial_entry(name):
     return name, result
 
 
+# Modules whose tests share a module-scoped fixture or a build: one worker runs each of them.
+SHARED_MODULES = {
+    "test/core/test_golden.py": "golden",  # the 39 trials of the module fixture
+    "test/test_ros2_cli.py": "ros2_cli",  # the ros2 CLI built once
+    "test/analysis/test_bags.py": "bags",  # one recorded trial
+}
+
+
+def _worker_group(item):
+    """The compiled tests run on one worker: the first compiles into the package's cache, the rest
+    load it (two workers would compile the same code side by side)."""
+    if item.get_closest_marker("compiled") is not None:
+        return "compiled"
+    return SHARED_MODULES.get(item.nodeid.split("::")[0])
+
+
 def pytest_collection_modifyitems(session, config, items):
     """When the golden test is selected, start its 39 offline trials now in one background worker:
     they then overlap the rest of the suite instead of adding to it. The batch engine's agreement
@@ -126,6 +154,12 @@ def pytest_collection_modifyitems(session, config, items):
     batch engine's lanes in fresh processes runs first: on a fresh checkout it compiles into the
     package's cache, which the rest of the suite then loads instead of compiling again."""
     items.sort(key=lambda item: item.name != COMPILES_FIRST)
+    for item in items:  # (pytest -n N --dist loadgroup) what shares a compile, a cache or a module fixture
+        group = _worker_group(item)
+        if group:
+            item.add_marker(pytest.mark.xdist_group(group))
+    if WORKER:  # under pytest-xdist each worker collects everything: no worker starts the background
+        return  # trials it may never use; the golden and batch tests then compute their own
     golden = any(item.nodeid.startswith("test/core/test_golden.py") for item in items)
     batch = any(item.nodeid.startswith("test/batch/test_batch.py::test_batch_agrees") for item in items)
     if not golden and not batch:
