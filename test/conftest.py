@@ -133,35 +133,53 @@ def single_trial_entry(name):
 
 # Modules whose tests share a module-scoped fixture or a build: one worker runs each of them.
 SHARED_MODULES = {
-    "test/core/test_golden.py": "golden",  # the 39 trials of the module fixture
     "test/test_ros2_cli.py": "ros2_cli",  # the ros2 CLI built once
     "test/analysis/test_bags.py": "bags",  # one recorded trial
 }
+ENGINES = "engines"  # the compiled tests and the golden file's, on one worker (see below)
+GOLDEN_TESTS = "test/core/test_golden.py"
+BATCH_AGREES = "test/batch/test_batch.py::test_batch_agrees"
 
 
 def _worker_group(item):
     """The compiled tests run on one worker: the first compiles into the package's cache, the rest
-    load it (two workers would compile the same code side by side)."""
-    if item.get_closest_marker("compiled") is not None:
-        return "compiled"
+    load it (two workers would compile the same code side by side). The golden tests join them:
+    the background trials they and the batch agreement test wait for then start on that worker."""
+    if item.get_closest_marker("compiled") is not None or item.nodeid.startswith(GOLDEN_TESTS):
+        return ENGINES
     return SHARED_MODULES.get(item.nodeid.split("::")[0])
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """When the golden test is selected, start its 39 offline trials now in one background worker:
-    they then overlap the rest of the suite instead of adding to it. The batch engine's agreement
-    test adds the other shipped scenarios it runs to the same worker. The test that compiles the
-    batch engine's lanes in fresh processes runs first: on a fresh checkout it compiles into the
-    package's cache, which the rest of the suite then loads instead of compiling again."""
+    """The test that compiles the batch engine's lanes in fresh processes runs first: on a fresh
+    checkout it compiles into the package's cache, which the rest of the suite then loads instead
+    of compiling again. When the golden test is selected, its 39 offline trials start in one
+    background process (and the batch agreement test's single-trial references with them): they
+    overlap the compile and the rest of the suite instead of adding to it. Under pytest-xdist
+    every worker collects everything, so only the worker that runs the first of those tests
+    starts them (``pytest_runtest_setup``)."""
     items.sort(key=lambda item: item.name != COMPILES_FIRST)
     for item in items:  # (pytest -n N --dist loadgroup) what shares a compile, a cache or a module fixture
         group = _worker_group(item)
         if group:
             item.add_marker(pytest.mark.xdist_group(group))
-    if WORKER:  # under pytest-xdist each worker collects everything: no worker starts the background
-        return  # trials it may never use; the golden and batch tests then compute their own
-    golden = any(item.nodeid.startswith("test/core/test_golden.py") for item in items)
-    batch = any(item.nodeid.startswith("test/batch/test_batch.py::test_batch_agrees") for item in items)
+    config._background_items = items
+    if not WORKER:
+        _start_background(config)
+
+
+def pytest_runtest_setup(item):
+    if WORKER and _worker_group(item) == ENGINES:
+        _start_background(item.config)
+
+
+def _start_background(config):
+    items = getattr(config, "_background_items", None)
+    if items is None:  # started already (or nothing collected)
+        return
+    config._background_items = None
+    golden = any(item.nodeid.startswith(GOLDEN_TESTS) for item in items)
+    batch = any(item.nodeid.startswith(BATCH_AGREES) for item in items)
     if not golden and not batch:
         return
     from concurrent.futures import ProcessPoolExecutor
