@@ -189,6 +189,7 @@ class RecorderNode(Node):
         self._t0 = time.perf_counter()
         self._subs = {}
         self._mode = None  # the controller's newest /quadftc/controller_mode (serialized)
+        self._views = BagViews(self.scenario, p["views_rate"]) if self.bag is not None and p["views_rate"] > 0 else None
         for topic, cls in recorded_topics(self.scenario).items():
             qos = LATCHED if topic in LATCHED_TOPICS else RECORDING
             self._subs[topic] = self.create_subscription(cls, rel(topic), self._callback(topic, cls), qos, raw=True)
@@ -235,6 +236,8 @@ class RecorderNode(Node):
                     self._pub_progress.publish(self._progress)
             if self.bag is not None:
                 self.bag.write(topic, typename, self._last_sim_ns, data)
+                if self._views is not None:
+                    self._views.feed(topic, data, stamp, self.bag)
             if topic == T.CONTROLLER_MODE:  # the newest says what the trial JSON reports
                 self._mode = bytes(data)
             elif deferred:
@@ -442,6 +445,8 @@ class RecorderNode(Node):
 
     def close(self):
         if self.bag is not None:
+            if self._views is not None:
+                self._views.flush(self.bag)
             self.bag.close()
             again = sum(self.resent.values())
             self.get_logger().info(
@@ -450,6 +455,83 @@ class RecorderNode(Node):
                 + ")"
             )
             self.bag = None
+
+
+class BagViews:
+    """/tf and /quadftc/markers for the bag, drawn from the recorded topics (viewer/standard.py).
+    A view of step k is drawn once that step's delivered thrust and the controller's reference
+    for it have arrived too (whatever order the topics come in, the bag is the same each run);
+    the inputs stay serialized and are decoded only at the steps the sim-time decimation keeps,
+    so the lockstep loop pays next to nothing. The state drawn is the true one
+    (/quadftc/ground_truth) where a sensor model is on."""
+
+    PARTNERS = (T.ROTOR_THRUST, T.REFERENCE_ACTIVE)
+
+    def __init__(self, scenario, rate):
+        self.rate = rate
+        self.scenario = scenario
+        sensor = scenario is not None and scenario.sensor is not None
+        self.state_topic = T.GROUND_TRUTH if sensor else T.ODOM
+        self.views = None  # once /quadftc/vehicle arrives
+        self.newest = {}  # topic -> newest serialized input
+        self.pending = None  # (stamp, serialized state) of the view waiting for its step's partners
+        self.arrived = set()
+        self.written = 0
+
+    def feed(self, topic, data, stamp, bag):
+        if topic == T.VEHICLE:
+            if self.views is None:
+                self._start(data)
+        elif self.views is None:
+            return
+        elif topic == self.state_topic:
+            self.flush(bag)  # (a step whose partners never came is drawn with the newest there are)
+            if self.views.decimator.due(stamp * 1e-9):
+                self.pending, self.arrived = (stamp, bytes(data)), set()
+        elif topic in self.PARTNERS or topic == T.EFFECTIVENESS:
+            self.newest[topic] = bytes(data)
+            if self.pending is not None and stamp == self.pending[0]:
+                self.arrived.add(topic)
+                if len(self.arrived) == len(self.PARTNERS):
+                    self.flush(bag)
+
+    def _start(self, data):
+        from ..viewer.scene import Frame
+
+        try:
+            frame = Frame.from_description(json.loads(deserialize_message(data, String).data))
+        except (ValueError, KeyError, TypeError):
+            return  # the controller refuses such a plant too; the bag keeps what it said
+        from ..viewer.standard import StandardViews
+
+        hover = self.scenario.vehicle.hover_thrust / frame.count if self.scenario is not None else 1.5
+        self.views = StandardViews(frame, self.rate, hover=hover)
+
+    def flush(self, bag):
+        """Draw the pending view (at the trial's end, or when the next state comes first)."""
+        if self.pending is None:
+            return
+        from ..viewer.standard import MARKERS_TYPE, TF_TYPE, to_rosbags
+
+        _, data = self.pending
+        self.pending = None
+        t_ns, frame_id, child_frame_id, position, quaternion = wire.decode_odometry(data)[:5]
+        v = self.views
+        v.frame_id, v.child_frame_id = frame_id, child_frame_id
+        if T.ROTOR_THRUST in self.newest:
+            v.set_thrust(wire.decode_joint_state(self.newest[T.ROTOR_THRUST])[2])
+        if T.REFERENCE_ACTIVE in self.newest:
+            p = deserialize_message(self.newest[T.REFERENCE_ACTIVE], PoseStamped).pose.position
+            v.set_reference((p.x, p.y, p.z))
+        if T.EFFECTIVENESS in self.newest:
+            v.set_effectiveness(deserialize_message(self.newest[T.EFFECTIVENESS], Float64MultiArray).data)
+        drawn = v.state(t_ns, position, quaternion)
+        if drawn is None:
+            return
+        store = bag.typestore
+        for topic, typename, fields in ((T.TF, TF_TYPE, drawn[0]), (T.MARKERS, MARKERS_TYPE, drawn[1])):
+            bag.write(topic, typename, t_ns, store.serialize_cdr(to_rosbags(store, typename, fields), typename))
+        self.written += 1
 
 
 def _peek_stamp(data):

@@ -125,8 +125,12 @@ class Decimator:
         self.period = 1.0 / rate
         self._next = None
 
+    def due(self, t):
+        """Whether ``keep(t)`` would keep t (without advancing)."""
+        return self._next is None or t >= self._next - 1e-9
+
     def keep(self, t):
-        if self._next is None or t >= self._next - 1e-9:
+        if self.due(t):
             self._next = (math.floor(t / self.period + 1e-9) + 1) * self.period
             return True
         return False

@@ -105,6 +105,50 @@ def test_bag_messages_deserialize_with_rclpy(run):
     assert stamps[:3] == [0, 1_000_000, 2_000_000]
 
 
+def test_the_bag_has_tf_and_markers_drawn_from_its_own_states_and_thrusts(run):
+    """/tf and /quadftc/markers (viewer/standard.py), 30 per simulated second: each transform is
+    the recorded state of its stamp, each arrow that step's delivered thrust at 0.05 m/N; rclpy
+    reads the markers (rviz2 and Foxglove read the same from the bag)."""
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+    from visualization_msgs.msg import MarkerArray
+
+    sc, _, run_dir = run
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    got = {T.ODOM: {}, T.ROTOR_THRUST: {}, T.TF: {}, T.MARKERS: {}, T.REFERENCE_ACTIVE: {}}
+    with Reader(run_dir / "bag") as r:
+        for c, t, raw in r.messages(connections=[c for c in r.connections if c.topic in got]):
+            if c.topic == T.MARKERS:
+                got[c.topic][t] = deserialize_message(raw, MarkerArray)
+            else:
+                got[c.topic][t] = ts.deserialize_cdr(raw, c.msgtype)
+    stamps = sorted(got[T.TF])
+    assert len(stamps) == round(sc.duration * 30) + 1 and sorted(got[T.MARKERS]) == stamps
+    assert stamps[:3] == [0, 34_000_000, 67_000_000]
+    thrust = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.effort for m in got[T.ROTOR_THRUST].values()}
+    state = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.pose.pose for m in got[T.ODOM].values()}
+    n = len(sc.vehicle.geometry.rotors)
+    for t in stamps:
+        (tf,) = got[T.TF][t].transforms
+        pose, tr = state[t], tf.transform
+        assert (tf.header.frame_id, tf.child_frame_id) == ("world", "base_link")
+        assert (tr.translation.x, tr.translation.y, tr.translation.z) == (
+            pose.position.x,
+            pose.position.y,
+            pose.position.z,
+        )
+        assert tr.rotation.w == pose.orientation.w and tr.rotation.x == pose.orientation.x
+        arrows = got[T.MARKERS][t].markers[:n]
+        lengths = [(a.points[1].z - a.points[0].z) / 0.05 for a in arrows]  # thesis rotors thrust along body z
+        assert lengths == pytest.approx(list(thrust[t]), rel=1e-12)
+    reference = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.pose for m in got[T.REFERENCE_ACTIVE].values()}
+    sphere, end = got[T.MARKERS][stamps[-1]].markers[-1], stamps[-1]
+    # the thesis' laws hold altitude only: the sphere is at the reference altitude, over the body
+    assert sphere.type == 2 and sphere.pose.position.z == reference[end].position.z
+    assert (sphere.pose.position.x, sphere.pose.position.y) == (state[end].position.x, state[end].position.y)
+
+
 def test_metrics_from_bag_equal_live_metrics(run):
     sc, result, run_dir = run
     trace, asm = read_trace(run_dir)
