@@ -61,6 +61,7 @@ setup(
             "fault_detector = quadftc_ros.nodes.fault_detector:main",
             "composed = quadftc_ros.nodes.composed:main",
             "viewer = quadftc_ros.nodes.viewer:main",
+            "views = quadftc_ros.nodes.views:main",
             "quadftc = quadftc_ros.cli:main",
         ],
     },

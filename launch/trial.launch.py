@@ -3,12 +3,15 @@
     ros2 launch quadftc_ros trial.launch.py scenario:=ch4_rotor_1_loss50
     ros2 launch quadftc_ros trial.launch.py scenario:=my.yaml out:=results composed:=true
     ros2 launch quadftc_ros trial.launch.py scenario:=ch4_rotor_1_loss50 params_file:=/path/p.yaml
+    ros2 launch quadftc_ros trial.launch.py scenario:=flight_quad_x_rotor1_failure views:=true   # + rviz2
 
 Every scenario setting is mapped onto the nodes' parameters (as `quadftc trial --engine ros` does);
 `params_file` (optional) is applied on top. The run folder `OUT/<scenario>-<time>/` gets the
 resolved scenario, the parameters, the bag, metrics.json and the figures. The plant waits for the
 recorder, so the bag is complete. The launch ends when the trial ends (the recorder exits after
-writing the metrics); a node that dies ends it too, with a message naming it.
+writing the metrics); a node that dies ends it too, with a message naming it. ``views:=true`` adds
+the views node: /tf (world -> base_link) and /quadftc/markers live, for rviz2 and Foxglove (the
+bag has both either way).
 """
 
 from launch.actions import DeclareLaunchArgument, EmitEvent, LogInfo, OpaqueFunction, RegisterEventHandler
@@ -47,6 +50,9 @@ def _trial(context):
         nodes = [Node(package="quadftc_ros", executable=n, name=n, parameters=files, output="screen") for n in names]
         end_on = nodes[names.index("recorder")]
     actions += nodes
+    if LaunchConfiguration("views").perform(context).lower() in ("true", "1", "yes"):
+        # not among ``nodes``: it ends with the launch, it does not end it
+        actions.append(Node(package="quadftc_ros", executable="views", name="views", parameters=files, output="screen"))
     ended = []
 
     def on_end(event, _ctx):
@@ -82,6 +88,9 @@ def generate_launch_description():
             ),
             DeclareLaunchArgument(
                 "composed", default_value="false", description="true: all nodes in one process (faster)"
+            ),
+            DeclareLaunchArgument(
+                "views", default_value="false", description="true: also /tf and /quadftc/markers live (the views node)"
             ),
             OpaqueFunction(function=_trial),
         ]

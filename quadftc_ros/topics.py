@@ -34,6 +34,8 @@ ROTOR_PWM = "/quadftc/rotor_pwm"
 EQUIVALENT_EFFECTIVENESS = "/quadftc/equivalent_effectiveness"
 
 VEHICLE = "/quadftc/vehicle"
+TF = "/tf"
+MARKERS = "/quadftc/markers"
 SATURATION = "/quadftc/saturation"
 
 TOPICS = [
@@ -88,6 +90,24 @@ TOPICS = [
         "once",
         "JSON of the plant's rotor geometry (preset, positions, spin directions, k_m/k_f, limits); the "
         "controller refuses to command a plant whose rotor count differs from its own geometry",
+    ),
+    (
+        TF,
+        "tf2_msgs/msg/TFMessage",
+        "reliable",
+        "views (live, where tf2_msgs is installed; the recorder writes it into the bag in any case)",
+        "views_rate of sim time (30 Hz)",
+        "world -> base_link (REP-105; the frames of /quadftc/odom, the true state where a sensor model is on): "
+        "the body's pose for rviz2 and Foxglove",
+    ),
+    (
+        MARKERS,
+        "visualization_msgs/msg/MarkerArray",
+        "reliable",
+        "views (live; the recorder writes it into the bag in any case)",
+        "views_rate of sim time (30 Hz)",
+        "ids 0..N-1 rotor thrust arrows in base_link (0.05 m/N, coloured by share of the thrust range, grey "
+        "once failed), N the arms, N+1 the path flown, N+2 the reference (world)",
     ),
     (
         ROTOR_CMD,
@@ -301,15 +321,15 @@ TOPICS = [
 # nodes really create. "recorder" records every topic of the table but the user's inputs' answers.
 SUBSCRIBERS = {
     CLOCK: ("fault_injector",),
-    ODOM: ("controller", "recorder", "fault_detector"),
-    GROUND_TRUTH: ("recorder",),
+    ODOM: ("controller", "recorder", "fault_detector", "views"),
+    GROUND_TRUTH: ("recorder", "views"),
     WIND: ("recorder",),
-    ROTOR_THRUST: ("recorder",),
-    VEHICLE: ("controller", "recorder"),
+    ROTOR_THRUST: ("recorder", "views"),
+    VEHICLE: ("controller", "recorder", "views"),
     ROTOR_CMD: ("plant", "qball_mapper", "recorder", "fault_detector"),
     CONTROL: ("recorder",),
     REFERENCE: ("controller",),
-    REFERENCE_ACTIVE: ("recorder",),
+    REFERENCE_ACTIVE: ("recorder", "views"),
     SATURATION: ("recorder",),
     LYAPUNOV: ("recorder",),
     ESTIMATES: ("recorder",),
@@ -319,7 +339,7 @@ SUBSCRIBERS = {
     FAULT_APPLIED: ("controller", "recorder"),
     ROTOR_HEALTH: ("controller", "recorder"),
     CONTROLLER_MODE: ("recorder",),
-    EFFECTIVENESS: ("recorder",),
+    EFFECTIVENESS: ("recorder", "views"),
     EFFECTIVENESS_ESTIMATE: ("recorder",),
     FAULT_DETECTION: ("recorder",),
     TRIAL_STATUS: ("controller", "fault_injector", "qball_mapper", "recorder", "fault_detector"),  # they end with it
@@ -330,7 +350,7 @@ SUBSCRIBERS = {
     RECORDER_PROGRESS: ("plant",),
     DIAGNOSTICS: ("recorder",),
 }
-NODE_NAMES = ("plant", "controller", "fault_injector", "qball_mapper", "recorder", "fault_detector")
+NODE_NAMES = ("plant", "controller", "fault_injector", "qball_mapper", "recorder", "fault_detector", "views")
 
 
 def publishers_of(row):

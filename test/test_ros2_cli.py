@@ -67,9 +67,13 @@ def test_ros2_launch_runs_a_trial_into_a_run_folder_and_ends_by_itself(ros2, tmp
     data.update({"name": "short_loss", "duration": 4.0})
     data["events"][0]["time"] = 2.0
     (tmp_path / "short.yaml").write_text(yaml.safe_dump(data))
-    r = ros2(f"ros2 launch quadftc_ros trial.launch.py scenario:={tmp_path / 'short.yaml'}", tmp_path)
+    r = ros2(f"ros2 launch quadftc_ros trial.launch.py scenario:={tmp_path / 'short.yaml'} views:=true", tmp_path)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "trial ended; run folder" in r.stdout + r.stderr
+    # the views node ran beside it (and, on the PyPI wheels, said why there is no live /tf)
+    from quadftc_ros.nodes.views import NO_TF, TFMessage
+
+    assert "[views-" in r.stdout + r.stderr and ((NO_TF in r.stdout + r.stderr) == (TFMessage is None))
     (run,) = (tmp_path / "runs").iterdir()
     for f in ("bag", "metrics.json", "scenario.yaml", "params.yaml", "altitude.png", "attitude_errors.png"):
         assert (run / f).exists(), f

@@ -543,6 +543,16 @@ RECORDER = [
         "after the trial, draw the run folder's figures (the folder of metrics_file, whose bag is bag/) from the bag",
         read_only=True,
     ),
+    Param(
+        "views_rate",
+        30.0,
+        "write /tf (world -> base_link) and /quadftc/markers (rotor thrust arrows, reference, path) into the bag "
+        "this many times per simulated second, for rviz2 and Foxglove (0 = none)",
+        "Hz",
+        0.0,
+        1000.0,
+        read_only=True,
+    ),
 ]
 
 VIEWER = [
@@ -568,6 +578,19 @@ VIEWER = [
     ),
 ]
 
+VIEWS = [
+    Param("rate", 30.0, "views (/tf, /quadftc/markers) per simulated second", "Hz", 0.1, 1000.0, read_only=True),
+    Param(
+        "path_points",
+        600,
+        "how many of the newest views' positions the path marker shows",
+        "",
+        2,
+        100000,
+        read_only=True,
+    ),
+]
+
 NODES = {
     "plant": PLANT,
     "controller": CONTROLLER,
@@ -575,6 +598,7 @@ NODES = {
     "qball_mapper": QBALL_MAPPER,
     "recorder": RECORDER,
     "viewer": VIEWER,
+    "views": VIEWS,
 }
 
 

@@ -26,8 +26,10 @@ def created_topics(scenario_name, tmp_path):
     rclpy.init(args=["--ros-args", "--params-file", str(pf)], context=ctx)
     out = {}
     nodes = []
+    from quadftc_ros.nodes.views import ViewsNode
+
     try:
-        for factory in graph_factories():
+        for factory in [*graph_factories(), ViewsNode]:  # (the views node is started beside a trial)
             node = factory(context=ctx)
             if node is None:
                 continue
@@ -55,6 +57,10 @@ def test_the_policy_allows_exactly_what_the_nodes_use(tmp_path):
             assert sub <= set(allowed[node][1]), (name, node, sub - set(allowed[node][1]))
             used[node][0].update(pub)
             used[node][1].update(sub)
+    from quadftc_ros.nodes.views import TFMessage
+
+    if TFMessage is None:  # the PyPI wheels have no tf2_msgs: the views node cannot create /tf there
+        used["views"][0].add("/tf")
     for node, (pub, sub) in allowed.items():
         assert set(pub) == used[node][0], (node, "publish allowed but never used", set(pub) - used[node][0])
         assert set(sub) == used[node][1], (node, "subscribe allowed but never used", set(sub) - used[node][1])
