@@ -434,6 +434,15 @@ def cmd_fault(args):
     return code
 
 
+def cmd_watch(args):
+    from .nodes.watch import watch
+
+    code, _, line = watch(args.namespace, every=args.every, timeout=args.timeout, as_json=args.json)
+    if code != 0:
+        print(f"quadftc watch: {line}", file=sys.stderr)
+    return code
+
+
 def cmd_compare(args):
     from .experiments.detection import comparison, comparison_table
 
@@ -582,6 +591,16 @@ def build_parser():
     fc.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the injector and its answer")
     fc.add_argument("--json", action="store_true", help="print the injector's answer as JSON")
     fc.set_defaults(func=cmd_fault)
+    wc = sub.add_parser(
+        "watch",
+        help="print a running trial (state, error, tilt, thrusts each --every sim s; faults, modes, detections, "
+        "the end) until it ends (exit 0; 1 no trial); the ROS domain is ROS_DOMAIN_ID's",
+    )
+    wc.add_argument("--namespace", default="", help="the trial's namespace (a vehicle of several), e.g. /uav1")
+    wc.add_argument("--every", type=_positive, default=1.0, help="sim seconds between two state lines")
+    wc.add_argument("--timeout", type=_positive, default=10.0, help="seconds to wait for a trial to appear")
+    wc.add_argument("--json", action="store_true", help="one JSON object a line")
+    wc.set_defaults(func=cmd_watch)
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
     cp.add_argument("--jobs", type=int, default=2, help="parallel processes")
     cp.set_defaults(func=cmd_compare)
