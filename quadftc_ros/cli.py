@@ -78,9 +78,14 @@ def summary_line(result, thesis=None):
             return "n/a" if pos.get(k) is None else f"{pos[k]:.3f} m"
 
         tilt = pos.get("peak_tilt_deg")
+        # with no fault in the time flown (a fault-free trial, or one cut short by --duration) the
+        # peak is over the whole trial, take-off included
+        timeline = (result.get("ran") or {}).get("fault_timeline") or []
+        faulted = len(timeline) > 1 or any(e.get("t", 0.0) > 0.0 for e in timeline)
+        when = "at most after the fault" if faulted else "at most (no fault in the time flown)"
         return (
-            head + f"position error {m('final_error_m')} at the end, {m('peak_error_after_fault_m')} at most after "
-            f"the fault; peak tilt {'n/a' if tilt is None else f'{tilt:.1f} deg'}" + tail
+            head + f"position error {m('final_error_m')} at the end, {m('peak_error_after_fault_m')} {when}; "
+            f"peak tilt {'n/a' if tilt is None else f'{tilt:.1f} deg'}" + tail
         )
     if thesis and (thesis.get("final_error") or {}):
         return head + "final error " + _thesis_text(result, thesis) + " [(!) = outside the 5% criterion]" + tail
@@ -144,8 +149,10 @@ def _writable_dir(path):
 
 
 def run_trial(args):
-    scenario = load_scenario(args.scenario, _overrides(args))
-    args.thesis = scenario.thesis
+    overrides = _overrides(args)
+    scenario = load_scenario(args.scenario, overrides)
+    # the thesis' values are for the trial as its table ran it: not beside a shorter or resampled one
+    args.thesis = None if any(v is not None for v in overrides.values()) else scenario.thesis
     if args.out:
         _writable_dir(args.out)
     view = None
