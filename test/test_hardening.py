@@ -430,6 +430,17 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     assert after and all(z == pytest.approx(1.0 + 0.1 * t, abs=1e-9) for t, z in after)
     assert after[0][0] > 1.0  # the ramp did not restart at t = 0
     assert states[-1]["state"] == "finished"
+    # What the bag lacks is what metrics.json says it lacks: per per-step topic, the messages
+    # recorded and the steps in ran.gaps make up every step of the trial.
+    from quadftc_ros.analysis.bagio import topic_counts
+
+    ran = json.loads((tmp_path / "metrics.json").read_text())["ran"]
+    counts, _ = topic_counts(tmp_path)
+    assert ran["partial"] is None, ran["partial"]
+    for topic in (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV):
+        missing = sum(g["steps"] for g in ran["gaps"] if g["topic"] == topic)
+        assert counts[topic] + missing == 20001, (topic, counts[topic], ran["gaps"])
+    assert ran["steps"] == 20000 - max((g["steps"] for g in ran["gaps"]), default=0), ran
 
 
 def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_node):

@@ -23,6 +23,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 from .. import topics as T
 from ..analysis.assemble import TraceAssembler
 from ..analysis.bagio import offered_qos, write_checksums
+from ..analysis.gaps import StepGaps
 from ..core.errors import DivergenceError
 from ..core.jsonutil import dumps
 from ..core.scenario import load_scenario
@@ -182,6 +183,8 @@ class RecorderNode(Node):
         self._last_sim_ns = 0
         self._deferred = []  # (topic, message class, serialized bytes), in arrival order
         self._newest = {}  # headered topic -> newest stamp received (a topic's messages arrive in order)
+        # per headered topic its first stamp and the steps it skipped (with a scenario: its control period)
+        self._gaps = StepGaps(round(1e9 / self.scenario.control_rate)) if self.scenario is not None else None
         self._count = {}  # topic -> messages received (a re-sent step counted in ``resent`` instead)
         self.resent = {}
         self._final = None
@@ -226,6 +229,8 @@ class RecorderNode(Node):
                     # controller its answer); one message per step and topic goes into the bag
                     self.resent[topic] = self.resent.get(topic, 0) + 1
                     return
+                if self._gaps is not None:
+                    self._gaps.see(topic, stamp)
                 self._newest[topic] = max(self._newest.get(topic, -1), stamp)
             self._count[topic] = self._count.get(topic, 0) + 1
             if stamped:
@@ -364,6 +369,7 @@ class RecorderNode(Node):
                     timeline=self.assembler.timeline,
                     parameter_changes=self._parameter_changes,
                     partial=self._partial(trace),
+                    gaps=self._gap_list(),
                 )
                 self.result["loop_wall_time"] = st.get("wall_running")
                 if self._mode is not None:  # the failsafe's and the spin recovery's engagements
@@ -395,6 +401,18 @@ class RecorderNode(Node):
         except Exception as exc:  # noqa: BLE001 - the bag and the metrics are written; say what failed
             self.get_logger().error(f"figures not drawn: {type(exc).__name__}: {exc}")
 
+    def _gap_list(self):
+        """ran.gaps: each stretch of steps a per-step topic skipped inside the recording (a
+        controller killed and restarted, a realtime controller that fell behind), said once."""
+        gaps = self._gaps.gaps()
+        if gaps:
+            said = "; ".join(f"{g['topic']}: {g['steps']} step(s) from step {g['first_step']}" for g in gaps[:5])
+            more = f" (and {len(gaps) - 5} more)" if len(gaps) > 5 else ""
+            text = f"gaps in the recording: {said}{more}; the metrics are over the steps that have every topic"
+            self.get_logger().warning(text)
+            self.diag.publish("warn", text)
+        return gaps
+
     def _partial(self, trace):
         """None for a complete recording; else what it misses: the steps before the first one whose
         every topic arrived (a recorder that joined late), and those after the last one when the
@@ -407,10 +425,18 @@ class RecorderNode(Node):
         if not missing and not missing_end:
             return None
         said = []
-        if missing:
+        first = self._gaps.first
+        late = sorted(t for t in self._needed if first.get(t, 0) > 0)
+        if missing and first.get(T.ODOM, 0) > 0:
             said.append(
                 f"the recording starts at step {missing} (t = {first_ns / 1e9:.3f} s): the recorder "
                 "joined after the trial started; start it first and give the plant min_recorders:=1"
+            )
+        elif missing:  # the recorder had the state from step 0: what came late is another node's
+            said.append(
+                f"the recording starts at step {missing} (t = {first_ns / 1e9:.3f} s): "
+                f"{', '.join(late) or 'a per-step topic'} began only then (the recorder had the state from "
+                "step 0): the node publishing it joined after the trial started"
             )
         if missing_end:
             said.append(
@@ -426,6 +452,7 @@ class RecorderNode(Node):
             "steps_missing": missing,
             "last_step_recorded": last_ns // dt_ns,
             "steps_missing_at_end": missing_end,
+            "late_topics": late,
             "reason": text,
         }
 

@@ -57,10 +57,12 @@ def _modes_and_ramps(state):
     return out
 
 
-def ran_of(trace, timeline, parameter_changes=(), partial=None):
-    """What actually ran, beside the scenario's settings: the sim time and steps run, the fault
-    timeline as applied (run-time commands included, at the step each took effect), parameter
-    changes made while running, and, for a recording that missed the start, what it missed."""
+def ran_of(trace, timeline, parameter_changes=(), partial=None, gaps=()):
+    """What actually ran, beside the scenario's settings: the sim time and steps run (the steps the
+    metrics are over: a recording with gaps has fewer), the fault timeline as applied (run-time
+    commands included, at the step each took effect), parameter changes made while running, for a
+    recording that missed the start or the end what it missed, and the gaps inside it (per
+    per-step topic: the first step missing and how many)."""
     return {
         "duration": trace["t"][-1] if len(trace) else 0.0,
         "steps": max(0, len(trace) - 1),
@@ -78,6 +80,7 @@ def ran_of(trace, timeline, parameter_changes=(), partial=None):
         ],
         "parameter_changes": list(parameter_changes),
         "partial": partial,
+        "gaps": list(gaps),
     }
 
 
@@ -99,7 +102,16 @@ def touchdown(trace):
 
 
 def trial_result(
-    scenario, trace, engine, divergence, wall_time, fault_ns=None, timeline=None, parameter_changes=(), partial=None
+    scenario,
+    trace,
+    engine,
+    divergence,
+    wall_time,
+    fault_ns=None,
+    timeline=None,
+    parameter_changes=(),
+    partial=None,
+    gaps=(),
 ):
     """The trial JSON. ``divergence``: a DivergenceError or None; ``fault_ns``: first fault actually
     applied (default: the scenario's); ``timeline``: the fault timeline as applied (default: the
@@ -127,6 +139,6 @@ def trial_result(
     result["wall_time"] = wall_time
     result["settings"] = settings_of(scenario, engine)
     result["ran"] = ran_of(
-        trace, scenario.schedule.timeline if timeline is None else timeline, parameter_changes, partial
+        trace, scenario.schedule.timeline if timeline is None else timeline, parameter_changes, partial, gaps
     )
     return result
