@@ -57,21 +57,34 @@ def _trial(context):
 
     def on_end(event, _ctx):
         ended.append(True)
-        how = "trial ended" if event.returncode == 0 else f"recorder exited with code {event.returncode}"
-        return [LogInfo(msg=f"{how}; run folder {run_dir}"), EmitEvent(event=Shutdown(reason=how))]
+        if event.returncode == 0:
+            how = "trial ended"
+        elif event.returncode == 130:  # stopped before the trial ended (Ctrl-C): metrics.json says so
+            how = "trial interrupted before it ended (metrics.json says so)"
+        else:
+            how = f"recorder exited with code {event.returncode}"
+        if event.returncode == 0:
+            return [LogInfo(msg=f"{how}; run folder {run_dir}"), EmitEvent(event=Shutdown(reason=how))]
+        return [LogInfo(msg=f"{how}; run folder {run_dir}"), OpaqueFunction(function=_fail, args=[how])]
 
     def on_death(event, _ctx):
         if ended or event.returncode == 0:
             return []  # a node that ends with its trial (code 0), or the shutdown after it
         ended.append(True)
         why = f"node {event.action.name} exited with code {event.returncode} before the trial ended"
-        return [LogInfo(msg=f"{why}; see its output above"), EmitEvent(event=Shutdown(reason=why))]
+        return [LogInfo(msg=f"{why}; see its output above"), OpaqueFunction(function=_fail, args=[why])]
 
     actions.append(RegisterEventHandler(OnProcessExit(target_action=end_on, on_exit=on_end)))
     for node in nodes:
         if node is not end_on:
             actions.append(RegisterEventHandler(OnProcessExit(target_action=node, on_exit=on_death)))
     return actions
+
+
+def _fail(_context, reason):
+    # launch's exit code is non-zero only for an error raised in it: a trial that did not end
+    # (interrupted, a node dead) must not exit 0 like one that did; launch then shuts down
+    raise RuntimeError(reason)
 
 
 def generate_launch_description():

@@ -82,6 +82,32 @@ def test_ros2_launch_runs_a_trial_into_a_run_folder_and_ends_by_itself(ros2, tmp
     assert [e["t"] for e in m["ran"]["fault_timeline"]] == [0.0, 2.0]
 
 
+def test_ctrl_c_during_ros2_launch_leaves_metrics_that_say_the_trial_was_interrupted(ros2, tmp_path):
+    """SIGINT to `ros2 launch` mid-trial (a 60 s trial; the signal once its bag is being written):
+    the recorder closes the bag, writes metrics.json saying interrupted with the last step the bag
+    holds, exits 130, and the launch says so instead of "trial ended" and exits 1."""
+    from quadftc_ros.core.scenario import find_scenario
+
+    data = yaml.safe_load(find_scenario("ch4_fault_free").read_text())
+    data.update({"name": "long_one", "duration": 60.0})
+    (tmp_path / "long.yaml").write_text(yaml.safe_dump(data))
+    script = (
+        "set -m; "  # job control: the background launch keeps SIGINT (a non-interactive shell would ignore it)
+        f"ros2 launch quadftc_ros trial.launch.py scenario:={tmp_path / 'long.yaml'} > launch.log 2>&1 & pid=$!; "
+        "for i in $(seq 1 1200); do ls runs/*/bag/*.mcap >/dev/null 2>&1 && break; sleep 0.1; done; sleep 2; "
+        "kill -INT $pid; wait $pid && echo EXIT=0 || echo EXIT=$?"  # (the runner has set -e)
+    )
+    r = ros2(script, tmp_path, 180)
+    log = (tmp_path / "launch.log").read_text()
+    assert "EXIT=" in r.stdout, r.stdout + r.stderr + log[-3000:]
+    assert "EXIT=1" in r.stdout, r.stdout  # not 0: the trial did not end
+    (run,) = (tmp_path / "runs").iterdir()
+    m = json.loads((run / "metrics.json").read_text())
+    assert m["interrupted"] is True and "final_error" not in m, m
+    assert m["last_step"] is None or 0 <= m["last_step"] < 60000
+    assert "trial interrupted before it ended" in log and "trial ended;" not in log, log[-3000:]
+
+
 def test_ros2_run_refuses_a_bad_gain_with_its_reason(ros2, tmp_path):
     r = ros2("ros2 run quadftc_ros controller --ros-args -p lyapunov.ka_z:=-1.0 || echo EXIT=$?", tmp_path, 60)
     assert "EXIT=2" in r.stdout and "lyapunov.ka_z" in r.stderr and "Traceback" not in r.stderr

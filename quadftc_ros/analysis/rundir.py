@@ -134,3 +134,18 @@ def finish_run_dir(run_dir, scenario, result):
     trace = read_trace(bag)[0] if bag.exists() else None
     write_common(run_dir, scenario, result, trace)
     return trace
+
+
+def record_interruption(metrics_path, bag_path, scenario, reason):
+    """metrics.json for a trial that did not end: interrupted, the last step the bag holds, why.
+    No metrics are computed from a partial trace (they would read as the trial's)."""
+    from .bagio import BagError, read_trace
+
+    info = {"scenario": scenario.name, "interrupted": True, "reason": reason, "last_step": None, "last_time": None}
+    try:
+        trace, _ = read_trace(Path(bag_path))
+        info["last_step"], info["last_time"] = len(trace) - 1, trace["t"][-1]
+    except (BagError, OSError) as exc:
+        info["bag"] = str(exc)
+    Path(metrics_path).write_text(dumps(info, indent=2))
+    return info

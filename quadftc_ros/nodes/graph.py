@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from ..analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, write_resolved_scenario
+from ..analysis.rundir import NoAliasDumper, finish_run_dir, new_run_dir, record_interruption, write_resolved_scenario
 from .specs import scenario_parameters
 
 NODE_ORDER = ("recorder", "fault_detector", "fault_injector", "controller", "qball_mapper", "plant")
@@ -175,7 +175,7 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
             result = _run_processes(params_file, names, work, timeout, domain, linger, stop_live)
     except KeyboardInterrupt:  # the nodes are stopped (bag closed); say so in the run folder
         if run_dir:
-            record_interruption(run_dir, scenario, "interrupted (SIGINT)")
+            record_interruption(run_dir / "metrics.json", run_dir / "bag", scenario, "interrupted (SIGINT)")
         raise
     result = result or (json.loads(metrics.read_text()) if metrics.exists() else None)
     if result is None:
@@ -190,22 +190,6 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         if traces is not None and trace is not None:
             traces.append(trace)
     return result, run_dir
-
-
-def record_interruption(run_dir, scenario, reason):
-    """metrics.json for a trial that did not end: interrupted, the last step the bag holds, why.
-    No metrics are computed from a partial trace (they would read as the trial's)."""
-    from ..analysis.bagio import BagError, read_trace
-    from ..core.jsonutil import dumps
-
-    info = {"scenario": scenario.name, "interrupted": True, "reason": reason, "last_step": None, "last_time": None}
-    try:
-        trace, _ = read_trace(Path(run_dir) / "bag")
-        info["last_step"], info["last_time"] = len(trace) - 1, trace["t"][-1]
-    except (BagError, OSError) as exc:
-        info["bag"] = str(exc)
-    (Path(run_dir) / "metrics.json").write_text(dumps(info, indent=2))
-    return info
 
 
 def _last_error_line(log_path):

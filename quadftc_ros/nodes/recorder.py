@@ -95,6 +95,7 @@ SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.GROUND_TRUTH, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES, T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION}
+INTERRUPTED = 130  # the exit code of a recorder stopped before its trial ended (128 + SIGINT)
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
 
 
@@ -178,6 +179,8 @@ class RecorderNode(Node):
         self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
         self.done = False
+        self._finishing = False
+        self.exit_code = 0
         self.on_done = None  # called once the trial's metrics are written
         self.result = None
         self._last_sim_ns = 0
@@ -352,6 +355,7 @@ class RecorderNode(Node):
         """Compute the metrics (when a scenario is known), write them, close the bag."""
         if self.done:
             return
+        self._finishing = True
         self._decode_deferred()
         st = self._final or {}
         if self.scenario is not None and st.get("state") != "failed":
@@ -471,6 +475,10 @@ class RecorderNode(Node):
             )
 
     def close(self):
+        """Close the bag. Stopped before the trial ended (Ctrl-C, `ros2 launch` shutting down), the
+        metrics file then says the trial was interrupted, with the last step the bag holds, and the
+        process exits INTERRUPTED: the recording is not a trial's."""
+        interrupted = not self.done and not self._finishing and self.bag is not None
         if self.bag is not None:
             if self._views is not None:
                 self._views.flush(self.bag)
@@ -481,7 +489,17 @@ class RecorderNode(Node):
                 + (f"; {again} re-sent step message(s) not written twice" if again else "")
                 + ")"
             )
-            self.bag = None
+            path, self.bag = self.bag.path, None
+            if interrupted and self.metrics_file and self.scenario is not None:
+                from ..analysis.rundir import record_interruption
+
+                info = record_interruption(self.metrics_file, path, self.scenario, "interrupted before the trial ended")
+                self.get_logger().warning(
+                    f"stopped before the trial ended: {self.metrics_file} says so (last step in the bag: "
+                    f"{info['last_step']})"
+                )
+            if interrupted:
+                self.exit_code = INTERRUPTED
 
 
 class BagViews:

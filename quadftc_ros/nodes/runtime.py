@@ -141,13 +141,13 @@ def spin_nodes(node_factories, args=None, context=None, timeout=None, nodes=None
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     finally:
-        code = max([code] + [getattr(n, "exit_code", 0) for n in nodes])
         for n in nodes:
             closer = getattr(n, "close", None)
             if closer:
                 closer()
             executor.remove_node(n)
             n.destroy_node()
+        code = max([code] + [getattr(n, "exit_code", 0) for n in nodes])  # (after close: it may set one)
         executor.shutdown()
         rclpy.try_shutdown(context=context)
         if restore is not None:

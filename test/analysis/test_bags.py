@@ -316,8 +316,10 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     assert probe.spin_until(lambda: through[-1] >= 10_000_000_000, 90), through[-5:]
     os.killpg(recorder.pid, signal.SIGINT)
     recorder.wait(30)
-    assert recorder.returncode == 0
+    assert recorder.returncode == 130  # stopped before the trial ended: not a trial's recording
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
+    m = json.loads((tmp_path / "metrics.json").read_text())  # and the metrics file says so
+    assert m["interrupted"] is True and "final_error" not in m
     counts, _ = topic_counts(tmp_path / "bag")
     n = counts[T.ODOM]
     assert 10000 <= n < 20001  # the first half, not the whole trial
@@ -325,6 +327,7 @@ def test_sigint_halfway_leaves_a_readable_bag(tmp_path, launch_node, probe):
     assert trace["t"][0] == 0.0
     assert trace["t"][-1] >= 10.0
     assert list(trace["t"][:3]) == [0.0, 0.001, 0.002]
+    assert m["last_step"] == len(trace) - 1 and m["last_time"] == trace["t"][-1]
 
 
 def test_report_on_a_corrupted_bag_says_it_is_damaged(run, tmp_path):
