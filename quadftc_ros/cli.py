@@ -451,6 +451,24 @@ def cmd_watch(args):
 
 
 def cmd_compare(args):
+    if args.study:
+        from pathlib import Path
+
+        from .experiments import comparison
+
+        folder = Path(args.study)
+        try:
+            import pyarrow.parquet as pq
+
+            rows = pq.read_table(folder / "members.parquet").to_pylist()
+            text = comparison.table(rows)
+        except (OSError, KeyError, ValueError) as e:
+            print(f"quadftc compare --study: {folder}: not a finished comparison study ({e})", file=sys.stderr)
+            return 2
+        (folder / "comparison.md").write_text(text + "\n")
+        print(text)
+        print(f"table: {folder / 'comparison.md'}")
+        return 0
     from .experiments.detection import comparison, comparison_table
 
     print(comparison_table(comparison(jobs=args.jobs)))
@@ -610,6 +628,12 @@ def build_parser():
     wc.set_defaults(func=cmd_watch)
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
     cp.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    cp.add_argument(
+        "--study",
+        metavar="FOLDER",
+        help="instead: the table of a finished comparison study (config/studies/quad_x_ftc_comparison.yaml), "
+        "per fault and scheme with 95%% intervals; also written to FOLDER/comparison.md",
+    )
     cp.set_defaults(func=cmd_compare)
     st = sub.add_parser("study", help="a seeded Monte Carlo study from a spec file, on the batch engine")
     st.add_argument("spec", help="the study spec (YAML; see config/studies/)")
