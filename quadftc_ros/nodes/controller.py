@@ -19,6 +19,7 @@ from .. import topics as T
 from ..core.control import build_controller
 from ..core.control.allocation import Allocator
 from ..core.control.failsafe import FailsafeSettings, FailsafeStep
+from ..core.control.live_gains import change_problem, is_gain
 from ..core.control.position import PositionController, PositionGains
 from ..core.control.recovery import RecoverySettings, RecoveryStep, engagements, flying_pair
 from ..core.control.references import Reference, ThesisReference
@@ -58,7 +59,9 @@ def _check(p):
 class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__("controller", **kwargs)
+        self._gain_changed_at = {}  # gain -> sim time of its last live change (core/control/live_gains.py)
         self.table = ParameterTable(self, CONTROLLER, on_change=self._on_change, extra_check=_check)
+        self.table.change_check = self._live_gain_problem
         p = self.table.values()
         self.controller_type = p["controller_type"]
         self.vehicle = build_vehicle(p, "controller")
@@ -146,7 +149,21 @@ class ControllerNode(Node):
         else:
             self.reference = ThesisReference(**from_ros(ThesisReference, p, "reference."))
 
+    def _live_gain_problem(self, proposed):
+        """A refused live gain change (too large a jump, or too soon after the last), or None."""
+        t = None if self._last_t_ns is None else self._last_t_ns * 1e-9
+        step, interval = self.table.get("live_gain_step"), self.table.get("live_gain_interval")
+        for name, new in proposed.items():
+            why = change_problem(name, self.table.get(name), new, t, self._gain_changed_at.get(name), step, interval)
+            if why:
+                return why
+        return None
+
     def _on_change(self, changed):
+        t = None if self._last_t_ns is None else self._last_t_ns * 1e-9
+        for name in changed:
+            if is_gain(name):
+                self._gain_changed_at[name] = t
         p = self.table.values()
         if any(k.startswith("position.") for k in changed) and isinstance(self.law, PositionController):
             self.law.gains = PositionGains(**from_ros(PositionGains, p, "position."))

@@ -35,6 +35,7 @@ class ParameterTable:
         self.node = node
         self.specs = {s.name: s for s in specs}
         self.extra_check = extra_check
+        self.change_check = None  # called with the proposed values of a set after start-up
         for s in specs:
             node.declare_parameter(s.name, s.default, descriptor(s))
         # Validate what the overrides put in at start-up too: refuse to start on bad values.
@@ -68,6 +69,11 @@ class ParameterTable:
                 self.node.get_logger().warning(f"refused parameter change: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
             proposed[p.name] = value
+        if self.change_check is not None and proposed:  # a rule on the change itself, not the result
+            reason = self.change_check(proposed)
+            if reason:
+                self.node.get_logger().warning(f"refused parameter change: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
         if self.extra_check is not None and proposed:
             reason = self.extra_check({**self.values(), **proposed})
             if reason:

@@ -455,6 +455,25 @@ CONTROLLER = [
         1e-3,
         600.0,
     ),
+    Param(
+        "live_gain_step",
+        2.0,
+        "a feedback gain set while the controller runs may be scaled by at most this factor per change "
+        "(1/x .. x; a jump can destabilise the vehicle)",
+        "",
+        1.0,
+        1e6,
+        read_only=True,
+    ),
+    Param(
+        "live_gain_interval",
+        0.5,
+        "sim time after a gain's change before that gain may change again (with live_gain_step 2: at most 4x a second)",
+        "s",
+        0.0,
+        3600.0,
+        read_only=True,
+    ),
 ]
 
 FAULT_INJECTOR = [

@@ -91,8 +91,11 @@ def test_position_mode_controller_answers_with_limited_commands_and_saturation(c
         assert res.successful and node.law.gains.kp == 3.0
         (res,) = node.set_parameters([Parameter("position.tilt_max_deg", value=95.0)])
         assert not res.successful
-        (res,) = node.set_parameters([Parameter("lyapunov.ka_roll", value=12.0)])
-        assert res.successful and node.law.inner.gains.ka[1] == 12.0
+        (res,) = node.set_parameters([Parameter("lyapunov.ka_roll", value=9.0)])  # 5 -> 9: within 2x
+        assert res.successful and node.law.inner.gains.ka[1] == 9.0
+        # a jump beyond live_gain_step (2x) is refused, with the rule (core/control/live_gains.py)
+        (res,) = node.set_parameters([Parameter("lyapunov.ka_roll", value=1e6)])
+        assert not res.successful and "live_gain_step" in res.reason and node.law.inner.gains.ka[1] == 9.0
     finally:
         node.destroy_node()
 
@@ -498,12 +501,17 @@ def test_the_recorder_says_which_steps_its_recording_misses(first_s, last_s, end
     last step that arrived): both in ran.partial, neither read as the trial's own end."""
     from types import SimpleNamespace
 
+    from quadftc_ros.analysis.gaps import StepGaps
     from quadftc_ros.nodes.recorder import RecorderNode
 
     said = []
+    gaps = StepGaps(1_000_000)
+    gaps.see(T.ODOM, round(first_s * 1e9))  # the recorder's first state
     fake = SimpleNamespace(
         scenario=SimpleNamespace(control_rate=1000.0),
         _final={"state": "finished", "t_ns": end_ns},
+        _gaps=gaps,
+        _needed=[T.ODOM],
         get_logger=lambda: SimpleNamespace(warning=said.append),
         diag=SimpleNamespace(publish=lambda level, text: said.append(text)),
     )
@@ -515,3 +523,28 @@ def test_the_recorder_says_which_steps_its_recording_misses(first_s, last_s, end
     assert partial["last_step_recorded"] == round(last_s * 1000)
     assert ("joined after the trial started" in partial["reason"]) == bool(head)
     assert ("exit_after_trial:=0.0" in partial["reason"]) == bool(tail)
+
+
+def test_a_recording_that_starts_late_because_a_topic_did_names_the_topic_not_the_recorder():
+    """The recorder had the state from step 0 but the controller's commands from step 500 (its node
+    started late): ran.partial says so, and does not blame the recorder."""
+    from types import SimpleNamespace
+
+    from quadftc_ros.analysis.gaps import StepGaps
+    from quadftc_ros.nodes.recorder import RecorderNode
+
+    gaps = StepGaps(1_000_000)
+    gaps.see(T.ODOM, 0)
+    gaps.see(T.ROTOR_CMD, 500_000_000)
+    fake = SimpleNamespace(
+        scenario=SimpleNamespace(control_rate=1000.0),
+        _final={"state": "finished", "t_ns": 3_000_000_000},
+        _gaps=gaps,
+        _needed=[T.ODOM, T.ROTOR_CMD],
+        get_logger=lambda: SimpleNamespace(warning=lambda text: None),
+        diag=SimpleNamespace(publish=lambda level, text: None),
+    )
+    partial = RecorderNode._partial(fake, {"t": [0.5, 3.0]})
+    assert partial["steps_missing"] == 500 and partial["late_topics"] == [T.ROTOR_CMD]
+    assert "/quadftc/rotor_cmd began only then" in partial["reason"]
+    assert "joined after the trial started; start it first" not in partial["reason"]
