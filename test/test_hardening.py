@@ -385,6 +385,42 @@ def test_forged_schedule_and_status_are_refused_not_applied(tmp_path, launch_nod
     assert "ZeroDivisionError" not in plant_log and "Traceback" not in plant_log
 
 
+def test_a_forged_rotor_command_fails_the_trial_naming_the_forger(tmp_path, launch_node, probe):
+    """A node that answers the plant's state with rotor commands of its own, as the controller does
+    (same topic, same stamps): its commands cannot be told from the controller's, so the plant
+    fails the trial and names it. (A killed and restarted controller is not a forger: the next test.)"""
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.nodes.conversions import rotor_message
+    from quadftc_ros.nodes.qos import LATCHED, RELIABLE
+
+    nodes, _ = _graph(tmp_path, launch_node, duration=30.0)
+    states = []
+    probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
+    forged = probe.node.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
+    names = [f"rotor_{i}" for i in range(1, 5)]
+    sent = []
+
+    def answer(m):  # the forger: zero thrust at the very step the plant offers
+        t_ns = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+        if t_ns > 10**9:  # once the trial has flown 1 s
+            forged.publish(rotor_message(t_ns, [0.0] * 4, names))
+            sent.append(t_ns)
+
+    probe.node.create_subscription(Odometry, T.ODOM, answer, RELIABLE)
+    assert probe.spin_until(lambda: states and states[-1]["state"] == "failed", 120), states[-3:]
+    reason = states[-1]["reason"]
+    assert reason.startswith("/test_probe publishes /quadftc/rotor_cmd, which only /controller may"), reason
+    assert sent and states[-1]["t_ns"] < 29 * 10**9  # ended by the forger, long before the 30 s end
+    assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert "/test_probe publishes /quadftc/rotor_cmd" in m["error"], m
+    assert nodes["plant"].poll() is None or nodes["plant"].returncode == 0  # the plant itself did not crash
+
+
 def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_same_reference(
     tmp_path, launch_node, probe
 ):

@@ -10,6 +10,7 @@ age and the failsafe's history.
 
 import json
 import math
+import re
 import time
 
 from geometry_msgs.msg import Vector3Stamped
@@ -43,7 +44,7 @@ from .diagnostics import Diagnostics, LogLimiter, Waiting
 from .looptiming import LoopTiming
 from .parameters import ParameterTable
 from .qos import LATCHED, LATCHED_MANY, RELIABLE
-from .runtime import EndWithTrial, second_sources, spin_nodes, steady_timer
+from .runtime import EndWithTrial, OneSource, node_fqn, second_sources, spin_nodes, steady_timer
 from .specs import PLANT, build_vehicle, from_ros, group, waypoints_from_param
 
 
@@ -54,6 +55,9 @@ def _check(values):
         vehicle = build_vehicle(values, "plant")
     except ValueError as exc:
         return str(exc)
+    source = values["command_source"]
+    if source and not re.fullmatch(r"(/[A-Za-z_][A-Za-z0-9_]*)*/?[A-Za-z_][A-Za-z0-9_]*", source):
+        return f"command_source must be a ROS node name (letters, digits, '_', '/' between names), got {source!r}"
     if values["input"] == "pwm" and vehicle.geometry.count != 4:
         return f"input 'pwm' drives the Qball-X4's 4 motors; the geometry has {vehicle.geometry.count} rotors"
     return None
@@ -121,6 +125,11 @@ class PlantNode(Node):
         )
         self._cmd_topic = T.ROTOR_PWM if self.input == "pwm" else T.ROTOR_CMD
         self._cmd_sub = self.create_subscription(JointState, rel(self._cmd_topic), self._on_command, RELIABLE, raw=True)
+        source = p["command_source"] or ("qball_mapper" if self.input == "pwm" else "controller")
+        self._cmd_forged = False
+        self._cmd_source = OneSource(
+            self, self._cmd_sub, source if source.startswith("/") else node_fqn(self.get_namespace(), source)
+        )
         self.create_subscription(Float64MultiArray, rel(T.FAULT_SCHEDULE), self._on_schedule, LATCHED)
         self._recorders_ready = 0
         self._recorder_ns = 0  # newest state stamp the recorder reports having received
@@ -246,6 +255,8 @@ class PlantNode(Node):
         self._recorders_ready += 1
 
     def _on_command(self, data):
+        if self._forged_commands():
+            return
         try:
             t_ns, names, effort = wire.decode_joint_state(data)  # the numbers without building message objects
         except Exception as exc:  # noqa: BLE001 - forged bytes on the topic must not end the plant
@@ -279,6 +290,23 @@ class PlantNode(Node):
         self._stall_warned = False
         self._advance(values)
         self._last_progress = time.monotonic()
+
+    def _forged_commands(self, force=False):
+        """True (and the trial failed) when a node other than the command source publishes rotor
+        commands: its messages cannot be told from the controller's, so none is obeyed any more."""
+        if self.phase not in ("waiting", "running", "stalled"):
+            return self.phase == "failed" and self._cmd_forged
+        foreign = self._cmd_source.foreign(force)
+        if not foreign:
+            return False
+        self._cmd_forged = True
+        why = (
+            f"{', '.join(foreign)} publishes {self._cmd_sub.topic_name}, which only {self._cmd_source.allowed} may "
+            "(a forger, or another trial's controller, on this ROS graph)"
+        )
+        self.get_logger().error(why)
+        self._finish("failed", why)
+        return True
 
     def _advance(self, values):
         self.sim.advance(values)
@@ -458,10 +486,12 @@ class PlantNode(Node):
     def _diagnostics_tick(self):
         self._euler_wanted = self.pub_euler.get_subscription_count() > 0  # checked at 1 Hz, not every step
         if self.phase in ("waiting", "running", "stalled"):
-            # Not the rotor command topic: a killed controller's publisher stays in the DDS graph until
-            # its lease expires (20 s), and a restarted controller must be able to take over.
+            # The rotor commands are checked by node, not by count (OneSource): a restarted controller
+            # takes over from its killed predecessor, whose publisher lingers in the graph.
             extra = second_sources(self, (T.CLOCK, T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE))
-            if extra:
+            if not extra:
+                self._forged_commands(force=True)  # (names a forger the per-message check missed)
+            else:
                 self.get_logger().error(f"{'; '.join(extra)}: another trial or a forger shares this ROS graph")
                 self._finish("failed", f"{'; '.join(extra)} (another trial or a forger shares this ROS graph)")
         values = {

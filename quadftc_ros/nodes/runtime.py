@@ -6,6 +6,7 @@ import sys
 import time
 
 import rclpy
+import rclpy.parameter
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
@@ -29,6 +30,13 @@ def steady_timer(node, period, callback):
 
 
 TRIAL_ENDED = ("finished", "diverged", "failed")
+
+# A command-line tool's node serves nothing (no parameter or type description services): nothing
+# is asked of it, and the operator's enclave may only call services, not serve them (security.py).
+TOOL_NODE = {
+    "start_parameter_services": False,
+    "parameter_overrides": [rclpy.parameter.Parameter("start_type_description_service", value=False)],
+}
 
 
 class EndWithTrial:
@@ -84,6 +92,41 @@ def second_sources(node, topics):
         if n > 1:
             out.append(f"{n} publishers on {node.resolve_topic_name(rel(topic))}")
     return out
+
+
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # what the graph says of an endpoint before its node is discovered
+
+
+def node_fqn(namespace, name):
+    return f"{namespace.rstrip('/')}/{name}"
+
+
+class OneSource:
+    """The one node whose messages a subscription obeys (the plant's rotor commands come from the
+    controller alone). ``foreign()`` names the other nodes publishing on it: a forger, or another
+    trial's controller. By node, not by publisher count: a killed controller's publisher stays in
+    the DDS graph until its lease expires (20 s), and a restarted controller of the same name must
+    be able to take over. Cheap enough for every message: the graph is asked for names only when
+    the subscription's matched-publisher count has changed (or ``force``)."""
+
+    def __init__(self, node, subscription, allowed):
+        self._node, self._sub, self.allowed = node, subscription, allowed
+        self._count = None  # matched publishers when last found all allowed
+
+    def foreign(self, force=False):
+        n = self._sub.get_publisher_count()
+        if n == self._count and not force:
+            return ()
+        names = {
+            node_fqn(i.node_namespace, i.node_name)
+            for i in self._node.get_publishers_info_by_topic(self._sub.topic_name)
+        }
+        if any(x.endswith("/" + UNKNOWN_NODE) for x in names):
+            return ()  # not named yet: asked again at the next message
+        out = sorted(names - {self.allowed})
+        if not out:
+            self._count = n
+        return tuple(out)
 
 
 def make_executor(context=None):

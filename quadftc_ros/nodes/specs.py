@@ -347,6 +347,14 @@ PLANT = [
         choices=("thrust", "pwm"),
         read_only=True,
     ),
+    Param(
+        "command_source",
+        "",
+        "the one node whose rotor commands the plant obeys (a name in the plant's namespace, or /ns/name); "
+        "'' = the graph's own (controller, or qball_mapper with input pwm). Any other node publishing them "
+        "fails the trial",
+        read_only=True,
+    ),
     *MOTOR,
     *BATTERY,
     Param("frame_id", "world", "odometry frame (ENU)", read_only=True),

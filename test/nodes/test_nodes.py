@@ -281,6 +281,7 @@ def test_realtime_plant_applies_failsafe_when_commands_stop(context, failsafe, f
             Parameter("initial.attitude_deg", value=[0.0, 0.0, 0.0]),
             Parameter("initial.position", value=[0.0, 0.0, 5.0]),
             Parameter("wait_for_fault_schedule", value=False),
+            Parameter("command_source", value="diag_probe"),  # the probe plays the controller
         ],
     )
     probe, seen = _diagnostics_probe(context)
