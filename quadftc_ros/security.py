@@ -2,6 +2,11 @@
 table: each node may publish exactly the topics it publishes and subscribe to the ones it reads,
 plus what every rclpy node needs (/rosout, /parameter_events, its parameter services). No rclpy.
 
+One more enclave, /quadftc/operator, is the person at the keyboard: it alone may send fault
+commands, references and rotor health (the topics whose publisher is 'user'), call the nodes'
+parameter services (`ros2 param set`), and read what `quadftc fault` and `quadftc watch` read. No
+node enclave may call a parameter service, so under enforcement a gain changes only from there.
+
     quadftc policy > policy.xml
     ros2 security create_enclave keys /quadftc/plant    # one per node, then
     ros2 security create_permission keys /quadftc/plant policy.xml
@@ -28,6 +33,28 @@ PARAMETER_SERVICES = (
 )
 
 
+OPERATOR = "operator"
+# what the operator's tools read: `quadftc fault` its answer, `quadftc watch` the trial
+OPERATOR_READS = (
+    T.FAULT_RESULT,
+    T.ODOM,
+    T.GROUND_TRUTH,
+    T.ROTOR_THRUST,
+    T.REFERENCE_ACTIVE,
+    T.EFFECTIVENESS,
+    T.CONTROLLER_MODE,
+    T.FAULT_DETECTION,
+    T.TRIAL_STATUS,
+)
+
+
+def operator_permissions():
+    """(published topics, subscribed topics, parameter services it may call) of the operator."""
+    pub = sorted(row[0] for row in T.TOPICS if row[3] == "user")
+    services = [f"{node}/{s[2:]}" for node in T.NODE_NAMES for s in PARAMETER_SERVICES]
+    return pub, sorted(OPERATOR_READS), services
+
+
 def node_permissions():
     """{node: (published topics, subscribed topics)} from the topic table."""
     out = {n: (set(), set()) for n in T.NODE_NAMES}
@@ -40,20 +67,25 @@ def node_permissions():
     return {n: (sorted(p), sorted(s)) for n, (p, s) in out.items()}
 
 
+def _profile(node, pub, sub, services):
+    lines = [f'    <enclave path="{node[0]}">', "      <profiles>", f'        <profile ns="/" node="{node[1]}">']
+    for mode, names in (("publish", (*pub, *ROS_PUBLISH)), ("subscribe", (*sub, *ROS_SUBSCRIBE))):
+        lines.append(f'          <topics {mode}="ALLOW">')
+        lines += [f"            <topic>{escape(t.lstrip('/'))}</topic>" for t in names]
+        lines.append("          </topics>")
+    for mode, names in services:
+        lines.append(f'          <services {mode}="ALLOW">')
+        lines += [f"            <service>{escape(s)}</service>" for s in names]
+        lines.append("          </services>")
+    return lines + ["        </profile>", "      </profiles>", "    </enclave>"]
+
+
 def policy_xml(enclave=ENCLAVE):
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', '<policy version="0.2.0">', "  <enclaves>"]
+    root = escape(enclave)
     for node, (pub, sub) in node_permissions().items():
-        lines += [
-            f'    <enclave path="{escape(enclave)}/{node}">',
-            "      <profiles>",
-            f'        <profile ns="/" node="{node}">',
-        ]
-        for mode, names in (("publish", (*pub, *ROS_PUBLISH)), ("subscribe", (*sub, *ROS_SUBSCRIBE))):
-            lines.append(f'          <topics {mode}="ALLOW">')
-            lines += [f"            <topic>{escape(t.lstrip('/'))}</topic>" for t in names]
-            lines.append("          </topics>")
-        lines.append('          <services reply="ALLOW">')
-        lines += [f"            <service>{s}</service>" for s in PARAMETER_SERVICES]
-        lines += ["          </services>", "        </profile>", "      </profiles>", "    </enclave>"]
+        lines += _profile((f"{root}/{node}", node), pub, sub, [("reply", PARAMETER_SERVICES)])
+    pub, sub, calls = operator_permissions()
+    lines += _profile((f"{root}/{OPERATOR}", OPERATOR), pub, sub, [("request", calls)])
     lines += ["  </enclaves>", "</policy>", ""]
     return "\n".join(lines)

@@ -12,6 +12,7 @@ from std_msgs.msg import String
 
 from .. import topics as T
 from .qos import EVERY_COMMAND
+from .runtime import TOOL_NODE
 
 NO_INJECTOR, ACCEPTED, REFUSED = 1, 0, 2  # exit codes
 
@@ -25,7 +26,7 @@ def send(text, namespace="", timeout=10.0):
     arrive."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node(f"quadftc_fault_{os.getpid()}", namespace=namespace or "/", context=context)
+    node = rclpy.create_node(f"quadftc_fault_{os.getpid()}", namespace=namespace or "/", context=context, **TOOL_NODE)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     answers = []

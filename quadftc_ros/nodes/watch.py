@@ -17,7 +17,7 @@ from .. import topics as T
 from ..viewer.text import TextView
 from .conversions import stamp_to_ns
 from .qos import LATCHED, VIEW
-from .runtime import make_executor
+from .runtime import TOOL_NODE, make_executor
 
 ENDED, NO_TRIAL, STOPPED = 0, 1, 130  # exit codes
 
@@ -33,7 +33,7 @@ def watch(namespace="", every=1.0, timeout=10.0, out=_print, as_json=False, stop
     which)."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node(f"quadftc_watch_{os.getpid()}", namespace=namespace or "/", context=context)
+    node = rclpy.create_node(f"quadftc_watch_{os.getpid()}", namespace=namespace or "/", context=context, **TOOL_NODE)
     executor = make_executor(context)  # the events executor where there is one: it keeps up with 1 kHz
     executor.add_node(node)
     view = TextView(every)

@@ -70,7 +70,7 @@ def test_the_policy_is_well_formed_sros2_xml():
     root = ET.fromstring(policy_xml())
     assert root.tag == "policy" and root.get("version") == "0.2.0"
     enclaves = root.findall("./enclaves/enclave")
-    assert [e.get("path") for e in enclaves] == [f"/quadftc/{n}" for n in node_permissions()]
+    assert [e.get("path") for e in enclaves] == [f"/quadftc/{n}" for n in (*node_permissions(), "operator")]
     plant = root.find("./enclaves/enclave[@path='/quadftc/plant']/profiles/profile")
     published = [t.text for t in plant.find("topics[@publish='ALLOW']")]
     assert "quadftc/odom" in published and "quadftc/rotor_cmd" not in published
@@ -90,3 +90,57 @@ def test_a_recorder_subscribes_only_to_the_topics_its_scenario_has(tmp_path):
     assert subs["ch6_battery_low"] & extra == qball
     assert subs["flight_quad_x_rotor1_loss50"] & extra == {"/quadftc/saturation"}
     assert "/quadftc/odom" in subs["ch4_rotor_3_loss50"]
+
+
+def test_the_operator_enclave_allows_exactly_what_quadftc_fault_and_watch_use(monkeypatch):
+    """The operator's tools, run against an empty graph, create exactly the topics the operator's
+    enclave allows (plus the 'user' topics people publish with ros2 topic pub), and serve nothing."""
+    import rclpy
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.nodes import fault_command, watch
+    from quadftc_ros.security import operator_permissions
+
+    made = []
+    real = rclpy.create_node
+
+    def spy(*args, **kwargs):
+        node = real(*args, **kwargs)
+        destroy = node.destroy_node
+
+        def destroyed():
+            made.append(
+                (
+                    {p.topic_name for p in node.publishers} - ROS_OWN,
+                    {s.topic_name for s in node.subscriptions} - ROS_OWN,
+                    {s.srv_name for s in node.services},
+                )
+            )
+            return destroy()
+
+        node.destroy_node = destroyed
+        return node
+
+    monkeypatch.setattr(rclpy, "create_node", spy)
+    assert fault_command.send('{"type": "clear"}', timeout=0.2)[0] == fault_command.NO_INJECTOR
+    assert watch.watch(timeout=0.2, out=lambda line: None)[0] == watch.NO_TRIAL
+    pub, sub, calls = operator_permissions()
+    assert len(made) == 2 and all(not served for _, _, served in made)
+    assert set().union(*(p for p, _, _ in made)) == {T.FAULT_COMMAND}
+    assert set(pub) == {T.FAULT_COMMAND, T.REFERENCE, T.ROTOR_HEALTH}  # the 'user' rows of the topic table
+    assert set().union(*(s for _, s, _ in made)) == set(sub)
+    assert "controller/set_parameters" in calls and len(calls) == 7 * len(T.NODE_NAMES)
+
+
+def test_only_the_operator_may_call_parameter_services():
+    root = ET.fromstring(policy_xml())
+    requests = {
+        e.get("path"): [s.text for s in e.iter("service")]
+        for e in root.findall("./enclaves/enclave")
+        if e.find(".//services[@request='ALLOW']") is not None
+    }
+    assert list(requests) == ["/quadftc/operator"]
+    assert "controller/set_parameters" in requests["/quadftc/operator"]
+    op = root.find("./enclaves/enclave[@path='/quadftc/operator']/profiles/profile")
+    assert "quadftc/fault_command" in [t.text for t in op.find("topics[@publish='ALLOW']")]
+    assert op.find("services[@reply='ALLOW']") is None
