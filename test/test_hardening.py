@@ -400,21 +400,22 @@ def test_a_forged_rotor_command_fails_the_trial_naming_the_forger(tmp_path, laun
     nodes, _ = _graph(tmp_path, launch_node, duration=30.0)
     states = []
     probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
-    forged = probe.node.create_publisher(JointState, T.ROTOR_CMD, RELIABLE)
     names = [f"rotor_{i}" for i in range(1, 5)]
-    sent = []
+    forged, sent = [], []
 
-    def answer(m):  # the forger: zero thrust at the very step the plant offers
+    def answer(m):  # the forger, joining once the trial has flown 1 s: zero thrust at the step offered
         t_ns = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-        if t_ns > 10**9:  # once the trial has flown 1 s
-            forged.publish(rotor_message(t_ns, [0.0] * 4, names))
+        if t_ns > 10**9:
+            if not forged:
+                forged.append(probe.node.create_publisher(JointState, T.ROTOR_CMD, RELIABLE))
+            forged[0].publish(rotor_message(t_ns, [0.0] * 4, names))
             sent.append(t_ns)
 
     probe.node.create_subscription(Odometry, T.ODOM, answer, RELIABLE)
     assert probe.spin_until(lambda: states and states[-1]["state"] == "failed", 120), states[-3:]
     reason = states[-1]["reason"]
     assert reason.startswith("/test_probe publishes /quadftc/rotor_cmd, which only /controller may"), reason
-    assert sent and states[-1]["t_ns"] < 29 * 10**9  # ended by the forger, long before the 30 s end
+    assert sent and 10**9 < states[-1]["t_ns"] < 29 * 10**9  # ended by the forger, long before the 30 s end
     assert probe.spin_until(lambda: nodes["recorder"].poll() is not None, 120)
     m = json.loads((tmp_path / "metrics.json").read_text())
     assert "/test_probe publishes /quadftc/rotor_cmd" in m["error"], m
