@@ -148,7 +148,7 @@ def test_timed_commands_sent_during_a_trial_act_on_the_steps_the_bag_records(tmp
 
 
 def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedule_says(tmp_path, launch_node, probe):
-    """A stuck rotor, a ramp, an intermittent loss and a clear sent during a lockstep trial: at
+    """A stuck rotor, a ramp, an intermittent loss and a clear of one rotor sent during a lockstep trial: at
     every step the bag records, a stuck rotor delivers one thrust and the others b(t_k) x their
     command, with b(t_k) from the applied schedule (ramps evaluated), the thesis vehicle having
     no limits and no lag."""
@@ -173,7 +173,7 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
             "until": t + 3.0,
             "time": t + 0.1,
         },
-        {"type": "clear", "time": t + 4.0},
+        {"type": "clear", "rotors": [2], "time": t + 4.0},  # rotor 2 only: rotor 4 stays degraded
     ]
     for c in commands:
         publish_held_back(probe, pub, String(data=json.dumps(c)))
@@ -199,6 +199,7 @@ def test_commands_of_the_new_fault_kinds_act_in_the_plant_as_the_applied_schedul
     assert checked == 12000
     assert len(stuck) == 4000 and len(set(stuck)) == 1 and stuck[0] > 1.0  # 4 s at the thrust it had
     assert ramp_steps == 999  # the ramp's 1 s, its last step at 0.5
+    assert state_at(applied, 11 * 10**9).rotor_effectiveness == (1.0, 1.0, 1.0, 0.5)
 
 
 def _cli(*args, timeout=300, **kw):

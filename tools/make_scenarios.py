@@ -6,6 +6,7 @@ Tables 4-11 and 4-12 restate 4-3..4-9). Run from the repository root:
 """
 
 import copy
+import math
 import sys
 from pathlib import Path
 
@@ -578,6 +579,39 @@ def disturbances():
         write(name, f"Flight, quad_x with drag, hover 2 m above the start, {what}", "flight", data, None)
 
 
+def sensor_faults():
+    """One scenario per sensor fault kind, on the noisy quad x of flight_quad_x_noisy_rotor1_loss50
+    with no rotor fault: each fault from 5 s, ending at 12 s by itself ('until'; a dropout after its
+    'duration'), so what it costs and how the vehicle comes back are both in the trial."""
+    rate_bias = math.radians(3.0)  # 3 deg/s: a gyro bias a cheap IMU can have after a temperature step
+    cases = [
+        (
+            "flight_quad_x_gyro_bias",
+            "roll and pitch rates read 3 deg/s high from 5 s to 12 s",
+            {"type": "sensor_bias", "channels": ["p", "q"], "value": rate_bias, "until": 12.0},
+        ),
+        (
+            "flight_quad_x_position_drift",
+            "x reads a bias growing at 2 cm/s from 5 s, gone at 12 s",
+            {"type": "sensor_drift", "channels": ["x"], "rate": 0.02, "until": 12.0},
+        ),
+        (
+            "flight_quad_x_altitude_freeze",
+            "z repeats its 5 s reading until 12 s",
+            {"type": "sensor_freeze", "channels": ["z"], "until": 12.0},
+        ),
+        (
+            "flight_quad_x_position_dropout",
+            "x, y and their velocities repeat their 5 s readings for 1 s",
+            {"type": "sensor_dropout", "channels": ["x", "y", "vx", "vy"], "duration": 1.0},
+        ),
+    ]
+    for name, what, event in cases:
+        data = _quad_x([{"time": 5.0, **event}])
+        data["sensor"] = NOISE
+        write(name, f"Flight, quad_x, hover 2 m above the start, noise on (seed 1), {what}", "flight", data, None)
+
+
 NOISE = {
     "seed": 1,
     "position_noise": 0.002,
@@ -600,3 +634,4 @@ if __name__ == "__main__":
     landings()
     outside_vehicles()
     disturbances()
+    sensor_faults()

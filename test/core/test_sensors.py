@@ -9,6 +9,7 @@ import pytest
 from quadftc_ros.core.errors import FaultError, ScenarioError
 from quadftc_ros.core.faults.events import parse_fault_command
 from quadftc_ros.core.faults.sensors import Sensor, SensorSettings
+from quadftc_ros.core.faults.state import SENSOR_CHANNELS
 from quadftc_ros.core.faults.timeline import FaultSchedule
 from quadftc_ros.core.scenario import load_scenario
 from quadftc_ros.core.sim.engine import run_offline
@@ -132,3 +133,61 @@ def test_sensor_faults_need_a_sensor_section_and_bad_ones_are_refused():
         assert names in str(exc.value), str(exc.value)
     with pytest.raises(ScenarioError, match="sensor.position_noise"):
         load_scenario("ch4_fault_free", {"sensor": {"position_noise": -1}})
+
+
+def test_a_sensor_fault_ends_at_its_until_and_a_clear_can_name_what_it_clears():
+    from quadftc_ros.core.faults.events import FaultEvent
+    from quadftc_ros.core.faults.state import SENSOR_BIAS, SENSOR_OK
+    from quadftc_ros.core.faults.timeline import FaultSchedule
+
+    sched = FaultSchedule(n_rotors=4)
+    for d in (
+        {"time": 1.0, "type": "sensor_bias", "channels": ["p", "z"], "value": [0.01, 0.2], "until": 3.0},
+        {"time": 1.0, "type": "rotor_loss", "rotors": [1, 2], "effectiveness": 0.5, "annunciated": True},
+        {"time": 4.0, "type": "sensor_drift", "channels": ["x"], "rate": 0.1},
+        {"time": 5.0, "type": "clear", "sensors": ["x"]},
+        {"time": 6.0, "type": "clear", "rotors": [2]},
+    ):
+        sched.add(FaultEvent.from_dict(d))
+    p, z, x = (SENSOR_CHANNELS.index(c) for c in ("p", "z", "x"))
+    at = sched.state_at
+
+    def mode(t_ns, c):  # (no sensors tuple: every channel healthy)
+        return (at(t_ns).sensors or ((SENSOR_OK, 0.0, 0),) * len(SENSOR_CHANNELS))[c][0]
+
+    assert at(2 * S).sensors[p] == (SENSOR_BIAS, 0.01, 1 * S) and at(2 * S).sensors[z][:2] == (SENSOR_BIAS, 0.2)
+    assert mode(3 * S, p) == mode(3 * S, z) == SENSOR_OK  # ended by itself at 'until'
+    assert at(3 * S).rotor_effectiveness == (0.5, 0.5, 1.0, 1.0)  # the rotor faults go on
+    assert mode(5 * S - 1, x) != SENSOR_OK and mode(5 * S, x) == SENSOR_OK
+    assert at(5 * S).rotor_effectiveness == (0.5, 0.5, 1.0, 1.0)  # a sensor clear leaves the rotors
+    assert at(6 * S).rotor_effectiveness == at(6 * S).known_effectiveness == (0.5, 1.0, 1.0, 1.0)
+    # what a scenario file or the bag's schedule says of them reads back the same
+    for e in sched.events:
+        assert FaultEvent.from_dict(e.to_dict()) == e
+
+
+def test_until_and_named_clears_refuse_what_cannot_be():
+    for text, names in [
+        (
+            '{"type": "sensor_bias", "channels": ["x"], "value": 1, "time": 2, "until": 2}',
+            "'until' (2 s) must be after",
+        ),
+        ('{"type": "sensor_freeze", "channels": ["x"], "until": -1}', "'until' must be in [0,"),
+        (
+            '{"type": "sensor_dropout", "channels": ["x"], "duration": 1, "until": 5}',
+            "unknown key(s) for sensor_dropout",
+        ),
+        ('{"type": "clear", "sensors": ["w"]}', "'sensors' entries must be one of x, y, z"),
+        ('{"type": "clear", "sensors": []}', "'sensors' must be a non-empty list"),
+        ('{"type": "clear", "rotors": [5]}', "'rotors'"),
+    ]:
+        with pytest.raises(FaultError) as exc:
+            parse_fault_command(text, 0)
+        assert names in str(exc.value), str(exc.value)
+
+
+def test_a_bias_that_ends_lets_the_vehicle_come_back_over_the_setpoint():
+    """x reads 0.2 m more from 1 s to 6 s: the true x settles at -0.2 m, then returns to 0."""
+    ev = [{"time": 1.0, "type": "sensor_bias", "channels": ["x"], "value": 0.2, "until": 6.0}]
+    _, tr = run_offline(load_scenario("flight_quad_x_rotor1_loss50", {"duration": 14.0, "sensor": {}, "events": ev}))
+    assert tr["x"][5999] == pytest.approx(-0.2, abs=0.02) and tr["x"][-1] == pytest.approx(0.0, abs=0.005)

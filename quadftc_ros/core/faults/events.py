@@ -118,13 +118,13 @@ _ALLOWED = {
     "rotor_float": {"type", "time", "rotors", "low", "high", "seed", "annunciated"},
     "rotor_degradation": {"type", "time", "rotors", "effectiveness", "duration", "annunciated"},
     "intermittent": {"type", "time", "fault", "period", "duty", "until", "seed"},
-    "sensor_bias": {"type", "time", "channels", "value"},
-    "sensor_drift": {"type", "time", "channels", "rate"},
-    "sensor_freeze": {"type", "time", "channels"},
+    "sensor_bias": {"type", "time", "channels", "value", "until"},
+    "sensor_drift": {"type", "time", "channels", "rate", "until"},
+    "sensor_freeze": {"type", "time", "channels", "until"},
     "sensor_dropout": {"type", "time", "channels", "duration"},
     "channel_loss": {"type", "time", "channels", "effectiveness"},
     "uncertainty": {"type", "time", "mass_scale", "inertia_scale"},
-    "clear": {"type", "time"},
+    "clear": {"type", "time", "rotors", "sensors"},
 }
 
 
@@ -138,7 +138,9 @@ class FaultEvent:
     ``duration_ns`` after the event), intermittent (``inner`` switched on for ``duty`` of every
     ``period_ns`` until ``until_ns``; seeded random on/off times with ``seed``), channel_loss
     (``targets`` are channels 1..4 = thrust, roll, pitch, yaw), uncertainty
-    (``mass_scale``/``inertia_scale``) or clear. ``values`` holds one value per target. An event
+    (``mass_scale``/``inertia_scale``) or clear (everything, or only the ``targets`` rotors and
+    the ``sensors`` channels named). A sensor fault with ``until_ns`` ends by itself then.
+    ``values`` holds one value per target. An event
     sets values; it does not multiply. ``annunciated`` (rotor faults): the controller side is
     told (its allocator redistributes; a stuck or floating rotor is announced as effectiveness
     0); silent ones are seen only by the plant.
@@ -157,7 +159,8 @@ class FaultEvent:
     inner: "FaultEvent" = None  # intermittent
     period_ns: int = 0
     duty: float = 0.0
-    until_ns: int = 0
+    until_ns: int = 0  # intermittent; a sensor fault's end (0: none)
+    sensors: tuple = ()  # clear: the sensor channels it clears
 
     @property
     def time(self):
@@ -168,7 +171,7 @@ class FaultEvent:
         """The rotors this event touches (an intermittent fault: its inner fault's)."""
         if self.kind == "intermittent":
             return self.inner.targets
-        return self.targets if self.kind in ROTOR_KINDS or self.kind == RESTORE else ()
+        return self.targets if self.kind in ROTOR_KINDS or self.kind in (RESTORE, "clear") else ()
 
     def apply(self, state):
         if self.kind == "clear":
@@ -179,6 +182,8 @@ class FaultEvent:
                 mass_scale=state.mass_scale if self.mass_scale is None else self.mass_scale,
                 inertia_scale=state.inertia_scale if self.inertia_scale is None else self.inertia_scale,
             )
+        if self.kind == SENSOR_RESTORE and state.sensors is None:
+            return state  # no sensor fault to end
         if self.kind in SENSOR_KINDS or self.kind == SENSOR_RESTORE:
             sensors = list(state.sensors or ((SENSOR_OK, 0.0, 0),) * len(SENSOR_CHANNELS))
             mode = {
@@ -230,9 +235,14 @@ class FaultEvent:
     def expand(self):
         """The primitive changes this event makes: itself, a dropout's start and end, or an
         intermittent fault's switches."""
-        if self.kind == "sensor_dropout":
-            end = FaultEvent(self.time_ns + self.duration_ns, SENSOR_RESTORE, self.targets, (0.0,) * len(self.targets))
-            return [self, end]
+        if self.kind == "sensor_dropout" or (self.kind in SENSOR_KINDS and self.until_ns):
+            at = self.time_ns + self.duration_ns if self.kind == "sensor_dropout" else self.until_ns
+            return [self, FaultEvent(at, SENSOR_RESTORE, self.targets, (0.0,) * len(self.targets))]
+        if self.kind == "clear" and (self.targets or self.sensors):  # only what it names
+            out = [FaultEvent(self.time_ns, RESTORE, self.targets, (1.0,) * len(self.targets))] if self.targets else []
+            if self.sensors:
+                out.append(FaultEvent(self.time_ns, SENSOR_RESTORE, self.sensors, (0.0,) * len(self.sensors)))
+            return out
         if self.kind != "intermittent":
             return [self]
         out, t, on = [], self.time_ns, True
@@ -283,6 +293,13 @@ class FaultEvent:
                 )
             if self.kind == "sensor_dropout":
                 d["duration"] = self.duration_ns * 1e-9
+            elif self.until_ns:
+                d["until"] = self.until_ns * 1e-9
+        elif self.kind == "clear":
+            if self.targets:
+                d["rotors"] = list(self.targets)
+            if self.sensors:
+                d["sensors"] = [SENSOR_CHANNELS[c] for c in self.sensors]
         elif self.kind == "uncertainty":
             if self.mass_scale is not None:
                 d["mass_scale"] = self.mass_scale
@@ -345,7 +362,10 @@ class FaultEvent:
             ms = _scale(d["mass_scale"], "mass_scale", where) if "mass_scale" in d else None
             js = _scale(d["inertia_scale"], "inertia_scale", where) if "inertia_scale" in d else None
             return cls(time_ns, kind, mass_scale=ms, inertia_scale=js)
-        return cls(time_ns, kind)
+        # clear: everything, or only the rotors and sensor channels it names
+        rotors = _indices(d["rotors"], "rotors", where, n_rotors) if "rotors" in d else ()
+        sensors = _sensor_channels(d["sensors"], "sensors", where) if "sensors" in d else ()
+        return cls(time_ns, kind, rotors, sensors=sensors)
 
     @classmethod
     def _rotor(cls, kind, d, where, time_ns, n_rotors, annunciated):
@@ -387,21 +407,7 @@ class FaultEvent:
 
     @classmethod
     def _sensor(cls, kind, d, where, time_ns):
-        names = d.get("channels")
-        if not isinstance(names, (list, tuple)) or not names:
-            raise FaultError(
-                f"{where}: 'channels' must be a non-empty list of {', '.join(SENSOR_CHANNELS)}, got {quote(names)}"
-            )
-        targets = []
-        for c in names:
-            if not isinstance(c, str) or c not in SENSOR_CHANNELS:
-                raise FaultError(
-                    f"{where}: 'channels' entries must be one of {', '.join(SENSOR_CHANNELS)}, got {quote(c)}"
-                )
-            if SENSOR_CHANNELS.index(c) in targets:
-                raise FaultError(f"{where}: 'channels' lists {c} twice")
-            targets.append(SENSOR_CHANNELS.index(c))
-        targets = tuple(targets)
+        targets = _sensor_channels(d.get("channels"), "channels", where)
         key = {"sensor_bias": "value", "sensor_drift": "rate"}.get(kind)
         values, duration_ns = (0.0,) * len(targets), 0
         if key:
@@ -416,7 +422,14 @@ class FaultEvent:
             duration_ns = seconds_to_ns(_number(d["duration"], "duration", where, 0, TIME_MAX, low_open=True))
             if duration_ns < 1:
                 raise FaultError(f"{where}: 'duration' must be at least 1 ns")
-        return cls(time_ns, kind, targets, values, duration_ns=duration_ns)
+        until_ns = 0
+        if "until" in d:
+            until_ns = seconds_to_ns(_number(d["until"], "until", where, 0, TIME_MAX))
+            if until_ns <= time_ns:
+                raise FaultError(
+                    f"{where}: 'until' ({until_ns * 1e-9:g} s) must be after 'time' ({time_ns * 1e-9:g} s)"
+                )
+        return cls(time_ns, kind, targets, values, duration_ns=duration_ns, until_ns=until_ns)
 
     @classmethod
     def _intermittent(cls, d, where, time_ns, n_rotors):
@@ -449,6 +462,22 @@ class FaultEvent:
         if seed is not None and len(event.expand()) > MAX_SWITCHES:
             raise FaultError(f"{where}: the random on/off times make more than {MAX_SWITCHES} switches")
         return event
+
+
+def _sensor_channels(names, key, where):
+    """Sensor channel names (x y z vx vy vz roll pitch yaw p q r) to their indices, each once."""
+    if not isinstance(names, (list, tuple)) or not names:
+        raise FaultError(
+            f"{where}: '{key}' must be a non-empty list of {', '.join(SENSOR_CHANNELS)}, got {quote(names)}"
+        )
+    targets = []
+    for c in names:
+        if not isinstance(c, str) or c not in SENSOR_CHANNELS:
+            raise FaultError(f"{where}: '{key}' entries must be one of {', '.join(SENSOR_CHANNELS)}, got {quote(c)}")
+        if SENSOR_CHANNELS.index(c) in targets:
+            raise FaultError(f"{where}: '{key}' lists {c} twice")
+        targets.append(SENSOR_CHANNELS.index(c))
+    return tuple(targets)
 
 
 def _seed(value, where):
