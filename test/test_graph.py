@@ -145,13 +145,15 @@ def test_wind_and_gusts_act_alike_in_both_engines_and_the_bag_keeps_the_air(tmp_
 
 
 def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_the_bag_keeps_the_truth(tmp_path):
-    """A seeded sensor (white noise and bias walks) with a bias, a dropout and a drift during a
-    rotor loss: the controller node sees the same noisy /quadftc/odom the offline controller
-    does, and the recorder computes the metrics from /quadftc/ground_truth."""
+    """A seeded IMU and pose source (white noise and bias walks) fused by the complementary
+    filter, with a bias, a dropout and a drift during a rotor loss: the controller node sees the
+    same noisy /quadftc/odom the offline controller does (the plain sensor's path is the detector
+    test's below), and the recorder computes the metrics from /quadftc/ground_truth."""
     from quadftc_ros.analysis.bagio import read_trace
 
     sensor = {"seed": 3, "position_noise": 0.005, "velocity_noise": 0.01, "attitude_noise_deg": 0.1}
     sensor.update(rates_noise_dps=0.5, position_walk=0.001, rates_walk_dps=0.05)
+    sensor.update(estimator="complementary", accel_noise=0.05, accel_walk=0.01)
     events = [
         {"time": 5.0, "type": "rotor_loss", "rotors": [1], "effectiveness": 0.5},
         {"time": 5.5, "type": "sensor_bias", "channels": ["x"], "value": 0.05},

@@ -610,6 +610,21 @@ def sensor_faults():
         data = _quad_x([{"time": 5.0, **event}])
         data["sensor"] = NOISE
         write(name, f"Flight, quad_x, hover 2 m above the start, noise on (seed 1), {what}", "flight", data, None)
+    # the same gyro bias on a vehicle whose attitude comes from integrating that gyro: an IMU (a
+    # MEMS accelerometer's 0.02 m/s^2 noise, a slow bias walk) fused with the pose source
+    data = _quad_x([{"time": 5.0, **cases[0][2]}])
+    data["sensor"] = {**NOISE, **IMU}
+    write(
+        "flight_quad_x_imu_gyro_bias",
+        "Flight, quad_x, hover 2 m above the start, IMU and pose source fused by the complementary filter (noise "
+        "on, seed 1), roll and pitch rates read 3 deg/s high from 5 s to 12 s",
+        "flight",
+        data,
+        None,
+    )
+
+
+IMU = {"estimator": "complementary", "accel_noise": 0.02, "accel_walk": 0.001}
 
 
 NOISE = {

@@ -410,6 +410,8 @@ def unsupported(scenario):
         return "the spin recovery (controller.recovery) is not compiled yet"
     if scenario.failsafe is not None and scenario.failsafe.mode == "land":
         return "the failsafe's mode land (land detection, disarm) is not compiled yet"
+    if scenario.sensor is not None and scenario.sensor.estimator != "none":
+        return "the IMU and its state estimator (sensor.estimator) are not compiled yet"
     if scenario.disturbance is not None and (scenario.disturbance.windy or scenario.disturbance.offset):
         return "wind, gusts and a centre of mass offset (disturbance) are not compiled yet"
     return None

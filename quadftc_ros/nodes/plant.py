@@ -166,7 +166,8 @@ class PlantNode(Node):
         # true state goes out on /quadftc/ground_truth
         self.sensor = None
         if p["sensor.enabled"]:
-            self.sensor = Sensor(SensorSettings(**from_ros(SensorSettings, p, "sensor.")), dt_ns * 1e-9)
+            settings = SensorSettings(**from_ros(SensorSettings, p, "sensor."))
+            self.sensor = Sensor(settings, dt_ns * 1e-9, vehicle.gravity)
             self.pub_truth = self.create_publisher(Odometry, rel(T.GROUND_TRUTH), RELIABLE)
             self._truth_out = wire.OdometryWriter(self.frame_id, self.child_frame_id)
         # with wind, the air's velocity each step (the gusts are seeded draws: the bag keeps them)

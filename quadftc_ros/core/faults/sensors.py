@@ -17,6 +17,7 @@ import random
 from dataclasses import dataclass
 
 from ..paramspec import check, spec
+from ..vehicle.estimator import ComplementaryFilter
 from ..vehicle.frames import body_rates_from_euler_rates, euler_to_quaternion, world_to_body
 from .state import SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE
 
@@ -39,6 +40,26 @@ class SensorSettings:
     )
     rates_walk_dps: float = spec(
         0.0, "bias random walk on body rates, standard deviation per sqrt(s)", "deg/s^1.5", 0.0, 300.0
+    )
+    estimator: str = spec(
+        "none",
+        "none: the controller reads the sources' channels; complementary: the rates come from a gyro (the "
+        "rates_* noise is its), the attitude and velocity from an IMU fused with the pose and velocity "
+        "source (core/vehicle/estimator.py)",
+        choices=("none", "complementary"),
+    )
+    accel_noise: float = spec(0.0, "estimator: accelerometer white noise, standard deviation", "m/s^2", 0.0, 100.0)
+    accel_walk: float = spec(
+        0.0, "estimator: accelerometer bias random walk, standard deviation per sqrt(s)", "m/s^2.5", 0.0, 100.0
+    )
+    gyro_range_dps: float = spec(2000.0, "estimator: the gyro reads at most this per axis", "deg/s", 1.0, 1e5)
+    accel_range: float = spec(
+        156.9, "estimator: the accelerometer reads at most this per axis (16 g)", "m/s^2", 1.0, 1e5
+    )
+    attitude_gain: float = spec(2.0, "estimator: pull of the attitude towards the pose source's", "1/s", 0.0, 1000.0)
+    gyro_bias_gain: float = spec(1.0, "estimator: gain of the gyro bias estimate", "1/s^2", 0.0, 1000.0)
+    velocity_gain: float = spec(
+        5.0, "estimator: pull of the velocity towards the velocity source's", "1/s", 0.0, 1000.0
     )
 
     def __post_init__(self):
@@ -115,13 +136,29 @@ def reported(out):
 
 class Sensor:
     """measure(k, t_ns, plant_state, fault_state) -> the Odometry numbers (position, quaternion,
-    body velocity, body rates) the sensor reports at control step k."""
+    body velocity, body rates) the sensor reports at control step k.
 
-    def __init__(self, settings: SensorSettings, dt):
+    With ``estimator: complementary`` the rate channels are a gyro's (saturating at
+    gyro_range_dps), an accelerometer reads the step's mean specific force (the true world
+    velocity's change over the step, less gravity, in body axes; noise, bias walk and saturation),
+    and the report is the filter's estimate. Its draws come after the channels' (the accelerometer's
+    walk, then its white noise), so ``none`` draws what it always drew."""
+
+    def __init__(self, settings: SensorSettings, dt, gravity=9.81):
         self.settings = settings
         self._rng = random.Random(settings.seed)
         self._white, self._walk = settings.per_channel(dt)
         self._bias = [0.0] * 12
+        self._filter = None
+        if settings.estimator == "complementary":
+            self._filter = ComplementaryFilter(
+                settings.attitude_gain, settings.gyro_bias_gain, settings.velocity_gain, gravity, dt
+            )
+            self._dt, self._g = dt, gravity
+            self._accel_bias = [0.0] * 3
+            self._accel_walk = settings.accel_walk * math.sqrt(dt)
+            self._v_before = None  # the true world velocity a step ago
+            self._gyro_max = math.radians(settings.gyro_range_dps)
         self._k = -1
         self._out = [0.0] * 12
         self._last = [0.0] * 12  # the channels last reported (a frozen channel keeps its value)
@@ -137,12 +174,37 @@ class Sensor:
         self._k = k
         true = true_channels(ps.to_vector(), ps.rates_kind == "body")
         out = sense(true, self._bias, self._white, self._rng, self._out)
+        accel = self._accelerometer(ps) if self._filter is not None else None
         if fault.sensors is not None:
             sensor_faults(out, fault.sensors, t_ns, self._frozen, self._held, self._last, self._have_last)
         else:
             self._frozen = [False] * 12
         self._last[:] = out
         self._have_last = True
+        if self._filter is not None:
+            for c in (9, 10, 11):  # the gyro saturates
+                out[c] = min(self._gyro_max, max(-self._gyro_max, out[c]))
+            out = self._filter.update(out, accel)
         o = reported(out)
         self.last = (o[0:3], o[3:7], o[7:10], o[10:13])
         return self.last
+
+    def _accelerometer(self, ps):
+        """The accelerometer's reading at this step (None at the first: no step behind it)."""
+        st = self.settings
+        for c in range(3):
+            if self._accel_walk != 0.0:
+                self._accel_bias[c] += self._accel_walk * standard_normal(self._rng)
+        v = ps.to_vector()
+        vw = (v[3], v[4], v[5])
+        before, self._v_before = self._v_before, vw
+        if before is None:
+            return None
+        a = [(vw[i] - before[i]) / self._dt for i in range(3)]
+        a[2] += self._g
+        f = world_to_body(a, v[6], v[7], v[8])
+        out = []
+        for c in range(3):
+            x = f[c] + self._accel_bias[c] + (st.accel_noise * standard_normal(self._rng) if st.accel_noise else 0.0)
+            out.append(min(st.accel_range, max(-st.accel_range, x)))
+        return out

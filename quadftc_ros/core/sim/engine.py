@@ -82,7 +82,11 @@ def run_offline(scenario, trace=None):
     command_map = scenario.qball.command_map() if scenario.qball is not None else None
     measure = measure_odometry if scenario.settings.measurement == "odometry" else measure_exact
     rigid = scenario.model == "rigid_body"
-    sensor = Sensor(scenario.sensor, scenario.dt_ns * 1e-9) if scenario.sensor is not None else None
+    sensor = (
+        Sensor(scenario.sensor, scenario.dt_ns * 1e-9, scenario.vehicle.gravity)
+        if scenario.sensor is not None
+        else None
+    )
     detector = None
     if scenario.detector is not None:
         detector = FaultDetector(scenario.vehicle, scenario.detector)
