@@ -89,9 +89,10 @@ def test_other_geometries_fly_and_agree_with_offline(name, composed, tmp_path):
         ("flight_quad_x_rotor1_loss70_land", 12.0, False),  # the failsafe lands on the floor and disarms
         ("flight_square_rotor2_loss60", 11.0, True),
         ("flight_hexa_ppnnpn_rotor1_failure_descend", 9.0, True),  # the controller's failsafe, same step
-        # the fault kinds beyond a loss: the stuck rotor's latched thrust, the float's seeded draws,
-        # the ramp and the intermittent switches, step for step
-        ("flight_quad_x_rotor1_stuck", 7.0, False),
+        # the fault kinds beyond a loss: the stuck rotor's latched thrust (annunciated: the controller
+        # takes the thrust it last commanded off the others'), the float's seeded draws, the ramp and
+        # the intermittent switches, step for step
+        ("flight_quad_x_rotor1_stuck_annunciated", 7.0, False),
         ("flight_hexa_ppnnpn_rotor1_float", 6.5, True),
         ("flight_quad_x_rotor1_degradation50", 7.0, True),
         ("flight_hexa_ppnnpn_rotor1_intermittent_failure", 7.0, True),

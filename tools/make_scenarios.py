@@ -341,6 +341,17 @@ def fault_kinds():
             [{"time": 5.0, **interm, "duty": 0.1, "fault": {"type": "rotor_failure", "rotors": [1]}}],
         ),
         (
+            "flight_quad_x_rotor1_stuck_annunciated",
+            "rotor 1 stuck at the thrust it had at 5 s, annunciated: the allocator takes that thrust off what the "
+            "other three must give, and gives up yaw",
+            [{"time": 5.0, "type": "rotor_stuck", "rotors": [1], "annunciated": True}],
+        ),
+        (
+            "flight_quad_x_rotor1_stuck2n_annunciated",
+            "rotor 1 stuck at 2.0 N (its hover share is 1.5 N) from 5 s, annunciated with that thrust",
+            [{"time": 5.0, "type": "rotor_stuck", "rotors": [1], "thrust": 2.0, "annunciated": True}],
+        ),
+        (
             "flight_hexa_ppnnpn_rotor1_stuck",
             "rotor 1 stuck at the thrust it had at 5 s (silent)",
             [{"time": 5.0, "type": "rotor_stuck", "rotors": [1]}],

@@ -133,3 +133,53 @@ def test_yaw_moment_is_held_where_it_fits_and_only_its_excess_is_given_up():
     inside = 2.0 * edge
     r = a.allocate((HOVER, 0.0, 0.0, inside))
     assert r.achieved == pytest.approx((HOVER, 0.0, 0.0, inside), abs=1e-9) and r.yaw_scale == 1.0
+
+
+@pytest.mark.parametrize("name,stuck", [("hexa_ppnnpn", 2.0), ("hexa_ppnnpn", 0.3), ("octa_x", 1.9)])
+def test_a_rotor_known_stuck_has_its_thrust_taken_off_what_the_others_give(name, stuck):
+    """Rotor 1 delivers ``stuck`` N whatever it is told: told so, the allocator meets a feasible
+    wrench exactly with the others, and counts the stuck thrust in what is achieved."""
+    n = len(preset(name).rotors)
+    g = preset(name, thrust_min=0.0, thrust_max=2.5 * HOVER / n)
+    a = Allocator(g)
+    a.set_effectiveness((0.0,) + (1.0,) * (n - 1))
+    a.set_stuck({0: stuck})
+    u = (HOVER, 0.02, -0.01, 0.0)
+    r = a.allocate(u)
+    assert r.thrust[0] == stuck and sum(r.thrust) == pytest.approx(HOVER, abs=1e-9)
+    assert r.achieved == pytest.approx(u, abs=1e-9) and r.shortfall == pytest.approx((0.0,) * 4, abs=1e-9)
+    # the wrench the rotors really give, the stuck one included, is what was asked for
+    from quadftc_ros.core.vehicle.geometry import virtual
+
+    assert virtual(g.unit, r.thrust) == pytest.approx(u, abs=1e-9)
+    # not told of it, the allocation assumes the rotor gives nothing and overshoots by its wrench
+    b = Allocator(g)
+    b.set_effectiveness((0.0,) + (1.0,) * (n - 1))
+    f = list(b.allocate(u).thrust)
+    f[0] = stuck
+    assert virtual(g.unit, f)[0] == pytest.approx(HOVER + stuck, abs=1e-9)
+    with pytest.raises(ParameterError, match="stuck must have effectiveness 0"):
+        Allocator(g).set_stuck({0: stuck})
+
+
+def test_a_rotor_stuck_as_it_was_holds_what_it_was_last_commanded():
+    """The controller side of an annunciated rotor_stuck without a thrust (HELD): the allocator
+    takes the command it gave that rotor the step before."""
+    from quadftc_ros.core.control.step import Belief, ControlStep
+    from quadftc_ros.core.faults.state import HELD
+
+    g = preset("hexa_ppnnpn", thrust_min=0.0, thrust_max=2.5 * HOVER / 6)
+
+    class Hover:
+        def update(self, t, state, reference):
+            from quadftc_ros.core.control.base import new_output
+
+            return new_output((HOVER, 0.0, 0.0, 0.0), 0.0, None, None)
+
+    step = ControlStep(Hover(), g)
+    _, before = step(0.0, None, None, None)
+    _, after = step(0.001, None, None, Belief((0.0,) + (1.0,) * 5, {0: HELD}))
+    assert after.thrust[0] == before.thrust[0] == pytest.approx(HOVER / 6, rel=1e-12)
+    assert sum(after.thrust) == pytest.approx(HOVER, abs=1e-9)
+    _, healed = step(0.002, None, None, (1.0,) * 6)  # a clear: the rotor is the allocator's again
+    assert healed.thrust == pytest.approx((HOVER / 6,) * 6, abs=1e-9) and step.allocator.stuck is None

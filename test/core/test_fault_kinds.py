@@ -261,3 +261,15 @@ def test_every_kind_round_trips_through_its_dict():
     assert sched.events[0].values == (HELD,)
     # an intermittent fault counts as its switches (the injector's max_events)
     assert len(sched) == 4 + FaultSchedule.size(sched.events[4])
+
+
+def test_a_quadrotor_told_its_rotor_is_stuck_holds_position_with_yaw_given_up():
+    """Rotor 1 stuck at 2.0 N (hover share 1.5 N): with the stuck thrust known, the other three
+    rotors can still give the thrust and both tilt moments exactly (yaw given up), so the position
+    error goes to 0; told nothing, the allocator's wrench is off by the stuck rotor's and it does not."""
+    annunciated, tr = run_offline(load_scenario("flight_quad_x_rotor1_stuck2n_annunciated"))
+    ev = [{"time": 5.0, "type": "rotor_stuck", "rotors": [1], "thrust": 2.0}]
+    silent, _ = run_offline(load_scenario("flight_quad_x_rotor1_stuck2n_annunciated", {"events": ev}))
+    assert annunciated["position"]["final_error_m"] < 1e-3 and silent["position"]["final_error_m"] > 0.1
+    assert not annunciated["diverged"] and abs(tr["yaw"][-1]) > 0.1  # it turns: yaw is what it gives up
+    assert all(f == 2.0 for f in tr["f1"][5001:])

@@ -308,6 +308,8 @@ class Allocator:
         self._work = [[0.0] * n for _ in range(6)]
         self._zero4 = (0.0, 0.0, 0.0, 0.0)
         self._out = [0.0] * n
+        self.stuck = None  # {rotor index: N} of rotors known to deliver a constant thrust
+        self._stuck_wrench = None
 
     @property
     def matrix(self):
@@ -333,8 +335,25 @@ class Allocator:
         self._plain = healthy and not self.limited
         self._m, self._yaw = m, kept == FULL
 
+    def set_stuck(self, stuck):
+        """``stuck``: {rotor index: thrust N} of rotors known to deliver that thrust whatever they are
+        commanded (None: none). Their effectiveness must be 0 here (unusable); their wrench is
+        taken off what the other rotors must give, and counted in what is achieved."""
+        if stuck and any(self.effectiveness[i] != 0.0 for i in stuck):
+            raise ParameterError("a rotor known stuck must have effectiveness 0 in the allocation")
+        self.stuck = dict(stuck) if stuck else None
+        self._stuck_wrench = None
+        if self.stuck:
+            f = [self.stuck.get(i, 0.0) for i in range(self.geometry.count)]
+            self._stuck_wrench = virtual(self.geometry.unit, f)
+
     def allocate(self, u):
         """An Allocation for virtual control u (see the module docstring)."""
+        if self._stuck_wrench is not None:
+            return self._around_stuck(u)
+        return self._allocate(u)
+
+    def _allocate(self, u):
         geo = self.geometry
         n = geo.count
         if self._plain:  # the thesis' path: B_u^+ u (an Allocation, made as a tuple is: every step)
@@ -346,6 +365,17 @@ class Allocator:
         b = self.effectiveness
         achieved = virtual(geo.unit, [out[i] * b[i] for i in range(n)])
         return Allocation(tuple(out), achieved, tuple(sat), tuple(r - a for r, a in zip(u, achieved)), s_yaw)
+
+    def _around_stuck(self, u):
+        """What the other rotors must give is u less the stuck rotors' wrench."""
+        w = self._stuck_wrench
+        rest = self._allocate(tuple(a - b for a, b in zip(u, w)))
+        thrust = list(rest.thrust)
+        for i, f in self.stuck.items():
+            thrust[i] = f  # (what it is commanded does not matter; this is what it gives)
+        achieved = tuple(a + b for a, b in zip(rest.achieved, w))
+        shortfall = tuple(r - a for r, a in zip(u, achieved))
+        return Allocation(tuple(thrust), achieved, rest.saturated, shortfall, rest.yaw_scale)
 
 
 def _solve(rows, rhs):

@@ -4,6 +4,7 @@ the offline engine and the controller node both run."""
 
 import math
 
+from ..faults.state import HELD, STUCK
 from .allocation import Allocator
 
 NAN = math.nan
@@ -17,6 +18,8 @@ class ControlStep:
         self.controller = controller
         self.allocator = Allocator(geometry)
         self._known = None
+        self._stuck = None  # the stuck rotors as told ({index: N or HELD})
+        self._last = None  # the last step's rotor commands (what a rotor stuck at HELD holds)
         # the laws that take the allocator's saturation back (the position loop, the adaptive law)
         self._feedback = [law for law in (controller, getattr(controller, "inner", None)) if hasattr(law, "saturated")]
 
@@ -24,11 +27,20 @@ class ControlStep:
         """``known``: the rotor effectiveness annunciated so far (None or all 1: healthy);
         ``controller``: another law to run this step (the failsafe's attitude law)."""
         if known is not self._known:
+            stuck = getattr(known, "stuck", None)
+            if stuck != self._stuck:
+                self.allocator.set_stuck(None)
             if known is not None and known != self.allocator.effectiveness:
                 self.allocator.set_effectiveness(known)
+            if stuck != self._stuck:
+                self._stuck = stuck
+                if stuck:  # a rotor stuck as it was holds about what it was last commanded
+                    last = self._last or [0.0] * len(known)
+                    self.allocator.set_stuck({i: (last[i] if f == HELD else f) for i, f in stuck.items()})
             self._known = known
         out = (controller or self.controller).update(t, state, reference)
         alloc = self.allocator.allocate(out.u)
+        self._last = alloc.thrust
         if self._feedback:
             sat = alloc.any_saturated
             for law in self._feedback:
@@ -36,12 +48,33 @@ class ControlStep:
         return out, alloc
 
 
+class Belief(tuple):
+    """The rotor effectiveness the allocator is told of, with ``stuck``: {rotor index: thrust N, or
+    HELD for the thrust it had} of the rotors annunciated as stuck (unusable, effectiveness 0, but
+    delivering that thrust: the allocator takes it off what the others must give)."""
+
+    def __new__(cls, values, stuck=None):
+        self = super().__new__(cls, values)
+        self.stuck = stuck
+        return self
+
+
+def annunciated_belief(fault):
+    """The annunciated part of a fault state: its known effectiveness, and which rotors it says
+    are stuck (a Belief) when any is."""
+    known = fault.known_effectiveness
+    if not fault.modes:
+        return known
+    stuck = {i: m[1] for i, m in enumerate(fault.modes) if m[0] == STUCK and known[i] == 0.0}
+    return Belief(known, stuck) if stuck else known
+
+
 def allocator_belief(fault_source, fault, detector):
     """The rotor effectiveness the allocator is told of: the annunciated faults (of ``fault``, None
     before a schedule is known), the detector's beliefs, or nothing (None: healthy). The offline
     engine and the controller node both decide here."""
     if fault_source == "annunciated":
-        return None if fault is None else fault.known_effectiveness
+        return None if fault is None else annunciated_belief(fault)
     if fault_source == "detector":
         return detector.believed_effectiveness()
     return None
@@ -71,7 +104,9 @@ def with_health(known, health):
         return known
     if known is None:
         return health
-    return tuple(k if k < h else h for k, h in zip(known, health))
+    lower = tuple(k if k < h else h for k, h in zip(known, health))
+    stuck = getattr(known, "stuck", None)
+    return Belief(lower, stuck) if stuck else lower
 
 
 def tracked(out, ref):
