@@ -437,9 +437,11 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     from quadftc_ros.nodes.qos import LATCHED, RELIABLE
 
     # long enough that the kill at t > 1 s (as the probe sees it, behind the loop) lands mid-trial
-    # stall_timeout 10 s: stalled at 10 s, failed at 20 s, so a restarted controller has 10 s of wall
-    # time to start and take the latched schedule (4.3 s was not enough on a loaded machine with 5 s)
-    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=10.0)
+    # stall_timeout 15 s: stalled at 15 s, failed at 30 s, so a restarted controller has 15 s of wall
+    # time to start, be discovered and take the latched schedule (with 10 s, once in a full loaded
+    # suite, the new controller heard no state in its 10 s though the plant re-sent it: the killed
+    # one's participant stays in the DDS graph for its 20 s lease)
+    nodes, pf = _graph(tmp_path, launch_node, duration=20.0, stall_timeout=15.0)
     states, diags, refs = [], [], []
     probe.node.create_subscription(String, T.TRIAL_STATUS, lambda m: states.append(json.loads(m.data)), LATCHED)
     probe.node.create_subscription(
