@@ -127,6 +127,19 @@ def test_sensor_faults_need_a_sensor_section_and_bad_ones_are_refused():
         ('{"type": "sensor_drift", "channels": ["x"], "rate": 1e9}', "'rate' must be in [-1000, 1000]"),
         ('{"type": "sensor_dropout", "channels": ["x"]}', "'duration' is required"),
         ('{"type": "sensor_freeze", "channels": []}', "'channels' must be a non-empty list"),
+        # a sensor fault's own end, and a clear of what it names
+        (
+            '{"type": "sensor_bias", "channels": ["x"], "value": 1, "time": 2, "until": 2}',
+            "'until' (2 s) must be after",
+        ),
+        ('{"type": "sensor_freeze", "channels": ["x"], "until": -1}', "'until' must be in [0,"),
+        (
+            '{"type": "sensor_dropout", "channels": ["x"], "duration": 1, "until": 5}',
+            "unknown key(s) for sensor_dropout",
+        ),
+        ('{"type": "clear", "sensors": ["w"]}', "'sensors' entries must be one of x, y, z"),
+        ('{"type": "clear", "sensors": []}', "'sensors' must be a non-empty list"),
+        ('{"type": "clear", "rotors": [5]}', "'rotors'"),
     ]:
         with pytest.raises(FaultError) as exc:
             parse_fault_command(text, 0)
@@ -164,26 +177,6 @@ def test_a_sensor_fault_ends_at_its_until_and_a_clear_can_name_what_it_clears():
     # what a scenario file or the bag's schedule says of them reads back the same
     for e in sched.events:
         assert FaultEvent.from_dict(e.to_dict()) == e
-
-
-def test_until_and_named_clears_refuse_what_cannot_be():
-    for text, names in [
-        (
-            '{"type": "sensor_bias", "channels": ["x"], "value": 1, "time": 2, "until": 2}',
-            "'until' (2 s) must be after",
-        ),
-        ('{"type": "sensor_freeze", "channels": ["x"], "until": -1}', "'until' must be in [0,"),
-        (
-            '{"type": "sensor_dropout", "channels": ["x"], "duration": 1, "until": 5}',
-            "unknown key(s) for sensor_dropout",
-        ),
-        ('{"type": "clear", "sensors": ["w"]}', "'sensors' entries must be one of x, y, z"),
-        ('{"type": "clear", "sensors": []}', "'sensors' must be a non-empty list"),
-        ('{"type": "clear", "rotors": [5]}', "'rotors'"),
-    ]:
-        with pytest.raises(FaultError) as exc:
-            parse_fault_command(text, 0)
-        assert names in str(exc.value), str(exc.value)
 
 
 def test_a_bias_that_ends_lets_the_vehicle_come_back_over_the_setpoint():
