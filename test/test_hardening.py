@@ -276,7 +276,10 @@ def test_a_killed_recorders_bag_is_rebuilt_by_the_reader_and_by_bag_reindex(tmp_
     from quadftc_ros.analysis.bagio import read_trace, topic_counts
     from quadftc_ros.nodes.qos import RELIABLE
 
-    nodes, _ = _graph(tmp_path, launch_node, duration=30.0)
+    # A trial far longer than the kill's 8 s: the probe can lag the loop by many seconds on a loaded
+    # machine, and the kill must land before the trial (and the bag) ends. Without the recorder's
+    # progress the plant holds within recorder_window, so the trial cannot end first.
+    nodes, _ = _graph(tmp_path, launch_node, duration=600.0)
     newest = [0]
     probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
     assert probe.spin_until(lambda: newest[0] >= 8, 120)
@@ -469,7 +472,8 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     after = refs[n:]
     assert after and all(z == pytest.approx(1.0 + 0.1 * t, abs=1e-9) for t, z in after)
     assert after[0][0] > 1.0  # the ramp did not restart at t = 0
-    assert states[-1]["state"] == "finished"
+    # (the probe may still be taking the backlog of 1 kHz references in when the recorder exits)
+    assert probe.spin_until(lambda: states[-1]["state"] == "finished", 60), states[-1]
     # What the bag lacks is what metrics.json says it lacks: per per-step topic, the messages
     # recorded and the steps in ran.gaps make up every step of the trial.
     from quadftc_ros.analysis.bagio import topic_counts

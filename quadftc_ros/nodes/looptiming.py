@@ -17,7 +17,8 @@ class LoopTiming:
     """Ticks of a loop with period ``period`` s. A tick ``interval`` s after the previous one has
     jitter ``interval - period``; a timer that fell behind skips the periods it missed (rcl's timers
     do), so a tick more than 1.5 periods after the previous one counts ``round(interval / period) - 1``
-    missed deadlines. ``window()`` reports and restarts the current window; totals run on."""
+    missed deadlines; a window that ends inside a stall takes those missed so far. ``window()``
+    reports and restarts the current window; totals run on."""
 
     def __init__(self, period):
         if not period > 0:
@@ -26,6 +27,7 @@ class LoopTiming:
         self.ticks = 0
         self.missed = 0
         self._last = None
+        self._carried = 0  # missed deadlines a window reported before the tick that ends their stall
         self._reset(None)
 
     def _reset(self, now):
@@ -45,7 +47,9 @@ class LoopTiming:
             if interval > 1.5 * self.period:
                 n = round(interval / self.period) - 1
                 self.missed += n
-                self._w_missed += n
+                # (those the last window already reported, as it ended inside this stall, are its)
+                self._w_missed += max(0, n - self._carried)
+        self._carried = 0
         self._last = now
         self.ticks += 1
         self._w_ticks += 1
@@ -55,6 +59,12 @@ class LoopTiming:
     def window(self, now):
         """Figures of the window since the last call, then a new window."""
         wall = now - self._w_start if self._w_start is not None else 0.0
+        # a window that ends inside a stall has the deadlines missed so far (the tick ending the
+        # stall counts only the rest), so each window's ticks and missed deadlines fill its time
+        pending = 0
+        if self._last is not None and now - self._last > 1.5 * self.period:
+            pending = round((now - self._last) / self.period) - 1
+        self._w_missed += pending
         jitter = sorted(abs(j) for j in self._w_jitter)
         age = sorted(self._w_age)
         out = {
@@ -68,4 +78,5 @@ class LoopTiming:
             "command_age_max_ms": (age[-1] if age else math.nan) * 1e3,
         }
         self._reset(now)
+        self._carried = pending
         return out

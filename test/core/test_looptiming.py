@@ -34,3 +34,20 @@ def test_skipped_periods_count_as_missed_deadlines():
 def test_a_bad_period_is_refused():
     with pytest.raises(ValueError, match="period"):
         LoopTiming(0.0)
+
+
+def test_a_stall_across_two_windows_is_split_so_each_window_fills_its_time():
+    """Ticks at 0 and 1 ms, a window reported at 4.2 ms inside the stall, the next tick at 6 ms:
+    the first window takes the 2 deadlines surely missed by then (2 and 3 ms; 4 ms was only 0.2 ms
+    ago), the second the 2 left; each fills its wall time to within a period and a half, and the
+    total is the stall's 4 (before, the second window took all 4 and the first none)."""
+    lt = LoopTiming(0.001)
+    lt.tick(0.0)
+    lt.tick(0.001)
+    w1 = lt.window(0.0042)
+    lt.tick(0.006)
+    w2 = lt.window(0.0065)
+    assert (w1["ticks"], w1["missed_deadlines"]) == (2, 2) and (w2["ticks"], w2["missed_deadlines"]) == (1, 2)
+    assert w2["missed_deadlines_total"] == 4
+    for w, wall in ((w1, 0.0042), (w2, 0.0065 - 0.0042)):
+        assert abs(w["ticks"] + w["missed_deadlines"] - wall / 0.001) <= 1.5
