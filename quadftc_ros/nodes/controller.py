@@ -56,6 +56,9 @@ def _check(p):
     return None
 
 
+MODE_RESEND = 100  # control steps between re-sends of an engaged controller mode
+
+
 class ControllerNode(Node):
     def __init__(self, **kwargs):
         super().__init__("controller", **kwargs)
@@ -107,6 +110,7 @@ class ControllerNode(Node):
         # the failsafe's and the spin recovery's engagements, for the trial JSON (when configured)
         self.pub_mode = None
         self._mode_said = None
+        self._mode_age = 0  # control steps since /quadftc/controller_mode was last published
         if engagements(self.step):
             self.pub_mode = self.create_publisher(String, rel(T.CONTROLLER_MODE), LATCHED)
             self._publish_mode()
@@ -289,13 +293,18 @@ class ControllerNode(Node):
         self._publish(t_ns, out, ref, alloc)
 
     def _publish_mode(self):
-        """/quadftc/controller_mode when an engagement changed (a landing, an engaged mode)."""
+        """/quadftc/controller_mode when an engagement changed (a landing, an engaged mode), and
+        again every MODE_RESEND steps while one is engaged: a reliable reader learns of a lost
+        sample when a later one arrives, else only at the writer's next heartbeat (3 s), and a
+        trial on a loaded machine could end first, its landing missing from the metrics."""
         if self.pub_mode is None:
             return
+        self._mode_age += 1
         modes = engagements(self.step)
         key = json.dumps(modes, sort_keys=True)
-        if key != self._mode_said:
-            self._mode_said = key
+        engaged = any(v is not None for v in modes.values())
+        if key != self._mode_said or (engaged and self._mode_age >= MODE_RESEND):
+            self._mode_said, self._mode_age = key, 0
             self.pub_mode.publish(String(data=json.dumps(modes)))
 
     def _on_rotor_health(self, msg):
