@@ -282,7 +282,7 @@ TOPICS = [
         "std_msgs/msg/String",
         "latched",
         "controller",
-        "at start and on change",
+        "at start, on change, and every 100 control steps while a mode is engaged",
         "JSON of the modes the controller's failsafe and spin recovery have engaged (only those configured): "
         "failsafe {engaged_at s, reason, mode, landed_at s (mode land)}, recovery {engaged_at s, reason, mode}; "
         "null while not engaged; the recorder puts them in the trial JSON",
