@@ -274,7 +274,7 @@ TOPICS = [
         "std_msgs/msg/String",
         "latched",
         "fault_detector",
-        "at start and at each detection",
+        "at start, at each detection, and every 100 control steps after the first",
         "JSON list of the detections so far: rotor (1..N), kind (loss or failure), time (s), estimate",
     ),
     (

@@ -484,7 +484,11 @@ def test_a_silent_controller_stalls_the_trial_and_a_restarted_one_continues_the_
     for topic in (T.ODOM, T.ROTOR_THRUST, T.ROTOR_CMD, T.CONTROL, T.REFERENCE_ACTIVE, T.LYAPUNOV):
         missing = sum(g["steps"] for g in ran["gaps"] if g["topic"] == topic)
         assert counts[topic] + missing == 20001, (topic, counts[topic], ran["gaps"])
-    assert ran["steps"] == 20000 - max((g["steps"] for g in ran["gaps"]), default=0), ran
+    # the metrics are over the steps with both the state and the reference (the restarted
+    # controller's topics are each matched by the recorder in their own time: their gaps differ)
+    assert not [g for g in ran["gaps"] if g["topic"] == T.ODOM], ran["gaps"]
+    missing = sum(g["steps"] for g in ran["gaps"] if g["topic"] == T.REFERENCE_ACTIVE)
+    assert ran["steps"] == 20000 - missing, ran
 
 
 def test_two_vehicles_in_one_graph_under_their_own_namespaces(tmp_path, launch_node):

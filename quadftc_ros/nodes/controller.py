@@ -41,7 +41,7 @@ from .conversions import (
 )
 from .diagnostics import Diagnostics, Waiting
 from .parameters import ParameterTable
-from .qos import LATCHED, NEWEST, RELIABLE
+from .qos import LATCHED, LATCHED_RESEND, NEWEST, RELIABLE
 from .runtime import EndWithTrial, spin_nodes, steady_timer
 from .specs import CONTROLLER, build_vehicle, from_ros, gains_from, waypoints_from_param
 
@@ -54,9 +54,6 @@ def _check(p):
     except ValueError as exc:
         return str(exc)
     return None
-
-
-MODE_RESEND = 100  # control steps between re-sends of an engaged controller mode
 
 
 class ControllerNode(Node):
@@ -294,16 +291,14 @@ class ControllerNode(Node):
 
     def _publish_mode(self):
         """/quadftc/controller_mode when an engagement changed (a landing, an engaged mode), and
-        again every MODE_RESEND steps while one is engaged: a reliable reader learns of a lost
-        sample when a later one arrives, else only at the writer's next heartbeat (3 s), and a
-        trial on a loaded machine could end first, its landing missing from the metrics."""
+        again every LATCHED_RESEND steps while one is engaged (qos.py says why)."""
         if self.pub_mode is None:
             return
         self._mode_age += 1
         modes = engagements(self.step)
         key = json.dumps(modes, sort_keys=True)
         engaged = any(v is not None for v in modes.values())
-        if key != self._mode_said or (engaged and self._mode_age >= MODE_RESEND):
+        if key != self._mode_said or (engaged and self._mode_age >= LATCHED_RESEND):
             self._mode_said, self._mode_age = key, 0
             self.pub_mode.publish(String(data=json.dumps(modes)))
 

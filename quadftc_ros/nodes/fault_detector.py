@@ -26,7 +26,7 @@ from . import wire
 from .conversions import labelled_array
 from .diagnostics import Diagnostics
 from .parameters import ParameterTable
-from .qos import LATCHED, RECORDING
+from .qos import LATCHED, LATCHED_RESEND, RECORDING
 from .runtime import EndWithTrial, spin_nodes, steady_timer
 from .specs import FAULT_DETECTOR, build_vehicle, from_ros
 
@@ -107,6 +107,8 @@ class FaultDetectorNode(Node):
         self._steps += 1
         if self._steps % self.every == 0:
             self.pub_est.publish(labelled_array(self.detector.estimate, self.names))
+        if self._said and self._steps % LATCHED_RESEND == 0:  # the verdicts again (qos.py says why)
+            self.pub_det.publish(String(data=json.dumps([d.to_dict() for d in self.detector.detections])))
         if len(self.detector.detections) > self._said:
             dets = self.detector.detections
             self.pub_det.publish(String(data=json.dumps([d.to_dict() for d in dets])))

@@ -55,3 +55,9 @@ VIEW = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
     history=HistoryPolicy.KEEP_LAST,
 )
+
+# A latched topic published on change (the controller's modes, the detector's verdicts) is sent
+# again every this many control steps once it has news: a reliable reader learns of a lost sample
+# when a later one arrives, else only at the writer's next heartbeat (3 s), and a trial on a
+# loaded machine can end first, the news missing from its metrics.
+LATCHED_RESEND = 100

@@ -412,7 +412,9 @@ class RecorderNode(Node):
         if gaps:
             said = "; ".join(f"{g['topic']}: {g['steps']} step(s) from step {g['first_step']}" for g in gaps[:5])
             more = f" (and {len(gaps) - 5} more)" if len(gaps) > 5 else ""
-            text = f"gaps in the recording: {said}{more}; the metrics are over the steps that have every topic"
+            text = (
+                f"gaps in the recording: {said}{more}; the metrics are over the steps with the state and the reference"
+            )
             self.get_logger().warning(text)
             self.diag.publish("warn", text)
         return gaps

@@ -36,6 +36,7 @@ class TextView:
         self.decimator = Decimator(1.0 / every)
         self.thrust = self.reference = self.effectiveness = None
         self.modes = {}
+        self._verdict = None
         self.t = 0.0
 
     def set_thrust(self, thrust):
@@ -89,6 +90,10 @@ class TextView:
         return out
 
     def on_detection(self, verdict):
+        """A line when the detector's verdicts change (they are re-sent while they stand)."""
+        if verdict == self._verdict:
+            return None
+        self._verdict = verdict
         return {"kind": "detection", "t": self.t, "verdict": verdict}, f"t={self.t:8.3f} s  detector: {verdict}"
 
     def on_status(self, status):
