@@ -10,6 +10,20 @@ from quadftc_ros.core.scenario import load_scenario
 from quadftc_ros.nodes.graph import node_parameters, write_params_file, write_resolved_scenario
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
+_LEASES = []  # held to the session's end (see _own_domain)
+
+
+@pytest.fixture(autouse=True)
+def _own_domain(monkeypatch):
+    """Each test here on a ROS domain of its own. They kill nodes, and a killed node's endpoints
+    stay in the DDS graph for their 20 s lease: a test after it on the same domain counts them as a
+    second plant ("2 publishers on /quadftc/trial_status"). The leases are held until the session
+    ends, so no later trial picks a domain where such endpoints may linger."""
+    from quadftc_ros.nodes.graph import DomainLease
+
+    lease = DomainLease()
+    _LEASES.append(lease)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain_id))
 
 
 def command_channel(probe, timeout):
@@ -252,7 +266,12 @@ def test_sigint_on_a_ros_trial_leaves_a_run_folder_that_says_it_was_interrupted(
     end = time.monotonic() + 120
     while time.monotonic() < end and not list(tmp_path.glob("*/bag/*.mcap")):
         time.sleep(0.2)
-    time.sleep(3.0)  # a few seconds of trial
+    # Some of the trial flown, judged by the bag, not by wall time: its file grows once the
+    # recorder writes its first chunk of steps (a loaded machine may take many seconds to start).
+    (mcap,) = tmp_path.glob("*/bag/*.mcap")
+    start = mcap.stat().st_size
+    while time.monotonic() < end and mcap.stat().st_size <= start:
+        time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     out, err = p.communicate(timeout=60)
     assert p.returncode == 130, err

@@ -94,7 +94,9 @@ def second_sources(node, topics):
     return out
 
 
-UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # what the graph says of an endpoint before its node is discovered
+# What the graph says of an endpoint whose node it cannot name: not discovered yet, a bare DDS
+# application, or a killed node's endpoint whose participant info has gone before its lease ends.
+UNNAMED = ("_NODE_NAME_UNKNOWN_", "_CREATED_BY_BARE_DDS_APP_")
 
 
 def node_fqn(namespace, name):
@@ -121,9 +123,10 @@ class OneSource:
             node_fqn(i.node_namespace, i.node_name)
             for i in self._node.get_publishers_info_by_topic(self._sub.topic_name)
         }
-        if any(x.endswith("/" + UNKNOWN_NODE) for x in names):
-            return ()  # not named yet: asked again at the next message
-        out = sorted(names - {self.allowed})
+        # an endpoint the graph cannot name is not refused (the 1 Hz forced check names it if a
+        # name comes): a killed controller's lingers so, and only enforced enclaves stop bare DDS
+        unnamed = {x for x in names if x.rsplit("/", 1)[-1] in UNNAMED}
+        out = sorted(names - unnamed - {self.allowed})
         if not out:
             self._count = n
         return tuple(out)
