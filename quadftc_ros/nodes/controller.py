@@ -150,9 +150,13 @@ class ControllerNode(Node):
         else:
             self.reference = ThesisReference(**from_ros(ThesisReference, p, "reference."))
 
+    def _sim_time(self):
+        """The sim time of the last state taken, s (None before the first)."""
+        return None if self._last_t_ns is None else self._last_t_ns * 1e-9
+
     def _live_gain_problem(self, proposed):
         """A refused live gain change (too large a jump, or too soon after the last), or None."""
-        t = None if self._last_t_ns is None else self._last_t_ns * 1e-9
+        t = self._sim_time()
         step, interval = self.table.get("live_gain_step"), self.table.get("live_gain_interval")
         for name, new in proposed.items():
             why = change_problem(name, self.table.get(name), new, t, self._gain_changed_at.get(name), step, interval)
@@ -161,7 +165,7 @@ class ControllerNode(Node):
         return None
 
     def _on_change(self, changed):
-        t = None if self._last_t_ns is None else self._last_t_ns * 1e-9
+        t = self._sim_time()
         for name in changed:
             if is_gain(name):
                 self._gain_changed_at[name] = t

@@ -108,10 +108,10 @@ class FaultDetectorNode(Node):
         if self._steps % self.every == 0:
             self.pub_est.publish(labelled_array(self.detector.estimate, self.names))
         if self._said and self._steps % LATCHED_RESEND == 0:  # the verdicts again (qos.py says why)
-            self.pub_det.publish(String(data=json.dumps([d.to_dict() for d in self.detector.detections])))
+            self._publish_verdicts()
         if len(self.detector.detections) > self._said:
             dets = self.detector.detections
-            self.pub_det.publish(String(data=json.dumps([d.to_dict() for d in dets])))
+            self._publish_verdicts()
             self.pub_est.publish(labelled_array(self.detector.estimate, self.names))
             for d in dets[self._said :]:
                 text = (
@@ -120,6 +120,9 @@ class FaultDetectorNode(Node):
                 self.get_logger().warning(text)
                 self.diag.publish("warn", text, stamp_ns=t_ns)
             self._said = len(dets)
+
+    def _publish_verdicts(self):
+        self.pub_det.publish(String(data=json.dumps([d.to_dict() for d in self.detector.detections])))
 
     def _announce(self):
         if self._announced:

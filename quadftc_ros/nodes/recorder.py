@@ -546,8 +546,8 @@ class BagViews:
         from ..viewer.scene import Frame
 
         try:
-            frame = Frame.from_description(json.loads(deserialize_message(data, String).data))
-        except (ValueError, KeyError, TypeError):
+            frame = Frame.from_json(deserialize_message(data, String).data)
+        except ValueError:
             return  # the controller refuses such a plant too; the bag keeps what it said
         from ..viewer.standard import StandardViews
 

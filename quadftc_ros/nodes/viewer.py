@@ -61,8 +61,8 @@ class _Vehicle:
         if self.view is not None:
             return
         try:
-            frame = Frame.from_description(json.loads(msg.data))
-        except (ValueError, KeyError, TypeError) as exc:
+            frame = Frame.from_json(msg.data)
+        except ValueError as exc:
             self.node.get_logger().error(f"{self.namespace or '/'}: ignored a vehicle description: {exc}")
             return
         # the colours' range where the rotors are unlimited: twice a guess of hover (limits are what flight uses)

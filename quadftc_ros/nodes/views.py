@@ -8,8 +8,6 @@ the node says so once and publishes the markers only (the bag has /tf either way
 best effort: it never holds the lockstep loop back.
 """
 
-import json
-
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -66,8 +64,8 @@ class ViewsNode(Node):
         if self.views is not None:
             return
         try:
-            frame = Frame.from_description(json.loads(msg.data))
-        except (ValueError, KeyError, TypeError) as exc:
+            frame = Frame.from_json(msg.data)
+        except ValueError as exc:
             self.get_logger().error(f"ignored a vehicle description: {exc}")
             return
         self.views = StandardViews(frame, self.rate, path_points=self.path_points)

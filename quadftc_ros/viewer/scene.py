@@ -7,6 +7,7 @@ or floating; its thrust arrow still shows what it delivers), otherwise from gree
 limit) through yellow to red (at its upper limit).
 """
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -47,6 +48,14 @@ class Frame:
             tuple(limit(r.get("thrust_min"), -math.inf) for r in rotors),
             tuple(limit(r.get("thrust_max"), math.inf) for r in rotors),
         )
+
+    @classmethod
+    def from_json(cls, text):
+        """The frame of /quadftc/vehicle's JSON text; ValueError saying what is wrong with it."""
+        try:
+            return cls.from_description(json.loads(text))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"{type(exc).__name__}: {exc}") from None
 
     @property
     def count(self):

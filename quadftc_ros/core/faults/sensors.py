@@ -172,9 +172,10 @@ class Sensor:
         for _ in range(self._k + 1, k + 1):  # the walk, step by step (one step but at the start)
             walk_bias(self._bias, self._walk, self._rng)
         self._k = k
-        true = true_channels(ps.to_vector(), ps.rates_kind == "body")
+        v = ps.to_vector()
+        true = true_channels(v, ps.rates_kind == "body")
         out = sense(true, self._bias, self._white, self._rng, self._out)
-        accel = self._accelerometer(ps) if self._filter is not None else None
+        accel = self._accelerometer(v) if self._filter is not None else None
         if fault.sensors is not None:
             sensor_faults(out, fault.sensors, t_ns, self._frozen, self._held, self._last, self._have_last)
         else:
@@ -189,13 +190,13 @@ class Sensor:
         self.last = (o[0:3], o[3:7], o[7:10], o[10:13])
         return self.last
 
-    def _accelerometer(self, ps):
-        """The accelerometer's reading at this step (None at the first: no step behind it)."""
+    def _accelerometer(self, v):
+        """The accelerometer's reading at this step, from the plant vector ``v`` (None at the
+        first: no step behind it)."""
         st = self.settings
         for c in range(3):
             if self._accel_walk != 0.0:
                 self._accel_bias[c] += self._accel_walk * standard_normal(self._rng)
-        v = ps.to_vector()
         vw = (v[3], v[4], v[5])
         before, self._v_before = self._v_before, vw
         if before is None:
