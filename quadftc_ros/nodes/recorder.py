@@ -507,22 +507,27 @@ class RecorderNode(Node):
 class BagViews:
     """/tf and /quadftc/markers for the bag, drawn from the recorded topics (viewer/standard.py).
     A view of step k is drawn once that step's delivered thrust and the controller's reference
-    for it have arrived too (whatever order the topics come in, the bag is the same each run);
-    the inputs stay serialized and are decoded only at the steps the sim-time decimation keeps,
-    so the lockstep loop pays next to nothing. The state drawn is the true one
+    for it have arrived too, with the partners stamped k (or, where one never came, the newest
+    stamped before k): whatever order the topics come in, the bag is the same each run. The
+    inputs stay serialized and are decoded only at the steps the sim-time decimation keeps, so
+    the lockstep loop pays next to nothing. The state drawn is the true one
     (/quadftc/ground_truth) where a sensor model is on."""
 
     PARTNERS = (T.ROTOR_THRUST, T.REFERENCE_ACTIVE)
+    WAITING = 16  # views held for their partners before the oldest is drawn with what there is
+    HISTORY = 4096  # partner messages kept per topic (steps; covers WAITING decimated views)
 
     def __init__(self, scenario, rate):
+        from collections import deque
+
         self.rate = rate
         self.scenario = scenario
         sensor = scenario is not None and scenario.sensor is not None
         self.state_topic = T.GROUND_TRUTH if sensor else T.ODOM
         self.views = None  # once /quadftc/vehicle arrives
-        self.newest = {}  # topic -> newest serialized input
-        self.pending = None  # (stamp, serialized state) of the view waiting for its step's partners
-        self.arrived = set()
+        self.history = {t: deque(maxlen=self.HISTORY) for t in self.PARTNERS}  # (stamp, serialized)
+        self.effectiveness = None  # the newest serialized effectiveness (changes rarely)
+        self.pending = deque()  # (stamp, serialized state) of views waiting for their partners
         self.written = 0
 
     def feed(self, topic, data, stamp, bag):
@@ -532,15 +537,35 @@ class BagViews:
         elif self.views is None:
             return
         elif topic == self.state_topic:
-            self.flush(bag)  # (a step whose partners never came is drawn with the newest there are)
             if self.views.decimator.due(stamp * 1e-9):
-                self.pending, self.arrived = (stamp, bytes(data)), set()
-        elif topic in self.PARTNERS or topic == T.EFFECTIVENESS:
-            self.newest[topic] = bytes(data)
-            if self.pending is not None and stamp == self.pending[0]:
-                self.arrived.add(topic)
-                if len(self.arrived) == len(self.PARTNERS):
-                    self.flush(bag)
+                self.pending.append((stamp, bytes(data)))
+                self._drain(bag)
+        elif topic in self.history:
+            self.history[topic].append((stamp, bytes(data)))
+            self._drain(bag)
+        elif topic == T.EFFECTIVENESS:
+            self.effectiveness = bytes(data)
+
+    def _ready(self, stamp):
+        """Whether every partner of the view at ``stamp`` has come (one publisher per topic keeps
+        its order, so a later stamp means the step's own is in or lost)."""
+        return all(h and h[-1][0] >= stamp for h in self.history.values())
+
+    def _drain(self, bag):
+        while self.pending and (self._ready(self.pending[0][0]) or len(self.pending) > self.WAITING):
+            self._draw(bag, *self.pending.popleft())
+
+    def flush(self, bag):
+        """Draw every view still waiting (at the trial's end)."""
+        while self.pending:
+            self._draw(bag, *self.pending.popleft())
+
+    def _partner(self, topic, stamp):
+        """The serialized partner stamped ``stamp``, else the newest stamped before it, else None."""
+        for s, data in reversed(self.history[topic]):
+            if s <= stamp:
+                return data
+        return None
 
     def _start(self, data):
         from ..viewer.scene import Frame
@@ -554,24 +579,21 @@ class BagViews:
         hover = self.scenario.vehicle.hover_thrust / frame.count if self.scenario is not None else 1.5
         self.views = StandardViews(frame, self.rate, hover=hover)
 
-    def flush(self, bag):
-        """Draw the pending view (at the trial's end, or when the next state comes first)."""
-        if self.pending is None:
-            return
+    def _draw(self, bag, stamp, data):
         from ..viewer.standard import MARKERS_TYPE, TF_TYPE, to_rosbags
 
-        _, data = self.pending
-        self.pending = None
         t_ns, frame_id, child_frame_id, position, quaternion = wire.decode_odometry(data)[:5]
         v = self.views
         v.frame_id, v.child_frame_id = frame_id, child_frame_id
-        if T.ROTOR_THRUST in self.newest:
-            v.set_thrust(wire.decode_joint_state(self.newest[T.ROTOR_THRUST])[2])
-        if T.REFERENCE_ACTIVE in self.newest:
-            p = deserialize_message(self.newest[T.REFERENCE_ACTIVE], PoseStamped).pose.position
+        thrust = self._partner(T.ROTOR_THRUST, stamp)
+        if thrust is not None:
+            v.set_thrust(wire.decode_joint_state(thrust)[2])
+        reference = self._partner(T.REFERENCE_ACTIVE, stamp)
+        if reference is not None:
+            p = deserialize_message(reference, PoseStamped).pose.position
             v.set_reference((p.x, p.y, p.z))
-        if T.EFFECTIVENESS in self.newest:
-            v.set_effectiveness(deserialize_message(self.newest[T.EFFECTIVENESS], Float64MultiArray).data)
+        if self.effectiveness is not None:
+            v.set_effectiveness(deserialize_message(self.effectiveness, Float64MultiArray).data)
         drawn = v.state(t_ns, position, quaternion)
         if drawn is None:
             return

@@ -78,3 +78,65 @@ def test_the_views_node_draws_what_the_trial_publishes_by_sim_time():
         node.destroy_node()
         probe.destroy_node()
         rclpy.try_shutdown(context=ctx)
+
+
+def _bag_views_in_order(order):
+    """What BagViews writes for 60 steps of a flight trial when each step's state and partners
+    arrive in ``order`` (the state's place among them) and the partners of step k may come after
+    the state of step k + 1 (``late``)."""
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from quadftc_ros.nodes.recorder import BagViews
+
+    class Bag:
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+
+        def __init__(self):
+            self.written = []
+
+        def write(self, topic, typename, t_ns, data):
+            self.written.append((topic, t_ns, bytes(data)))
+
+    sc = load_scenario("flight_quad_x_rotor1_loss50")
+    views, bag = BagViews(sc, 30.0), Bag()
+    views.feed(T.VEHICLE, serialize_message(String(data=json.dumps(sc.vehicle.geometry.describe()))), None, bag)
+    queue = []
+    for k in range(60):
+        stamp = Time(sec=0, nanosec=k * 1_000_000)
+        f = JointState()
+        f.header.stamp, f.effort = stamp, [1.0 + k * 0.01, 2.0, 3.0, 4.0]
+        r = PoseStamped()
+        r.header.stamp, r.pose.position.z = stamp, 2.0 + k * 0.01
+        m = Odometry()
+        m.header.stamp, m.header.frame_id, m.child_frame_id = stamp, "world", "base_link"
+        m.pose.pose.position.z, m.pose.pose.orientation.w = 1.0 + k * 0.001, 1.0
+        step = {"odom": (T.ODOM, m), "thrust": (T.ROTOR_THRUST, f), "reference": (T.REFERENCE_ACTIVE, r)}
+        queue.append([(topic, serialize_message(msg), k * 1_000_000) for topic, msg in (step[o] for o in order)])
+    # the partners of each step come after the next step's state when the state leads
+    arrivals = []
+    for k, msgs in enumerate(queue):
+        arrivals.extend(msgs if order[0] != "odom" else msgs[:1])
+        if order[0] == "odom" and k > 0:
+            arrivals.extend(queue[k - 1][1:])
+    if order[0] == "odom":
+        arrivals.extend(queue[-1][1:])
+    for topic, data, stamp in arrivals:
+        views.feed(topic, data, stamp, bag)
+    views.flush(bag)
+    return bag.written
+
+
+def test_bag_views_are_the_same_whatever_order_the_topics_arrive_in():
+    # a loaded machine delivers the next state before this step's thrust and reference: each view
+    # is still drawn with its own step's partners, so the bag's /tf and markers are the same
+    first = _bag_views_in_order(("thrust", "reference", "odom"))
+    assert len(first) == 2 * 2  # views at 0 and 34 ms (30 Hz), a /tf and a markers message each
+    assert [t for _, t, _ in first] == [0, 0, 34_000_000, 34_000_000]
+    for order in (("odom", "thrust", "reference"), ("reference", "odom", "thrust"), ("odom", "reference", "thrust")):
+        assert _bag_views_in_order(order) == first, order
