@@ -101,8 +101,12 @@ def test_a_quadrotor_that_lost_a_rotor_spins_steadily_and_holds_its_position(rot
     # the pair spins the body the way its reaction torque turns it: rotors 3, 4 (cw) one way, 1, 2 the other
     assert (mean > 0) == (rotor in (1, 2))
     lost, partner = rotor - 1, {0: 1, 1: 0, 2: 3, 3: 2}[rotor - 1]
-    after = int(5.5 * sc.control_rate)  # the partner's thrust dies away through the 30 ms lag: 1.5 N e^(-0.5/0.03)
-    assert max(tr[f"f{lost + 1}"][after:]) == 0.0 and max(tr[f"f{partner + 1}"][after:]) < 1e-6  # idled
+    # the partner brakes (at most) until the spin passes spin_min, then it is idled for good; the
+    # pair's reaction torque, s_z m g = 0.12 N m on Jz = 0.0309 kg m^2, takes at least 0.39 s to 1.5 rad/s
+    rows = range(int(5.0 * sc.control_rate), len(tr["t"]))
+    spun = next(i for i, w in zip(rows, _spin(tr, rows)) if abs(w) >= sc.recovery.spin_min)
+    assert 5.39 < tr["t"][spun] < 6.0
+    assert max(tr[f"f{lost + 1}"][spun:]) == 0.0 and max(tr[f"f{partner + 1}"][spun + 500 :]) < 1e-6
 
 
 @pytest.mark.slow
@@ -149,3 +153,61 @@ def test_the_detector_s_verdict_engages_the_recovery_on_a_silent_failure_with_no
     assert not r["diverged"] and 5.0 < r["recovery"]["engaged_at"] < 5.1
     assert max(math.hypot(tr["x"][i], tr["y"][i]) for i in last) <= 0.5
     assert max(abs(tr["z"][i] - 2.0) for i in last) <= 0.3
+
+
+def _braking(rates, spin=0.0, partner_brake=15.0):
+    """The partner's thrust command (N) of a recovery just engaged on rotors 3, 4 (rotor 1 lost,
+    rotor 2 its partner), level and still at the setpoint, the body turning at (p, q) = ``rates``
+    rad/s and spinning at ``spin``; and the recovery."""
+    from types import SimpleNamespace as NS
+
+    sc = load_scenario("flight_quad_x_rotor1_failure")
+    settings = R.RecoverySettings(mode="spin", partner_brake=partner_brake)
+    rec = R.SpinRecovery(sc.vehicle, sc.vehicle.geometry, sc.dt_ns * 1e-9, settings)
+    rec.engage((2, 3), (0.0, 0.0, 2.0), partner=1)
+    state = NS(values=(0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, *rates, spin))
+    _, alloc = rec.update(0.0, state, NS(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0)))
+    return alloc.thrust[1], rec, state
+
+
+def test_the_partner_only_brakes_a_turn_it_can_push_against_and_only_before_the_spin():
+    """Rotor 2 at (-a, a) pushes roll and pitch up together (b = arm s / J = 0.2157 / 0.0154 rad/s^2
+    per N about each): against a turn (p, q) = (-1, -1) rad/s it asks partner_brake |p| / b =
+    15 / 14.0 = 1.07 N, so that each rate decays at 15 1/s; a turn the other way it cannot slow and
+    leaves alone (pushing would only speed it up)."""
+    sc = load_scenario("flight_quad_x_rotor1_failure")
+    b = sc.vehicle.geometry.scales[0] / sc.vehicle.inertia[0]
+    f, rec, _ = _braking((-1.0, -1.0))
+    assert f == pytest.approx(15.0 / b, rel=1e-12)
+    assert _braking((1.0, 1.0))[0] == 0.0
+    assert abs(_braking((-1.0, 1.0))[0]) < 1e-12  # a turn about the axis the pair pushes on: the pair's to stop
+    # the spin built up: the pair steers both axes, the partner stays idle even if the spin falls again
+    f, rec, state = _braking((-1.0, -1.0), spin=1.6)  # past spin_min (rotors 3, 4 spin the body positive)
+    assert f == 0.0 and rec.partner is None
+    still = type(state)(values=(*state.values[:11], 0.0))
+    assert rec.update(0.001, still, type(state)(position=(0.0, 0.0, 0.0), velocity=(0.0, 0.0, 0.0)))[1].thrust[1] == 0.0
+    assert _braking((-1.0, -1.0), partner_brake=0.0)[0] == 0.0  # 0: idled from the start
+
+
+@pytest.mark.slow
+def test_the_partner_s_brake_saves_an_upset_the_pair_alone_cannot_stop():
+    """Upset-study member 42 (config/studies/quad_x_upset_recovery.yaml): 10 m up, tilted 20.9 and
+    -37.9 deg, turning at -89 and -213 deg/s, rotor 3 fails 1 ms in. Its turn has 1.4 rad/s along
+    rotor 4's push: with the brake the vehicle is back within 0.5 m by 15 s; without it the pair
+    fights the turn alone and the vehicle falls more than 12 m."""
+    base = {
+        "duration": 15.0,
+        "initial": {
+            "position": [0.0, 0.0, 10.0],
+            "attitude_deg": [20.9, -37.9, 0.0],
+            "rates_deg": [-89.0, -213.0, 0.0],
+        },
+        "events": [{"time": 0.001, "type": "rotor_failure", "rotors": [3], "annunciated": True}],
+    }
+    _, r, _, _ = _flown("flight_quad_x_rotor1_failure", base)
+    assert not r["diverged"] and r["position"]["final_error_m"] <= 0.5
+    assert r["position"]["peak_error_after_fault_m"] < 12.0
+    _, r, _, _ = _flown(
+        "flight_quad_x_rotor1_failure", {**base, **_controller("flight_quad_x_rotor1_failure", partner_brake=0.0)}
+    )
+    assert r["diverged"] or r["position"]["peak_error_after_fault_m"] > 12.0

@@ -29,6 +29,11 @@ controller, in their spirit and in our own formulation:
   K is scheduled on the measured spin rate (computed on a grid at set-up, interpolated). Below
   spin_min the pair cannot yet steer both axes (at r = 0 one axis is uncontrollable): the gains
   of spin_min hold.
+* The partner's brake: below spin_min the pair cannot reach one tilt axis at all, and a body
+  already turning about it (an upset the fault lands on) would turn over before the spin builds.
+  The idled partner pushes about that axis, one way only; while the spin is below spin_min it
+  brakes such a turn when it can (the turn against its push, decaying at partner_brake) and never
+  starts one, so it cannot leave a turn that nothing can stop. Past spin_min it is idled for good.
 * Outer loop: a PID on position gives the wanted force F = m (a + g e_z) within a tilt limit;
   the thrust direction is F / |F| and the pair's collective thrust F . z_body.
 
@@ -71,6 +76,15 @@ class RecoverySettings:
     r_delta: float = spec(10.0, "LQR weight of the pair's thrust difference", "1/N^2", 1e-6, 1e6)
     spin_min: float = spec(1.5, "the gain schedule's lowest spin rate (below it its gains hold)", "rad/s", 0.1, 100.0)
     spin_max: float = spec(80.0, "the gain schedule's highest spin rate", "rad/s", 1.0, 1000.0)
+    partner_brake: float = spec(
+        15.0,
+        "while the spin is below spin_min (once past it, for good) the lost rotor's diagonal partner brakes the "
+        "body's turn about the axis the pair cannot yet reach, at this rate of decay (it pushes one way only); "
+        "0: idled from the start",
+        "1/s",
+        0.0,
+        1e3,
+    )
     rate_damping: float = spec(
         0.01,
         "the roll and pitch rate damping the design assumes (the vehicle's kd4, kd5 where known); with none, a "
@@ -212,16 +226,20 @@ def spin_command(m, target, velocity_ref, integral, gains_row, delta_hat, c):
 
 class SpinRecovery:
     """The recovery controller for one vehicle (nominal parameters), geometry and control period;
-    ``engage(pair)`` picks the flying pair and builds its schedule."""
+    ``engage(pair, origin, partner, delivered)`` picks the flying pair (and the lost rotor's partner,
+    whole, to brake while the spin builds up) and builds the schedule."""
 
     def __init__(self, vehicle, geometry, dt, settings: RecoverySettings):
         self.vehicle, self.geometry, self.dt, self.settings = vehicle, geometry, dt, settings
         self.tau = geometry.rotors[0].time_constant if geometry.lagged else 0.0
         self.lo, self.hi = geometry.thrust_limits()
         self.pair = None
+        self.partner = None
         self._schedule = None
 
-    def engage(self, pair, origin):
+    def engage(self, pair, origin, partner=None, delivered=None):
+        """``partner``: the whole rotor idled with the lost one (None: none whole); ``delivered``:
+        the rotors' thrusts now, where the lagged thrust difference starts from."""
         i, j = pair
         self.pair, self.origin = pair, origin
         # the pair spins the body the way its reaction torque turns it
@@ -229,7 +247,14 @@ class SpinRecovery:
         self.sign = sign
         self._schedule = spin_schedule(self.vehicle, self.geometry, pair, self.tau, self.dt, self.settings, sign)
         self._integral = [0.0, 0.0, 0.0]
-        self._delta_hat = 0.0
+        self._delta_hat = 0.0 if delivered is None else 0.5 * (delivered[i] - delivered[j])
+        self.partner = partner if self.settings.partner_brake > 0.0 else None
+        if self.partner is not None:
+            # the roll and pitch acceleration per N of the partner's thrust: the one way it turns the body
+            g, (jx, jy, _) = self.geometry, self.vehicle.inertia
+            b = (g.scales[0] * g.unit[1][partner] / jx, g.scales[1] * g.unit[2][partner] / jy)
+            self._partner_axis = b
+            self._partner_b2 = b[0] * b[0] + b[1] * b[1]
         self._lag = 1.0 - math.exp(-self.dt / self.tau) if self.tau > 0.0 else 1.0
         s = self.settings
         self._c = (self.vehicle.mass, self.vehicle.gravity, s.kp, s.kd, s.ki, math.tan(math.radians(s.tilt_max_deg)))
@@ -249,13 +274,25 @@ class SpinRecovery:
             m, target, setpoint.velocity, self._integral, row, self._delta_hat, self._c
         )
         i, j = self.pair
+        k, fp = self.partner, 0.0
+        if k is not None and r_abs >= self.settings.spin_min:
+            k = self.partner = None  # the spin has built up: the pair steers both axes from now on
+        if k is not None:
+            # braking only: while the body turns against the partner's push, the push slows that turn
+            # at partner_brake; it never starts a turn, so it never leaves one that nothing can stop
+            b = self._partner_axis
+            w = p * b[0] + q * b[1]  # the turn's rate along the push, times |b|
+            if w < 0.0:
+                fp = min(-self.settings.partner_brake * w / self._partner_b2, self.hi[k])
         lo, hi = max(self.lo[i], self.lo[j]), min(self.hi[i], self.hi[j])
-        half = 0.5 * thrust
+        half = 0.5 * (thrust - fp)
         span = 0.5 * (hi - lo)
         delta = max(-span, min(span, delta))  # the tilt comes first: the collective gives way
         half = max(lo + abs(delta), min(hi - abs(delta), half))
         f = [0.0] * self.geometry.count
         f[i], f[j] = half + delta, half - delta
+        if k is not None:
+            f[k] = fp
         self._delta_hat += self._lag * (delta - self._delta_hat)
         ki, i_max = self.settings.ki, self.settings.i_max
         if ki > 0.0:
@@ -264,7 +301,8 @@ class SpinRecovery:
                 self._integral[k] = max(-i_max, min(i_max, v))
         geo = self.geometry
         achieved = geo.virtual(f)
-        saturated = tuple(k in (i, j) and (f[k] <= self.lo[k] + 1e-9 or f[k] >= self.hi[k] - 1e-9) for k in range(4))
+        flying = (i, j) if k is None else (i, j, k)
+        saturated = tuple(c in flying and (f[c] <= self.lo[c] + 1e-9 or f[c] >= self.hi[c] - 1e-9) for c in range(4))
         e = (target[0] - m[0], target[1] - m[1], target[2] - m[2])
         lyap = 0.5 * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) + 0.5 * (p * p + q * q + h1 * h1 + h2 * h2)
         # the yaw is given up: its reference is where the body points now
@@ -286,6 +324,11 @@ class RecoveryStep:
         self.reason = None
         if hasattr(step, "failsafe"):
             self.failsafe = step.failsafe
+        # the rotors' delivered thrusts as the commands and the motor lag make them (from rest, as
+        # the plant's), so the recovery's lagged state starts where the rotors are
+        tau = self.recovery.tau
+        self._lag = 1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0
+        self._delivered = [0.0] * vehicle.geometry.count
 
     @property
     def controller(self):
@@ -300,12 +343,19 @@ class RecoveryStep:
             pair = flying_pair(self.recovery.geometry, known, self.settings.min_effectiveness)
             if pair is not None:
                 origin = getattr(self.step.controller, "origin", None) or state.values[0:3]
-                self.recovery.engage(pair, origin)
+                lost = [k for k in range(len(known)) if known[k] < self.settings.min_effectiveness]
+                rest = [k for k in range(len(known)) if k not in lost and k not in pair]
+                self.recovery.engage(pair, origin, rest[0] if len(rest) == 1 else None, self._delivered)
                 self.engaged_at = t
-                lost = [k + 1 for k in range(len(known)) if known[k] < self.settings.min_effectiveness]
-                self.reason = f"rotor(s) {lost} lost: spinning on rotors {pair[0] + 1} and {pair[1] + 1}"
+                self.reason = (
+                    f"rotor(s) {[k + 1 for k in lost]} lost: spinning on rotors {pair[0] + 1} and {pair[1] + 1}"
+                )
+                if self.recovery.partner is not None:
+                    self.reason += f" (rotor {rest[0] + 1} brakes until the spin builds up)"
         if not self.engaged:
-            return self.step(t, state, reference, known)
+            out = self.step(t, state, reference, known)
+            self._delivered = [x + self._lag * (c - x) for x, c in zip(self._delivered, out[1].thrust)]
+            return out
         fs_step = self.step if isinstance(self.step, FailsafeStep) else None
         if fs_step is not None:  # the failsafe still decides; engaged, the recovery flies its descent
             fs = fs_step.failsafe
