@@ -111,22 +111,80 @@ class RecoverySettings:
 # --- the relaxed hover and the schedule ----------------------------------------------------------
 
 
+def diagonal_pairs(geometry):
+    """A quadrotor's diagonal pairs (i, j), i < j, in the order flying_pair tries them (none for
+    other frames)."""
+    if geometry.count != 4:
+        return ()
+    pos = [r.position for r in geometry.rotors]
+    return tuple(
+        (i, j)
+        for i in range(4)
+        for j in range(i + 1, 4)
+        if all(abs(pos[i][k] + pos[j][k]) <= 1e-9 * (1.0 + abs(pos[i][k])) for k in range(2))
+    )
+
+
+def pair_of(known, min_effectiveness, pairs):
+    """A step function: the index in ``pairs`` (diagonal_pairs) of the pair that flies on when
+    rotors are lost (known effectiveness below ``min_effectiveness``), -1 when none is left whole
+    or nothing (or more than two) is lost."""
+    lost = 0
+    for i in range(len(known)):
+        if known[i] < min_effectiveness:
+            lost += 1
+    if lost == 0 or lost > 2:
+        return -1
+    for q in range(len(pairs)):
+        if not known[pairs[q][0]] < min_effectiveness and not known[pairs[q][1]] < min_effectiveness:
+            return q
+    return -1
+
+
+def partner_of(known, min_effectiveness, i, j):
+    """A step function: the one whole rotor outside the flying pair (i, j), the lost rotor's
+    diagonal partner, or -1 (two opposing rotors lost)."""
+    found, count = -1, 0
+    for k in range(len(known)):
+        if k != i and k != j and not known[k] < min_effectiveness:
+            found, count = k, count + 1
+    return found if count == 1 else -1
+
+
 def flying_pair(geometry, known, min_effectiveness):
     """For a quadrotor with lost rotors (known effectiveness below ``min_effectiveness``): the
     diagonal pair (i, j) that flies on, or None when no diagonal pair is left whole or nothing is
     lost."""
-    if geometry.count != 4:
-        return None
-    lost = [i for i in range(4) if known[i] < min_effectiveness]
-    if not lost or len(lost) > 2:
-        return None
-    pos = [r.position for r in geometry.rotors]
-    for i in range(4):
-        for j in range(i + 1, 4):
-            opposite = all(abs(pos[i][k] + pos[j][k]) <= 1e-9 * (1.0 + abs(pos[i][k])) for k in range(2))
-            if opposite and i not in lost and j not in lost:
-                return i, j
-    return None
+    pairs = diagonal_pairs(geometry)
+    q = pair_of(known, min_effectiveness, pairs)
+    return None if q < 0 else pairs[q]
+
+
+def engagement_reason(lost, pair, partner):
+    """What the trial JSON says of an engagement: the lost rotors (indices), the pair, the
+    braking partner (-1 or None: none)."""
+    out = f"rotor(s) {[k + 1 for k in lost]} lost: spinning on rotors {pair[0] + 1} and {pair[1] + 1}"
+    if partner is not None and partner >= 0:
+        out += f" (rotor {partner + 1} brakes until the spin builds up)"
+    return out
+
+
+def lag_factor(dt, tau):
+    """The motor lag's step factor: a first-order lag of time constant tau over dt (1: none)."""
+    return 1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0
+
+
+def pair_sign(geometry, pair):
+    """Which way the pair's reaction torque spins the body (+1: positive yaw rate)."""
+    return 1.0 if geometry.unit[3][pair[0]] > 0.0 else -1.0
+
+
+def partner_axis(geometry, inertia, k):
+    """(bx, by, bx^2 + by^2): the roll and pitch acceleration per N of rotor k's thrust, the one
+    way it turns the body."""
+    jx, jy, _ = inertia
+    b0, b1 = geometry.scales[0] * geometry.unit[1][k] / jx, geometry.scales[1] * geometry.unit[2][k] / jy
+    return b0, b1, b0 * b0 + b1 * b1
 
 
 def spin_model(vehicle, geometry, pair, tau, r, damping):
@@ -171,30 +229,30 @@ def spin_schedule(vehicle, geometry, pair, tau, dt, settings, sign):
     return tuple(rates), tuple(gains), tuple(riccati)
 
 
-def scheduled(rates, gains, r_abs):
-    """The gain row at |spin rate| r_abs: linear between grid rates, the end rows beyond them."""
+def schedule_at(rates, r_abs):
+    """Where |spin rate| r_abs falls on the schedule's grid: (lo, hi, w), the gain row
+    gains[lo] + w (gains[hi] - gains[lo]) (lo == hi: gains[lo] itself, at and beyond the ends)."""
+    last = len(rates) - 1
     if r_abs <= rates[0]:
-        return gains[0]
-    if r_abs >= rates[-1]:
-        return gains[-1]
-    lo, hi = 0, len(rates) - 1
+        return 0, 0, 0.0
+    if r_abs >= rates[last]:
+        return last, last, 0.0
+    lo, hi = 0, last
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if rates[mid] <= r_abs:
             lo = mid
         else:
             hi = mid
-    w = (r_abs - rates[lo]) / (rates[hi] - rates[lo])
-    a, b = gains[lo], gains[hi]
-    return tuple(x + w * (y - x) for x, y in zip(a, b))
+    return lo, hi, (r_abs - rates[lo]) / (rates[hi] - rates[lo])
 
 
-def spin_command(m, target, velocity_ref, integral, gains_row, delta_hat, c):
+def spin_command(m, target, velocity_ref, integral, gains, ng, at, delta_hat, c):
     """One recovery step's arithmetic: (collective thrust N, delta_cmd N, h1, h2, p, q, and the
-    wanted roll and pitch rad) for the
-    measured state m (12 values, Euler rates), the target position and velocity, the position
-    integral, the scheduled gain row and the lag estimate delta_hat. ``c``: (mass, g, kp, kd, ki,
-    tan(tilt_max))."""
+    wanted roll and pitch rad) for the measured state m (12 values, Euler rates), the target
+    position and velocity, the position integral, the schedule's gain rows ``gains`` (the first
+    ``ng`` gains of each) at ``at`` (schedule_at) and the lag estimate delta_hat. ``c``: (mass, g,
+    kp, kd, ki, tan(tilt_max))."""
     mass, g, kp, kd, ki, tan_tilt = c
     ax = kp * (target[0] - m[0]) + kd * (velocity_ref[0] - m[3]) + ki * integral[0]
     ay = kp * (target[1] - m[1]) + kd * (velocity_ref[1] - m[4]) + ki * integral[1]
@@ -213,15 +271,63 @@ def spin_command(m, target, velocity_ref, integral, gains_row, delta_hat, c):
     thrust = r[0][2] * fx + r[1][2] * fy + r[2][2] * fz
     p, q, _ = body_rates_from_euler_rates(m[6], m[7], m[9], m[10], m[11])
     x = (p, q, n1, n2, delta_hat)
+    lo, hi, w = at
+    a, b = gains[lo], gains[hi]
     delta = 0.0
-    for k in range(len(gains_row)):
-        delta -= gains_row[k] * x[k]
+    for k in range(ng):
+        gain = a[k] if lo == hi else a[k] + w * (b[k] - a[k])
+        delta -= gain * x[k]
     # what is tracked, as the position loop reports it: the wanted tilt about the measured heading
     cy, sy = math.cos(m[8]), math.sin(m[8])
     s = -(-sy * fx + cy * fy) / norm
     roll_d = math.asin(max(-1.0, min(1.0, s)))
     pitch_d = math.atan2(cy * fx + sy * fy, fz)
     return (thrust if thrust > 0.0 else 0.0), delta, n1, n2, p, q, roll_d, pitch_d
+
+
+def spin_step(
+    m, target, velocity_ref, integral, rates, gains, ng, sign, delta_hat, c, pair, partner, axis, k, lo, hi, f
+):
+    """The recovery's whole step (a step function: SpinRecovery.update and the batch loop run it):
+    the pair's thrusts and the braking partner's into f (the other rotors at 0), the integral
+    advanced in place; returns (delta_hat, partner: -1 once the spin has built up, Lyapunov value,
+    wanted roll, wanted pitch). ``axis``: partner_axis of the partner; ``k``: (spin_min,
+    partner_brake, dt, ki, i_max, lag factor)."""
+    spin_min, brake, dt, ki, i_max, lag = k
+    r_abs = body_rates_from_euler_rates(m[6], m[7], m[9], m[10], m[11])[2] * sign
+    at = schedule_at(rates, r_abs if r_abs > 0.0 else 0.0)
+    thrust, delta, h1, h2, p, q, roll_d, pitch_d = spin_command(
+        m, target, velocity_ref, integral, gains, ng, at, delta_hat, c
+    )
+    i, j = pair
+    fp = 0.0
+    if partner >= 0 and r_abs >= spin_min:
+        partner = -1  # the spin has built up: the pair steers both axes from now on
+    if partner >= 0:
+        # braking only: while the body turns against the partner's push, the push slows that turn
+        # at partner_brake; it never starts a turn, so it never leaves one that nothing can stop
+        w = p * axis[0] + q * axis[1]  # the turn's rate along the push, times |b|
+        if w < 0.0:
+            fp = min(-brake * w / axis[2], hi[partner])
+    top, bottom = min(hi[i], hi[j]), max(lo[i], lo[j])
+    half = 0.5 * (thrust - fp)
+    span = 0.5 * (top - bottom)
+    delta = max(-span, min(span, delta))  # the tilt comes first: the collective gives way
+    half = max(bottom + abs(delta), min(top - abs(delta), half))
+    for r in range(len(f)):
+        f[r] = 0.0
+    f[i] = half + delta
+    f[j] = half - delta
+    if partner >= 0:
+        f[partner] = fp
+    delta_hat += lag * (delta - delta_hat)
+    if ki > 0.0:
+        for a in range(3):
+            v = integral[a] + (target[a] - m[a]) * dt
+            integral[a] = max(-i_max, min(i_max, v))
+    e0, e1, e2 = target[0] - m[0], target[1] - m[1], target[2] - m[2]
+    lyap = 0.5 * (e0 * e0 + e1 * e1 + e2 * e2) + 0.5 * (p * p + q * q + h1 * h1 + h2 * h2)
+    return delta_hat, partner, lyap, roll_d, pitch_d
 
 
 class SpinRecovery:
@@ -242,22 +348,16 @@ class SpinRecovery:
         the rotors' thrusts now, where the lagged thrust difference starts from."""
         i, j = pair
         self.pair, self.origin = pair, origin
-        # the pair spins the body the way its reaction torque turns it
-        sign = 1.0 if self.geometry.unit[3][i] > 0.0 else -1.0
-        self.sign = sign
-        self._schedule = spin_schedule(self.vehicle, self.geometry, pair, self.tau, self.dt, self.settings, sign)
+        self.sign = pair_sign(self.geometry, pair)  # the pair spins the body the way its reaction torque turns it
+        self._schedule = spin_schedule(self.vehicle, self.geometry, pair, self.tau, self.dt, self.settings, self.sign)
         self._integral = [0.0, 0.0, 0.0]
         self._delta_hat = 0.0 if delivered is None else 0.5 * (delivered[i] - delivered[j])
         self.partner = partner if self.settings.partner_brake > 0.0 else None
-        if self.partner is not None:
-            # the roll and pitch acceleration per N of the partner's thrust: the one way it turns the body
-            g, (jx, jy, _) = self.geometry, self.vehicle.inertia
-            b = (g.scales[0] * g.unit[1][partner] / jx, g.scales[1] * g.unit[2][partner] / jy)
-            self._partner_axis = b
-            self._partner_b2 = b[0] * b[0] + b[1] * b[1]
-        self._lag = 1.0 - math.exp(-self.dt / self.tau) if self.tau > 0.0 else 1.0
+        axis = None if self.partner is None else partner_axis(self.geometry, self.vehicle.inertia, partner)
+        self._axis = (0.0, 0.0, 1.0) if axis is None else axis
         s = self.settings
         self._c = (self.vehicle.mass, self.vehicle.gravity, s.kp, s.kd, s.ki, math.tan(math.radians(s.tilt_max_deg)))
+        self._k = (s.spin_min, s.partner_brake, self.dt, s.ki, s.i_max, lag_factor(self.dt, self.tau))
 
     def update(self, t, state, setpoint):
         """(ControlOutput, Allocation) for this step: the pair's thrusts, the others at 0."""
@@ -265,46 +365,17 @@ class SpinRecovery:
         o, sp = self.origin, setpoint.position
         target = (o[0] + sp[0], o[1] + sp[1], o[2] + sp[2])
         rates, gains, _ = self._schedule  # (the Riccati matrices are not needed per step)
-        r_body = body_rates_from_euler_rates(m[6], m[7], m[9], m[10], m[11])[2]
-        r_abs = r_body * self.sign
-        row = scheduled(rates, gains, r_abs if r_abs > 0.0 else 0.0)
-        if self.tau <= 0.0:
-            row = row[:4]
-        thrust, delta, h1, h2, p, q, roll_d, pitch_d = spin_command(
-            m, target, setpoint.velocity, self._integral, row, self._delta_hat, self._c
-        )
-        i, j = self.pair
-        k, fp = self.partner, 0.0
-        if k is not None and r_abs >= self.settings.spin_min:
-            k = self.partner = None  # the spin has built up: the pair steers both axes from now on
-        if k is not None:
-            # braking only: while the body turns against the partner's push, the push slows that turn
-            # at partner_brake; it never starts a turn, so it never leaves one that nothing can stop
-            b = self._partner_axis
-            w = p * b[0] + q * b[1]  # the turn's rate along the push, times |b|
-            if w < 0.0:
-                fp = min(-self.settings.partner_brake * w / self._partner_b2, self.hi[k])
-        lo, hi = max(self.lo[i], self.lo[j]), min(self.hi[i], self.hi[j])
-        half = 0.5 * (thrust - fp)
-        span = 0.5 * (hi - lo)
-        delta = max(-span, min(span, delta))  # the tilt comes first: the collective gives way
-        half = max(lo + abs(delta), min(hi - abs(delta), half))
-        f = [0.0] * self.geometry.count
-        f[i], f[j] = half + delta, half - delta
-        if k is not None:
-            f[k] = fp
-        self._delta_hat += self._lag * (delta - self._delta_hat)
-        ki, i_max = self.settings.ki, self.settings.i_max
-        if ki > 0.0:
-            for k in range(3):
-                v = self._integral[k] + (target[k] - m[k]) * self.dt
-                self._integral[k] = max(-i_max, min(i_max, v))
         geo = self.geometry
+        f = [0.0] * geo.count
+        partner = -1 if self.partner is None else self.partner
+        self._delta_hat, partner, lyap, roll_d, pitch_d = spin_step(
+            m, target, setpoint.velocity, self._integral, rates, gains, 5 if self.tau > 0.0 else 4, self.sign,
+            self._delta_hat, self._c, self.pair, partner, self._axis, self._k, self.lo, self.hi, f,
+        )  # fmt: skip
+        self.partner = None if partner < 0 else partner
         achieved = geo.virtual(f)
-        flying = (i, j) if k is None else (i, j, k)
+        flying = self.pair if self.partner is None else (*self.pair, self.partner)
         saturated = tuple(c in flying and (f[c] <= self.lo[c] + 1e-9 or f[c] >= self.hi[c] - 1e-9) for c in range(4))
-        e = (target[0] - m[0], target[1] - m[1], target[2] - m[2])
-        lyap = 0.5 * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) + 0.5 * (p * p + q * q + h1 * h1 + h2 * h2)
         # the yaw is given up: its reference is where the body points now
         out = new_output(achieved, lyap, None, (*target, roll_d, pitch_d, m[8]))
         alloc = Allocation(tuple(f), achieved, saturated, (0.0, 0.0, 0.0, 0.0), 0.0)
@@ -326,8 +397,7 @@ class RecoveryStep:
             self.failsafe = step.failsafe
         # the rotors' delivered thrusts as the commands and the motor lag make them (from rest, as
         # the plant's), so the recovery's lagged state starts where the rotors are
-        tau = self.recovery.tau
-        self._lag = 1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0
+        self._lag = lag_factor(dt, self.recovery.tau)
         self._delivered = [0.0] * vehicle.geometry.count
 
     @property
@@ -340,18 +410,15 @@ class RecoveryStep:
 
     def __call__(self, t, state, reference, known=None):
         if not self.engaged and known is not None:
-            pair = flying_pair(self.recovery.geometry, known, self.settings.min_effectiveness)
+            me = self.settings.min_effectiveness
+            pair = flying_pair(self.recovery.geometry, known, me)
             if pair is not None:
                 origin = getattr(self.step.controller, "origin", None) or state.values[0:3]
-                lost = [k for k in range(len(known)) if known[k] < self.settings.min_effectiveness]
-                rest = [k for k in range(len(known)) if k not in lost and k not in pair]
-                self.recovery.engage(pair, origin, rest[0] if len(rest) == 1 else None, self._delivered)
+                partner = partner_of(known, me, pair[0], pair[1])
+                self.recovery.engage(pair, origin, partner if partner >= 0 else None, self._delivered)
                 self.engaged_at = t
-                self.reason = (
-                    f"rotor(s) {[k + 1 for k in lost]} lost: spinning on rotors {pair[0] + 1} and {pair[1] + 1}"
-                )
-                if self.recovery.partner is not None:
-                    self.reason += f" (rotor {rest[0] + 1} brakes until the spin builds up)"
+                lost = [k for k in range(len(known)) if known[k] < me]
+                self.reason = engagement_reason(lost, pair, self.recovery.partner)
         if not self.engaged:
             out = self.step(t, state, reference, known)
             self._delivered = [x + self._lag * (c - x) for x, c in zip(self._delivered, out[1].thrust)]
