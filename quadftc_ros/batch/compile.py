@@ -32,7 +32,7 @@ import numba
 import numpy as np
 from numba.extending import overload, register_jitable
 
-from ..core.control import adaptive, allocation, failsafe, lyapunov, position, step
+from ..core.control import adaptive, allocation, failsafe, lyapunov, position, recovery, step
 from ..core.faults import detection, sensors, state
 from ..core.sim import metrics, plant
 from ..core.vehicle import actuators, frames, geometry, model
@@ -44,7 +44,7 @@ from . import mersenne
 # numba compiles only those a loop reaches).
 STEP_MODULES = (
     frames, geometry, model, actuators, vehicle_state, state, sensors, detection, lyapunov, adaptive, position,
-    failsafe, allocation, step, metrics, plant, lipo, battery, motor, mersenne,
+    failsafe, recovery, allocation, step, metrics, plant, lipo, battery, motor, mersenne,
 )  # fmt: skip
 HERE = Path(__file__).resolve().parent
 

@@ -12,7 +12,7 @@ annunciated ramps or stuck and floating rotors can also run in SIMD lanes (batch
 deliberate restatement of the step, 10-14 times as fast), agreeing with the one-by-one loop to
 rounding; ``lanes=False`` runs every member one by one. Members whose trial diverges stop at that
 step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
-What the compiled loop does not have yet (the spin recovery, the failsafe's mode land:
+What the compiled loop does not have yet (the failsafe's mode land, the IMU's estimator, wind:
 ``unsupported``) runs on the single-trial engine itself, in a process per core, and says so:
 the same numbers, at the single-trial engine's speed (about 0.1 CPU-s per simulated second).
 """
@@ -21,6 +21,7 @@ import math
 import os
 import sys
 
+from ..core.control import recovery as R
 from ..core.control.allocation import Allocator
 from ..core.errors import ParameterError
 from ..core.faults.detection import KINDS, detector_model, settings_tuple
@@ -91,7 +92,7 @@ class _Group:
             out=np.full((m, L.NO), np.nan),
         )
         self.M.seg_ramp[:, :, :, 1] = -1.0  # no ramp
-        self.sensor = self.qball = self.detector = None
+        self.sensor = self.qball = self.detector = self.recovery = None
         if any(sc.sensor is not None for sc in scenarios):
             self.sensor = L.SensorArrays(
                 seed=np.zeros(m, np.int64),
@@ -117,6 +118,19 @@ class _Group:
                 estimate=np.ones((m, n)),
                 count=np.zeros(m, np.int64),
             )
+        if any(_recovering(sc) for sc in scenarios):
+            self.recovery = L.RecoveryArrays(
+                settings=np.zeros((m, 11)),
+                pairs=np.zeros((m, 2, 2), np.int64),
+                npairs=np.zeros(m, np.int64),
+                sign=np.ones((m, 2)),
+                rates=np.zeros((m, R.GRID)),
+                gains=np.zeros((m, 2, R.GRID, 5)),
+                ng=np.zeros(m, np.int64),
+                axis=np.zeros((m, n, 3)),
+                out=np.full((m, 4), np.nan),
+            )
+            self._schedules = {}
         steps_max = max(sc.steps for sc in scenarios)
         self.recording = bool(record)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
@@ -196,7 +210,9 @@ class _Group:
             for i, r in enumerate(fault.ramps or ()):
                 if r is not None:
                     M.seg_ramp[j, q, i] = (float(r[0]), float(r[1]), r[2], float(r[3]))
-            if sc.fault_source == "annunciated" and fault.known_effectiveness != alloc.effectiveness:
+            if _recovering(sc):
+                pass  # (never in lanes; the recovery flies what the allocator would refuse, two opposing rotors lost)
+            elif sc.fault_source == "annunciated" and fault.known_effectiveness != alloc.effectiveness:
                 alloc.set_effectiveness(fault.known_effectiveness)
             matrix, yaw = alloc.matrix
             M.seg_m[j, q], M.seg_flags[j, q] = matrix, (yaw, alloc._plain)
@@ -219,10 +235,44 @@ class _Group:
             _, _, _, normalised, scale, _, _, _, damping = detector_model(p)
             d.settings[j], d.normalised[j], d.scale[j] = settings_tuple(sc.detector), normalised, scale
             d.damping[j] = damping
+        if _recovering(sc):
+            ip[L.I_RECOVERY] = 1
+            self._fill_recovery(j, sc)
+
+    def _fill_recovery(self, j, sc):
+        """The spin recovery's row: the schedules of both diagonal pairs (each member's one the
+        single-trial engine builds when it engages: the same function of the same numbers)."""
+        r, s, p = self.recovery, sc.recovery, sc.vehicle
+        geo = p.geometry
+        dt = sc.dt_ns * 1e-9
+        tau = geo.rotors[0].time_constant if geo.lagged else 0.0
+        r.settings[j] = (
+            s.min_effectiveness, s.spin_min, s.partner_brake, s.ki, s.i_max, R.lag_factor(dt, tau), p.mass,
+            p.gravity, s.kp, s.kd, math.tan(math.radians(s.tilt_max_deg)),
+        )  # fmt: skip
+        r.ng[j] = 5 if tau > 0.0 else 4
+        for k in range(geo.count):
+            r.axis[j, k] = R.partner_axis(geo, p.inertia, k)
+        pairs = R.diagonal_pairs(geo)
+        r.npairs[j] = len(pairs)
+        for q, pair in enumerate(pairs):
+            sign = R.pair_sign(geo, pair)
+            key = (p, pair, tau, dt, s, sign)
+            try:
+                schedule = self._schedules.get(key)
+            except TypeError:  # an unhashable vehicle: built each time
+                key, schedule = None, None
+            if schedule is None:
+                schedule = R.spin_schedule(p, geo, pair, tau, dt, s, sign)
+                if key is not None:
+                    self._schedules[key] = schedule
+            rates, gains, _ = schedule
+            r.pairs[j, q], r.sign[j, q], r.rates[j] = pair, sign, rates
+            r.gains[j, q, :, : len(gains[0])] = gains
 
     def nbytes(self):
         """Bytes of the members' arrays (every group the batch has)."""
-        groups = [self.M, self.sensor, self.qball, self.detector]
+        groups = [self.M, self.sensor, self.qball, self.detector, self.recovery]
         arrays = [a for g in groups if g is not None for a in g] + [self.rec]
         return sum(a.nbytes for a in arrays)
 
@@ -241,6 +291,7 @@ class _Group:
         if M.unit.shape[2] != 4 or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
+        ok &= ip[:, L.I_RECOVERY] == 0
         for j, sc in enumerate(self.scenarios):  # (the lanes' floor has no friction)
             ok[j] &= sc.sensor is None and sc.qball is None and sc.detector is None and sc.ground_friction == 0.0
         ok &= ~(M.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
@@ -312,7 +363,9 @@ class _Group:
                 f.result()
 
     def _slice(self, kernel, first, last):
-        kernel.run_members(first, last, self.M, self.sensor, self.qball, self.detector, self.rec, self.recording)
+        kernel.run_members(
+            first, last, self.M, self.sensor, self.qball, self.detector, self.recovery, self.rec, self.recording
+        )
 
     def _block(self, idx):
         from . import lanes
@@ -332,7 +385,21 @@ def _num(x):
     return x if math.isfinite(x) else None
 
 
-def member_result(scenario, o, detection=None):
+def _recovering(scenario):
+    return scenario.recovery is not None and scenario.recovery.enabled
+
+
+def _recovery(r, j):
+    """The recovery's engagement as the single-trial engine's result says it (None: never)."""
+    t, q, partner, lost = r.out[j]
+    if not math.isfinite(t):
+        return None
+    pair = tuple(int(i) for i in r.pairs[j, int(q)])
+    lost = [i for i in range(r.axis.shape[1]) if int(lost) >> i & 1]
+    return {"engaged_at": float(t), "reason": R.engagement_reason(lost, pair, int(partner)), "mode": "spin"}
+
+
+def member_result(scenario, o, detection=None, recovery=None):
     """The metrics of one member, in the single-trial engine's result keys."""
     from . import layout as L
 
@@ -362,6 +429,8 @@ def member_result(scenario, o, detection=None):
     result["failsafe_engaged_at"] = t_fs if math.isfinite(t_fs) else None
     if detection is not None:
         result["detection"] = detection
+    if _recovering(scenario):
+        result["recovery"] = recovery
     return result
 
 
@@ -407,8 +476,8 @@ def _single_trials(scenarios, record):
 def unsupported(scenario):
     """Why the compiled loop cannot run ``scenario`` yet (None: it can): what the single-trial
     engines run and the loop does not. run_batch runs those members on the single-trial engine."""
-    if scenario.recovery is not None and scenario.recovery.enabled:
-        return "the spin recovery (controller.recovery) is not compiled yet"
+    if _recovering(scenario) and scenario.failsafe is not None and scenario.failsafe.enabled:
+        return "the spin recovery flying the failsafe's descent is not compiled yet"
     if scenario.failsafe is not None and scenario.failsafe.mode == "land":
         return "the failsafe's mode land (land detection, disarm) is not compiled yet"
     if scenario.fault_source == "annunciated" and any(
@@ -455,7 +524,8 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
         for jj, i in enumerate(idx):
             sc = scenarios[i]
             detection = _detection(grp.detector, jj) if sc.detector is not None else None
-            results[i] = member_result(sc, grp.M.out[jj], detection)
+            recovery = _recovery(grp.recovery, jj) if _recovering(sc) else None
+            results[i] = member_result(sc, grp.M.out[jj], detection, recovery)
             if record:
                 records[i] = grp.rec[jj, : results[i]["steps"] + 1].copy()
     return (results, records) if record else results

@@ -18,6 +18,7 @@ from ..core.control.allocation import UNCONTROLLABLE, allocate, allocation_matri
 from ..core.control.failsafe import NOT_DUE, descent, failsafe_due
 from ..core.control.lyapunov import lyapunov_law
 from ..core.control.position import integrate_position, position_command
+from ..core.control.recovery import pair_of, partner_of, spin_step
 from ..core.control.step import control_finite
 from ..core.faults.detection import believed_effectiveness, detector_reset, detector_step
 from ..core.faults.sensors import reported, sense, sensor_faults, true_channels, walk_bias
@@ -25,7 +26,7 @@ from ..core.faults.state import ramp_value
 from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
-from ..core.vehicle.geometry import allocate_into
+from ..core.vehicle.geometry import allocate_into, virtual
 from ..core.vehicle.model import STILL_AIR, forces, lateral_force, on_ground, rk4
 from ..core.vehicle.state import from_odometry, measure, measure_odometry
 from ..qball.battery import battery_step, measured_voltage
@@ -103,7 +104,7 @@ def _modes_differ(a, b):
 
 
 @C.jit(nogil=True)
-def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (one function: numba compiles it in half the time of the same loop split in helpers)
+def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa: C901  (one function: numba compiles it in half the time of the same loop split in helpers)
     """Member j's whole trial; its results into M.out[j] (and the detector's; with ``recording`` the
     per-step state and tracked reference into rec[j])."""
     ints, f = M.ints[j], M.floats[j]
@@ -121,6 +122,7 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
     sensed = sensor is not None and ints[L.I_SENSOR] != 0
     powered = qball is not None and ints[L.I_QBALL] != 0
     detecting = detector is not None and ints[L.I_DETECTOR] != 0
+    recovering = recovery is not None and ints[L.I_RECOVERY] != 0
     dt = dt_ns * 1e-9
     h = dt / substeps
     unit, healthy_allocation, lateral_rows = M.unit[j], M.allocation[j], M.lateral[j]
@@ -215,6 +217,17 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
             np.zeros((4, 8)), np.zeros((n, 12)), np.zeros((n, 2)),
         )  # fmt: skip
         detector_reset(buffers, d_settings[2])
+    # the spin recovery (RecoveryStep, SpinRecovery): engaged once, when a rotor is known lost
+    r_on = False
+    r_q = r_partner = -1
+    r_delta = 0.0
+    r_origin = (NAN, NAN, NAN)
+    r_axis = (0.0, 0.0, 1.0)
+    if recovery is not None:
+        rs = recovery.settings[j]
+        r_me, r_c = rs[0], (rs[6], rs[7], rs[8], rs[9], rs[3], rs[10])  # mass, g, kp, kd, ki, tan(tilt_max)
+        r_k = (rs[1], rs[2], dt, rs[3], rs[4], rs[5])  # spin_min, partner_brake, dt, ki, i_max, lag factor
+        r_integral, r_delivered = np.zeros(3), np.zeros(n)
     command = np.zeros(n)  # the last command sent (the detector's input)
     commanded = False
 
@@ -269,69 +282,101 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
                     least = belief[i] if belief[i] < least else least  # min(known)
             if failsafe_due(least, f[fs + 3], f[fs + 4], m[6], m[7]) != NOT_DUE:
                 fs_engaged, fs_t0, fs_z0, fs_yaw0 = True, t, m[2], m[8]
-        # ControlStep: the allocator told of a new belief
-        if told and _differ(belief, effectiveness):
-            _copy(effectiveness, belief)
-            healthy = True
-            for i in range(n):
-                healthy = healthy and belief[i] == 1.0
-            if healthy:
+        # RecoveryStep: engaged when a rotor is known lost and a diagonal pair is whole
+        if recovery is not None and recovering and not r_on and told:
+            r_q = pair_of(belief, r_me, recovery.pairs[j, : recovery.npairs[j]])
+            if r_q >= 0:
+                r_on = True
+                pi, pj = recovery.pairs[j, r_q, 0], recovery.pairs[j, r_q, 1]
+                r_partner = partner_of(belief, r_me, pi, pj) if r_k[1] > 0.0 else -1
+                if r_partner >= 0:
+                    ax = recovery.axis[j, r_partner]
+                    r_axis = (ax[0], ax[1], ax[2])
+                r_origin = origin if pos_mode and not math.isnan(origin[0]) else (m[0], m[1], m[2])
+                r_delta = 0.5 * (r_delivered[pi] - r_delivered[pj])
+                lost_bits = 0
                 for i in range(n):
-                    _copy(matrix[i], healthy_allocation[i])
-                yaw_kept = True
-            else:
-                kept = allocation_matrix(unit, belief, rows4, g4, inv4, matrix)
-                if kept == UNCONTROLLABLE:
-                    reason = UNCONTROLLABLE_REASON
-                    break
-                yaw_kept = kept == 1
-            plain = healthy and not limited
-        # the law: the failsafe's descent, the position loop around the inner law, or the law itself
-        if fs_engaged:
-            z, dz, ddz = descent(fs_z0, t - fs_t0, f[fs], f[fs + 1], f[fs + 2])
-            rv, rr, ra = (z, 0.0, 0.0, fs_yaw0), (dz, 0.0, 0.0, 0.0), (ddz, 0.0, 0.0, 0.0)
-            ref = (NAN, NAN, z, 0.0, 0.0, fs_yaw0)
-        elif pos_mode:  # PositionController.update
-            if math.isnan(origin[0]):
-                origin = (m[0], m[1], m[2])
-            tx, ty, tz = origin[0] + spx, origin[1] + spy, origin[2] + spz
-            e = (tx - m[0], ty - m[1], tz - m[2])
-            ev = (0.0 - m[3], 0.0 - m[4], 0.0 - m[5])
-            if not math.isnan(p_last) and t > p_last and not saturated and ki > 0.0:
-                integral = integrate_position(integral, e, t - p_last, i_max, i_band)
-            p_last = t
-            p_thrust, roll_d, pitch_d = position_command(loop, vehicle, m, e, ev, integral, (0.0, 0.0, 0.0), spyaw)
-            if adaptive:
-                rv, rr = (tz, roll_d, pitch_d, spyaw), (0.0, 0.0, 0.0, 0.0)
-            else:
-                rv, rr = (m[2], roll_d, pitch_d, spyaw), (m[5], 0.0, 0.0, 0.0)
-            ra = (0.0, 0.0, 0.0, 0.0)
-            ref = (tx, ty, tz, roll_d, pitch_d, spyaw)
+                    if belief[i] < r_me:
+                        lost_bits += 1 << i
+                ro = recovery.out[j]
+                ro[0], ro[1], ro[2], ro[3] = t, r_q, r_partner, lost_bits
+        if recovery is not None and r_on:  # SpinRecovery.update
+            pi, pj = recovery.pairs[j, r_q, 0], recovery.pairs[j, r_q, 1]
+            tx, ty, tz = r_origin[0] + spx, r_origin[1] + spy, r_origin[2] + spz
+            r_delta, r_partner, lyap, roll_d, pitch_d = spin_step(
+                m, (tx, ty, tz), (0.0, 0.0, 0.0), r_integral, recovery.rates[j], recovery.gains[j, r_q],
+                recovery.ng[j], recovery.sign[j, r_q], r_delta, r_c, (pi, pj), r_partner, r_axis, r_k, lo, hi,
+                thrust_cmd,
+            )  # fmt: skip
+            u = virtual(unit, thrust_cmd)
+            ref = (tx, ty, tz, roll_d, pitch_d, m[8])
         else:
-            ra = (0.0, 0.0, 0.0, 0.0)
-            ref = (NAN, NAN, rv[0], rv[1], rv[2], rv[3])
-        if adaptive:  # AdaptiveController.update
-            if saturated and freeze:
-                a_last = t
+            # ControlStep: the allocator told of a new belief
+            if told and _differ(belief, effectiveness):
+                _copy(effectiveness, belief)
+                healthy = True
+                for i in range(n):
+                    healthy = healthy and belief[i] == 1.0
+                if healthy:
+                    for i in range(n):
+                        _copy(matrix[i], healthy_allocation[i])
+                    yaw_kept = True
+                else:
+                    kept = allocation_matrix(unit, belief, rows4, g4, inv4, matrix)
+                    if kept == UNCONTROLLABLE:
+                        reason = UNCONTROLLABLE_REASON
+                        break
+                    yaw_kept = kept == 1
+                plain = healthy and not limited
+            # the law: the failsafe's descent, the position loop around the inner law, or the law itself
+            if fs_engaged:
+                z, dz, ddz = descent(fs_z0, t - fs_t0, f[fs], f[fs + 1], f[fs + 2])
+                rv, rr, ra = (z, 0.0, 0.0, fs_yaw0), (dz, 0.0, 0.0, 0.0), (ddz, 0.0, 0.0, 0.0)
+                ref = (NAN, NAN, z, 0.0, 0.0, fs_yaw0)
+            elif pos_mode:  # PositionController.update
+                if math.isnan(origin[0]):
+                    origin = (m[0], m[1], m[2])
+                tx, ty, tz = origin[0] + spx, origin[1] + spy, origin[2] + spz
+                e = (tx - m[0], ty - m[1], tz - m[2])
+                ev = (0.0 - m[3], 0.0 - m[4], 0.0 - m[5])
+                if not math.isnan(p_last) and t > p_last and not saturated and ki > 0.0:
+                    integral = integrate_position(integral, e, t - p_last, i_max, i_band)
+                p_last = t
+                p_thrust, roll_d, pitch_d = position_command(loop, vehicle, m, e, ev, integral, (0.0, 0.0, 0.0), spyaw)
+                if adaptive:
+                    rv, rr = (tz, roll_d, pitch_d, spyaw), (0.0, 0.0, 0.0, 0.0)
+                else:
+                    rv, rr = (m[2], roll_d, pitch_d, spyaw), (m[5], 0.0, 0.0, 0.0)
+                ra = (0.0, 0.0, 0.0, 0.0)
+                ref = (tx, ty, tz, roll_d, pitch_d, spyaw)
             else:
-                if not math.isnan(a_last) and t > a_last:
-                    alpha = advance_estimates(alpha, alpha_rate, t - a_last, a_low, a_high)
-                a_last = t
-            u, alpha_rate, lyap = adaptive_law(c1, c2, gamma, vehicle, m, rv, rr, ra, alpha)
-        else:
-            u0, u1, u2, u3, lyap = lyapunov_law(ka, kb, vehicle, m, rv, rr, ra)
-            u = (u0, u1, u2, u3)
-        if pos_mode and not fs_engaged and not adaptive:  # the loop's own thrust
-            u = (p_thrust, u[1], u[2], u[3])
-        # the allocation, its saturation fed back to the laws that take it
-        if plain:
-            allocate_into(matrix, u, thrust_cmd)
-            saturated = False
-        else:
-            allocate(u, matrix, yaw_kept, effectiveness, lo, hi, work, thrust_cmd, saturated_each)
-            saturated = False
-            for i in range(n):
-                saturated = saturated or saturated_each[i]
+                ra = (0.0, 0.0, 0.0, 0.0)
+                ref = (NAN, NAN, rv[0], rv[1], rv[2], rv[3])
+            if adaptive:  # AdaptiveController.update
+                if saturated and freeze:
+                    a_last = t
+                else:
+                    if not math.isnan(a_last) and t > a_last:
+                        alpha = advance_estimates(alpha, alpha_rate, t - a_last, a_low, a_high)
+                    a_last = t
+                u, alpha_rate, lyap = adaptive_law(c1, c2, gamma, vehicle, m, rv, rr, ra, alpha)
+            else:
+                u0, u1, u2, u3, lyap = lyapunov_law(ka, kb, vehicle, m, rv, rr, ra)
+                u = (u0, u1, u2, u3)
+            if pos_mode and not fs_engaged and not adaptive:  # the loop's own thrust
+                u = (p_thrust, u[1], u[2], u[3])
+            # the allocation, its saturation fed back to the laws that take it
+            if plain:
+                allocate_into(matrix, u, thrust_cmd)
+                saturated = False
+            else:
+                allocate(u, matrix, yaw_kept, effectiveness, lo, hi, work, thrust_cmd, saturated_each)
+                saturated = False
+                for i in range(n):
+                    saturated = saturated or saturated_each[i]
+            if recovery is not None and recovering:  # the rotors' lagged thrusts, where the recovery starts from
+                for i in range(n):
+                    r_delivered[i] = r_delivered[i] + r_k[5] * (thrust_cmd[i] - r_delivered[i])
         if qball is not None and powered:  # the mapper: PWM duties at the measured voltage or the nominal one
             duties(motor, thrust_cmd, voltage_measured if compensated else motor[2], duty)
             _copy(command, duty)
@@ -410,8 +455,8 @@ def run_member(j, M, sensor, qball, detector, rec, recording):  # noqa: C901  (o
 
 
 @C.jit(nogil=True)
-def run_members(first, last, M, sensor, qball, detector, rec, recording):
+def run_members(first, last, M, sensor, qball, detector, recovery, rec, recording):
     """Members first .. last - 1. Without the GIL: batch/engine.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
-        run_member(j, M, sensor, qball, detector, rec, recording)
+        run_member(j, M, sensor, qball, detector, recovery, rec, recording)

@@ -10,6 +10,7 @@ them (tools/make_docs.py). A member's arrays:
     SensorArrays the sensor (noise and sensor faults), or None when no member has one
     QballArrays  the Qball-X4 powertrain, or None
     DetectorArrays  the fault detector, or None
+    RecoveryArrays  the spin recovery after a lost rotor, or None
 The compiled loop is specialised by which of the optional groups are None: a batch compiles only
 what its members use.
 """
@@ -46,6 +47,7 @@ INTS = (
     Field("sensor", 1, "", "1: the member has a sensor model (its row of SensorArrays)"),
     Field("qball", 1, "", "1: the member has the Qball-X4 powertrain (its row of QballArrays)"),
     Field("detector", 1, "", "1: the member runs the fault detector (its row of DetectorArrays)"),
+    Field("recovery", 1, "", "1: the member has the spin recovery (its row of RecoveryArrays)"),
 )
 FLOATS = (
     Field("control", 8, "kg, m/s^2, kg m^2, m", "the controller's vehicle: mass, g, Jx, Jy, Jz, s_x, s_y, s_z"),
@@ -145,6 +147,19 @@ class DetectorArrays(NamedTuple):
     detections: object  # out: [m, 2n, 4] rotor, time, kind, estimate
     estimate: object  # out: [m, n] the final estimate
     count: object  # out: int64 [m] detections made
+
+
+class RecoveryArrays(NamedTuple):
+    settings: object  # [m, 11] min_effectiveness, spin_min, partner_brake, ki, i_max, the lag factor, mass, g,
+    #                   kp, kd, tan(tilt_max) (core/control/recovery.py)
+    pairs: object  # int64 [m, 2, 2] the diagonal pairs (diagonal_pairs)
+    npairs: object  # int64 [m] how many (0: not a quadrotor, it never engages)
+    sign: object  # [m, 2] which way each pair spins the body
+    rates: object  # [m, G] the gain schedule's spin rates
+    gains: object  # [m, 2, G, 5] each pair's gain rows
+    ng: object  # int64 [m] gains per row (4 without a motor lag)
+    axis: object  # [m, n, 3] each rotor's partner_axis
+    out: object  # out: [m, 4] when it engaged (NaN: never), the pair index, the partner (-1), lost rotors (bits)
 
 
 def table():

@@ -32,6 +32,7 @@ COMPARED = (
     "final_time",
     "final_estimates",
     "detection",
+    "recovery",
 )
 TRACE = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "droll", "dpitch", "dyaw")
 TRACE += ("x_ref", "y_ref", "z_ref", "roll_ref", "pitch_ref", "yaw_ref")
@@ -189,6 +190,24 @@ SHORT = [
         ],
         {},
     ),  # fmt: skip
+    (  # the spin recovery: one rotor lost (its partner braking, then idled), annunciated mid-climb
+        "flight_quad_x_rotor1_failure",
+        2.0,
+        [{"time": 0.6, "type": "rotor_failure", "rotors": [2], "annunciated": True}],
+        {},
+    ),
+    (  # two opposing rotors lost (no partner to brake)
+        "flight_quad_x_rotors12_failure",
+        1.5,
+        [{"time": 0.5, "type": "rotor_failure", "rotors": [1, 2], "annunciated": True}],
+        {},
+    ),
+    (  # the recovery engaged by the detector's verdict, noise on
+        "flight_quad_x_rotor1_failure_detected",
+        1.5,
+        [{"time": 0.7, "type": "rotor_failure", "rotors": [4]}],
+        {},
+    ),
     (  # the fault detector telling the allocator what it believes (a loss it detects in about 0.1 s)
         "flight_quad_x_noisy_rotor1_loss50_active",
         1.5,
@@ -204,8 +223,8 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, an annunciated
     ramp, measurement noise and sensor faults, the Qball-X4 powertrain, the controller's failsafe,
-    the fault detector) recorded at every step: the one-by-one loop gives the single-trial engine's
-    every number, bit for bit."""
+    the spin recovery (annunciated, two rotors, from the detector), the fault detector) recorded
+    at every step: the one-by-one loop gives the single-trial engine's every number, bit for bit."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     for sc, res, rec in zip(scenarios, results, records):
@@ -215,6 +234,9 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
             same = [a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(trace[name], rec[:, c])]
             assert all(same), (sc.name, name, same.index(False))
         assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}, tol=0.0) == []
+    spun = [r["recovery"] for r in results if "recovery" in r]
+    assert [r["engaged_at"] is not None for r in spun] == [True, True, True]
+    assert "rotor 1 brakes" in spun[0]["reason"] and "brakes" not in spun[1]["reason"]
     detected = results[-1]["detection"]["detections"]
     assert [d["rotor"] for d in detected] == [3] and 0.8 < detected[0]["time"] < 1.0
 
@@ -227,10 +249,10 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(req
     single-trial engine run beside the suite (conftest); with every member one by one (bit for
     bit), and with the quadrotors that can in SIMD lanes (batch/lanes.py, to 1e-9)."""
     names = list(list_scenarios())
-    # the spin recovery and the failsafe's landing are not compiled yet: those members run on the
-    # single-trial engine (test_what_the_loop_lacks_runs_on_the_single_trial_engine), not here
+    # the failsafe's landing is not compiled yet: those members run on the single-trial engine
+    # (test_what_the_loop_lacks_runs_on_the_single_trial_engine), not here
     refused = [n for n in names if unsupported(load_scenario(n))]
-    assert "flight_quad_x_rotor1_failure" in refused and "flight_quad_x_rotor1_loss70_land" in refused
+    assert "flight_quad_x_rotor1_failure" not in refused and "flight_quad_x_rotor1_loss70_land" in refused
     names = [n for n in names if n not in refused]
     tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block
@@ -312,15 +334,18 @@ def test_a_floor_with_friction_runs_one_by_one_bit_for_bit():
 
 
 def test_what_the_loop_lacks_runs_on_the_single_trial_engine(capsys):
-    """A batch mixing a compiled member with a spin-recovery one and a landing one: those two run
-    on the single-trial engine (said on stderr, with why), their results are its own, recorded too."""
+    """A batch mixing compiled members (one with the spin recovery) with a spin recovery flying
+    the failsafe's landing and a landing hexarotor: those two run on the single-trial engine (said
+    on stderr, with why), their results are its own, recorded too."""
     names = ["flight_quad_x_rotor1_loss50", "flight_quad_x_rotor1_failure", "flight_hexa_ppnnpn_rotor1_failure_land"]
+    names.append("flight_quad_x_rotor1_failure_land")
     scenarios = [load_scenario(n, {"duration": 6.0}) for n in names]
     results, records = run_batch(scenarios, record=True, lanes=False)
     err = capsys.readouterr().err
-    assert "2 member(s) on the single-trial engine" in err and "spin recovery" in err and "mode land" in err
+    assert "2 member(s) on the single-trial engine" in err and "spin recovery flying" in err and "mode land" in err
     for sc, res, rec in zip(scenarios, results, records):
         ref, trace = run_offline(sc)
         assert differences({k: ref.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}, sc.name, 0.0) == []
         assert rec.shape == (len(trace), len(TRACE)) and list(rec[:, 2]) == list(trace["z"])
     assert results[1]["recovery"]["engaged_at"] == 5.0 and results[2]["failsafe_engaged_at"] == 5.0
+    assert results[3]["recovery"]["engaged_at"] == 5.0
