@@ -21,6 +21,7 @@ from ..core.vehicle.frames import quaternion_to_euler
 from ..core.vehicle.state import VehicleState
 
 NAN4 = (math.nan,) * 4
+JOINT_STATES = (T.ROTOR_THRUST, T.ROTOR_PWM, T.LYAPUNOV, T.ESTIMATES)  # the stamped sensor_msgs/JointState topics
 
 
 def _ns(stamp):
@@ -62,31 +63,48 @@ class TraceAssembler:
         state = VehicleState.from_odometry_values(t_ns * 1e-9, position, quaternion, linear, angular)
         self._row(t_ns)["state" if topic == T.ODOM else "truth"] = state
 
+    def feed_stamped(self, topic, t_ns, values):
+        """A WrenchStamped's (force, torque) or a PoseStamped's (position, orientation x-y-z-w)
+        numbers, read without building the message; the same row as ``feed(topic, msg)`` gives."""
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if topic == T.CONTROL:
+            self._row(t_ns)["u"] = (values[2], values[3], values[4], values[5])
+        else:  # the reference, published with /quadftc/control, same stamp
+            self._row(t_ns)["ref"] = (*values[:3], *quaternion_to_euler(*values[3:7]))
+        self._last_control_ns = t_ns
+
+    def feed_joint_state(self, topic, t_ns, position, effort):
+        """A stamped JointState's numbers (rotor thrusts or PWM in effort; the Lyapunov value and the
+        adaptive estimates in position), read without building the message; the same row as
+        ``feed(topic, msg)`` gives."""
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if topic == T.ROTOR_THRUST:
+            self._row(t_ns)["f"] = tuple(effort)
+            self.n_rotors = self.n_rotors or len(effort)
+        elif topic == T.LYAPUNOV:  # stamped: its own step
+            self._row(t_ns)["v"] = position[0]
+        elif topic == T.ESTIMATES:
+            self._row(t_ns)["est"] = tuple(position)
+        elif topic == T.ROTOR_PWM:
+            self._row(t_ns)["pwm"] = tuple(effort)
+            self._last_pwm_ns = t_ns
+
     def feed(self, topic, msg):
+        if topic == T.CONTROL:
+            w = msg.wrench
+            f, m = w.force, w.torque
+            return self.feed_stamped(topic, _ns(msg.header.stamp), (f.x, f.y, f.z, m.x, m.y, m.z))
+        if topic == T.REFERENCE_ACTIVE:
+            pos, o = msg.pose.position, msg.pose.orientation
+            return self.feed_stamped(topic, _ns(msg.header.stamp), (pos.x, pos.y, pos.z, o.x, o.y, o.z, o.w))
+        if topic in JOINT_STATES and hasattr(msg, "header"):  # (headerless in bags of earlier versions)
+            return self.feed_joint_state(topic, _ns(msg.header.stamp), msg.position, msg.effort)
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if topic in (T.ODOM, T.GROUND_TRUTH):
             # a diverging state is kept; t is not used (rows are keyed by the stamp). With a sensor
             # model /quadftc/odom is the measurement and the ground truth is the state of the trace.
             state = VehicleState.from_odometry(msg, require_finite=False)
             self._row(_ns(msg.header.stamp))["state" if topic == T.ODOM else "truth"] = state
-        elif topic == T.CONTROL:
-            t = _ns(msg.header.stamp)
-            w = msg.wrench
-            self._row(t)["u"] = (w.force.z, w.torque.x, w.torque.y, w.torque.z)
-            self._last_control_ns = t
-        elif topic == T.REFERENCE_ACTIVE:
-            t = _ns(msg.header.stamp)
-            o = msg.pose.orientation
-            pos = msg.pose.position
-            self._row(t)["ref"] = (pos.x, pos.y, pos.z, *quaternion_to_euler(o.x, o.y, o.z, o.w))
-            self._last_control_ns = t  # published with /quadftc/control, same stamp
-        elif topic == T.ROTOR_THRUST:
-            self._row(_ns(msg.header.stamp))["f"] = tuple(msg.effort)
-            self.n_rotors = self.n_rotors or len(msg.effort)
-        elif topic == T.LYAPUNOV and hasattr(msg, "header"):  # stamped: its own step
-            self._row(_ns(msg.header.stamp))["v"] = msg.position[0]
-        elif topic == T.ESTIMATES and hasattr(msg, "header"):
-            self._row(_ns(msg.header.stamp))["est"] = tuple(msg.position)
         elif topic == T.LYAPUNOV and self._last_control_ns is not None:  # bags of earlier versions
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
@@ -96,10 +114,6 @@ class TraceAssembler:
             self._row(self._last_control_ns)["nsat"] = sum(msg.data[:n])
         elif topic == T.BATTERY:
             self._row(_ns(msg.header.stamp))["voltage"] = msg.voltage
-        elif topic == T.ROTOR_PWM:
-            t = _ns(msg.header.stamp)
-            self._row(t)["pwm"] = tuple(msg.effort)
-            self._last_pwm_ns = t
         elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
             self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic in (T.FAULT_SCHEDULE, T.FAULT_APPLIED):

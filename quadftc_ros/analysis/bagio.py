@@ -6,6 +6,7 @@ by `ros2 bag record`; what is missing is named in a BagError.
 
 from pathlib import Path
 
+from .. import cdr
 from .. import topics as T
 from ..core.errors import QuadFTCError
 from .assemble import TraceAssembler
@@ -29,6 +30,8 @@ OPTIONAL = {
     T.EQUIVALENT_EFFECTIVENESS: "std_msgs/msg/Float64MultiArray",
 }
 
+
+STAMPED_DOUBLES = {"geometry_msgs/msg/WrenchStamped": 6, "geometry_msgs/msg/PoseStamped": 7}  # doubles after the header
 
 # Types these topics had in bags of earlier versions (headerless; aligned by arrival), still read.
 EARLIER = {T.LYAPUNOV: "std_msgs/msg/Float64", T.ESTIMATES: "std_msgs/msg/Float64MultiArray"}
@@ -174,8 +177,45 @@ def topic_counts(path):
         return {c.topic: c.msgcount for c in reader.connections}, {c.topic: c.msgtype for c in reader.connections}
 
 
-def read_trace(path):
-    """(Trace, assembler) from a bag; BagError names a missing topic or a wrong type."""
+class RawFeed:
+    """Feeds the per-step messages straight from their CDR bytes (quadftc_ros/cdr.py, a reader per
+    topic): the numbers the assembler keeps, bit for bit those of the deserialized message, at a
+    fraction of the cost. ``feed`` returns False for other types, and for a message not in classic
+    CDR (the caller deserializes it)."""
+
+    def __init__(self, asm):
+        self.asm = asm
+        self.readers = {}
+
+    def feed(self, topic, msgtype, raw):
+        r = self.readers.get(topic)
+        if r is None:
+            if msgtype == "nav_msgs/msg/Odometry":
+                r = cdr.OdometryReader()
+            elif msgtype == "sensor_msgs/msg/JointState":
+                r = cdr.JointStateReader()
+            elif msgtype in STAMPED_DOUBLES:
+                r = cdr.StampedReader(STAMPED_DOUBLES[msgtype])
+            else:
+                r = False
+            self.readers[topic] = r
+        if r is False:
+            return False
+        o = r.read(raw)
+        if o is None:
+            return False
+        if msgtype == "nav_msgs/msg/Odometry":
+            self.asm.feed_odometry(o[0], *o[1:], topic=topic)
+        elif msgtype == "sensor_msgs/msg/JointState":
+            self.asm.feed_joint_state(topic, *o)
+        else:
+            self.asm.feed_stamped(topic, *o)
+        return True
+
+
+def read_trace(path, fast=True):
+    """(Trace, assembler) from a bag; BagError names a missing topic or a wrong type. ``fast``:
+    the per-step messages read from their bytes (False: every message deserialized in full)."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -205,10 +245,12 @@ def read_trace(path):
             raise BagError(f"{bag}: wrong message type: {'; '.join(wrong)}")
         typestore = get_typestore(Stores.ROS2_JAZZY)
         asm = TraceAssembler()
+        raw_feed = RawFeed(asm) if fast else None
         wanted = [c for c in reader.connections if c.topic in REQUIRED or c.topic in OPTIONAL]
         try:
             for conn, _, raw in reader.messages(connections=wanted):
-                asm.feed(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype))
+                if not (raw_feed is not None and raw_feed.feed(conn.topic, conn.msgtype, raw)):
+                    asm.feed(conn.topic, typestore.deserialize_cdr(raw, conn.msgtype))
         except Exception as exc:  # noqa: BLE001 - a corrupted chunk surfaces as any of several errors
             raise BagError(f"{bag}: the bag is damaged ({type(exc).__name__}: {str(exc)[:200]})") from None
     finally:

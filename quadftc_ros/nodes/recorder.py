@@ -22,7 +22,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 
 from .. import topics as T
 from ..analysis.assemble import TraceAssembler
-from ..analysis.bagio import offered_qos, write_checksums
+from ..analysis.bagio import RawFeed, offered_qos, write_checksums
 from ..analysis.gaps import StepGaps
 from ..core.errors import DivergenceError
 from ..core.jsonutil import dumps
@@ -260,7 +260,10 @@ class RecorderNode(Node):
         return on_message
 
     def _decode_deferred(self):
+        raw = RawFeed(self.assembler)  # the per-step messages read from their bytes, as the bag reader does
         for topic, cls, data in self._deferred:
+            if raw.feed(topic, ros_type_name(cls), data):
+                continue
             if topic in (T.ODOM, T.GROUND_TRUTH):
                 odom = wire.decode_odometry(data)
                 self.assembler.feed_odometry(odom[0], *odom[3:], topic=topic)

@@ -1,101 +1,21 @@
-"""Readers of the serialized messages on the lockstep loop's hot path.
+"""Readers and writers of the serialized messages on the lockstep loop's hot path.
 
 rclpy turns every message it receives into Python objects: an Odometry is fourteen nested message
 objects, 100-190 us here, more than the physics and the control law of a step together. The plant
 and the controller need a dozen numbers of each message, so they subscribe raw and read the
-numbers straight from the CDR bytes (classic CDR, the encoding rmw_fastrtps uses for ROS types)
-with ``struct``. A message in any other encoding returns None and is deserialized by rclpy as usual.
-The tests check both paths give the same numbers for the same messages.
+numbers straight from the CDR bytes (the readers in quadftc_ros/cdr.py), and publish from
+templates of rclpy's own serialization with the numbers packed in. A message in any other encoding
+is deserialized by rclpy as usual. The tests check both paths give the same numbers for the same
+messages.
 """
 
 import struct
 
-_CDR = {b"\x00\x00": ">", b"\x00\x01": "<"}  # encapsulation id -> byte order (CDR big / little endian)
+from ..cdr import BYTE_ORDER, Reader, clock, joint_state, odometry
 
+__all__ = ["clock", "joint_state", "odometry"]  # (the readers, for the nodes that import them from here)
 
-class _Reader:
-    """Sequential CDR reader; alignment is relative to the body, after the 4-byte encapsulation."""
-
-    __slots__ = ("data", "off", "order")
-
-    def __init__(self, data, order):
-        self.data, self.off, self.order = data, 4, order
-
-    def _align(self, n):
-        self.off += -(self.off - 4) % n
-
-    def u32(self):
-        self._align(4)
-        (v,) = struct.unpack_from(self.order + "I", self.data, self.off)
-        self.off += 4
-        return v
-
-    def stamp_ns(self):
-        self._align(4)
-        sec, nanosec = struct.unpack_from(self.order + "iI", self.data, self.off)
-        self.off += 8
-        return sec * 1_000_000_000 + nanosec
-
-    def string(self):
-        n = self.u32()  # length including the terminating NUL
-        s = bytes(self.data[self.off : self.off + max(n - 1, 0)]).decode("utf-8", "replace")
-        self.off += n
-        return s
-
-    def doubles(self, k):
-        if k == 0:
-            return ()
-        self._align(8)
-        v = struct.unpack_from(f"{self.order}{k}d", self.data, self.off)
-        self.off += 8 * k
-        return v
-
-    def double_seq(self):
-        return self.doubles(self.u32())
-
-    def string_seq(self):
-        return [self.string() for _ in range(self.u32())]
-
-
-def _reader(data):
-    order = _CDR.get(bytes(data[:2]))
-    return None if order is None else _Reader(data, order)
-
-
-def odometry(data):
-    """(stamp ns, frame_id, child_frame_id, position, quaternion x-y-z-w, linear, angular) of a
-    serialized nav_msgs/Odometry, or None when it is not in classic CDR. struct.error when short."""
-    r = _reader(data)
-    if r is None:
-        return None
-    t_ns = r.stamp_ns()
-    frame_id, child = r.string(), r.string()
-    pose = r.doubles(7)
-    r.doubles(36)  # pose covariance
-    twist = r.doubles(6)
-    return t_ns, frame_id, child, pose[:3], pose[3:], twist[:3], twist[3:]
-
-
-def joint_state(data):
-    """(stamp ns, names, effort) of a serialized sensor_msgs/JointState, or None (not classic CDR)."""
-    r = _reader(data)
-    if r is None:
-        return None
-    t_ns = r.stamp_ns()
-    r.string()  # frame_id
-    names = r.string_seq()
-    r.double_seq()  # position
-    r.double_seq()  # velocity
-    return t_ns, names, r.double_seq()
-
-
-def clock(data):
-    """Stamp ns of a serialized rosgraph_msgs/Clock, or None (not classic CDR)."""
-    r = _reader(data)
-    return None if r is None else r.stamp_ns()
-
-
-# What the nodes call: the fast readers above, and rclpy's deserializer for any other encoding.
+# What the nodes call: the readers of quadftc_ros/cdr.py, and rclpy's deserializer for any other encoding.
 # Bytes neither can read raise (forged bytes on a topic: the caller refuses the message).
 
 
@@ -156,12 +76,12 @@ class _Template:
         from rclpy.serialization import serialize_message
 
         self._buf = bytearray(serialize_message(sample))
-        order = _CDR[bytes(self._buf[:2])]
+        order = BYTE_ORDER[bytes(self._buf[:2])]
         self._stamp = struct.Struct(order + "iI")
         self._numbers = struct.Struct(f"{order}{count}d")
-        self._offset = number_offset(_Reader(self._buf, order))
+        self._offset = number_offset(Reader(self._buf, order))
         # rclpy's buffer can be longer than the message (spare capacity); the wire carries the message
-        del self._buf[size(_Reader(self._buf, order)) :]
+        del self._buf[size(Reader(self._buf, order)) :]
 
     def pack(self, t_ns, numbers):
         sec, nanosec = divmod(int(t_ns), 1_000_000_000)

@@ -169,6 +169,19 @@ def test_metrics_from_bag_equal_live_metrics(run):
         assert m["final_error"][ch] == pytest.approx(offline["final_error"][ch], abs=1e-9)
 
 
+def test_the_per_step_messages_read_from_their_bytes_equal_the_deserialized_ones(run):
+    """read_trace reads the per-step topics straight from their CDR bytes (quadftc_ros/cdr.py);
+    deserializing every message instead gives the same trace, every column bit for bit."""
+    _, _, run_dir = run
+    fast, asm = read_trace(run_dir)
+    full, asm_full = read_trace(run_dir, fast=False)
+    assert fast.names == full.names and len(fast) == len(full) > 10_000
+    for name in fast.names:
+        same = [a == b or (a != a and b != b) for a, b in zip(fast[name], full[name])]
+        assert all(same), (name, same.index(False))
+    assert asm.counts == asm_full.counts and asm.timeline == asm_full.timeline
+
+
 def test_figures_plot_the_trial_data(run):
     sc, result, run_dir = run
     trace, _ = read_trace(run_dir)

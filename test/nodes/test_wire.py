@@ -117,3 +117,43 @@ def test_wrench_pose_and_clock_written_as_rclpy_does():
         ) and got.pose.position.x != got.pose.position.x  # NaN x: the thesis reference has none
         c = deserialize_message(clock.pack(t_ns), Clock)
         assert c.clock.sec * 1_000_000_000 + c.clock.nanosec == t_ns
+
+
+def test_repeating_layout_readers_follow_a_layout_that_changes_between_messages():
+    """cdr.Repeating caches a message's layout after the first; a message whose frame id, names or
+    array lengths differ (same size or not) is read afresh, never at the old places."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from quadftc_ros import cdr
+
+    joints, odom, wrench = cdr.JointStateReader(), cdr.OdometryReader(), cdr.StampedReader(6)
+    layouts = [(["a", "b"], 2, 0, 2), (["a", "b"], 2, 0, 2), (["a", "c"], 0, 2, 2), (["a", "b"], 2, 2, 0)]
+    layouts += [(["ab", "c"], 1, 0, 3), (["a", "bc"], 1, 0, 3), (["a"], 0, 0, 4), (["a", "b"], 2, 0, 2)]
+    for names, npos, nvel, neff in layouts * 3:
+        msg = JointState(name=names, position=[rng.uniform(-1, 1) for _ in range(npos)])
+        msg.velocity = [rng.uniform(-1, 1) for _ in range(nvel)]
+        msg.effort = [rng.uniform(-1, 1) for _ in range(neff)]
+        t_ns = rng.randrange(0, 2**40)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        assert joints.read(serialize_message(msg)) == (t_ns, tuple(msg.position), tuple(msg.effort))
+    for frames in [("world", "base_link"), ("world", "base_link"), ("w", "b"), ("world", "base_lin_")] * 3:
+        s, t_ns = _state(), rng.randrange(0, 2**40)
+        msg = odometry_from_state(t_ns, s, *frames)
+        p, o, tw = msg.pose.pose, msg.pose.pose.orientation, msg.twist.twist
+        assert odom.read(serialize_message(msg)) == (
+            t_ns,
+            (p.position.x, p.position.y, p.position.z),
+            (o.x, o.y, o.z, o.w),
+            (tw.linear.x, tw.linear.y, tw.linear.z),
+            (tw.angular.x, tw.angular.y, tw.angular.z),
+        )
+    for frame in ("base_link", "base_link", "x", "base_lin_"):
+        msg = WrenchStamped()
+        msg.header.frame_id = frame
+        msg.header.stamp.sec = rng.randrange(0, 2**30)
+        f, m = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = (rng.uniform(-5, 5) for _ in range(6))
+        want = (msg.header.stamp.sec * 1_000_000_000, (f.x, f.y, f.z, m.x, m.y, m.z))
+        assert wrench.read(serialize_message(msg)) == want
+    data = serialize_message(JointState(name=["a"], effort=[1.0]))
+    assert joints.read(b"\x00\x07" + data[2:]) is None  # not classic CDR: the caller deserializes it
