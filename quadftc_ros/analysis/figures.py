@@ -232,20 +232,32 @@ def flight_figure(s, path, limits=None, fault_times=None, title=None):
     return path
 
 
-def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False, qball=False, flight=None):
+def trial_figures(trace, out_dir, fault_times=None, label="trial", adaptive=False, qball=False, flight=None, workers=1):
     """The standard figures of one trial; returns {name: path}. ``flight``: the rotor thrust limits
-    (min, max) of a position-controlled trial, which adds the flight figure."""
-    """The standard figures of one trial; returns {name: path}."""
+    (min, max) of a position-controlled trial, which adds the flight figure. ``workers`` > 1 draws
+    them in that many forked processes (only where this process runs no threads of its own: a
+    fork copies a lock another thread holds)."""
     s = series(trace)
-    figs = {
-        "altitude": altitude_figure([(label, s)], out_dir / "altitude.png", fault_times),
-        "attitude_errors": attitude_figure([(label, s)], out_dir / "attitude_errors.png", fault_times),
-        "rotor_thrust": effort_figure(s, out_dir / "rotor_thrust.png", fault_times),
-    }
-    if adaptive:
-        figs["estimates"] = estimates_figure(s, out_dir / "estimates.png", fault_times)
-    if qball:
-        figs["qball"] = qball_figure(s, out_dir / "qball.png")
+    jobs = []  # (name, function, arguments), the slowest first
     if flight is not None:
-        figs["flight"] = flight_figure(s, out_dir / "flight.png", flight, fault_times, label)
-    return figs
+        jobs.append(("flight", flight_figure, (s, out_dir / "flight.png", flight, fault_times, label)))
+    jobs += [
+        ("altitude", altitude_figure, ([(label, s)], out_dir / "altitude.png", fault_times)),
+        ("attitude_errors", attitude_figure, ([(label, s)], out_dir / "attitude_errors.png", fault_times)),
+        ("rotor_thrust", effort_figure, (s, out_dir / "rotor_thrust.png", fault_times)),
+    ]
+    if adaptive:
+        jobs.append(("estimates", estimates_figure, (s, out_dir / "estimates.png", fault_times)))
+    if qball:
+        jobs.append(("qball", qball_figure, (s, out_dir / "qball.png")))
+    if workers > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = [(name, pool.submit(fn, *args)) for name, fn, args in jobs]
+            drawn = {name: f.result() for name, f in futures}
+    else:
+        drawn = {name: fn(*args) for name, fn, args in jobs}
+    order = ("altitude", "attitude_errors", "rotor_thrust", "estimates", "qball", "flight")
+    return {name: drawn[name] for name in order if name in drawn}

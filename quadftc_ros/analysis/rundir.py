@@ -98,8 +98,9 @@ def _limits(scenario):
     return sorted({x for x in (*lo, *hi) if math.isfinite(x)})
 
 
-def write_common(run_dir, scenario, result, trace):
-    """provenance.json, the figures (when there is a trace to draw) and metrics.json."""
+def write_common(run_dir, scenario, result, trace, workers=1):
+    """provenance.json, the figures (when there is a trace to draw; ``workers``: trial_figures')
+    and metrics.json."""
     run_dir = Path(run_dir)
     (run_dir / "provenance.json").write_text(json.dumps(provenance(), indent=2))
     if trace is not None:
@@ -113,6 +114,7 @@ def write_common(run_dir, scenario, result, trace):
             adaptive=scenario.controller_type == "adaptive",
             qball=scenario.qball is not None,
             flight=_limits(scenario) if scenario.reference_mode == "position" else None,
+            workers=workers,
         )
         result["figures"] = {k: str(Path(v).name) for k, v in figs.items()}
     (run_dir / "metrics.json").write_text(dumps(result, indent=2))
@@ -125,14 +127,14 @@ def write_offline_run(scenario, result, trace, out):
     return run_dir
 
 
-def finish_run_dir(run_dir, scenario, result):
+def finish_run_dir(run_dir, scenario, result, workers=1):
     """After a ROS trial: figures from the bag (what was recorded is what is shown); with
     --no-bag there is nothing recorded to draw from. Returns the bag's trace, or None."""
     from .bagio import read_trace
 
     bag = Path(run_dir) / "bag"
     trace = read_trace(bag)[0] if bag.exists() else None
-    write_common(run_dir, scenario, result, trace)
+    write_common(run_dir, scenario, result, trace, workers)
     return trace
 
 

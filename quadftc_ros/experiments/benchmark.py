@@ -7,7 +7,7 @@ quadftc benchmark --what study  a first 1,000-member study of the shipped spec f
                                 compile cache (CPU-seconds, compiling included), then cached
 quadftc benchmark --what ros    30 s lockstep trial at 1 kHz, separate processes and composed,
                                 each with the bag on and off, beside a bare three-hop message
-                                loop measured in the same run
+                                loop measured in the same run; the main job as a whole command
 quadftc benchmark --what batch  the batch engine: start-up (compiled code cached, and compiling
                                 from scratch), throughput at N = 10,000 for the fixed-gain thesis
                                 vehicle with rotor limits, the adaptive law and the position
@@ -40,8 +40,8 @@ def _child_cpu(cmd, env=None):
     return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
 
-def _spread(xs, fmt="{:.2f}"):
-    xs = sorted(xs)
+def _spread(xs, fmt="{:.2f}", higher_is_better=False):
+    xs = sorted(xs, reverse=higher_is_better)
     return f"best {fmt.format(xs[0])}, median {fmt.format(statistics.median(xs))}, worst {fmt.format(xs[-1])}"
 
 
@@ -181,6 +181,34 @@ def bench_ros():
                 f"{sc.duration / loop:.2f} stepping ({loop:.1f} s, {rate:,.0f} steps/s, {100 * rate / ceiling:.0f}% "
                 f"of the bare loop), {sc.duration / r['wall_time']:.2f} end to end ({r['wall_time']:.1f} s)"
             )
+    bench_main_job()
+
+
+MAIN_JOB = "flight_quad_x_rotor1_loss50"  # the quickstart's trial
+
+
+def bench_main_job(repeats=3):
+    """The main job as a user runs it, the whole command timed (interpreter start, the graph, the
+    bag, the metrics, the run folder's figures): quadftc trial MAIN_JOB --engine ros --out DIR,
+    as processes and composed."""
+    import tempfile
+
+    duration = load_scenario(MAIN_JOB).duration
+    for composed in (False, True):
+        walls = []
+        for _ in range(repeats):
+            with tempfile.TemporaryDirectory() as out:
+                cmd = [sys.executable, "-m", "quadftc_ros.cli", "trial", MAIN_JOB, "--engine", "ros", "--out", out]
+                t0 = time.perf_counter()
+                subprocess.run(cmd + (["--composed"] if composed else []), check=True, capture_output=True)
+                walls.append(time.perf_counter() - t0)
+        rtf = [duration / w for w in walls]
+        label, goal = ("composed (1 process)", 3.0) if composed else ("separate processes (4)", 1.5)
+        print(
+            f"the main job, whole command (quadftc trial {MAIN_JOB} --engine ros --out DIR: bag, metrics, figures), "
+            f"{label}: real-time factor {_spread(rtf, higher_is_better=True)} of {repeats} (goal >= {goal:g}), "
+            f"{_load()}"
+        )
 
 
 def _startup(cache_dir=None, lanes=True):

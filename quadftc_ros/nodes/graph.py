@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -167,6 +168,10 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         stay_up_for_the_recorder(params)
     params_file = write_params_file(params, work / "params.yaml")
     domain = None if lease is None else lease.domain_id
+    warm = None
+    if run_dir and not composed:  # (composed, the loop shares this process: nothing beside it)
+        warm = threading.Thread(target=_warm_up_figures, daemon=True)
+        warm.start()
     try:
         if composed:
             result = _run_composed(params_file, timeout, domain)
@@ -186,10 +191,37 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
     result["settings"]["engine"] = "ros-composed" if composed else "ros"
     result["settings"]["ros_domain_id"] = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", 0))
     if run_dir:
-        trace = finish_run_dir(run_dir, scenario, result)
+        if warm is not None:
+            warm.join()
+        # the figures in two forked processes when the trial is over and this process runs no other
+        # thread (a fork copies a lock another thread holds)
+        alone = threading.active_count() == 1
+        trace = finish_run_dir(run_dir, scenario, result, workers=2 if alone else 1)
         if traces is not None and trace is not None:
             traces.append(trace)
     return result, run_dir
+
+
+def _warm_up_figures():
+    """Import what the run folder's figures need (matplotlib, its fonts, the bag reader) while the
+    nodes run the trial: this process only waits on them then, and the half second it takes would
+    otherwise come after the trial."""
+    try:
+        import io
+
+        from rosbags.rosbag2 import Reader  # noqa: F401
+        from rosbags.typesys import Stores, get_typestore
+
+        from ..analysis import bagio  # noqa: F401
+        from ..analysis.figures import plt
+
+        get_typestore(Stores.ROS2_JAZZY)
+        fig, ax = plt.subplots()
+        ax.set_title("0")
+        fig.savefig(io.BytesIO(), format="png")
+        plt.close(fig)
+    except Exception:  # noqa: BLE001 - a warm-up only: the figures say what fails, later
+        pass
 
 
 def _last_error_line(log_path):
