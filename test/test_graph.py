@@ -318,6 +318,16 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
     # finds the controller's services, and a change after the end belongs to no trial.
     client = AsyncParameterClient(probe.node, "/controller")
     assert client.wait_for_services(30)
+
+    # /parameter_events keeps no history for late joiners: the change is made once the graph shows the
+    # recorder listening there and the controller publishing (the probe's view of the same discovery
+    # the two of them match on)
+    def listening():
+        subs = probe.node.get_subscriptions_info_by_topic("/parameter_events")
+        pubs = probe.node.get_publishers_info_by_topic("/parameter_events")
+        return any(i.node_name == "recorder" for i in subs) and any(i.node_name == "controller" for i in pubs)
+
+    assert probe.spin_until(listening, 30)
     done = client.set_parameters([Parameter("state_timeout", value=2.5)])
     assert probe.spin_until(done.done, 30) and done.result().results[0].successful
     launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness

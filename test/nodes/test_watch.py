@@ -63,7 +63,9 @@ def test_a_trial_is_watched_to_its_end_with_the_failure_and_the_recovery(tmp_pat
     assert rows[-1]["kind"] == "end"
     states = [r for r in rows if r["kind"] == "state"]
     ticks = [math.floor(r["t"] + 1e-9) for r in states]
-    assert len(states) >= 3 and ticks == sorted(set(ticks)) and set(ticks) <= set(range(7))
+    # a line per sim second from the one it joined in (how soon it joins the lockstep trial is a
+    # matter of discovery and load, not of the watcher)
+    assert states and ticks == list(range(ticks[0], ticks[-1] + 1)) and 5 <= ticks[-1] <= 6
     (failure,) = [r for r in rows if r["kind"] == "effectiveness"]
     assert failure["effectiveness"] == [0.0, 1.0, 1.0, 1.0]
     (recovery,) = [r for r in rows if r["kind"] == "mode"]
