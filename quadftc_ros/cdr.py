@@ -97,18 +97,6 @@ def joint_state(data):
     return None if out is None else (out[0], out[1], out[4])
 
 
-def stamped(data, count):
-    """(stamp ns, ``count`` doubles) of a serialized message that is a header and then doubles
-    (geometry_msgs WrenchStamped: force, torque; PoseStamped: position, orientation x-y-z-w), or
-    None (not classic CDR)."""
-    r = _reader(data)
-    if r is None:
-        return None
-    t_ns = r.stamp_ns()
-    r.string()  # frame_id
-    return t_ns, r.doubles(count)
-
-
 def clock(data):
     """Stamp ns of a serialized rosgraph_msgs/Clock, or None (not classic CDR)."""
     r = _reader(data)
@@ -121,14 +109,18 @@ class Repeating:
     message of a layout is read by ``parse`` (a function of a Reader past the stamp, returning how
     many doubles each of its numeric fields held); a later one of the same size whose bytes
     outside the stamp and the doubles are the same is unpacked at the places the doubles were.
-    ``read(data)``: (stamp ns, every double, in order, the fields' counts), or None when the
-    message is not in classic CDR."""
+    ``read(data)``: ``shape(stamp ns, every double in order, the fields' counts)``, or None when
+    the message is not in classic CDR."""
 
-    def __init__(self, parse):
-        self._parse = parse
+    def __init__(self, parse, shape):
+        self._parse, self._shape = parse, shape
         self._layout = None  # size, fixed byte ranges with their bytes, stamp and doubles Structs, first, counts
 
     def read(self, data):
+        out = self._read(data)
+        return None if out is None else self._shape(*out)
+
+    def _read(self, data):
         lay = self._layout
         if lay is not None and len(data) == lay[0] and all(data[a:b] == v for a, b, v in lay[1]):
             sec, nanosec = lay[2].unpack_from(data, 4)
@@ -170,41 +162,16 @@ def _stamped_doubles(count):
     return parse
 
 
-class OdometryReader(Repeating):
-    """``read(data)``: (stamp ns, position, quaternion x-y-z-w, body velocity, body rates) of a
-    nav_msgs/Odometry, or None (not classic CDR)."""
-
-    def __init__(self):
-        super().__init__(_odometry_doubles)
-
-    def read(self, data):
-        out = super().read(data)
-        if out is None:
-            return None
-        d = out[1]
-        return out[0], d[0:3], d[3:7], d[43:46], d[46:49]
+def odometry_reader():
+    """Reads nav_msgs/Odometry: (stamp ns, position, quaternion x-y-z-w, body velocity, body rates)."""
+    return Repeating(_odometry_doubles, lambda t, d, _: (t, d[0:3], d[3:7], d[43:46], d[46:49]))
 
 
-class JointStateReader(Repeating):
-    """``read(data)``: (stamp ns, position, effort) of a sensor_msgs/JointState, or None."""
-
-    def __init__(self):
-        super().__init__(_joint_state_doubles)
-
-    def read(self, data):
-        out = super().read(data)
-        if out is None:
-            return None
-        d, (n_position, n_velocity, _) = out[1], out[2]
-        return out[0], d[:n_position], d[n_position + n_velocity :]
+def joint_state_reader():
+    """Reads sensor_msgs/JointState: (stamp ns, position, effort)."""
+    return Repeating(_joint_state_doubles, lambda t, d, n: (t, d[: n[0]], d[n[0] + n[1] :]))
 
 
-class StampedReader(Repeating):
-    """``read(data)``: (stamp ns, the ``count`` doubles after the header), or None."""
-
-    def __init__(self, count):
-        super().__init__(_stamped_doubles(count))
-
-    def read(self, data):
-        out = super().read(data)
-        return None if out is None else out[:2]
+def stamped_reader(count):
+    """Reads a header and ``count`` doubles: (stamp ns, the doubles)."""
+    return Repeating(_stamped_doubles(count), lambda t, d, _: (t, d))

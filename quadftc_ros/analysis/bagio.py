@@ -191,11 +191,11 @@ class RawFeed:
         r = self.readers.get(topic)
         if r is None:
             if msgtype == "nav_msgs/msg/Odometry":
-                r = cdr.OdometryReader()
+                r = cdr.odometry_reader()
             elif msgtype == "sensor_msgs/msg/JointState":
-                r = cdr.JointStateReader()
+                r = cdr.joint_state_reader()
             elif msgtype in STAMPED_DOUBLES:
-                r = cdr.StampedReader(STAMPED_DOUBLES[msgtype])
+                r = cdr.stamped_reader(STAMPED_DOUBLES[msgtype])
             else:
                 r = False
             self.readers[topic] = r

@@ -126,7 +126,7 @@ def test_repeating_layout_readers_follow_a_layout_that_changes_between_messages(
 
     from quadftc_ros import cdr
 
-    joints, odom, wrench = cdr.JointStateReader(), cdr.OdometryReader(), cdr.StampedReader(6)
+    joints, odom, wrench = cdr.joint_state_reader(), cdr.odometry_reader(), cdr.stamped_reader(6)
     layouts = [(["a", "b"], 2, 0, 2), (["a", "b"], 2, 0, 2), (["a", "c"], 0, 2, 2), (["a", "b"], 2, 2, 0)]
     layouts += [(["ab", "c"], 1, 0, 3), (["a", "bc"], 1, 0, 3), (["a"], 0, 0, 4), (["a", "b"], 2, 0, 2)]
     for names, npos, nvel, neff in layouts * 3:
