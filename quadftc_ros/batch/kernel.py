@@ -3,10 +3,11 @@ engine's.
 
 ``run_member`` is a short driver over the step functions the single-trial engine runs (core/ and
 qball/, compiled as they are by batch/compile.py), called in the order of core/sim/engine.py and
-the holders it steps (Plant, ControlStep, FailsafeStep, the laws and the position loop, Sensor,
-FaultDetector, the Qball-X4's Powertrain and mapper). The member's arrays come in the groups
-layout.py declares; the sensor, Qball-X4 and detector groups are None when no member of the batch
-has them, and numba compiles the driver for the combination a batch has (and caches it).
+the holders it steps (Plant, ControlStep, FailsafeStep, RecoveryStep, the laws and the position
+loop, Sensor, FaultDetector, the Qball-X4's Powertrain and mapper). The member's arrays come in
+the groups layout.py declares; the sensor, Qball-X4, detector and recovery groups are None when no
+member of the batch has them, and numba compiles the driver for the combination a batch has (and
+caches it).
 """
 
 import math
