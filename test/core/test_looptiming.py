@@ -51,3 +51,21 @@ def test_a_stall_across_two_windows_is_split_so_each_window_fills_its_time():
     assert w2["missed_deadlines_total"] == 4
     for w, wall in ((w1, 0.0042), (w2, 0.0065 - 0.0042)):
         assert abs(w["ticks"] + w["missed_deadlines"] - wall / 0.001) <= 1.5
+
+
+def test_a_late_tick_that_the_timer_catches_up_on_misses_no_deadline():
+    """An rcl timer less than a period late fires late and then early, on its schedule: ticks at 0,
+    1.6, 2, 3.9, 4 and 5 ms miss nothing (read from the intervals alone, 1.6 and 1.9 periods, they
+    were two skipped periods). A tick 1.4 ms after a period was due is the next period's: the one
+    it was due in was skipped."""
+    lt = LoopTiming(0.001)
+    for t in (0.0, 0.0016, 0.002, 0.0039, 0.004, 0.005):
+        lt.tick(t)
+    w = lt.window(0.0055)
+    assert (w["ticks"], w["missed_deadlines"]) == (6, 0)
+    lt.tick(0.0074)  # due at 6 ms, 1.4 ms late: the 6 ms period was skipped, this is the 7 ms one
+    lt.tick(0.008)
+    w = lt.window(0.0085)
+    assert (w["ticks"], w["missed_deadlines"], w["missed_deadlines_total"]) == (2, 1, 1)
+    for w_, wall in ((w, 0.0085 - 0.0055),):
+        assert abs(w_["ticks"] + w_["missed_deadlines"] - wall / 0.001) <= 1.5
