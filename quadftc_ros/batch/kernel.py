@@ -227,7 +227,7 @@ def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa
     if recovery is not None:
         rs = recovery.settings[j]
         r_me, r_c = rs[0], (rs[6], rs[7], rs[8], rs[9], rs[3], rs[10])  # mass, g, kp, kd, ki, tan(tilt_max)
-        r_k = (rs[1], rs[2], dt, rs[3], rs[4], rs[5])  # spin_min, partner_brake, dt, ki, i_max, lag factor
+        r_k = (rs[1], rs[2], dt, rs[4], rs[5])  # spin_min, partner_brake, dt, i_max, lag factor
         r_integral, r_delivered = np.zeros(3), np.zeros(n)
     command = np.zeros(n)  # the last command sent (the detector's input)
     commanded = False
@@ -377,7 +377,7 @@ def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa
                     saturated = saturated or saturated_each[i]
             if recovery is not None and recovering:  # the rotors' lagged thrusts, where the recovery starts from
                 for i in range(n):
-                    r_delivered[i] = r_delivered[i] + r_k[5] * (thrust_cmd[i] - r_delivered[i])
+                    r_delivered[i] = r_delivered[i] + r_k[4] * (thrust_cmd[i] - r_delivered[i])
         if qball is not None and powered:  # the mapper: PWM duties at the measured voltage or the nominal one
             duties(motor, thrust_cmd, voltage_measured if compensated else motor[2], duty)
             _copy(command, duty)

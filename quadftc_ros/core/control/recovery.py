@@ -292,8 +292,8 @@ def spin_step(
     the pair's thrusts and the braking partner's into f (the other rotors at 0), the integral
     advanced in place; returns (delta_hat, partner: -1 once the spin has built up, Lyapunov value,
     wanted roll, wanted pitch). ``axis``: partner_axis of the partner; ``k``: (spin_min,
-    partner_brake, dt, ki, i_max, lag factor)."""
-    spin_min, brake, dt, ki, i_max, lag = k
+    partner_brake, dt, i_max, lag factor)."""
+    spin_min, brake, dt, i_max, lag = k
     r_abs = body_rates_from_euler_rates(m[6], m[7], m[9], m[10], m[11])[2] * sign
     at = schedule_at(rates, r_abs if r_abs > 0.0 else 0.0)
     thrust, delta, h1, h2, p, q, roll_d, pitch_d = spin_command(
@@ -321,7 +321,7 @@ def spin_step(
     if partner >= 0:
         f[partner] = fp
     delta_hat += lag * (delta - delta_hat)
-    if ki > 0.0:
+    if c[4] > 0.0:  # ki
         for a in range(3):
             v = integral[a] + (target[a] - m[a]) * dt
             integral[a] = max(-i_max, min(i_max, v))
@@ -357,7 +357,7 @@ class SpinRecovery:
         self._axis = (0.0, 0.0, 1.0) if axis is None else axis
         s = self.settings
         self._c = (self.vehicle.mass, self.vehicle.gravity, s.kp, s.kd, s.ki, math.tan(math.radians(s.tilt_max_deg)))
-        self._k = (s.spin_min, s.partner_brake, self.dt, s.ki, s.i_max, lag_factor(self.dt, self.tau))
+        self._k = (s.spin_min, s.partner_brake, self.dt, s.i_max, lag_factor(self.dt, self.tau))
 
     def update(self, t, state, setpoint):
         """(ControlOutput, Allocation) for this step: the pair's thrusts, the others at 0."""
