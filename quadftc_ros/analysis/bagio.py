@@ -188,28 +188,24 @@ class RawFeed:
         self.readers = {}
 
     def feed(self, topic, msgtype, raw):
-        r = self.readers.get(topic)
-        if r is None:
+        how = self.readers.get(topic)
+        if how is None:  # the topic's first message: its reader and where its numbers go
+            asm = self.asm
             if msgtype == "nav_msgs/msg/Odometry":
-                r = cdr.odometry_reader()
+                how = cdr.odometry_reader(), lambda o: asm.feed_odometry(o[0], *o[1:], topic=topic)
             elif msgtype == "sensor_msgs/msg/JointState":
-                r = cdr.joint_state_reader()
+                how = cdr.joint_state_reader(), lambda o: asm.feed_joint_state(topic, *o)
             elif msgtype in STAMPED_DOUBLES:
-                r = cdr.stamped_reader(STAMPED_DOUBLES[msgtype])
+                how = cdr.stamped_reader(STAMPED_DOUBLES[msgtype]), lambda o: asm.feed_stamped(topic, *o)
             else:
-                r = False
-            self.readers[topic] = r
-        if r is False:
+                how = False
+            self.readers[topic] = how
+        if how is False:
             return False
-        o = r.read(raw)
+        o = how[0].read(raw)
         if o is None:
             return False
-        if msgtype == "nav_msgs/msg/Odometry":
-            self.asm.feed_odometry(o[0], *o[1:], topic=topic)
-        elif msgtype == "sensor_msgs/msg/JointState":
-            self.asm.feed_joint_state(topic, *o)
-        else:
-            self.asm.feed_stamped(topic, *o)
+        how[1](o)
         return True
 
 

@@ -245,12 +245,11 @@ class _Group:
         r, s, p = self.recovery, sc.recovery, sc.vehicle
         geo = p.geometry
         dt = sc.dt_ns * 1e-9
-        tau = geo.rotors[0].time_constant if geo.lagged else 0.0
+        tau = R.motor_tau(geo)
         r.settings[j] = (
             s.min_effectiveness, s.spin_min, s.partner_brake, s.ki, s.i_max, R.lag_factor(dt, tau), p.mass,
             p.gravity, s.kp, s.kd, math.tan(math.radians(s.tilt_max_deg)),
         )  # fmt: skip
-        r.ng[j] = 5 if tau > 0.0 else 4
         for k in range(geo.count):
             r.axis[j, k] = R.partner_axis(geo, p.inertia, k)
         pairs = R.diagonal_pairs(geo)
@@ -267,7 +266,7 @@ class _Group:
                 if key is not None:
                     self._schedules[key] = schedule
             rates, gains, _ = schedule
-            r.pairs[j, q], r.sign[j, q], r.rates[j] = pair, sign, rates
+            r.pairs[j, q], r.sign[j, q], r.rates[j], r.ng[j] = pair, sign, rates, len(gains[0])
             r.gains[j, q, :, : len(gains[0])] = gains
 
     def nbytes(self):

@@ -169,6 +169,11 @@ def engagement_reason(lost, pair, partner):
     return out
 
 
+def motor_tau(geometry):
+    """The motor time constant the design assumes (the first rotor's; 0: no lag)."""
+    return geometry.rotors[0].time_constant if geometry.lagged else 0.0
+
+
 def lag_factor(dt, tau):
     """The motor lag's step factor: a first-order lag of time constant tau over dt (1: none)."""
     return 1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0
@@ -337,7 +342,7 @@ class SpinRecovery:
 
     def __init__(self, vehicle, geometry, dt, settings: RecoverySettings):
         self.vehicle, self.geometry, self.dt, self.settings = vehicle, geometry, dt, settings
-        self.tau = geometry.rotors[0].time_constant if geometry.lagged else 0.0
+        self.tau = motor_tau(geometry)
         self.lo, self.hi = geometry.thrust_limits()
         self.pair = None
         self.partner = None
@@ -369,7 +374,7 @@ class SpinRecovery:
         f = [0.0] * geo.count
         partner = -1 if self.partner is None else self.partner
         self._delta_hat, partner, lyap, roll_d, pitch_d = spin_step(
-            m, target, setpoint.velocity, self._integral, rates, gains, 5 if self.tau > 0.0 else 4, self.sign,
+            m, target, setpoint.velocity, self._integral, rates, gains, len(gains[0]), self.sign,
             self._delta_hat, self._c, self.pair, partner, self._axis, self._k, self.lo, self.hi, f,
         )  # fmt: skip
         self.partner = None if partner < 0 else partner
