@@ -287,7 +287,7 @@ class _Group:
 
         M = self.M
         ip = M.ints
-        if M.unit.shape[2] != 4 or self.recording:
+        if M.unit.shape[2] > lanes.MAX_ROTORS or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
         ok &= ip[:, L.I_RECOVERY] == 0
@@ -328,7 +328,10 @@ class _Group:
         kernel = _compiled()
         m = len(self.scenarios)
         blocks = self.lane_blocks(min_block) if lanes or lanes is None else []
-        if lanes is None and blocks and not C.cached("lanes._run_block"):
+        # (the cache says whether lanes were compiled, not for which rotor count: a quadrotor's are
+        # taken as the ones that may be cached, another count's as needing a compile)
+        quad = self.M.unit.shape[2] == 4
+        if lanes is None and blocks and not (quad and C.cached("lanes._run_block")):
             work = sum(self.scenarios[j].steps * self.scenarios[j].physics_substeps for b in blocks for j in b)
             blocks = blocks if work >= LANES_PAY_OFF else []
         self.in_lanes = sum(len(b) for b in blocks)
@@ -353,8 +356,8 @@ class _Group:
         if blocks:
             from . import lanes as lanes_module
 
-            with C.Compiling("the batch engine's SIMD lanes", 60, stream):
-                lanes_module.run_block(np.zeros(1, np.int64), _one_step_group().M)
+            with C.Compiling("the batch engine's SIMD lanes", 60, stream):  # (for this rotor count)
+                lanes_module.run_block(np.zeros(1, np.int64), _one_step_group(self.scenarios[blocks[0][0]]).M)
         with ThreadPoolExecutor(threads) as pool:
             futures = [pool.submit(self._slice, kernel, a, b) for a, b in runs if b > a]
             futures += [pool.submit(self._block, b) for b in blocks]
@@ -372,11 +375,14 @@ class _Group:
         lanes.run_block(idx, self.M)
 
 
-def _one_step_group():
-    """A group of one fault-free thesis member one step long: what compiles (or loads) a loop."""
-    from ..core.scenario import load_scenario
+def _one_step_group(scenario):
+    """A group of the scenario's member cut to one step: what compiles (or loads) the lanes for
+    its rotor count."""
+    from . import layout as L
 
-    return _Group([load_scenario("ch4_fault_free", {"duration": 0.001})], False)
+    grp = _Group([scenario], False)
+    grp.M.ints[0, L.I_STEPS] = min(grp.M.ints[0, L.I_STEPS], 1)
+    return grp
 
 
 def _num(x):

@@ -1,4 +1,4 @@
-"""The batch engine's vectorised lanes: 128 quadrotors stepped side by side, four to a SIMD register.
+"""The batch engine's vectorised lanes: 128 multirotors stepped side by side, four to a SIMD register.
 
 batch/kernel.py runs one member's whole trial per call, in the single-trial engine's order of
 operations, and agrees with it bit for bit; its cost is scalar: 24 libm sin/cos per RK4 step and a
@@ -34,13 +34,17 @@ that; its arithmetic in the one-by-one loop differs from the identity by roundin
 What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
 canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
 where no collective shift fits the roll/pitch part (the allocator's bisection), or, with yaw kept
-and the roll/pitch part needing a shift, where the vehicle's rotors are not two pairs of parallel
-strips in (yaw moment, shift) or no yaw moment fits either. Saturation otherwise runs in lanes:
-the shift, the largest fitting yaw fraction (the bisection's to its last halving), and the zero
-yaw moment given up before thrust (_given_up_yaw: a rectangle's corner, in closed form).
+and the roll/pitch part needing a shift, where no yaw moment fits either. Saturation otherwise runs
+in lanes: the shift, the largest fitting yaw fraction (the bisection's to its last halving), and
+the zero yaw moment given up before thrust (_given_up_yaw: a rectangle's corner, in closed form,
+where the rotors' strips in (yaw moment, shift) come in two parallel pairs, a symmetric
+quadrotor's; elsewhere _vertices: the allocator's vertex search, lanes innermost).
 
-What runs in lanes (batch/engine.py forms the blocks; the other members run in batch_kernel): four
-rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
+Four to eight rotors: the rotor count is a compile-time constant (the ``rotors`` tuple's length,
+see rotor_row), so each count a batch has compiles its own lanes, and a quadrotor's run as they did.
+
+What runs in lanes (batch/engine.py forms the blocks; the other members run in batch_kernel): up to
+eight rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
 reference and the position loop (waypoints, PID with its integral held while saturated, tilt and
 climb limits), the Lyapunov and adaptive laws, the three models, rotor limits and lag, and fault
 timelines of losses, failures, channel losses and mass/inertia changes, annunciated or not; no
@@ -54,7 +58,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..core.control.allocation import allocate
+from ..core.control.allocation import FEAS, allocate
 from ..core.sim.metrics import COUNT, FINAL, FIRST, LAST_OUT, OVER, PEAK, POS_FINAL, POS_PEAK, SQUARES, TILT_PEAK
 from ..core.vehicle.state import measure, measure_odometry
 from . import compile  # noqa: F401 - before any function here is compiled: the cache folder, the step functions
@@ -75,7 +79,7 @@ P_KA, P_KB, P_C1, P_C2, P_GAMMA, P_AMIN, P_AMAX, P_FREEZE = 80, 84, 88, 92, 96, 
 P_ALT0, P_ALTRATE, P_ATT = 103, 104, 105  # the attitude/altitude reference
 P_FAULT_T, P_BAND, P_ATT_LIMIT = 108, 109, 113  # first fault time, 5% bands, divergence limit
 P_LO, P_HI, P_LIMITED, P_GROUND = 114, 118, 122, 123  # rotor limits
-P_UNIT, P_GA, P_KD = 124, 140, 156  # unit [4 x 4] and allocation [4 x 4] row-major, drag (6)
+P_UNIT, P_GA, P_KD = 124, 140, 156  # B_u [4 x n], B_u^+ [n x 4]: a row per axis of rotors 1-4; drag (6)
 G_DYN, G_INV, G_B, G_C, G_CPLAIN = 162, 169, 173, 177, 181  # Dynamics (7), 1/m 1/J (4), b, c, c all 1
 G_M, G_INV_D, G_INV_M3, G_KNOWN, G_YAW, G_PLAIN = 182, 198, 202, 206, 210, 211  # the allocator as left
 A_ALPHA, A_DOT, A_SAT = 212, 216, 220  # estimates, their rates, the last allocation saturated
@@ -91,7 +95,19 @@ P_DECAY, P_TAU0 = 283, 287  # a lagged rotor's exp(-h / tau) per physics step; w
 A_INT, M_POS = 291, 294  # the position integral; final and peak position error, peak tilt
 G_RAMP = 297  # the segment's degradation ramps: start ns (4), end ns (4, -1: none), from (4), to (4)
 G_PAIR, G_SLOPE, G_SIDE = 313, 314, 316  # the allocator's strips in two parallel pairs; their slopes; rotor's pair
-NR = 320
+# Rotors 5 to 8 (a hexa- or octorotor): each per-rotor group's rows for them lie SHIFT rows after its
+# rows for rotors 1-4, past all of the above, so that a quadrotor's rows keep the offsets its passes
+# were measured at. The 16-row groups are 4 of 4 rows (P_UNIT by axis, P_GA and G_M by column,
+# G_RAMP by field). R_X, R_VTX: _vertices' work (base + rp per rotor; the vertex c, k, found, done).
+SHIFT = 264
+R_X, R_VTX = 320, 588
+ROTOR_GROUPS = {
+    "R_CMD": (R_CMD, 4), "P_LO": (P_LO, 4), "P_HI": (P_HI, 4), "P_UNIT": (P_UNIT, 16), "P_GA": (P_GA, 16),
+    "G_B": (G_B, 4), "G_M": (G_M, 16), "G_INV_D": (G_INV_D, 4), "G_INV_M3": (G_INV_M3, 4), "G_KNOWN": (G_KNOWN, 4),
+    "R_ROTOR": (R_ROTOR, 4), "P_DECAY": (P_DECAY, 4), "P_TAU0": (P_TAU0, 4), "G_RAMP": (G_RAMP, 16), "R_X": (R_X, 4),
+}  # fmt: skip
+NR = 592
+MAX_ROTORS = 8
 LAYOUT = {
     "R_S": (R_S, 12), "R_REDO": (R_REDO, 1), "R_MEAS": (R_MEAS, 12),
     "R_TRIG": (R_TRIG, 6), "R_CTRIG": (R_CTRIG, 2), "R_STRIG": (R_STRIG, 4), "R_U": (R_U, 4), "R_CMD": (R_CMD, 4),
@@ -112,7 +128,9 @@ LAYOUT = {
     "M_RMS_S": (M_RMS_S, 4), "M_PEAK": (M_PEAK, 4), "M_LAST_OUT": (M_LAST_OUT, 4),
     "M_POS": (M_POS, 3), "G_RAMP": (G_RAMP, 16),
     "G_PAIR": (G_PAIR, 1), "G_SLOPE": (G_SLOPE, 2), "G_SIDE": (G_SIDE, 4),
+    "R_X": (R_X, 4), "R_VTX": (R_VTX, 4),
 }  # fmt: skip
+LAYOUT.update({f"{name}_X": (row + SHIFT, width) for name, (row, width) in ROTOR_GROUPS.items()})
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
@@ -124,6 +142,26 @@ DEG = 180.0 / math.pi
 EPS = 1e-12
 INF = math.inf
 NEVER = np.iinfo(np.int64).max
+
+
+# The rotor count is the length of the ``rotors`` tuple the passes take (0 .. n-1): a compile-time
+# constant, so each loop over the rotors unrolls inside the loop over the lanes, which LLVM then
+# vectorises, and only the counts a batch has are compiled. Each such loop is two, rotors 1-4 at
+# row offsets o = i and 5-8 at o = SHIFT + i - 4 (rotor_row): loops that short LLVM unrolls (one
+# loop of 6 it left scalar), and the rows are affine in o, with no select for LLVM to fold. The
+# per-rotor functions below name a rotor by that offset: "rotor o".
+@njit(cache=True)
+def rotor_row(i):
+    """Rotor i's row offset in any group of one row per rotor."""
+    return i if i < 4 else SHIFT + i - 4
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _col_times(W, j, row, a0, a1, a2, a3):
+    """Lane j's row of a 4-column matrix stored by columns (rows row, row + 4, row + 8, row + 12)
+    times (a0, a1, a2, a3), summed from 0.0 in column order as Geometry and Allocator do."""
+    acc = 0.0 + W[row * STRIDE + j] * a0 + W[(row + 4) * STRIDE + j] * a1
+    return acc + W[(row + 8) * STRIDE + j] * a2 + W[(row + 12) * STRIDE + j] * a3
 
 
 def _pi_parts():
@@ -469,45 +507,81 @@ def _controls(W, j):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _base_rp(W, j, i, u0, u1, u2):
-    """Rotor i's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
-    m = G_M + 4 * i
-    return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 1) * STRIDE + j] * u1 + W[(m + 2) * STRIDE + j] * u2)
+def _base_rp(W, j, o, u0, u1, u2):
+    """Rotor o's collective and roll/pitch parts of the allocation (Allocator: base + 1.0 * rp)."""
+    m = G_M + o  # (by columns: collective, roll, pitch, yaw 4 rows apart)
+    return (0.0 + W[m * STRIDE + j] * u0) + 1.0 * (0.0 + W[(m + 4) * STRIDE + j] * u1 + W[(m + 8) * STRIDE + j] * u2)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw):
-    """Rotor i's roll/pitch part shifted by k along the collective direction, and its yaw part."""
-    f = _base_rp(W, j, i, u0, u1, u2) + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
-    return f, (0.0 + W[(G_M + 4 * i + 3) * STRIDE + j] * u3 if yaw else 0.0)
+def _shifted_and_yaw(W, j, o, u0, u1, u2, u3, k, yaw):
+    """Rotor o's roll/pitch part shifted by k along the collective direction, and its yaw part."""
+    f = _base_rp(W, j, o, u0, u1, u2) + k * (0.0 + W[(G_M + o) * STRIDE + j] * 1.0)
+    return f, (0.0 + W[(G_M + 12 + o) * STRIDE + j] * u3 if yaw else 0.0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _shift_bounds(W, j, o, u0, u1, u2, ok, unshifted, kmin, kmax):
+    """Rotor o's part of the shift interval of base + rp along d (Allocator._shift_interval)."""
+    d = 0.0 + W[(G_M + o) * STRIDE + j] * 1.0
+    x = _base_rp(W, j, o, u0, u1, u2)
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    flat = abs(d) < EPS
+    inside = (lo - EPS <= x) & (x <= hi + EPS)
+    inv_d = W[(G_INV_D + o) * STRIDE + j]
+    a, b = (lo - x) * inv_d, (hi - x) * inv_d
+    a, b = (b, a) if a > b else (a, b)
+    kmin = a if (not flat) & (a > kmin) else kmin
+    kmax = b if (not flat) & (b < kmax) else kmax
+    return ok & ((not flat) | inside), unshifted & inside, kmin, kmax
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _yaw_bound(W, j, o, u0, u1, u2, u3, k, yaw, inv_u3, fits, s_yaw):
+    """Rotor o's part of whether all the yaw part fits, and of the largest fraction that does."""
+    f, yw = _shifted_and_yaw(W, j, o, u0, u1, u2, u3, k, yaw)
+    lo, hi = W[(P_LO + o) * STRIDE + j] - EPS, W[(P_HI + o) * STRIDE + j] + EPS
+    y = f + yw
+    inv = W[(G_INV_M3 + o) * STRIDE + j] * inv_u3  # 1 / yw
+    bound = (hi - f) * inv if yw > 0.0 else ((lo - f) * inv if yw < 0.0 else INF)
+    return fits & (lo <= y) & (y <= hi), bound if bound < s_yaw else s_yaw
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _command(W, j, o, u0, u1, u2, u3, k, yaw, s_yaw, any_plain, plain, sat):
+    """Rotor o's command into R_CMD; whether the allocation saturated so far, with it."""
+    f, yw = _shifted_and_yaw(W, j, o, u0, u1, u2, u3, k, yaw)
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    y = f + s_yaw * yw
+    c = lo if lo > y else y
+    c = hi if c > hi else c
+    near = (c <= lo + 1e-9) | (c >= hi - 1e-9)
+    sat = sat | ((W[(G_KNOWN + o) * STRIDE + j] > 0.0) & near)
+    if any_plain:  # (a block without plain allocators skips this)
+        c = _col_times(W, j, P_GA + o, u0, u1, u2, u3) if plain else c
+    W[(R_CMD + o) * STRIDE + j] = c
+    return sat
 
 
 @njit(cache=True, error_model="numpy")
-def _allocate(W, any_plain):
+def _allocate(W, rotors, any_plain):
     """Allocator.allocate where a shift along the collective direction fits the roll/pitch part
     (the common case, saturated or not); flags the lanes where none does (the scalar path's
     bisection). The yaw part's largest fitting fraction is the bisection's: its 40 halvings of
-    [0, 1] keep the largest multiple of 2**-40 that fits, which is that of the closed-form bound."""
+    [0, 1] keep the largest multiple of 2**-40 that fits, which is that of the closed-form bound.
+    Each loop over the rotors is two, rotors 1-4 and 5-8: loops that short LLVM unrolls, and only
+    unrolled does the loop over the lanes vectorise (one loop of 6 it left scalar)."""
     for j in range(LANES):
         u0, u1, u2, u3 = _controls(W, j)
         plain = any_plain and W[G_PLAIN * STRIDE + j] != 0.0
         yaw = W[G_YAW * STRIDE + j] != 0.0
-        # the shift interval of x = base + rp along d (Allocator._shift_interval)
         ok = True
         unshifted = True  # base + rp fits as it is (else, with yaw kept, the scalar path gives up yaw)
         kmin, kmax = -INF, INF
-        for i in range(4):
-            d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
-            x = _base_rp(W, j, i, u0, u1, u2)
-            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
-            flat = abs(d) < EPS
-            inside = (lo - EPS <= x) & (x <= hi + EPS)
-            unshifted = unshifted & inside
-            ok = ok & ((not flat) | inside)
-            a, b = (lo - x) * W[(G_INV_D + i) * STRIDE + j], (hi - x) * W[(G_INV_D + i) * STRIDE + j]
-            a, b = (b, a) if a > b else (a, b)
-            kmin = a if (not flat) & (a > kmin) else kmin
-            kmax = b if (not flat) & (b < kmax) else kmax
+        for i in range(len(rotors[:4])):
+            ok, unshifted, kmin, kmax = _shift_bounds(W, j, i, u0, u1, u2, ok, unshifted, kmin, kmax)
+        for i in range(len(rotors[4:])):
+            ok, unshifted, kmin, kmax = _shift_bounds(W, j, SHIFT + i, u0, u1, u2, ok, unshifted, kmin, kmax)
         ok = ok & (kmin <= kmax)
         k = kmin if kmin > 0.0 else 0.0
         k = kmax if kmax < k else k
@@ -515,27 +589,16 @@ def _allocate(W, any_plain):
         inv_u3 = 1.0 / u3
         s_yaw = INF
         fits = True
-        for i in range(4):
-            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
-            lo, hi = W[(P_LO + i) * STRIDE + j] - EPS, W[(P_HI + i) * STRIDE + j] + EPS
-            y = f + yw
-            fits = fits & (lo <= y) & (y <= hi)
-            inv = W[(G_INV_M3 + i) * STRIDE + j] * inv_u3  # 1 / yw
-            bound = (hi - f) * inv if yw > 0.0 else ((lo - f) * inv if yw < 0.0 else INF)
-            s_yaw = bound if bound < s_yaw else s_yaw
+        for i in range(len(rotors[:4])):
+            fits, s_yaw = _yaw_bound(W, j, i, u0, u1, u2, u3, k, yaw, inv_u3, fits, s_yaw)
+        for i in range(len(rotors[4:])):
+            fits, s_yaw = _yaw_bound(W, j, SHIFT + i, u0, u1, u2, u3, k, yaw, inv_u3, fits, s_yaw)
         s_yaw = 1.0 if fits else min(max(np.floor(s_yaw * 1099511627776.0), 0.0), 1099511627775.0) / 1099511627776.0
         sat = False
-        for i in range(4):
-            f, yw = _shifted_and_yaw(W, j, i, u0, u1, u2, u3, k, yaw)
-            lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
-            y = f + s_yaw * yw
-            c = lo if lo > y else y
-            c = hi if c > hi else c
-            near = (c <= lo + 1e-9) | (c >= hi - 1e-9)
-            sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & near)
-            if any_plain:  # (a block without plain allocators skips this)
-                c = _row_times(W, j, P_GA + 4 * i, u0, u1, u2, u3) if plain else c
-            W[(R_CMD + i) * STRIDE + j] = c
+        for i in range(len(rotors[:4])):
+            sat = _command(W, j, i, u0, u1, u2, u3, k, yaw, s_yaw, any_plain, plain, sat)
+        for i in range(len(rotors[4:])):
+            sat = _command(W, j, SHIFT + i, u0, u1, u2, u3, k, yaw, s_yaw, any_plain, plain, sat)
         W[A_SAT * STRIDE + j] = 0.0 if plain else (1.0 if sat else 0.0)
         # 2: with yaw kept, roll and pitch need a shift (the zero yaw moment is given up: _given_up_yaw)
         W[R_FLAG * STRIDE + j] = 0.0 if plain | (ok & (unshifted | (not yaw))) else (2.0 if yaw else 1.0)
@@ -549,9 +612,9 @@ def pair_rows(W, j):
     r = np.empty(4)
     ok = True
     for i in range(4):
-        d = 0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0
+        d = 0.0 + W[(G_M + i) * STRIDE + j] * 1.0
         ok = ok and d > EPS
-        r[i] = W[(G_M + 4 * i + 3) * STRIDE + j] / d if d > EPS else 0.0
+        r[i] = W[(G_M + 12 + i) * STRIDE + j] / d if d > EPS else 0.0
     scale = max(abs(r[0]), abs(r[1]), abs(r[2]), abs(r[3]))
     same = 0
     other = -1
@@ -573,17 +636,18 @@ def pair_rows(W, j):
 
 
 @njit(cache=True, error_model="numpy")
-def _given_up_yaw(W):
+def _given_up_yaw(W, rotors):
     """The allocation of the lanes _allocate flagged 2 (yaw kept, roll and pitch need a shift):
     Allocator's zero yaw moment given up before thrust (core/control/allocation.py, _yaw_moment),
     closed form where the strips come in two parallel pairs (G_PAIR). There, in p = k + r_A c and
     q = k + r_B c (r = y / d), the feasible set is a rectangle and k is linear in (p, q): the least
-    |k| lies at a corner, or k = 0 fits with the yaw moments of an interval. Lanes without the pairs,
-    or whose roll and pitch fit at no yaw moment (the allocator's bisection), are flagged 1."""
+    |k| lies at a corner, or k = 0 fits with the yaw moments of an interval. Lanes whose roll and
+    pitch fit at no yaw moment (the allocator's bisection) are flagged 1; lanes without the pairs
+    (every lane of a vehicle of other than four rotors) stay flagged 2, for _vertices."""
     some = False
     for j in range(LANES):
         some = some | (W[R_FLAG * STRIDE + j] == 2.0)
-    if not some:
+    if not some or len(rotors) != 4:
         return
     for j in range(LANES):
         u0, u1, u2, u3 = _controls(W, j)
@@ -625,7 +689,7 @@ def _given_up_yaw(W):
         # leaves none)
         kmin, kmax = -INF, INF
         for i in range(4):
-            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 4 * i + 3) * STRIDE + j]
+            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 12 + i) * STRIDE + j]
             inv = W[(G_INV_D + i) * STRIDE + j]
             a, b = (W[(P_LO + i) * STRIDE + j] - f) * inv, (W[(P_HI + i) * STRIDE + j] - f) * inv
             kmin = a if a > kmin else kmin
@@ -636,34 +700,193 @@ def _given_up_yaw(W):
         sat = False
         mine = W[R_FLAG * STRIDE + j] == 2.0
         for i in range(4):
-            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 4 * i + 3) * STRIDE + j]
-            f = f + k * (0.0 + W[(G_M + 4 * i) * STRIDE + j] * 1.0)
+            f = _base_rp(W, j, i, u0, u1, u2) + c * W[(G_M + 12 + i) * STRIDE + j]
+            f = f + k * (0.0 + W[(G_M + i) * STRIDE + j] * 1.0)
             lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
             cl = lo if lo > f else f
             cl = hi if cl > hi else cl
             sat = sat | ((W[(G_KNOWN + i) * STRIDE + j] > 0.0) & ((cl <= lo + 1e-9) | (cl >= hi - 1e-9)))
             W[(R_CMD + i) * STRIDE + j] = cl if mine else W[(R_CMD + i) * STRIDE + j]
-        fits = (W[G_PAIR * STRIDE + j] != 0.0) & (pa_lo <= pa_hi) & (pb_lo <= pb_hi)
+        pair = W[G_PAIR * STRIDE + j] != 0.0
+        fits = pair & (pa_lo <= pa_hi) & (pb_lo <= pb_hi)
         W[A_SAT * STRIDE + j] = (1.0 if sat else 0.0) if mine else W[A_SAT * STRIDE + j]
-        W[R_FLAG * STRIDE + j] = (0.0 if fits else 1.0) if mine else W[R_FLAG * STRIDE + j]
+        W[R_FLAG * STRIDE + j] = (0.0 if fits else (1.0 if pair else 2.0)) if mine else W[R_FLAG * STRIDE + j]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _strip(W, j, o, x, c_lo, c_hi):
+    """Rotor o's part of the yaw moments c for which x + c y is within its limits (the allocator's
+    _yaw_interval): (c_lo, c_hi), empty when c_lo > c_hi."""
+    y = W[(G_M + 12 + o) * STRIDE + j]
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    flat = abs(y) < EPS
+    out = flat & ((x < lo - EPS) | (x > hi + EPS))
+    a, b = (lo - x) / y, (hi - x) / y
+    a, b = (b, a) if a > b else (a, b)
+    c_lo = INF if out else (a if (not flat) & (a > c_lo) else c_lo)
+    c_hi = -INF if out else (b if (not flat) & (b < c_hi) else c_hi)
+    return c_lo, c_hi
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _yaw_strips(W, j, rotors, k):
+    """The yaw moments that fit x + k d (x in R_X) on every rotor: _strip's interval over them."""
+    c_lo, c_hi = -INF, INF
+    for i in range(len(rotors[:4])):
+        x = W[(R_X + i) * STRIDE + j] + k * (0.0 + W[(G_M + i) * STRIDE + j] * 1.0)
+        c_lo, c_hi = _strip(W, j, i, x, c_lo, c_hi)
+    for i in range(len(rotors[4:])):
+        x = W[(R_X + SHIFT + i) * STRIDE + j] + k * (0.0 + W[(G_M + SHIFT + i) * STRIDE + j] * 1.0)
+        c_lo, c_hi = _strip(W, j, SHIFT + i, x, c_lo, c_hi)
+    return c_lo, c_hi
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _at_vertex(W, j, o, c, k, fits):
+    """Whether rotor o is within its limits, to FEAS, at x + c y + k d (the allocator's _vertex_fits)."""
+    y, d = W[(G_M + 12 + o) * STRIDE + j], 0.0 + W[(G_M + o) * STRIDE + j] * 1.0
+    v = W[(R_X + o) * STRIDE + j] + c * y + k * d
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    return fits & (v >= lo - FEAS) & (v <= hi + FEAS)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _shift_of(W, j, o, x, kmin, kmax, ok):
+    """Rotor o's part of the allocator's _shifted: the shifts along d that put x within its limits."""
+    d = 0.0 + W[(G_M + o) * STRIDE + j] * 1.0
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    flat = abs(d) < EPS
+    ok = ok & ((not flat) | ((x >= lo - EPS) & (x <= hi + EPS)))
+    a, b = (lo - x) / d, (hi - x) / d
+    a, b = (b, a) if a > b else (a, b)
+    kmin = a if (not flat) & (a > kmin) else kmin
+    kmax = b if (not flat) & (b < kmax) else kmax
+    return kmin, kmax, ok
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _given_up_command(W, j, o, c, shift, mine, sat):
+    """Rotor o's command x + c y shifted (the allocator's _given_up_yaw's f), clipped (_finish)."""
+    f = W[(R_X + o) * STRIDE + j] + c * W[(G_M + 12 + o) * STRIDE + j]
+    f = f + shift * (0.0 + W[(G_M + o) * STRIDE + j] * 1.0)
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
+    cl = lo if lo > f else f
+    cl = hi if cl > hi else cl
+    sat = sat | ((W[(G_KNOWN + o) * STRIDE + j] > 0.0) & ((cl <= lo + 1e-9) | (cl >= hi - 1e-9)))
+    r = R_CMD + o
+    W[r * STRIDE + j] = cl if mine else W[r * STRIDE + j]
+    return sat
+
+
+@njit(cache=True, error_model="numpy")
+def _vertices(W, rotors):
+    """The lanes still flagged 2 (yaw kept, roll and pitch need a shift, the strips not two parallel
+    pairs: a hexa- or octorotor, or a quadrotor without its symmetry): the allocator's _yaw_moment at
+    all of roll and pitch, in lanes. The yaw moment nearest u3 that needs no shift; else the least
+    shift |k| at a vertex of the polygon in (c, k), two rotors at a limit (_least_shift), with the
+    pairs and their limits in the allocator's order in the outer loops and the lanes innermost, so
+    each lane finds the vertex the allocator finds. Lanes where no vertex fits (roll and pitch fit
+    at no yaw moment: the allocator's bisection) are flagged 1, for the scalar path."""
+    some = False
+    for j in range(LANES):
+        some = some | (W[R_FLAG * STRIDE + j] == 2.0)
+    if not some:
+        return
+    n = len(rotors)
+    for j in range(LANES):  # x = base + rp; the yaw moments that fit with no shift (some: in every lane)
+        u0, u1, u2, u3 = _controls(W, j)
+        for i in range(len(rotors[:4])):
+            W[(R_X + i) * STRIDE + j] = _base_rp(W, j, i, u0, u1, u2)
+        for i in range(len(rotors[4:])):
+            W[(R_X + SHIFT + i) * STRIDE + j] = _base_rp(W, j, SHIFT + i, u0, u1, u2)
+        c_lo, c_hi = _yaw_strips(W, j, rotors, 0.0)
+        done = (c_lo <= c_hi) | (W[R_FLAG * STRIDE + j] != 2.0)
+        c = c_lo if c_lo > u3 else u3
+        W[R_VTX * STRIDE + j] = (c_hi if c_hi < c else c) if done else 0.0
+        W[(R_VTX + 1) * STRIDE + j] = 0.0
+        W[(R_VTX + 2) * STRIDE + j] = 1.0 if done else 0.0
+        W[(R_VTX + 3) * STRIDE + j] = 1.0 if done else 0.0
+        some = some & done
+    n = 0 if some else n  # (every lane's yaw moment fits with no shift: no vertex to look for)
+    for a in range(n):  # the least shift at a vertex (_least_shift's order: pairs, then lo before hi)
+        oa = rotor_row(a)
+        for b in range(a + 1, n):
+            ob = rotor_row(b)
+            for la in range(2):
+                row_a = (P_LO if la == 0 else P_HI) + oa
+                for lb in range(2):
+                    row_b = (P_LO if lb == 0 else P_HI) + ob
+                    for j in range(LANES):
+                        ya, da = W[(G_M + 12 + oa) * STRIDE + j], 0.0 + W[(G_M + oa) * STRIDE + j] * 1.0
+                        yb, db = W[(G_M + 12 + ob) * STRIDE + j], 0.0 + W[(G_M + ob) * STRIDE + j] * 1.0
+                        det = ya * db - yb * da
+                        ra = W[row_a * STRIDE + j] - W[(R_X + oa) * STRIDE + j]
+                        rb = W[row_b * STRIDE + j] - W[(R_X + ob) * STRIDE + j]
+                        c = (ra * db - rb * da) / det
+                        k = (ya * rb - yb * ra) / det
+                        found = W[(R_VTX + 2) * STRIDE + j] != 0.0
+                        better = (not found) | (abs(k) < abs(W[(R_VTX + 1) * STRIDE + j]))
+                        fits = (W[(R_VTX + 3) * STRIDE + j] == 0.0) & (abs(det) >= EPS) & better
+                        for i in range(len(rotors[:4])):
+                            fits = _at_vertex(W, j, i, c, k, fits)
+                        for i in range(len(rotors[4:])):
+                            fits = _at_vertex(W, j, SHIFT + i, c, k, fits)
+                        W[R_VTX * STRIDE + j] = c if fits else W[R_VTX * STRIDE + j]
+                        W[(R_VTX + 1) * STRIDE + j] = k if fits else W[(R_VTX + 1) * STRIDE + j]
+                        W[(R_VTX + 2) * STRIDE + j] = 1.0 if fits else W[(R_VTX + 2) * STRIDE + j]
+    for j in range(LANES):
+        mine = W[R_FLAG * STRIDE + j] == 2.0
+        u3 = W[(R_U + 3) * STRIDE + j]
+        c, k = W[R_VTX * STRIDE + j], W[(R_VTX + 1) * STRIDE + j]
+        found = W[(R_VTX + 2) * STRIDE + j] != 0.0
+        # at the vertex's shift, the yaw moments that fit: more than the vertex's along an edge
+        c_lo, c_hi = _yaw_strips(W, j, rotors, k)
+        c0 = c_lo if c_lo > u3 else u3
+        c0 = c_hi if c_hi < c0 else c0
+        c = c0 if (W[(R_VTX + 3) * STRIDE + j] == 0.0) & (c_lo <= c_hi) else c
+        # then the allocator's own least shift of x + c y (the vertex's where rounding leaves none)
+        kmin, kmax, ok = -INF, INF, True
+        for i in range(len(rotors[:4])):
+            x = W[(R_X + i) * STRIDE + j] + c * W[(G_M + 12 + i) * STRIDE + j]
+            kmin, kmax, ok = _shift_of(W, j, i, x, kmin, kmax, ok)
+        for i in range(len(rotors[4:])):
+            x = W[(R_X + SHIFT + i) * STRIDE + j] + c * W[(G_M + 12 + SHIFT + i) * STRIDE + j]
+            kmin, kmax, ok = _shift_of(W, j, SHIFT + i, x, kmin, kmax, ok)
+        ok = ok & (kmin <= kmax)
+        shift = kmin if kmin > 0.0 else 0.0
+        shift = kmax if kmax < shift else shift
+        shift = shift if ok else k
+        mine = mine & found
+        sat = False
+        for i in range(len(rotors[:4])):
+            sat = _given_up_command(W, j, i, c, shift, mine, sat)
+        for i in range(len(rotors[4:])):
+            sat = _given_up_command(W, j, SHIFT + i, c, shift, mine, sat)
+        W[A_SAT * STRIDE + j] = (1.0 if sat else 0.0) if mine else W[A_SAT * STRIDE + j]
+        flag = W[R_FLAG * STRIDE + j]
+        W[R_FLAG * STRIDE + j] = (0.0 if found else 1.0) if flag == 2.0 else flag
 
 
 @njit(cache=True)
 def _allocate_scalar(W, alive, u, mat, known, lo, hi, cmd, saturated, work):
     """The allocation of the lanes where no collective shift fits roll and pitch: the allocator's
-    own (core/control/allocation.py), with its bisection."""
+    own (core/control/allocation.py), with its bisection. The scratch arrays are sized for the
+    vehicle's rotors (mat: n x 4, work: 6 x n)."""
     for j in range(LANES):
         if alive[j] and W[R_FLAG * STRIDE + j] != 0.0:
             for i in range(4):
                 u[i] = W[(R_U + i) * STRIDE + j]
-                known[i] = W[(G_KNOWN + i) * STRIDE + j]
-                lo[i], hi[i] = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+            for i in range(lo.shape[0]):
+                o = rotor_row(i)
+                known[i] = W[(G_KNOWN + o) * STRIDE + j]
+                lo[i], hi[i] = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
                 for c in range(4):
-                    mat[i, c] = W[(G_M + 4 * i + c) * STRIDE + j]
+                    mat[i, c] = W[(G_M + 4 * c + o) * STRIDE + j]
             allocate(u, mat, W[G_YAW * STRIDE + j] != 0.0, known, lo, hi, work, cmd, saturated)
-            sat = saturated[0] or saturated[1] or saturated[2] or saturated[3]
-            for i in range(4):
-                W[(R_CMD + i) * STRIDE + j] = cmd[i]
+            sat = False
+            for i in range(lo.shape[0]):
+                W[(R_CMD + rotor_row(i)) * STRIDE + j] = cmd[i]
+                sat = sat or saturated[i]
             W[A_SAT * STRIDE + j] = 1.0 if sat else 0.0
 
 
@@ -749,82 +972,99 @@ def _left_the_box(W):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _virtual(W, j, f0, f1, f2, f3):
-    """Geometry.virtual of lane j's rotor forces: (thrust, u2, u3, u4), each row summed in column order."""
-    return (
-        _row_times(W, j, P_UNIT, f0, f1, f2, f3),
-        _row_times(W, j, P_UNIT + 4, f0, f1, f2, f3),
-        _row_times(W, j, P_UNIT + 8, f0, f1, f2, f3),
-        _row_times(W, j, P_UNIT + 12, f0, f1, f2, f3),
-    )
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _target(W, j, i, limited):
-    """Rotor i's command within its limits (Plant: limits before the fault)."""
-    c = W[(R_CMD + i) * STRIDE + j]
-    lo, hi = W[(P_LO + i) * STRIDE + j], W[(P_HI + i) * STRIDE + j]
+def _target(W, j, o, limited):
+    """Rotor o's command within its limits (Plant: limits before the fault)."""
+    c = W[(R_CMD + o) * STRIDE + j]
+    lo, hi = W[(P_LO + o) * STRIDE + j], W[(P_HI + o) * STRIDE + j]
     x = lo if c < lo else c
     x = hi if c > hi else x
     return x if limited else c
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _lagging(W, j, i, x):
+def _lagging(W, j, o, x):
     """The thrust a lagged rotor has reached one physics step on towards x (Plant._lagged)."""
-    f = x + (W[(R_ROTOR + i) * STRIDE + j] - x) * W[(P_DECAY + i) * STRIDE + j]
-    f = x if W[(P_TAU0 + i) * STRIDE + j] != 0.0 else f
-    W[(R_ROTOR + i) * STRIDE + j] = f
+    r = R_ROTOR + o
+    f = x + (W[r * STRIDE + j] - x) * W[(P_DECAY + o) * STRIDE + j]
+    f = x if W[(P_TAU0 + o) * STRIDE + j] != 0.0 else f
+    W[r * STRIDE + j] = f
     return f
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _produced(W, j, i, x, plain, any_channel, c0, c1, c2, c3):
-    """FaultState.applied_thrust for rotor i: b_i x its target, or, under a channel loss, b_i x the
-    allocation's row i of the scaled wrench (c0 .. c3)."""
-    if any_channel:  # (a block without channel losses skips this)
-        x = x if plain else _row_times(W, j, P_GA + 4 * i, c0, c1, c2, c3)
-    return W[(G_B + i) * STRIDE + j] * x
+def _force(W, j, o, limited, lagged):
+    """Rotor o's force before the fault: its command within its limits, a lagged rotor's a physics
+    step on towards that."""
+    f = _target(W, j, o, limited)
+    return _lagging(W, j, o, f) if lagged else f
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _wrench(W, j, f0, f1, f2, f3, any_channel):
-    """The fault (FaultState.applied_thrust) on rotor forces f0 .. f3, then the wrench the rotors
-    give: thrust and the moments s_x u2, s_y u3, s_z u4, into R_WRENCH."""
-    w0, w1, w2, w3 = _virtual(W, j, f0, f1, f2, f3)
-    c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
-    c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
-    plain = W[G_CPLAIN * STRIDE + j] != 0.0
-    p0 = _produced(W, j, 0, f0, plain, any_channel, c0, c1, c2, c3)
-    p1 = _produced(W, j, 1, f1, plain, any_channel, c0, c1, c2, c3)
-    p2 = _produced(W, j, 2, f2, plain, any_channel, c0, c1, c2, c3)
-    p3 = _produced(W, j, 3, f3, plain, any_channel, c0, c1, c2, c3)
-    thrust, ux, uy, uz = _virtual(W, j, p0, p1, p2, p3)
-    W[R_WRENCH * STRIDE + j] = thrust
-    W[(R_WRENCH + 1) * STRIDE + j] = ux * W[P_SX * STRIDE + j]
-    W[(R_WRENCH + 2) * STRIDE + j] = uy * W[P_SY * STRIDE + j]
-    W[(R_WRENCH + 3) * STRIDE + j] = uz * W[P_SZ * STRIDE + j]
+def _add(W, j, o, x, a0, a1, a2, a3):
+    """The sums of Geometry.virtual with rotor o's force x added (each row's, in rotor order)."""
+    return (
+        a0 + W[(P_UNIT + o) * STRIDE + j] * x, a1 + W[(P_UNIT + 4 + o) * STRIDE + j] * x,
+        a2 + W[(P_UNIT + 8 + o) * STRIDE + j] * x, a3 + W[(P_UNIT + 12 + o) * STRIDE + j] * x,
+    )  # fmt: skip
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _applied(W, j, o, limited, lagged, plain, c0, c1, c2, c3):
+    """FaultState.applied_thrust for rotor o under a channel loss: b x its force (again: its
+    target, or where it lags the thrust _lagging left), or x its row of the allocation times the scaled
+    wrench (c0 .. c3)."""
+    x = W[(R_ROTOR + o) * STRIDE + j] if lagged else _target(W, j, o, limited)
+    x = x if plain else _col_times(W, j, P_GA + o, c0, c1, c2, c3)
+    return W[(G_B + o) * STRIDE + j] * x
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _wrench(W, j, rotors, limited, lagged, any_channel):
+    """The rotors' forces (_force), the fault on them (FaultState.applied_thrust: b_i x the force,
+    or under a channel loss _applied), then the wrench they give: thrust and the moments s_x u2,
+    s_y u3, s_z u4, into R_WRENCH. Each loop over the rotors is two, as in _allocate."""
+    t0 = t1 = t2 = t3 = 0.0
+    if any_channel:  # (a block without channel losses skips this)
+        w0 = w1 = w2 = w3 = 0.0  # the commanded forces' virtual control, which the channels scale
+        for i in range(len(rotors[:4])):
+            w0, w1, w2, w3 = _add(W, j, i, _force(W, j, i, limited, lagged), w0, w1, w2, w3)
+        for i in range(len(rotors[4:])):
+            w0, w1, w2, w3 = _add(W, j, SHIFT + i, _force(W, j, SHIFT + i, limited, lagged), w0, w1, w2, w3)
+        c0, c1 = W[G_C * STRIDE + j] * w0, W[(G_C + 1) * STRIDE + j] * w1
+        c2, c3 = W[(G_C + 2) * STRIDE + j] * w2, W[(G_C + 3) * STRIDE + j] * w3
+        plain = W[G_CPLAIN * STRIDE + j] != 0.0
+        for i in range(len(rotors[:4])):
+            p = _applied(W, j, i, limited, lagged, plain, c0, c1, c2, c3)
+            t0, t1, t2, t3 = _add(W, j, i, p, t0, t1, t2, t3)
+        for i in range(len(rotors[4:])):
+            p = _applied(W, j, SHIFT + i, limited, lagged, plain, c0, c1, c2, c3)
+            t0, t1, t2, t3 = _add(W, j, SHIFT + i, p, t0, t1, t2, t3)
+    else:
+        for i in range(len(rotors[:4])):
+            p = W[(G_B + i) * STRIDE + j] * _force(W, j, i, limited, lagged)
+            t0, t1, t2, t3 = _add(W, j, i, p, t0, t1, t2, t3)
+        for i in range(len(rotors[4:])):
+            p = W[(G_B + SHIFT + i) * STRIDE + j] * _force(W, j, SHIFT + i, limited, lagged)
+            t0, t1, t2, t3 = _add(W, j, SHIFT + i, p, t0, t1, t2, t3)
+    W[R_WRENCH * STRIDE + j] = t0
+    W[(R_WRENCH + 1) * STRIDE + j] = t1 * W[P_SX * STRIDE + j]
+    W[(R_WRENCH + 2) * STRIDE + j] = t2 * W[P_SY * STRIDE + j]
+    W[(R_WRENCH + 3) * STRIDE + j] = t3 * W[P_SZ * STRIDE + j]
 
 
 @njit(cache=True, error_model="numpy")
-def _forces(W, any_channel):
+def _forces(W, rotors, any_channel):
     """Rotor limits, then the fault and the wrench (_wrench), for every RK4 stage of the step."""
     for j in range(LANES):
-        limited = W[P_LIMITED * STRIDE + j] != 0.0
-        f0, f1 = _target(W, j, 0, limited), _target(W, j, 1, limited)
-        f2, f3 = _target(W, j, 2, limited), _target(W, j, 3, limited)
-        _wrench(W, j, f0, f1, f2, f3, any_channel)
+        _wrench(W, j, rotors, W[P_LIMITED * STRIDE + j] != 0.0, False, any_channel)
 
 
 @njit(cache=True, error_model="numpy")
-def _forces_lagged(W, any_channel):
+def _forces_lagged(W, rotors, any_channel):
     """_forces where the rotors lag: once per physics step, each rotor a step on towards its
     target. (A pass of its own: a flag in _forces' loop would cost the thesis vehicles' lanes.)"""
     for j in range(LANES):
-        limited = W[P_LIMITED * STRIDE + j] != 0.0
-        f0, f1 = _lagging(W, j, 0, _target(W, j, 0, limited)), _lagging(W, j, 1, _target(W, j, 1, limited))
-        f2, f3 = _lagging(W, j, 2, _target(W, j, 2, limited)), _lagging(W, j, 3, _target(W, j, 3, limited))
-        _wrench(W, j, f0, f1, f2, f3, any_channel)
+        _wrench(W, j, rotors, W[P_LIMITED * STRIDE + j] != 0.0, True, any_channel)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -993,20 +1233,27 @@ def _rk4(W, h, rigid, drag, fresh):
 
 
 @njit(cache=True, error_model="numpy")
-def _ramps(W, t_ns):
+def _ramps(W, rotors, t_ns):
     """FaultState.at: each rotor's effectiveness at the step's time where a degradation ramp is
     under way (from its start value to its target, linearly), its target otherwise."""
     for j in range(LANES):
-        for i in range(4):
-            start, end = W[(G_RAMP + i) * STRIDE + j], W[(G_RAMP + 4 + i) * STRIDE + j]
-            b0, target = W[(G_RAMP + 8 + i) * STRIDE + j], W[(G_RAMP + 12 + i) * STRIDE + j]
-            x = (t_ns - start) / (end - start)  # (whole nanoseconds, exact in doubles)
-            x = x if x > 0.0 else 0.0
-            W[(G_B + i) * STRIDE + j] = b0 + (target - b0) * x if t_ns < end else target
+        for i in range(len(rotors[:4])):
+            _ramped(W, j, i, t_ns)
+        for i in range(len(rotors[4:])):
+            _ramped(W, j, SHIFT + i, t_ns)
 
 
-@njit(cache=True)
-def _load_segment(W, j, mm, q, entries, annunciated):
+@njit(cache=True, inline="always", error_model="numpy")
+def _ramped(W, j, o, t_ns):
+    start, end = W[(G_RAMP + o) * STRIDE + j], W[(G_RAMP + 4 + o) * STRIDE + j]
+    b0, target = W[(G_RAMP + 8 + o) * STRIDE + j], W[(G_RAMP + 12 + o) * STRIDE + j]
+    x = (t_ns - start) / (end - start)  # (whole nanoseconds, exact in doubles)
+    x = x if x > 0.0 else 0.0
+    W[(G_B + o) * STRIDE + j] = b0 + (target - b0) * x if t_ns < end else target
+
+
+@njit(cache=True, error_model="numpy")  # (1 / 0: inf, for a rotor the allocation leaves out)
+def _load_segment(W, j, mm, q, entries, annunciated, rotors):
     """Fault entry q of member mm into lane j: its dynamics, effectiveness, ramps and the allocation
     the annunciated faults leave (the allocator knows nothing unless they are annunciated to it)."""
     seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp = entries
@@ -1016,19 +1263,24 @@ def _load_segment(W, j, mm, q, entries, annunciated):
         W[(G_INV + i) * STRIDE + j] = 1.0 / seg_dyn[mm, q, i]
     plain = True
     for i in range(4):
-        W[(G_B + i) * STRIDE + j] = seg_b[mm, q, i]
         W[(G_C + i) * STRIDE + j] = seg_c[mm, q, i]
         plain = plain and seg_c[mm, q, i] == 1.0
-        W[(G_KNOWN + i) * STRIDE + j] = seg_known[mm, q, i] if annunciated else 1.0
+    for i in range(len(rotors)):
+        o = rotor_row(i)
+        W[(G_B + o) * STRIDE + j] = seg_b[mm, q, i]
+        W[(G_KNOWN + o) * STRIDE + j] = seg_known[mm, q, i] if annunciated else 1.0
         for c in range(4):
-            W[(G_M + 4 * i + c) * STRIDE + j] = seg_m[mm, q, i, c]
-        W[(G_INV_D + i) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
-        W[(G_INV_M3 + i) * STRIDE + j] = 1.0 / seg_m[mm, q, i, 3]
+            W[(G_M + 4 * c + o) * STRIDE + j] = seg_m[mm, q, i, c]
+        W[(G_INV_D + o) * STRIDE + j] = 1.0 / (0.0 + seg_m[mm, q, i, 0] * 1.0)
+        W[(G_INV_M3 + o) * STRIDE + j] = 1.0 / seg_m[mm, q, i, 3]
         for c in range(3):
-            W[(G_RAMP + 4 * c + i) * STRIDE + j] = seg_ramp[mm, q, i, c]
-        W[(G_RAMP + 12 + i) * STRIDE + j] = seg_b[mm, q, i]
+            W[(G_RAMP + 4 * c + o) * STRIDE + j] = seg_ramp[mm, q, i, c]
+        W[(G_RAMP + 12 + o) * STRIDE + j] = seg_b[mm, q, i]
     W[G_CPLAIN * STRIDE + j] = 1.0 if plain else 0.0
-    pair_rows(W, j)
+    if len(rotors) == 4:
+        pair_rows(W, j)
+    else:  # (the closed form of _given_up_yaw is a quadrotor's)
+        W[G_PAIR * STRIDE + j] = 0.0
     W[G_YAW * STRIDE + j] = seg_flags[mm, q, 0]
     W[G_PLAIN * STRIDE + j] = seg_flags[mm, q, 1]
 
@@ -1083,14 +1335,15 @@ def run_block(idx, M):
     """Members idx of the batch's arrays M (layout.Members; at most LANES, alike in controller,
     model, steps, dt, substeps, position loop and lag: batch/engine.py forms the blocks) side by
     side. Lanes past len(idx) repeat its last member and write nothing."""
+    rotors = tuple(range(M.unit.shape[2]))  # (its length compiles the passes for the rotor count)
     _run_block(
         idx, M.ints, M.floats, M.drag, M.unit, M.allocation, M.low, M.high, M.tau, M.waypoints, M.seg_ns, M.seg_b,
-        M.seg_c, M.seg_dyn, M.seg_m, M.seg_known, M.seg_flags, M.seg_ramp, M.out,
+        M.seg_c, M.seg_dyn, M.seg_m, M.seg_known, M.seg_flags, M.seg_ramp, M.out, rotors,
     )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
-def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
+def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out, rotors):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
     count = idx.shape[0]
     entries = (seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
     W = np.zeros(NR * STRIDE)
@@ -1123,13 +1376,15 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
             W[(P_GAMMA + i) * STRIDE + j] = f[K.F_GAMMA + i]
             W[(A_ALPHA + i) * STRIDE + j] = f[K.F_ALPHA0 + i]
             W[(P_BAND + i) * STRIDE + j] = f[K.F_BANDS + i]
-            W[(P_LO + i) * STRIDE + j] = lo[mm, i]
-            W[(P_HI + i) * STRIDE + j] = hi[mm, i]
             W[(M_LAST_OUT + i) * STRIDE + j] = -1.0
             W[(M_PEAK + i) * STRIDE + j] = np.nan
+        for i in range(len(rotors)):
+            o = rotor_row(i)
+            W[(P_LO + o) * STRIDE + j] = lo[mm, i]
+            W[(P_HI + o) * STRIDE + j] = hi[mm, i]
             for c in range(4):
-                W[(P_UNIT + 4 * i + c) * STRIDE + j] = unit[mm, i, c]
-                W[(P_GA + 4 * i + c) * STRIDE + j] = galloc[mm, i, c]
+                W[(P_UNIT + 4 * c + o) * STRIDE + j] = unit[mm, c, i]
+                W[(P_GA + 4 * c + o) * STRIDE + j] = galloc[mm, i, c]
         W[P_AMIN * STRIDE + j] = f[K.F_ALPHA_LOW]
         W[P_AMAX * STRIDE + j] = f[K.F_ALPHA_HIGH]
         W[P_ALT0 * STRIDE + j] = f[K.F_ALTITUDE0]
@@ -1152,9 +1407,10 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
             W[(P_ORIGIN + i) * STRIDE + j] = f[K.F_INITIAL + i]  # (the loop's origin: its first measurement)
             W[(M_POS + i) * STRIDE + j] = np.nan
         W[P_BOX * STRIDE + j] = f[K.F_BOX]
-        for i in range(4):
-            W[(P_TAU0 + i) * STRIDE + j] = 1.0 if tau[mm, i] == 0.0 else 0.0
-            W[(P_DECAY + i) * STRIDE + j] = math.exp(-h / tau[mm, i]) if tau[mm, i] != 0.0 else 0.0
+        for i in range(len(rotors)):
+            o = rotor_row(i)
+            W[(P_TAU0 + o) * STRIDE + j] = 1.0 if tau[mm, i] == 0.0 else 0.0
+            W[(P_DECAY + o) * STRIDE + j] = math.exp(-h / tau[mm, i]) if tau[mm, i] != 0.0 else 0.0
         if pos:
             _load_waypoint(W, j, mm, 0, wp)
         else:  # what _reference leaves as it is
@@ -1162,11 +1418,12 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
             for i in range(3):
                 W[(R_REF + 3 + i) * STRIDE + j] = f[K.F_ATTITUDE + i]
             W[R_ALT_RATE * STRIDE + j] = f[K.F_ALTITUDE_RATE]
-        _load_segment(W, j, mm, 0, entries, ip[mm, K.I_FAULT_SOURCE] == 1)
+        _load_segment(W, j, mm, 0, entries, ip[mm, K.I_FAULT_SOURCE] == 1, rotors)
     # scratch for the scalar paths
+    n = len(rotors)
     s12 = np.empty(12)
-    u4, kn4, lo4, hi4, cmd4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    mat, work, sat4 = np.empty((4, 4)), np.empty((6, 4)), np.zeros(4, np.bool_)
+    u4, kn, lo_n, hi_n, cmd_n = np.empty(4), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    mat, work, sat_n = np.empty((n, 4)), np.empty((6, n)), np.zeros(n, np.bool_)
     left = count
     t_prev = 0.0
     next_ns = 0  # the next time a lane's fault segment ends
@@ -1188,14 +1445,14 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
                     moved = True
                 if moved:
                     seg[j] = q
-                    _load_segment(W, j, mm, q, entries, ip[mm, K.I_FAULT_SOURCE] == 1)
+                    _load_segment(W, j, mm, q, entries, ip[mm, K.I_FAULT_SOURCE] == 1, rotors)
                 if q + 1 < ip[mm, K.I_SEGMENTS] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
             ramp_end = -1.0
             for j in range(count):
-                for i in range(4):
-                    ramp_end = max(ramp_end, W[(G_RAMP + 4 + i) * STRIDE + j])
+                for i in range(n):
+                    ramp_end = max(ramp_end, W[(G_RAMP + 4 + rotor_row(i)) * STRIDE + j])
         if pos and t + 1e-12 >= next_wp:
             next_wp = INF
             for j in range(count):
@@ -1221,9 +1478,10 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
         else:
             _lyapunov(W, pos)
         t_prev = t
-        _allocate(W, plain)
-        _given_up_yaw(W)
-        _allocate_scalar(W, alive, u4, mat, kn4, lo4, hi4, cmd4, sat4, work)
+        _allocate(W, rotors, plain)
+        _given_up_yaw(W, rotors)
+        _vertices(W, rotors)
+        _allocate_scalar(W, alive, u4, mat, kn, lo_n, hi_n, cmd_n, sat_n, work)
         if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
             _metrics(W, t, True, not adaptive)
         else:
@@ -1246,16 +1504,17 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
                     for i in range(4):
                         W[(A_ALPHA + i) * STRIDE + j] = 1.0
                         W[(A_DOT + i) * STRIDE + j] = 0.0
-                        W[(R_ROTOR + i) * STRIDE + j] = 0.0
+                    for i in range(n):
+                        W[(R_ROTOR + rotor_row(i)) * STRIDE + j] = 0.0
                     for i in range(3):
                         W[(A_INT + i) * STRIDE + j] = 0.0
         if left == 0:
             break
         if t_ns <= ramp_end:  # a lane's ramp under way (and at its end, where it leaves the target)
-            _ramps(W, t_ns)
+            _ramps(W, rotors, t_ns)
         if not lagged:
-            _forces(W, channels)
+            _forces(W, rotors, channels)
         for sub in range(substeps):
             if lagged:  # the rotors move on towards their targets each physics step
-                _forces_lagged(W, channels)
+                _forces_lagged(W, rotors, channels)
             _rk4(W, h, rigid, drag, sub == 0)

@@ -245,6 +245,11 @@ def batch_cases():
          load_scenario("flight_quad_x_adaptive_channel_loss50", {"duration": 2.0})),
         ("position loop, quad_x flight vehicle, lag, 2 physics substeps (flight_quad_x_rotor1_loss50)",
          load_scenario("flight_quad_x_rotor1_loss50", {"duration": 2.0})),
+        ("position loop, hexa_x flight vehicle, lag, 2 physics substeps (flight_hexa_x_rotor1_failure)",
+         load_scenario("flight_hexa_x_rotor1_failure", {"duration": 2.0})),
+        ("the same hexa_x, rotor 1 failed at 0.5 s (the zero yaw moment given up: the vertex search)",
+         load_scenario("flight_hexa_x_rotor1_failure", {"duration": 2.0, "events": [
+             {"time": 0.5, "type": "rotor_failure", "rotors": [1], "annunciated": True}]})),
     ]  # fmt: skip
 
 

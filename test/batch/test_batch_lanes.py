@@ -130,6 +130,11 @@ def test_the_block_rows_lie_apart():
     assert (S * 8) % 4096 and (2 * S * 8) % 4096  # no two neighbouring rows 4 KiB apart
 
 
+def rr(row, i):
+    """Rotor i's row in a group of one row per rotor (lanes.rotor_row)."""
+    return row + (i if i < 4 else L.SHIFT + i - 4)
+
+
 def _allocator_lanes(rng, geometry_names):
     """A block of random allocation problems: each lane an allocator (of a random geometry, with
     and without limits, some with a rotor believed weaker or lost) and a random virtual control."""
@@ -142,52 +147,62 @@ def _allocator_lanes(rng, geometry_names):
             geo = preset(name, thrust_min=0.0 if j % 3 else -0.2 * share, thrust_max=share * rng.uniform(1.2, 3.0))
         else:
             geo = preset(name)
+        n = geo.count
         alloc = Allocator(geo)
-        if j % 4 in (1, 3):  # a rotor believed weaker, or (j % 4 == 3) lost: yaw given up
-            known = [1.0] * 4
-            known[rng.integers(4)] = rng.uniform(0.2, 0.9) if j % 4 == 1 else 0.0
+        if j % 4 in (1, 3):  # a rotor believed weaker, or (j % 4 == 3) lost: yaw given up on a quadrotor
+            known = [1.0] * n
+            known[rng.integers(n)] = rng.uniform(0.2, 0.9) if j % 4 == 1 else 0.0
             alloc.set_effectiveness(known)
         spread = 0.3 if j % 6 else 3.0  # every sixth: roll/pitch moments no shift can fit
-        u = (4 * share * rng.uniform(0.2, 2.0), *rng.normal(0.0, spread, 3) * share)
+        u = (n * share * rng.uniform(0.2, 2.0), *rng.normal(0.0, spread, 3) * share)
         lo, hi_ = geo.thrust_limits()
         m = np.array(alloc.matrix[0])
         for i in range(4):
             W[(L.R_U + i) * S + j] = u[i]
-            W[(L.P_LO + i) * S + j], W[(L.P_HI + i) * S + j] = lo[i], hi_[i]
-            W[(L.G_KNOWN + i) * S + j] = alloc.effectiveness[i]
-            W[(L.G_INV_D + i) * S + j] = 1.0 / m[i, 0]
-            W[(L.G_INV_M3 + i) * S + j] = 1.0 / m[i, 3]
-            for c in range(4):
-                W[(L.G_M + 4 * i + c) * S + j] = m[i, c]
-                W[(L.P_GA + 4 * i + c) * S + j] = geo.allocation[i][c]
+        for i in range(n):
+            W[rr(L.P_LO, i) * S + j], W[rr(L.P_HI, i) * S + j] = lo[i], hi_[i]
+            W[rr(L.G_KNOWN, i) * S + j] = alloc.effectiveness[i]
+            with np.errstate(divide="ignore"):  # (a lost rotor: inf, as in the lanes)
+                W[rr(L.G_INV_D, i) * S + j] = 1.0 / m[i, 0]
+                W[rr(L.G_INV_M3, i) * S + j] = 1.0 / m[i, 3]
+            for c in range(4):  # (by columns)
+                W[rr(L.G_M + 4 * c, i) * S + j] = m[i, c]
+                W[rr(L.P_GA + 4 * c, i) * S + j] = geo.allocation[i][c]
         W[L.G_YAW * S + j] = alloc.matrix[1]
         W[L.G_PLAIN * S + j] = alloc._plain
-        L.pair_rows(W, j)
+        if n == 4:
+            L.pair_rows(W, j)
         lanes.append((u, m, np.array(geo.allocation), alloc, np.array(lo), np.array(hi_)))
     return W, lanes
 
 
-def test_the_allocation_in_lanes_is_the_allocators():
+@pytest.mark.parametrize(
+    "geometries", [["thesis_plus", "quad_x"], ["hexa_x", "hexa_ppnnpn"], ["octa_x"]], ids=["quad", "hexa", "octa"]
+)
+def test_the_allocation_in_lanes_is_the_allocators(geometries):
     """Saturated and not, shifted, with the yaw part cut to a fraction, with the zero yaw moment
     given up before thrust (yaw kept, roll and pitch needing a shift: _given_up_yaw's corners and
-    intervals): the lanes' answer is the scalar allocator's; where roll and pitch fit at no shift
-    and no yaw moment (its bisection), the lane is flagged and the scalar path gives the
-    allocator's answer exactly."""
+    intervals on a quadrotor): the lanes' answer is the scalar allocator's; where roll and pitch fit
+    at no shift and no yaw moment (its bisection), or, on six and eight rotors, the zero yaw moment
+    is given up, the lane is flagged and the scalar path gives the allocator's answer exactly."""
     rng = np.random.default_rng(11)
-    W, lanes = _allocator_lanes(rng, ["thesis_plus", "quad_x"])
-    L._allocate(W, True)
+    W, lanes = _allocator_lanes(rng, geometries)
+    n = preset(geometries[0]).count
+    rotors = tuple(range(n))
+    L._allocate(W, rotors, True)
     given_up = row(W, L.R_FLAG) == 2.0
-    L._given_up_yaw(W)
+    L._given_up_yaw(W, rotors)
+    L._vertices(W, rotors)
     flagged = row(W, L.R_FLAG).copy()
     assert set(flagged) <= {0.0, 1.0}
     cut = shifted = 0
     for j, (u, m, _, alloc, lo, hi) in enumerate(lanes):
         a = alloc.allocate(u)  # the allocator's own answer
         cmd, sat = np.array(a.thrust), a.any_saturated
-        got = np.array([W[(L.R_CMD + i) * S + j] for i in range(4)])
+        got = np.array([W[rr(L.R_CMD, i) * S + j] for i in range(n)])
         base_rp = m[:, 0] * u[0] + (m[:, 1] * u[1] + m[:, 2] * u[2])
         if flagged[j]:
-            tmp = np.empty(4)
+            tmp = np.empty(n)
             # flagged only where no shift fits roll and pitch as they are and, with yaw kept, no
             # yaw moment and shift do either
             assert not _shifted(base_rp, m[:, 0].copy(), lo, hi, tmp), j
@@ -205,13 +220,13 @@ def test_the_allocation_in_lanes_is_the_allocators():
     )
     assert (given_up & (flagged == 0.0)).sum() >= 5  # the yaw moment given up in lanes, not the scalar path
     alive = np.ones(L.LANES, np.bool_)
-    L._allocate_scalar(W, alive, np.empty(4), np.empty((4, 4)), np.empty(4), np.empty(4), np.empty(4),
-                       np.empty(4), np.zeros(4, np.bool_), np.empty((6, 4)))  # fmt: skip
-    cmd, work, sat = [0.0] * 4, [[0.0] * 4 for _ in range(6)], [False] * 4
+    L._allocate_scalar(W, alive, np.empty(4), np.empty((n, 4)), np.empty(n), np.empty(n), np.empty(n),
+                       np.empty(n), np.zeros(n, np.bool_), np.empty((6, n)))  # fmt: skip
+    cmd, work, sat = [0.0] * n, [[0.0] * n for _ in range(6)], [False] * n
     for j, (u, m, _, alloc, lo, hi) in enumerate(lanes):
         if flagged[j]:  # the allocator's step function itself, as Python, against its compiled self
             allocate(u, m.tolist(), alloc.matrix[1], alloc.effectiveness, lo, hi, work, cmd, sat)
-            assert [W[(L.R_CMD + i) * S + j] for i in range(4)] == cmd, j
+            assert [W[rr(L.R_CMD, i) * S + j] for i in range(n)] == cmd, j
 
 
 @pytest.mark.parametrize("rigid", [False, True])
@@ -451,6 +466,70 @@ def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
         assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
 
 
+def _more_rotors():
+    """Six and eight rotors on every path the lanes have for them: rotor 1 failing (the zero yaw
+    moment given up, _vertices), a silent failure, a ramp and a channel loss on rotors past the
+    fourth (their rows past SHIFT), waypoints that turn, an octorotor."""
+    return [
+        load_scenario(
+            "flight_hexa_x_rotor1_failure",
+            {
+                "duration": 1.2,
+                "reference": {"mode": "position", "waypoints": WAYPOINTS},
+                "events": [{"time": 0.4, "type": "rotor_failure", "rotors": [1], "annunciated": True}],
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "flight_hexa_ppnnpn_rotor1_failure",
+            {"duration": 1.0, "events": [{"time": 0.3, "type": "rotor_failure", "rotors": [5]}]},
+        ),
+        load_scenario(
+            "flight_hexa_ppnnpn_rotor1_failure",
+            {
+                "duration": 1.0,
+                "events": [
+                    {"time": 0.1, "type": "rotor_degradation", "rotors": [6], "effectiveness": 0.4, "duration": 0.4},
+                    {"time": 0.6, "type": "channel_loss", "channels": [1, 2, 3, 4], "effectiveness": 0.7},
+                ],
+            },
+        ),  # fmt: skip
+        load_scenario(
+            "flight_hexa_x_rotor1_failure",
+            {
+                "duration": 1.0,
+                "vehicle": {"geometry": "octa_x", "arm_length": 0.305, "torque_ratio": 0.02},
+                "reference": {"mode": "position", "waypoints": WAYPOINTS},
+                "events": [{"time": 0.3, "type": "rotor_failure", "rotors": [7], "annunciated": True}],
+            },
+        ),  # fmt: skip
+    ]
+
+
+@pytest.mark.slow
+def test_six_and_eight_rotors_in_lanes_agree_with_the_one_by_one_loop_and_the_single_trial_engine():
+    """The lanes compiled for six and for eight rotors (the rotor count is the length of the passes'
+    ``rotors`` tuple): each member as the one-by-one loop and the single-trial engine fly it, to
+    1e-9, and none of them diverges (the lanes' vertex search finds the yaw moment the allocator
+    gives up the zero one for)."""
+    variants = _more_rotors()
+    scenarios = [v for v in variants for _ in range(MIN_BLOCK)]
+    lanes = run_batch(scenarios, lanes=True)
+    one = run_batch(scenarios, lanes=False)
+    problems = []
+    for j, sc in enumerate(scenarios):
+        a, b = lanes[j], one[j]
+        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
+        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    assert problems == []
+    for k, sc in enumerate(variants):
+        grp = _Group([sc] * MIN_BLOCK, False)
+        assert sum(len(b) for b in grp.lane_blocks()) == MIN_BLOCK, sc.name  # (in lanes, not one by one)
+        single, _ = run_offline(sc)
+        res = lanes[k * MIN_BLOCK]
+        assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
+        assert not res["diverged"], sc.name
+
+
 @pytest.mark.slow
 def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
     names = [n for n in list_scenarios() if n.startswith(("ch3", "ch4", "ch5", "frame_quad", "frame_custom"))]
@@ -460,9 +539,10 @@ def test_every_four_rotor_thesis_and_frame_scenario_runs_in_lanes():
 
 
 def test_what_stays_one_by_one():
-    """The lanes do not take stuck or floating rotors, six rotors, measurement noise, the Qball-X4
-    powertrain or a recorded trace; those members run one by one, in the same batch. Blocks are
-    alike in the position loop and the lag too."""
+    """The lanes do not take stuck or floating rotors, measurement noise, the Qball-X4 powertrain or
+    a recorded trace; those members run one by one, in the same batch. Blocks are alike in the
+    position loop and the lag too. Six rotors run in lanes of their own (a batch's groups have one
+    rotor count each)."""
     base = {"duration": 0.05}
     # (a run cut short leaves out the events after its end: the stuck rotor must stick within it)
     stuck = {**base, "events": [{"time": 0.01, "type": "rotor_stuck", "rotors": [1]}]}
@@ -478,7 +558,10 @@ def test_what_stays_one_by_one():
     many = _Group(quad[:2] + quad[3:] * MIN_BLOCK, False)
     assert [b.tolist() for b in many.lane_blocks()] == [list(range(2, 2 + MIN_BLOCK))]
     assert _Group(quad, True).lane_blocks(min_block=1) == []  # recording: the trace comes from the one-by-one loop
-    assert _Group([load_scenario("frame_hexa_x_fault_free", base)], False).lane_blocks(min_block=1) == []
+    hexa = _Group([load_scenario("frame_hexa_x_fault_free", base)], False)
+    assert [b.tolist() for b in hexa.lane_blocks(min_block=1)] == [[0]]
+    stuck_hexa = load_scenario("flight_hexa_ppnnpn_rotor1_stuck", {**base, "events": stuck["events"]})
+    assert _Group([stuck_hexa] * MIN_BLOCK, False).lane_blocks(min_block=1) == []
     noisy = load_scenario("flight_quad_x_noisy_rotor1_loss50", base)  # the sensor's noise: one by one
     assert _Group([noisy] * MIN_BLOCK, False).lane_blocks(min_block=1) == []
     qball = load_scenario("ch6_battery_low", base)  # the Qball-X4 powertrain: one by one
@@ -570,3 +653,7 @@ def test_lanes_by_default_only_where_they_pay(monkeypatch):
     group = _Group(scenarios, False)
     group.run(lanes=None)
     assert group.in_lanes == MIN_BLOCK
+    # another rotor count's lanes are taken as needing a compile: one by one below the pay-off
+    hexa = _Group([load_scenario("frame_hexa_x_fault_free", {"duration": 0.01})] * MIN_BLOCK, False)
+    hexa.run(lanes=None)
+    assert hexa.in_lanes == 0
