@@ -410,6 +410,11 @@ def _variants():
                 ],
             },
         ),  # fmt: skip
+        # a rotor failure annunciated to the allocator: yaw given up (its allocation has a zero row)
+        load_scenario(
+            "flight_quad_x_rotor1_loss50",
+            {"duration": 1.0, "events": [{"time": 0.4, "type": "rotor_failure", "rotors": [1], "annunciated": True}]},
+        ),
         # leaves the box around its waypoint at once (60 m away)
         load_scenario(
             "flight_quad_x_rotor1_loss50",
