@@ -118,9 +118,20 @@ def _here_in_cache():
     return CACHE / f"{os.path.basename(here)}_{hashlib.sha1(here.encode()).hexdigest()}"
 
 
-def cached(name):
-    """Whether machine code of the function ``module.qualname`` of this checkout is cached."""
+def cached(name, variant=None):
+    """Whether machine code of the function ``module.qualname`` of this checkout is cached; with
+    ``variant``, that one of its compiled variants (noted by ``note_compiled``: numba's index
+    file lists every variant of a function, and does not say which in its name)."""
+    if variant is not None:
+        return (_here_in_cache() / f"{name}.{variant}.compiled").is_file()
     return any(_here_in_cache().glob(f"{name}-*.nbi"))
+
+
+def note_compiled(name, variant):
+    """Notes, beside numba's cache, that ``variant`` of the function ``name`` is compiled there."""
+    folder = _here_in_cache()
+    if folder.is_dir():
+        (folder / f"{name}.{variant}.compiled").touch()
 
 
 def jit(fn=None, **options):

@@ -313,11 +313,12 @@ class _Group:
         least = MIN_BLOCK if min_block is None else min_block
         return [np.array(b, np.int64) for b in blocks if len(b) >= least]
 
-    def run(self, threads=None, lanes=True, min_block=None, stream=None):
+    def run(self, threads=None, lanes=True, min_block=None, stream=None, share=1.0):
         """Run every member. ``lanes``: True, the members the lanes take run there (agreeing with
         the one-by-one loop to rounding); False runs all of them one by one (bit for bit the
         single-trial engine's arithmetic); None: in lanes where that pays, once they are compiled
-        or when the work in them outweighs compiling them (LANES_PAY_OFF). A first run after an
+        or when the work in them outweighs compiling them (LANES_PAY_OFF), the work of the whole
+        run this group is ``share`` of (a study's chunk: compiled once, the lanes serve them all). A first run after an
         install compiles, and says so on ``stream`` (stderr)."""
         from concurrent.futures import ThreadPoolExecutor
 
@@ -328,12 +329,10 @@ class _Group:
         kernel = _compiled()
         m = len(self.scenarios)
         blocks = self.lane_blocks(min_block) if lanes or lanes is None else []
-        # (the cache says whether lanes were compiled, not for which rotor count: a quadrotor's are
-        # taken as the ones that may be cached, another count's as needing a compile)
-        quad = self.M.unit.shape[2] == 4
-        if lanes is None and blocks and not (quad and C.cached("lanes._run_block")):
+        rotors = f"rotors{self.M.unit.shape[2]}"  # (the lanes compile for each rotor count)
+        if lanes is None and blocks and not C.cached("lanes._run_block", rotors):
             work = sum(self.scenarios[j].steps * self.scenarios[j].physics_substeps for b in blocks for j in b)
-            blocks = blocks if work >= LANES_PAY_OFF else []
+            blocks = blocks if work >= LANES_PAY_OFF * share else []
         self.in_lanes = sum(len(b) for b in blocks)
         rest = np.ones(m, bool)
         for b in blocks:
@@ -358,6 +357,7 @@ class _Group:
 
             with C.Compiling("the batch engine's SIMD lanes", 60, stream):  # (for this rotor count)
                 lanes_module.run_block(np.zeros(1, np.int64), _one_step_group(self.scenarios[blocks[0][0]]).M)
+            C.note_compiled("lanes._run_block", rotors)
         with ThreadPoolExecutor(threads) as pool:
             futures = [pool.submit(self._slice, kernel, a, b) for a, b in runs if b > a]
             futures += [pool.submit(self._block, b) for b in blocks]
@@ -498,13 +498,14 @@ def unsupported(scenario):
     return None
 
 
-def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
+def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None, share=1.0):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
     droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
     single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes,
     in blocks of at least ``min_block`` alike (default MIN_BLOCK): True always, None where it pays
-    (_Group.run), False never (every member one by one, bit for bit)."""
+    (_Group.run), False never (every member one by one, bit for bit). ``share``: what fraction
+    of a larger run (a study's chunk) these scenarios are, for where lanes pay."""
     scenarios = list(scenarios)
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)
@@ -525,7 +526,7 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None):
             by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
     for idx in by_count.values():
         grp = _Group([scenarios[i] for i in idx], record)
-        grp.run(lanes=lanes, min_block=min_block, stream=stream or sys.stderr)
+        grp.run(lanes=lanes, min_block=min_block, stream=stream or sys.stderr, share=share)
         for jj, i in enumerate(idx):
             sc = scenarios[i]
             detection = _detection(grp.detector, jj) if sc.detector is not None else None

@@ -422,7 +422,8 @@ def _run_members(spec, first, last):
             scenarios[i] = spec.scenario(i, v)
         except StudyError as exc:  # a draw the scenario refuses: recorded as failed, the study goes on
             errors[i] = f"{exc.key}: {exc.reason}"
-    results = dict(zip(scenarios, run_batch(list(scenarios.values()))))
+    share = (last - first) / spec.members  # (the lanes pay, or not, on the whole study's work)
+    results = dict(zip(scenarios, run_batch(list(scenarios.values()), share=share)))
     cols = {"member": list(members)}
     for c, (key, _, _) in enumerate(spec.vary):
         cols[key] = [_cell(v[c]) for v in values]

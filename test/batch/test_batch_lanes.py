@@ -639,26 +639,34 @@ def test_lanes_give_the_same_bits_compiled_now_and_loaded_from_the_cache(tmp_pat
     assert digests[0] == digests[1]
 
 
-def test_lanes_by_default_only_where_they_pay(monkeypatch):
-    """``lanes=None``: a block goes to the lanes once they are compiled, or when its work (steps x
-    substeps) outweighs compiling them; otherwise one by one, bit for bit."""
+def test_lanes_by_default_only_where_they_pay(monkeypatch, tmp_path):
+    """``lanes=None``: a block goes to the lanes once they are compiled for its rotor count, or when
+    its work (steps x substeps) outweighs compiling them; otherwise one by one, bit for bit. Running
+    in lanes notes the rotor count as compiled."""
     from quadftc_ros.batch import compile as C
     from quadftc_ros.batch import engine
 
     scenarios = [load_scenario("ch4_fault_free", {"duration": 0.01})] * MIN_BLOCK
     work = MIN_BLOCK * 10
-    monkeypatch.setattr(C, "cached", lambda name: False)
+    monkeypatch.setattr(C, "cached", lambda name, variant=None: False)
     for pay_off, expected in ((work + 1, 0), (work, MIN_BLOCK)):
         monkeypatch.setattr(engine, "LANES_PAY_OFF", pay_off)
         group = _Group(scenarios, False)
         group.run(lanes=None)
         assert group.in_lanes == expected
-    monkeypatch.setattr(C, "cached", lambda name: name == "lanes._run_block")
+    # compiled for four rotors, not for six: the hexarotor below the pay-off runs one by one
+    monkeypatch.setattr(C, "cached", lambda name, variant=None: name == "lanes._run_block" and variant == "rotors4")
     monkeypatch.setattr(engine, "LANES_PAY_OFF", work + 1)
     group = _Group(scenarios, False)
     group.run(lanes=None)
     assert group.in_lanes == MIN_BLOCK
-    # another rotor count's lanes are taken as needing a compile: one by one below the pay-off
-    hexa = _Group([load_scenario("frame_hexa_x_fault_free", {"duration": 0.01})] * MIN_BLOCK, False)
-    hexa.run(lanes=None)
-    assert hexa.in_lanes == 0
+    hexa = [load_scenario("frame_hexa_x_fault_free", {"duration": 0.01})] * MIN_BLOCK
+    group = _Group(hexa, False)
+    group.run(lanes=None)
+    assert group.in_lanes == 0
+    # the note itself: made by a run in lanes, in the checkout's cache folder
+    monkeypatch.undo()
+    monkeypatch.setattr(C, "_here_in_cache", lambda: tmp_path)
+    assert not C.cached("lanes._run_block", "rotors6")
+    _Group(hexa, False).run(lanes=True)
+    assert C.cached("lanes._run_block", "rotors6") and not C.cached("lanes._run_block", "rotors8")
