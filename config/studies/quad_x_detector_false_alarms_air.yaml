@@ -1,9 +1,10 @@
-# False alarms of the fault detector (its residual test) in wind and with the centre of mass off
-# the rotors' centre: 200 healthy 20 s waypoint flights (three 3-4 m moves and back) of the noisy
-# quad_x flight vehicle with its airframe drag (sensor noise from 50 seeds), a steady wind of up
-# to 3.5 m/s along each horizontal axis with Dryden gusts (each flight its own) and the centre of mass up to
-# 2 cm off along each body axis. No rotor fault: every detection is a false alarm. (The wind is
-# not compiled: these members run on the single-trial engine, ~2 CPU-s each.)
+# False alarms of the fault detector (its residual test) in wind, with the centre of mass off the
+# rotors' centre and a payload change, over 10 flight-hours: 1,800 healthy 20 s waypoint flights
+# (three 3-4 m moves and back) of the noisy quad_x flight vehicle with its airframe drag, each
+# with its own sensor noise and its own Dryden gusts, a steady wind of up to 5 m/s along each
+# horizontal axis (up to 7.1 m/s across), the centre of mass up to 2 cm off along each body axis,
+# the true mass up to 10% off from the start and a payload change of up to +-30% of the mass and
+# of each inertia at a random time. No rotor fault: every detection is a false alarm.
 # Run: quadftc study config/studies/quad_x_detector_false_alarms_air.yaml
 name: quad_x_detector_false_alarms_air
 base: flight_quad_x_wind5_gusts
@@ -25,19 +26,26 @@ set:
            rates_walk_dps: 0.01}
   disturbance: {wind: [5.0, 0.0, 0.0], gust_intensity: [0.95, 0.95, 0.5], gust_length: [67.0, 67.0, 10.0],
                 seed: 1, cog_offset: [0.0, 0.0, 0.0]}
-members: 200
+  events:
+    - {time: 0.0, type: uncertainty, mass_scale: 1.0, inertia_scale: 1.0}
+    - {time: 6.0, type: uncertainty, mass_scale: 1.0, inertia_scale: 1.0}
+members: 1800
 seed: 4
 vary:
-  disturbance.seed: {grid: {from: 1, to: 200, count: 200}}
-  sensor.seed: {choice: [1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50]}
-  disturbance.wind[0]: {uniform: [-3.5, 3.5]}
-  disturbance.wind[1]: {uniform: [-3.5, 3.5]}
+  disturbance.seed: {grid: {from: 1, to: 1800, count: 1800}}
+  sensor.seed: {grid: {from: 1, to: 1800, count: 1800}}
+  disturbance.wind[0]: {uniform: [-5.0, 5.0]}
+  disturbance.wind[1]: {uniform: [-5.0, 5.0]}
   disturbance.cog_offset[0]: {uniform: [-0.02, 0.02]}
   disturbance.cog_offset[1]: {uniform: [-0.02, 0.02]}
+  events[0].mass_scale: {uniform: [0.9, 1.1]}
+  events[1].time: {uniform: [2.0, 18.0]}
+  events[1].mass_scale: {uniform: [0.7, 1.3]}
+  events[1].inertia_scale: {uniform: [0.7, 1.3]}
 survival: {max_final_position_error_m: 0.5}
 figures:
   survival_over:
     - disturbance.wind[0]
-    - disturbance.cog_offset[0]
+    - events[1].mass_scale
   bins: 8
-chunk_size: 50
+chunk_size: 200

@@ -12,7 +12,7 @@ annunciated ramps or stuck and floating rotors can also run in SIMD lanes (batch
 deliberate restatement of the step, 10-14 times as fast), agreeing with the one-by-one loop to
 rounding; ``lanes=False`` runs every member one by one. Members whose trial diverges stop at that
 step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
-What the compiled loop does not have yet (the failsafe's mode land, the IMU's estimator, wind:
+What the compiled loop does not have yet (the failsafe's mode land, the IMU's estimator:
 ``unsupported``) runs on the single-trial engine itself, in a process per core, and says so:
 the same numbers, at the single-trial engine's speed (about 0.1 CPU-s per simulated second).
 """
@@ -28,6 +28,7 @@ from ..core.faults.detection import KINDS, detector_model, settings_tuple
 from ..core.faults.state import STUCK
 from ..core.sim.metrics import ACCUMULATORS, metrics_of, settling_bands
 from ..core.sim.plant import ATTITUDE_LIMIT, POSITION_BOX, REASONS
+from ..core.vehicle.disturbance import gust_coefficients
 from ..core.vehicle.model import Dynamics, TrueState
 
 MIN_BLOCK = 16  # members in a block of lanes worth running there (see _Group.lane_blocks)
@@ -92,7 +93,7 @@ class _Group:
             out=np.full((m, L.NO), np.nan),
         )
         self.M.seg_ramp[:, :, :, 1] = -1.0  # no ramp
-        self.sensor = self.qball = self.detector = self.recovery = None
+        self.sensor = self.qball = self.detector = self.recovery = self.disturbance = None
         if any(sc.sensor is not None for sc in scenarios):
             self.sensor = L.SensorArrays(
                 seed=np.zeros(m, np.int64),
@@ -131,6 +132,15 @@ class _Group:
                 out=np.full((m, 4), np.nan),
             )
             self._schedules = {}
+        if any(_disturbed(sc) for sc in scenarios):
+            self.disturbance = L.DisturbanceArrays(
+                seed=np.zeros(m, np.int64),
+                wind=np.zeros((m, 3)),
+                sigma=np.zeros((m, 3)),
+                coef=np.zeros((m, 3, 2)),
+                cog=np.zeros((m, 3)),
+                flags=np.zeros((m, 2), np.int64),
+            )
         steps_max = max(sc.steps for sc in scenarios)
         self.recording = bool(record)
         self.rec = np.full((m, steps_max + 1 if record else 1, 18), np.nan)
@@ -238,6 +248,12 @@ class _Group:
         if _recovering(sc):
             ip[L.I_RECOVERY] = 1
             self._fill_recovery(j, sc)
+        if _disturbed(sc):  # what Plant.__init__ makes of it: Air and the offset
+            ip[L.I_DISTURBANCE] = 1
+            d, ds = self.disturbance, sc.disturbance
+            d.seed[j], d.wind[j], d.sigma[j], d.cog[j] = ds.seed, ds.wind, ds.gust_intensity, ds.cog_offset
+            d.coef[j] = gust_coefficients(ds, sc.dt_ns * 1e-9)
+            d.flags[j] = (ds.gusty, ds.offset)
 
     def _fill_recovery(self, j, sc):
         """The spin recovery's row: the schedules of both diagonal pairs (each member's one the
@@ -271,7 +287,7 @@ class _Group:
 
     def nbytes(self):
         """Bytes of the members' arrays (every group the batch has)."""
-        groups = [self.M, self.sensor, self.qball, self.detector, self.recovery]
+        groups = [self.M, self.sensor, self.qball, self.detector, self.recovery, self.disturbance]
         arrays = [a for g in groups if g is not None for a in g] + [self.rec]
         return sum(a.nbytes for a in arrays)
 
@@ -290,7 +306,7 @@ class _Group:
         if M.unit.shape[2] > lanes.MAX_ROTORS or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
-        ok &= ip[:, L.I_RECOVERY] == 0
+        ok &= (ip[:, L.I_RECOVERY] == 0) & (ip[:, L.I_DISTURBANCE] == 0)
         for j, sc in enumerate(self.scenarios):  # (the lanes' floor has no friction)
             ok[j] &= sc.sensor is None and sc.qball is None and sc.detector is None and sc.ground_friction == 0.0
         ok &= ~(M.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
@@ -366,7 +382,16 @@ class _Group:
 
     def _slice(self, kernel, first, last):
         kernel.run_members(
-            first, last, self.M, self.sensor, self.qball, self.detector, self.recovery, self.rec, self.recording
+            first,
+            last,
+            self.M,
+            self.sensor,
+            self.qball,
+            self.detector,
+            self.recovery,
+            self.disturbance,
+            self.rec,
+            self.recording,
         )
 
     def _block(self, idx):
@@ -392,6 +417,11 @@ def _num(x):
 
 def _recovering(scenario):
     return scenario.recovery is not None and scenario.recovery.enabled
+
+
+def _disturbed(scenario):
+    d = scenario.disturbance
+    return d is not None and (d.windy or d.offset)
 
 
 def _recovery(r, j):
@@ -493,8 +523,6 @@ def unsupported(scenario):
         return "the allocation around a rotor annunciated stuck (its thrust taken off) is not compiled yet"
     if scenario.sensor is not None and scenario.sensor.estimator != "none":
         return "the IMU and its state estimator (sensor.estimator) are not compiled yet"
-    if scenario.disturbance is not None and (scenario.disturbance.windy or scenario.disturbance.offset):
-        return "wind, gusts and a centre of mass offset (disturbance) are not compiled yet"
     return None
 
 

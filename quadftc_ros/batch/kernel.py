@@ -5,7 +5,8 @@ engine's.
 qball/, compiled as they are by batch/compile.py), called in the order of core/sim/engine.py and
 the holders it steps (Plant, ControlStep, FailsafeStep, RecoveryStep, the laws and the position
 loop, Sensor, FaultDetector, the Qball-X4's Powertrain and mapper). The member's arrays come in
-the groups layout.py declares; the sensor, Qball-X4, detector and recovery groups are None when no
+the groups layout.py declares; the sensor, Qball-X4, detector, recovery and disturbance groups are
+None when no
 member of the batch has them, and numba compiles the driver for the combination a batch has (and
 caches it).
 """
@@ -27,6 +28,7 @@ from ..core.faults.state import ramp_value
 from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
+from ..core.vehicle.disturbance import about_mass_centre, air_velocity, gust_start, gust_step
 from ..core.vehicle.geometry import allocate_into, virtual
 from ..core.vehicle.model import STILL_AIR, forces, lateral_force, on_ground, rk4
 from ..core.vehicle.state import from_odometry, measure, measure_odometry
@@ -105,7 +107,7 @@ def _modes_differ(a, b):
 
 
 @C.jit(nogil=True)
-def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa: C901  (one function: numba compiles it in half the time of the same loop split in helpers)
+def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, recording):  # noqa: C901  (one function: numba compiles it in half the time of the same loop split in helpers)
     """Member j's whole trial; its results into M.out[j] (and the detector's; with ``recording`` the
     per-step state and tracked reference into rec[j])."""
     ints, f = M.ints[j], M.floats[j]
@@ -229,6 +231,19 @@ def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa
         r_me, r_c = rs[0], (rs[6], rs[7], rs[8], rs[9], rs[3], rs[10])  # mass, g, kp, kd, ki, tan(tilt_max)
         r_k = (rs[1], rs[2], dt, rs[4], rs[5])  # spin_min, partner_brake, dt, i_max, lag factor
         r_integral, r_delivered = np.zeros(3), np.zeros(n)
+    # the air and the balance (Plant.__init__: Air, the centre of mass offset)
+    air = STILL_AIR
+    gusty = offset = False
+    if disturbance is not None and ints[L.I_DISTURBANCE] != 0:
+        wind, gust = disturbance.wind[j], np.zeros(3)
+        wind = (wind[0], wind[1], wind[2])
+        gusty, offset = disturbance.flags[j, 0] != 0, disturbance.flags[j, 1] != 0
+        cog = (disturbance.cog[j, 0], disturbance.cog[j, 1], disturbance.cog[j, 2])
+        if gusty:
+            a_rng = (np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1))
+            mersenne.seed_into(a_rng[0], a_rng[1], disturbance.seed[j])
+            gust_start(gust, disturbance.sigma[j], a_rng)
+        air = air_velocity(wind, gust)
     command = np.zeros(n)  # the last command sent (the detector's input)
     commanded = False
 
@@ -431,13 +446,19 @@ def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa
                 override(delivered, latched, k)
             thrust, mx, my, mz = forces(unit, scales, delivered)
             bx, by = lateral_force(lateral_rows, delivered) if lateral else (0.0, 0.0)
-            s = rk4(s, h, (thrust, mx, my, mz, bx, by), model, STILL_AIR)  # (wind runs one by one)
+            w = (thrust, mx, my, mz, bx, by)
+            if disturbance is not None and offset:
+                w = about_mass_centre(w, cog)
+            s = rk4(s, h, w, model, air)
             if ground:
                 s = on_ground(s, slide_rate * h)
         if qball is not None and powered:  # Powertrain.end_step: the charge drawn, the voltage measured
             battery_step(pack, charge, (k + 1) * dt_ns * 1e-9, rotors_current(motor, q_thrust), dt)
             voltage_measured = measured_voltage(charge[1], noise, q_rng)
         _copy(last_thrust, delivered)
+        if disturbance is not None and gusty:  # Air.advance
+            gust_step(gust, disturbance.coef[j], a_rng)
+            air = air_velocity(wind, gust)
     o = M.out[j]
     o[L.O_DIVERGED] = 1.0 if reason != FINITE else 0.0
     o[L.O_REASON] = reason
@@ -456,8 +477,8 @@ def run_member(j, M, sensor, qball, detector, recovery, rec, recording):  # noqa
 
 
 @C.jit(nogil=True)
-def run_members(first, last, M, sensor, qball, detector, recovery, rec, recording):
+def run_members(first, last, M, sensor, qball, detector, recovery, disturbance, rec, recording):
     """Members first .. last - 1. Without the GIL: batch/engine.py runs slices in threads, one per
     core (cheaper to compile than numba's parallel loops, and as fast here)."""
     for j in range(first, last):
-        run_member(j, M, sensor, qball, detector, recovery, rec, recording)
+        run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, recording)

@@ -11,6 +11,7 @@ them (tools/make_docs.py). A member's arrays:
     QballArrays  the Qball-X4 powertrain, or None
     DetectorArrays  the fault detector, or None
     RecoveryArrays  the spin recovery after a lost rotor, or None
+    DisturbanceArrays  wind, gusts and a centre of mass offset, or None
 The compiled loop is specialised by which of the optional groups are None: a batch compiles only
 what its members use.
 """
@@ -48,6 +49,7 @@ INTS = (
     Field("qball", 1, "", "1: the member has the Qball-X4 powertrain (its row of QballArrays)"),
     Field("detector", 1, "", "1: the member runs the fault detector (its row of DetectorArrays)"),
     Field("recovery", 1, "", "1: the member has the spin recovery (its row of RecoveryArrays)"),
+    Field("disturbance", 1, "", "1: wind, gusts or a centre of mass offset (its row of DisturbanceArrays)"),
 )
 FLOATS = (
     Field("control", 8, "kg, m/s^2, kg m^2, m", "the controller's vehicle: mass, g, Jx, Jy, Jz, s_x, s_y, s_z"),
@@ -160,6 +162,15 @@ class RecoveryArrays(NamedTuple):
     ng: object  # int64 [m] gains per row (4 without a motor lag)
     axis: object  # [m, n, 3] each rotor's partner_axis
     out: object  # out: [m, 4] when it engaged (NaN: never), the pair index, the partner (-1), lost rotors (bits)
+
+
+class DisturbanceArrays(NamedTuple):
+    seed: object  # int64 [m] the gusts' seed
+    wind: object  # [m, 3] the mean wind, world x, y, z (m/s)
+    sigma: object  # [m, 3] the gusts' standard deviation per axis (all 0: no gusts, no draws)
+    coef: object  # [m, 3, 2] the gusts' a, b per control period (disturbance.gust_coefficients)
+    cog: object  # [m, 3] the centre of mass offset, body (m)
+    flags: object  # int64 [m, 2] whether it has gusts, whether it has an offset
 
 
 def table():

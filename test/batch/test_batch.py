@@ -190,6 +190,19 @@ SHORT = [
         ],
         {},
     ),  # fmt: skip
+    (  # wind with seeded gusts (through the airframe's drag) and a centre of mass offset, a silent loss
+        "flight_quad_x_wind5_gusts_rotor1_loss50",
+        1.2,
+        [{"time": 0.5, "type": "rotor_loss", "rotors": [3], "effectiveness": 0.6}],
+        {
+            "disturbance": {
+                "wind": [5.0, -2.0, 0.5],
+                "gust_intensity": [0.95, 0.95, 0.5],
+                "seed": 7,
+                "cog_offset": [0.02, -0.01, 0.005],
+            }
+        },
+    ),
     (  # the spin recovery: one rotor lost (its partner braking, then idled), annunciated mid-climb
         "flight_quad_x_rotor1_failure",
         2.0,
@@ -222,7 +235,8 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     """A mixed batch (4 and 6 rotors; Lyapunov, adaptive, position loop; three models; losses,
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, an annunciated
-    ramp, measurement noise and sensor faults, the Qball-X4 powertrain, the controller's failsafe,
+    ramp, measurement noise and sensor faults, wind, gusts and a centre of mass offset, the Qball-X4
+    powertrain, the controller's failsafe,
     the spin recovery (annunciated, two rotors, from the detector), the fault detector) recorded
     at every step: the one-by-one loop gives the single-trial engine's every number, bit for bit."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]

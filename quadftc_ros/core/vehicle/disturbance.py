@@ -26,6 +26,7 @@ import math
 import random
 from dataclasses import dataclass
 
+from ..faults.sensors import standard_normal
 from ..paramspec import check, spec
 
 
@@ -80,9 +81,27 @@ def gust_coefficients(settings, dt):
     return tuple(out)
 
 
+def gust_start(gust, sigma, rng):
+    """g(0) from the stationary distribution: sigma N(0, 1) per world axis, x, y, z in turn."""
+    for k in range(3):
+        gust[k] = sigma[k] * standard_normal(rng)
+
+
+def gust_step(gust, coef, rng):
+    """g(k+1) = a g(k) + b n(k) per axis, x, y, z in turn (coef: gust_coefficients)."""
+    for k in range(3):
+        gust[k] = coef[k][0] * gust[k] + coef[k][1] * standard_normal(rng)
+
+
+def air_velocity(mean, gust):
+    """The air's velocity at the vehicle (world): the mean wind plus the gust."""
+    return (mean[0] + gust[0], mean[1] + gust[1], mean[2] + gust[2])
+
+
 class Air:
     """The air's velocity at the vehicle, control period by control period: ``velocity`` holds
-    over the current period, ``advance()`` moves to the next."""
+    over the current period, ``advance()`` moves to the next. The arithmetic is gust_start's,
+    gust_step's and air_velocity's (step functions the batch engine compiles)."""
 
     def __init__(self, settings: DisturbanceSettings, dt):
         self.settings = settings
@@ -91,20 +110,14 @@ class Air:
         self._rng = random.Random(settings.seed) if settings.gusty else None
         self.gust = [0.0, 0.0, 0.0]
         if self._rng is not None:
-            for k, sigma in enumerate(settings.gust_intensity):
-                self.gust[k] = sigma * self._rng.gauss(0.0, 1.0)
-        self._set()
-
-    def _set(self):
-        m, g = self.mean, self.gust
-        self.velocity = (m[0] + g[0], m[1] + g[1], m[2] + g[2])
+            gust_start(self.gust, settings.gust_intensity, self._rng)
+        self.velocity = air_velocity(self.mean, self.gust)
 
     def advance(self):
         if self._rng is None:
             return
-        for k, (a, b) in enumerate(self._coef):
-            self.gust[k] = a * self.gust[k] + b * self._rng.gauss(0.0, 1.0)
-        self._set()
+        gust_step(self.gust, self._coef, self._rng)
+        self.velocity = air_velocity(self.mean, self.gust)
 
 
 def about_mass_centre(w, c):
