@@ -275,7 +275,7 @@ TOPICS = [
         "latched",
         "fault_detector",
         "at start, at each detection, and every 100 control steps after the first",
-        "JSON list of the detections so far: rotor (1..N), kind (loss or failure), time (s), estimate",
+        "JSON list of the detections so far: rotor (1..N), kind (loss, failure or stuck), time (s), estimate",
     ),
     (
         CONTROLLER_MODE,

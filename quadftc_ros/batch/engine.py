@@ -111,7 +111,7 @@ class _Group:
             )
         if any(sc.detector is not None for sc in scenarios):
             self.detector = L.DetectorArrays(
-                settings=np.zeros((m, 14)),
+                settings=np.zeros((m, 15)),
                 normalised=np.zeros((m, 4, n)),
                 scale=np.ones((m, 4)),
                 damping=np.zeros((m, 3)),

@@ -207,17 +207,21 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
         ds = detector.settings[j]
         d_settings = (
             ds[0], ds[1], ds[2], ds[3], ds[4], ds[5], ds[6], ds[7], int(ds[8]), ds[9], ds[10], ds[11], ds[12], ds[13],
+            ds[14],
         )  # fmt: skip
         d_scale = (detector.scale[j, 0], detector.scale[j, 1], detector.scale[j, 2], detector.scale[j, 3])
         d_damp = (detector.damping[j, 0], detector.damping[j, 1], detector.damping[j, 2])
         d_model = (
             vehicle[0], g, (vehicle[2], vehicle[3], vehicle[4]), detector.normalised[j], d_scale, lo, hi, tau, d_damp,
         )  # fmt: skip
+        v_stats = np.zeros((n, 5))
+        v_stats[:, 3] = NAN  # (the slower test's 'since': none)
         buffers = (
             np.array([NAN, NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), np.zeros((n, n)), np.zeros(n), np.ones(n),
             np.zeros(n), np.zeros(n), np.zeros(9), np.zeros(n), np.full(n, NAN), np.zeros(n), np.zeros((n, n)),
             np.zeros(n), detector.detections[j], np.zeros((n, n + 1)), np.zeros(n), np.zeros((4, n)),
-            np.zeros((4, 8)), np.zeros((n, 12)), np.zeros((n, 2)),
+            np.zeros((4, 8)), np.zeros((n, 12)), np.zeros((n, 2)), np.zeros((n, 16)), np.zeros((4, 7)),
+            v_stats,
         )  # fmt: skip
         detector_reset(buffers, d_settings[2])
     # the spin recovery (RecoveryStep, SpinRecovery): engaged once, when a rotor is known lost

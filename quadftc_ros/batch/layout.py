@@ -142,7 +142,7 @@ class QballArrays(NamedTuple):
 
 
 class DetectorArrays(NamedTuple):
-    settings: object  # [m, 14] detection.settings_tuple
+    settings: object  # [m, 15] detection.settings_tuple
     normalised: object  # [m, 4, n] the regression's B
     scale: object  # [m, 4] its row scales
     damping: object  # [m, 3] the rate damping kd4..kd6 the detector models

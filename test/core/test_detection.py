@@ -148,3 +148,32 @@ def test_bad_residual_test_settings_are_refused():
         load_scenario(NOISY, {"detector": {"glr_threshold": 0.0}})
     with pytest.raises(ScenarioError, match="detector.model_error"):
         load_scenario(NOISY, {"detector": {"model_error": 1.0}})
+
+
+@pytest.mark.slow
+def test_a_stuck_rotor_named_as_the_rotor_opposite_is_re_isolated_and_reported_stuck():
+    """Rotor 1 stuck at its thrust of the moment: while it delivers more than it is commanded the
+    fast test reads a loss of rotor 2 (the rotor opposite, in roll and pitch); the slower test
+    (its thrust not following its command) moves the verdict to rotor 1 and, once the reduced
+    estimate has settled, reports it stuck. (Seed 7 is one in which the fast test names rotor 2.)"""
+    sensor = {**load_scenario(NOISY).raw["sensor"], "seed": 7}
+    ev = [{"time": 3.7, "type": "rotor_stuck", "rotors": [1]}]
+    r = run(NOISY, ev, 6.0, detector={}, sensor=sensor)
+    dets = r["detection"]["detections"]
+    assert dets[0]["rotor"] == 2 and dets[0]["kind"] == "loss"
+    assert [d["rotor"] for d in dets[1:]] == [1, 1] and dets[-1]["kind"] == "stuck"
+    assert 3.7 < dets[1]["time"] < dets[2]["time"] < 4.7
+    off = run(NOISY, ev, 6.0, detector={"verify_time": 0.0}, sensor=sensor)  # without the slower test
+    assert [d["rotor"] for d in off["detection"]["detections"]] == [2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["rotor_loss", "rotor_failure"])
+def test_a_deep_loss_and_a_failure_are_not_reported_stuck(kind):
+    """A 70% loss still delivers a share of its command (its thrust follows the command's changes,
+    30% of them), a failure delivers nothing: neither is stuck, and the verdict stays on the rotor."""
+    ev = [{"time": 3.3, "type": kind, "rotors": [3], **({"effectiveness": 0.3} if kind == "rotor_loss" else {})}]
+    r = run(NOISY, ev, 6.0, detector={})
+    dets = r["detection"]["detections"]
+    assert {d["rotor"] for d in dets} == {3}
+    assert dets[-1]["kind"] == ("loss" if kind == "rotor_loss" else "failure")

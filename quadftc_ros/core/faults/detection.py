@@ -49,9 +49,13 @@ The nominal rate damping kd4..kd6 is part of the model. Rotor i is declared once
 then names the rotor, once it beats the next rotor's by ISOLATION_MARGIN. Only losses are
 declared: in roll and pitch an excess (more thrust than modelled) on one rotor reads nearly as a
 loss on the rotor opposite it, and an inertia change in the middle of a manoeuvre read as an
-excess on two rotors (false alarms, while excesses were declared). What it cannot tell: a stuck
-or floating rotor fits no hypothesis (its thrust is a constant or a draw, not a share of its
-command); on a quad_x it is named as a loss of the rotor opposite it. A payload dropped off the
+excess on two rotors (false alarms, while excesses were declared). A stuck or floating rotor
+fits no hypothesis of the fast test (its thrust is a constant or a draw, not a share of its
+command): on a quad_x it is first named as a loss of the rotor opposite it about half the time.
+Once a rotor is declared, a slower test (``verify_time``) fits each rotor's thrust as x times its
+modelled thrust plus a constant, from the declaration on: another rotor that fits better by
+VERIFY_MARGIN takes the verdict over (once), and a declared rotor whose thrust follows less than
+STUCK_RESPONSE of its command's changes while it still delivers is reported stuck. A payload dropped off the
 centre at once reads, in roll and pitch, as a rotor fault; only the yaw row tells them apart, and
 weakly. Mid-manoeuvre the axis being manoeuvred on is what the inertia term may explain, so a
 small loss is isolated from the other axis, which two neighbouring rotors share: in waypoint
@@ -130,6 +134,14 @@ class DetectorSettings:
         1e-9,
         1.0,
     )
+    verify_time: float = spec(
+        1.0,
+        "glr: memory of the slower test that re-isolates a declared fault and tells a rotor stuck (its thrust "
+        "not following its command) from a loss (0: off)",
+        "s",
+        0.0,
+        100.0,
+    )
 
     def __post_init__(self):
         check(DetectorSettings, vars(self), "detector.")
@@ -147,7 +159,8 @@ class Detection:
 
 
 LOSS, FAILURE = 0, 1  # a detection's kind
-KINDS = ("loss", "failure")
+STUCK = 2  # (a rotor whose thrust does not follow its command: stuck, or floating about a mean)
+KINDS = ("loss", "failure", "stuck")
 # The detector's scalars (buffer 0): start time and last step time (NaN: none yet), the filtered
 # gravity projection, the forgetting factor of the step, whether the filters, the filtered thrust and
 # the reduced regression have started, and how many detections there are.
@@ -159,6 +172,16 @@ T0, T_PREV, GF, LAM, STARTED, FF_STARTED, REDUCED, N_DET = range(8)
 # loss estimate.
 VAR, OFS, OFS_A, OFS_C, NU_A, NU_C, NVAR, EE = range(8)
 G_STAT, G_LOSS = 0, 1
+# The slower test (buffer 19, n x 16: per row, window sums of the rotor's modelled thrust f against
+# itself, 1, the row's nuisance regressor, the residual; buffer 20, 4 x 7: per row, window sums of
+# 1, the nuisance regressor, its square, the residual, nuisance x residual, the residual squared,
+# and of the unweighted count;
+# buffer 21, n x 5: per rotor, statistic, x, c, since when it beats the declared rotor, the standard
+# error of x). The sums start afresh when a rotor is declared: the fit's model (a rotor's thrust
+# off since the window began) does not hold across the fault's onset.
+V_STAT, V_X, V_C, V_SINCE, V_X_SD = range(5)
+VERIFY_MARGIN = 100.0  # statistic by which another rotor must beat the declared one to take it over
+STUCK_RESPONSE = 0.15  # below this share of its command's changes in the thrust a rotor delivers: stuck
 ISOLATION_MARGIN = 20.0  # log-likelihood ratio by which the named rotor must beat the next
 MANOEUVRE_SPREAD = 0.1  # residual spread per unit predicted moment on the moment rows (see _glr)
 
@@ -168,7 +191,8 @@ def detector_buffers(n):
     shapes): scalars, A, c, estimate, modelled thrust, lag factors, filters (vf, wf, gyro: 9),
     filtered thrust, low since (NaN: not low), faulty (0/1), the reduced A and c, detections (2n x
     (rotor 1..N, time, kind, estimate)), work for the solver (n x n+1, n) and regressors (4 x n), and
-    the residual test's rows (4 x 8), rotors (n x 12) and statistics (n x 2)."""
+    the residual test's rows (4 x 8), rotors (n x 12) and statistics (n x 2), and the slower test's
+    rotors (n x 16), rows (4 x 7) and statistics (n x 5)."""
     rho0 = 0.0  # the prior's weight is put in by detector_reset
     zeros = [0.0] * n
 
@@ -180,6 +204,7 @@ def detector_buffers(n):
         grid(n, n), list(zeros), [1.0] * n, list(zeros), list(zeros), [0.0] * 9, list(zeros),
         [math.nan] * n, list(zeros), grid(n, n), list(zeros), grid(2 * n, 4), grid(n, n + 1), list(zeros), grid(4, n),
         grid(4, 8), grid(n, 12), grid(n, 2),
+        grid(n, 16), grid(4, 7), [[0.0, 0.0, 0.0, math.nan, 0.0] for _ in range(n)],
     )  # fmt: skip
 
 
@@ -235,7 +260,7 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
     settings: (forgetting_time, filter_time, prior_weight, threshold, persistence, failure_below,
     max_faults, settle_time); model: (mass, g, J (3), B (4 x n, normalised), scale (4), lo, hi, tau)."""
     forgetting, tau_f, prior, threshold, persistence, failure_below, max_faults, settle = settings[:8]
-    test, glr_h, window, nuisance, model_error, floor = settings[8:]
+    test, glr_h, window, nuisance, model_error, floor, verify = settings[8:]
     mass, g, J, B, scale, lo, hi, tau, damping = model
     sc, A, c, est, fm, lag, filt, ff, low, faulty, Ar, cr, det, M, x, phis = buffers[:16]
     n = len(est)
@@ -297,8 +322,12 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
         if faulty[i] != 0.0:
             nf += 1
     settled = t - sc[T0] >= settle
+    if test == GLR and verify > 0.0 and settled:
+        _verify(buffers, dt, verify, floor, B, scale, (y0, y1, y2, y3))
     if nf >= max_faults:
         _reduced(buffers, nf, prior, scale, y0, y1, y2, y3)
+        if test == GLR and verify > 0.0 and nf == 1:
+            _reisolate(buffers, t, glr_h, persistence, failure_below, forgetting)
     elif test == GLR:
         drift = (
             filt[6] + damping[0] * filt[3], filt[7] + damping[1] * filt[4], filt[8] + damping[2] * filt[5],
@@ -456,6 +485,138 @@ def _decide_glr(buffers, t, h, persistence, failure_below):
     faulty[pick] = 1.0
     b = est[pick]
     _record(sc, det, pick, t, FAILURE if b < failure_below else LOSS, b)
+    for i in range(n):  # the slower test starts afresh (buffer 19's comment)
+        for k in range(16):
+            buffers[19][i][k] = 0.0
+        buffers[21][i][V_STAT], buffers[21][i][V_SINCE] = 0.0, math.nan
+    for r in range(4):
+        for k in range(7):
+            buffers[20][r][k] = 0.0
+
+
+def _verify(buffers, dt, memory, floor, B, scale, y):
+    """The slower test (module docstring): per rotor i, over an exponential window of ``memory``,
+    the whitened least-squares fit of the residuals by rotor i's thrust off by x times what it is
+    commanded plus a constant c (along its column of B), with a free nuisance per row (the thrust
+    row in proportion to thrust: a mass error; a constant on each moment row: a centre of gravity).
+    Its statistic is the misfit the fit removes (h' G^-1 h over the two parameters, the nuisance
+    projected out)."""
+    rows, phis, ff, vr, vs, vst = buffers[16], buffers[15], buffers[7], buffers[19], buffers[20], buffers[21]
+    n = len(ff)
+    lam = math.exp(-dt / memory)
+    thrust = 0.0
+    for i in range(n):
+        thrust += phis[0][i]
+    for r in range(4):
+        model_r = 0.0
+        for i in range(n):
+            model_r += phis[r][i]
+        e = y[r] * scale[r] - model_r
+        f = floor * 10.0 if r == 0 else floor
+        w = 1.0 / (rows[r][VAR] if rows[r][VAR] > f * f else f * f)
+        nu = thrust if r == 0 else 1.0
+        v = vs[r]
+        v[0] = lam * v[0] + w
+        v[1] = lam * v[1] + w * nu
+        v[2] = lam * v[2] + w * nu * nu
+        v[3] = lam * v[3] + w * e
+        v[4] = lam * v[4] + w * nu * e
+        v[5] = lam * v[5] + w * e * e
+        v[6] = lam * v[6] + 1.0
+        for i in range(n):
+            q = vr[i]
+            k = 4 * r
+            q[k] = lam * q[k] + w * ff[i] * ff[i]
+            q[k + 1] = lam * q[k + 1] + w * ff[i]
+            q[k + 2] = lam * q[k + 2] + w * ff[i] * nu
+            q[k + 3] = lam * q[k + 3] + w * ff[i] * e
+    for i in range(n):
+        q = vr[i]
+        g00 = g01 = g11 = h0 = h1 = 0.0
+        for r in range(4):
+            v, k, bi = vs[r], 4 * r, B[r][i]
+            # the row's regressors a = B f (for x) and b = B (for c), the nuisance projected out
+            p = 1.0 / v[2] if v[2] > 0.0 else 0.0
+            fa, fb = bi * q[k + 2], bi * v[1]  # (nuisance . a, nuisance . b)
+            g00 += bi * bi * q[k] - fa * fa * p
+            g01 += bi * bi * q[k + 1] - fa * fb * p
+            g11 += bi * bi * v[0] - fb * fb * p
+            h0 += bi * q[k + 3] - fa * v[4] * p
+            h1 += bi * v[3] - fb * v[4] * p
+        det = g00 * g11 - g01 * g01
+        st = vst[i]
+        if g00 > 0.0 and g11 > 0.0 and det > 1e-12 * (g00 * g11):
+            x = (g11 * h0 - g01 * h1) / det
+            c = (g00 * h1 - g01 * h0) / det
+            st[V_STAT], st[V_X], st[V_C], st[V_X_SD] = x * h0 + c * h1, x, c, math.sqrt(g11 / det)
+        else:
+            st[V_STAT], st[V_X], st[V_C], st[V_X_SD] = 0.0, 0.0, 0.0, math.inf
+
+
+def _reisolate(buffers, t, h, persistence, failure_below, memory):
+    """With one rotor declared: another rotor whose slower statistic beats the declared one's by
+    VERIFY_MARGIN (times the misfit per sample) for ``persistence`` takes the verdict over, once
+    (the fast test names the rotor opposite a stuck one while the stuck one delivers more than it
+    is commanded); and a declared rotor whose thrust follows less than STUCK_RESPONSE of its
+    command's changes while it still delivers (_kind) is reported stuck."""
+    sc, est, faulty, det, vst = buffers[0], buffers[3], buffers[9], buffers[12], buffers[21]
+    n = len(est)
+    j = -1
+    for i in range(n):
+        j = i if faulty[i] != 0.0 else j
+    best = -1
+    for i in range(n):
+        if i != j and (best < 0 or vst[i][V_STAT] > vst[best][V_STAT]):
+            best = i
+    # the misfit left by the best fit, per sample and row: 1 where the noise level is right, more
+    # where a rotor's thrust is a draw (floating): the evidence between rotors is weighed by it
+    vs = buffers[20]
+    sse, count = 0.0, 0.0
+    for r in range(4):
+        sse += vs[r][5] - (vs[r][4] * vs[r][4] / vs[r][2] if vs[r][2] > 0.0 else 0.0)
+        count += vs[r][6]
+    top = vst[best][V_STAT] if vst[best][V_STAT] > vst[j][V_STAT] else vst[j][V_STAT]
+    spread = (sse - top) / (count - 6.0) if count > 12.0 else 1.0
+    margin = VERIFY_MARGIN * (spread if spread > 1.0 else 1.0)
+    for i in range(n):
+        if i != best or vst[i][V_STAT] - vst[j][V_STAT] <= margin:
+            vst[i][V_SINCE] = math.nan
+        elif math.isnan(vst[i][V_SINCE]):
+            vst[i][V_SINCE] = t
+    last, since, switched = LOSS, t, False
+    for k in range(int(sc[N_DET])):
+        if det[k][0] == j + 1.0:
+            last, since = det[k][2], det[k][1] if since == t else since
+        switched = switched or det[k][0] != j + 1.0
+    # (the slower sums start at the declaration, the reduced regression's estimate settles within a
+    # few of its memories: before, a failure's first steps still read as a rotor delivering
+    # something, and the rotor opposite a loss of 40% could take the verdict)
+    settled = t - since >= 3.0 * memory
+    due = best >= 0 and not math.isnan(vst[best][V_SINCE]) and t - vst[best][V_SINCE] >= persistence
+    # (once: a verdict moved is not moved again; a floating rotor's draws would move it back and
+    # forth between it and the rotor opposite)
+    if due and settled and not switched:
+        faulty[j], faulty[best] = 0.0, 1.0
+        sc[REDUCED] = 0.0  # the reduced regression starts again, for the new rotor
+        vst[best][V_SINCE] = math.nan
+        # (its estimate is the reduced regression's to come: the slower fit's share of its command)
+        b = 1.0 + vst[best][V_X]
+        _record(sc, det, best, t, FAILURE if b < failure_below else LOSS, b)
+        return
+    if settled and last != STUCK and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
+        _record(sc, det, j, t, STUCK, est[j])
+
+
+def _kind(st, estimate, failure_below):
+    """What the slower fit says of a rotor: stuck when its thrust follows less than
+    STUCK_RESPONSE of its command's changes, x known to two standard errors, while it still
+    delivers (its estimated effectiveness, delivered over commanded, above failure_below): a loss
+    delivers a share of its command, which a changing command shows (a rotor held at its limit
+    shows nothing: a loss and a stuck rotor then deliver the same constant); else a failure below
+    failure_below, a loss above."""
+    if st[V_X] + 2.0 * st[V_X_SD] < STUCK_RESPONSE - 1.0 and estimate > failure_below:
+        return STUCK
+    return FAILURE if estimate < failure_below else LOSS
 
 
 def _rls(buffers, rho, scale, y0, y1, y2, y3):
@@ -636,7 +797,7 @@ def settings_tuple(s):
     return (
         s.forgetting_time, s.filter_time, s.prior_weight, s.threshold, s.persistence, s.failure_below,
         s.max_faults, s.settle_time, TESTS.index(s.test), s.glr_threshold, s.window_time, s.nuisance_time,
-        s.model_error, s.residual_floor,
+        s.model_error, s.residual_floor, s.verify_time,
     )  # fmt: skip
 
 
