@@ -425,6 +425,25 @@ def cmd_detect(args):
         print(detection.operating_table(curve))
         print(f"figure: {folder / 'figures' / 'operating_curve.png'}")
         return 0
+    if args.isolation:
+        import json
+        from pathlib import Path
+
+        summaries = []
+        for name in args.isolation:
+            folder = Path(name)
+            try:
+                import pyarrow.parquet as pq
+
+                rows = pq.read_table(folder / "members.parquet").to_pylist()
+                study = json.loads((folder / "study.json").read_text()).get("name", folder.name)
+                summaries.append(detection.isolation(study, rows))
+            except (OSError, KeyError, ValueError) as e:
+                print(f"quadftc detect --isolation: {folder}: not a finished study of one rotor's fault ({e})",
+                      file=sys.stderr)  # fmt: skip
+                return 2
+        print(detection.isolation_table(summaries))
+        return 0
     _, summary = detection.detector_campaign(runs=args.runs, jobs=args.jobs)
     print(detection.summary_table(summary))
     return 0
@@ -602,6 +621,12 @@ def build_parser():
     dc.add_argument("--jobs", type=int, default=2, help="parallel processes")
     dc.add_argument(
         "--roc", metavar="FOLDER", help="instead: the operating curve of a finished quad_x_detector_roc study folder"
+    )
+    dc.add_argument(
+        "--isolation",
+        metavar="FOLDER",
+        nargs="+",
+        help="instead: first and last verdicts of finished studies of one rotor's fault (quad_x_detector_stuck)",
     )
     dc.set_defaults(func=cmd_detect)
     fc = sub.add_parser(

@@ -32,8 +32,8 @@ set:
 members: 1800
 seed: 4
 vary:
-  disturbance.seed: {grid: {from: 1, to: 1800, count: 1800}}
   sensor.seed: {grid: {from: 1, to: 1800, count: 1800}}
+  disturbance.seed: {integers: [1, 1000000]}
   disturbance.wind[0]: {uniform: [-5.0, 5.0]}
   disturbance.wind[1]: {uniform: [-5.0, 5.0]}
   disturbance.cog_offset[0]: {uniform: [-0.02, 0.02]}

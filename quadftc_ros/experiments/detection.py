@@ -9,6 +9,10 @@ within the window, and the false alarms in fault-free runs of the same length.
 grid, flights without a fault and with small losses): per threshold, false alarms per flight-hour
 against the share of losses caught and isolated within the window.
 
+``isolation``: from study folders whose first event is one rotor's fault (the shipped
+``quad_x_detector_stuck`` and ``_float``): per study, how often the first verdict and the last
+(after the slower test has moved or told it apart) name the right rotor, and the kinds reported.
+
 ``comparison``: the same faults flown by the passive controller (fixed gains, told nothing), the
 adaptive law (flight tuning, told nothing) and the active scheme (fixed gains, the detector's
 beliefs handed to the allocator), with survival, position error, peak tilt and recovery time.
@@ -251,6 +255,51 @@ SCHEMES = ("passive", "adaptive", "active")
 VEHICLES = {"quad_x": BASE, "hexa_ppnnpn": "flight_hexa_ppnnpn_rotor1_failure"}
 RECOVERED = 0.1  # m: recovered once the position error stays below this
 SURVIVED = 1.0  # m: survived = not diverged and within this of the setpoint at the end
+
+
+def isolation(name, rows, fault_key="events[0]"):
+    """One study's row of the isolation table (rows: dicts of members.parquet): flights, verdicts
+    before the fault, missed, first and last verdict naming the faulty rotor, the last verdict's
+    kinds and its median time after the fault."""
+    rotor_key, time_key = f"{fault_key}.rotors", f"{fault_key}.time"
+    early = [r for r in rows if r["detections"] and r["first_detection_time"] < r[time_key]]
+    found = [r for r in rows if r["detections"] and r not in early]
+    kinds = {}
+    for r in found:
+        kinds[r["last_detection_kind"]] = kinds.get(r["last_detection_kind"], 0) + 1
+
+    def right(r, col):
+        return str(r[col]) in str(r[rotor_key])
+
+    last = [r["last_detection_time"] - r[time_key] for r in found if right(r, "last_detection_rotor")]
+    return {
+        "study": name,
+        "flights": len(rows),
+        "before_the_fault": len(early),
+        "missed": len(rows) - len(found) - len(early),
+        "first_right": sum(right(r, "first_detection_rotor") for r in found),
+        "last_right": sum(right(r, "last_detection_rotor") for r in found),
+        "last_kinds": dict(sorted(kinds.items())),
+        "last_median_s": statistics.median(last) if last else math.nan,
+        "diverged": sum(bool(r["diverged"]) for r in rows),
+    }
+
+
+def isolation_table(summaries):
+    head = (
+        "| study | flights | first verdict: right rotor | last verdict: right rotor | last verdict's kind "
+        "| its time after the fault, median | missed | before the fault |"
+    )
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for s in summaries:
+        n = s["flights"] or 1
+        kinds = ", ".join(f"{k} {v}" for k, v in s["last_kinds"].items()) or "-"
+        lines.append(
+            f"| {s['study']} | {s['flights']} | {s['first_right']} ({s['first_right'] / n:.1%}) "
+            f"| {s['last_right']} ({s['last_right'] / n:.1%}) | {kinds} | {s['last_median_s']:.2f} s "
+            f"| {s['missed']} | {s['before_the_fault']} |"
+        )
+    return "\n".join(lines)
 
 
 def comparison_faults():

@@ -55,7 +55,7 @@ from ..core.errors import QuadFTCError, ScenarioError
 from ..core.sim.metrics import CHANNELS
 from ..core.textio import TextError, copy_data, load_yaml, name_problem
 
-DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
+DISTRIBUTIONS = ("uniform", "normal", "integers", "choice", "grid")
 SURVIVAL = {
     "max_final_position_error_m": "final_position_error_m",
     "max_peak_position_error_m": "peak_position_error_m",
@@ -89,6 +89,9 @@ METRIC_COLUMNS = (
     "first_detection_time",
     "first_detection_rotor",
     "first_detection_kind",
+    "last_detection_time",
+    "last_detection_rotor",
+    "last_detection_kind",
 )
 
 
@@ -160,6 +163,12 @@ class Distribution:
             if self.kind == "normal" and not b > 0.0:
                 raise StudyError(source, f"{where}.normal", f"std must be positive, got {b:g}")
             self.args = (a, b)
+        elif self.kind == "integers":  # (seeds: every member its own, beside a grid)
+            whole = isinstance(args, list) and len(args) == 2
+            whole = whole and all(isinstance(a, int) and not isinstance(a, bool) for a in args)
+            if not whole or not args[0] <= args[1] or args[0] < -(2**62) or args[1] >= 2**62:
+                raise StudyError(source, f"{where}.integers", f"expected two integers low <= high, got {args!r}")
+            self.args = (args[0], args[1])
         elif self.kind == "choice":
             if not isinstance(args, list) or not args:
                 raise StudyError(source, f"{where}.choice", "expected a non-empty list of values")
@@ -177,7 +186,7 @@ class Distribution:
 
     @property
     def numeric(self):
-        return self.kind in ("uniform", "normal") or all(_number(v) for v in self.args)
+        return self.kind in ("uniform", "normal", "integers") or all(_number(v) for v in self.args)
 
 
 class Spec:
@@ -251,7 +260,7 @@ class Spec:
                 lo, hi = d.args
                 extremes = (lo + (hi - lo) * 1e-9, hi - (hi - lo) * 1e-9)
             else:
-                extremes = d.args[:50] if d.kind in ("choice", "grid") else (d.args[0],)
+                extremes = d.args[:50] if d.kind in ("choice", "grid", "integers") else (d.args[0],)
             for v in extremes:
                 data = copy_data(self.base)
                 _set(data, parts, copy_data(v))
@@ -290,6 +299,8 @@ class Spec:
                 out.append(float(rng.uniform(*d.args)))
             elif d.kind == "normal":
                 out.append(float(rng.normal(*d.args)))
+            elif d.kind == "integers":
+                out.append(int(rng.integers(d.args[0], d.args[1] + 1)))
             elif d.kind == "choice":
                 out.append(copy_data(d.args[int(rng.integers(len(d.args)))]))
             else:
@@ -396,6 +407,10 @@ def _metrics_row(res, survival):
     row["first_detection_time"] = dets[0]["time"] if dets else nan
     row["first_detection_rotor"] = dets[0]["rotor"] if dets else 0
     row["first_detection_kind"] = dets[0]["kind"] if dets else ""
+    # and its last (a verdict moved to another rotor, or a kind it was told apart as later)
+    row["last_detection_time"] = dets[-1]["time"] if dets else nan
+    row["last_detection_rotor"] = dets[-1]["rotor"] if dets else 0
+    row["last_detection_kind"] = dets[-1]["kind"] if dets else ""
     ok = not res["diverged"]
     for col, bound in survival.items():
         v = abs(row[col])
@@ -438,7 +453,7 @@ def _failed_row():
     """The row of a member that could not run (its values make no valid scenario): not survived."""
     row = {k: math.nan for k in METRIC_COLUMNS}
     row.update(survived=False, diverged=False, divergence_reason="", steps=0, detections=0)
-    row.update(first_detection_rotor=0, first_detection_kind="")
+    row.update(first_detection_rotor=0, first_detection_kind="", last_detection_rotor=0, last_detection_kind="")
     return row
 
 

@@ -154,15 +154,17 @@ def test_bad_residual_test_settings_are_refused():
 def test_a_stuck_rotor_named_as_the_rotor_opposite_is_re_isolated_and_reported_stuck():
     """Rotor 1 stuck at its thrust of the moment: while it delivers more than it is commanded the
     fast test reads a loss of rotor 2 (the rotor opposite, in roll and pitch); the slower test
-    (its thrust not following its command) moves the verdict to rotor 1 and, once the reduced
-    estimate has settled, reports it stuck. (Seed 7 is one in which the fast test names rotor 2.)"""
+    (its thrust not following its command) moves the verdict to rotor 1 once its window has filled
+    and, once the reduced estimate has settled, reports it stuck. (Seed 7 is one in which the fast
+    test names rotor 2.)"""
     sensor = {**load_scenario(NOISY).raw["sensor"], "seed": 7}
     ev = [{"time": 3.7, "type": "rotor_stuck", "rotors": [1]}]
     r = run(NOISY, ev, 6.0, detector={}, sensor=sensor)
     dets = r["detection"]["detections"]
     assert dets[0]["rotor"] == 2 and dets[0]["kind"] == "loss"
     assert [d["rotor"] for d in dets[1:]] == [1, 1] and dets[-1]["kind"] == "stuck"
-    assert 3.7 < dets[1]["time"] < dets[2]["time"] < 4.7
+    # (the verdict moves once the slower window, verify_time, has filled after the declaration)
+    assert dets[0]["time"] + 1.0 <= dets[1]["time"] < dets[2]["time"] < dets[0]["time"] + 2.0
     off = run(NOISY, ev, 6.0, detector={"verify_time": 0.0}, sensor=sensor)  # without the slower test
     assert [d["rotor"] for d in off["detection"]["detections"]] == [2]
 

@@ -73,3 +73,28 @@ def test_the_operating_curve_counts_false_alarms_per_hour_and_losses_caught_as_d
     assert high["false_alarms"] == 0 and high["losses"][0.1]["caught_and_isolated"] == 1.0
     table = D.operating_table([low, high])
     assert "| 50 | 2 in 0.02 h (90.00/h) | 33.3% of 3, 50 ms |" in table
+
+
+def iso_row(rotor, det=None, fault_time=4.0, diverged=False):
+    """det: (first rotor, first time, last rotor, last time, last kind)."""
+    first, t1, last, t2, kind = det or (0, math.nan, 0, math.nan, "")
+    return {
+        "events[0].rotors": f"[{rotor}]", "events[0].time": fault_time, "detections": 0 if det is None else 2,
+        "first_detection_rotor": first, "first_detection_time": t1, "last_detection_rotor": last,
+        "last_detection_time": t2, "last_detection_kind": kind, "diverged": diverged,
+    }  # fmt: skip
+
+
+def test_the_isolation_table_counts_first_and_last_verdicts_as_defined():
+    rows = [
+        iso_row(1, (2, 4.1, 1, 4.6, "stuck")),  # named opposite first, moved to the right rotor
+        iso_row(2, (2, 4.1, 2, 4.5, "stuck")),  # right throughout
+        iso_row(3, (1, 4.1, 1, 4.9, "stuck")),  # wrong throughout
+        iso_row(4, (4, 3.5, 4, 3.5, "loss")),  # declared before its fault: a false alarm, not a verdict
+        iso_row(4),  # missed
+    ]
+    s = D.isolation("stuck", rows)
+    assert (s["flights"], s["before_the_fault"], s["missed"]) == (5, 1, 1)
+    assert (s["first_right"], s["last_right"]) == (1, 2)
+    assert s["last_kinds"] == {"stuck": 3} and s["last_median_s"] == pytest.approx(0.55)
+    assert "| stuck | 5 | 1 (20.0%) | 2 (40.0%) | stuck 3 | 0.55 s | 1 | 1 |" in D.isolation_table([s])

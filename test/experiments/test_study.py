@@ -61,6 +61,8 @@ def test_keys_draws_and_grids():
     assert [v[2] for v in draws[:4]] == [0.9, 1.1, 0.9, 1.1]  # the grid cycles, one value per member
     other = Spec({**json.loads(json.dumps(SPEC)), "seed": 8}, "<test>")
     assert [other.values(i) for i in range(4)] != draws[:4]
+    seeds = Spec({**json.loads(json.dumps(SPEC)), "vary": {"controller.ka[0]": {"integers": [2, 4]}}}, "<test>")
+    assert {seeds.values(i)[0] for i in range(40)} == {2, 3, 4}  # both ends included, integers
     sc = spec.scenario(3)
     assert sc.name == "tiny_0000003" and sc.duration == 1.5
     f = sc.schedule.timeline[-1][1]
@@ -84,6 +86,8 @@ def test_boundary_interpolates_the_50pct_crossing():
         ({"vary": {"events[1].effectiveness": {"uniform": [0.5, 0.5]}}}, "uniform", "empty range"),
         ({"vary": {"events[1].time": {"normal": [1.0, 0.0]}}}, "normal", "std must be positive"),
         ({"vary": {"events[1].rotors": {"choice": []}}}, "choice", "non-empty list"),
+        ({"vary": {"controller.ka[0]": {"integers": [5, 1]}}}, "integers", "two integers low <= high"),
+        ({"vary": {"controller.ka[0]": {"integers": [0.5, 3]}}}, "integers", "two integers low <= high"),
         (
             {"vary": {"events[0].mass_scale": {"grid": {"from": 1, "to": 2, "count": 0}}}},
             "grid.count",
@@ -262,18 +266,26 @@ def test_a_study_runs_the_fault_detector_and_annunciated_ramps_as_single_trials_
         assert r["detections"] == len(dets), i  # the detector's first verdict in the row
         if dets:
             assert (r["first_detection_rotor"], r["first_detection_time"]) == (dets[0]["rotor"], dets[0]["time"])
+            last = (r["last_detection_rotor"], r["last_detection_time"], r["last_detection_kind"])
+            assert last == (dets[-1]["rotor"], dets[-1]["time"], dets[-1]["kind"])  # and the one standing at the end
     if spec is DETECTOR_SPEC:
         assert any(r["detections"] for r in rows)  # the spec's faults are declared
 
 
-def test_the_shipped_false_alarm_study_flies_ten_hours_without_a_fault():
+@pytest.mark.parametrize("name", ["quad_x_detector_false_alarms", "quad_x_detector_false_alarms_air"])
+def test_the_shipped_false_alarm_studies_fly_ten_hours_without_a_fault(name):
     root = Path(__file__).resolve().parents[2]
-    spec = load_spec(root / "config" / "studies" / "quad_x_detector_false_alarms.yaml")
+    spec = load_spec(root / "config" / "studies" / f"{name}.yaml")
     assert spec.members * spec.scenario(0).duration == 36000.0  # 10 flight-hours
     for i in (0, 1799):
         sc = spec.scenario(i)
         assert sc.detector is not None and sc.sensor.seed == i + 1
         assert not [e for e in sc.raw["events"] if e["type"] != "uncertainty"]  # no rotor fault
+        if name.endswith("_air"):  # each flight in its own wind and gusts, the centre of mass off
+            d = sc.disturbance
+            assert d.gusty and d.windy and d.offset and abs(d.wind[0]) <= 5.0
+    if name.endswith("_air"):  # the gusts' seeds drawn per member: all but a few differ
+        assert len({spec.scenario(i).disturbance.seed for i in range(0, 1800, 60)}) == 30
 
 
 def test_the_shipped_study_spec_is_valid():

@@ -327,7 +327,7 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
     if nf >= max_faults:
         _reduced(buffers, nf, prior, scale, y0, y1, y2, y3)
         if test == GLR and verify > 0.0 and nf == 1:
-            _reisolate(buffers, t, glr_h, persistence, failure_below, forgetting)
+            _reisolate(buffers, t, glr_h, persistence, failure_below, forgetting, verify)
     elif test == GLR:
         drift = (
             filt[6] + damping[0] * filt[3], filt[7] + damping[1] * filt[4], filt[8] + damping[2] * filt[5],
@@ -553,12 +553,13 @@ def _verify(buffers, dt, memory, floor, B, scale, y):
             st[V_STAT], st[V_X], st[V_C], st[V_X_SD] = 0.0, 0.0, 0.0, math.inf
 
 
-def _reisolate(buffers, t, h, persistence, failure_below, memory):
+def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     """With one rotor declared: another rotor whose slower statistic beats the declared one's by
-    VERIFY_MARGIN (times the misfit per sample) for ``persistence`` takes the verdict over, once
-    (the fast test names the rotor opposite a stuck one while the stuck one delivers more than it
-    is commanded); and a declared rotor whose thrust follows less than STUCK_RESPONSE of its
-    command's changes while it still delivers (_kind) is reported stuck."""
+    VERIFY_MARGIN (times the misfit per sample) for ``persistence``, from ``verify`` after the
+    declaration on, takes the verdict over, once (the fast test names the rotor opposite a stuck
+    one while the stuck one delivers more than it is commanded); and a declared rotor whose thrust
+    follows less than STUCK_RESPONSE of its command's changes while it still delivers (_kind) is
+    reported stuck."""
     sc, est, faulty, det, vst = buffers[0], buffers[3], buffers[9], buffers[12], buffers[21]
     n = len(est)
     j = -1
@@ -588,14 +589,15 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory):
         if det[k][0] == j + 1.0:
             last, since = det[k][2], det[k][1] if since == t else since
         switched = switched or det[k][0] != j + 1.0
-    # (the slower sums start at the declaration, the reduced regression's estimate settles within a
+    # (the slower sums start at the declaration; the reduced regression's estimate settles within a
     # few of its memories: before, a failure's first steps still read as a rotor delivering
-    # something, and the rotor opposite a loss of 40% could take the verdict)
+    # something. A verdict moves only once the slower window has filled: earlier, the rotor
+    # opposite a loss of 40% took it in 2 of 100 flights, and a floating rotor's kept it in 14%)
     settled = t - since >= 3.0 * memory
     due = best >= 0 and not math.isnan(vst[best][V_SINCE]) and t - vst[best][V_SINCE] >= persistence
     # (once: a verdict moved is not moved again; a floating rotor's draws would move it back and
     # forth between it and the rotor opposite)
-    if due and settled and not switched:
+    if due and t - since >= verify and not switched:
         faulty[j], faulty[best] = 0.0, 1.0
         sc[REDUCED] = 0.0  # the reduced regression starts again, for the new rotor
         vst[best][V_SINCE] = math.nan
@@ -603,7 +605,8 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory):
         b = 1.0 + vst[best][V_X]
         _record(sc, det, best, t, FAILURE if b < failure_below else LOSS, b)
         return
-    if settled and last != STUCK and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
+    full = t - det[0][1] >= verify  # (the kind too waits for the window: the rotor opposite may move it)
+    if full and settled and last != STUCK and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
         _record(sc, det, j, t, STUCK, est[j])
 
 
