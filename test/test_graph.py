@@ -171,21 +171,31 @@ def test_noise_and_sensor_faults_reach_the_controller_alike_in_both_engines_and_
     assert max(abs(a - b) for a, b in zip(trace["x"], otrace["x"])) < 1e-12  # the true x, not the measured one
 
 
-def test_the_detector_node_and_the_active_controller_agree_with_the_offline_engine(tmp_path):
-    """A silent 50% loss on the noisy quad_x, the controller taking its own detector's beliefs
-    (fault_source: detector) and the fault_detector node watching: the node's detections are the
-    offline engine's to the last bit, and so is the flight."""
+@pytest.mark.parametrize("fault", ["loss", "stuck"])
+def test_the_detector_node_and_the_active_controller_agree_with_the_offline_engine(tmp_path, fault):
+    """A silent 50% loss on the noisy quad_x (or rotor 1 stuck at 3.5 s: first read as a loss of
+    rotor 2, the verdict then moved to rotor 1 and reported stuck, the allocator taking its
+    estimated thrust off), the controller taking its own detector's beliefs (fault_source:
+    detector) and the fault_detector node watching: the node's detections are the offline
+    engine's to the last bit, and so is the flight."""
     sc = load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 6.0})
     ctrl = dict(sc.raw["controller"], fault_source="detector")
-    sc = load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 6.0, "controller": ctrl, "detector": {}})
+    over = {"duration": 6.0, "controller": ctrl, "detector": {}}
+    if fault == "stuck":
+        over["events"] = [{"time": 3.5, "type": "rotor_stuck", "rotors": [1]}]
+    sc = load_scenario("flight_quad_x_noisy_rotor1_loss50", over)
     offline, _ = run_offline(sc)
     ros, run_dir = run_ros_trial(sc, composed=False, out=tmp_path, record=True)
     assert_agree(ros, offline)
     assert ros["position"] == offline["position"]
-    assert ros["detection"]["detections"] == offline["detection"]["detections"]
-    assert ros["detection"]["detections"][0]["rotor"] == 1
+    dets = ros["detection"]["detections"]
+    assert dets == offline["detection"]["detections"]
     log = (run_dir / "controller.log").read_text()
-    assert "fault detected: rotor 1 (loss" in log
+    if fault == "loss":
+        assert dets[0]["rotor"] == 1 and "fault detected: rotor 1 (loss" in log
+    else:
+        assert [(d["rotor"], d["kind"]) for d in dets] == [(2, "loss"), (1, "failure"), (1, "stuck")]
+        assert "fault detected: rotor 1 (stuck" in log
 
 
 def test_rotor_health_from_outside_engages_the_recovery_as_an_annunciated_failure_does(tmp_path, launch_node, probe):

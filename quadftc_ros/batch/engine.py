@@ -25,7 +25,6 @@ from ..core.control import recovery as R
 from ..core.control.allocation import Allocator
 from ..core.errors import ParameterError
 from ..core.faults.detection import KINDS, detector_model, settings_tuple
-from ..core.faults.state import STUCK
 from ..core.sim.metrics import ACCUMULATORS, metrics_of, settling_bands
 from ..core.sim.plant import ATTITUDE_LIMIT, POSITION_BOX, REASONS
 from ..core.vehicle.disturbance import gust_coefficients
@@ -515,12 +514,6 @@ def unsupported(scenario):
         return "the spin recovery flying the failsafe's descent is not compiled yet"
     if scenario.failsafe is not None and scenario.failsafe.mode == "land":
         return "the failsafe's mode land (land detection, disarm) is not compiled yet"
-    if scenario.fault_source == "annunciated" and any(
-        m[0] == STUCK and known == 0.0
-        for _, state in scenario.schedule.timeline
-        for m, known in zip(state.modes or (), state.known_effectiveness)
-    ):
-        return "the allocation around a rotor annunciated stuck (its thrust taken off) is not compiled yet"
     if scenario.sensor is not None and scenario.sensor.estimator != "none":
         return "the IMU and its state estimator (sensor.estimator) are not compiled yet"
     return None

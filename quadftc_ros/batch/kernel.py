@@ -22,9 +22,9 @@ from ..core.control.lyapunov import lyapunov_law
 from ..core.control.position import integrate_position, position_command
 from ..core.control.recovery import pair_of, partner_of, spin_step
 from ..core.control.step import control_finite
-from ..core.faults.detection import believed_effectiveness, detector_reset, detector_step
+from ..core.faults.detection import believed_effectiveness, believed_stuck, detector_reset, detector_step
 from ..core.faults.sensors import reported, sense, sensor_faults, true_channels, walk_bias
-from ..core.faults.state import ramp_value
+from ..core.faults.state import HELD, STUCK, ramp_value
 from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
@@ -93,6 +93,15 @@ def _copy(dst, src):
 def _differ(a, b):
     for i in range(a.shape[0]):
         if a[i] != b[i]:
+            return True
+    return False
+
+
+@C.jit
+def _stuck_differ(a, b):
+    """Whether two per-rotor stuck tellings differ (NaN: not stuck, equal to NaN)."""
+    for i in range(a.shape[0]):
+        if a[i] != b[i] and not (math.isnan(a[i]) and math.isnan(b[i])):
             return True
     return False
 
@@ -167,6 +176,11 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
     work, rows4, g4, inv4 = np.zeros((6, n)), np.zeros((4, n)), np.zeros((4, 4)), np.zeros((4, 4))
     thrust_cmd, saturated_each = np.zeros(n), np.zeros(n, np.bool_)
     belief = np.ones(n)
+    # rotors the allocator is told are stuck (ControlStep's _stuck: N, HELD, NaN for none) and what
+    # it takes off (Allocator.set_stuck: their thrust and wrench)
+    stuck_now, stuck_told, stuck_f = np.full(n, NAN), np.full(n, NAN), np.zeros(n)
+    stuck_on = False
+    stuck_w = (0.0, 0.0, 0.0, 0.0)
     alpha = _tuple4(f, L.F_ALPHA0)
     alpha_rate = (0.0, 0.0, 0.0, 0.0)
     a_last = p_last = NAN  # the adaptive law's and the position loop's last time (NaN: none yet)
@@ -289,10 +303,17 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
             detector_step(d_settings, d_model, buffers, t, m, command, commanded)
         # what the allocator is told (allocator_belief)
         told = source != 0
-        if source == 1:
+        if source == 1:  # (annunciated_belief: and the rotors it says are stuck)
             _copy(belief, known_now)
+            modes = M.seg_mode[j, seg]
+            for i in range(n):
+                stuck_now[i] = modes[i, 1] if modes[i, 0] == STUCK and known_now[i] == 0.0 else NAN
         elif source == 2 and detector is not None and detecting:
             believed_effectiveness(buffers[3], buffers[9], belief)
+            if believed_stuck(buffers, stuck_now):
+                for i in range(n):
+                    if not math.isnan(stuck_now[i]):
+                        belief[i] = 0.0
         # FailsafeStep: the check first
         if failsafe_on and not fs_engaged:
             least = 1.0
@@ -331,7 +352,10 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
             u = virtual(unit, thrust_cmd)
             ref = (tx, ty, tz, roll_d, pitch_d, m[8])
         else:
-            # ControlStep: the allocator told of a new belief
+            # ControlStep: the allocator told of a new belief (the stuck rotors let go first)
+            stuck_changed = told and _stuck_differ(stuck_now, stuck_told)
+            if stuck_changed:
+                stuck_on = False
             if told and _differ(belief, effectiveness):
                 _copy(effectiveness, belief)
                 healthy = True
@@ -348,6 +372,14 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
                         break
                     yaw_kept = kept == 1
                 plain = healthy and not limited
+            if stuck_changed:  # Allocator.set_stuck: a rotor stuck as it was holds its last command
+                _copy(stuck_told, stuck_now)
+                for i in range(n):
+                    as_was = stuck_now[i] == HELD
+                    stuck_f[i] = 0.0 if math.isnan(stuck_now[i]) else (thrust_cmd[i] if as_was else stuck_now[i])
+                    stuck_on = stuck_on or not math.isnan(stuck_now[i])
+                if stuck_on:
+                    stuck_w = virtual(unit, stuck_f)
             # the law: the failsafe's descent, the position loop around the inner law, or the law itself
             if fs_engaged:
                 z, dz, ddz = descent(fs_z0, t - fs_t0, f[fs], f[fs + 1], f[fs + 2])
@@ -385,15 +417,23 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
                 u = (u0, u1, u2, u3)
             if pos_mode and not fs_engaged and not adaptive:  # the loop's own thrust
                 u = (p_thrust, u[1], u[2], u[3])
-            # the allocation, its saturation fed back to the laws that take it
+            # the allocation, its saturation fed back to the laws that take it; around stuck rotors
+            # (Allocator._around_stuck) what the others must give is u less their wrench
+            ua = u
+            if stuck_on:
+                ua = (u[0] - stuck_w[0], u[1] - stuck_w[1], u[2] - stuck_w[2], u[3] - stuck_w[3])
             if plain:
-                allocate_into(matrix, u, thrust_cmd)
+                allocate_into(matrix, ua, thrust_cmd)
                 saturated = False
             else:
-                allocate(u, matrix, yaw_kept, effectiveness, lo, hi, work, thrust_cmd, saturated_each)
+                allocate(ua, matrix, yaw_kept, effectiveness, lo, hi, work, thrust_cmd, saturated_each)
                 saturated = False
                 for i in range(n):
                     saturated = saturated or saturated_each[i]
+            if stuck_on:
+                for i in range(n):
+                    if not math.isnan(stuck_told[i]):
+                        thrust_cmd[i] = stuck_f[i]
             if recovery is not None and recovering:  # the rotors' lagged thrusts, where the recovery starts from
                 for i in range(n):
                     r_delivered[i] = r_delivered[i] + r_k[4] * (thrust_cmd[i] - r_delivered[i])

@@ -352,7 +352,7 @@ class ControllerNode(Node):
         for d in self.detector.detections[self._detections_said :]:
             text = (
                 f"fault detected: rotor {d.rotor} ({d.kind}, estimated effectiveness {d.estimate:.2f}) at "
-                f"t={d.time:.3f} s; the allocator now uses {list(self.detector.believed_effectiveness())}"
+                f"t={d.time:.3f} s; the allocator now uses {list(self.detector.believed_effectiveness()[0])}"
             )
             self.get_logger().warning(text)
             self.diag.publish("warn", text, stamp_ns=t_ns)

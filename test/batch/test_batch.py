@@ -221,6 +221,21 @@ SHORT = [
         [{"time": 0.7, "type": "rotor_failure", "rotors": [4]}],
         {},
     ),
+    (  # rotors annunciated stuck, as they were and at a given thrust: the allocation around them
+        "flight_quad_x_rotor1_stuck_annunciated",
+        1.2,
+        [
+            {"time": 0.3, "type": "rotor_stuck", "rotors": [2], "annunciated": True},
+            {"time": 0.8, "type": "rotor_stuck", "rotors": [2], "thrust": 2.0, "annunciated": True},
+        ],
+        {},
+    ),
+    (  # a rotor the detector reports stuck: the allocation around the thrust it estimates
+        "flight_quad_x_noisy_rotor1_loss50_active",
+        3.0,
+        [{"time": 0.6, "type": "rotor_stuck", "rotors": [1]}],
+        {},
+    ),
     (  # the fault detector telling the allocator what it believes (a loss it detects in about 0.1 s)
         "flight_quad_x_noisy_rotor1_loss50_active",
         1.5,
@@ -236,9 +251,10 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     failures, silent faults, intermittent failures, stuck rotors (held and given thrust, also
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, an annunciated
     ramp, measurement noise and sensor faults, wind, gusts and a centre of mass offset, the Qball-X4
-    powertrain, the controller's failsafe,
-    the spin recovery (annunciated, two rotors, from the detector), the fault detector) recorded
-    at every step: the one-by-one loop gives the single-trial engine's every number, bit for bit."""
+    powertrain, the controller's failsafe, the spin recovery (annunciated, two rotors, from the
+    detector), rotors known stuck (annunciated, and reported stuck by the detector), the fault
+    detector) recorded at every step: the one-by-one loop gives the single-trial engine's every
+    number, bit for bit."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
     for sc, res, rec in zip(scenarios, results, records):
@@ -251,6 +267,8 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     spun = [r["recovery"] for r in results if "recovery" in r]
     assert [r["engaged_at"] is not None for r in spun] == [True, True, True]
     assert "rotor 1 brakes" in spun[0]["reason"] and "brakes" not in spun[1]["reason"]
+    stuck = results[-2]["detection"]["detections"]  # (the detector's stuck verdict, allocated around)
+    assert stuck[-1]["rotor"] == 1 and stuck[-1]["kind"] == "stuck" and stuck[-1]["time"] < 2.9
     detected = results[-1]["detection"]["detections"]
     assert [d["rotor"] for d in detected] == [3] and 0.8 < detected[0]["time"] < 1.0
 

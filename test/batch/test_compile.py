@@ -93,7 +93,9 @@ def test_the_kernel_calls_the_cores_functions_not_copies():
     names = kernel.run_member.py_func.__code__.co_names
     called = {n: getattr(kernel, n) for n in names if callable(getattr(kernel, n, None))}
     own = {n for n, f in called.items() if getattr(f, "py_func", None) is not None}
-    assert own <= {"_tuple4", "_tuple12", "_copy", "_fault_now", "_setpoint", "_differ", "_modes_differ"}, own
+    own_helpers = {"_tuple4", "_tuple12", "_copy", "_fault_now", "_setpoint", "_differ", "_modes_differ"}
+    own_helpers.add("_stuck_differ")
+    assert own <= own_helpers, own
     core = {n: f for n, f in called.items() if n not in own and getattr(f, "__module__", "").startswith("quadftc_ros")}
     assert {"rk4", "forces", "measure", "lyapunov_law", "adaptive_law", "allocate", "metrics_update"} <= set(core)
     for name, fn in core.items():

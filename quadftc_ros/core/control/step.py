@@ -76,7 +76,8 @@ def allocator_belief(fault_source, fault, detector):
     if fault_source == "annunciated":
         return None if fault is None else annunciated_belief(fault)
     if fault_source == "detector":
-        return detector.believed_effectiveness()
+        known, stuck = detector.believed_effectiveness()
+        return Belief(known, stuck) if stuck else known
     return None
 
 

@@ -556,8 +556,8 @@ def _verify(buffers, dt, memory, floor, B, scale, y):
 def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     """With one rotor declared: another rotor whose slower statistic beats the declared one's by
     VERIFY_MARGIN (times the misfit per sample) for ``persistence``, from ``verify`` after the
-    declaration on, takes the verdict over, once (the fast test names the rotor opposite a stuck
-    one while the stuck one delivers more than it is commanded); and a declared rotor whose thrust
+    declaration on, takes a verdict of a loss over, once (the fast test names the rotor opposite a
+    stuck one while the stuck one delivers more than it is commanded); and a declared rotor whose thrust
     follows less than STUCK_RESPONSE of its command's changes while it still delivers (_kind) is
     reported stuck."""
     sc, est, faulty, det, vst = buffers[0], buffers[3], buffers[9], buffers[12], buffers[21]
@@ -595,9 +595,11 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     # opposite a loss of 40% took it in 2 of 100 flights, and a floating rotor's kept it in 14%)
     settled = t - since >= 3.0 * memory
     due = best >= 0 and not math.isnan(vst[best][V_SINCE]) and t - vst[best][V_SINCE] >= persistence
-    # (once: a verdict moved is not moved again; a floating rotor's draws would move it back and
-    # forth between it and the rotor opposite)
-    if due and t - since >= verify and not switched:
+    # (once: a verdict moved is not moved again, a floating rotor's draws would move it back and
+    # forth between it and the rotor opposite; and only a loss: what the rotor opposite a stuck one
+    # is read as. A failure is not moved: a hexarotor's intermittent failure, its thrust neither a
+    # share of its command nor a constant, fitted another rotor better and lost the vehicle)
+    if due and t - since >= verify and not switched and last == LOSS:
         faulty[j], faulty[best] = 0.0, 1.0
         sc[REDUCED] = 0.0  # the reduced regression starts again, for the new rotor
         vst[best][V_SINCE] = math.nan
@@ -754,6 +756,27 @@ def believed_effectiveness(est, faulty, out):
     return out
 
 
+def believed_stuck(buffers, out):
+    """What an active controller tells its allocator of rotors the detector reports stuck: per
+    rotor the thrust it delivers (N: the slower fit's constant, rounded to 0.05 N so that the
+    allocation is not redone every step), NaN for the others. Returns whether any is."""
+    sc, faulty, det, vst = buffers[0], buffers[9], buffers[12], buffers[21]
+    told = False
+    for i in range(len(out)):
+        out[i] = math.nan
+        if faulty[i] == 0.0:
+            continue
+        last = LOSS
+        for k in range(int(sc[N_DET])):
+            if det[k][0] == i + 1.0:
+                last = det[k][2]
+        if last == STUCK:
+            c = round(vst[i][V_C] * 20.0) / 20.0
+            out[i] = c if c > 0.0 else 0.0  # max(0.0, c)
+            told = True
+    return told
+
+
 class FaultDetector:
     """update(t, state, command) once per control step: ``state`` the VehicleState the controller
     sees at t, ``command`` the rotor thrusts it commanded at the previous step (None at the
@@ -768,6 +791,7 @@ class FaultDetector:
         self.model = detector_model(vehicle)
         self.buffers = detector_reset(detector_buffers(self.n), settings.prior_weight)
         self._believed = [1.0] * self.n
+        self._stuck = [math.nan] * self.n
 
     @property
     def estimate(self):
@@ -792,7 +816,13 @@ class FaultDetector:
         return self.estimate
 
     def believed_effectiveness(self):
-        return tuple(believed_effectiveness(self.buffers[3], self.buffers[9], self._believed))
+        """What an active controller hands its allocator: the effectiveness (0 for a rotor reported
+        stuck) and {rotor index: thrust N} of those (None: none)."""
+        b = believed_effectiveness(self.buffers[3], self.buffers[9], self._believed)
+        if not believed_stuck(self.buffers, self._stuck):
+            return tuple(b), None
+        stuck = {i: f for i, f in enumerate(self._stuck) if not math.isnan(f)}
+        return tuple(0.0 if i in stuck else x for i, x in enumerate(b)), stuck
 
 
 def settings_tuple(s):
