@@ -728,17 +728,22 @@ def _record(sc, det, i, t, kind, estimate):
         sc[N_DET] = k + 1.0
 
 
+def _last_kind(sc, det, i):
+    """The kind of rotor i's latest detection (LOSS when it has none)."""
+    last = LOSS
+    for k in range(int(sc[N_DET])):
+        if det[k][0] == i + 1.0:
+            last = det[k][2]
+    return last
+
+
 def _reclassify(buffers, t, failure_below):
     """A declared loss whose estimate falls below failure_below is reported again, as a failure."""
     sc, est, faulty, det = buffers[0], buffers[3], buffers[9], buffers[12]
     for i in range(len(est)):
         if faulty[i] == 0.0:
             continue
-        last = LOSS
-        for k in range(int(sc[N_DET])):
-            if det[k][0] == i + 1.0:
-                last = det[k][2]
-        if last == LOSS and est[i] < failure_below:
+        if _last_kind(sc, det, i) == LOSS and est[i] < failure_below:
             _record(sc, det, i, t, FAILURE, est[i])
 
 
@@ -766,11 +771,7 @@ def believed_stuck(buffers, out):
         out[i] = math.nan
         if faulty[i] == 0.0:
             continue
-        last = LOSS
-        for k in range(int(sc[N_DET])):
-            if det[k][0] == i + 1.0:
-                last = det[k][2]
-        if last == STUCK:
+        if _last_kind(sc, det, i) == STUCK:
             c = round(vst[i][V_C] * 20.0) / 20.0
             out[i] = c if c > 0.0 else 0.0  # max(0.0, c)
             told = True
