@@ -194,7 +194,7 @@ def test_the_detector_node_and_the_active_controller_agree_with_the_offline_engi
     if fault == "loss":
         assert dets[0]["rotor"] == 1 and "fault detected: rotor 1 (loss" in log
     else:
-        assert [(d["rotor"], d["kind"]) for d in dets] == [(2, "loss"), (1, "failure"), (1, "stuck")]
+        assert [(d["rotor"], d["kind"]) for d in dets] == [(2, "loss"), (1, "loss"), (1, "stuck")]
         assert "fault detected: rotor 1 (stuck" in log
 
 

@@ -54,10 +54,10 @@ fits no hypothesis of the fast test (its thrust is a constant or a draw, not a s
 command): on a quad_x it is first named as a loss of the rotor opposite it about half the time.
 Once a rotor is declared, a slower test (``verify_time``) fits each rotor's thrust as x times its
 modelled thrust plus a constant, from the declaration on: another rotor that fits better by
-VERIFY_MARGIN takes the verdict over (once), and a declared rotor whose thrust follows less than
-STUCK_RESPONSE of its command's changes while it still delivers is reported stuck. A payload dropped off the
-centre at once reads, in roll and pitch, as a rotor fault; only the yaw row tells them apart, and
-weakly. Mid-manoeuvre the axis being manoeuvred on is what the inertia term may explain, so a
+VERIFY_MARGIN takes the verdict over (once), and a declared rotor whose thrust follows its
+command's changes by STUCK_GAP less than its command while it still delivers is reported stuck. A
+payload dropped off the centre at once reads, in roll and pitch, as a rotor fault; only the yaw
+row tells them apart, and weakly. Mid-manoeuvre the axis being manoeuvred on is what the inertia term may explain, so a
 small loss is isolated from the other axis, which two neighbouring rotors share: in waypoint
 flight 85.6% of losses within 1.5 s of a waypoint step are named right, 99.8% in steady flight.
 
@@ -181,7 +181,7 @@ G_STAT, G_LOSS = 0, 1
 # off since the window began) does not hold across the fault's onset.
 V_STAT, V_X, V_C, V_SINCE, V_X_SD = range(5)
 VERIFY_MARGIN = 100.0  # statistic by which another rotor must beat the declared one to take it over
-STUCK_RESPONSE = 0.15  # below this share of its command's changes in the thrust a rotor delivers: stuck
+STUCK_GAP = 0.25  # a stuck rotor's thrust follows this much less of its command's changes than of its command
 ISOLATION_MARGIN = 20.0  # log-likelihood ratio by which the named rotor must beat the next
 MANOEUVRE_SPREAD = 0.1  # residual spread per unit predicted moment on the moment rows (see _glr)
 
@@ -557,9 +557,8 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     """With one rotor declared: another rotor whose slower statistic beats the declared one's by
     VERIFY_MARGIN (times the misfit per sample) for ``persistence``, from ``verify`` after the
     declaration on, takes a verdict of a loss over, once (the fast test names the rotor opposite a
-    stuck one while the stuck one delivers more than it is commanded); and a declared rotor whose thrust
-    follows less than STUCK_RESPONSE of its command's changes while it still delivers (_kind) is
-    reported stuck."""
+    stuck one while the stuck one delivers more than it is commanded); and a declared rotor that
+    _kind finds stuck is reported so."""
     sc, est, faulty, det, vst = buffers[0], buffers[3], buffers[9], buffers[12], buffers[21]
     n = len(est)
     j = -1
@@ -603,23 +602,28 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
         faulty[j], faulty[best] = 0.0, 1.0
         sc[REDUCED] = 0.0  # the reduced regression starts again, for the new rotor
         vst[best][V_SINCE] = math.nan
-        # (its estimate is the reduced regression's to come: the slower fit's share of its command)
+        # (reported as a loss, its estimate the slower fit's share of its command's changes, until the
+        # reduced regression, started afresh, reads a failure or the slower fit a stuck rotor)
         b = 1.0 + vst[best][V_X]
-        _record(sc, det, best, t, FAILURE if b < failure_below else LOSS, b)
+        _record(sc, det, best, t, LOSS, b if b > 0.0 else 0.0)
         return
     full = t - det[0][1] >= verify  # (the kind too waits for the window: the rotor opposite may move it)
-    if full and settled and last != STUCK and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
+    # (only a loss is told apart as stuck: a rotor reported failed that delivers again is an
+    # intermittent failure, its thrust neither a share of its command nor a constant; on the
+    # hexarotor, reported stuck, it was allocated around a thrust it did not hold, 0.33 m off)
+    if full and settled and last == LOSS and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
         _record(sc, det, j, t, STUCK, est[j])
 
 
 def _kind(st, estimate, failure_below):
-    """What the slower fit says of a rotor: stuck when its thrust follows less than
-    STUCK_RESPONSE of its command's changes, x known to two standard errors, while it still
-    delivers (its estimated effectiveness, delivered over commanded, above failure_below): a loss
-    delivers a share of its command, which a changing command shows (a rotor held at its limit
-    shows nothing: a loss and a stuck rotor then deliver the same constant); else a failure below
-    failure_below, a loss above."""
-    if st[V_X] + 2.0 * st[V_X_SD] < STUCK_RESPONSE - 1.0 and estimate > failure_below:
+    """What the slower fit says of a rotor: stuck when the share of its command's changes its
+    thrust follows (1 + x, to two standard errors) is STUCK_GAP below the share of its command it
+    delivers (its estimated effectiveness), which is above failure_below: a loss delivers the same
+    share of both (a 70% loss on a hexarotor, its x near -0.9 with a share of 0.3, read as stuck
+    when x alone was judged; a rotor held at its limit shows neither, a loss and a stuck rotor
+    then deliver the same constant); else a failure below failure_below, a loss above."""
+    follows = 1.0 + st[V_X] + 2.0 * st[V_X_SD]
+    if estimate > failure_below and follows < estimate - STUCK_GAP:
         return STUCK
     return FAILURE if estimate < failure_below else LOSS
 
