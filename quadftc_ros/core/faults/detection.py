@@ -558,7 +558,7 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     VERIFY_MARGIN (times the misfit per sample) for ``persistence``, from ``verify`` after the
     declaration on, takes a verdict of a loss over, once (the fast test names the rotor opposite a
     stuck one while the stuck one delivers more than it is commanded); and a declared rotor that
-    _kind finds stuck is reported so."""
+    _is_stuck finds stuck is reported so."""
     sc, est, faulty, det, vst = buffers[0], buffers[3], buffers[9], buffers[12], buffers[21]
     n = len(est)
     j = -1
@@ -583,10 +583,11 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
             vst[i][V_SINCE] = math.nan
         elif math.isnan(vst[i][V_SINCE]):
             vst[i][V_SINCE] = t
-    last, since, switched = LOSS, t, False
+    last, since, switched = LOSS, math.nan, False  # j's latest kind, its first verdict's time
     for k in range(int(sc[N_DET])):
         if det[k][0] == j + 1.0:
-            last, since = det[k][2], det[k][1] if since == t else since
+            last = det[k][2]
+            since = det[k][1] if math.isnan(since) else since
         switched = switched or det[k][0] != j + 1.0
     # (the slower sums start at the declaration; the reduced regression's estimate settles within a
     # few of its memories: before, a failure's first steps still read as a rotor delivering
@@ -611,21 +612,19 @@ def _reisolate(buffers, t, h, persistence, failure_below, memory, verify):
     # (only a loss is told apart as stuck: a rotor reported failed that delivers again is an
     # intermittent failure, its thrust neither a share of its command nor a constant; on the
     # hexarotor, reported stuck, it was allocated around a thrust it did not hold, 0.33 m off)
-    if full and settled and last == LOSS and vst[j][V_STAT] > h and _kind(vst[j], est[j], failure_below) == STUCK:
+    if full and settled and last == LOSS and vst[j][V_STAT] > h and _is_stuck(vst[j], est[j], failure_below):
         _record(sc, det, j, t, STUCK, est[j])
 
 
-def _kind(st, estimate, failure_below):
+def _is_stuck(st, estimate, failure_below):
     """What the slower fit says of a rotor: stuck when the share of its command's changes its
     thrust follows (1 + x, to two standard errors) is STUCK_GAP below the share of its command it
-    delivers (its estimated effectiveness), which is above failure_below: a loss delivers the same
+    delivers (its estimated effectiveness), which is above failure_below. A loss delivers the same
     share of both (a 70% loss on a hexarotor, its x near -0.9 with a share of 0.3, read as stuck
-    when x alone was judged; a rotor held at its limit shows neither, a loss and a stuck rotor
-    then deliver the same constant); else a failure below failure_below, a loss above."""
+    when x alone was judged); a rotor held at its limit shows neither (a loss and a stuck rotor
+    then deliver the same constant)."""
     follows = 1.0 + st[V_X] + 2.0 * st[V_X_SD]
-    if estimate > failure_below and follows < estimate - STUCK_GAP:
-        return STUCK
-    return FAILURE if estimate < failure_below else LOSS
+    return estimate > failure_below and follows < estimate - STUCK_GAP
 
 
 def _rls(buffers, rho, scale, y0, y1, y2, y3):
