@@ -429,12 +429,12 @@ def cmd_detect(args):
         import json
         from pathlib import Path
 
+        import pyarrow.parquet as pq
+
         summaries = []
         for name in args.isolation:
             folder = Path(name)
             try:
-                import pyarrow.parquet as pq
-
                 rows = pq.read_table(folder / "members.parquet").to_pylist()
                 study = json.loads((folder / "study.json").read_text()).get("name", folder.name)
                 summaries.append(detection.isolation(study, rows))

@@ -177,8 +177,8 @@ G_STAT, G_LOSS = 0, 1
 # 1, the nuisance regressor, its square, the residual, nuisance x residual, the residual squared,
 # and of the unweighted count;
 # buffer 21, n x 5: per rotor, statistic, x, c, since when it beats the declared rotor, the standard
-# error of x). The sums start afresh when a rotor is declared: the fit's model (a rotor's thrust
-# off since the window began) does not hold across the fault's onset.
+# error of x). The sums start when a rotor is declared (detector_step runs the test only then):
+# the fit's model (a rotor's thrust off since the window began) does not hold across the onset.
 V_STAT, V_X, V_C, V_SINCE, V_X_SD = range(5)
 VERIFY_MARGIN = 100.0  # statistic by which another rotor must beat the declared one to take it over
 STUCK_GAP = 0.25  # a stuck rotor's thrust follows this much less of its command's changes than of its command
@@ -322,11 +322,10 @@ def detector_step(settings, model, buffers, t, m, command, commanded):
         if faulty[i] != 0.0:
             nf += 1
     settled = t - sc[T0] >= settle
-    if test == GLR and verify > 0.0 and settled:
-        _verify(buffers, dt, verify, floor, B, scale, (y0, y1, y2, y3))
     if nf >= max_faults:
         _reduced(buffers, nf, prior, scale, y0, y1, y2, y3)
-        if test == GLR and verify > 0.0 and nf == 1:
+        if test == GLR and verify > 0.0 and nf == 1:  # the slower test, from the declaration on
+            _verify(buffers, dt, verify, floor, B, scale, (y0, y1, y2, y3))
             _reisolate(buffers, t, glr_h, persistence, failure_below, forgetting, verify)
     elif test == GLR:
         drift = (
@@ -485,13 +484,6 @@ def _decide_glr(buffers, t, h, persistence, failure_below):
     faulty[pick] = 1.0
     b = est[pick]
     _record(sc, det, pick, t, FAILURE if b < failure_below else LOSS, b)
-    for i in range(n):  # the slower test starts afresh (buffer 19's comment)
-        for k in range(16):
-            buffers[19][i][k] = 0.0
-        buffers[21][i][V_STAT], buffers[21][i][V_SINCE] = 0.0, math.nan
-    for r in range(4):
-        for k in range(7):
-            buffers[20][r][k] = 0.0
 
 
 def _verify(buffers, dt, memory, floor, B, scale, y):
