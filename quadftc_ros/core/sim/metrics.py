@@ -4,7 +4,9 @@ ones (overshoot, settling time, RMS error, peak error after a fault, divergence)
 Errors are reference minus actual; altitude in m, angles in degrees.
 """
 
+import bisect
 import math
+import operator
 
 from ..control.base import CHANNELS
 from ..control.failsafe import RAD_TO_DEG, tilt
@@ -151,14 +153,76 @@ def compute_metrics(
     names = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "x_ref", "y_ref", "z_ref", "roll_ref")
     band = tuple(bands[ch] for ch in CHANNELS)
     fault_t = math.nan if fault_time is None else fault_time
+    if not _from_columns(acc, trace, band, fault_t, position):
+        _from_rows(metrics_start(acc), trace, names, band, fault_t, position)
+    out = metrics_of(acc, bands, diverged, divergence_reason, position, fault_time)
+    out["altitude_step"] = altitude_step(trace) if not diverged else None
+    return out
+
+
+def _from_rows(acc, trace, names, band, fault_t, position):
     first = True
+    t = trace["t"]
     for row in zip(t, *(trace[c] for c in (*names, "pitch_ref", "yaw_ref"))):
         # the state's position and angles at their places (metrics_update reads no rates), the reference
         metrics_update(acc, first, row[0], row[1:10], row[10:16], band, fault_t, position)
         first = False
-    out = metrics_of(acc, bands, diverged, divergence_reason, position, fault_time)
-    out["altitude_step"] = altitude_step(trace) if not diverged else None
-    return out
+
+
+def _angle_errors(ref, actual):
+    """RAD_TO_DEG * wrap_angle(r - a) down two columns (wrap_angle's in-range case inline)."""
+    lo, hi = -math.pi, math.pi
+    return [RAD_TO_DEG * (d if lo < d <= hi else wrap_angle(d)) for d in map(operator.sub, ref, actual)]
+
+
+def _from_columns(acc, trace, band, fault_t, position):
+    """The accumulators metrics_update leaves after the trace's rows, reached a column at a time:
+    the same operations on the same numbers (a sequential sum of squares, the same comparisons), so
+    the same bits, at a fraction of a call per row. Only for a trace whose errors are all finite;
+    False otherwise (the rows are then taken one by one)."""
+    t = trace["t"]
+    n = len(t)
+    if n == 0:
+        return False
+    errors = (
+        list(map(operator.sub, trace["z_ref"], trace["z"])),
+        _angle_errors(trace["roll_ref"], trace["roll"]),
+        _angle_errors(trace["pitch_ref"], trace["pitch"]),
+        _angle_errors(trace["yaw_ref"], trace["yaw"]),
+    )
+    # the first step at or after the fault (metrics_update's t >= fault_t - 1e-12); n: none
+    i_fault = n if math.isnan(fault_t) else bisect.bisect_left(t, fault_t - 1e-12)
+    for i, e in enumerate(errors):
+        squares = 0.0
+        for x in e:
+            squares += x * x
+        if not math.isfinite(squares):
+            return False  # a NaN or an infinity among them (or squares past the double range)
+        acc[FINAL + i], acc[FIRST + i] = e[-1], e[0]
+        # the overshoot in the direction of the first error: the largest of -sign * e, ties to the first
+        acc[OVER + i] = -min(e) if e[0] >= 0 else max(e)
+        acc[SQUARES + i], acc[COUNT + i] = squares, float(n)
+        acc[PEAK + i] = max(map(abs, e[i_fault:])) if i_fault < n else math.nan
+        b = band[i]
+        for k in range(n - 1, -1, -1):
+            if not abs(e[k]) < b:
+                acc[LAST_OUT + i] = t[k]
+                break
+    if position:
+        x, y, z = trace["x"], trace["y"], trace["z"]
+        xr, yr, zr = trace["x_ref"], trace["y_ref"], trace["z_ref"]
+        dist = [
+            math.sqrt(dx * dx + dy * dy + dz * dz)
+            for dx, dy, dz in zip(map(operator.sub, x, xr), map(operator.sub, y, yr), map(operator.sub, z, zr))
+        ]
+        tilts = [tilt(r, p) * RAD_TO_DEG for r, p in zip(trace["roll"], trace["pitch"])]
+        if not (math.isfinite(sum(dist)) and math.isfinite(sum(tilts))):
+            return False
+        acc[POS_FINAL] = dist[-1]
+        i0 = 0 if math.isnan(fault_t) else i_fault
+        acc[POS_PEAK] = max(dist[i0:]) if i0 < n else math.nan
+        acc[TILT_PEAK] = max(tilts)
+    return True
 
 
 def altitude_step(trace):

@@ -1,5 +1,6 @@
 """A trial's time series, column by column (compact arrays, one value per control step)."""
 
+import struct
 from array import array
 
 NAN = float("nan")
@@ -76,6 +77,10 @@ class Trace:
             *self._beq,
         )  # the row order
         self._width = len(self.names)
+        # a row goes in as the bytes of its doubles: array.extend converts a tuple item by item,
+        # struct packs it at a third of the cost, the same bits
+        self._pack = struct.Struct(f"{self._width}d").pack
+        self._index = {name: i for i, name in enumerate(self.names)}
         self._rows = array("d")
         self._columns = None
         self._nan_rotors = (NAN,) * n_rotors
@@ -92,13 +97,18 @@ class Trace:
     @property
     def columns(self):
         """{name: array of its values}, made from the rows when asked for."""
-        if self._columns is None or len(self._columns["t"]) != len(self):
-            w = self._width
-            self._columns = {name: self._rows[i::w] for i, name in enumerate(self.names)}
-        return self._columns
+        return {name: self[name] for name in self.names}
 
     def __getitem__(self, name):
-        return self.columns[name]
+        """The column ``name`` (an array), cut from the rows when first asked for at this length:
+        a caller that reads a few columns pays for those alone."""
+        n = len(self)
+        if self._columns is None or self._columns[0] != n:
+            self._columns = (n, {})
+        cut = self._columns[1]
+        if name not in cut:
+            cut[name] = self._rows[self._index[name] :: self._width]
+        return cut[name]
 
     def append(
         self,
@@ -118,8 +128,8 @@ class Trace:
         """One step: ``state`` a VehicleState (what the controller saw), ``reference`` the
         (x, y, z, roll, pitch, yaw) it tracked (x, y NaN under the thesis' reference), ``wrench``
         (thrust N, mx, my, mz N m), ``n_saturated`` rotors at a limit."""
-        self._rows.extend(
-            (
+        self._rows.frombytes(
+            self._pack(
                 t,
                 *state.values,
                 *reference,
