@@ -583,7 +583,8 @@ class BagViews:
         self.views = StandardViews(frame, self.rate, hover=hover)
 
     def _draw(self, bag, stamp, data):
-        from ..viewer.standard import MARKERS_TYPE, TF_TYPE, to_rosbags
+        from ..viewer.encode import marker_array, tf_message
+        from ..viewer.standard import MARKERS_TYPE, TF_TYPE
 
         t_ns, frame_id, child_frame_id, position, quaternion = wire.decode_odometry(data)[:5]
         v = self.views
@@ -600,9 +601,8 @@ class BagViews:
         drawn = v.state(t_ns, position, quaternion)
         if drawn is None:
             return
-        store = bag.typestore
-        for topic, typename, fields in ((T.TF, TF_TYPE, drawn[0]), (T.MARKERS, MARKERS_TYPE, drawn[1])):
-            bag.write(topic, typename, t_ns, store.serialize_cdr(to_rosbags(store, typename, fields), typename))
+        bag.write(T.TF, TF_TYPE, t_ns, tf_message(drawn[0]))
+        bag.write(T.MARKERS, MARKERS_TYPE, t_ns, marker_array(drawn[1]))
         self.written += 1
 
 

@@ -5,8 +5,8 @@ visualization markers (one thrust arrow per rotor, the arms, the reference, the 
 ``StandardViews`` keeps the newest thrusts, reference and effectiveness and, for each state it is
 given that the sim-time decimation keeps, returns the two messages as nested dicts of their fields
 (``TFMessage`` and ``MarkerArray``). ``to_rclpy`` fills them into rclpy messages (the views node,
-live) and ``to_rosbags`` into rosbags messages (the recorder, into the bag), so rviz2 and Foxglove
-show the same live and from the bag. Marker stamps are sim time.
+live) and viewer/encode.py writes them as CDR bytes (the recorder, into the bag), so rviz2 and
+Foxglove show the same live and from the bag. Marker stamps are sim time.
 """
 
 import math
@@ -149,55 +149,3 @@ def to_rclpy(cls, fields):
         else:
             setattr(msg, name, value)
     return msg
-
-
-def to_rosbags(typestore, typename, fields):
-    """A rosbags message of ``typename`` from a dict of its fields; every field not given gets
-    its type's default (rosbags' messages have none of their own)."""
-    import numpy as np
-    from rosbags.typesys.base import Nodetype
-
-    _, defs = typestore.fielddefs[typename]
-    kwargs = {}
-    for name, (kind, sub) in defs:
-        value = fields.get(name)
-        if kind == Nodetype.NAME:
-            kwargs[name] = to_rosbags(typestore, sub, value or {})
-        elif kind == Nodetype.BASE:
-            kwargs[name] = value if value is not None else _default(sub[0])
-        else:  # ARRAY (fixed length) or SEQUENCE
-            (element_kind, element), length = sub
-            if element_kind == Nodetype.NAME:
-                items = list(value or ())
-                items += [{}] * ((length - len(items)) if kind == Nodetype.ARRAY else 0)
-                kwargs[name] = [to_rosbags(typestore, element, v) for v in items]
-            else:
-                dtype = _DTYPES.get(element[0])
-                data = value if value is not None else [0] * (length if kind == Nodetype.ARRAY else 0)
-                kwargs[name] = np.array(data, dtype=dtype) if dtype else list(data)
-    return typestore.types[typename](**kwargs)
-
-
-_DTYPES = {
-    "bool": "bool",
-    "byte": "uint8",
-    "char": "uint8",
-    "int8": "int8",
-    "uint8": "uint8",
-    "int16": "int16",
-    "uint16": "uint16",
-    "int32": "int32",
-    "uint32": "uint32",
-    "int64": "int64",
-    "uint64": "uint64",
-    "float32": "float32",
-    "float64": "float64",
-}  # (strings stay a list)
-
-
-def _default(base):
-    if base == "string":
-        return ""
-    if base == "bool":
-        return False
-    return 0.0 if base.startswith("float") else 0

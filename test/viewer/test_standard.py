@@ -1,6 +1,6 @@
 """The standard ROS views (viewer/standard.py): the transform is the pose given, each rotor's arrow
 is its thrust along its axis at 0.05 m/N, the decimation keeps the views the rate says, and the
-rosbags and rclpy messages built from one view are the same message."""
+bag's bytes (viewer/encode.py) and the rclpy messages of one view are the same message."""
 
 import math
 
@@ -9,7 +9,7 @@ import pytest
 from quadftc_ros.core.scenario import load_scenario
 from quadftc_ros.core.vehicle.frames import euler_to_quaternion
 from quadftc_ros.viewer.scene import ARROW_M_PER_N, FAILED, Frame
-from quadftc_ros.viewer.standard import LINE_LIST, LINE_STRIP, MARKERS_TYPE, SPHERE, TF_TYPE, StandardViews
+from quadftc_ros.viewer.standard import LINE_LIST, LINE_STRIP, SPHERE, StandardViews
 
 
 def _views(name="flight_quad_x_rotor1_loss50", rate=30.0, **kw):
@@ -63,23 +63,26 @@ def test_views_are_kept_by_sim_time_and_the_path_is_bounded():
 
 
 @pytest.mark.ros
-def test_rosbags_and_rclpy_messages_of_one_view_are_the_same_message():
+def test_the_bag_s_bytes_and_the_rclpy_messages_of_one_view_are_the_same_message():
     from rclpy.serialization import deserialize_message, serialize_message
-    from rosbags.typesys import Stores, get_typestore
     from visualization_msgs.msg import MarkerArray
 
-    from quadftc_ros.viewer.standard import to_rclpy, to_rosbags
+    from quadftc_ros.viewer.encode import marker_array, tf_message
+    from quadftc_ros.viewer.standard import to_rclpy
 
     _, v = _views()
     v.set_thrust([1.5, 2.5, 3.5, 4.5])
     v.set_reference((0.0, 0.0, 2.0))
     tf, markers = v.state(1_000_000, (0.1, 0.2, 0.3), (0.0, 0.0, 0.0, 1.0))
-    store = get_typestore(Stores.ROS2_JAZZY)
-    raw = bytes(store.serialize_cdr(to_rosbags(store, MARKERS_TYPE, markers), MARKERS_TYPE))
     # compared as messages, both through the wire (colours are float32 there; Fast CDR leaves the
     # alignment padding unset, so not as bytes)
-    back = deserialize_message(raw, MarkerArray)
+    back = deserialize_message(marker_array(markers), MarkerArray)
     assert back == deserialize_message(serialize_message(to_rclpy(MarkerArray, markers)), MarkerArray)
     assert [m.id for m in back.markers] == [0, 1, 2, 3, 4, 5, 6] and back.markers[6].pose.position.z == 2.0
-    t = store.deserialize_cdr(store.serialize_cdr(to_rosbags(store, TF_TYPE, tf), TF_TYPE), TF_TYPE)
+    try:  # (the PyPI wheels have no tf2_msgs; test_encode.py holds /tf's bytes to rosbags')
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return
+    t = deserialize_message(tf_message(tf), TFMessage)
+    assert t == deserialize_message(serialize_message(to_rclpy(TFMessage, tf)), TFMessage)
     assert t.transforms[0].child_frame_id == "base_link" and t.transforms[0].transform.translation.z == 0.3
