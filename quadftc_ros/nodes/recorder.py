@@ -527,11 +527,17 @@ class BagViews:
         self.scenario = scenario
         sensor = scenario is not None and scenario.sensor is not None
         self.state_topic = T.GROUND_TRUTH if sensor else T.ODOM
-        self.views = None  # once /quadftc/vehicle arrives
+        self.views = None  # from the scenario, else once /quadftc/vehicle arrives
         self.history = {t: deque(maxlen=self.HISTORY) for t in self.PARTNERS}  # (stamp, serialized)
         self.effectiveness = None  # the newest serialized effectiveness (changes rarely)
         self.pending = deque()  # (stamp, serialized state) of views waiting for their partners
         self.written = 0
+        if scenario is not None:
+            # the frame from the scenario the plant flies: /quadftc/vehicle (latched) can be matched
+            # after the first states, whose views would then be missing
+            from ..viewer.scene import Frame
+
+            self._begin(Frame.of(scenario.vehicle.geometry))
 
     def feed(self, topic, data, stamp, bag):
         if topic == T.VEHICLE:
@@ -577,6 +583,9 @@ class BagViews:
             frame = Frame.from_json(deserialize_message(data, String).data)
         except ValueError:
             return  # the controller refuses such a plant too; the bag keeps what it said
+        self._begin(frame)
+
+    def _begin(self, frame):
         from ..viewer.standard import StandardViews
 
         hover = self.scenario.vehicle.hover_thrust / frame.count if self.scenario is not None else 1.5

@@ -80,10 +80,10 @@ def test_the_views_node_draws_what_the_trial_publishes_by_sim_time():
         rclpy.try_shutdown(context=ctx)
 
 
-def _bag_views_in_order(order):
+def _bag_views_in_order(order, vehicle_at=0):
     """What BagViews writes for 60 steps of a flight trial when each step's state and partners
     arrive in ``order`` (the state's place among them) and the partners of step k may come after
-    the state of step k + 1 (``late``)."""
+    the state of step k + 1 (``late``); /quadftc/vehicle arrives as message ``vehicle_at``."""
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
@@ -105,7 +105,7 @@ def _bag_views_in_order(order):
 
     sc = load_scenario("flight_quad_x_rotor1_loss50")
     views, bag = BagViews(sc, 30.0), Bag()
-    views.feed(T.VEHICLE, serialize_message(String(data=json.dumps(sc.vehicle.geometry.describe()))), None, bag)
+    vehicle = (T.VEHICLE, serialize_message(String(data=json.dumps(sc.vehicle.geometry.describe()))), None)
     queue = []
     for k in range(60):
         stamp = Time(sec=0, nanosec=k * 1_000_000)
@@ -126,6 +126,7 @@ def _bag_views_in_order(order):
             arrivals.extend(queue[k - 1][1:])
     if order[0] == "odom":
         arrivals.extend(queue[-1][1:])
+    arrivals.insert(vehicle_at, vehicle)
     for topic, data, stamp in arrivals:
         views.feed(topic, data, stamp, bag)
     views.flush(bag)
@@ -140,3 +141,6 @@ def test_bag_views_are_the_same_whatever_order_the_topics_arrive_in():
     assert [t for _, t, _ in first] == [0, 0, 34_000_000, 34_000_000]
     for order in (("odom", "thrust", "reference"), ("reference", "odom", "thrust"), ("odom", "reference", "thrust")):
         assert _bag_views_in_order(order) == first, order
+    # the latched vehicle description matched after the first states (discovery's order): the
+    # recorder draws from its scenario's frame, so the views of those states are there all the same
+    assert _bag_views_in_order(("thrust", "reference", "odom"), vehicle_at=16) == first
