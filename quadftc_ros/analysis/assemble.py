@@ -140,15 +140,14 @@ class TraceAssembler:
             except ValueError:
                 pass
 
-    def _complete(self, r):
-        return all(k in r for k in self.required)
-
     @property
     def first_fault_ns(self):
         """Time of the first change of the fault state the plant was sent, or None."""
         return self.timeline[1][0] if self.timeline and len(self.timeline) > 1 else None
 
-    def trace(self, until_ns=None):
+    def trace(self, until_ns=None, required=None):
+        """The rows complete in ``required`` (default: this assembler's), up to ``until_ns``."""
+        required = self.required if required is None else tuple(required)
         n = self.n_rotors or 4
         timeline = self.timeline or [(0, FaultState.healthy(n))]
         tr = Trace(n)
@@ -156,7 +155,7 @@ class TraceAssembler:
             if until_ns is not None and t_ns > until_ns:
                 break
             r = self.rows[t_ns]
-            if not self._complete(r):
+            if not all(k in r for k in required):
                 continue
             tr.append(
                 t_ns * 1e-9,

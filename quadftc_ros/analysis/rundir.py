@@ -127,13 +127,16 @@ def write_offline_run(scenario, result, trace, out):
     return run_dir
 
 
-def finish_run_dir(run_dir, scenario, result, workers=1):
+def finish_run_dir(run_dir, scenario, result, workers=1, trace=None):
     """After a ROS trial: figures from the bag (what was recorded is what is shown); with
-    --no-bag there is nothing recorded to draw from. Returns the bag's trace, or None."""
+    --no-bag there is nothing recorded to draw from. ``trace``: the bag's trace as its recorder
+    assembled it from the bytes it wrote (the recorder's keep_trace), in place of reading the bag
+    back. Returns the bag's trace, or None."""
     from .bagio import read_trace
 
     bag = Path(run_dir) / "bag"
-    trace = read_trace(bag)[0] if bag.exists() else None
+    if trace is None and bag.exists():
+        trace = read_trace(bag)[0]
     write_common(run_dir, scenario, result, trace, workers)
     return trace
 

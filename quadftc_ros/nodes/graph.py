@@ -135,7 +135,8 @@ def run_ros_trial(
     """Run ``scenario`` on the node graph; return (result dict, run folder or None).
 
     ``traces``, if given, receives the trace read back from the bag for the run folder's
-    figures (so a caller that wants it too need not read the bag again). ``domain_id``: 'auto'
+    figures (so a caller that wants it too need not read the bag again; composed, the recorder
+    assembles it from the bytes it wrote into the bag, as the bag reader would). ``domain_id``: 'auto'
     (a free ROS domain of its own), None (the environment's ROS_DOMAIN_ID) or a number. ``live``:
     the viewer node's parameters (rate, web_port, grpc_port; and linger, s after the trial to keep
     it serving, None: until Ctrl-C): the graph gets a viewer (separate processes only).
@@ -166,6 +167,8 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         params["viewer"] = live
     if not composed:
         stay_up_for_the_recorder(params)
+    elif run_dir and bag:  # the figures drawn here from what the recorder wrote, not read back from the bag
+        params["recorder"]["keep_trace"] = True
     params_file = write_params_file(params, work / "params.yaml")
     domain = None if lease is None else lease.domain_id
     warm = None
@@ -173,8 +176,9 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         warm = threading.Thread(target=_warm_up_figures, daemon=True)
         warm.start()
     try:
+        figure_trace = None
         if composed:
-            result = _run_composed(params_file, timeout, domain)
+            result, figure_trace = _run_composed(params_file, timeout, domain)
         else:
             names = [n for n in NODE_ORDER if n in params] + (["viewer"] if live is not None else [])
             result = _run_processes(params_file, names, work, timeout, domain, linger, stop_live)
@@ -196,7 +200,7 @@ def _run_ros_trial(scenario, composed, out, record, timeout, storage, traces, le
         # the figures in two forked processes when the trial is over and this process runs no other
         # thread (a fork copies a lock another thread holds)
         alone = threading.active_count() == 1
-        trace = finish_run_dir(run_dir, scenario, result, workers=2 if alone else 1)
+        trace = finish_run_dir(run_dir, scenario, result, workers=2 if alone else 1, trace=figure_trace)
         if traces is not None and trace is not None:
             traces.append(trace)
     return result, run_dir
@@ -324,4 +328,4 @@ def _run_composed(params_file, timeout, domain=None):
         if time.monotonic() - t0 >= timeout:
             raise TrialTimeout(f"trial did not finish within {timeout} s (--timeout)")
         raise RuntimeError("the trial stopped before it finished")
-    return recorder.result
+    return recorder.result, recorder.figure_trace

@@ -22,7 +22,7 @@ from std_msgs.msg import Float64MultiArray, Int64, String
 
 from .. import topics as T
 from ..analysis.assemble import TraceAssembler
-from ..analysis.bagio import RawFeed, offered_qos, write_checksums
+from ..analysis.bagio import OPTIONAL, REQUIRED, RawFeed, offered_qos, write_checksums
 from ..analysis.gaps import StepGaps
 from ..core.errors import DivergenceError
 from ..core.jsonutil import dumps
@@ -95,6 +95,8 @@ SINGLE_SOURCE = (T.ODOM, T.TRIAL_STATUS, T.FAULT_SCHEDULE, T.FAULT_APPLIED)
 LIVE = {T.FAULT_SCHEDULE, T.FAULT_APPLIED, T.TRIAL_STATUS}
 DEFERRED = {T.ODOM, T.GROUND_TRUTH, T.REFERENCE_ACTIVE}
 LAST_ONLY = {T.ESTIMATES, T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION}
+# With keep_trace: every topic the bag reader assembles the figures' trace from, kept too
+FIGURES = (set(REQUIRED) | set(OPTIONAL)) - LIVE
 INTERRUPTED = 130  # the exit code of a recorder stopped before its trial ended (128 + SIGINT)
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
 
@@ -175,6 +177,8 @@ class RecorderNode(Node):
         self.scenario = load_scenario(p["scenario"]) if p["scenario"] else None
         self.metrics_file = p["metrics_file"]
         self._figures = p["figures"]
+        self._keep_trace = p["keep_trace"] and self.scenario is not None
+        self.figure_trace = None  # with keep_trace: the whole trace, once the trial is over
         self.assembler = TraceAssembler(required=TraceAssembler.METRICS)
         self._last = {}  # topic -> (class, bytes) of the newest message, for LAST_ONLY topics
         self.bag = BagWriter(p["output"], p["storage"]) if p["output"] else None
@@ -219,7 +223,8 @@ class RecorderNode(Node):
 
     def _callback(self, topic, cls):
         typename = ros_type_name(cls)
-        live, deferred, last_only = topic in LIVE, topic in DEFERRED, topic in LAST_ONLY
+        live, last_only = topic in LIVE, topic in LAST_ONLY
+        deferred = topic in DEFERRED or (self._keep_trace and topic in FIGURES)
         stamped = topic == T.ODOM  # bag time: sim time of the newest state (cheap to peek at)
         headered = topic in HEADERED
 
@@ -363,6 +368,8 @@ class RecorderNode(Node):
         st = self._final or {}
         if self.scenario is not None and st.get("state") != "failed":
             trace = self.assembler.trace(st.get("t_ns"))
+            if self._keep_trace:  # the rows read_trace would give from the bag: all the figures need
+                self.figure_trace = self.assembler.trace(st.get("t_ns"), TraceAssembler.FULL)
             diverged = st.get("state") == "diverged"
             if len(trace):
                 divergence = DivergenceError(st.get("reason")) if diverged else None
@@ -398,12 +405,13 @@ class RecorderNode(Node):
             self.on_done()
 
     def _draw_figures(self):
-        """The run folder's figures from its bag, as `quadftc trial --out` draws them."""
+        """The run folder's figures from its bag (with keep_trace: from the bytes it wrote into the
+        bag), as `quadftc trial --out` draws them."""
         from ..analysis.rundir import finish_run_dir
 
         run_dir = Path(self.metrics_file).parent
         try:
-            finish_run_dir(run_dir, self.scenario, self.result)
+            finish_run_dir(run_dir, self.scenario, self.result, trace=self.figure_trace)
             self.get_logger().info(f"figures and metrics in {run_dir}")
         except Exception as exc:  # noqa: BLE001 - the bag and the metrics are written; say what failed
             self.get_logger().error(f"figures not drawn: {type(exc).__name__}: {exc}")

@@ -571,6 +571,14 @@ RECORDER = [
         read_only=True,
     ),
     Param(
+        "keep_trace",
+        False,
+        "keep the bytes of every topic the figures read (about 1 kB a step) and assemble the whole trace from "
+        "them after the trial, as the bag reader would: figures drawn in this process (the figures parameter, a "
+        "composed graph) need not read the bag back",
+        read_only=True,
+    ),
+    Param(
         "views_rate",
         30.0,
         "write /tf (world -> base_link) and /quadftc/markers (rotor thrust arrows, reference, path) into the bag "

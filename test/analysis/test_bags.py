@@ -405,3 +405,27 @@ def test_lyapunov_values_carry_their_control_steps_stamp(run):
             if c.topic == T.LYAPUNOV:
                 assert list(m.name) == ["V"] and len(m.position) == 1
     assert sorted(stamps[T.LYAPUNOV]) == sorted(stamps[T.CONTROL]) and len(stamps[T.CONTROL]) == 12001
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "flight_quad_x_noisy_rotor1_loss50",  # a sensor model: ground truth and measurement
+        "ch5_adaptive_loss50",  # the adaptive estimates, every step
+        "ch6_battery_low_compensated",  # the Qball: battery, PWM, equivalent effectiveness
+        "flight_quad_x_wind5_gusts_rotor1_failure",  # wind, saturation
+    ],
+)
+def test_a_composed_recorder_s_trace_is_the_one_its_bag_reads_back(name, tmp_path):
+    """Composed, the run folder's figures come from the trace the recorder assembled from the bytes
+    it wrote into the bag (keep_trace), not from reading the bag back: the two are the same trace,
+    bit for bit, column by column."""
+    sc = load_scenario(name, {"duration": 3.0})
+    traces = []
+    _, run_dir = run_ros_trial(sc, composed=True, out=tmp_path, traces=traces)
+    (kept,) = traces
+    back, _ = read_trace(run_dir / "bag")
+    assert len(back) == sc.steps + 1 and set(kept.columns) == set(back.columns)
+    for column, values in back.columns.items():
+        assert json.dumps(list(kept[column])) == json.dumps(list(values)), column
+    assert (run_dir / "rotor_thrust.png").is_file()
