@@ -110,10 +110,11 @@ class Repeating:
     many doubles each of its numeric fields held); a later one of the same size whose bytes
     outside the stamp and the doubles are the same is unpacked at the places the doubles were.
     ``read(data)``: ``shape(stamp ns, every double in order, the fields' counts)``, or None when
-    the message is not in classic CDR."""
+    the message is not in classic CDR. ``stamped``: False for a message without a header (the
+    stamp is then None and ``parse`` starts at the body)."""
 
-    def __init__(self, parse, shape):
-        self._parse, self._shape = parse, shape
+    def __init__(self, parse, shape, stamped=True):
+        self._parse, self._shape, self._stamped = parse, shape, stamped
         self._layout = None  # size, fixed byte ranges with their bytes, stamp and doubles Structs, first, counts
 
     def read(self, data):
@@ -123,14 +124,17 @@ class Repeating:
     def _read(self, data):
         lay = self._layout
         if lay is not None and len(data) == lay[0] and all(data[a:b] == v for a, b, v in lay[1]):
+            if lay[2] is None:
+                return None, lay[3].unpack_from(data, lay[4]), lay[5]
             sec, nanosec = lay[2].unpack_from(data, 4)
             return sec * 1_000_000_000 + nanosec, lay[3].unpack_from(data, lay[4]), lay[5]
         r = _reader(data)
         if r is None:
             return None
-        t_ns = r.stamp_ns()
+        t_ns = r.stamp_ns() if self._stamped else None
         counts = self._parse(r)
-        values, fixed, fmt, at = [], [], [r.order], 12  # (the stamp: bytes 4 to 12)
+        # the encapsulation is part of the layout: bytes of another encoding are never read at these places
+        values, fixed, fmt, at = [], [(0, 4, bytes(data[:4]))], [r.order], 12 if self._stamped else 4  # (a stamp: 4-12)
         for off, k in r.spans:
             values.extend(struct.unpack_from(f"{r.order}{k}d", data, off))
             fixed.append((at, off, bytes(data[at:off])))
@@ -139,7 +143,8 @@ class Repeating:
         fixed.append((at, len(data), bytes(data[at:])))
         if r.spans:
             doubles = struct.Struct("".join(fmt))
-            self._layout = (len(data), fixed, struct.Struct(r.order + "iI"), doubles, r.spans[0][0], counts)
+            stamp = struct.Struct(r.order + "iI") if self._stamped else None
+            self._layout = (len(data), fixed, stamp, doubles, r.spans[0][0], counts)
         return t_ns, tuple(values), counts
 
 
@@ -162,6 +167,13 @@ def _stamped_doubles(count):
     return parse
 
 
+def _array_doubles(r):
+    for _ in range(r.u32()):  # layout.dim: label, size, stride
+        r.string(), r.u32(), r.u32()
+    r.u32()  # layout.data_offset
+    return (len(r.double_seq()),)
+
+
 def odometry_reader():
     """Reads nav_msgs/Odometry: (stamp ns, position, quaternion x-y-z-w, body velocity, body rates)."""
     return Repeating(_odometry_doubles, lambda t, d, _: (t, d[0:3], d[3:7], d[43:46], d[46:49]))
@@ -175,3 +187,8 @@ def joint_state_reader():
 def stamped_reader(count):
     """Reads a header and ``count`` doubles: (stamp ns, the doubles)."""
     return Repeating(_stamped_doubles(count), lambda t, d, _: (t, d))
+
+
+def array_reader():
+    """Reads std_msgs/Float64MultiArray (no header): its data."""
+    return Repeating(_array_doubles, lambda t, d, _: d, stamped=False)

@@ -22,6 +22,7 @@ from ..core.vehicle.state import VehicleState
 
 NAN4 = (math.nan,) * 4
 JOINT_STATES = (T.ROTOR_THRUST, T.ROTOR_PWM, T.LYAPUNOV, T.ESTIMATES)  # the stamped sensor_msgs/JointState topics
+ARRAYS = (T.SATURATION, T.EQUIVALENT_EFFECTIVENESS)  # the per-step std_msgs/Float64MultiArray topics
 
 
 def _ns(stamp):
@@ -89,6 +90,17 @@ class TraceAssembler:
             self._row(t_ns)["pwm"] = tuple(effort)
             self._last_pwm_ns = t_ns
 
+    def feed_array(self, topic, data):
+        """A per-step Float64MultiArray's data (the saturation report, the Qball's equivalent
+        effectiveness), read without building the message; the same row as ``feed(topic, msg)``
+        gives."""
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        if topic == T.SATURATION and self._last_control_ns is not None:
+            n = len(data) - 5  # per rotor, then the shortfall (4) and the yaw scale
+            self._row(self._last_control_ns)["nsat"] = sum(data[:n])
+        elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
+            self._row(self._last_pwm_ns)["beq"] = tuple(data)
+
     def feed(self, topic, msg):
         if topic == T.CONTROL:
             w = msg.wrench
@@ -99,6 +111,8 @@ class TraceAssembler:
             return self.feed_stamped(topic, _ns(msg.header.stamp), (pos.x, pos.y, pos.z, o.x, o.y, o.z, o.w))
         if topic in JOINT_STATES and hasattr(msg, "header"):  # (headerless in bags of earlier versions)
             return self.feed_joint_state(topic, _ns(msg.header.stamp), msg.position, msg.effort)
+        if topic in ARRAYS:
+            return self.feed_array(topic, msg.data)
         self.counts[topic] = self.counts.get(topic, 0) + 1
         if topic in (T.ODOM, T.GROUND_TRUTH):
             # a diverging state is kept; t is not used (rows are keyed by the stamp). With a sensor
@@ -109,13 +123,8 @@ class TraceAssembler:
             self._row(self._last_control_ns)["v"] = msg.data
         elif topic == T.ESTIMATES and self._last_control_ns is not None:
             self._row(self._last_control_ns)["est"] = tuple(msg.data)
-        elif topic == T.SATURATION and self._last_control_ns is not None:
-            n = len(msg.data) - 5  # per rotor, then the shortfall (4) and the yaw scale
-            self._row(self._last_control_ns)["nsat"] = sum(msg.data[:n])
         elif topic == T.BATTERY:
             self._row(_ns(msg.header.stamp))["voltage"] = msg.voltage
-        elif topic == T.EQUIVALENT_EFFECTIVENESS and self._last_pwm_ns is not None:
-            self._row(self._last_pwm_ns)["beq"] = tuple(msg.data)
         elif topic in (T.FAULT_SCHEDULE, T.FAULT_APPLIED):
             if topic == T.FAULT_SCHEDULE and self.applied:
                 return  # what the plant applied is the truth; the request only for bags without it

@@ -9,7 +9,7 @@ from pathlib import Path
 from .. import cdr
 from .. import topics as T
 from ..core.errors import QuadFTCError
-from .assemble import TraceAssembler
+from .assemble import ARRAYS, TraceAssembler
 
 REQUIRED = {
     T.ODOM: "nav_msgs/msg/Odometry",
@@ -197,6 +197,8 @@ class RawFeed:
                 how = cdr.joint_state_reader(), lambda o: asm.feed_joint_state(topic, *o)
             elif msgtype in STAMPED_DOUBLES:
                 how = cdr.stamped_reader(STAMPED_DOUBLES[msgtype]), lambda o: asm.feed_stamped(topic, *o)
+            elif msgtype == "std_msgs/msg/Float64MultiArray" and topic in ARRAYS:
+                how = cdr.array_reader(), lambda d: asm.feed_array(topic, d)
             else:
                 how = False
             self.readers[topic] = how

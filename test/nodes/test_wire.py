@@ -157,3 +157,27 @@ def test_repeating_layout_readers_follow_a_layout_that_changes_between_messages(
         assert wrench.read(serialize_message(msg)) == want
     data = serialize_message(JointState(name=["a"], effort=[1.0]))
     assert joints.read(b"\x00\x07" + data[2:]) is None  # not classic CDR: the caller deserializes it
+    assert joints.read(data) == (0, (), (1.0,))
+    assert joints.read(b"\x00\x07" + data[2:]) is None  # ... also in the layout just cached
+
+
+def test_the_array_reader_reads_what_rclpy_deserializes_whatever_the_layout():
+    """cdr.array_reader (the saturation report, the Qball's equivalent effectiveness, read from
+    their bytes) gives the data rclpy deserializes, through layouts that change between messages
+    (labels, dimensions, lengths; the cached layout is not reused for another)."""
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    from quadftc_ros import cdr
+
+    arrays = cdr.array_reader()
+    # (dimensions as (label, size), data length): a saturation report, the same, another rotor
+    # count, no layout, two dimensions, a label of another length at the same size
+    layouts = [([("s1,s2,s3,s4", 9)], 9), ([("s1,s2,s3,s4", 9)], 9), ([("b1", 4)], 4), ([], 0), ([], 3)]
+    layouts += [([("a", 2), ("bc", 3)], 6), ([("b2", 4)], 4), ([("b22", 4)], 4), ([("s1,s2,s3,s4", 9)], 9)]
+    for dims, n in layouts * 3:
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=size) for label, size in dims]
+        msg.data = [rng.uniform(-3, 3) for _ in range(n)]
+        raw = serialize_message(msg)
+        assert arrays.read(raw) == tuple(deserialize_message(raw, Float64MultiArray).data), (dims, n)
+    assert arrays.read(b"\x00\x07" + raw[2:]) is None  # not classic CDR: the caller deserializes it
