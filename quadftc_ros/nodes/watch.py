@@ -19,17 +19,19 @@ from .conversions import stamp_to_ns
 from .qos import LATCHED, VIEW
 from .runtime import TOOL_NODE, make_executor
 
-ENDED, NO_TRIAL, STOPPED = 0, 1, 130  # exit codes
+ENDED, NO_TRIAL, GONE, STOPPED = 0, 1, 2, 130  # exit codes
 
 
 def _print(line):
     print(line, flush=True)  # a pipe or a file sees each line as it comes
 
 
-def watch(namespace="", every=1.0, timeout=10.0, out=_print, as_json=False, stop=None):
+def watch(namespace="", every=1.0, timeout=10.0, out=_print, as_json=False, stop=None, on_ready=None):
     """Print the trial under ``namespace`` on this process's ROS domain until it ends (ENDED),
-    none publishes a state within ``timeout`` s of wall time (NO_TRIAL), or ``stop()`` turns true
-    (STOPPED; Ctrl-C also stops). Returns (exit code, the end status dict or None, a line saying
+    none publishes a state within ``timeout`` s of wall time (NO_TRIAL), the state's publishers
+    are gone for ``timeout`` s without the end having come (GONE: a trial killed, or its end
+    status missed), or ``stop()`` turns true (STOPPED; Ctrl-C also stops). ``on_ready()`` is called
+    once the subscriptions exist. Returns (exit code, the end status dict or None, a line saying
     which)."""
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -79,6 +81,8 @@ def watch(namespace="", every=1.0, timeout=10.0, out=_print, as_json=False, stop
     sub(String, T.rel(T.CONTROLLER_MODE), on_json(on_modes), LATCHED)
     sub(String, T.rel(T.FAULT_DETECTION), lambda m: say(view.on_detection(m.data)), LATCHED)
     sub(String, T.rel(T.TRIAL_STATUS), on_json(on_status), LATCHED)
+    if on_ready is not None:
+        on_ready()
     try:
         end = time.monotonic() + timeout
         while odom.get_publisher_count() == 0 and seen["end"] is None:
@@ -90,10 +94,17 @@ def watch(namespace="", every=1.0, timeout=10.0, out=_print, as_json=False, stop
                     f"no trial publishes {odom.topic_name} (ROS_DOMAIN_ID={domain}) within {timeout:g} s",
                 )
             executor.spin_once(timeout_sec=0.05)
+        gone_since = None  # wall time since which nothing publishes the state
         while seen["end"] is None:
             if stop is not None and stop():
                 return STOPPED, None, "stopped"
             executor.spin_once(timeout_sec=0.05)
+            if odom.get_publisher_count():
+                gone_since = None
+            elif gone_since is None:
+                gone_since = time.monotonic()
+            elif time.monotonic() - gone_since > timeout and seen["end"] is None:
+                return GONE, None, f"the trial's {odom.topic_name} publishers left without its end status"
         return ENDED, seen["end"], f"trial {seen['end']['state']}"
     except KeyboardInterrupt:
         return STOPPED, None, "stopped"

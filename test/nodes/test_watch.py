@@ -4,6 +4,8 @@ import json
 import math
 import subprocess
 import sys
+import threading
+import time
 
 import pytest
 
@@ -52,14 +54,27 @@ def test_a_trial_is_watched_to_its_end_with_the_failure_and_the_recovery(tmp_pat
     assert code == NO_TRIAL and end is None and "/nobody_here/quadftc/odom" in said
     cmd = [sys.executable, "-m", "quadftc_ros.cli", "trial", "flight_quad_x_rotor1_failure", "--engine", "ros"]
     cmd += ["--duration", "6", "--domain", "env", "--out", str(tmp_path)]
-    trial = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    trials, out = [], subprocess.DEVNULL
+
+    def start_trial():
+        # the trial 2 s after the watcher is up: a watcher created as the trial's nodes come up missed
+        # the whole trial (about 3 s of wall time) in about 1 of 4 tries here, or saw its
+        # publishers but not its end (the discovery of the watcher's readers by the plant came too
+        # late); started 2 s before the trial, 0 of 8 did
+        timer = threading.Timer(2.0, lambda: trials.append(subprocess.Popen(cmd, stdout=out, stderr=out)))
+        timer.daemon = True
+        timer.start()
+
     lines = []
     try:
-        code, end, _ = watch(every=1.0, timeout=60.0, out=lines.append, as_json=True)
+        code, end, said = watch(every=1.0, timeout=60.0, out=lines.append, as_json=True, on_ready=start_trial)
     finally:
-        assert trial.wait(120) == 0
+        deadline = time.monotonic() + 30
+        while not trials and time.monotonic() < deadline:  # (the watcher ended before the timer: a failure)
+            time.sleep(0.1)
+        assert trials and trials[0].wait(120) == 0
     rows = [json.loads(s) for s in lines]
-    assert code == ENDED and end["state"] == "finished" and end["t"] == 6.0
+    assert code == ENDED and end["state"] == "finished" and end["t"] == 6.0, said
     assert rows[-1]["kind"] == "end"
     states = [r for r in rows if r["kind"] == "state"]
     ticks = [math.floor(r["t"] + 1e-9) for r in states]
@@ -70,3 +85,39 @@ def test_a_trial_is_watched_to_its_end_with_the_failure_and_the_recovery(tmp_pat
     assert failure["effectiveness"] == [0.0, 1.0, 1.0, 1.0]
     (recovery,) = [r for r in rows if r["kind"] == "mode"]
     assert recovery["mode"] == "recovery" and recovery["state"]["engaged_at"] == 5.0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_watched_trial_whose_state_publisher_goes_away_without_its_end_is_reported_gone():
+    """A plant killed mid-trial publishes no end status: the watcher says its publishers are gone
+    (exit 2) once nothing has published the state for ``timeout`` s, instead of waiting forever."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+
+    from quadftc_ros import topics as T
+    from quadftc_ros.nodes.qos import RELIABLE
+    from quadftc_ros.nodes.watch import GONE, watch
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("fake_plant", context=ctx)
+    pub = node.create_publisher(Odometry, T.ODOM, RELIABLE)
+    state = {"k": 0}
+
+    def stop():  # the "plant" publishes a few states, then goes away without an end status
+        state["k"] += 1
+        if state["k"] < 40:
+            msg = Odometry()
+            msg.header.stamp.nanosec = state["k"] * 1_000_000
+            pub.publish(msg)
+        elif state["k"] == 40:
+            node.destroy_publisher(pub)
+        return state["k"] > 2000  # (a bound: the watcher must have said GONE long before)
+
+    try:
+        code, end, said = watch(every=1.0, timeout=1.0, out=lambda s: None, stop=stop)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    assert code == GONE and end is None and "/quadftc/odom publishers left" in said
