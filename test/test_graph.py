@@ -425,28 +425,51 @@ def test_a_diverging_trial_stops_at_the_same_step_in_both_engines():
 
 def test_a_recorder_that_joins_late_says_the_recording_is_partial(tmp_path, launch_node, probe):
     from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Int64, String
 
     from quadftc_ros import topics as T
     from quadftc_ros.nodes.graph import node_parameters, write_resolved_scenario
-    from quadftc_ros.nodes.qos import RELIABLE
+    from quadftc_ros.nodes.qos import LATCHED, LATCHED_MANY, RELIABLE
 
-    sc = load_scenario("ch4_fault_free", {"duration": 20.0})  # outlasts the late recorder's start-up
+    sc = load_scenario("ch4_fault_free", {"duration": 20.0})
     resolved = write_resolved_scenario(sc, tmp_path / "scenario.yaml")
     params = node_parameters(sc, resolved, tmp_path / "bag", tmp_path / "metrics.json")
-    for node in ("plant", "controller"):
-        params[node]["min_recorders"] = 0  # started by hand without it: nothing waits for the recorder
+    # The probe stands in for a first recorder and paces the lockstep plant by sim time, whatever
+    # the machine's speed: it reports progress up to 2 s (the plant then holds, recorder_window
+    # steps on), and all along once the late recorder has announced itself.
+    params["plant"]["min_recorders"], params["plant"]["recorder_window"] = 1, 200
+    params["controller"]["min_recorders"] = 0
     pf = write_params_file(params, tmp_path / "params.yaml")
-    newest = [0]
-    probe.node.create_subscription(Odometry, T.ODOM, lambda m: newest.__setitem__(0, m.header.stamp.sec), RELIABLE)
-    for node in ("fault_injector", "controller", "plant"):
-        launch_node(node, pf)
-    assert probe.spin_until(lambda: newest[0] >= 1, 60)
+    node, ready = probe.node, []
+    progress = node.create_publisher(Int64, T.RECORDER_PROGRESS, RELIABLE)
+    newest, released = [0], [False]
+
+    def on_state(m):
+        newest[0] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        if newest[0] < 2_000_000_000 or released[0]:
+            progress.publish(Int64(data=newest[0]))
+
+    node.create_subscription(Odometry, T.ODOM, on_state, RELIABLE)
+    node.create_subscription(JointState, T.ROTOR_THRUST, lambda m: None, RELIABLE)
+    node.create_subscription(String, T.TRIAL_STATUS, lambda m: None, LATCHED)
+    node.create_subscription(String, T.RECORDER_READY, ready.append, LATCHED_MANY)
+    node.create_publisher(String, T.RECORDER_READY, LATCHED).publish(String(data="[]"))
+    for name in ("fault_injector", "controller", "plant"):
+        launch_node(name, pf)
+    assert probe.spin_until(lambda: newest[0] >= 2_000_000_000, 60)  # held about 2.2 s in
+    held_at = newest[0]
     recorder = launch_node("recorder", pf)
+    assert probe.spin_until(lambda: len(ready) >= 2, 60)  # the recorder hears every per-step topic
+    assert newest[0] < 2_300_000_000, newest[0]  # the plant waited for it
+    released[0] = True
+    progress.publish(Int64(data=newest[0]))
     assert probe.spin_until(lambda: recorder.poll() is not None, 120) and recorder.returncode == 0
     m = json.loads((tmp_path / "metrics.json").read_text())
     partial = m["ran"]["partial"]
     assert partial is not None and partial["steps_missing"] >= 1000, m["ran"]
     assert "joined after the trial started" in partial["reason"]
+    assert partial["first_step_recorded"] * 1_000_000 >= held_at - 1_000_000  # (after the hold)
     # the first step recorded is the first whose every topic arrived (the subscriptions match one
     # by one): from it to the end
     assert m["ran"]["steps"] == 20000 - partial["first_step_recorded"], (partial, m["ran"]["steps"])
