@@ -573,9 +573,9 @@ RECORDER = [
     Param(
         "keep_trace",
         False,
-        "keep the bytes of every topic the figures read (about 1 kB a step) and assemble the whole trace from "
-        "them after the trial, as the bag reader would: figures drawn in this process (the figures parameter, a "
-        "composed graph) need not read the bag back",
+        "keep the bytes of every topic the figures read (on quad_x 0.4 kB a step beyond the 0.8 kB of state and "
+        "reference kept anyway) and assemble the whole trace from them after the trial, as the bag reader would: "
+        "figures drawn in this process (the figures parameter, a composed graph) need not read the bag back",
         read_only=True,
     ),
     Param(
