@@ -88,15 +88,12 @@ def _bag_views_in_order(order, vehicle_at=0):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
-    from rosbags.typesys import Stores, get_typestore
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
 
     from quadftc_ros.nodes.recorder import BagViews
 
     class Bag:
-        typestore = get_typestore(Stores.ROS2_JAZZY)
-
         def __init__(self):
             self.written = []
 
