@@ -644,11 +644,17 @@ def build_parser():
     wc = sub.add_parser(
         "watch",
         help="print a running trial (state, error, tilt, thrusts each --every sim s; faults, modes, detections, "
-        "the end) until it ends (exit 0; 1 no trial); the ROS domain is ROS_DOMAIN_ID's",
+        "the end) until it ends (exit 0; 1 no trial; 2 its state's publishers gone without the end); the ROS "
+        "domain is ROS_DOMAIN_ID's",
     )
     wc.add_argument("--namespace", default="", help="the trial's namespace (a vehicle of several), e.g. /uav1")
     wc.add_argument("--every", type=_positive, default=1.0, help="sim seconds between two state lines")
-    wc.add_argument("--timeout", type=_positive, default=10.0, help="seconds to wait for a trial to appear")
+    wc.add_argument(
+        "--timeout",
+        type=_positive,
+        default=10.0,
+        help="seconds to wait for a trial to appear, and for a gone one's publishers to come back",
+    )
     wc.add_argument("--json", action="store_true", help="one JSON object a line")
     wc.set_defaults(func=cmd_watch)
     cp = sub.add_parser("compare", help="passive vs adaptive vs active FTC on the same faults (a markdown table)")
