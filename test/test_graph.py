@@ -299,7 +299,7 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
 
     from quadftc_ros import topics as T
     from quadftc_ros.nodes.graph import node_parameters, write_resolved_scenario
-    from quadftc_ros.nodes.qos import EVERY_COMMAND, LATCHED
+    from quadftc_ros.nodes.qos import EVERY_COMMAND, LATCHED, RELIABLE
 
     sc = load_scenario("ch4_fault_free", {"duration": 5.0})
     resolved = tmp_path / "scenario.yaml"
@@ -338,8 +338,25 @@ def test_fault_command_topic_changes_effectiveness_and_response(tmp_path, launch
         return any(i.node_name == "recorder" for i in subs) and any(i.node_name == "controller" for i in pubs)
 
     assert probe.spin_until(listening, 30)
-    done = client.set_parameters([Parameter("state_timeout", value=2.5)])
-    assert probe.spin_until(done.done, 30) and done.result().results[0].successful
+    # ... and made again until the recorder says on /diagnostics that it heard it (the graph the probe
+    # sees is not the match the recorder makes: a change made before that match is lost to it)
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    heard = []
+
+    def on_diagnostics(msg):
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            if st.message == "parameter change recorded" and values.get("name") == "state_timeout":
+                heard.append(values)
+
+    probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, RELIABLE)
+    for _ in range(10):
+        done = client.set_parameters([Parameter("state_timeout", value=2.5)])
+        assert probe.spin_until(done.done, 30) and done.result().results[0].successful
+        if probe.spin_until(lambda: heard, 3):
+            break
+    assert heard and heard[0]["node"] == "/controller" and heard[0]["value"] == "2.5"
     launch_node("plant", params_file)  # the plant, which applies the faults, publishes the true effectiveness
     # Latched, depth 1: a probe that discovers the plant after sim t=2 s (a loaded machine) sees only the
     # faulted value, so the order is what must hold: healthy, then half, never back.

@@ -478,14 +478,16 @@ class RecorderNode(Node):
         from rclpy.parameter import parameter_value_to_python
 
         for p in msg.changed_parameters:
-            self._parameter_changes.append(
-                {
-                    "node": msg.node,
-                    "name": p.name,
-                    "value": parameter_value_to_python(p.value),
-                    "sim_time": self._last_sim_ns / 1e9,
-                }
-            )
+            change = {
+                "node": msg.node,
+                "name": p.name,
+                "value": parameter_value_to_python(p.value),
+                "sim_time": self._last_sim_ns / 1e9,
+            }
+            self._parameter_changes.append(change)
+            # said on /diagnostics too: /parameter_events keeps no history, so whoever made the change
+            # can tell it was heard (and make it again if it was not)
+            self.diag.publish("ok", "parameter change recorded", change)
 
     def close(self):
         """Close the bag. Stopped before the trial ended (Ctrl-C, `ros2 launch` shutting down), the
