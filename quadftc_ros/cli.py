@@ -618,7 +618,7 @@ def build_parser():
         help="the fault detector's campaign: seeded noisy runs per rotor and loss, delay / isolation / false alarms",
     )
     dc.add_argument("--runs", type=_runs, default=200, help="runs per case (8 fault cases and fault free)")
-    dc.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    dc.add_argument("--jobs", type=int, default=2, help="threads of the compiled loop the runs go through")
     dc.add_argument(
         "--roc", metavar="FOLDER", help="instead: the operating curve of a finished quad_x_detector_roc study folder"
     )

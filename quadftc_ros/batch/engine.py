@@ -519,14 +519,15 @@ def unsupported(scenario):
     return None
 
 
-def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None, share=1.0):
+def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None, share=1.0, threads=None):
     """Run every scenario; a list of member results (``member_result``) in the given order. With
     ``record`` also a list of per-step arrays (steps + 1 rows of x y z vx vy vz roll pitch yaw
     droll dpitch dyaw and the tracked x_ref y_ref z_ref roll_ref pitch_ref yaw_ref), as the
     single-trial engine's trace has them. ``lanes``: let the members that can run in SIMD lanes,
     in blocks of at least ``min_block`` alike (default MIN_BLOCK): True always, None where it pays
     (_Group.run), False never (every member one by one, bit for bit). ``share``: what fraction
-    of a larger run (a study's chunk) these scenarios are, for where lanes pay."""
+    of a larger run (a study's chunk) these scenarios are, for where lanes pay. ``threads``: the
+    compiled loop's threads (default: one per core)."""
     scenarios = list(scenarios)
     results = [None] * len(scenarios)
     records = [None] * len(scenarios)
@@ -547,7 +548,7 @@ def run_batch(scenarios, record=False, lanes=None, min_block=None, stream=None, 
             by_count.setdefault(sc.vehicle.geometry.count, []).append(i)
     for idx in by_count.values():
         grp = _Group([scenarios[i] for i in idx], record)
-        grp.run(lanes=lanes, min_block=min_block, stream=stream or sys.stderr, share=share)
+        grp.run(threads=threads, lanes=lanes, min_block=min_block, stream=stream or sys.stderr, share=share)
         for jj, i in enumerate(idx):
             sc = scenarios[i]
             detection = _detection(grp.detector, jj) if sc.detector is not None else None

@@ -1,4 +1,4 @@
-"""Detector campaigns and the passive / adaptive / active comparison (offline engine).
+"""Detector campaigns (the batch engine) and the passive / adaptive / active comparison (offline engine).
 
 ``detector_campaign``: seeded Monte Carlo runs on a noisy quad_x in hover. Each faulty run loses
 one rotor (10%, 20%, 50% or 100%) at a random time; the figures are the detection delay (median, 95th
@@ -49,7 +49,8 @@ def _hover(seed, events, duration, detector=None):
     return load_scenario(BASE, over)
 
 
-def _one(case):
+def _case_scenario(case):
+    """The scenario of one campaign case and its fault time (None: fault free)."""
     kind, rotor, eff, seed = case
     rng = random.Random(seed * 7919 + rotor * 31 + int(eff * 100))
     t_fault = SETTLE + rng.random()  # uniform in [1, 2) s
@@ -59,31 +60,39 @@ def _one(case):
         ev.update({"type": "rotor_failure"} if eff == 0 else {"type": "rotor_loss", "effectiveness": eff})
         events.append(ev)
     sc = _hover(seed, events, (round(t_fault, 3) if kind == "fault" else SETTLE + 1.0) + WINDOW)
-    result, _ = run_offline(sc)
+    return sc, (round(t_fault, 3) if kind == "fault" else None)
+
+
+def _row(case, fault_time, result):
+    kind, rotor, eff, seed = case
     dets = result["detection"]["detections"]
     first = dets[0] if dets else None
-    return {
-        "kind": kind,
-        "rotor": rotor,
-        "effectiveness": eff,
-        "seed": seed,
-        "fault_time": round(t_fault, 3) if kind == "fault" else None,
-        "first": first,
-    }
+    return {"kind": kind, "rotor": rotor, "effectiveness": eff, "seed": seed, "fault_time": fault_time, "first": first}
 
 
-def detector_campaign(runs=200, jobs=2, progress=True):
-    """The campaign's rows (one per run) and its summary per case."""
+def run_cases(cases, threads=None):
+    """The rows of campaign cases (kind, rotor, effectiveness, seed), flown by the batch engine's
+    compiled loop: bit for bit the single-trial engine's (its tests hold them so; a test here
+    compares a case of each kind)."""
+    from ..batch.engine import run_batch
+
+    built = [_case_scenario(c) for c in cases]
+    results = run_batch([sc for sc, _ in built], lanes=False, threads=threads)
+    return [_row(c, t, res) for c, (_, t), res in zip(cases, built, results)]
+
+
+def detector_campaign(runs=200, jobs=2, progress=True, chunk=400):
+    """The campaign's rows (one per run) and its summary per case; ``jobs``: the compiled loop's
+    threads. In chunks, for the progress line."""
     cases = [("fault", r, e, s) for e in SIZES for r in (1, 2, 3, 4) for s in range(runs)]
     cases += [("free", 0, 1.0, s) for s in range(runs)]
     rows = []
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        for i, row in enumerate(pool.map(_one, cases, chunksize=8)):
-            rows.append(row)
-            if progress and (i + 1) % 50 == 0:
-                rate = (i + 1) / (time.perf_counter() - t0)
-                print(f"\r{i + 1}/{len(cases)} runs, {rate:.1f}/s", end="", file=sys.stderr, flush=True)
+    for a in range(0, len(cases), chunk):
+        rows += run_cases(cases[a : a + chunk], threads=jobs)
+        if progress:
+            rate = len(rows) / (time.perf_counter() - t0)
+            print(f"\r{len(rows)}/{len(cases)} runs, {rate:.1f}/s", end="", file=sys.stderr, flush=True)
     if progress:
         print(file=sys.stderr)
     return rows, summarise(rows)

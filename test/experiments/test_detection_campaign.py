@@ -36,11 +36,19 @@ def test_summary_counts_delays_isolation_misses_and_false_alarms_as_defined():
     assert "| rotor 1 at 50% | 6 | 200 ms | 290 ms | 33.3% | 33.3% | 16.7% before the fault |" in table
 
 
-@pytest.mark.slow
-def test_one_campaign_run_of_each_kind_detects_the_fault_and_stays_quiet_without_one():
-    fault = D._one(("fault", 2, 0.0, 3))
-    assert fault["first"]["rotor"] == 2 and 0 < fault["first"]["time"] - fault["fault_time"] < D.WINDOW
-    assert D._one(("free", 0, 1.0, 3))["first"] is None
+@pytest.mark.compiled
+def test_campaign_runs_of_each_kind_detect_the_fault_stay_quiet_without_one_and_match_the_offline_engine():
+    from quadftc_ros.core.sim.engine import run_offline
+
+    cases = [("fault", 2, 0.0, 3), ("fault", 3, 0.8, 5), ("free", 0, 1.0, 3)]
+    rows = D.run_cases(cases)
+    failure, loss, free = rows
+    assert failure["first"]["rotor"] == 2 and 0 < failure["first"]["time"] - failure["fault_time"] < D.WINDOW
+    assert loss["first"]["rotor"] == 3 and 0 < loss["first"]["time"] - loss["fault_time"] < D.WINDOW
+    assert free["first"] is None
+    for case, row in zip(cases, rows):  # the compiled loop flies them as the single-trial engine does
+        sc, t = D._case_scenario(case)
+        assert row == D._row(case, t, run_offline(sc)[0])
 
 
 def roc_row(h, eff, det_time=None, det_rotor=0, fault_time=10.0, rotor="[2]"):
