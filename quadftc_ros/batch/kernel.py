@@ -234,7 +234,7 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
             np.array([NAN, NAN, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]), np.zeros((n, n)), np.zeros(n), np.ones(n),
             np.zeros(n), np.zeros(n), np.zeros(9), np.zeros(n), np.full(n, NAN), np.zeros(n), np.zeros((n, n)),
             np.zeros(n), detector.detections[j], np.zeros((n, n + 1)), np.zeros(n), np.zeros((4, n)),
-            np.zeros((4, 8)), np.zeros((n, 12)), np.zeros((n, 2)), np.zeros((n, 16)), np.zeros((4, 7)),
+            np.zeros((4, 11)), np.zeros((n, 16)), np.zeros((n, 2)), np.zeros((n, 16)), np.zeros((4, 7)),
             v_stats,
         )  # fmt: skip
         detector_reset(buffers, d_settings[2])

@@ -132,6 +132,25 @@ def test_no_false_alarm_in_waypoint_flight_with_a_payload_a_centre_of_gravity_of
 
 
 @pytest.mark.slow
+def test_no_false_alarm_from_a_payload_at_the_bound_taken_on_after_a_move_in_wind_with_the_centre_of_gravity_off():
+    """All of them at once, as in a false alarm of the air study with the manoeuvre spread a fixed
+    10% of the predicted moment (rotor 3 named 70 ms after the payload): mass up 27%, inertia down
+    30% (the bound) 0.8 s after a waypoint step, in 2.7 m/s of wind with gusts, the centre of mass
+    1.8 cm off. The spread half of model_error explains the inertia changing within the window."""
+    waypoints = {"mode": "position", "waypoints": [
+        {"time": 0.0, "position": [0.0, 0.0, 2.0]}, {"time": 4.0, "position": [3.0, 0.0, 2.0]},
+    ]}  # fmt: skip
+    events = [
+        {"time": 0.0, "type": "uncertainty", "mass_scale": 1.046},
+        {"time": 4.7926, "type": "uncertainty", "mass_scale": 1.2734, "inertia_scale": 0.7033},
+    ]
+    air = dict(GUSTS, wind=[-0.655, 2.610, 0.0], seed=916730, cog_offset=[-0.0133, 0.0128, 0.0])
+    sensor = dict(load_scenario(NOISY).raw["sensor"], seed=819)
+    r = run(NOISY, events, 6.0, reference=waypoints, vehicle=DRAG, disturbance=air, sensor=sensor, detector={})
+    assert r["detection"]["detections"] == []
+
+
+@pytest.mark.slow
 def test_a_loss_during_waypoint_flight_in_gusts_is_isolated():
     """The manoeuvre's predicted angular accelerations are what the inertia term may explain; the
     loss's residual in steady flight is not: rotor 1, not its neighbour (unbounded, it was rotor 4)."""

@@ -40,10 +40,15 @@ relative error of ``model_error`` (unbounded, the inertia term absorbed the faul
 and a loss on rotor 1 read as one on its neighbour; at 50% a failure during the start's transient
 was still named as its neighbour); and, slowly (``nuisance_time``, frozen while a rotor is
 suspected), a moment per unit thrust on each axis (a centre of gravity off the rotors' centre).
-The moment rows' spread grows with the predicted angular acceleration (residuals.MANOEUVRE_SPREAD: 10% of
-it): a payload taken on in the middle of a manoeuvre changes the inertia within the window, which
-no constant error fits (without it, 78 of 1,800 healthy 20 s flights raised a false alarm, each
-within 0.15 s of a payload change just after a waypoint step).
+A payload taken on changes the mass and inertia within the window, which no constant error fits:
+each row's fast nuisance may change within the window, its coefficient at age a being
+u + (v - u) rho^a (u the older value, v the newer, both within the bounds; rho's time constant
+residuals.CHANGE_TIME windows), and the moment rows' spread grows with the predicted angular
+acceleration by half of what the bound allows (0.5 model_error / (1 - model_error) of it: what the
+change's shape leaves). Without either, 78 of 1,800 healthy 20 s flights raised a false alarm,
+each within 0.15 s of a payload change just after a waypoint step; with a constant nuisance and a
+fixed 10% spread, 4 of 1,800 in wind with a centre of gravity offset, and 2 of 1,800 more on
+seeds drawn afresh with the spread alone raised to half of model_error.
 The nominal rate damping kd4..kd6 is part of the model. Rotor i is declared once its loss ratio
 (d > 0) has stayed above ``glr_threshold`` for ``persistence``; the largest loss ratio above it
 then names the rotor, once it beats the next rotor's by ISOLATION_MARGIN. Only losses are
@@ -176,7 +181,7 @@ def detector_buffers(n):
     shapes): scalars, A, c, estimate, modelled thrust, lag factors, filters (vf, wf, gyro: 9),
     filtered thrust, low since (NaN: not low), faulty (0/1), the reduced A and c, detections (2n x
     (rotor 1..N, time, kind, estimate)), work for the solver (n x n+1, n) and regressors (4 x n), and
-    the residual test's rows (4 x 8), rotors (n x 12) and statistics (n x 2), and the slower test's
+    the residual test's rows (4 x 11), rotors (n x 16) and statistics (n x 2), and the slower test's
     rotors (n x 16), rows (4 x 7) and statistics (n x 5)."""
     rho0 = 0.0  # the prior's weight is put in by detector_reset
     zeros = [0.0] * n
@@ -188,7 +193,7 @@ def detector_buffers(n):
         [math.nan, math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         grid(n, n), list(zeros), [1.0] * n, list(zeros), list(zeros), [0.0] * 9, list(zeros),
         [math.nan] * n, list(zeros), grid(n, n), list(zeros), grid(2 * n, 4), grid(n, n + 1), list(zeros), grid(4, n),
-        grid(4, 8), grid(n, 12), grid(n, 2),
+        grid(4, 11), grid(n, 16), grid(n, 2),
         grid(n, 16), grid(4, 7), [[0.0, 0.0, 0.0, math.nan, 0.0] for _ in range(n)],
     )  # fmt: skip
 

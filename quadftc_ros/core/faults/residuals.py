@@ -10,12 +10,14 @@ update the detector's buffers in place (the layout below); detection.py decides 
 
 import math
 
-# The residual test's rows (buffer 16, 4 x 8 per row of the regression): noise variance, slow offset
-# (per unit thrust), its information and data, the window's nuisance information and data, samples
-# of the variance, the residual's square; per rotor (buffer 17, n x 12): window sums of the rotor's
-# column x nuisance, x residual, squared (4 rows each); per rotor (buffer 18, n x 2): statistic and
-# loss estimate.
-VAR, OFS, OFS_A, OFS_C, NU_A, NU_C, NVAR, EE = range(8)
+# The residual test's rows (buffer 16, 4 x 11 per row of the regression): noise variance, slow
+# offset (per unit thrust), its information and data, the window's nuisance information and data,
+# samples of the variance, the residual's square, and the nuisance sums weighted by the change
+# factor rho^age (information rho^a and rho^2a, data rho^a); per rotor (buffer 17, n x 16):
+# window sums of the rotor's column x nuisance, x residual, squared, and x nuisance rho^age (4 rows
+# each); per rotor (buffer 18, n x 2): statistic and loss estimate.
+VAR, OFS, OFS_A, OFS_C, NU_A, NU_C, NVAR, EE, NU_AZ, NU_ZZ, NU_CZ = range(11)
+CHANGE_TIME = 0.5  # time constant of the nuisance's change within the window, in windows (glr_statistics)
 G_STAT, G_LOSS = 0, 1
 # The slower test (buffer 19, n x 16: per row, window sums of the rotor's modelled thrust f against
 # itself, 1, the row's nuisance regressor, the residual; buffer 20, 4 x 7: per row, window sums of
@@ -25,14 +27,17 @@ G_STAT, G_LOSS = 0, 1
 # error of x). The sums start when a rotor is declared (detector_step runs the test only then):
 # the fit's model (a rotor's thrust off since the window began) does not hold across the onset.
 V_STAT, V_X, V_C, V_SINCE, V_X_SD = range(5)
-MANOEUVRE_SPREAD = 0.1  # residual spread per unit predicted moment on the moment rows (see glr_statistics)
 
 
 def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, freeze, scale, y, drift):
     """The residual test's statistics (module docstring): per rotor, the log-likelihood ratio of
     "rotor i delivers (1 - d) of its modelled thrust since recently" against "healthy", in the
     window, after what mass and inertia errors explain (fast nuisance) and the slow offsets.
-    y: the regression's rows; drift: the gyroscopic and damping moments in them (filtered)."""
+    y: the regression's rows; drift: the gyroscopic and damping moments in them (filtered).
+
+    The fast nuisance may change within the window (a payload taken on): a row's coefficient of
+    its regressor at age a is u + (v - u) rho^a, u the older value and v the newer, both within
+    the model_error bounds (u = v: a constant error), rho's time constant CHANGE_TIME windows."""
     rows, rot, stat, phis, est = buffers[16], buffers[17], buffers[18], buffers[15], buffers[3]
     n = len(est)
     ys = (y[0] * scale[0], y[1] * scale[1], y[2] * scale[2], y[3] * scale[3])
@@ -41,6 +46,9 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
         thrust += phis[0][i]
     lw = math.exp(-dt / window)
     ln = math.exp(-dt / nuisance)
+    rho = math.exp(-dt / (CHANGE_TIME * window))
+    # a true mass or inertia (1 + u) times the model's leaves -u / (1 + u) of the row's regressor
+    lo, hi = -error / (1.0 + error), error / (1.0 - error)
     e = [0.0, 0.0, 0.0, 0.0]
     raw = [0.0, 0.0, 0.0, 0.0]
     psi = [0.0, 0.0, 0.0, 0.0]
@@ -56,9 +64,10 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
         # gyroscopic and damping moments): zero in steady flight, where a fault's residual is not
         psi[r] = thrust if r == 0 else model_r + rows[r][OFS] * thrust - drift[r - 1] * scale[r]
         f = floor * 10.0 if r == 0 else floor
-        # (a moment row's spread grows with the predicted angular acceleration: an inertia that
-        # changes within the window, a payload taken on mid-manoeuvre, is no constant error)
-        spread = 0.0 if r == 0 else MANOEUVRE_SPREAD * psi[r]
+        # (a moment row's spread grows with the predicted angular acceleration: what the two
+        # coefficients leave of an inertia that changed within the window. From the model's
+        # inertia to the bound's the coefficient steps by up to hi; a constant fit leaves half)
+        spread = 0.0 if r == 0 else 0.5 * hi * psi[r]
         inv[r] = 1.0 / ((rows[r][VAR] if rows[r][VAR] > f * f else f * f) + spread * spread)
     if not settled:  # the slow offsets from the start, the noise level once the start's transient is over
         if warm:
@@ -68,16 +77,19 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
             rows[0][NVAR] = k + 1.0
         _offsets(rows, ln, thrust, raw)
         return
-    # a true mass or inertia (1 + u) times the model's leaves -u / (1 + u) of the row's regressor
-    lo, hi = -error / (1.0 + error), error / (1.0 - error)
     gmax = 0.0
     sse0 = 0.0  # the window's misfit with the nuisance alone (bounded), whitened
     for r in range(4):
-        rows[r][NU_A] = lw * rows[r][NU_A] + psi[r] * psi[r] * inv[r]
-        rows[r][NU_C] = lw * rows[r][NU_C] + psi[r] * e[r] * inv[r]
-        rows[r][EE] = lw * rows[r][EE] + e[r] * e[r] * inv[r]
-        th = _nuisance(rows[r], rows[r][NU_C], lo, hi)
-        sse0 += rows[r][EE] - 2.0 * th * rows[r][NU_C] + th * th * rows[r][NU_A]
+        row = rows[r]
+        pp = psi[r] * psi[r] * inv[r]
+        pe = psi[r] * e[r] * inv[r]
+        row[NU_A] = lw * row[NU_A] + pp
+        row[NU_AZ] = lw * rho * row[NU_AZ] + pp
+        row[NU_ZZ] = lw * rho * rho * row[NU_ZZ] + pp
+        row[NU_C] = lw * row[NU_C] + pe
+        row[NU_CZ] = lw * rho * row[NU_CZ] + pe
+        row[EE] = lw * row[EE] + e[r] * e[r] * inv[r]
+        sse0 += _misfit(row, 0.0, 0.0, 0.0, 0.0, 0.0, lo, hi)
     for i in range(n):
         ri = rot[i]
         den = 0.0
@@ -86,20 +98,22 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
             ri[r] = lw * ri[r] + w * psi[r] * inv[r]
             ri[4 + r] = lw * ri[4 + r] + w * e[r] * inv[r]
             ri[8 + r] = lw * ri[8 + r] + w * w * inv[r]
+            ri[12 + r] = lw * rho * ri[12 + r] + w * psi[r] * inv[r]
             den += ri[8 + r]
         # rotor i's change x of delivered thrust and the bounded nuisance: alternating least squares
+        # (ro, rn: the rotor's column against the older and the newer regressor)
         x = 0.0
         for _ in range(4):
             num = 0.0
             for r in range(4):
-                num += ri[4 + r] - _nuisance(rows[r], rows[r][NU_C] - x * ri[r], lo, hi) * ri[r]
+                row = rows[r]
+                ro, rn = ri[r] - ri[12 + r], ri[12 + r]
+                u, v = _nuisance(row, row[NU_C] - row[NU_CZ] - x * ro, row[NU_CZ] - x * rn, lo, hi)
+                num += ri[4 + r] - u * ro - v * rn
             x = num / den if den > 1e-300 else 0.0
         sse1 = 0.0
         for r in range(4):
-            a = rows[r][NU_A]
-            th = _nuisance(rows[r], rows[r][NU_C] - x * ri[r], lo, hi)
-            sse1 += rows[r][EE] - 2.0 * x * ri[4 + r] - 2.0 * th * rows[r][NU_C]
-            sse1 += x * x * ri[8 + r] + 2.0 * x * th * ri[r] + th * th * a
+            sse1 += _misfit(rows[r], x, ri[r] - ri[12 + r], ri[12 + r], ri[4 + r], ri[8 + r], lo, hi)
         g = sse0 - sse1
         g = g if g > 0.0 else 0.0
         stat[i][G_STAT] = g
@@ -112,14 +126,48 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
             rows[r][VAR] = ln * rows[r][VAR] + (1.0 - ln) * e[r] * e[r]
 
 
-def _nuisance(row, c, lo, hi):
-    """A row's bounded nuisance coefficient: its least-squares value c / NU_A, clipped to [lo, hi]
-    (0 where the window holds no excitation)."""
-    a = row[NU_A]
-    if not a > 0.0:
-        return 0.0
-    v = c / a
-    return lo if v < lo else (hi if v > hi else v)
+def _misfit(row, x, ro, rn, re, rr, lo, hi):
+    """A row's whitened misfit in the window after the bounded nuisance and a rotor's change x:
+    the rotor column's sums against the older and the newer regressor (ro, rn), the residual (re)
+    and itself (rr); x = 0: the nuisance alone."""
+    co, cn = row[NU_C] - row[NU_CZ] - x * ro, row[NU_CZ] - x * rn
+    u, v = _nuisance(row, co, cn, lo, hi)
+    goo, gon, gnn = row[NU_A] - 2.0 * row[NU_AZ] + row[NU_ZZ], row[NU_AZ] - row[NU_ZZ], row[NU_ZZ]
+    # (co, cn hold the rotor's cross terms with the nuisance already)
+    return row[EE] - 2.0 * x * re + x * x * rr - 2.0 * (u * co + v * cn) + u * u * goo + 2.0 * u * v * gon + v * v * gnn
+
+
+def _nuisance(row, co, cn, lo, hi):
+    """A row's bounded nuisance coefficients (u older, v newer): the least-squares fit of the data
+    co, cn on the older and the newer regressor, psi (1 - rho^a) and psi rho^a, over the box
+    [lo, hi]^2. Exact: the unconstrained minimum if inside, else the best of the four edges, each
+    minimised along it; 0, 0 where the window holds no excitation."""
+    if not row[NU_A] > 0.0:
+        return 0.0, 0.0
+    goo, gon, gnn = row[NU_A] - 2.0 * row[NU_AZ] + row[NU_ZZ], row[NU_AZ] - row[NU_ZZ], row[NU_ZZ]
+    det = goo * gnn - gon * gon
+    if goo > 0.0 and gnn > 0.0 and det > 1e-12 * (goo * gnn):
+        u = (gnn * co - gon * cn) / det
+        v = (goo * cn - gon * co) / det
+        if lo <= u <= hi and lo <= v <= hi:
+            return u, v
+    best, bu, bv = math.inf, 0.0, 0.0
+    for k in range(4):
+        b = lo if k % 2 == 0 else hi
+        if k < 2:  # u at a bound, v along the edge
+            u = b
+            v = _clip((cn - gon * u) / gnn, lo, hi) if gnn > 0.0 else _clip(u, lo, hi)
+        else:
+            v = b
+            u = _clip((co - gon * v) / goo, lo, hi) if goo > 0.0 else _clip(v, lo, hi)
+        q = u * u * goo + 2.0 * u * v * gon + v * v * gnn - 2.0 * (u * co + v * cn)
+        if q < best:
+            best, bu, bv = q, u, v
+    return bu, bv
+
+
+def _clip(x, lo, hi):
+    return lo if x < lo else (hi if x > hi else x)
 
 
 def _offsets(rows, ln, thrust, raw):
