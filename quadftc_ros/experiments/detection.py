@@ -44,7 +44,9 @@ def _hover(seed, events, duration, detector=None):
         "sensor": sensor,
         "detector": detector or {},
         "reference": {"mode": "position", "waypoints": [{"time": 0.0, "position": [0.0, 0.0, 0.0]}]},
-        "initial": {"position": [0.0, 0.0, 2.0]},
+        # (the base's level attitude kept: an 'initial' of its own replaces the section, and the
+        # default attitude is the thesis' 30 deg upset, which this campaign once flew by mistake)
+        "initial": dict(base.raw.get("initial") or {}, position=[0.0, 0.0, 2.0]),
     }
     return load_scenario(BASE, over)
 
