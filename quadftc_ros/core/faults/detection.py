@@ -128,7 +128,8 @@ class DetectorSettings:
     )
     model_error: float = spec(
         0.3,
-        "glr: the largest relative error of mass and of each inertia (a payload) the test explains away",
+        "glr: the largest relative error of mass and of each inertia (a payload, also one taken on within the "
+        "window) the test explains away",
         "",
         0.0,
         0.9,
