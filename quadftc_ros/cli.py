@@ -420,10 +420,11 @@ def cmd_detect(args):
             print(f"quadftc detect --roc: {folder}: not a finished study of the quad_x_detector_roc kind ({e})",
                   file=sys.stderr)  # fmt: skip
             return 2
-        (folder / "figures").mkdir(exist_ok=True)
-        detection.operating_figure(curve, folder / "figures" / "operating_curve.png")
+        figure = Path(args.figure) if args.figure else folder / "figures" / "operating_curve.png"
+        figure.parent.mkdir(parents=True, exist_ok=True)
+        detection.operating_figure(curve, figure)
         print(detection.operating_table(curve))
-        print(f"figure: {folder / 'figures' / 'operating_curve.png'}")
+        print(f"figure: {figure}")
         return 0
     if args.isolation:
         import json
@@ -444,8 +445,16 @@ def cmd_detect(args):
                 return 2
         print(detection.isolation_table(summaries))
         return 0
-    _, summary = detection.detector_campaign(runs=args.runs, jobs=args.jobs)
+    rows, summary = detection.detector_campaign(runs=args.runs, jobs=args.jobs)
     print(detection.summary_table(summary))
+    print()
+    print(detection.confusion_table(detection.confusion(rows)))
+    if args.figure:
+        from pathlib import Path
+
+        Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
+        detection.delay_figure(rows, args.figure)
+        print(f"figure: {args.figure}")
     return 0
 
 
@@ -617,10 +626,16 @@ def build_parser():
         "detect",
         help="the fault detector's campaign: seeded noisy runs per rotor and loss, delay / isolation / false alarms",
     )
-    dc.add_argument("--runs", type=_runs, default=200, help="runs per case (8 fault cases and fault free)")
+    dc.add_argument("--runs", type=_runs, default=200, help="runs per case (16 fault cases and fault free)")
     dc.add_argument("--jobs", type=int, default=2, help="threads of the compiled loop the runs go through")
     dc.add_argument(
         "--roc", metavar="FOLDER", help="instead: the operating curve of a finished quad_x_detector_roc study folder"
+    )
+    dc.add_argument(
+        "--figure",
+        metavar="PNG",
+        help="write the figure here: the campaign's detection-delay distribution, or with --roc the operating "
+        "curve (default FOLDER/figures/operating_curve.png)",
     )
     dc.add_argument(
         "--isolation",

@@ -159,6 +159,85 @@ def summary_table(summary):
     return "\n".join(lines)
 
 
+def confusion(rows):
+    """The isolation confusion matrix of a campaign's faulty runs, every fault size pooled: for
+    each true rotor, how many first detections named each rotor within the window, how many runs
+    had none within it, and how many had one before the fault."""
+    out = {}
+    for r in rows:
+        if r["kind"] != "fault":
+            continue
+        cell = out.setdefault(r["rotor"], {"named": {}, "none": 0, "before": 0, "runs": 0})
+        cell["runs"] += 1
+        d = r["first"]
+        if d is None or d["time"] > r["fault_time"] + WINDOW:
+            cell["none"] += 1
+        elif d["time"] < r["fault_time"]:
+            cell["before"] += 1
+        else:
+            cell["named"][d["rotor"]] = cell["named"].get(d["rotor"], 0) + 1
+    return dict(sorted(out.items()))
+
+
+def confusion_table(conf):
+    named = sorted({k for c in conf.values() for k in c["named"]} | set(conf))
+    lines = [
+        "| rotor at fault | runs | "
+        + " | ".join(f"named {k}" for k in named)
+        + " | none within the window | before the fault |",
+        "|---|---|" + "---|" * len(named) + "---|---|",
+    ]
+    for rotor, c in conf.items():
+        cells = " | ".join(str(c["named"].get(k, 0)) for k in named)
+        lines.append(f"| {rotor} | {c['runs']} | {cells} | {c['none']} | {c['before']} |")
+    return "\n".join(lines)
+
+
+def delays_by_size(rows):
+    """Per fault size (the faulty rotor's effectiveness), the sorted delays (s) of the runs whose
+    first detection came within the window and named the right rotor; and how many runs."""
+    out = {}
+    for eff in SIZES:
+        rs = [r for r in rows if r["kind"] == "fault" and r["effectiveness"] == eff]
+        if rs:
+            ok = [
+                r["first"]["time"] - r["fault_time"]
+                for r in rs
+                if r["first"] is not None
+                and r["fault_time"] <= r["first"]["time"] <= r["fault_time"] + WINDOW
+                and r["first"]["rotor"] == r["rotor"]
+            ]
+            out[eff] = (sorted(ok), len(rs))
+    return out
+
+
+def delay_figure(rows, path):
+    """The detection-delay distribution: per fault size, the share of runs caught and isolated
+    right within each delay (an empirical distribution function; it ends below 100% by what was
+    missed or misnamed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for eff, (ds, n) in delays_by_size(rows).items():
+        label = f"{1 - eff:.0%} loss" if eff else "failure"
+        xs = [0.0] + [1e3 * d for d in ds for _ in (0, 1)] + [1e3 * WINDOW]
+        ys = [0.0] + [100 * k / n for k in range(len(ds)) for k in (k, k + 1)] + [100 * len(ds) / n]
+        ax.plot(xs, ys, label=f"{label} ({n} runs)")
+    ax.set_xlabel("detection delay, ms (the right rotor named)")
+    ax.set_ylabel("% of runs")
+    ax.set_xlim(0, 200)
+    ax.set_ylim(0, 102)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title("fault detector: detection delay in hover (quadftc detect)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 # --- the operating curve: threshold against false alarms and losses caught ------------------------
 ROC_WINDOW = 0.5  # s after the fault in which a detection counts
 

@@ -36,6 +36,29 @@ def test_summary_counts_delays_isolation_misses_and_false_alarms_as_defined():
     assert "| rotor 1 at 50% | 6 | 200 ms | 290 ms | 33.3% | 33.3% | 16.7% before the fault |" in table
 
 
+def test_the_confusion_matrix_and_the_delays_count_first_detections_as_defined(tmp_path):
+    rows = [
+        row("fault", 1, 0.5, 1.0, 1, 1.04),  # right, 40 ms
+        row("fault", 1, 0.0, 1.0, 1, 1.03),  # right, 30 ms (a failure)
+        row("fault", 1, 0.5, 1.0, 2, 1.05),  # named 2
+        row("fault", 1, 0.5, 1.0),  # none
+        row("fault", 1, 0.5, 1.0, 1, 1.0 + D.WINDOW + 0.01),  # too late: none within the window
+        row("fault", 2, 0.5, 1.5, 2, 1.2),  # before the fault
+        row("fault", 2, 0.5, 1.0, 2, 1.06),  # right, 60 ms
+        row("free", 0, 1.0, None, 3, 0.9),  # fault free: not in the matrix
+    ]
+    conf = D.confusion(rows)
+    assert conf[1] == {"named": {1: 2, 2: 1}, "none": 2, "before": 0, "runs": 5}
+    assert conf[2] == {"named": {2: 1}, "none": 0, "before": 1, "runs": 2}
+    table = D.confusion_table(conf)
+    assert "| 1 | 5 | 2 | 1 | 2 | 0 |" in table and "| 2 | 2 | 0 | 1 | 0 | 1 |" in table
+    delays = D.delays_by_size(rows)
+    assert delays[0.5][1] == 6 and delays[0.5][0] == pytest.approx([0.04, 0.06])
+    assert delays[0.0] == (pytest.approx([0.03]), 1)
+    D.delay_figure(rows, tmp_path / "delays.png")
+    assert (tmp_path / "delays.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 @pytest.mark.compiled
 def test_campaign_runs_of_each_kind_detect_the_fault_stay_quiet_without_one_and_match_the_offline_engine():
     from quadftc_ros.core.sim.engine import run_offline
