@@ -35,7 +35,7 @@ from numba.extending import overload, register_jitable
 from ..core.control import adaptive, allocation, failsafe, lyapunov, position, recovery, step
 from ..core.faults import detection, residuals, sensors, state
 from ..core.sim import metrics, plant
-from ..core.vehicle import actuators, disturbance, frames, geometry, model
+from ..core.vehicle import actuators, disturbance, estimator, frames, geometry, model
 from ..core.vehicle import state as vehicle_state
 from ..qball import battery, lipo, motor
 from . import mersenne
@@ -43,8 +43,8 @@ from . import mersenne
 # The modules whose functions the compiled loops call (every function of theirs is registered;
 # numba compiles only those a loop reaches).
 STEP_MODULES = (
-    frames, geometry, model, actuators, disturbance, vehicle_state, state, sensors, residuals, detection, lyapunov,
-    adaptive, position, failsafe, recovery, allocation, step, metrics, plant, lipo, battery, motor, mersenne,
+    frames, geometry, model, actuators, disturbance, estimator, vehicle_state, state, sensors, residuals, detection,
+    lyapunov, adaptive, position, failsafe, recovery, allocation, step, metrics, plant, lipo, battery, motor, mersenne,
 )  # fmt: skip
 HERE = Path(__file__).resolve().parent
 

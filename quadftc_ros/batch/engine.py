@@ -99,6 +99,7 @@ class _Group:
                 white=np.zeros((m, 12)),
                 walk=np.zeros((m, 12)),
                 faults=np.zeros((m, S, 12, 3)),
+                estimator=np.zeros((m, 9)),
             )
         if any(sc.qball is not None for sc in scenarios):
             self.qball = L.QballArrays(
@@ -232,6 +233,13 @@ class _Group:
             ip[L.I_SENSOR] = 1
             self.sensor.seed[j] = sc.sensor.seed
             self.sensor.white[j], self.sensor.walk[j] = sc.sensor.per_channel(sc.dt_ns * 1e-9)
+            st = sc.sensor
+            if st.estimator == "complementary":  # (Sensor.__init__'s numbers)
+                self.sensor.estimator[j] = (
+                    1.0, st.attitude_gain, st.gyro_bias_gain, st.velocity_gain, sc.vehicle.gravity,
+                    st.accel_walk * math.sqrt(sc.dt_ns * 1e-9), st.accel_noise, st.accel_range,
+                    math.radians(st.gyro_range_dps),
+                )  # fmt: skip
         if sc.qball is not None:
             ip[L.I_QBALL] = 1
             bat, mot = sc.qball.battery, sc.qball.motor
@@ -514,8 +522,6 @@ def unsupported(scenario):
         return "the spin recovery flying the failsafe's descent is not compiled yet"
     if scenario.failsafe is not None and scenario.failsafe.mode == "land":
         return "the failsafe's mode land (land detection, disarm) is not compiled yet"
-    if scenario.sensor is not None and scenario.sensor.estimator != "none":
-        return "the IMU and its state estimator (sensor.estimator) are not compiled yet"
     return None
 
 

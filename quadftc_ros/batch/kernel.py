@@ -23,12 +23,22 @@ from ..core.control.position import integrate_position, position_command
 from ..core.control.recovery import pair_of, partner_of, spin_step
 from ..core.control.step import control_finite
 from ..core.faults.detection import believed_effectiveness, believed_stuck, detector_reset, detector_step
-from ..core.faults.sensors import reported, sense, sensor_faults, true_channels, walk_bias
+from ..core.faults.sensors import (
+    ACCEL_STATE,
+    accelerometer,
+    reported,
+    saturate_gyro,
+    sense,
+    sensor_faults,
+    true_channels,
+    walk_bias,
+)
 from ..core.faults.state import HELD, STUCK, ramp_value
 from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
 from ..core.vehicle.disturbance import about_mass_centre, air_velocity, gust_start, gust_step
+from ..core.vehicle.estimator import FILTER_STATE, filter_step
 from ..core.vehicle.geometry import allocate_into, virtual
 from ..core.vehicle.model import STILL_AIR, forces, lateral_force, on_ground, rk4
 from ..core.vehicle.state import from_odometry, measure, measure_odometry
@@ -201,6 +211,10 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
         bias, reading, last_reading, held = np.zeros(12), np.zeros(12), np.zeros(12), np.zeros(12)
         frozen = np.zeros(12, np.bool_)
         have_last = False
+        est = sensor.estimator[j]  # the IMU and its filter
+        estimating = est[0] != 0.0
+        filter_state, accel_state = np.zeros(FILTER_STATE), np.zeros(ACCEL_STATE)
+        accel, estimate = np.zeros(3), np.zeros(12)
     # the Qball-X4 (Powertrain.__init__)
     if qball is not None:
         q_rng = (np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1))
@@ -280,6 +294,8 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
         if sensor is not None and sensed:  # Sensor.measure: what the controller sees
             walk_bias(bias, walk, s_rng)
             sense(true_channels(s, rigid), bias, white, s_rng, reading)
+            if estimating:
+                have_accel = accelerometer(accel_state, s, dt, est[4], est[5], est[6], est[7], s_rng, accel)
             entry = sensor.faults[j, seg]
             faulted = False
             for c in range(12):
@@ -291,7 +307,14 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
                     frozen[c] = False
             _copy(last_reading, reading)
             have_last = True
-            m = from_odometry(reported(reading))
+            if estimating:  # what the filter makes of the saturated gyro, the accelerometer and the sources
+                filter_step(
+                    filter_state, saturate_gyro(reading, est[8]), accel, have_accel, est[1], est[2], est[3], est[4],
+                    dt, estimate,
+                )  # fmt: skip
+                m = from_odometry(reported(estimate))
+            else:
+                m = from_odometry(reported(reading))
         # the reference
         if pos_mode:
             spx, spy, spz, spyaw = _setpoint(M.waypoints[j], nwp, t)

@@ -131,6 +131,8 @@ class SensorArrays(NamedTuple):
     white: object  # [m, 12] white noise sigma per channel and control step
     walk: object  # [m, 12] the walk's step sigma
     faults: object  # [m, S, 12, 3] each entry's sensor faults: mode, value, start ns
+    estimator: object  # [m, 9] with an IMU and its filter (1, else 0), attitude, gyro bias and velocity
+    #                    gains, gravity, the accelerometer's walk step and noise sigma, its range, the gyro's (rad/s)
 
 
 class QballArrays(NamedTuple):

@@ -236,6 +236,28 @@ SHORT = [
         [{"time": 0.6, "type": "rotor_stuck", "rotors": [1]}],
         {},
     ),
+    (  # the IMU and its filter: a gyro bias, the accelerometer's noise and walk, the gyro saturating
+        # at 60 deg/s on the start's swing (which reaches 100), the detector reading the estimate
+        "flight_quad_x_imu_gyro_bias",
+        1.5,
+        [{"time": 0.5, "type": "sensor_bias", "channels": ["p", "q"], "value": 0.05, "until": 1.2}],
+        {
+            "sensor": {
+                "seed": 3,
+                "position_noise": 0.002,
+                "velocity_noise": 0.01,
+                "attitude_noise_deg": 0.05,
+                "rates_noise_dps": 0.3,
+                "rates_walk_dps": 0.01,
+                "estimator": "complementary",
+                "accel_noise": 0.05,
+                "accel_walk": 0.01,
+                "gyro_range_dps": 60.0,
+            },
+            "initial": {"attitude_deg": [10.0, -5.0, 0.0]},
+            "detector": {},
+        },
+    ),
     (  # the fault detector telling the allocator what it believes (a loss it detects in about 0.1 s)
         "flight_quad_x_noisy_rotor1_loss50_active",
         1.5,
@@ -252,8 +274,8 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     intermittent), a floating rotor, uncertainty, overlapping degradation ramps, an annunciated
     ramp, measurement noise and sensor faults, wind, gusts and a centre of mass offset, the Qball-X4
     powertrain, the controller's failsafe, the spin recovery (annunciated, two rotors, from the
-    detector), rotors known stuck (annunciated, and reported stuck by the detector), the fault
-    detector) recorded at every step: the one-by-one loop gives the single-trial engine's every
+    detector), rotors known stuck (annunciated, and reported stuck by the detector), the IMU and its
+    filter, the fault detector) recorded at every step: the one-by-one loop gives the single-trial engine's every
     number, bit for bit."""
     scenarios = [short(n, d, ev, **o) for n, d, ev, o in SHORT]
     results, records = run_batch(scenarios, record=True)
@@ -267,7 +289,7 @@ def test_batch_follows_the_single_trial_trace_step_by_step_bit_for_bit():
     spun = [r["recovery"] for r in results if "recovery" in r]
     assert [r["engaged_at"] is not None for r in spun] == [True, True, True]
     assert "rotor 1 brakes" in spun[0]["reason"] and "brakes" not in spun[1]["reason"]
-    stuck = results[-2]["detection"]["detections"]  # (the detector's stuck verdict, allocated around)
+    stuck = results[-3]["detection"]["detections"]  # (the detector's stuck verdict, allocated around)
     assert stuck[-1]["rotor"] == 1 and stuck[-1]["kind"] == "stuck" and stuck[-1]["time"] < 2.9
     detected = results[-1]["detection"]["detections"]
     assert [d["rotor"] for d in detected] == [3] and 0.8 < detected[0]["time"] < 1.0
@@ -285,6 +307,7 @@ def test_batch_agrees_with_the_single_trial_engine_on_every_shipped_scenario(req
     # (test_what_the_loop_lacks_runs_on_the_single_trial_engine), not here
     refused = [n for n in names if unsupported(load_scenario(n))]
     assert "flight_quad_x_rotor1_failure" not in refused and "flight_quad_x_rotor1_loss70_land" in refused
+    assert "flight_quad_x_imu_gyro_bias" not in refused  # (the IMU and its filter, compiled)
     names = [n for n in names if n not in refused]
     tol = TOL if lanes else 0.0
     # min_block=1: every quadrotor the lanes take runs there, though alone in its block

@@ -155,9 +155,8 @@ class Sensor:
                 settings.attitude_gain, settings.gyro_bias_gain, settings.velocity_gain, gravity, dt
             )
             self._dt, self._g = dt, gravity
-            self._accel_bias = [0.0] * 3
+            self._accel_state, self._accel = [0.0] * ACCEL_STATE, [0.0] * 3
             self._accel_walk = settings.accel_walk * math.sqrt(dt)
-            self._v_before = None  # the true world velocity a step ago
             self._gyro_max = math.radians(settings.gyro_range_dps)
         self._k = -1
         self._out = [0.0] * 12
@@ -183,9 +182,7 @@ class Sensor:
         self._last[:] = out
         self._have_last = True
         if self._filter is not None:
-            for c in (9, 10, 11):  # the gyro saturates
-                out[c] = min(self._gyro_max, max(-self._gyro_max, out[c]))
-            out = self._filter.update(out, accel)
+            out = self._filter.update(saturate_gyro(out, self._gyro_max), accel)
         o = reported(out)
         self.last = (o[0:3], o[3:7], o[7:10], o[10:13])
         return self.last
@@ -194,18 +191,51 @@ class Sensor:
         """The accelerometer's reading at this step, from the plant vector ``v`` (None at the
         first: no step behind it)."""
         st = self.settings
-        for c in range(3):
-            if self._accel_walk != 0.0:
-                self._accel_bias[c] += self._accel_walk * standard_normal(self._rng)
-        vw = (v[3], v[4], v[5])
-        before, self._v_before = self._v_before, vw
-        if before is None:
-            return None
-        a = [(vw[i] - before[i]) / self._dt for i in range(3)]
-        a[2] += self._g
-        f = world_to_body(a, v[6], v[7], v[8])
-        out = []
-        for c in range(3):
-            x = f[c] + self._accel_bias[c] + (st.accel_noise * standard_normal(self._rng) if st.accel_noise else 0.0)
-            out.append(min(st.accel_range, max(-st.accel_range, x)))
-        return out
+        have = accelerometer(
+            self._accel_state, v, self._dt, self._g, self._accel_walk, st.accel_noise, st.accel_range, self._rng,
+            self._accel,
+        )  # fmt: skip
+        return list(self._accel) if have else None
+
+
+# The accelerometer's state (a list here, an array in the batch engine): its bias (3), the true
+# world velocity a step ago (3), whether there is one.
+ACCEL_BIAS, ACCEL_BEFORE, ACCEL_HAVE = 0, 3, 6
+ACCEL_STATE = 7
+
+
+def accelerometer(ast, v, dt, g, walk, noise, limit, rng, out):
+    """One control step of the accelerometer (Sensor): its bias walks, then it reads the step's
+    mean specific force (the true world velocity's change over the step, less gravity, in body
+    axes) plus bias and white noise, saturating at ``limit``, into ``out``. False at the first
+    step (no step behind it: nothing read, no white noise drawn)."""
+    for c in range(3):
+        if walk != 0.0:
+            ast[ACCEL_BIAS + c] += walk * standard_normal(rng)
+    b0, b1, b2 = ast[ACCEL_BEFORE], ast[ACCEL_BEFORE + 1], ast[ACCEL_BEFORE + 2]
+    have = ast[ACCEL_HAVE] != 0.0
+    ast[ACCEL_BEFORE], ast[ACCEL_BEFORE + 1], ast[ACCEL_BEFORE + 2] = v[3], v[4], v[5]
+    ast[ACCEL_HAVE] = 1.0
+    if not have:
+        return False
+    a0, a1, a2 = (v[3] - b0) / dt, (v[4] - b1) / dt, (v[5] - b2) / dt
+    a2 += g
+    f = world_to_body((a0, a1, a2), v[6], v[7], v[8])
+    for c in range(3):
+        x = f[c] + ast[ACCEL_BIAS + c] + (noise * standard_normal(rng) if noise != 0.0 else 0.0)
+        out[c] = _clamp(x, limit)
+    return True
+
+
+def saturate_gyro(out, limit):
+    """The gyro's rate channels (p, q, r) saturate at +-limit."""
+    for c in (9, 10, 11):
+        out[c] = _clamp(out[c], limit)
+    return out
+
+
+def _clamp(x, limit):
+    """min(limit, max(-limit, x)) as Python's builtins take it (a NaN reads -limit), spelled out
+    so that the compiled loop takes it alike."""
+    y = x if x > -limit else -limit
+    return y if y < limit else limit
