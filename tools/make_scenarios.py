@@ -633,6 +633,31 @@ def sensor_faults():
         data,
         None,
     )
+    # the accelerometer's own faults, read only by the filter: a bias along body x (what a 3 deg
+    # mounting tilt reads as, g sin 3 deg), and a frozen output (a stalled IMU bus)
+    accel_cases = [
+        (
+            "flight_quad_x_imu_accel_bias",
+            "the accelerometer's x reads 0.5 m/s^2 high from 5 s to 12 s",
+            {"type": "sensor_bias", "channels": ["ax"], "value": 0.5, "until": 12.0},
+        ),
+        (
+            "flight_quad_x_imu_accel_freeze",
+            "the accelerometer repeats its 5 s reading until 12 s",
+            {"type": "sensor_freeze", "channels": ["ax", "ay", "az"], "until": 12.0},
+        ),
+    ]
+    for name, what, event in accel_cases:
+        data = _quad_x([{"time": 5.0, **event}])
+        data["sensor"] = {**NOISE, **IMU}
+        write(
+            name,
+            "Flight, quad_x, hover 2 m above the start, IMU and pose source fused by the complementary filter (noise "
+            f"on, seed 1), {what}",
+            "flight",
+            data,
+            None,
+        )
 
 
 IMU = {"estimator": "complementary", "accel_noise": 0.02, "accel_walk": 0.001}

@@ -25,6 +25,7 @@ from ..core.control import recovery as R
 from ..core.control.allocation import Allocator
 from ..core.errors import ParameterError
 from ..core.faults.detection import KINDS, detector_model, settings_tuple
+from ..core.faults.state import SENSOR_CHANNELS
 from ..core.sim.metrics import ACCUMULATORS, metrics_of, settling_bands
 from ..core.sim.plant import ATTITUDE_LIMIT, POSITION_BOX, REASONS
 from ..core.vehicle.disturbance import gust_coefficients
@@ -98,7 +99,7 @@ class _Group:
                 seed=np.zeros(m, np.int64),
                 white=np.zeros((m, 12)),
                 walk=np.zeros((m, 12)),
-                faults=np.zeros((m, S, 12, 3)),
+                faults=np.zeros((m, S, len(SENSOR_CHANNELS), 3)),
                 estimator=np.zeros((m, 9)),
             )
         if any(sc.qball is not None for sc in scenarios):

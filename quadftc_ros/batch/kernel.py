@@ -33,7 +33,7 @@ from ..core.faults.sensors import (
     true_channels,
     walk_bias,
 )
-from ..core.faults.state import HELD, STUCK, ramp_value
+from ..core.faults.state import HELD, ODOMETRY_CHANNELS, STUCK, ramp_value
 from ..core.sim.metrics import ACCUMULATORS, metrics_start, metrics_update
 from ..core.sim.plant import FINITE, LEFT_BOX, NON_FINITE_CONTROL, divergence_code, outside_box
 from ..core.vehicle.actuators import apply_effectiveness, clip, lag, lag_decay, latch_modes, override
@@ -215,6 +215,8 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
         estimating = est[0] != 0.0
         filter_state, accel_state = np.zeros(FILTER_STATE), np.zeros(ACCEL_STATE)
         accel, estimate = np.zeros(3), np.zeros(12)
+        imu_last, imu_held, imu_frozen, imu_have_last = np.zeros(3), np.zeros(3), np.zeros(3, np.bool_), False
+        have_accel = False
     # the Qball-X4 (Powertrain.__init__)
     if qball is not None:
         q_rng = (np.zeros(624, np.int64), np.zeros(2, np.int64), np.zeros(1))
@@ -298,15 +300,23 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
                 have_accel = accelerometer(accel_state, s, dt, est[4], est[5], est[6], est[7], s_rng, accel)
             entry = sensor.faults[j, seg]
             faulted = False
-            for c in range(12):
+            for c in range(entry.shape[0]):
                 faulted = faulted or entry[c, 0] != 0.0
             if faulted:
-                sensor_faults(reading, entry, t_ns, frozen, held, last_reading, have_last)
+                sensor_faults(reading, entry, 0, t_ns, frozen, held, last_reading, have_last)
             else:
                 for c in range(12):
                     frozen[c] = False
             _copy(last_reading, reading)
             have_last = True
+            if estimating and have_accel:  # the accelerometer's faults, on what it read
+                if faulted:
+                    sensor_faults(accel, entry, ODOMETRY_CHANNELS, t_ns, imu_frozen, imu_held, imu_last, imu_have_last)
+                else:
+                    for c in range(3):
+                        imu_frozen[c] = False
+                _copy(imu_last, accel)
+                imu_have_last = True
             if estimating:  # what the filter makes of the saturated gyro, the accelerometer and the sources
                 filter_step(
                     filter_state, saturate_gyro(reading, est[8]), accel, have_accel, est[1], est[2], est[3], est[4],

@@ -130,7 +130,7 @@ class SensorArrays(NamedTuple):
     seed: object  # int64 [m]
     white: object  # [m, 12] white noise sigma per channel and control step
     walk: object  # [m, 12] the walk's step sigma
-    faults: object  # [m, S, 12, 3] each entry's sensor faults: mode, value, start ns
+    faults: object  # [m, S, 15, 3] each entry's sensor faults (odometry's 12, accelerometer's 3): mode, value, start ns
     estimator: object  # [m, 9] with an IMU and its filter (1, else 0), attitude, gyro bias and velocity
     #                    gains, gravity, the accelerometer's walk step and noise sigma, its range, the gyro's (rad/s)
 

@@ -19,6 +19,7 @@ from .errors import FaultError, ParameterError, ScenarioError
 from .faults.detection import DetectorSettings
 from .faults.events import SENSOR_KINDS
 from .faults.sensors import SensorSettings
+from .faults.state import ACCEL_CHANNELS, SENSOR_CHANNELS
 from .faults.timeline import FaultSchedule
 from .paramspec import check, defaults_of, spec
 from .textio import TextError, copy_data, load_yaml, name_problem, quote
@@ -285,6 +286,25 @@ class Scenario:
         return copy_data(self.raw)
 
 
+def _check_sensor_events(source, schedule, sensor):
+    """A sensor fault needs a sensor; one on the accelerometer, its state estimator."""
+    for i, e in enumerate(schedule.events):
+        if e.kind not in SENSOR_KINDS:
+            continue
+        if sensor is None:
+            raise ScenarioError(
+                source, f"events[{i}].type", f"{e.kind} needs a 'sensor' section (it may have zero noise)"
+            )
+        accel = [SENSOR_CHANNELS[c] for c in e.targets if SENSOR_CHANNELS[c] in ACCEL_CHANNELS]
+        if accel and sensor.estimator == "none":
+            raise ScenarioError(
+                source,
+                f"events[{i}].channels",
+                f"{', '.join(accel)}: the IMU's accelerometer, read only by the state estimator "
+                "(sensor.estimator: complementary)",
+            )
+
+
 def parse_scenario(data, source="<scenario>", overrides=None):
     if data is not None and not isinstance(data, dict):
         raise ScenarioError(source, "file", f"must be a mapping of scenario keys, got a {type(data).__name__}")
@@ -355,11 +375,7 @@ def parse_scenario(data, source="<scenario>", overrides=None):
     if fault_source == "detector" and detector is None:
         detector = DetectorSettings()
     disturbance = _disturbance(source, d["disturbance"], settings, vehicle)
-    for i, e in enumerate(schedule.events):
-        if e.kind in SENSOR_KINDS and sensor is None:
-            raise ScenarioError(
-                source, f"events[{i}].type", f"{e.kind} needs a 'sensor' section (it may have zero noise)"
-            )
+    _check_sensor_events(source, schedule, sensor)
     for i, e in enumerate(schedule.events):
         if e.time_ns > end_ns and not shortened:
             raise ScenarioError(

@@ -236,11 +236,17 @@ SHORT = [
         [{"time": 0.6, "type": "rotor_stuck", "rotors": [1]}],
         {},
     ),
-    (  # the IMU and its filter: a gyro bias, the accelerometer's noise and walk, the gyro saturating
-        # at 60 deg/s on the start's swing (which reaches 100), the detector reading the estimate
+    (  # the IMU and its filter: a gyro bias, the accelerometer's noise and walk, its bias, drift and
+        # freeze, the gyro saturating at 60 deg/s on the start's swing (which reaches 100), the
+        # detector reading the estimate
         "flight_quad_x_imu_gyro_bias",
         1.5,
-        [{"time": 0.5, "type": "sensor_bias", "channels": ["p", "q"], "value": 0.05, "until": 1.2}],
+        [
+            {"time": 0.3, "type": "sensor_bias", "channels": ["ax"], "value": 0.5},
+            {"time": 0.4, "type": "sensor_drift", "channels": ["az"], "rate": 0.3},
+            {"time": 0.5, "type": "sensor_bias", "channels": ["p", "q"], "value": 0.05, "until": 1.2},
+            {"time": 0.6, "type": "sensor_freeze", "channels": ["ay"], "until": 1.0},
+        ],
         {
             "sensor": {
                 "seed": 3,

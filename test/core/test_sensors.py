@@ -184,3 +184,31 @@ def test_a_bias_that_ends_lets_the_vehicle_come_back_over_the_setpoint():
     ev = [{"time": 1.0, "type": "sensor_bias", "channels": ["x"], "value": 0.2, "until": 6.0}]
     _, tr = run_offline(load_scenario("flight_quad_x_rotor1_loss50", {"duration": 14.0, "sensor": {}, "events": ev}))
     assert tr["x"][5999] == pytest.approx(-0.2, abs=0.02) and tr["x"][-1] == pytest.approx(0.0, abs=0.005)
+
+
+def test_an_accelerometer_bias_leaves_the_estimated_velocity_off_by_bias_over_the_velocity_gain():
+    """Under the estimator an ax bias d reads as a body-x acceleration the velocity source pulls
+    against: the reported body velocity settles d / kv off (0.1 m/s for 0.5 m/s^2 at kv 5/s), and
+    goes back once the fault is cleared, alone (a gyro bias cleared by another command goes on)."""
+    s = SensorSettings(estimator="complementary", velocity_gain=5.0)
+    d = 0.5
+    events = [
+        {"time": 1.0, "type": "sensor_bias", "channels": ["ax"], "value": d},
+        {"time": 1.0, "type": "sensor_bias", "channels": ["p"], "value": 0.01},
+        {"time": 4.0, "type": "clear", "sensors": ["ax"]},
+    ]
+    out = series(s, events, steps=7000)
+    healthy = series(s, steps=7000)
+    err = [o[3] - h[3] for o, h in zip(out, healthy)]
+    assert err[999] == 0.0  # before the fault
+    assert err[3999] == pytest.approx(d / 5.0 * (1.0 - math.exp(-5.0 * 3.0)), rel=2e-3)
+    assert abs(err[6999]) < 1e-4  # cleared: back within 3 s (exp(-15) of it)
+    late = FaultSchedule.from_dicts(events).state_at(6 * S).sensors
+    assert late[SENSOR_CHANNELS.index("ax")][0] == 0 and late[SENSOR_CHANNELS.index("p")][:2] == (1, 0.01)
+
+
+def test_accelerometer_channels_need_the_estimator():
+    ev = [{"time": 5.0, "type": "sensor_bias", "channels": ["ax"], "value": 0.5}]
+    with pytest.raises(ScenarioError, match=r"events\[0\]\.channels: ax: the IMU's accelerometer"):
+        load_scenario("flight_quad_x_gyro_bias", {"events": ev})
+    assert SENSOR_CHANNELS[12:] == ("ax", "ay", "az")

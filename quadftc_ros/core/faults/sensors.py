@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from ..paramspec import check, spec
 from ..vehicle.estimator import ComplementaryFilter
 from ..vehicle.frames import body_rates_from_euler_rates, euler_to_quaternion, world_to_body
-from .state import SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE
+from .state import ODOMETRY_CHANNELS, SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE
 
 
 @dataclass(frozen=True)
@@ -107,13 +107,14 @@ def sense(true, bias, white, rng, out):
     return out
 
 
-def sensor_faults(out, sensors, t_ns, frozen, held, last, have_last):
-    """The fault entry's sensor faults on the reported channels ``out``: per channel (mode, value,
-    start ns) a bias of value, a drift of value per second since start, or a frozen output (the
-    channel keeps what it reported the step before it froze: ``last``, if ``have_last``, held in
-    ``held`` while ``frozen``)."""
-    for c in range(12):
-        mode, value, start = sensors[c][0], sensors[c][1], sensors[c][2]
+def sensor_faults(out, sensors, first, t_ns, frozen, held, last, have_last):
+    """The fault entry's sensor faults on the reported channels ``out`` (the fault channels
+    ``first``, ``first`` + 1, ...: 0 for the odometry's 12, ODOMETRY_CHANNELS for the
+    accelerometer's 3): per channel (mode, value, start ns) a bias of value, a drift of value per
+    second since start, or a frozen output (the channel keeps what it reported the step before it
+    froze: ``last``, if ``have_last``, held in ``held`` while ``frozen``)."""
+    for c in range(len(out)):
+        mode, value, start = sensors[first + c][0], sensors[first + c][1], sensors[first + c][2]
         if mode == SENSOR_BIAS:
             out[c] += value
         elif mode == SENSOR_DRIFT:
@@ -156,6 +157,8 @@ class Sensor:
             )
             self._dt, self._g = dt, gravity
             self._accel_state, self._accel = [0.0] * ACCEL_STATE, [0.0] * 3
+            self._accel_last, self._accel_have_last = [0.0] * 3, False  # (as the channels', for its faults)
+            self._accel_frozen, self._accel_held = [False] * 3, [0.0] * 3
             self._accel_walk = settings.accel_walk * math.sqrt(dt)
             self._gyro_max = math.radians(settings.gyro_range_dps)
         self._k = -1
@@ -176,11 +179,20 @@ class Sensor:
         out = sense(true, self._bias, self._white, self._rng, self._out)
         accel = self._accelerometer(v) if self._filter is not None else None
         if fault.sensors is not None:
-            sensor_faults(out, fault.sensors, t_ns, self._frozen, self._held, self._last, self._have_last)
+            sensor_faults(out, fault.sensors, 0, t_ns, self._frozen, self._held, self._last, self._have_last)
         else:
             self._frozen = [False] * 12
         self._last[:] = out
         self._have_last = True
+        if accel is not None:  # the accelerometer's faults, on what it read
+            if fault.sensors is not None:
+                a_last, a_have = self._accel_last, self._accel_have_last
+                sensor_faults(accel, fault.sensors, ODOMETRY_CHANNELS, t_ns, self._accel_frozen, self._accel_held,
+                              a_last, a_have)  # fmt: skip
+            else:
+                self._accel_frozen = [False] * 3
+            self._accel_last[:] = accel
+            self._accel_have_last = True
         if self._filter is not None:
             out = self._filter.update(saturate_gyro(out, self._gyro_max), accel)
         o = reported(out)

@@ -20,9 +20,12 @@ from dataclasses import dataclass, replace
 from ..errors import FaultError
 
 NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
-# the odometry channels a sensor fault acts on (core/faults/sensors.py): position (world, m), velocity
-# (body, m/s), ZYX angles (rad), body rates (rad/s)
-SENSOR_CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
+# the channels a sensor fault acts on (core/faults/sensors.py): the odometry's position (world, m),
+# velocity (body, m/s), ZYX angles (rad), body rates (rad/s: the gyro's under the estimator), then
+# the accelerometer's specific force (body, m/s^2; read only by the estimator)
+SENSOR_CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r", "ax", "ay", "az")
+ODOMETRY_CHANNELS = 12  # the first 12: what the odometry carries
+ACCEL_CHANNELS = ("ax", "ay", "az")
 SENSOR_OK, SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE = 0, 1, 2, 3
 SENSOR_VALUE_MAX = 1000.0  # a bias (m, m/s, rad, rad/s) or drift rate (per s) beyond this is a typo
 NORMAL, STUCK, FLOAT = 0, 1, 2  # rotor modes
@@ -49,9 +52,9 @@ class FaultState:
     ramps                  per rotor (start_ns, end_ns, from_b, annunciated) or None: b_i goes
                            linearly from from_b at start to the b_i above at end (a degradation).
                            None: no ramps
-    sensors                per odometry channel (SENSOR_CHANNELS) (mode, value, start_ns): a bias of
-                           value, a drift of value per second since start, or a frozen output. None:
-                           a healthy sensor
+    sensors                per sensor channel (SENSOR_CHANNELS: the odometry's 12, the
+                           accelerometer's 3) (mode, value, start_ns): a bias of value, a drift of
+                           value per second since start, or a frozen output. None: a healthy sensor
     """
 
     rotor_effectiveness: tuple = NOMINAL4
@@ -126,22 +129,25 @@ class FaultState:
             *self.known_effectiveness,
             *(float(x) for m in modes for x in m),
             *(float(x) for r in ramps for x in (r or (0, 0, 1.0, 0))),
-            *(float(x) for s in (self.sensors or ((SENSOR_OK, 0.0, 0),) * 12) for x in s),
+            *(float(x) for s in (self.sensors or ((SENSOR_OK, 0.0, 0),) * len(SENSOR_CHANNELS)) for x in s),
         ]
 
     @classmethod
     def from_row(cls, row, n_rotors):
-        """From ``to_row``'s numbers; rows of the older layout (no modes or ramps) are read too."""
+        """From ``to_row``'s numbers; rows of the older layouts (no modes or ramps; the odometry's
+        12 sensor channels only) are read too."""
         row = [float(x) for x in row]
         n = n_rotors
         full = STATE_COLUMNS_PER_ROTOR * n + 6 + STATE_SENSOR_COLUMNS
-        if len(row) not in (2 * n + 6, full):
+        odometry_only = full - 3 * len(ACCEL_CHANNELS)
+        if len(row) not in (2 * n + 6, odometry_only, full):
             raise FaultError(f"fault state row: expected {full} values for {n} rotors, got {len(row)}")
         modes = ramps = sensors = None
         if len(row) > 2 * n + 6:
-            s = row[10 * n + 6 :]
+            s = row[10 * n + 6 :] + [0.0] * (full - len(row))  # (the accelerometer's healthy in the older)
             sensors = tuple(
-                (int(s[3 * c]) if s[3 * c] in (0, 1, 2, 3) else -1, s[3 * c + 1], s[3 * c + 2]) for c in range(12)
+                (int(s[3 * c]) if s[3 * c] in (0, 1, 2, 3) else -1, s[3 * c + 1], s[3 * c + 2])
+                for c in range(len(SENSOR_CHANNELS))
             )
             m = row[2 * n + 6 : 6 * n + 6]
             modes = tuple((int(m[4 * i]) if m[4 * i] in (0, 1, 2) else -1, *m[4 * i + 1 : 4 * i + 4]) for i in range(n))
@@ -209,7 +215,7 @@ class FaultState:
 
 
 STATE_COLUMNS_PER_ROTOR = 10  # b_i, k_i, mode and its 3 parameters, ramp start, end, from, annunciated
-STATE_SENSOR_COLUMNS = 36  # per odometry channel: sensor fault mode, value, start ns
+STATE_SENSOR_COLUMNS = 3 * len(SENSOR_CHANNELS)  # per sensor channel: sensor fault mode, value, start ns
 
 
 def ramp_value(target, start_ns, end_ns, b0, t_ns):

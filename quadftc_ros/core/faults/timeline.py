@@ -6,7 +6,7 @@ from bisect import bisect_right
 
 from ..errors import FaultError
 from ..faults.events import FaultEvent
-from ..faults.state import SENSOR_CHANNELS, STATE_COLUMNS_PER_ROTOR, STATE_SENSOR_COLUMNS, FaultState
+from ..faults.state import ACCEL_CHANNELS, SENSOR_CHANNELS, STATE_COLUMNS_PER_ROTOR, STATE_SENSOR_COLUMNS, FaultState
 
 
 class FaultSchedule:
@@ -112,8 +112,8 @@ def _entry_at(times, t_ns):
 def timeline_columns(n_rotors):
     """Numbers per timeline row: t (ns), b1..bN, b*1..b*4, mass_scale, inertia_scale, the
     annunciated k1..kN, then per rotor its mode and 3 parameters, then per rotor its ramp (start
-    ns, end ns, from, annunciated), then per odometry channel its sensor fault (mode, value,
-    start ns)."""
+    ns, end ns, from, annunciated), then per sensor channel (the odometry's 12, the
+    accelerometer's 3) its sensor fault (mode, value, start ns)."""
     return STATE_COLUMNS_PER_ROTOR * n_rotors + 7 + STATE_SENSOR_COLUMNS
 
 
@@ -140,11 +140,11 @@ def timeline_to_rows(timeline):
 
 def timeline_from_rows(data, n_rotors, columns=None):
     """Inverse of timeline_to_rows; ``columns`` (from the message layout) also reads rows of the
-    older layout without modes and ramps (2N + 7). FaultError when the rows are malformed or out
-    of order."""
+    older layouts: without modes and ramps (2N + 7), without the accelerometer's channels (9
+    fewer). FaultError when the rows are malformed or out of order."""
     data = list(data)
     n = timeline_columns(n_rotors)
-    if columns == 2 * n_rotors + 7:
+    if columns in (2 * n_rotors + 7, n - 3 * len(ACCEL_CHANNELS)):
         n = columns
     if not data or len(data) % n:
         raise FaultError(f"fault schedule must hold rows of {n} values ({n_rotors} rotors), got {len(data)} values")
