@@ -43,7 +43,7 @@ def test_the_bounded_fit_is_the_minimum_over_its_box(seed):
     samples = [(rng.gauss(0.0, 1.0), rng.gauss(0.0, 1.0) * rng.choice([0.1, 1.0, 10.0])) for _ in range(120)]
     row = window_row(samples)
     co, cn = row[R.NU_C] - row[R.NU_CZ], row[R.NU_CZ]
-    u, v = R._nuisance(row, co, cn, LO, HI)
+    u, v = R._nuisance(R._gram(row), co, cn, LO, HI)
     assert LO <= u <= HI and LO <= v <= HI
     q = objective(row, u, v)
     grid = [LO + (HI - LO) * k / 200 for k in range(201)]
@@ -60,9 +60,9 @@ def test_a_constant_model_error_is_fitted_as_one_and_explains_the_whole_residual
     c = 0.2  # an inertia 1 / 1.2 of the model's
     samples = [(p, c * p) for p in (rng.gauss(0.0, 1.0) for _ in range(200))]
     row = window_row(samples)
-    u, v = R._nuisance(row, row[R.NU_C] - row[R.NU_CZ], row[R.NU_CZ], LO, HI)
+    u, v = R._nuisance(R._gram(row), row[R.NU_C] - row[R.NU_CZ], row[R.NU_CZ], LO, HI)
     assert u == pytest.approx(c, rel=1e-9) and v == pytest.approx(c, rel=1e-9)
-    assert R._misfit(row, 0.0, 0.0, 0.0, 0.0, 0.0, LO, HI) == pytest.approx(0.0, abs=1e-9 * row[R.EE])
+    assert R._misfit(row, R._gram(row), 0.0, 0.0, 0.0, 0.0, 0.0, LO, HI) == pytest.approx(0.0, abs=1e-9 * row[R.EE])
 
 
 def test_a_model_error_that_changed_within_the_window_is_explained_better_than_by_a_constant():
@@ -72,10 +72,10 @@ def test_a_model_error_that_changed_within_the_window_is_explained_better_than_b
     psis = [rng.gauss(0.0, 1.0) for _ in range(200)]
     samples = [(p, (HI if k >= 180 else 0.0) * p) for k, p in enumerate(psis)]
     row = window_row(samples)
-    u, v = R._nuisance(row, row[R.NU_C] - row[R.NU_CZ], row[R.NU_CZ], LO, HI)
+    u, v = R._nuisance(R._gram(row), row[R.NU_C] - row[R.NU_CZ], row[R.NU_CZ], LO, HI)
     assert abs(u) < 0.5 * HI < v
     constant = min(
         row[R.EE] - 2.0 * t * row[R.NU_C] + t * t * row[R.NU_A]
         for t in (LO + (HI - LO) * k / 1000 for k in range(1001))
     )
-    assert R._misfit(row, 0.0, 0.0, 0.0, 0.0, 0.0, LO, HI) < 0.5 * constant
+    assert R._misfit(row, R._gram(row), 0.0, 0.0, 0.0, 0.0, 0.0, LO, HI) < 0.5 * constant

@@ -89,7 +89,9 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
         row[NU_C] = lw * row[NU_C] + pe
         row[NU_CZ] = lw * rho * row[NU_CZ] + pe
         row[EE] = lw * row[EE] + e[r] * e[r] * inv[r]
-        sse0 += _misfit(row, 0.0, 0.0, 0.0, 0.0, 0.0, lo, hi)
+    grams = [_gram(rows[0]), _gram(rows[1]), _gram(rows[2]), _gram(rows[3])]  # (once a step: the fits reuse them)
+    for r in range(4):
+        sse0 += _misfit(rows[r], grams[r], 0.0, 0.0, 0.0, 0.0, 0.0, lo, hi)
     for i in range(n):
         ri = rot[i]
         den = 0.0
@@ -108,12 +110,12 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
             for r in range(4):
                 row = rows[r]
                 ro, rn = ri[r] - ri[12 + r], ri[12 + r]
-                u, v = _nuisance(row, row[NU_C] - row[NU_CZ] - x * ro, row[NU_CZ] - x * rn, lo, hi)
+                u, v = _nuisance(grams[r], row[NU_C] - row[NU_CZ] - x * ro, row[NU_CZ] - x * rn, lo, hi)
                 num += ri[4 + r] - u * ro - v * rn
             x = num / den if den > 1e-300 else 0.0
         sse1 = 0.0
         for r in range(4):
-            sse1 += _misfit(rows[r], x, ri[r] - ri[12 + r], ri[12 + r], ri[4 + r], ri[8 + r], lo, hi)
+            sse1 += _misfit(rows[r], grams[r], x, ri[r] - ri[12 + r], ri[12 + r], ri[4 + r], ri[8 + r], lo, hi)
         g = sse0 - sse1
         g = g if g > 0.0 else 0.0
         stat[i][G_STAT] = g
@@ -126,25 +128,31 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
             rows[r][VAR] = ln * rows[r][VAR] + (1.0 - ln) * e[r] * e[r]
 
 
-def _misfit(row, x, ro, rn, re, rr, lo, hi):
+def _gram(row):
+    """A row's nuisance information against the older and the newer regressor, psi (1 - rho^a)
+    and psi rho^a: (older x older, older x newer, newer x newer), and psi x psi."""
+    return row[NU_A] - 2.0 * row[NU_AZ] + row[NU_ZZ], row[NU_AZ] - row[NU_ZZ], row[NU_ZZ], row[NU_A]
+
+
+def _misfit(row, gram, x, ro, rn, re, rr, lo, hi):
     """A row's whitened misfit in the window after the bounded nuisance and a rotor's change x:
     the rotor column's sums against the older and the newer regressor (ro, rn), the residual (re)
-    and itself (rr); x = 0: the nuisance alone."""
+    and itself (rr); x = 0: the nuisance alone. gram: _gram(row)."""
     co, cn = row[NU_C] - row[NU_CZ] - x * ro, row[NU_CZ] - x * rn
-    u, v = _nuisance(row, co, cn, lo, hi)
-    goo, gon, gnn = row[NU_A] - 2.0 * row[NU_AZ] + row[NU_ZZ], row[NU_AZ] - row[NU_ZZ], row[NU_ZZ]
+    u, v = _nuisance(gram, co, cn, lo, hi)
+    goo, gon, gnn = gram[0], gram[1], gram[2]
     # (co, cn hold the rotor's cross terms with the nuisance already)
     return row[EE] - 2.0 * x * re + x * x * rr - 2.0 * (u * co + v * cn) + u * u * goo + 2.0 * u * v * gon + v * v * gnn
 
 
-def _nuisance(row, co, cn, lo, hi):
+def _nuisance(gram, co, cn, lo, hi):
     """A row's bounded nuisance coefficients (u older, v newer): the least-squares fit of the data
-    co, cn on the older and the newer regressor, psi (1 - rho^a) and psi rho^a, over the box
-    [lo, hi]^2. Exact: the unconstrained minimum if inside, else the best of the four edges, each
-    minimised along it; 0, 0 where the window holds no excitation."""
-    if not row[NU_A] > 0.0:
+    co, cn on the older and the newer regressor (gram: _gram(row)) over the box [lo, hi]^2.
+    Exact: the unconstrained minimum if inside, else the best of the four edges, each minimised
+    along it; 0, 0 where the window holds no excitation."""
+    if not gram[3] > 0.0:
         return 0.0, 0.0
-    goo, gon, gnn = row[NU_A] - 2.0 * row[NU_AZ] + row[NU_ZZ], row[NU_AZ] - row[NU_ZZ], row[NU_ZZ]
+    goo, gon, gnn = gram[0], gram[1], gram[2]
     det = goo * gnn - gon * gon
     if goo > 0.0 and gnn > 0.0 and det > 1e-12 * (goo * gnn):
         u = (gnn * co - gon * cn) / det
