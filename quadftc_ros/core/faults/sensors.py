@@ -157,15 +157,12 @@ class Sensor:
             )
             self._dt, self._g = dt, gravity
             self._accel_state, self._accel = [0.0] * ACCEL_STATE, [0.0] * 3
-            self._accel_last, self._accel_have_last = [0.0] * 3, False  # (as the channels', for its faults)
-            self._accel_frozen, self._accel_held = [False] * 3, [0.0] * 3
+            self._accel_faults = _Faulted(ODOMETRY_CHANNELS, 3)
             self._accel_walk = settings.accel_walk * math.sqrt(dt)
             self._gyro_max = math.radians(settings.gyro_range_dps)
         self._k = -1
         self._out = [0.0] * 12
-        self._last = [0.0] * 12  # the channels last reported (a frozen channel keeps its value)
-        self._have_last = False
-        self._frozen, self._held = [False] * 12, [0.0] * 12
+        self._faults = _Faulted(0, 12)
         self.last = None
 
     def measure(self, k, t_ns, ps, fault):
@@ -178,21 +175,9 @@ class Sensor:
         true = true_channels(v, ps.rates_kind == "body")
         out = sense(true, self._bias, self._white, self._rng, self._out)
         accel = self._accelerometer(v) if self._filter is not None else None
-        if fault.sensors is not None:
-            sensor_faults(out, fault.sensors, 0, t_ns, self._frozen, self._held, self._last, self._have_last)
-        else:
-            self._frozen = [False] * 12
-        self._last[:] = out
-        self._have_last = True
+        self._faults.apply(out, fault.sensors, t_ns)
         if accel is not None:  # the accelerometer's faults, on what it read
-            if fault.sensors is not None:
-                a_last, a_have = self._accel_last, self._accel_have_last
-                sensor_faults(accel, fault.sensors, ODOMETRY_CHANNELS, t_ns, self._accel_frozen, self._accel_held,
-                              a_last, a_have)  # fmt: skip
-            else:
-                self._accel_frozen = [False] * 3
-            self._accel_last[:] = accel
-            self._accel_have_last = True
+            self._accel_faults.apply(accel, fault.sensors, t_ns)
         if self._filter is not None:
             out = self._filter.update(saturate_gyro(out, self._gyro_max), accel)
         o = reported(out)
@@ -208,6 +193,24 @@ class Sensor:
             self._accel,
         )  # fmt: skip
         return list(self._accel) if have else None
+
+
+class _Faulted:
+    """A group of sensor channels (fault channels first ..) under the fault entry's sensor faults,
+    with what a frozen channel keeps: what the group last reported."""
+
+    def __init__(self, first, count):
+        self.first = first
+        self.last, self.have_last = [0.0] * count, False
+        self.frozen, self.held = [False] * count, [0.0] * count
+
+    def apply(self, out, sensors, t_ns):
+        if sensors is not None:
+            sensor_faults(out, sensors, self.first, t_ns, self.frozen, self.held, self.last, self.have_last)
+        else:
+            self.frozen = [False] * len(self.frozen)
+        self.last[:] = out
+        self.have_last = True
 
 
 # The accelerometer's state (a list here, an array in the batch engine): its bias (3), the true
