@@ -25,7 +25,7 @@ NOMINAL4 = (1.0, 1.0, 1.0, 1.0)
 # the accelerometer's specific force (body, m/s^2; read only by the estimator)
 SENSOR_CHANNELS = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r", "ax", "ay", "az")
 ODOMETRY_CHANNELS = 12  # the first 12: what the odometry carries
-ACCEL_CHANNELS = ("ax", "ay", "az")
+ACCEL_CHANNELS = SENSOR_CHANNELS[ODOMETRY_CHANNELS:]
 SENSOR_OK, SENSOR_BIAS, SENSOR_DRIFT, SENSOR_FREEZE = 0, 1, 2, 3
 SENSOR_VALUE_MAX = 1000.0  # a bias (m, m/s, rad, rad/s) or drift rate (per s) beyond this is a typo
 NORMAL, STUCK, FLOAT = 0, 1, 2  # rotor modes
