@@ -26,10 +26,10 @@ from ..core.faults.detection import believed_effectiveness, believed_stuck, dete
 from ..core.faults.sensors import (
     ACCEL_STATE,
     accelerometer,
+    group_faults,
     reported,
     saturate_gyro,
     sense,
-    sensor_faults,
     true_channels,
     walk_bias,
 )
@@ -302,21 +302,11 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
             faulted = False
             for c in range(entry.shape[0]):
                 faulted = faulted or entry[c, 0] != 0.0
-            if faulted:
-                sensor_faults(reading, entry, 0, t_ns, frozen, held, last_reading, have_last)
-            else:
-                for c in range(12):
-                    frozen[c] = False
-            _copy(last_reading, reading)
-            have_last = True
+            have_last = group_faults(reading, entry, faulted, 0, t_ns, frozen, held, last_reading, have_last)
             if estimating and have_accel:  # the accelerometer's faults, on what it read
-                if faulted:
-                    sensor_faults(accel, entry, ODOMETRY_CHANNELS, t_ns, imu_frozen, imu_held, imu_last, imu_have_last)
-                else:
-                    for c in range(3):
-                        imu_frozen[c] = False
-                _copy(imu_last, accel)
-                imu_have_last = True
+                imu_have_last = group_faults(
+                    accel, entry, faulted, ODOMETRY_CHANNELS, t_ns, imu_frozen, imu_held, imu_last, imu_have_last
+                )
             if estimating:  # what the filter makes of the saturated gyro, the accelerometer and the sources
                 filter_step(
                     filter_state, saturate_gyro(reading, est[8]), accel, have_accel, est[1], est[2], est[3], est[4],

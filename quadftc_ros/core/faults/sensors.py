@@ -129,6 +129,20 @@ def sensor_faults(out, sensors, first, t_ns, frozen, held, last, have_last):
     return out
 
 
+def group_faults(out, sensors, faulted, first, t_ns, frozen, held, last, have_last):
+    """A group of channels (fault channels ``first`` ..) through one step of its faults: the
+    entry's (``faulted``: whether it has any) or none (nothing frozen), then ``out`` kept as what
+    the group last reported. Returns have_last (True)."""
+    if faulted:
+        sensor_faults(out, sensors, first, t_ns, frozen, held, last, have_last)
+    else:
+        for c in range(len(frozen)):
+            frozen[c] = False
+    for c in range(len(out)):
+        last[c] = out[c]
+    return True
+
+
 def reported(out):
     """The 13 Odometry numbers of the reported channels (the quaternion from the reported angles)."""
     qx, qy, qz, qw = euler_to_quaternion(out[6], out[7], out[8])
@@ -205,12 +219,10 @@ class _Faulted:
         self.frozen, self.held = [False] * count, [0.0] * count
 
     def apply(self, out, sensors, t_ns):
-        if sensors is not None:
-            sensor_faults(out, sensors, self.first, t_ns, self.frozen, self.held, self.last, self.have_last)
-        else:
-            self.frozen = [False] * len(self.frozen)
-        self.last[:] = out
-        self.have_last = True
+        faulted = sensors is not None
+        self.have_last = group_faults(
+            out, sensors, faulted, self.first, t_ns, self.frozen, self.held, self.last, self.have_last
+        )
 
 
 # The accelerometer's state (a list here, an array in the batch engine): its bias (3), the true
