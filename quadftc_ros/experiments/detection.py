@@ -100,6 +100,17 @@ def detector_campaign(runs=200, jobs=2, progress=True, chunk=400):
     return rows, summarise(rows)
 
 
+def _verdict(row):
+    """A faulty run's first detection: "none" (no detection within the window after the fault),
+    "before" (one before the fault: a false alarm) or "within", and its delay (s; None unless within)."""
+    d = row["first"]
+    if d is None or d["time"] > row["fault_time"] + WINDOW:
+        return "none", None
+    if d["time"] < row["fault_time"]:
+        return "before", None
+    return "within", d["time"] - row["fault_time"]
+
+
 def summarise(rows):
     out = []
     for eff in SIZES:
@@ -109,14 +120,14 @@ def summarise(rows):
                 continue
             delays, correct, missed, early = [], 0, 0, 0
             for r in rs:
-                d = r["first"]
-                if d is None or d["time"] > r["fault_time"] + WINDOW:
+                verdict, delay = _verdict(r)
+                if verdict == "none":
                     missed += 1
-                elif d["time"] < r["fault_time"]:
+                elif verdict == "before":
                     early += 1  # a false alarm before the fault
                 else:
-                    delays.append(d["time"] - r["fault_time"])
-                    correct += d["rotor"] == rotor
+                    delays.append(delay)
+                    correct += r["first"]["rotor"] == rotor
             out.append(
                 {
                     "case": f"rotor {rotor} at {eff:.0%}" if eff else f"rotor {rotor} failed",
@@ -169,13 +180,12 @@ def confusion(rows):
             continue
         cell = out.setdefault(r["rotor"], {"named": {}, "none": 0, "before": 0, "runs": 0})
         cell["runs"] += 1
-        d = r["first"]
-        if d is None or d["time"] > r["fault_time"] + WINDOW:
-            cell["none"] += 1
-        elif d["time"] < r["fault_time"]:
-            cell["before"] += 1
+        verdict, _ = _verdict(r)
+        if verdict == "within":
+            named = r["first"]["rotor"]
+            cell["named"][named] = cell["named"].get(named, 0) + 1
         else:
-            cell["named"][d["rotor"]] = cell["named"].get(d["rotor"], 0) + 1
+            cell[verdict] += 1
     return dict(sorted(out.items()))
 
 
@@ -200,13 +210,8 @@ def delays_by_size(rows):
     for eff in SIZES:
         rs = [r for r in rows if r["kind"] == "fault" and r["effectiveness"] == eff]
         if rs:
-            ok = [
-                r["first"]["time"] - r["fault_time"]
-                for r in rs
-                if r["first"] is not None
-                and r["fault_time"] <= r["first"]["time"] <= r["fault_time"] + WINDOW
-                and r["first"]["rotor"] == r["rotor"]
-            ]
+            verdicts = [(_verdict(r), r) for r in rs]
+            ok = [delay for (v, delay), r in verdicts if v == "within" and r["first"]["rotor"] == r["rotor"]]
             out[eff] = (sorted(ok), len(rs))
     return out
 
@@ -223,8 +228,9 @@ def delay_figure(rows, path):
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for eff, (ds, n) in delays_by_size(rows).items():
         label = f"{1 - eff:.0%} loss" if eff else "failure"
+        # a step per run caught: at each delay the share rises from i / n to (i + 1) / n
         xs = [0.0] + [1e3 * d for d in ds for _ in (0, 1)] + [1e3 * WINDOW]
-        ys = [0.0] + [100 * k / n for k in range(len(ds)) for k in (k, k + 1)] + [100 * len(ds) / n]
+        ys = [0.0] + [100 * j / n for i in range(len(ds)) for j in (i, i + 1)] + [100 * len(ds) / n]
         ax.plot(xs, ys, label=f"{label} ({n} runs)")
     ax.set_xlabel("detection delay, ms (the right rotor named)")
     ax.set_ylabel("% of runs")
