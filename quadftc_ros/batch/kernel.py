@@ -20,7 +20,7 @@ from ..core.control.allocation import UNCONTROLLABLE, allocate, allocation_matri
 from ..core.control.failsafe import NOT_DUE, descent, failsafe_due
 from ..core.control.lyapunov import lyapunov_law
 from ..core.control.position import integrate_position, position_command
-from ..core.control.recovery import pair_of, partner_of, spin_step
+from ..core.control.recovery import engagement, spin_step
 from ..core.control.step import control_finite
 from ..core.faults.detection import believed_effectiveness, believed_stuck, detector_reset, detector_step
 from ..core.faults.sensors import (
@@ -348,20 +348,12 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
                 fs_engaged, fs_t0, fs_z0, fs_yaw0 = True, t, m[2], m[8]
         # RecoveryStep: engaged when a rotor is known lost and a diagonal pair is whole
         if recovery is not None and recovering and not r_on and told:
-            r_q = pair_of(belief, r_me, recovery.pairs[j, : recovery.npairs[j]])
+            r_q, r_partner, r_axis, r_delta, lost_bits = engagement(
+                belief, r_me, recovery.pairs[j, : recovery.npairs[j]], r_k[1], recovery.axis[j], r_delivered
+            )
             if r_q >= 0:
                 r_on = True
-                pi, pj = recovery.pairs[j, r_q, 0], recovery.pairs[j, r_q, 1]
-                r_partner = partner_of(belief, r_me, pi, pj) if r_k[1] > 0.0 else -1
-                if r_partner >= 0:
-                    ax = recovery.axis[j, r_partner]
-                    r_axis = (ax[0], ax[1], ax[2])
                 r_origin = origin if pos_mode and not math.isnan(origin[0]) else (m[0], m[1], m[2])
-                r_delta = 0.5 * (r_delivered[pi] - r_delivered[pj])
-                lost_bits = 0
-                for i in range(n):
-                    if belief[i] < r_me:
-                        lost_bits += 1 << i
                 ro = recovery.out[j]
                 ro[0], ro[1], ro[2], ro[3] = t, r_q, r_partner, lost_bits
         if recovery is not None and r_on:  # SpinRecovery.update

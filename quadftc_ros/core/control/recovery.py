@@ -151,6 +151,27 @@ def partner_of(known, min_effectiveness, i, j):
     return found if count == 1 else -1
 
 
+def engagement(known, min_effectiveness, pairs, brake, axes, delivered):
+    """A step function: what the recovery engages with when rotors are known lost (the batch's
+    loops run it; RecoveryStep composes the same pair_of and partner_of): (the index in ``pairs``
+    of the flying pair, -1: it does not engage; the braking partner, -1: none; its partner_axis
+    from ``axes``; the lagged thrust difference of the pair, from the rotors' thrusts
+    ``delivered``; the lost rotors as bits). ``brake``: partner_brake (0: no partner brakes)."""
+    q = pair_of(known, min_effectiveness, pairs)
+    if q < 0:
+        return -1, -1, (0.0, 0.0, 1.0), 0.0, 0
+    i, j = pairs[q][0], pairs[q][1]
+    partner = partner_of(known, min_effectiveness, i, j) if brake > 0.0 else -1
+    axis = (0.0, 0.0, 1.0)
+    if partner >= 0:
+        axis = (axes[partner][0], axes[partner][1], axes[partner][2])
+    lost = 0
+    for k in range(len(known)):
+        if known[k] < min_effectiveness:
+            lost += 1 << k
+    return q, partner, axis, 0.5 * (delivered[i] - delivered[j]), lost
+
+
 def flying_pair(geometry, known, min_effectiveness):
     """For a quadrotor with lost rotors (known effectiveness below ``min_effectiveness``): the
     diagonal pair (i, j) that flies on, or None when no diagonal pair is left whole or nothing is
