@@ -7,11 +7,13 @@ the detector's findings, the failsafe's engagement) and the final state.
 
 It runs every scenario the single-trial engine runs: the same step functions, compiled
 (batch/compile.py), called in the same order by the one-by-one loop (batch/kernel.py), so the two
-agree bit for bit. Quadrotors without the sensor, the Qball-X4, the failsafe, the detector,
-annunciated ramps or stuck and floating rotors can also run in SIMD lanes (batch/lanes.py, the one
-deliberate restatement of the step, 10-14 times as fast), agreeing with the one-by-one loop to
-rounding; ``lanes=False`` runs every member one by one. Members whose trial diverges stop at that
-step, as in the single-trial engine, and are reported as diverged; they do not stop the batch.
+agree bit for bit. Multirotors without the sensor, the Qball-X4, the failsafe, the detector,
+lateral forces, wind, annunciated ramps or stuck and floating rotors can also run in SIMD lanes
+(batch/lanes.py, the one deliberate restatement of the step, 10-14 times as fast; with the spin
+recovery engaged about 3 times, its step being the one-by-one loop's, lane by lane), agreeing
+with the one-by-one loop to rounding; ``lanes=False`` runs every member one by one. Members
+whose trial diverges stop at that step, as in the single-trial engine, and are reported as
+diverged; they do not stop the batch.
 What the compiled loop does not have yet (the failsafe's mode land, the IMU's estimator:
 ``unsupported``) runs on the single-trial engine itself, in a process per core, and says so:
 the same numbers, at the single-trial engine's speed (about 0.1 CPU-s per simulated second).
@@ -36,6 +38,11 @@ MIN_BLOCK = 16  # members in a block of lanes worth running there (see _Group.la
 # s): below this many vehicle-steps in lanes (a minute of the one-by-one loop's 1-1.7 us per step)
 # a batch runs them one by one rather than compiling the lanes for it.
 LANES_PAY_OFF = 40_000_000
+
+
+# The spin recovery's gain schedules by what they are a function of (vehicle, pair, lag, rate,
+# settings, sign): each is 64 Riccati solutions, and a study's groups (its chunks) share a few.
+_SCHEDULES = {}
 
 
 class BatchUnsupported(ParameterError):
@@ -120,19 +127,9 @@ class _Group:
                 estimate=np.ones((m, n)),
                 count=np.zeros(m, np.int64),
             )
+        self._no_recovery = None
         if any(_recovering(sc) for sc in scenarios):
-            self.recovery = L.RecoveryArrays(
-                settings=np.zeros((m, 11)),
-                pairs=np.zeros((m, 2, 2), np.int64),
-                npairs=np.zeros(m, np.int64),
-                sign=np.ones((m, 2)),
-                rates=np.zeros((m, R.GRID)),
-                gains=np.zeros((m, 2, R.GRID, 5)),
-                ng=np.zeros(m, np.int64),
-                axis=np.zeros((m, n, 3)),
-                out=np.full((m, 4), np.nan),
-            )
-            self._schedules = {}
+            self.recovery = _recovery_arrays(m, n)
         if any(_disturbed(sc) for sc in scenarios):
             self.disturbance = L.DisturbanceArrays(
                 seed=np.zeros(m, np.int64),
@@ -282,16 +279,32 @@ class _Group:
             sign = R.pair_sign(geo, pair)
             key = (p, pair, tau, dt, s, sign)
             try:
-                schedule = self._schedules.get(key)
+                schedule = _SCHEDULES.get(key)
             except TypeError:  # an unhashable vehicle: built each time
                 key, schedule = None, None
             if schedule is None:
                 schedule = R.spin_schedule(p, geo, pair, tau, dt, s, sign)
                 if key is not None:
-                    self._schedules[key] = schedule
+                    if len(_SCHEDULES) >= 256:  # (a study's members share a few; a bound for a long process)
+                        _SCHEDULES.clear()
+                    _SCHEDULES[key] = schedule
             rates, gains, _ = schedule
             r.pairs[j, q], r.sign[j, q], r.rates[j], r.ng[j] = pair, sign, rates, len(gains[0])
             r.gains[j, q, :, : len(gains[0])] = gains
+
+    def _engages_in_lanes(self, j, sc):
+        """Whether the lanes fly member j's spin recovery as the one-by-one loop does: they check for
+        the engagement when a fault entry begins (what the allocator is told changes only then, with
+        no annunciated ramp), and leave the allocator as the healthy one until it engages (the
+        allocator is never told a loss it would refuse); the first entry that annunciates a loss must
+        engage it."""
+        if sc.fault_source != "annunciated":
+            return True  # never told: it never engages
+        pairs = [tuple(int(i) for i in p) for p in self.recovery.pairs[j, : self.recovery.npairs[j]]]
+        for known in self.M.seg_known[j, : len(sc.schedule.timeline)]:
+            if (known != 1.0).any():
+                return R.pair_of(known, sc.recovery.min_effectiveness, pairs) >= 0
+        return True
 
     def nbytes(self):
         """Bytes of the members' arrays (every group the batch has)."""
@@ -314,9 +327,10 @@ class _Group:
         if M.unit.shape[2] > lanes.MAX_ROTORS or self.recording:
             return []
         ok = (ip[:, L.I_LATERAL] == 0) & (ip[:, L.I_FAILSAFE] == 0) & (ip[:, L.I_FAULT_SOURCE] != 2)
-        ok &= (ip[:, L.I_RECOVERY] == 0) & (ip[:, L.I_DISTURBANCE] == 0)
+        ok &= ip[:, L.I_DISTURBANCE] == 0
         for j, sc in enumerate(self.scenarios):  # (the lanes' floor has no friction)
             ok[j] &= sc.sensor is None and sc.qball is None and sc.detector is None and sc.ground_friction == 0.0
+            ok[j] &= not _recovering(sc) or self._engages_in_lanes(j, sc)
         ok &= ~(M.seg_mode[:, :, :, 0] != 0.0).any(axis=(1, 2))
         annunciated_ramp = ((M.seg_ramp[:, :, :, 1] >= 0.0) & (M.seg_ramp[:, :, :, 3] != 0.0)).any(axis=(1, 2))
         ok &= ~(annunciated_ramp & (ip[:, L.I_FAULT_SOURCE] == 1))
@@ -380,7 +394,8 @@ class _Group:
             from . import lanes as lanes_module
 
             with C.Compiling("the batch engine's SIMD lanes", 60, stream):  # (for this rotor count)
-                lanes_module.run_block(np.zeros(1, np.int64), _one_step_group(self.scenarios[blocks[0][0]]).M)
+                one = _one_step_group(self.scenarios[blocks[0][0]])
+                lanes_module.run_block(np.zeros(1, np.int64), one.M, one.recovery_rows())
             C.note_compiled("lanes._run_block", rotors)
         with ThreadPoolExecutor(threads) as pool:
             futures = [pool.submit(self._slice, kernel, a, b) for a, b in runs if b > a]
@@ -405,7 +420,35 @@ class _Group:
     def _block(self, idx):
         from . import lanes
 
-        lanes.run_block(idx, self.M)
+        lanes.run_block(idx, self.M, self.recovery_rows())
+
+    def recovery_rows(self):
+        """The recovery's arrays, or where no member has it one row that none uses (the lanes take
+        them either way: one compiled version)."""
+        if self.recovery is not None:
+            return self.recovery
+        if self._no_recovery is None:
+            self._no_recovery = _recovery_arrays(1, self.M.unit.shape[2])
+        return self._no_recovery
+
+
+def _recovery_arrays(m, n):
+    """The spin recovery's arrays for m members of n rotors (layout.RecoveryArrays), none engaged."""
+    import numpy as np
+
+    from . import layout as L
+
+    return L.RecoveryArrays(
+        settings=np.zeros((m, 11)),
+        pairs=np.zeros((m, 2, 2), np.int64),
+        npairs=np.zeros(m, np.int64),
+        sign=np.ones((m, 2)),
+        rates=np.zeros((m, R.GRID)),
+        gains=np.zeros((m, 2, R.GRID, 5)),
+        ng=np.zeros(m, np.int64),
+        axis=np.zeros((m, n, 3)),
+        out=np.full((m, 4), np.nan),
+    )
 
 
 def _one_step_group(scenario):

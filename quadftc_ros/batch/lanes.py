@@ -31,8 +31,9 @@ The odometry measurement's round trip (Euler angles to a quaternion and back, th
 body frame and back) is the identity wherever the attitude is canonical, and the lanes take it as
 that; its arithmetic in the one-by-one loop differs from the identity by rounding.
 
-What is rare stays scalar, lane by lane, in batch_kernel's own functions: an attitude outside the
-canonical ranges (the measurement's quaternion round trip, exact or odometry) and an allocation
+What is rare stays scalar, lane by lane, in batch_kernel's own functions: a roll or pitch outside
+the canonical ranges (the measurement's quaternion round trip, exact or odometry; a yaw outside
+them comes back wrapped, as from the round trip, in lanes) and an allocation
 where no collective shift fits the roll/pitch part (the allocator's bisection), or, with yaw kept
 and the roll/pitch part needing a shift, where no yaw moment fits either. Saturation otherwise runs
 in lanes: the shift, the largest fitting yaw fraction (the bisection's to its last halving), and
@@ -47,8 +48,10 @@ What runs in lanes (batch/engine.py forms the blocks; the other members run in b
 eight rotors without lateral force, the exact and the odometry measurement, the attitude/altitude
 reference and the position loop (waypoints, PID with its integral held while saturated, tilt and
 climb limits), the Lyapunov and adaptive laws, the three models, rotor limits and lag, and fault
-timelines of losses, failures, channel losses and mass/inertia changes, annunciated or not; no
-stuck or floating rotors, no recorded trace. The flight vehicle's passes (position loop, lag) run
+timelines of losses, failures, channel losses and mass/inertia changes, annunciated or not, and
+the spin recovery (its engagement and step the one-by-one loop's, lane by lane, in place of the
+law and the allocation once engaged: _engage, _recover); no stuck or floating rotors, no recorded
+trace. The flight vehicle's passes (position loop, lag) run
 only in blocks that need them, and come last in the block array: the thesis vehicles' lanes run as
 they did.
 """
@@ -59,7 +62,10 @@ import numpy as np
 from numba import njit
 
 from ..core.control.allocation import FEAS, allocate
+from ..core.control.recovery import engagement, spin_step
+from ..core.sim import metrics
 from ..core.sim.metrics import COUNT, FINAL, FIRST, LAST_OUT, OVER, PEAK, POS_FINAL, POS_PEAK, SQUARES, TILT_PEAK
+from ..core.vehicle.geometry import virtual
 from ..core.vehicle.state import measure, measure_odometry
 from . import compile  # noqa: F401 - before any function here is compiled: the cache folder, the step functions
 from . import layout as K
@@ -295,14 +301,16 @@ def _finite(x):
 
 @njit(cache=True, error_model="numpy")
 def _measure(W, rigid, small):
-    """The measurement where the attitude is canonical; flags the lanes where it is not. Exact or
-    odometry alike: the odometry's round trip (Euler angles to a quaternion and back, the velocity
-    to the body frame and back) is the identity there, and the one-by-one loop's arithmetic of it
-    differs from the identity by rounding (the batch tests hold the two to 1e-9)."""
+    """The measurement where roll and pitch are canonical; flags the lanes where they are not. Exact
+    or odometry alike: the odometry's round trip (Euler angles to a quaternion and back, the
+    velocity to the body frame and back) is the identity there but for the yaw, which comes back
+    within (-pi, pi] (a spinning vehicle's winds on), and the one-by-one loop's arithmetic of it
+    differs from that by rounding (the batch tests hold the two to 1e-9)."""
     for j in range(LANES):
         roll, pitch, yaw = W[(R_S + 6) * STRIDE + j], W[(R_S + 7) * STRIDE + j], W[(R_S + 8) * STRIDE + j]
-        for i in range(9):
+        for i in range(8):
             W[(R_MEAS + i) * STRIDE + j] = W[(R_S + i) * STRIDE + j]
+        W[(R_MEAS + 8) * STRIDE + j] = _wrap(yaw)
         w1, w2, w3 = W[(R_S + 9) * STRIDE + j], W[(R_S + 10) * STRIDE + j], W[(R_S + 11) * STRIDE + j]
         # the attitude's sines and cosines, for the controller and the step's first RK4 stage
         if small:
@@ -325,7 +333,7 @@ def _measure(W, rigid, small):
         W[(R_MEAS + 9) * STRIDE + j] = w1
         W[(R_MEAS + 10) * STRIDE + j] = w2
         W[(R_MEAS + 11) * STRIDE + j] = w3
-        canonical = (abs(pitch) <= HALF_PI) & (-PI < roll) & (roll <= PI) & (-PI < yaw) & (yaw <= PI)
+        canonical = (abs(pitch) <= HALF_PI) & (-PI < roll) & (roll <= PI)
         W[R_FLAG * STRIDE + j] = 0.0 if canonical else 1.0
 
 
@@ -1331,19 +1339,83 @@ def _load_waypoint(W, j, mm, q, wp):
     W[(R_WP + 5) * STRIDE + j] = math.sin(wp[mm, q, 4])
 
 
-def run_block(idx, M):
+@njit(cache=True)
+def _engage(j, mm, t, known, rec, spin, deliv):
+    """The spin recovery's engagement check for lane j (member mm) told ``known``: the one-by-one
+    loop's (recovery.engagement); engaged, its state into ``spin`` and its engagement into the
+    member's out row."""
+    settings, pairs, npairs, axis, out = rec[0], rec[1], rec[2], rec[7], rec[8]
+    q, partner, ax, delta, lost = engagement(
+        known, settings[mm, 0], pairs[mm, : npairs[mm]], settings[mm, 2], axis[mm], deliv[j]
+    )
+    if q >= 0:
+        on, pair, partner_now, delta_hat, axes, _, _ = spin
+        on[j], pair[j], partner_now[j], delta_hat[j] = True, q, partner, delta
+        axes[j, 0], axes[j, 1], axes[j, 2] = ax
+        out[mm, 0], out[mm, 1], out[mm, 2], out[mm, 3] = t, q, partner, lost
+
+
+@njit(cache=True)
+def _recover(W, idx, count, dt, unit, lo, hi, rec, spin, deliv, f):
+    """The spin recovery (RecoveryStep, SpinRecovery.update): the lanes where it is engaged fly on
+    its step (recovery.spin_step, the one-by-one loop's, lane by lane: its schedule and trigonometry
+    are the member's own) in place of the law's and the allocation's, and their tracked reference
+    and errors are its; the lanes where it waits follow the rotors' lagged thrusts, where it will
+    start from."""
+    settings, pairs, sign, rates, gains, ng = rec[0], rec[1], rec[3], rec[4], rec[5], rec[6]
+    on, pair, partner, delta_hat, axes, armed, integral = spin
+    for j in range(count):
+        mm = idx[j]
+        rs = settings[mm]
+        if on[j]:
+            m = (
+                W[R_MEAS * STRIDE + j], W[(R_MEAS + 1) * STRIDE + j], W[(R_MEAS + 2) * STRIDE + j],
+                W[(R_MEAS + 3) * STRIDE + j], W[(R_MEAS + 4) * STRIDE + j], W[(R_MEAS + 5) * STRIDE + j],
+                W[(R_MEAS + 6) * STRIDE + j], W[(R_MEAS + 7) * STRIDE + j], W[(R_MEAS + 8) * STRIDE + j],
+                W[(R_MEAS + 9) * STRIDE + j], W[(R_MEAS + 10) * STRIDE + j], W[(R_MEAS + 11) * STRIDE + j],
+            )  # fmt: skip
+            tx = W[P_ORIGIN * STRIDE + j] + W[R_WP * STRIDE + j]
+            ty = W[(P_ORIGIN + 1) * STRIDE + j] + W[(R_WP + 1) * STRIDE + j]
+            tz = W[(P_ORIGIN + 2) * STRIDE + j] + W[(R_WP + 2) * STRIDE + j]
+            q = pair[j]
+            delta_hat[j], partner[j], _, roll_d, pitch_d = spin_step(
+                m, (tx, ty, tz), (0.0, 0.0, 0.0), integral[j], rates[mm], gains[mm, q], ng[mm], sign[mm, q],
+                delta_hat[j], (rs[6], rs[7], rs[8], rs[9], rs[3], rs[10]), (pairs[mm, q, 0], pairs[mm, q, 1]),
+                partner[j], (axes[j, 0], axes[j, 1], axes[j, 2]), (rs[1], rs[2], dt, rs[4], rs[5]), lo[mm], hi[mm],
+                f,
+            )  # fmt: skip
+            for i in range(f.shape[0]):
+                W[(R_CMD + rotor_row(i)) * STRIDE + j] = f[i]
+            u = virtual(unit[mm], f)
+            for i in range(4):
+                W[(R_U + i) * STRIDE + j] = u[i]
+            ref = (tx, ty, tz, roll_d, pitch_d, m[8])  # the yaw given up: where the body points now
+            for i in range(6):
+                W[(R_REF + i) * STRIDE + j] = ref[i]
+            e = metrics.step_errors(m, ref)
+            for i in range(4):
+                W[(M_E + i) * STRIDE + j] = e[i]
+        elif armed[j]:
+            for i in range(f.shape[0]):
+                x = deliv[j, i]
+                deliv[j, i] = x + rs[5] * (W[(R_CMD + rotor_row(i)) * STRIDE + j] - x)
+
+
+def run_block(idx, M, recovery):
     """Members idx of the batch's arrays M (layout.Members; at most LANES, alike in controller,
     model, steps, dt, substeps, position loop and lag: batch/engine.py forms the blocks) side by
-    side. Lanes past len(idx) repeat its last member and write nothing."""
+    side, ``recovery`` their spin recovery's arrays (layout.RecoveryArrays; one row that no member
+    uses where none has it, so that the lanes compile once). Lanes past len(idx) repeat its last
+    member and write nothing."""
     rotors = tuple(range(M.unit.shape[2]))  # (its length compiles the passes for the rotor count)
     _run_block(
         idx, M.ints, M.floats, M.drag, M.unit, M.allocation, M.low, M.high, M.tau, M.waypoints, M.seg_ns, M.seg_b,
-        M.seg_c, M.seg_dyn, M.seg_m, M.seg_known, M.seg_flags, M.seg_ramp, M.out, rotors,
+        M.seg_c, M.seg_dyn, M.seg_m, M.seg_known, M.seg_flags, M.seg_ramp, M.out, tuple(recovery), rotors,
     )  # fmt: skip
 
 
 @njit(cache=True, nogil=True)
-def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out, rotors):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
+def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp, out, rec, rotors):  # noqa: E501, C901  (the lanes' driver: one pass per stage over the block)  # fmt: skip
     count = idx.shape[0]
     entries = (seg_b, seg_c, seg_dyn, seg_m, seg_known, seg_flags, seg_ramp)
     W = np.zeros(NR * STRIDE)
@@ -1424,6 +1496,23 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
     s12 = np.empty(12)
     u4, kn, lo_n, hi_n, cmd_n = np.empty(4), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     mat, work, sat_n = np.empty((n, 4)), np.empty((6, n)), np.zeros(n, np.bool_)
+    # the spin recovery, lane by lane: engaged, its pair, braking partner, lagged thrust difference,
+    # the partner's axis; armed (it may engage: annunciated faults), its position integral; and the
+    # rotors' lagged thrusts it starts from
+    spin = (
+        np.zeros(LANES, np.bool_), np.zeros(LANES, np.int64), np.full(LANES, -1, np.int64), np.zeros(LANES),
+        np.zeros((LANES, 3)), np.zeros(LANES, np.bool_), np.zeros((LANES, 3)),
+    )  # fmt: skip
+    deliv, f_n = np.zeros((LANES, n)), np.zeros(n)
+    armed = spin[5]
+    allocating = alive.copy()  # the lanes whose allocation is the allocator's (not the recovery's)
+    for j in range(count):
+        mm = idx[j]
+        armed[j] = ip[mm, K.I_RECOVERY] != 0 and ip[mm, K.I_FAULT_SOURCE] == 1 and rec[2][mm] > 0
+    recovering = False
+    for j in range(count):
+        recovering = recovering or armed[j]
+    dt = dt_ns * 1e-9
     left = count
     t_prev = 0.0
     next_ns = 0  # the next time a lane's fault segment ends
@@ -1446,6 +1535,9 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
                 if moved:
                     seg[j] = q
                     _load_segment(W, j, mm, q, entries, ip[mm, K.I_FAULT_SOURCE] == 1, rotors)
+                if armed[j] and not spin[0][j] and (moved or k == 0):  # what it is told changes with the entry
+                    _engage(j, mm, t, seg_known[mm, q], rec, spin, deliv)
+                    allocating[j] = not spin[0][j]  # engaged, the allocator's scalar path is not its
                 if q + 1 < ip[mm, K.I_SEGMENTS] and seg_ns[mm, q + 1] < next_ns:
                     next_ns = seg_ns[mm, q + 1]
             plain, channels = _kinds(W)
@@ -1481,7 +1573,9 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
         _allocate(W, rotors, plain)
         _given_up_yaw(W, rotors)
         _vertices(W, rotors)
-        _allocate_scalar(W, alive, u4, mat, kn, lo_n, hi_n, cmd_n, sat_n, work)
+        _allocate_scalar(W, allocating, u4, mat, kn, lo_n, hi_n, cmd_n, sat_n, work)
+        if recovering:
+            _recover(W, idx, count, dt, unit, lo, hi, rec, spin, deliv, f_n)
         if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)
             _metrics(W, t, True, not adaptive)
         else:
@@ -1496,6 +1590,7 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
                 if reason or k == steps:
                     _finish(W, j, out[idx[j]], k, t, reason, adaptive, pos)
                     alive[j] = False
+                    spin[0][j] = armed[j] = allocating[j] = False
                     left -= 1
                     # a level vehicle at rest from here on: no NaN left in the lane to keep the
                     # block's stages off the cheap trigonometry (_small) or flag it (_measure)

@@ -250,6 +250,9 @@ def batch_cases():
         ("the same hexa_x, rotor 1 failed at 0.5 s (the zero yaw moment given up: the vertex search)",
          load_scenario("flight_hexa_x_rotor1_failure", {"duration": 2.0, "events": [
              {"time": 0.5, "type": "rotor_failure", "rotors": [1], "annunciated": True}]})),
+        ("quad_x flight vehicle, rotor 1 failed at 0.5 s, the spin recovery (flight_quad_x_rotor1_failure)",
+         load_scenario("flight_quad_x_rotor1_failure", {"duration": 2.0, "events": [
+             {"time": 0.5, "type": "rotor_failure", "rotors": [1], "annunciated": True}]})),
     ]  # fmt: skip
 
 

@@ -274,14 +274,16 @@ def test_a_step_whose_stage_leaves_pi_over_4_is_taken_again_with_the_same_bits_a
 @pytest.mark.parametrize("odometry", [False, True])
 @pytest.mark.parametrize("rigid", [False, True])
 def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
-    """Canonical attitudes in lanes, the others (yaw past 180 deg, roll past 180 deg) flagged and
-    measured by the scalar path: each lane's measurement is the single-trial engine's, the exact one
-    or the odometry's round trip (the identity where the attitude is canonical, to rounding)."""
+    """Canonical roll and pitch in lanes, with the yaw wrapped where it is past 180 deg (a spinning
+    vehicle's, 40 turns on), the others (roll past 180 deg) flagged and measured by the scalar path:
+    each lane's measurement is the single-trial engine's, the exact one or the odometry's round trip
+    (the identity where roll and pitch are canonical but for the yaw's turns, to rounding)."""
     rng = np.random.default_rng(5)
     W = np.zeros(L.NR * S)
     states = rng.normal(0.0, 1.0, (L.LANES, 12))
     states[:, 6:9] = rng.uniform(-1.2, 1.2, (L.LANES, 3))
     states[::7, 8] = 3.6  # yaw past pi
+    states[1::7, 8] = -40 * 2 * math.pi - 1.0  # and 40 turns past -pi
     states[3::11, 6] = -3.3  # roll past -pi
     for j in range(L.LANES):
         for i in range(12):
@@ -290,8 +292,8 @@ def test_the_measurement_in_lanes_is_the_plants(rigid, odometry):
     assert not L._small(W, L.R_S)
     L._measure(W, rigid, False)
     flagged = row(W, L.R_FLAG).copy()
-    outside = (np.abs(states[:, 7]) > math.pi / 2) | (np.abs(states[:, 6]) > math.pi) | (np.abs(states[:, 8]) > math.pi)
-    assert (flagged != 0).tolist() == outside.tolist() and outside.sum() >= 20
+    outside = (np.abs(states[:, 7]) > math.pi / 2) | (np.abs(states[:, 6]) > math.pi)
+    assert (flagged != 0).tolist() == outside.tolist() and outside.sum() >= 10
     L._measure_scalar(W, np.ones(L.LANES, np.bool_), rigid, np.empty(12))
     for j in range(L.LANES):
         s = tuple(states[j].tolist())
@@ -533,6 +535,70 @@ def test_six_and_eight_rotors_in_lanes_agree_with_the_one_by_one_loop_and_the_si
         res = lanes[k * MIN_BLOCK]
         assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
         assert not res["diverged"], sc.name
+
+
+def _recoveries():
+    """The spin recovery on each path it has in lanes: one rotor lost on the way to a waypoint (its
+    partner braking, then idled), two opposing rotors lost (no partner), and a rotor lost at the
+    first step from an upset (engaged at t = 0, the partner braking the turn it can reach)."""
+
+    def failure(t, rotors):
+        return [{"time": t, "type": "rotor_failure", "rotors": rotors, "annunciated": True}]
+
+    waypoints = [{"time": 0.0, "position": [0.0, 0.0, 2.0]}, {"time": 0.3, "position": [1.0, 0.0, 2.0]}]
+    upset = {"position": [0.0, 0.0, 10.0], "attitude_deg": [30.0, -20.0, 0.0], "rates_deg": [150.0, -90.0, 0.0]}
+    return [
+        load_scenario(
+            "flight_quad_x_rotor2_failure_waypoints",
+            {"duration": 3.0, "reference": {"mode": "position", "waypoints": waypoints}, "events": failure(0.6, [2])},
+        ),
+        load_scenario("flight_quad_x_rotors12_failure", {"duration": 2.0, "events": failure(0.5, [1, 2])}),
+        load_scenario("flight_quad_x_rotor1_failure", {"duration": 2.0, "initial": upset, "events": failure(0.0, [3])}),
+    ]
+
+
+@pytest.mark.slow
+def test_the_spin_recovery_in_lanes_agrees_with_the_one_by_one_loop_and_the_single_trial_engine():
+    """Members with the spin recovery run in lanes (its engagement and step are the one-by-one
+    loop's, lane by lane; the rest of the step in lanes) and give what the one-by-one loop and the
+    single-trial engine give, to 1e-9: the engagement, its time (the first step at or after the
+    fault), the metrics and the final state of a vehicle spinning past spin_min."""
+    variants = _recoveries()
+    scenarios = [v for v in variants for _ in range(MIN_BLOCK)]
+    grp = _Group(scenarios, False)
+    assert sum(len(b) for b in grp.lane_blocks()) == len(scenarios)
+    lanes, one = run_batch(scenarios, lanes=True), run_batch(scenarios, lanes=False)
+    problems = []
+    for j, sc in enumerate(scenarios):
+        a, b = lanes[j], one[j]
+        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
+        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    assert problems == []
+    for k, sc in enumerate(variants):
+        res = lanes[k * MIN_BLOCK]
+        single, _ = run_offline(sc)
+        assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
+        assert res["recovery"]["engaged_at"] == sc.schedule.first_fault_ns * 1e-9, sc.name
+        assert not res["diverged"] and abs(res["final_state"][11]) > sc.recovery.spin_min, sc.name
+    assert "rotor 1 brakes" in lanes[0]["recovery"]["reason"]
+    assert "brakes" not in lanes[MIN_BLOCK]["recovery"]["reason"]
+
+
+def test_a_recovery_the_allocator_is_told_of_first_stays_one_by_one():
+    """The lanes leave the allocator healthy until the recovery engages: a member whose allocator
+    is told a loss that does not engage it (a partial loss first; two neighbouring rotors, no
+    diagonal pair whole) runs one by one; one never told (a silent failure) runs in lanes."""
+    base = {"duration": 0.05}
+    partial_first = [
+        {"time": 0.01, "type": "rotor_loss", "rotors": [3], "effectiveness": 0.5, "annunciated": True},
+        {"time": 0.02, "type": "rotor_failure", "rotors": [1], "annunciated": True},
+    ]
+    neighbours = [{"time": 0.01, "type": "rotor_failure", "rotors": [1, 3], "annunciated": True}]
+    silent = [{"time": 0.01, "type": "rotor_failure", "rotors": [1], "annunciated": False}]
+    for events, in_lanes in ((partial_first, False), (neighbours, False), (silent, True)):
+        sc = load_scenario("flight_quad_x_rotor1_failure", {**base, "events": events})
+        blocks = _Group([sc] * MIN_BLOCK, False).lane_blocks()
+        assert (sum(len(b) for b in blocks) == MIN_BLOCK) == in_lanes, events
 
 
 @pytest.mark.slow
