@@ -10,7 +10,7 @@ It runs every scenario the single-trial engine runs: the same step functions, co
 agree bit for bit. Multirotors without the sensor, the Qball-X4, the failsafe, the detector,
 lateral forces, wind, annunciated ramps or stuck and floating rotors can also run in SIMD lanes
 (batch/lanes.py, the one deliberate restatement of the step, 10-14 times as fast; with the spin
-recovery engaged about 3 times, its step being the one-by-one loop's, lane by lane), agreeing
+recovery engaged about 4 times, its step being the one-by-one loop's, lane by lane), agreeing
 with the one-by-one loop to rounding; ``lanes=False`` runs every member one by one. Members
 whose trial diverges stop at that step, as in the single-trial engine, and are reported as
 diverged; they do not stop the batch.
@@ -399,7 +399,7 @@ class _Group:
             C.note_compiled("lanes._run_block", rotors)
         with ThreadPoolExecutor(threads) as pool:
             futures = [pool.submit(self._slice, kernel, a, b) for a, b in runs if b > a]
-            futures += [pool.submit(self._block, b) for b in blocks]
+            futures += [pool.submit(self._block, b, self.recovery_rows()) for b in blocks]
             for f in futures:
                 f.result()
 
@@ -417,10 +417,10 @@ class _Group:
             self.recording,
         )
 
-    def _block(self, idx):
+    def _block(self, idx, recovery):
         from . import lanes
 
-        lanes.run_block(idx, self.M, self.recovery_rows())
+        lanes.run_block(idx, self.M, recovery)
 
     def recovery_rows(self):
         """The recovery's arrays, or where no member has it one row that none uses (the lanes take

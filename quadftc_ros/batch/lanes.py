@@ -28,8 +28,9 @@ So the lanes agree with the single-trial engine to rounding, not bit for bit: 4.
 shipped scenario they take, diverging ones included (the tests hold them to 1e-9). A trial that
 tumbles amplifies a difference in the last bit, so that figure is what was measured, not a bound.
 The odometry measurement's round trip (Euler angles to a quaternion and back, the velocity to the
-body frame and back) is the identity wherever the attitude is canonical, and the lanes take it as
-that; its arithmetic in the one-by-one loop differs from the identity by rounding.
+body frame and back) is the identity wherever roll and pitch are canonical, but for the yaw, which
+comes back wrapped into (-pi, pi]; the lanes take it as that, and its arithmetic in the one-by-one
+loop differs from it by rounding.
 
 What is rare stays scalar, lane by lane, in batch_kernel's own functions: a roll or pitch outside
 the canonical ranges (the measurement's quaternion round trip, exact or odometry; a yaw outside

@@ -253,6 +253,11 @@ def batch_cases():
         ("quad_x flight vehicle, rotor 1 failed at 0.5 s, the spin recovery (flight_quad_x_rotor1_failure)",
          load_scenario("flight_quad_x_rotor1_failure", {"duration": 2.0, "events": [
              {"time": 0.5, "type": "rotor_failure", "rotors": [1], "annunciated": True}]})),
+        # what sets the pace of the detector's studies: the sensor's noise (random.gauss's draws) and the test
+        ("quad_x flight vehicle with the sensor's noise (flight_quad_x_noisy_rotor1_loss50)",
+         load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 2.0})),
+        ("the same with the fault detector (detector: {})",
+         load_scenario("flight_quad_x_noisy_rotor1_loss50", {"duration": 2.0, "detector": {}})),
     ]  # fmt: skip
 
 
@@ -285,7 +290,7 @@ def bench_batch(members=10_000, compile_from_scratch=True):
         in_lanes = bool(grp.lane_blocks())
         # the one-by-one loop beside the lanes with fewer members, for time
         runs = [("in SIMD lanes", True, members), ("one by one", False, 2_000)] if in_lanes else []
-        for how, lanes, n in runs or [("one by one (not a lanes member)", False, members)]:
+        for how, lanes, n in runs or [("one by one (not a lanes member)", False, min(members, 1_000))]:
             g = grp if n == members else _Group([sc] * n, False)
             _Group([sc] * MIN_BLOCK, False).run(lanes=lanes)  # a compile (or cache load) is not timed
             times = []
