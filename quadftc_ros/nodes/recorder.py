@@ -99,6 +99,7 @@ LAST_ONLY = {T.ESTIMATES, T.EFFECTIVENESS_ESTIMATE, T.FAULT_DETECTION}
 FIGURES = (set(REQUIRED) | set(OPTIONAL)) - LIVE
 INTERRUPTED = 130  # the exit code of a recorder stopped before its trial ended (128 + SIGINT)
 FINISH_TIMEOUT = 30.0  # s of wall time after the final status before closing with what arrived
+STATUS_GRACE = 2.0  # s of wall time with the plant gone, every step arrived and no final status (_status_lost)
 
 
 QBALL_TOPICS = (T.BATTERY, T.ROTOR_PWM, T.EQUIVALENT_EFFECTIVENESS)
@@ -219,6 +220,7 @@ class RecorderNode(Node):
         self._next_source_check = 0.0
         steady_timer(self, 1.0, self._status_tick)
         self._announced = False
+        self._plant_gone = None  # since when the trial status has had no publisher (_status_lost)
         steady_timer(self, 0.05, self._check_done)
 
     def _callback(self, topic, cls):
@@ -338,6 +340,8 @@ class RecorderNode(Node):
         if not self._announced and all(self._subs[t].get_publisher_count() > 0 for t in self._needed):
             self._announced = True
             self._pub_ready.publish(String(data=json.dumps(self._needed)))
+        if self._final is None and not self.done:
+            self._status_lost(time.monotonic())
         if self._final is None or self.done:
             return
         complete = self._final.get("state") == "failed" or self._all_arrived(self._final.get("t_ns", 0))
@@ -346,6 +350,33 @@ class RecorderNode(Node):
         elif time.monotonic() - self._final_wall > FINISH_TIMEOUT:
             self.get_logger().warning("trial ended but its last step never fully arrived; closing with what did")
             self.finish()
+
+    def _status_lost(self, now):
+        """The plant gone (its trial status has no publisher) for STATUS_GRACE without its final
+        status arriving, though every per-step topic arrived through the scenario's last step: the
+        latched status was lost on the way (seen once, two trial graphs sharing a domain on a busy
+        machine), not the trial. It reached its last step, so it finished: the recorder closes as
+        such and says why, instead of waiting for a message that will not come."""
+        sc = self.scenario
+        if sc is None:
+            return
+        t_end = sc.steps * sc.dt_ns
+        gone = self._subs[T.TRIAL_STATUS].get_publisher_count() == 0
+        if not (gone and self._newest.get(T.ODOM, -1) >= t_end and self._all_arrived(t_end)):
+            self._plant_gone = None
+            return
+        if self._plant_gone is None:
+            self._plant_gone = now
+        if now - self._plant_gone < STATUS_GRACE:
+            return
+        text = (
+            f"the plant has gone without its final trial status reaching the recorder; every step through the "
+            f"last ({sc.steps}) arrived: closing the trial as finished"
+        )
+        self.get_logger().warning(text)
+        self.diag.publish("warn", text)
+        self._final = {"state": "finished", "step": sc.steps, "t": t_end * 1e-9, "t_ns": t_end}
+        self._final_wall = now
 
     def _all_arrived(self, t_end):
         """Every per-step topic of the trial has arrived through the final step. Each topic is

@@ -526,6 +526,42 @@ def test_the_recorder_says_which_steps_its_recording_misses(first_s, last_s, end
     assert ("exit_after_trial:=0.0" in partial["reason"]) == bool(tail)
 
 
+def test_a_recorder_whose_final_status_was_lost_closes_once_the_plant_is_gone_and_every_step_arrived():
+    """The plant's latched final status lost on the way: with every per-step topic through the
+    scenario's last step in the bag and the plant gone for STATUS_GRACE, the recorder closes the
+    trial as finished (and says why); with the plant still up, or a step missing, it waits."""
+    from types import SimpleNamespace
+
+    from quadftc_ros.nodes.recorder import STATUS_GRACE, RecorderNode
+
+    said, publishers = [], {"count": 1}
+    fake = SimpleNamespace(
+        scenario=SimpleNamespace(steps=3000, dt_ns=1_000_000),
+        _subs={T.TRIAL_STATUS: SimpleNamespace(get_publisher_count=lambda: publishers["count"])},
+        _newest={T.ODOM: 3_000_000_000, T.REFERENCE_ACTIVE: 2_999_000_000},
+        _count={},
+        _needed=[T.ODOM, T.REFERENCE_ACTIVE],
+        _final=None,
+        _final_wall=None,
+        _plant_gone=None,
+        get_logger=lambda: SimpleNamespace(warning=said.append),
+        diag=SimpleNamespace(publish=lambda level, text: said.append(text)),
+    )
+    fake._all_arrived = lambda t_end: RecorderNode._all_arrived(fake, t_end)
+    RecorderNode._status_lost(fake, 100.0)  # the plant up: nothing
+    publishers["count"] = 0
+    RecorderNode._status_lost(fake, 101.0)
+    RecorderNode._status_lost(fake, 101.0 + 2 * STATUS_GRACE)  # the reference's last step missing: it waits
+    assert fake._final is None and fake._plant_gone is None and said == []
+    fake._newest[T.REFERENCE_ACTIVE] = 3_000_000_000
+    RecorderNode._status_lost(fake, 200.0)
+    RecorderNode._status_lost(fake, 200.0 + 0.5 * STATUS_GRACE)
+    assert fake._final is None
+    RecorderNode._status_lost(fake, 200.0 + STATUS_GRACE)
+    assert fake._final == {"state": "finished", "step": 3000, "t": 3.0, "t_ns": 3_000_000_000}
+    assert len(said) == 2 and "closing the trial as finished" in said[0]
+
+
 def test_a_recording_that_starts_late_because_a_topic_did_names_the_topic_not_the_recorder():
     """The recorder had the state from step 0 but the controller's commands from step 500 (its node
     started late): ran.partial says so, and does not blame the recorder."""
