@@ -88,11 +88,16 @@ _prune(CACHE)
 numba.config.CACHE_DIR = str(CACHE)  # read when each function below is decorated
 
 OWN = (sensors.standard_normal, state.unit_random)  # compiled in their own versions, below
+# Inlined where they are called (numba's IR inlining): the noise's draws, 15-24 per step and member
+# with the sensor. Called, each level cost about 20 ns more than its arithmetic, and a draw 71 ns;
+# inlined, the same bits in about half the time. (Only small functions without a loop: of a loop or
+# a conditional expression the inliner's SSA pass warned of variables out of scope.)
+INLINE = (mersenne._next, mersenne.uniform, mersenne.gauss)
 
 for _module in STEP_MODULES:
     for _fn in vars(_module).values():
         if inspect.isfunction(_fn) and _fn.__module__ == _module.__name__ and _fn not in OWN:
-            register_jitable(_fn)
+            register_jitable(inline="always" if _fn in INLINE else "never")(_fn)
 
 
 @overload(math.fmod)

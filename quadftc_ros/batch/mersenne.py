@@ -38,12 +38,24 @@ def seed_into(mt, st, seed):
     st[1] = 0
 
 
+def _regenerate(mt):
+    """The next 624 state words (genrand_uint32's twist), in three runs without a modulo: words
+    0-226 take word k + 397, 227-622 word k - 227, and 623 words 0 and 396."""
+    for k in range(227):
+        y = (mt[k] & 0x80000000) | (mt[k + 1] & 0x7FFFFFFF)
+        mt[k] = mt[k + 397] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
+    for k in range(227, 623):
+        y = (mt[k] & 0x80000000) | (mt[k + 1] & 0x7FFFFFFF)
+        mt[k] = mt[k - 227] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
+    y = (mt[623] & 0x80000000) | (mt[0] & 0x7FFFFFFF)
+    mt[623] = mt[396] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
+
+
 def _next(mt, st):
-    """The next 32-bit output (genrand_uint32)."""
+    """The next 32-bit output (genrand_uint32). (No loop of its own: the compiled loops inline it,
+    see batch/compile.py's INLINE.)"""
     if st[0] >= 624:
-        for k in range(624):
-            y = (mt[k] & 0x80000000) | (mt[(k + 1) % 624] & 0x7FFFFFFF)
-            mt[k] = mt[(k + 397) % 624] ^ (y >> 1) ^ (0x9908B0DF if y & 1 else 0)
+        _regenerate(mt)
         st[0] = 0
     y = mt[st[0]]
     st[0] += 1
