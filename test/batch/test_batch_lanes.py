@@ -473,6 +473,18 @@ def test_lanes_agree_with_the_one_by_one_loop_on_every_path():
         assert differences({k: single.get(k) for k in COMPARED}, {k: res.get(k) for k in COMPARED}) == [], sc.name
 
 
+def _lanes_against_one_by_one(scenarios):
+    """The members run in lanes and one by one (run_batch): the lanes' results, and where the two
+    differ (the compared metrics and the final state, beyond 1e-9)."""
+    lanes, one = run_batch(scenarios, lanes=True), run_batch(scenarios, lanes=False)
+    problems = []
+    for j, sc in enumerate(scenarios):
+        a, b = lanes[j], one[j]
+        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
+        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    return lanes, problems
+
+
 def _more_rotors():
     """Six and eight rotors on every path the lanes have for them: rotor 1 failing (the zero yaw
     moment given up, _vertices), a silent failure, a ramp and a channel loss on rotors past the
@@ -520,13 +532,7 @@ def test_six_and_eight_rotors_in_lanes_agree_with_the_one_by_one_loop_and_the_si
     gives up the zero one for)."""
     variants = _more_rotors()
     scenarios = [v for v in variants for _ in range(MIN_BLOCK)]
-    lanes = run_batch(scenarios, lanes=True)
-    one = run_batch(scenarios, lanes=False)
-    problems = []
-    for j, sc in enumerate(scenarios):
-        a, b = lanes[j], one[j]
-        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
-        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    lanes, problems = _lanes_against_one_by_one(scenarios)
     assert problems == []
     for k, sc in enumerate(variants):
         grp = _Group([sc] * MIN_BLOCK, False)
@@ -567,12 +573,7 @@ def test_the_spin_recovery_in_lanes_agrees_with_the_one_by_one_loop_and_the_sing
     scenarios = [v for v in variants for _ in range(MIN_BLOCK)]
     grp = _Group(scenarios, False)
     assert sum(len(b) for b in grp.lane_blocks()) == len(scenarios)
-    lanes, one = run_batch(scenarios, lanes=True), run_batch(scenarios, lanes=False)
-    problems = []
-    for j, sc in enumerate(scenarios):
-        a, b = lanes[j], one[j]
-        problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
-        problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+    lanes, problems = _lanes_against_one_by_one(scenarios)
     assert problems == []
     for k, sc in enumerate(variants):
         res = lanes[k * MIN_BLOCK]
