@@ -152,11 +152,11 @@ def partner_of(known, min_effectiveness, i, j):
 
 
 def engagement(known, min_effectiveness, pairs, brake, axes, delivered):
-    """A step function: what the recovery engages with when rotors are known lost (the batch's
-    loops run it; RecoveryStep composes the same pair_of and partner_of): (the index in ``pairs``
-    of the flying pair, -1: it does not engage; the braking partner, -1: none; its partner_axis
-    from ``axes``; the lagged thrust difference of the pair, from the rotors' thrusts
-    ``delivered``; the lost rotors as bits). ``brake``: partner_brake (0: no partner brakes)."""
+    """A step function: what the recovery engages with when rotors are known lost (RecoveryStep
+    and the batch's loops run it): (the index in ``pairs`` of the flying pair, -1: it does not
+    engage; the braking partner, -1: none; its partner_axis from ``axes``; the lagged thrust
+    difference of the pair, from the rotors' thrusts ``delivered``; the lost rotors as bits).
+    ``brake``: partner_brake (0: no partner brakes)."""
     q = pair_of(known, min_effectiveness, pairs)
     if q < 0:
         return -1, -1, (0.0, 0.0, 1.0), 0.0, 0
@@ -425,6 +425,9 @@ class RecoveryStep:
         # the plant's), so the recovery's lagged state starts where the rotors are
         self._lag = lag_factor(dt, self.recovery.tau)
         self._delivered = [0.0] * vehicle.geometry.count
+        geo = vehicle.geometry
+        self._pairs = diagonal_pairs(geo)
+        self._axes = [partner_axis(geo, vehicle.inertia, k) for k in range(geo.count)]
 
     @property
     def controller(self):
@@ -436,14 +439,16 @@ class RecoveryStep:
 
     def __call__(self, t, state, reference, known=None):
         if not self.engaged and known is not None:
-            me = self.settings.min_effectiveness
-            pair = flying_pair(self.recovery.geometry, known, me)
-            if pair is not None:
+            s = self.settings
+            q, partner, _, _, lost = engagement(
+                known, s.min_effectiveness, self._pairs, s.partner_brake, self._axes, self._delivered
+            )
+            if q >= 0:
+                pair = self._pairs[q]
                 origin = getattr(self.step.controller, "origin", None) or state.values[0:3]
-                partner = partner_of(known, me, pair[0], pair[1])
                 self.recovery.engage(pair, origin, partner if partner >= 0 else None, self._delivered)
                 self.engaged_at = t
-                lost = [k for k in range(len(known)) if known[k] < me]
+                lost = [k for k in range(len(known)) if lost >> k & 1]
                 self.reason = engagement_reason(lost, pair, self.recovery.partner)
         if not self.engaged:
             out = self.step(t, state, reference, known)
