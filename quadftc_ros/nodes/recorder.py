@@ -361,8 +361,8 @@ class RecorderNode(Node):
         if sc is None:
             return
         t_end = sc.steps * sc.dt_ns
-        gone = self._subs[T.TRIAL_STATUS].get_publisher_count() == 0
-        if not (gone and self._newest.get(T.ODOM, -1) >= t_end and self._all_arrived(t_end)):
+        arrived = self._newest.get(T.ODOM, -1) >= t_end and self._all_arrived(t_end)  # (until then, no graph query)
+        if not (arrived and self._subs[T.TRIAL_STATUS].get_publisher_count() == 0):
             self._plant_gone = None
             return
         if self._plant_gone is None:
