@@ -49,26 +49,14 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
     rho = math.exp(-dt / (CHANGE_TIME * window))
     # a true mass or inertia (1 + u) times the model's leaves -u / (1 + u) of the row's regressor
     lo, hi = -error / (1.0 + error), error / (1.0 - error)
-    e = [0.0, 0.0, 0.0, 0.0]
-    raw = [0.0, 0.0, 0.0, 0.0]
-    psi = [0.0, 0.0, 0.0, 0.0]
-    inv = [0.0, 0.0, 0.0, 0.0]
-    for r in range(4):
-        model_r = 0.0
-        for i in range(n):
-            model_r += phis[r][i]
-        raw[r] = ys[r] - model_r
-        e[r] = raw[r] - rows[r][OFS] * thrust
-        # fast nuisance regressors: a mass error scales the thrust row, an inertia error the
-        # angular acceleration the model predicts (the rotors' moment and the offset's, less the
-        # gyroscopic and damping moments): zero in steady flight, where a fault's residual is not
-        psi[r] = thrust if r == 0 else model_r + rows[r][OFS] * thrust - drift[r - 1] * scale[r]
-        f = floor * 10.0 if r == 0 else floor
-        # (a moment row's spread grows with the predicted angular acceleration: what the two
-        # coefficients leave of an inertia that changed within the window. From the model's
-        # inertia to the bound's the coefficient steps by up to hi; a constant fit leaves half)
-        spread = 0.0 if r == 0 else 0.5 * hi * psi[r]
-        inv[r] = 1.0 / ((rows[r][VAR] if rows[r][VAR] > f * f else f * f) + spread * spread)
+    # per row: the raw residual, the residual less the slow offset, the nuisance regressor and the
+    # weight (tuples, not lists: compiled, a list is allocated and freed on every step)
+    t0 = _row_terms(rows, phis, 0, ys, thrust, drift, scale, floor, hi)
+    t1 = _row_terms(rows, phis, 1, ys, thrust, drift, scale, floor, hi)
+    t2 = _row_terms(rows, phis, 2, ys, thrust, drift, scale, floor, hi)
+    t3 = _row_terms(rows, phis, 3, ys, thrust, drift, scale, floor, hi)
+    raw, e = (t0[0], t1[0], t2[0], t3[0]), (t0[1], t1[1], t2[1], t3[1])
+    psi, inv = (t0[2], t1[2], t2[2], t3[2]), (t0[3], t1[3], t2[3], t3[3])
     if not settled:  # the slow offsets from the start, the noise level once the start's transient is over
         if warm:
             k = rows[0][NVAR]
@@ -89,7 +77,7 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
         row[NU_C] = lw * row[NU_C] + pe
         row[NU_CZ] = lw * rho * row[NU_CZ] + pe
         row[EE] = lw * row[EE] + e[r] * e[r] * inv[r]
-    grams = [_gram(rows[0]), _gram(rows[1]), _gram(rows[2]), _gram(rows[3])]  # (once a step: the fits reuse them)
+    grams = (_gram(rows[0]), _gram(rows[1]), _gram(rows[2]), _gram(rows[3]))  # (once a step: the fits reuse them)
     for r in range(4):
         sse0 += _misfit(rows[r], grams[r], 0.0, 0.0, 0.0, 0.0, 0.0, lo, hi)
     for i in range(n):
@@ -126,6 +114,27 @@ def glr_statistics(buffers, settled, warm, dt, window, nuisance, floor, error, f
         _offsets(rows, ln, thrust, raw)
         for r in range(4):
             rows[r][VAR] = ln * rows[r][VAR] + (1.0 - ln) * e[r] * e[r]
+
+
+def _row_terms(rows, phis, r, ys, thrust, drift, scale, floor, hi):
+    """Row r's raw residual (ys less what healthy rotors would give), the residual less the slow
+    offset, the fast nuisance regressor and the weight (glr_statistics)."""
+    model_r = 0.0
+    for i in range(len(phis[r])):
+        model_r += phis[r][i]
+    row = rows[r]
+    raw = ys[r] - model_r
+    e = raw - row[OFS] * thrust
+    # fast nuisance regressors: a mass error scales the thrust row, an inertia error the
+    # angular acceleration the model predicts (the rotors' moment and the offset's, less the
+    # gyroscopic and damping moments): zero in steady flight, where a fault's residual is not
+    psi = thrust if r == 0 else model_r + row[OFS] * thrust - drift[r - 1] * scale[r]
+    f = floor * 10.0 if r == 0 else floor
+    # (a moment row's spread grows with the predicted angular acceleration: what the two
+    # coefficients leave of an inertia that changed within the window. From the model's
+    # inertia to the bound's the coefficient steps by up to hi; a constant fit leaves half)
+    spread = 0.0 if r == 0 else 0.5 * hi * psi
+    return raw, e, psi, 1.0 / ((row[VAR] if row[VAR] > f * f else f * f) + spread * spread)
 
 
 def _gram(row):
