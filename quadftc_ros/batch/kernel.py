@@ -523,8 +523,8 @@ def run_member(j, M, sensor, qball, detector, recovery, disturbance, rec, record
     o[L.O_REASON] = reason
     o[L.O_STEPS] = k
     o[L.O_FINAL_TIME] = t
-    for i in range(4):
-        o[L.O_ESTIMATES + i] = alpha[i] if adaptive else NAN
+    for i in range(4):  # (the recovery flying, the trace has no estimates: neither has its last row)
+        o[L.O_ESTIMATES + i] = alpha[i] if adaptive and not r_on else NAN
     for i in range(12):
         o[L.O_STATE + i] = s[i]
     o[L.O_FAILSAFE_TIME] = fs_t0

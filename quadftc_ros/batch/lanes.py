@@ -1396,6 +1396,7 @@ def _recover(W, idx, count, dt, unit, lo, hi, rec, spin, deliv, f):
             e = metrics.step_errors(m, ref)
             for i in range(4):
                 W[(M_E + i) * STRIDE + j] = e[i]
+                W[(A_ALPHA + i) * STRIDE + j] = np.nan  # the adaptive law's estimates: none (its trace's)
         elif armed[j]:
             for i in range(f.shape[0]):
                 x = deliv[j, i]
@@ -1562,19 +1563,23 @@ def _run_block(idx, ip, fp, kd, unit, galloc, lo, hi, tau, wp, seg_ns, seg_b, se
                     next_wp = wp[mm, q + 1, 0]
         _measure(W, rigid, _small(W, R_S))
         _measure_scalar(W, alive, rigid, s12)
-        if pos:
-            _position(W, t - t_prev, k > 0)
-        else:
-            _reference(W, t)
-        if adaptive:
-            _adaptive(W, t - t_prev, k > 0)
-        else:
-            _lyapunov(W, pos)
+        flying = not recovering  # any lane the law and the allocator fly (not the recovery)
+        for j in range(count if recovering else 0):
+            flying = flying or allocating[j]
+        if flying:
+            if pos:
+                _position(W, t - t_prev, k > 0)
+            else:
+                _reference(W, t)
+            if adaptive:
+                _adaptive(W, t - t_prev, k > 0)
+            else:
+                _lyapunov(W, pos)
+            _allocate(W, rotors, plain)
+            _given_up_yaw(W, rotors)
+            _vertices(W, rotors)
+            _allocate_scalar(W, allocating, u4, mat, kn, lo_n, hi_n, cmd_n, sat_n, work)
         t_prev = t
-        _allocate(W, rotors, plain)
-        _given_up_yaw(W, rotors)
-        _vertices(W, rotors)
-        _allocate_scalar(W, allocating, u4, mat, kn, lo_n, hi_n, cmd_n, sat_n, work)
         if recovering:
             _recover(W, idx, count, dt, unit, lo, hi, rec, spin, deliv, f_n)
         if k == 0:  # (a literal: the pass's first-step branch is compiled out of the others)

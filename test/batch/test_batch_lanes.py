@@ -13,7 +13,7 @@ pytest.importorskip("numba", reason="the batch engine needs the package's 'batch
 pytestmark = pytest.mark.compiled
 
 from numba import njit  # noqa: E402
-from test_batch import COMPARED, differences  # noqa: E402  (test/core is on the path)
+from test_batch import COMPARED, FLIGHT_ADAPTIVE, differences  # noqa: E402  (test/core is on the path)
 
 from quadftc_ros.batch import lanes as L  # noqa: E402
 from quadftc_ros.batch import layout  # noqa: E402
@@ -482,6 +482,7 @@ def _lanes_against_one_by_one(scenarios):
         a, b = lanes[j], one[j]
         problems += differences({k: b.get(k) for k in COMPARED}, {k: a.get(k) for k in COMPARED}, f"{sc.name}[{j}]")
         problems += differences(b["final_state"], a["final_state"], f"{sc.name}[{j}].final_state")
+        problems += differences(b["final_estimates"], a["final_estimates"], f"{sc.name}[{j}].final_estimates")
     return lanes, problems
 
 
@@ -545,14 +546,16 @@ def test_six_and_eight_rotors_in_lanes_agree_with_the_one_by_one_loop_and_the_si
 
 def _recoveries():
     """The spin recovery on each path it has in lanes: one rotor lost on the way to a waypoint (its
-    partner braking, then idled), two opposing rotors lost (no partner), and a rotor lost at the
-    first step from an upset (engaged at t = 0, the partner braking the turn it can reach)."""
+    partner braking, then idled), two opposing rotors lost (no partner), a rotor lost at the first
+    step from an upset (engaged at t = 0, the partner braking the turn it can reach), and behind the
+    adaptive law (which no longer runs once it has engaged: no final estimates, as in the trace)."""
 
     def failure(t, rotors):
         return [{"time": t, "type": "rotor_failure", "rotors": rotors, "annunciated": True}]
 
     waypoints = [{"time": 0.0, "position": [0.0, 0.0, 2.0]}, {"time": 0.3, "position": [1.0, 0.0, 2.0]}]
     upset = {"position": [0.0, 0.0, 10.0], "attitude_deg": [30.0, -20.0, 0.0], "rates_deg": [150.0, -90.0, 0.0]}
+    adaptive = {**FLIGHT_ADAPTIVE, "recovery": {"mode": "spin"}}
     return [
         load_scenario(
             "flight_quad_x_rotor2_failure_waypoints",
@@ -560,6 +563,10 @@ def _recoveries():
         ),
         load_scenario("flight_quad_x_rotors12_failure", {"duration": 2.0, "events": failure(0.5, [1, 2])}),
         load_scenario("flight_quad_x_rotor1_failure", {"duration": 2.0, "initial": upset, "events": failure(0.0, [3])}),
+        load_scenario(
+            "flight_quad_x_rotor1_failure",
+            {"duration": 2.0, "controller": adaptive, "events": failure(0.5, [4])},
+        ),
     ]
 
 
