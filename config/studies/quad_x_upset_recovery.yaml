@@ -3,7 +3,7 @@
 # and turning at up to 5 rad/s, and a random rotor fails (annunciated) within its first second.
 # Survived: back within 0.5 m of the setpoint at 15 s, and never 12 m from it (the setpoint is 12 m
 # above the floor: it never fell that far). Run: quadftc study config/studies/quad_x_upset_recovery.yaml
-# (about 19 CPU-s for the 1,000 members in the batch engine's one-by-one loop, compiled; about 9
+# (about 19 CPU-s for the 1,000 members in the batch engine's one-by-one loop, compiled; about 7
 # CPU-s in its SIMD lanes once they are compiled: chunks of 500 fill four blocks of lanes, two per core)
 name: quad_x_upset_recovery
 base: flight_quad_x_rotor1_failure
